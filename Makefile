@@ -1,0 +1,29 @@
+# Two commands for a fresh Linux machine with Python 3.11:
+#   make run    create .venv, install the pinned dependencies, start the lab
+#   make test   same set-up, then run the whole test suite
+PYTHON ?= python3.11
+VENV   := .venv
+PY     := $(VENV)/bin/python
+
+.PHONY: run test bench lint clean
+
+$(VENV)/.installed: pyproject.toml constraints.txt
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -c constraints.txt -e '.[test]'
+	touch $@
+
+run: $(VENV)/.installed
+	$(PY) -m app $(ARGS)
+
+test: $(VENV)/.installed
+	$(PY) -m pytest -q $(PYTEST_ARGS)
+
+bench: $(VENV)/.installed
+	for f in tests/bench/bench_*.py; do $(PY) $$f || exit 1; done
+
+lint: $(VENV)/.installed
+	$(PY) -m ruff check .
+
+clean:
+	rm -rf $(VENV)

@@ -1,0 +1,64 @@
+"""FastAPI application factory: one router per resource under ``/api/v1``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import HTMLResponse, JSONResponse
+from fastapi.staticfiles import StaticFiles
+
+from app.api.routers import robots as robots_router
+from app.settings import Settings
+from kinematics import FieldError
+
+STATIC_DIR = Path(__file__).resolve().parents[2] / "static"
+
+
+def field_error_response(exc: FieldError) -> JSONResponse:
+    loc = ["body", *exc.field.split(".")]
+    return JSONResponse(
+        status_code=422,
+        content={"detail": [{"loc": loc, "msg": exc.message, "type": "value_error"}]},
+    )
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    settings = settings or Settings()
+    api = FastAPI(
+        title="ParoLab API",
+        version="1.0",
+        description="Kinematics of parallel robots (Peidró 2018) for scripts and headless tests.",
+    )
+    api.state.settings = settings
+
+    @api.exception_handler(FieldError)
+    async def _field_error(_: Request, exc: FieldError) -> JSONResponse:
+        return field_error_response(exc)
+
+    @api.exception_handler(RequestValidationError)
+    async def _validation_error(_: Request, exc: RequestValidationError) -> JSONResponse:
+        errors = [
+            {"loc": list(e.get("loc", ())), "msg": e.get("msg", ""), "type": e.get("type", "")}
+            for e in exc.errors()
+        ]
+        return JSONResponse(status_code=422, content={"detail": errors})
+
+    api.include_router(robots_router.router, prefix="/api/v1")
+
+    @api.get("/", response_class=HTMLResponse, include_in_schema=False)
+    def landing() -> HTMLResponse:
+        from robots import REGISTRY
+
+        lab = settings.lab_url or f"http://{settings.host}:{settings.lab_port}"
+        items = "\n".join(
+            f'<li><a href="{lab}/?robot={r.kind}"><b>{r.name}</b></a> <code>{r.kind}</code> '
+            f"&middot; joints {', '.join(r.joint_names)} &middot; pose {', '.join(r.pose_names)}</li>"
+            for r in REGISTRY.values()
+        )
+        html = (STATIC_DIR / "index.html").read_text()
+        return HTMLResponse(html.replace("{{ROBOTS}}", items).replace("{{LAB_URL}}", lab))
+
+    api.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
+    return api

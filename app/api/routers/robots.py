@@ -1,0 +1,134 @@
+"""``/robots``: the same verbs for every registered robot (fk, ik, singularities, extras).
+
+Routes are plain ``def`` so FastAPI runs them in its thread pool, off the event loop. They
+only translate JSON <-> arrays; the maths is in ``robots/`` and ``kinematics/``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from fastapi import APIRouter, Body, HTTPException
+from fastapi.responses import JSONResponse
+
+import robots
+from app.api import schemas
+from app.api.deps import RobotDep
+from kinematics import FieldError
+from robots import FKSolutions, IKSolutions, Robot
+
+router = APIRouter(prefix="/robots", tags=["robots"])
+
+
+@router.get("", response_model=list[schemas.RobotInfo])
+def list_robots() -> list[dict[str, Any]]:
+    return [r.describe() for r in robots.REGISTRY.values()]
+
+
+@router.get("/{kind}", response_model=schemas.RobotInfo)
+def describe_robot(robot: RobotDep) -> dict[str, Any]:
+    return robot.describe()
+
+
+@router.post("/{kind}/fk", response_model=schemas.FKResponse)
+def forward_kinematics(robot: RobotDep, req: schemas.FKRequest) -> JSONResponse:
+    g = robot.geometry(req.geometry)
+    q = robot.parse_joints(req.joints)
+    sols = robot.fk(g, q)
+    if q.ndim == 1:
+        return JSONResponse(
+            {"solutions": [fk_solution(robot, sols, (i,)) for i in range(sols.count)]}
+        )
+    order = robot.track(sols) if req.track else None
+    batch = []
+    for b in range(q.shape[0]):
+        idx = order[b] if order is not None else range(sols.count)
+        batch.append([fk_solution(robot, sols, (b, int(i))) for i in idx])
+    return JSONResponse({"batch": batch})
+
+
+@router.post("/{kind}/ik", response_model=schemas.IKResponse)
+def inverse_kinematics(robot: RobotDep, req: schemas.IKRequest) -> JSONResponse:
+    g = robot.geometry(req.geometry)
+    x = robot.parse_pose(req.pose)
+    sols = robot.ik(g, x)
+    w = sols.joints.shape[-2]
+    if x.ndim == 1:
+        return JSONResponse({"solutions": [ik_solution(robot, sols, (i,)) for i in range(w)]})
+    return JSONResponse(
+        {"batch": [[ik_solution(robot, sols, (b, i)) for i in range(w)] for b in range(x.shape[0])]}
+    )
+
+
+@router.post("/{kind}/singularities", response_model=schemas.SingularitiesResponse)
+def singularities(
+    robot: RobotDep,
+    body: dict[str, Any] = Body(default_factory=dict, examples=[{"geometry": {}}]),  # noqa: B008
+) -> JSONResponse:
+    options = dict(body)
+    g = robot.geometry(options.pop("geometry", None))
+    curves = robot.singularities(g, **options)
+    return JSONResponse(
+        {
+            "curves": [
+                {
+                    "type": c.type,
+                    "label": c.label,
+                    "points": [
+                        {"joints": robot.joints_dict(qj), "pose": robot.pose_dict(xj)}
+                        for qj, xj in zip(c.joints, c.pose, strict=True)
+                    ],
+                }
+                for c in curves
+            ]
+        }
+    )
+
+
+@router.post("/{kind}/{verb}")
+def robot_verb(
+    robot: RobotDep,
+    verb: str,
+    body: dict[str, Any] = Body(default_factory=dict),  # noqa: B008
+) -> JSONResponse:
+    """Robot-specific verbs (e.g. ``hyrecro/psik``), listed by ``Robot.extra_verbs``."""
+    handlers = robot.extra_verbs()
+    if verb not in handlers:
+        raise HTTPException(404, f"{robot.kind} has no verb {verb!r}; has {sorted(handlers)}")
+    options = dict(body)
+    g = robot.geometry(options.pop("geometry", None))
+    return JSONResponse(handlers[verb](g, options))
+
+
+def _named(names: tuple[str, ...], values: np.ndarray) -> dict[str, float]:
+    return {n: float(v) for n, v in zip(names, values, strict=True)}
+
+
+def fk_solution(robot: Robot, sols: FKSolutions, index: tuple) -> dict[str, Any]:
+    x = sols.pose[index]
+    out: dict[str, Any] = {
+        "pose": robot.pose_dict(np.real(x)),
+        "imag": robot.pose_dict(np.imag(x)),
+        "real": bool(sols.real[index]),
+    }
+    m = int(sols.multiplicity[index])
+    if m > 0:
+        out["multiplicity"] = m
+    out.update(robot.solution_extra(sols.extra, index))
+    return out
+
+
+def ik_solution(robot: Robot, sols: IKSolutions, index: tuple) -> dict[str, Any]:
+    out: dict[str, Any] = {
+        "joints": robot.joints_dict(sols.joints[index]),
+        "real": bool(sols.real[index]),
+        "within_limits": bool(sols.within_limits[index]),
+    }
+    if not sols.real[index]:
+        out["joints_imag"] = _named(robot.joint_names, np.imag(sols.joints[index]))
+    out.update(robot.solution_extra(sols.extra, index))
+    return out
+
+
+__all__ = ["router", "FieldError"]

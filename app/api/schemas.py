@@ -1,0 +1,83 @@
+"""Pydantic request/response schemas of REST API v1 (structure only; values are validated
+by ``robots/`` once, which raises FieldError -> 422 naming the field)."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(allow_inf_nan=False, extra="forbid")
+
+
+class JointInfo(BaseModel):
+    name: str
+    min: float
+    max: float
+    unit: str
+
+
+class RobotInfo(BaseModel):
+    kind: str
+    name: str
+    joints: list[JointInfo]
+    pose: list[str]
+    geometry: dict[str, Any]
+    presets: dict[str, dict[str, Any]]
+
+
+class FKRequest(_Model):
+    geometry: dict[str, Any] | None = Field(None, description="overrides of the default design")
+    joints: dict[str, Any] = Field(
+        ..., description="{name: number} or {name: [numbers]} (a batch, all of equal length)"
+    )
+    track: bool = Field(
+        False, description="batch only: keep solution labels continuous along the batch"
+    )
+
+
+class FKSolution(BaseModel):
+    model_config = ConfigDict(extra="allow")
+    pose: dict[str, Any]
+    imag: dict[str, Any]
+    real: bool
+    multiplicity: int | None = None
+
+
+class FKResponse(BaseModel):
+    solutions: list[FKSolution] | None = None
+    batch: list[list[FKSolution]] | None = None
+
+
+class IKRequest(_Model):
+    geometry: dict[str, Any] | None = None
+    pose: dict[str, Any]
+
+
+class IKSolution(BaseModel):
+    model_config = ConfigDict(extra="allow")
+    joints: dict[str, float]
+    real: bool
+    within_limits: bool
+
+
+class IKResponse(BaseModel):
+    solutions: list[IKSolution] | None = None
+    batch: list[list[IKSolution]] | None = None
+
+
+class SingularityPoint(BaseModel):
+    joints: dict[str, float]
+    pose: dict[str, Any]
+
+
+class SingularityCurveOut(BaseModel):
+    type: Literal["parallel", "serial"]
+    label: str = ""
+    points: list[SingularityPoint]
+
+
+class SingularitiesResponse(BaseModel):
+    curves: list[SingularityCurveOut]

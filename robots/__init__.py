@@ -1,0 +1,51 @@
+"""The robot registry: one module per robot, listed explicitly here.
+
+A robot added to :data:`REGISTRY` appears in the REST API, the lab's robot list and the
+parametrized tests without edits to ``app/``.
+"""
+
+from __future__ import annotations
+
+from robots._base import (
+    MAX_BATCH,
+    Box,
+    FKSolutions,
+    IKSolutions,
+    JointSpec,
+    Polygon,
+    Primitive,
+    Robot,
+    Segment,
+    SingularityCurve,
+    Sphere,
+    geometry_to_dict,
+)
+from robots.rprpr import RPRPR, RPRPRGeometry
+
+#: kind -> robot instance, in the order the lab lists them.
+REGISTRY: dict[str, Robot] = {r.kind: r for r in (RPRPR(),)}
+
+
+def get(kind: str) -> Robot:
+    """The registered robot ``kind``; ``KeyError`` if unknown."""
+    return REGISTRY[kind]
+
+
+__all__ = [
+    "MAX_BATCH",
+    "REGISTRY",
+    "Box",
+    "FKSolutions",
+    "IKSolutions",
+    "JointSpec",
+    "Polygon",
+    "Primitive",
+    "RPRPR",
+    "RPRPRGeometry",
+    "Robot",
+    "Segment",
+    "SingularityCurve",
+    "Sphere",
+    "geometry_to_dict",
+    "get",
+]

@@ -1,0 +1,340 @@
+"""The robot interface every module in ``robots/`` implements (the typed wrapper over
+``kinematics/``, like spatialmath's classes over ``spatialmath.base``).
+
+Model vs state (pinocchio's model/data): a :class:`Robot` and its frozen geometry are
+immutable; the current joints, chosen assembly mode and view options live in the caller's
+session (``app/lab``). Nothing here imports ``app/``.
+
+Conventions (see README "Frames and units"): +Z up, angles in radians, lengths in the units
+documented on each geometry dataclass. Arrays are batch-first: joints ``(*batch, n)``, poses
+``(*batch, k)``; results keep the batch axes in front.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+
+from kinematics import FieldError, check_batch, tracking
+
+#: Largest batch the REST API and :meth:`Robot.parse_joints` accept (documented in README).
+MAX_BATCH = 100_000
+
+
+# ----------------------------------------------------------------------------- specs
+
+
+@dataclass(frozen=True)
+class JointSpec:
+    """One actuated joint: name (thesis notation), limits and unit ("m", "cm", "rad", "u")."""
+
+    name: str
+    min: float
+    max: float
+    unit: str
+
+
+@dataclass(frozen=True)
+class FKSolutions:
+    """Every FK solution (assembly mode) of a batch, complex ones included.
+
+    ``pose``: complex ``(*batch, m, k)``; ``real``: bool ``(*batch, m)``; ``multiplicity``:
+    int ``(*batch, m)`` (1 for a simple solution; 0 where it cannot be detected).
+    ``extra``: robot-specific per-solution arrays ``(*batch, m, ...)`` (e.g. HyReCRo's
+    intermediate coordinates), serialised by :meth:`Robot.solution_extra`.
+    """
+
+    pose: np.ndarray
+    real: np.ndarray
+    multiplicity: np.ndarray
+    extra: Mapping[str, np.ndarray] = field(default_factory=dict)
+
+    @property
+    def count(self) -> int:
+        return int(self.pose.shape[-2])
+
+
+@dataclass(frozen=True)
+class IKSolutions:
+    """Every IK solution (working mode): ``joints`` complex ``(*batch, w, n)``, ``real`` and
+    ``within_limits`` bool ``(*batch, w)``; ``extra`` as in :class:`FKSolutions`."""
+
+    joints: np.ndarray
+    real: np.ndarray
+    within_limits: np.ndarray
+    extra: Mapping[str, np.ndarray] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class SingularityCurve:
+    """A polyline of singular configurations: ``joints (N, n)`` and ``pose (N, k)``, real."""
+
+    type: Literal["parallel", "serial"]
+    joints: np.ndarray
+    pose: np.ndarray
+    label: str = ""
+
+
+# ----------------------------------------------------------------------------- scene
+
+Role = Literal["base", "link", "actuator", "platform", "joint", "foot", "structure", "tool"]
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A link drawn as a cylinder from ``start`` to ``end`` (3-vectors, robot units)."""
+
+    name: str
+    start: tuple[float, float, float]
+    end: tuple[float, float, float]
+    radius: float
+    role: Role = "link"
+
+
+@dataclass(frozen=True)
+class Sphere:
+    """A joint drawn as a ball."""
+
+    name: str
+    center: tuple[float, float, float]
+    radius: float
+    role: Role = "joint"
+
+
+@dataclass(frozen=True)
+class Polygon:
+    """A flat platform or base: vertices ``(k, 3)`` in order."""
+
+    name: str
+    points: tuple[tuple[float, float, float], ...]
+    role: Role = "platform"
+
+
+@dataclass(frozen=True)
+class Box:
+    """A box with centre, full side lengths and orientation (quaternion wxyz, viser order)."""
+
+    name: str
+    center: tuple[float, float, float]
+    size: tuple[float, float, float]
+    wxyz: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    role: Role = "structure"
+
+
+Primitive = Segment | Sphere | Polygon | Box
+
+
+def vec3(p: Sequence[float] | np.ndarray) -> tuple[float, float, float]:
+    """A real 3-tuple from an array-like (planar points get z = 0)."""
+    a = np.real(np.asarray(p, dtype=complex)).astype(float)
+    if a.shape == (2,):
+        return float(a[0]), float(a[1]), 0.0
+    return float(a[0]), float(a[1]), float(a[2])
+
+
+# ----------------------------------------------------------------------------- geometry
+
+
+def geometry_from_mapping(cls: type, values: Mapping[str, Any] | None, base: Any) -> Any:
+    """Build a frozen geometry dataclass from ``base`` updated with ``values``.
+
+    Unknown keys raise :class:`FieldError` naming ``geometry.<key>``; the dataclass's own
+    ``__post_init__`` validates values (raising FieldError with the field name).
+    """
+    if values is None:
+        return base
+    if not isinstance(values, Mapping):
+        raise FieldError("geometry", "must be an object")
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(values) - names)
+    if unknown:
+        raise FieldError(
+            f"geometry.{unknown[0]}", f"unknown field; expected one of {sorted(names)}"
+        )
+    merged = {**dataclasses.asdict(base), **values}
+    try:
+        return cls(**merged)
+    except FieldError:
+        raise
+    except (TypeError, ValueError) as exc:
+        raise FieldError("geometry", str(exc)) from None
+
+
+def geometry_to_dict(g: Any) -> dict[str, Any]:
+    """JSON-ready dict of a geometry dataclass (tuples become lists)."""
+
+    def conv(v: Any) -> Any:
+        if isinstance(v, tuple | list):
+            return [conv(x) for x in v]
+        return v
+
+    return {k: conv(v) for k, v in dataclasses.asdict(g).items()}
+
+
+# ----------------------------------------------------------------------------- robot
+
+
+class Robot(ABC):
+    """One robot family. Subclasses set the class attributes and implement the maths calls.
+
+    A robot registered in ``robots.REGISTRY`` appears in the REST API, the lab's robot list
+    and the parametrized tests without edits to ``app/``.
+    """
+
+    kind: ClassVar[str]  #: REST kind, e.g. "2rpr-pr"
+    name: ClassVar[str]  #: human name
+    Geometry: ClassVar[type]  #: frozen, validated dataclass
+    presets: ClassVar[Mapping[str, Any]]  #: name -> Geometry; the first is the default
+    joint_names: ClassVar[tuple[str, ...]]
+    pose_names: ClassVar[tuple[str, ...]]
+    #: which pose coordinates are angles (tracking features, wrapping)
+    pose_angular: ClassVar[tuple[bool, ...]]
+    #: pose coordinate shown in the complex-plane plot (thesis 3.2.1), or None
+    complex_coordinate: ClassVar[str | None] = None
+    #: planar robots draw in z = 0 and the lab uses a top view
+    planar: ClassVar[bool] = True
+
+    # -- geometry ---------------------------------------------------------------------
+
+    @property
+    def default_geometry(self) -> Any:
+        return next(iter(self.presets.values()))
+
+    def geometry(self, values: Mapping[str, Any] | None = None) -> Any:
+        """Default geometry updated with ``values`` (validated; FieldError on bad input)."""
+        return geometry_from_mapping(self.Geometry, values, self.default_geometry)
+
+    @abstractmethod
+    def joint_specs(self, g: Any) -> tuple[JointSpec, ...]:
+        """Joint names, limits and units for geometry ``g``."""
+
+    def joint_limits(self, g: Any) -> tuple[np.ndarray, np.ndarray]:
+        specs = self.joint_specs(g)
+        return np.array([s.min for s in specs]), np.array([s.max for s in specs])
+
+    def within_limits(self, g: Any, q: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+        """bool ``(*batch,)``: real joints ``(*batch, n)`` inside the limits."""
+        lo, hi = self.joint_limits(g)
+        qr = np.real(q)
+        return np.all((qr >= lo - tol) & (qr <= hi + tol), axis=-1)
+
+    # -- maths ------------------------------------------------------------------------
+
+    @abstractmethod
+    def fk(self, g: Any, q: np.ndarray) -> FKSolutions:
+        """All FK solutions for joints ``(*batch, n)``."""
+
+    @abstractmethod
+    def ik(self, g: Any, x: np.ndarray) -> IKSolutions:
+        """All IK solutions (working modes) for poses ``(*batch, k)``."""
+
+    @abstractmethod
+    def singularities(self, g: Any, **options: Any) -> list[SingularityCurve]:
+        """The singularity locus; ``options`` are robot-specific (FieldError if unknown)."""
+
+    @abstractmethod
+    def scene(self, g: Any, q: np.ndarray, x: np.ndarray) -> list[Primitive]:
+        """Primitives for one real configuration: joints ``(n,)``, pose ``(k,)``."""
+
+    def home(self, g: Any) -> np.ndarray:
+        """A comfortable start configuration (joints ``(n,)``); default mid-range."""
+        lo, hi = self.joint_limits(g)
+        return 0.5 * (lo + hi)
+
+    # -- JSON mapping (no maths) ------------------------------------------------------
+
+    def parse_joints(self, values: Mapping[str, Any], field_name: str = "joints") -> np.ndarray:
+        """``{name: number | [numbers]}`` -> ``(n,)`` or ``(batch, n)`` float array."""
+        return _parse_named(values, self.joint_names, field_name)
+
+    def parse_pose(self, values: Mapping[str, Any], field_name: str = "pose") -> np.ndarray:
+        """``{name: number | [numbers]}`` -> ``(k,)`` or ``(batch, k)`` float array."""
+        return _parse_named(values, self.pose_names, field_name)
+
+    def joints_dict(self, q: np.ndarray) -> dict[str, float]:
+        return {n: float(v) for n, v in zip(self.joint_names, np.real(q), strict=True)}
+
+    def pose_dict(self, x: np.ndarray) -> dict[str, Any]:
+        return {n: float(v) for n, v in zip(self.pose_names, x, strict=True)}
+
+    def solution_extra(self, extra: Mapping[str, np.ndarray], index: tuple) -> dict[str, Any]:
+        """Robot-specific JSON fields of one FK/IK solution (default: none)."""
+        return {}
+
+    def extra_verbs(self) -> Mapping[str, Callable[[Any, Mapping[str, Any]], dict[str, Any]]]:
+        """Robot-specific REST verbs: ``POST /api/v1/robots/{kind}/{verb}`` with a JSON body.
+
+        Each handler takes ``(geometry, body)`` and returns a JSON-ready dict; it raises
+        FieldError on bad input. Example: HyReCRo's ``psik`` and ``feasible-region``.
+        """
+        return {}
+
+    def track(self, sols: FKSolutions) -> np.ndarray:
+        """Label the solutions of a batch ``(steps, m, k)`` along the batch as one path
+        (nearest neighbour, thesis 3.2.1). Returns int ``(steps, m)``: ``order[s, i]`` is
+        the index at step s of the solution labelled i."""
+        return tracking.track(tracking.features(sols.pose, np.array(self.pose_angular)))
+
+    def describe(self) -> dict[str, Any]:
+        """The ``GET /api/v1/robots`` entry."""
+        g = self.default_geometry
+        return {
+            "kind": self.kind,
+            "name": self.name,
+            "joints": [dataclasses.asdict(s) for s in self.joint_specs(g)],
+            "pose": list(self.pose_names),
+            "geometry": geometry_to_dict(g),
+            "presets": {k: geometry_to_dict(v) for k, v in self.presets.items()},
+        }
+
+
+def int_option(
+    options: Mapping[str, Any], allowed: set[str], name: str, default: int, lo: int, hi: int
+) -> int:
+    """Read integer option ``name`` in [lo, hi]; FieldError on unknown keys or bad values."""
+    unknown = sorted(set(options) - allowed)
+    if unknown:
+        raise FieldError(unknown[0], f"unknown option; expected one of {sorted(allowed)}")
+    v = options.get(name, default)
+    if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+        raise FieldError(name, f"must be an integer in [{lo}, {hi}]")
+    return v
+
+
+def _parse_named(values: Mapping[str, Any], names: Sequence[str], field_name: str) -> np.ndarray:
+    if not isinstance(values, Mapping):
+        raise FieldError(field_name, "must be an object")
+    missing = [n for n in names if n not in values]
+    if missing:
+        raise FieldError(f"{field_name}.{missing[0]}", "missing")
+    unknown = sorted(set(values) - set(names))
+    if unknown:
+        raise FieldError(f"{field_name}.{unknown[0]}", f"unknown; expected {list(names)}")
+    cols = []
+    lengths = set()
+    for n in names:
+        v = values[n]
+        if isinstance(v, bool) or isinstance(v, str):
+            raise FieldError(f"{field_name}.{n}", "must be a number or an array of numbers")
+        arr = check_batch(v, None, f"{field_name}.{n}") if isinstance(v, list) else None
+        if arr is None:
+            arr = check_batch([v], None, f"{field_name}.{n}")[0]
+        if arr.ndim > 1:
+            raise FieldError(f"{field_name}.{n}", "must be a number or a flat array")
+        if arr.ndim == 1:
+            if arr.size == 0:
+                raise FieldError(f"{field_name}.{n}", "must not be empty")
+            if arr.size > MAX_BATCH:
+                raise FieldError(f"{field_name}.{n}", f"batch larger than {MAX_BATCH}")
+            lengths.add(arr.size)
+        cols.append(arr)
+    if not lengths:
+        return np.array(cols, dtype=float)
+    if len(lengths) > 1 or any(c.ndim == 0 for c in cols):
+        raise FieldError(field_name, "all arrays must have the same length")
+    return np.stack(cols, axis=-1)

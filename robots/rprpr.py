@@ -1,0 +1,172 @@
+"""The analytic 2RPR-PR parallel mechanism (thesis fig. 3.1b, ch. 3), kind ``2rpr-pr``.
+
+Maths in :mod:`kinematics.rprpr`; this module holds the geometry, presets, limits, JSON names
+and the scene. Joints ``(l1, l2)``, pose ``(phi, y)``; drawn in the z = 0 plane with the
+prismatic guide along +y.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from kinematics import FieldError, check_finite, check_positive
+from kinematics import rprpr as K
+from robots._base import (
+    Box,
+    FKSolutions,
+    IKSolutions,
+    JointSpec,
+    Primitive,
+    Robot,
+    Segment,
+    SingularityCurve,
+    Sphere,
+    int_option,
+    vec3,
+)
+
+
+@dataclass(frozen=True)
+class RPRPRGeometry:
+    """Design of fig. 3.1b (lengths in arbitrary units; cm for the HyReCRo module).
+
+    a1, a2: x of the base joints A1 = (a1, 0), A2 = (a2, 0); a1 != a2 (thesis 3.1.1).
+    b1, b2: distances from the platform centre to B1 and B2; b1, b2 > 0 (thesis 3.1.1).
+    l_min, l_max: actuator length limits (rho0 and rho0 + drho for HyReCRo, thesis 3.3).
+    """
+
+    a1: float = 0.3
+    a2: float = -0.7
+    b1: float = 0.6
+    b2: float = 0.5
+    l_min: float = 0.05
+    l_max: float = 2.0
+
+    def __post_init__(self) -> None:
+        a1 = check_finite(self.a1, "geometry.a1")
+        a2 = check_finite(self.a2, "geometry.a2")
+        check_positive(self.b1, "geometry.b1")
+        check_positive(self.b2, "geometry.b2")
+        lo = check_positive(self.l_min, "geometry.l_min", allow_zero=True)
+        hi = check_positive(self.l_max, "geometry.l_max")
+        if a1 == a2:
+            raise FieldError(
+                "geometry.a2", "must differ from a1 (the polynomial (3.3) degenerates)"
+            )
+        if hi <= lo:
+            raise FieldError("geometry.l_max", "must be greater than l_min")
+
+    @property
+    def g(self) -> tuple[float, float, float, float]:
+        """The tuple ``(a1, a2, b1, b2)`` taken by :mod:`kinematics.rprpr`."""
+        return float(self.a1), float(self.a2), float(self.b1), float(self.b2)
+
+
+class RPRPR(Robot):
+    kind = "2rpr-pr"
+    name = "Analytic 2RPR-PR (HyReCRo leg module)"
+    Geometry = RPRPRGeometry
+    presets = {
+        "thesis-3.1.2": RPRPRGeometry(),
+        # Symmetric module of HyReCRo's prototype: a1 = b, a2 = -b, b1 = b2 = p (thesis 3.3).
+        "hyrecro-module": RPRPRGeometry(a1=2.5, a2=-2.5, b1=3.15, b2=3.15, l_min=10.0, l_max=15.0),
+    }
+    joint_names = ("l1", "l2")
+    pose_names = ("phi", "y")
+    pose_angular = (True, False)
+    complex_coordinate = "phi"
+    planar = True
+
+    def joint_specs(self, g: RPRPRGeometry) -> tuple[JointSpec, ...]:
+        return tuple(JointSpec(n, g.l_min, g.l_max, "u") for n in self.joint_names)
+
+    def home(self, g: RPRPRGeometry) -> np.ndarray:
+        """Start of the circular trajectory (3.28) for the thesis design, else a mid pose."""
+        if g == self.presets["thesis-3.1.2"]:
+            return K.transition_trajectory(np.array(0.0))
+        q = K.inverse(g.g, np.array([0.2, 0.5 * (g.l_min + g.l_max)]))
+        lo, hi = self.joint_limits(g)
+        return np.clip(q, lo, hi)
+
+    def fk(self, g: RPRPRGeometry, q: np.ndarray) -> FKSolutions:
+        """All six solutions of the cubic (3.3)-(3.7), special cases 3.1.1.2-3 included."""
+        f = K.forward(g.g, q)
+        return FKSolutions(
+            pose=np.stack([f.phi, f.y], axis=-1), real=f.real, multiplicity=f.multiplicity
+        )
+
+    def ik(self, g: RPRPRGeometry, x: np.ndarray) -> IKSolutions:
+        """The single working mode of eqs. (3.1)-(3.2)."""
+        q = K.inverse(g.g, x)[..., None, :]
+        return IKSolutions(
+            joints=q.astype(complex),
+            real=np.ones(q.shape[:-1], dtype=bool),
+            within_limits=self.within_limits(g, q),
+        )
+
+    def singularities(self, g: RPRPRGeometry, **options: Any) -> list[SingularityCurve]:
+        """Parallel singularities (3.23), mapped to the joint space with (3.1)-(3.2).
+
+        Serial singularities (det J_joints = 4 l1 l2 = 0) need a zero length, outside any
+        joint limit, so none are returned. Option ``samples`` (int, 16..20000, default 721):
+        phi samples over [-pi, pi].
+        """
+        samples = int_option(options, {"samples"}, "samples", 721, 16, 20000)
+        curves = []
+        for branch in K.singularity_branches(g.g, samples):
+            curves.append(
+                SingularityCurve("parallel", K.inverse(g.g, branch), branch, label="det J_pose = 0")
+            )
+        return curves
+
+    def scene(self, g: RPRPRGeometry, q: np.ndarray, x: np.ndarray) -> list[Primitive]:
+        a1, a2, b1, b2 = g.g
+        phi, y = float(np.real(x[0])), float(np.real(x[1]))
+        s = K.scale_of(g.g)
+        r = 0.025 * s
+        A1, A2 = np.array([a1, 0.0]), np.array([a2, 0.0])
+        B1 = np.array([b1 * np.cos(phi), y + b1 * np.sin(phi)])
+        B2 = np.array([-b2 * np.cos(phi), y - b2 * np.sin(phi)])
+        top = max(g.l_max + s, abs(y) + s)
+        return [
+            Segment("base", vec3(A2), vec3(A1), r, "base"),
+            Segment("guide", (0.0, -0.2 * s, 0.0), (0.0, top, 0.0), 0.5 * r, "base"),
+            Segment("leg1", vec3(A1), vec3(B1), r, "actuator"),
+            Segment("leg2", vec3(A2), vec3(B2), r, "actuator"),
+            Segment("platform", vec3(B2), vec3(B1), 1.4 * r, "platform"),
+            Box("slider", (0.0, y, 0.0), (2.5 * r, 4 * r, 2.5 * r), role="platform"),
+            Sphere("A1", vec3(A1), 1.6 * r),
+            Sphere("A2", vec3(A2), 1.6 * r),
+            Sphere("B1", vec3(B1), 1.6 * r),
+            Sphere("B2", vec3(B2), 1.6 * r),
+        ]
+
+    # -- extras used by the 2RPR-PR lab panels (data only) ------------------------------
+
+    def joint_space_overlays(self, g: RPRPRGeometry, n: int = 200) -> dict[str, Any]:
+        """pi- and 0-hyperbolas (3.11), (3.18) over the joint range and the points
+        lambda_pi, lambda_0 (3.1.1.2-3), for fig. 3.4."""
+        l2 = np.linspace(0.0, g.l_max, n)
+        return {
+            "pi_hyperbola": np.stack([K.hyperbola_pi(g.g, l2), l2], axis=-1),
+            "zero_hyperbola": np.stack([K.hyperbola_0(g.g, l2), l2], axis=-1),
+            "lambda_pi": K.lambda_pi(g.g),
+            "lambda_0": K.lambda_0(g.g),
+        }
+
+    def real_solution_count(self, g: RPRPRGeometry, q: np.ndarray) -> np.ndarray:
+        """Number of distinct real assembly modes for joints ``(*batch, 2)`` (0- and
+        4-solution regions of fig. 3.4)."""
+        f = K.forward(g.g, q)
+        return np.sum(f.real / np.maximum(f.multiplicity, 1), axis=-1).round().astype(int)
+
+    def real_plane(self, g: RPRPRGeometry, q: np.ndarray) -> tuple[list, list]:
+        """Curves (4.1) and (4.2) in (phi, y) for joints ``q (2,)`` (thesis 4.4.3.2)."""
+        return K.constraint_curves(g.g, q)
+
+    def transition_path(self, steps: int = 240) -> np.ndarray:
+        """Joints ``(steps, 2)`` of the circular trajectory (3.28) around lambda_pi."""
+        return K.transition_trajectory(np.linspace(0.0, 2 * np.pi, steps))
