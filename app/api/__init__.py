@@ -9,6 +9,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
+from app.api.routers import hardware as hardware_router
 from app.api.routers import robots as robots_router
 from app.settings import Settings
 from kinematics import FieldError
@@ -46,6 +47,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return JSONResponse(status_code=422, content={"detail": errors})
 
     api.include_router(robots_router.router, prefix="/api/v1")
+    hardware_router.install(api, settings)
 
     @api.get("/", response_class=HTMLResponse, include_in_schema=False)
     def landing() -> HTMLResponse:

@@ -1,0 +1,435 @@
+"""Issue 7: the controller protocol, the emulator on a real pty, the driver and the REST API.
+
+Every test talks to ``python -m app.hardware.emulator`` through a real pseudo-terminal, as the
+server would talk to the Arduino. Timings (watchdog 300 ms, lease 1 s, disconnect < 2 s) are
+measured, not assumed.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+import serial
+from fastapi.testclient import TestClient
+
+import robots
+from app.api import create_app
+from app.hardware import protocol as P
+from app.settings import Settings
+
+ROOT = Path(__file__).resolve().parents[2]
+TOKEN = "s3cret-token"
+AUTH = {"Authorization": f"Bearer {TOKEN}"}
+#: the richest registered robot drives the API tests (hyrecro once it lands, else any)
+KIND = next((k for k in ("hyrecro", "5r") if k in robots.REGISTRY), next(iter(robots.REGISTRY)))
+
+
+class Emulator:
+    """The emulator as a subprocess; ``link`` is a stable symlink to its pty."""
+
+    def __init__(self, link: Path, kind: str = KIND, *args: str) -> None:
+        self.link = link
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "app.hardware.emulator", "--robot", kind, "--link", str(link), *args],
+            cwd=ROOT,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+            bufsize=1,
+        )
+        first = self.proc.stdout.readline()
+        assert first.startswith("PTY /dev/"), first
+        self.pty = first.split(" ", 1)[1].strip()
+        self.lines: list[str] = []
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        for line in self.proc.stdout:
+            self.lines.append(line.strip())
+
+    def control(self, command: str) -> None:
+        self.proc.stdin.write(command + "\n")
+        self.proc.stdin.flush()
+
+    def kill(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait(5)
+
+
+@pytest.fixture
+def emulator(tmp_path):
+    emus: list[Emulator] = []
+
+    def start(*args: str, kind: str = KIND) -> Emulator:
+        emu = Emulator(tmp_path / "robot", kind, *args)
+        emus.append(emu)
+        return emu
+
+    yield start
+    for e in emus:
+        e.kill()
+
+
+class Raw:
+    """A bare host on the pty: send one request, read one reply."""
+
+    def __init__(self, path: str) -> None:
+        self.port = serial.serial_for_url(path, baudrate=P.BAUD, timeout=0.5)
+        self.seq = 0
+
+    def raw(self, data: bytes) -> bytes:
+        self.port.write(data)
+        return self.port.readline()
+
+    def ask(self, verb: str, *args: object) -> P.Frame:
+        self.seq = (self.seq + 1) % 256
+        f = P.parse(self.raw(P.frame(self.seq, verb, *args)))
+        assert f.seq == str(self.seq)
+        return f
+
+    def close(self) -> None:
+        self.port.close()
+
+
+def limits_of(kind: str) -> list[robots.JointSpec]:
+    r = robots.get(kind)
+    return list(r.joint_specs(r.default_geometry))
+
+
+# ----------------------------------------------------------------------------- protocol
+
+
+def test_frame_roundtrip_and_checksum():
+    line = P.frame(12, "TGT", 0.5, -1e-3, 7)
+    assert line.endswith(b"\n") and b"*" in line
+    f = P.parse(line)
+    assert (f.seq, f.verb, f.args) == ("12", "TGT", ("0.5", "-0.001", "7"))
+    body = line[: line.rindex(b"*")]
+    for i in range(len(body)):
+        bad = bytearray(line)
+        bad[i] ^= 0x04
+        with pytest.raises(P.ProtocolError):
+            P.parse(bytes(bad))
+    with pytest.raises(P.ProtocolError, match="LONG"):
+        P.parse(b"1 PING " + b"x" * P.MAX_LINE)
+
+
+def test_protocol_document_examples_have_right_checksums():
+    doc = (ROOT / "app/hardware/PROTOCOL.md").read_text()
+    examples = re.findall(r"^(?:host|controller):\s+(.+)$", doc, flags=re.M)
+    assert len(examples) >= 6
+    for ex in examples:
+        P.parse(ex)  # raises on a wrong checksum
+
+
+# ----------------------------------------------------------------------------- emulator
+
+
+@pytest.mark.parametrize("kind", sorted(robots.REGISTRY))
+def test_emulator_reports_the_registry_joints(emulator, kind):
+    emu = emulator(kind=kind)
+    h = Raw(emu.pty)
+    try:
+        hello = h.ask("HELLO")
+        specs = limits_of(kind)
+        assert hello.args == ("PAROLAB", "1", kind, str(len(specs)))
+        for i, s in enumerate(specs):
+            r = h.ask("LIM", i).args
+            assert r[1] == s.name
+            assert float(r[2]) == pytest.approx(s.min, rel=1e-6)
+            assert float(r[3]) == pytest.approx(s.max, rel=1e-6)
+        assert h.ask("LIM", len(specs)).args[0] == "INDEX"
+    finally:
+        h.close()
+
+
+def test_emulator_safety_boot_limits_watchdog(emulator):
+    emu = emulator()
+    h = Raw(emu.pty)
+    specs = limits_of(KIND)
+    n = len(specs)
+    try:
+        st = h.ask("STATE").args
+        assert st[:2] == ("0", "BOOT")  # boots stopped
+        mid = [0.5 * (s.min + s.max) for s in specs]
+        r = h.ask("TGT", *mid)
+        assert (r.verb, r.args) == ("ERR", ("STOPPED", "BOOT"))
+        assert h.ask("ARM").verb == "OK"
+        q0 = [float(v) for v in h.ask("STATE").args[2 : 2 + n]]
+        # one joint beyond its limit: refused as a whole, no target changes
+        bad = list(mid)
+        bad[n - 1] = specs[n - 1].max + 0.1 * (specs[n - 1].max - specs[n - 1].min)
+        r = h.ask("TGT", *bad)
+        assert (r.verb, r.args) == ("ERR", ("LIMIT", str(n - 1)))
+        targets = [float(v) for v in h.ask("STATE").args[2 + n :]]
+        assert targets == pytest.approx(q0, abs=1e-6)
+        # protocol errors: each answered, none moves anything
+        assert P.parse(h.raw(b"5 STATE*00\n")).args == ("CSUM",)
+        assert P.parse(h.raw(b"no checksum at all\n")).args == ("CSUM",)
+        assert h.ask("FLY").args == ("VERB",)
+        assert h.ask("TGT", "1").args == ("ARGS", "count")
+        assert h.ask("TGT", *(["nan"] * n)).args == ("ARGS", "number")
+        assert P.parse(h.raw(b"x" * 300 + b"\n")).args == ("LONG",)
+        assert h.ask("PID", 0, 1, -2, 0).args == ("ARGS", "negative")
+        # watchdog: silence for > 300 ms stops and latches
+        assert h.ask("STATE").args[:2] == ("1", "NONE")
+        t0 = time.monotonic()
+        time.sleep(0.45)
+        st = h.ask("STATE").args
+        assert st[:2] == ("0", "WATCHDOG"), st
+        ev = [e for e in emu.lines if e.startswith("EVENT WATCHDOG")]
+        assert ev, emu.lines
+        latency_ms = float(ev[-1].split()[2].removesuffix("ms"))
+        assert 300.0 <= latency_ms < 320.0, latency_ms
+        assert time.monotonic() - t0 > 0.3
+        assert h.ask("TGT", *mid).args == ("STOPPED", "WATCHDOG")  # latched
+        assert h.ask("ARM").verb == "OK"
+        assert h.ask("TGT", *mid).verb == "OK"
+    finally:
+        h.close()
+
+
+def test_emulator_motion_is_rate_limited_and_converges(emulator):
+    emu = emulator("--stroke-time", "1.0")
+    h = Raw(emu.pty)
+    specs = limits_of(KIND)
+    n = len(specs)
+    try:
+        h.ask("ARM")
+        q0 = [float(v) for v in h.ask("STATE").args[2 : 2 + n]]
+        goal = [
+            s.min + 0.25 * (s.max - s.min) if q > 0.5 * (s.min + s.max) else s.max - 0.25 * (s.max - s.min)
+            for s, q in zip(specs, q0, strict=True)
+        ]
+        assert h.ask("TGT", *goal).verb == "OK"
+        t0 = time.monotonic()
+        path = []
+        while time.monotonic() - t0 < 1.2:
+            path.append((time.monotonic(), [float(v) for v in h.ask("STATE").args[2 : 2 + n]]))
+            time.sleep(0.02)
+        for i, s in enumerate(specs):
+            vmax = s.max - s.min  # stroke time 1 s
+            for (ta, qa), (tb, qb) in zip(path, path[1:], strict=False):
+                assert abs(qb[i] - qa[i]) <= 1.6 * vmax * (tb - ta) + 1e-3 * vmax
+            assert path[-1][1][i] == pytest.approx(goal[i], abs=0.02 * (s.max - s.min))
+    finally:
+        h.close()
+
+
+# ----------------------------------------------------------------------------- API
+
+
+def wait_for(predicate, timeout: float, step: float = 0.02) -> float:
+    """Seconds until ``predicate()`` is true; fails after ``timeout``."""
+    t0 = time.monotonic()
+    while not predicate():
+        if time.monotonic() - t0 > timeout:
+            raise AssertionError(f"not true within {timeout} s")
+        time.sleep(step)
+    return time.monotonic() - t0
+
+
+@pytest.fixture
+def server(emulator):
+    emu = emulator()
+    app = create_app(Settings(hardware=[f"arm={emu.link}"], hardware_token=TOKEN))
+    with TestClient(app) as client:
+        client.emu = emu
+        wait_for(lambda: client.get("/api/v1/hardware/arm/state").json()["connected"], 3.0)
+        yield client
+    app.state.hardware.close()
+
+
+def lease(client: TestClient) -> dict[str, str]:
+    r = client.post("/api/v1/hardware/arm/lease", headers=AUTH)
+    assert r.status_code == 200, r.text
+    return {**AUTH, "X-Parolab-Lease": r.json()["lease"]}
+
+
+def mid_joints() -> dict[str, float]:
+    return {s.name: s.min + 0.4 * (s.max - s.min) for s in limits_of(KIND)}
+
+
+def test_list_and_state_readable_without_token(server):
+    r = server.get("/api/v1/hardware")
+    assert r.status_code == 200
+    (hw,) = r.json()
+    assert hw["id"] == "arm" and hw["robot"] == KIND and hw["connected"] and not hw["read_only"]
+    assert hw["port"].endswith("robot")
+    st = server.get("/api/v1/hardware/arm/state").json()
+    assert {"connected", "stopped", "joints", "target", "fault"} <= set(st)
+    assert st["stopped"] and st["fault"] == "STOP"  # the driver stops a fresh connection
+    assert list(st["joints"]) == [s.name for s in limits_of(KIND)]
+    assert server.get("/api/v1/hardware/nope/state").status_code == 404
+
+
+def test_control_needs_the_token(server):
+    bad = [{}, {"Authorization": "Bearer wrong"}, {"Authorization": TOKEN}, {"Authorization": "Basic x"}]
+    for verb in ["lease", "heartbeat", "target", "stop", "arm", "pid"]:
+        for headers in bad:
+            r = server.post(f"/api/v1/hardware/arm/{verb}", headers=headers, json={})
+            assert r.status_code == 401, (verb, headers, r.text)
+    r = server.delete("/api/v1/hardware/arm/lease")
+    assert r.status_code == 401
+    assert server.post("/api/v1/hardware/arm/lease", headers=AUTH).status_code == 200
+
+
+def test_read_only_without_server_token(emulator):
+    emu = emulator()
+    app = create_app(Settings(hardware=[f"arm={emu.link}"], hardware_token=None))
+    with TestClient(app) as client:
+        assert client.get("/api/v1/hardware").json()[0]["read_only"] is True
+        r = client.post("/api/v1/hardware/arm/lease", headers=AUTH)
+        assert r.status_code == 401 and "read-only" in r.json()["detail"]
+    app.state.hardware.close()
+
+
+def test_lease_target_limits_stop_arm(server):
+    base = "/api/v1/hardware/arm"
+    q = mid_joints()
+    # without the lease: 409
+    assert server.post(f"{base}/target", headers=AUTH, json={"joints": q}).status_code == 409
+    h = lease(server)
+    assert server.post(f"{base}/arm", headers=h).status_code == 200
+    before = server.get(f"{base}/state").json()["target"]
+    # outside the limits: 422 naming the joint, nothing moves
+    name, spec = limits_of(KIND)[-1].name, limits_of(KIND)[-1]
+    r = server.post(f"{base}/target", headers=h, json={"joints": {**q, name: spec.max + 1.0}})
+    assert r.status_code == 422
+    assert r.json()["detail"][0]["loc"] == ["body", "joints", name]
+    r = server.post(f"{base}/target", headers=h, json={"joints": {**q, "bogus": 1.0}})
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "joints", "bogus"]
+    pairs = ", ".join(f'"{k}": {"1e999" if k == name else v}' for k, v in q.items())
+    body = "{" + f'"joints": {{{pairs}}}' + "}"
+    r = server.post(f"{base}/target", headers={**h, "Content-Type": "application/json"}, content=body)
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "joints", name]
+    time.sleep(0.1)
+    assert server.get(f"{base}/state").json()["target"] == before
+    # a valid target moves the robot
+    r = server.post(f"{base}/target", headers=h, json={"joints": q})
+    assert r.status_code == 200, r.text
+    assert server.get(f"{base}/state").json()["target"] == pytest.approx(q, rel=1e-6)
+    # stop needs no lease, latches, and re-arming needs the lease holder
+    r = server.post(f"{base}/stop", headers=AUTH)
+    assert r.status_code == 200 and r.json()["ok"] and r.json()["state"]["stopped"]
+    assert server.post(f"{base}/target", headers=h, json={"joints": q}).status_code == 409
+    assert server.post(f"{base}/arm", headers=AUTH).status_code == 409
+    assert server.post(f"{base}/arm", headers=h).status_code == 200
+    assert server.post(f"{base}/target", headers=h, json={"joints": q}).status_code == 200
+
+
+def test_pid_gains(server):
+    base = "/api/v1/hardware/arm"
+    h = lease(server)
+    name = limits_of(KIND)[0].name
+    r = server.post(f"{base}/pid", headers=h, json={"joint": name, "kp": 12.5, "ki": 0.5, "kd": 0.01})
+    assert r.status_code == 200
+    assert server.get(f"{base}/pid").json()[name] == {"kp": 12.5, "ki": 0.5, "kd": 0.01}
+    r = server.post(f"{base}/pid", headers=h, json={"joint": name, "kp": -1, "ki": 0, "kd": 0})
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "kp"]
+    r = server.post(f"{base}/pid", headers=h, json={"joint": "nope", "kp": 1, "ki": 0, "kd": 0})
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "joint"]
+
+
+def test_lease_expiry_sends_stop(server):
+    base = "/api/v1/hardware/arm"
+    h = lease(server)
+    server.post(f"{base}/arm", headers=h)
+    for _ in range(4):  # heartbeats keep it for longer than 1 s
+        time.sleep(0.4)
+        assert server.post(f"{base}/heartbeat", headers=h).status_code == 200
+    assert not server.get(f"{base}/state").json()["stopped"]
+    t0 = time.monotonic()
+    wait_for(lambda: server.get(f"{base}/state").json()["stopped"], 2.0)
+    expiry = time.monotonic() - t0
+    assert 0.9 < expiry < 1.3, expiry
+    st = server.get(f"{base}/state").json()
+    assert st["fault"] == "STOP" and not st["lease"]["held"]
+    assert server.post(f"{base}/heartbeat", headers=h).status_code == 409
+
+
+def test_two_clients_compete_for_the_lease(server):
+    base = "/api/v1/hardware/arm"
+    results: list[int] = []
+    barrier = threading.Barrier(2)
+
+    def grab():
+        barrier.wait()
+        results.append(server.post(f"{base}/lease", headers=AUTH).status_code)
+
+    threads = [threading.Thread(target=grab) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert sorted(results) == [200, 409]
+    assert server.post(f"{base}/lease", headers=AUTH).status_code == 409
+    time.sleep(1.1)  # the winner never sent a heartbeat: the lease is free again
+    assert server.post(f"{base}/lease", headers=AUTH).status_code == 200
+
+
+def test_disconnect_detected_and_reconnected(server, emulator):
+    base = "/api/v1/hardware/arm"
+    h = lease(server)
+    server.post(f"{base}/arm", headers=h)
+    server.emu.kill()
+    t_detect = wait_for(lambda: not server.get(f"{base}/state").json()["connected"], 2.0)
+    assert t_detect < 2.0
+    assert server.post(f"{base}/target", headers=h, json={"joints": mid_joints()}).status_code == 503
+    r = server.post(f"{base}/stop", headers=AUTH)
+    assert r.status_code == 200 and r.json()["ok"] is False
+    assert server.get("/api/v1/robots").status_code == 200  # the rest keeps serving
+    emulator()  # same --link path
+    t_back = wait_for(lambda: server.get(f"{base}/state").json()["connected"], 3.0)
+    st = server.get(f"{base}/state").json()
+    assert st["stopped"] and st["fault"] == "STOP", st  # never left armed after reconnecting
+    print(f"disconnect detected in {t_detect:.2f} s, reconnected in {t_back:.2f} s")
+
+
+def test_silent_controller_is_a_disconnection(server):
+    base = "/api/v1/hardware/arm"
+    server.emu.control("mute")
+    t = wait_for(lambda: not server.get(f"{base}/state").json()["connected"], 2.0)
+    assert t < 2.0
+    server.emu.control("unmute")
+    wait_for(lambda: server.get(f"{base}/state").json()["connected"], 3.0)
+
+
+def test_lossy_garbled_delayed_link_still_works(emulator):
+    emu = emulator("--drop", "0.2", "--garble", "0.2", "--delay", "0.01", "--seed", "3")
+    app = create_app(Settings(hardware=[f"arm={emu.link}"], hardware_token=TOKEN))
+    base = "/api/v1/hardware/arm"
+    with TestClient(app) as client:
+        wait_for(lambda: client.get(f"{base}/state").json()["connected"], 5.0)
+        h = lease(client)
+        ok = 0
+        for _ in range(10):
+            client.post(f"{base}/heartbeat", headers=h)
+            r1 = client.post(f"{base}/arm", headers=h)
+            r2 = client.post(f"{base}/target", headers=h, json={"joints": mid_joints()})
+            ok += r1.status_code == 200 and r2.status_code == 200
+            assert r1.status_code in (200, 503) and r2.status_code in (200, 503), r2.text
+        assert ok >= 8, ok
+        assert client.get(f"{base}/state").json()["connected"]
+    app.state.hardware.close()
+
+
+def test_bad_hardware_option_and_unreachable_port(tmp_path):
+    with pytest.raises(ValueError, match="NAME=SERIAL_PORT"):
+        create_app(Settings(hardware=["no-equals-sign"]))
+    app = create_app(Settings(hardware=[f"ghost={tmp_path / 'absent'}"], hardware_token=TOKEN))
+    with TestClient(app) as client:
+        st = client.get("/api/v1/hardware/ghost/state").json()
+        assert not st["connected"] and st["error"]
+        assert client.post("/api/v1/hardware/ghost/stop", headers=AUTH).json()["ok"] is False
+    app.state.hardware.close()
+    assert os.path.exists(tmp_path)
