@@ -343,6 +343,7 @@ class HardwareLink:
 
     def send_target(self, values: list[float]) -> None:
         self.request("TGT", *(float(v) for v in values))
+        self._set(target={j.name: float(v) for j, v in zip(self.limits, values, strict=True)})
 
     def pid(self, index: int, gains: tuple[float, float, float] | None = None) -> tuple[float, float, float]:
         r = self.request("PID", index, *(gains or ()))
