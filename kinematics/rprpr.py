@@ -135,9 +135,7 @@ def forward(g: tuple[float, float, float, float], l: np.ndarray) -> RPRPRForward
 
 def _multiplicity(phi: np.ndarray, y: np.ndarray, scale: float) -> np.ndarray:
     """Count, for each of the six solutions, how many solutions coincide with it."""
-    f = np.stack(
-        [np.cos(phi.real), np.sin(phi.real), phi.imag, y.real / scale, y.imag / scale], axis=-1
-    )
+    f = np.stack([np.cos(phi.real), np.sin(phi.real), phi.imag, y.real / scale, y.imag / scale], axis=-1)
     i, j = np.triu_indices(6, k=1)
     close = np.sum((f[..., i, :] - f[..., j, :]) ** 2, axis=-1) <= SOLUTION_MERGE_TOL**2
     count = np.ones(phi.shape, dtype=int)
@@ -159,9 +157,7 @@ def inverse(g: tuple[float, float, float, float], pose: np.ndarray) -> np.ndarra
     return np.stack([l1, l2], axis=-1)
 
 
-def constraint_residuals(
-    g: tuple[float, float, float, float], l: np.ndarray, pose: np.ndarray
-) -> np.ndarray:
+def constraint_residuals(g: tuple[float, float, float, float], l: np.ndarray, pose: np.ndarray) -> np.ndarray:
     """LHS - RHS of (3.1) and (3.2), complex-safe; shape ``(*batch, 2)``."""
     a1, a2, b1, b2 = g
     phi, y = pose[..., 0], pose[..., 1]
@@ -281,9 +277,7 @@ def constraint_curves(
         upper = np.stack([phi, centre + r], axis=-1)
         lower = np.stack([phi, centre - r], axis=-1)
         runs = []
-        for up, lo in zip(
-            _split_runs(upper, ok, np.inf), _split_runs(lower, ok, np.inf), strict=True
-        ):
+        for up, lo in zip(_split_runs(upper, ok, np.inf), _split_runs(lower, ok, np.inf), strict=True):
             runs.append(np.concatenate([up, lo[::-1], up[:1]]) if len(up) < n else up)
             if len(up) == n:
                 runs.append(lo)

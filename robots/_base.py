@@ -21,6 +21,7 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 
 from kinematics import FieldError, check_batch, tracking
+from robots import _workspace
 
 #: Largest batch the REST API and :meth:`Robot.parse_joints` accept (documented in README).
 MAX_BATCH = 100_000
@@ -153,9 +154,7 @@ def geometry_from_mapping(cls: type, values: Mapping[str, Any] | None, base: Any
     names = {f.name for f in dataclasses.fields(cls)}
     unknown = sorted(set(values) - names)
     if unknown:
-        raise FieldError(
-            f"geometry.{unknown[0]}", f"unknown field; expected one of {sorted(names)}"
-        )
+        raise FieldError(f"geometry.{unknown[0]}", f"unknown field; expected one of {sorted(names)}")
     merged = {**dataclasses.asdict(base), **values}
     try:
         return cls(**merged)
@@ -241,10 +240,56 @@ class Robot(ABC):
     def scene(self, g: Any, q: np.ndarray, x: np.ndarray) -> list[Primitive]:
         """Primitives for one real configuration: joints ``(n,)``, pose ``(k,)``."""
 
+    #: which end-effector frame axes the lab's drag handle may translate, and whether it may
+    #: rotate (used with :meth:`ee_frame` / :meth:`pose_from_frame`)
+    ee_dofs: ClassVar[tuple[tuple[bool, bool, bool], bool]] = ((True, True, True), True)
+
+    def ee_frame(self, g: Any, x: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """World position (3,) and orientation wxyz (4,) of the end effector at pose ``x``
+        (for the lab's drag handle); None if the robot has no draggable end effector."""
+        return None
+
+    def pose_from_frame(self, g: Any, position: np.ndarray, wxyz: np.ndarray) -> np.ndarray:
+        """Inverse of :meth:`ee_frame`: the pose ``(k,)`` of a dragged end-effector frame."""
+        raise FieldError("pose", f"{self.kind} has no end-effector frame")
+
     def home(self, g: Any) -> np.ndarray:
         """A comfortable start configuration (joints ``(n,)``); default mid-range."""
         lo, hi = self.joint_limits(g)
         return 0.5 * (lo + hi)
+
+    # -- workspaces (thesis ch. 6; optional overrides, defaults in robots/_workspace.py) ---
+
+    def workspace_axes(self) -> tuple[str, ...]:
+        """Pose coordinates spanning the workspace (the box B axes): by default the
+        non-angular ones when there are 2 or 3, else the whole pose."""
+        return _workspace.default_axes(self)
+
+    def unbounded_joints(self, g: Any) -> np.ndarray:
+        """bool ``(n,)``: revolute joints without true limits (sampled uniformly, 6.2.1.1)."""
+        return np.zeros(len(self.joint_names), dtype=bool)
+
+    def collides(self, g: Any, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """bool ``(*batch,)``: configurations (joints ``(*batch, n)``, pose ``(*batch, k)``)
+        in collision; default none (robots with a collision model override this)."""
+        return np.zeros(np.shape(x)[:-1], dtype=bool)
+
+    def workspace_map(
+        self,
+        g: Any,
+        q: np.ndarray,
+        orientation: Mapping[str, float] | None = None,
+        tolerance: float = 0.01,
+        collisions: bool = True,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Joint samples ``(*batch, n)`` -> task-space points ``(*batch, m, d)`` and validity
+        ``(*batch, m)``, one per FK solution (reachable; or constant-orientation within
+        ``tolerance``, eq. 6.16). Overrides may return ``(*batch, d)`` / ``(*batch,)``."""
+        return _workspace.fk_map(self, g, q, orientation, tolerance, collisions)
+
+    def workspace_problem(self, g: Any, spec: _workspace.WorkspaceSpec) -> Any:
+        """The :class:`kinematics.workspace.Problem` (sampling space + map) for ``spec``."""
+        return _workspace.problem(self, g, spec)
 
     # -- JSON mapping (no maths) ------------------------------------------------------
 

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from kinematics import FieldError, check_finite, check_positive
+from kinematics import FieldError, check_finite, check_positive, rotations
 from kinematics import rprpr as K
 from robots._base import (
     Box,
@@ -53,9 +53,7 @@ class RPRPRGeometry:
         lo = check_positive(self.l_min, "geometry.l_min", allow_zero=True)
         hi = check_positive(self.l_max, "geometry.l_max")
         if a1 == a2:
-            raise FieldError(
-                "geometry.a2", "must differ from a1 (the polynomial (3.3) degenerates)"
-            )
+            raise FieldError("geometry.a2", "must differ from a1 (the polynomial (3.3) degenerates)")
         if hi <= lo:
             raise FieldError("geometry.l_max", "must be greater than l_min")
 
@@ -80,6 +78,15 @@ class RPRPR(Robot):
     complex_coordinate = "phi"
     planar = True
 
+    ee_dofs = ((False, True, False), True)
+
+    def ee_frame(self, g: RPRPRGeometry, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The platform frame: origin (0, y, 0), turned by phi about +z."""
+        return np.array([0.0, float(x[1]), 0.0]), rotations.wxyz_from_yaw(float(x[0]))
+
+    def pose_from_frame(self, g: RPRPRGeometry, position: np.ndarray, wxyz: np.ndarray) -> np.ndarray:
+        return np.array([rotations.yaw_from_wxyz(wxyz), float(position[1])])
+
     def joint_specs(self, g: RPRPRGeometry) -> tuple[JointSpec, ...]:
         return tuple(JointSpec(n, g.l_min, g.l_max, "u") for n in self.joint_names)
 
@@ -94,9 +101,7 @@ class RPRPR(Robot):
     def fk(self, g: RPRPRGeometry, q: np.ndarray) -> FKSolutions:
         """All six solutions of the cubic (3.3)-(3.7), special cases 3.1.1.2-3 included."""
         f = K.forward(g.g, q)
-        return FKSolutions(
-            pose=np.stack([f.phi, f.y], axis=-1), real=f.real, multiplicity=f.multiplicity
-        )
+        return FKSolutions(pose=np.stack([f.phi, f.y], axis=-1), real=f.real, multiplicity=f.multiplicity)
 
     def ik(self, g: RPRPRGeometry, x: np.ndarray) -> IKSolutions:
         """The single working mode of eqs. (3.1)-(3.2)."""

@@ -33,9 +33,7 @@ class FKRequest(_Model):
     joints: dict[str, Any] = Field(
         ..., description="{name: number} or {name: [numbers]} (a batch, all of equal length)"
     )
-    track: bool = Field(
-        False, description="batch only: keep solution labels continuous along the batch"
-    )
+    track: bool = Field(False, description="batch only: keep solution labels continuous along the batch")
 
 
 class FKSolution(BaseModel):

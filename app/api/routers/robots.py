@@ -37,9 +37,7 @@ def forward_kinematics(robot: RobotDep, req: schemas.FKRequest) -> JSONResponse:
     q = robot.parse_joints(req.joints)
     sols = robot.fk(g, q)
     if q.ndim == 1:
-        return JSONResponse(
-            {"solutions": [fk_solution(robot, sols, (i,)) for i in range(sols.count)]}
-        )
+        return JSONResponse({"solutions": [fk_solution(robot, sols, (i,)) for i in range(sols.count)]})
     order = robot.track(sols) if req.track else None
     batch = []
     for b in range(q.shape[0]):

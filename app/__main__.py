@@ -1,0 +1,68 @@
+"""``python -m app``: start the REST API + landing page and the viser lab.
+
+    python -m app [--host 127.0.0.1] [--port 8000] [--lab-port 8080]
+
+Prints both URLs and stops cleanly on Ctrl-C (SIGINT) or SIGTERM.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+
+import uvicorn
+
+from app.api import create_app
+from app.lab.server import LabServer
+from app.settings import Settings
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="python -m app", description=__doc__.splitlines()[0])
+    p.add_argument("--host", default=None, help="bind address (default 127.0.0.1)")
+    p.add_argument("--port", type=int, default=None, help="REST API + landing page (8000)")
+    p.add_argument("--lab-port", type=int, default=None, help="viser lab (8080)")
+    return p.parse_args(argv)
+
+
+def build_settings(args: argparse.Namespace) -> Settings:
+    overrides = {k: v for k, v in vars(args).items() if v is not None}
+    return Settings(**overrides)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    settings = build_settings(args)
+    lab = LabServer(settings.host, settings.lab_port, settings=settings)
+    api = create_app(settings)
+    config = uvicorn.Config(api, host=settings.host, port=settings.port, log_level="warning")
+    server = uvicorn.Server(config)
+    server.install_signal_handlers = lambda: None  # type: ignore[method-assign]
+    stop = threading.Event()
+
+    def _signal(_sig: int, _frame: object) -> None:
+        stop.set()
+        server.should_exit = True
+
+    signal.signal(signal.SIGINT, _signal)
+    signal.signal(signal.SIGTERM, _signal)
+    thread = threading.Thread(target=server.run, name="uvicorn", daemon=True)
+    thread.start()
+    print(f"ParoLab REST API + landing page: http://{settings.host}:{settings.port}/", flush=True)
+    print(f"ParoLab lab:                     http://{settings.host}:{lab.port}/", flush=True)
+    print("Press Ctrl-C to stop.", flush=True)
+    try:
+        while not stop.is_set() and thread.is_alive():
+            stop.wait(0.5)
+    finally:
+        server.should_exit = True
+        thread.join(timeout=5)
+        lab.stop()
+        print("ParoLab stopped.", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,186 @@
+"""Draw ``robots`` scene primitives with viser, and update them in place.
+
+A :class:`RobotDrawing` creates its nodes once (one line-segment node per role, one point
+cloud for the joints, one node per box or polygon) and afterwards only sends new vertex
+arrays, which keeps a slider event to a handful of small messages (viser performance tips).
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Sequence
+
+import numpy as np
+import viser
+
+from robots import Box, Polygon, Primitive, Segment, Sphere
+
+#: role -> RGB of the selected robot
+ROLE_COLORS: dict[str, tuple[int, int, int]] = {
+    "base": (60, 66, 80),
+    "link": (90, 110, 150),
+    "actuator": (235, 130, 40),
+    "platform": (40, 110, 220),
+    "joint": (30, 30, 30),
+    "foot": (60, 160, 90),
+    "structure": (170, 170, 175),
+    "tool": (200, 40, 160),
+}
+
+#: colours of solution labels sigma_1..sigma_k (complex plane, ghosts, lists)
+LABEL_COLORS: tuple[tuple[int, int, int], ...] = (
+    (228, 26, 28),
+    (55, 126, 184),
+    (77, 175, 74),
+    (152, 78, 163),
+    (255, 127, 0),
+    (166, 86, 40),
+    (247, 129, 191),
+    (100, 100, 100),
+)
+
+COLLISION_RED = (230, 20, 20)
+
+
+def label_color(i: int) -> tuple[int, int, int]:
+    return LABEL_COLORS[i % len(LABEL_COLORS)]
+
+
+def _mix(c: tuple[int, int, int], other: tuple[int, int, int], t: float) -> tuple[int, int, int]:
+    return tuple(int(round((1 - t) * a + t * b)) for a, b in zip(c, other, strict=True))  # type: ignore[return-value]
+
+
+class RobotDrawing:
+    """The nodes of one robot configuration under scene path ``root``.
+
+    ``tint`` (an RGB or None) turns it into a ghost: every colour is mixed towards the tint.
+    """
+
+    def __init__(
+        self,
+        scene: viser.SceneApi,
+        root: str,
+        primitives: Sequence[Primitive],
+        *,
+        tint: tuple[int, int, int] | None = None,
+        line_scale: float = 1.0,
+    ) -> None:
+        self.scene = scene
+        self.root = root
+        self.tint = tint
+        self.line_scale = line_scale
+        self._signature = self._sig(primitives)
+        self._segments: dict[str, viser.LineSegmentsHandle] = {}
+        self._joints: viser.PointCloudHandle | None = None
+        self._boxes: dict[str, viser.BoxHandle] = {}
+        self._polys: dict[str, viser.MeshHandle] = {}
+        self._highlight: set[str] = set()
+        self._create(primitives)
+
+    @staticmethod
+    def _sig(primitives: Sequence[Primitive]) -> tuple:
+        return tuple((type(p).__name__, p.name, getattr(p, "role", "")) for p in primitives)
+
+    def _color(self, role: str, name: str = "") -> tuple[int, int, int]:
+        c = COLLISION_RED if name in self._highlight else ROLE_COLORS.get(role, (120, 120, 120))
+        return _mix(c, self.tint, 0.6) if self.tint is not None else c
+
+    def _create(self, primitives: Sequence[Primitive]) -> None:
+        by_role: dict[str, list[Segment]] = defaultdict(list)
+        for p in primitives:
+            if isinstance(p, Segment):
+                by_role[p.role].append(p)
+        for role, segs in by_role.items():
+            pts, cols = self._segment_arrays(segs)
+            self._segments[role] = self.scene.add_line_segments(
+                f"{self.root}/{role}",
+                pts,
+                cols,
+                thickness=2 * segs[0].radius * self.line_scale,
+                thickness_units="world",
+            )
+        spheres = [p for p in primitives if isinstance(p, Sphere)]
+        if spheres:
+            self._joints = self.scene.add_point_cloud(
+                f"{self.root}/joints",
+                np.array([s.center for s in spheres], dtype=np.float32),
+                np.array([self._color(s.role, s.name) for s in spheres], dtype=np.uint8),
+                point_size=2 * spheres[0].radius,
+                point_shape="circle",
+                precision="float32",
+            )
+        for p in primitives:
+            if isinstance(p, Box):
+                self._boxes[p.name] = self.scene.add_box(
+                    f"{self.root}/box/{p.name}",
+                    color=self._color(p.role, p.name),
+                    dimensions=p.size,
+                    position=p.center,
+                    wxyz=p.wxyz,
+                    opacity=0.35 if self.tint is not None else None,
+                )
+            elif isinstance(p, Polygon):
+                v, f = _fan(p.points)
+                self._polys[p.name] = self.scene.add_mesh_simple(
+                    f"{self.root}/poly/{p.name}",
+                    v,
+                    f,
+                    color=self._color(p.role, p.name),
+                    side="double",
+                    opacity=0.35 if self.tint is not None else 0.85,
+                )
+
+    def _segment_arrays(self, segs: Sequence[Segment]) -> tuple[np.ndarray, np.ndarray]:
+        pts = np.array([[s.start, s.end] for s in segs], dtype=np.float32)
+        cols = np.array([[self._color(s.role, s.name)] * 2 for s in segs], dtype=np.uint8)
+        return pts, cols
+
+    def update(self, primitives: Sequence[Primitive], highlight: set[str] | None = None) -> None:
+        """Move the nodes to a new configuration; recreate them if the structure changed."""
+        self._highlight = set(highlight or ())
+        if self._sig(primitives) != self._signature:
+            self.remove()
+            self._signature = self._sig(primitives)
+            self._create(primitives)
+            return
+        by_role: dict[str, list[Segment]] = defaultdict(list)
+        for p in primitives:
+            if isinstance(p, Segment):
+                by_role[p.role].append(p)
+        for role, segs in by_role.items():
+            pts, cols = self._segment_arrays(segs)
+            h = self._segments[role]
+            h.points = pts
+            h.colors = cols
+        spheres = [p for p in primitives if isinstance(p, Sphere)]
+        if spheres and self._joints is not None:
+            self._joints.points = np.array([s.center for s in spheres], dtype=np.float32)
+        for p in primitives:
+            if isinstance(p, Box):
+                h = self._boxes[p.name]
+                h.position = p.center
+                h.wxyz = p.wxyz
+                h.dimensions = p.size
+                h.color = self._color(p.role, p.name)
+            elif isinstance(p, Polygon):
+                v, _ = _fan(p.points)
+                self._polys[p.name].vertices = v
+
+    def set_visible(self, visible: bool) -> None:
+        for h in (*self._segments.values(), *self._boxes.values(), *self._polys.values()):
+            h.visible = visible
+        if self._joints is not None:
+            self._joints.visible = visible
+
+    def remove(self) -> None:
+        for h in (*self._segments.values(), *self._boxes.values(), *self._polys.values()):
+            h.remove()
+        if self._joints is not None:
+            self._joints.remove()
+        self._segments, self._boxes, self._polys, self._joints = {}, {}, {}, None
+
+
+def _fan(points: Sequence[Sequence[float]]) -> tuple[np.ndarray, np.ndarray]:
+    v = np.asarray(points, dtype=np.float32)
+    f = np.array([[0, i, i + 1] for i in range(1, len(v) - 1)], dtype=np.uint32)
+    return v, f

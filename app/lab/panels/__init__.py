@@ -1,0 +1,56 @@
+"""Lab panels: generic ones for every robot, plus optional robot-specific ones.
+
+How to add a panel
+------------------
+A panel is a class constructed as ``Panel(session)`` (see :class:`app.lab.session.Session`).
+In ``__init__`` it adds its GUI (ideally inside ``session.tabs.add_tab(...)`` or a
+``session.client.gui.add_folder(...)``) and its scene nodes (under its own path, e.g.
+``/panels/<name>/...``, or on a board from ``session.board(name, xrange=..., yrange=...,
+title=..., xlabel=..., ylabel=...)``), then calls ``session.on_change(self.update)``.
+``update(changed)`` is called after every redraw with a subset of
+``{"q", "geometry", "selection"}``; it must be cheap (it runs on every slider event) and
+must not do maths itself: ask ``session.robot`` (``robots/``) for data. ``close()`` releases
+threads or jobs. Useful session state: ``robot``, ``g`` (geometry), ``q`` (joints), ``fk``
+(all FK solutions at ``q``), ``order`` (label -> solution index, tracked), ``selected``
+(label), ``x`` (selected pose), ``set_joints``, ``set_pose``, ``select``, ``set_geometry``,
+``notify``, ``lock``, ``app`` (the LabServer: settings and shared services).
+
+Register robot-specific panels in :data:`ROBOT_PANELS` under the robot kind, and panels
+that apply to every robot in :data:`GENERIC_PANELS` (each entry may decline a robot by
+returning False from its ``applies(robot)`` staticmethod).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Protocol
+
+from app.lab.panels.complex_plane import ComplexPlanePanel
+from app.lab.panels.joint_plane import JointPlanePanel
+from app.lab.panels.rprpr import RPRPRPanel
+
+if TYPE_CHECKING:
+    from app.lab.session import Session
+    from robots import Robot
+
+
+class Panel(Protocol):
+    def update(self, changed: set[str]) -> None: ...
+
+    def close(self) -> None: ...
+
+
+PanelFactory = Callable[["Session"], Panel]
+
+#: panels offered for every robot whose ``applies(robot)`` is true, in this order
+GENERIC_PANELS: list[type] = [ComplexPlanePanel, JointPlanePanel]
+
+#: robot kind -> extra panels
+ROBOT_PANELS: dict[str, list[type]] = {
+    "2rpr-pr": [RPRPRPanel],
+}
+
+
+def panels_for(robot: Robot) -> list[PanelFactory]:
+    generic = [p for p in GENERIC_PANELS if getattr(p, "applies", lambda r: True)(robot)]
+    return [*generic, *ROBOT_PANELS.get(robot.kind, [])]

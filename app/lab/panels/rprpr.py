@@ -1,0 +1,125 @@
+"""2RPR-PR panels: joint-space overlays (fig. 3.4), the real plane (figs. 4.7-4.8) and the
+nonsingular transition around lambda_pi (3.28, figs. 3.9 and 3.11)."""
+
+from __future__ import annotations
+
+import threading
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from app.lab.draw import label_color
+
+if TYPE_CHECKING:
+    from app.lab.session import Session
+
+FOUR_REGION = (205, 210, 222)
+CURVE_41 = (220, 40, 40)  # (4.1), red as in fig. 4.7
+CURVE_42 = (40, 80, 220)  # (4.2), blue
+
+
+class RPRPRPanel:
+    def __init__(self, session: Session) -> None:
+        self.s = session
+        self.joints = session.boards["joints"]
+        self.real_plane = session.board(
+            "real",
+            xrange=(-np.pi, np.pi),
+            yrange=(-2.0, 2.0),
+            title="Real plane (4.1), (4.2)",
+            xlabel="φ [rad]",
+            ylabel="y",
+        )
+        gui = session.client.gui
+        with session.tabs.add_tab("Transitions"):
+            gui.add_markdown(
+                "Circle (3.28) around **λπ**: after one turn the tracked solution has changed "
+                "assembly mode without crossing a singularity (figs. 3.9, 3.11)."
+            )
+            self.play = gui.add_button("Play circle (3.28)", icon="player-play")
+            self.stop = gui.add_button("Stop", icon="player-stop", visible=False)
+            self.speed = gui.add_slider("Seconds per turn", 2.0, 30.0, 0.5, 8.0)
+            self.progress = gui.add_progress_bar(0.0, visible=False)
+        self.play.on_click(lambda _e: self._start())
+        self.stop.on_click(lambda _e: self._halt())
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._draw_overlays()
+        session.on_change(self.update)
+
+    # -- joint-space overlays (fig. 3.4) ----------------------------------------------
+
+    def _draw_overlays(self) -> None:
+        s, robot = self.s, self.s.robot
+        lo, hi = robot.joint_limits(s.g)
+        n = 70
+        l1, l2 = np.meshgrid(np.linspace(lo[0], hi[0], n), np.linspace(lo[1], hi[1], n))
+        grid = np.stack([l1.ravel(), l2.ravel()], axis=-1)
+        count = robot.real_solution_count(s.g, grid)
+        self.joints.points(
+            "four-region", grid[count >= 4], FOUR_REGION, size=1.0 / n, shape="square", below=True
+        )
+        ov = robot.joint_space_overlays(s.g)
+        self.joints.curves("pi-hyperbola", [ov["pi_hyperbola"]], (120, 60, 160), thickness=0.004)
+        self.joints.curves("zero-hyperbola", [ov["zero_hyperbola"]], (30, 140, 120), thickness=0.004)
+        self.joints.marker("lambda_pi", ov["lambda_pi"], (120, 60, 160), radius=0.014)
+        self.joints.marker("lambda_0", ov["lambda_0"], (30, 140, 120), radius=0.014)
+        path = robot.transition_path()
+        self.joints.curves("circle-3.28", [path], (160, 160, 160), thickness=0.003)
+        ymax = 1.2 * max(abs(s.g.a1), abs(s.g.a2), s.g.b1, s.g.b2) + float(hi.max())
+        self.real_plane.set_ranges((-np.pi, np.pi), (-ymax, ymax))
+
+    # -- real plane (figs. 4.7-4.8) -------------------------------------------------
+
+    def update(self, changed: set[str]) -> None:
+        s = self.s
+        if "geometry" in changed:
+            self._draw_overlays()
+        c1, c2 = s.robot.real_plane(s.g, s.q)
+        self.real_plane.curves("c41", c1, CURVE_41, thickness=0.005)
+        self.real_plane.curves("c42", c2, CURVE_42, thickness=0.005)
+        real = [lab for lab in range(s.fk.count) if s.fk.real[s.order[lab]]]
+        for lab in range(s.fk.count):
+            name = f"sol{lab}"
+            if lab in real:
+                x = np.real(s.fk.pose[s.order[lab]])
+                x = np.array([np.angle(np.exp(1j * x[0])), x[1]])
+                self.real_plane.marker(
+                    name,
+                    x,
+                    label_color(lab),
+                    radius=0.028 if lab == s.selected else 0.02,
+                    on_click=lambda lab=lab: s.select(lab),
+                )
+            else:
+                self.real_plane.hide(f"marker/{name}")
+
+    # -- transition playback ------------------------------------------------------------
+
+    def _start(self) -> None:
+        if self._thread is not None and self._thread.is_alive():
+            return
+        self._stop.clear()
+        self.play.visible, self.stop.visible, self.progress.visible = False, True, True
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _halt(self) -> None:
+        self._stop.set()
+
+    def _run(self) -> None:
+        s = self.s
+        path = s.robot.transition_path(240)
+        try:
+            for k, q in enumerate(path):
+                if self._stop.is_set():
+                    break
+                s.mode = "FK"
+                s.set_joints(q)
+                self.progress.value = 100.0 * (k + 1) / len(path)
+                self._stop.wait(float(self.speed.value) / len(path))
+        finally:
+            self.play.visible, self.stop.visible, self.progress.visible = True, False, False
+
+    def close(self) -> None:
+        self._stop.set()

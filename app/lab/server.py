@@ -1,0 +1,59 @@
+"""The viser lab server: one :class:`Session` per browser tab."""
+
+from __future__ import annotations
+
+import threading
+from typing import Any
+
+import viser
+
+from app.lab.session import Session
+
+
+class LabServer:
+    """Owns the viser server and the per-client sessions (created in ``on_client_connect``)."""
+
+    def __init__(self, host: str = "127.0.0.1", port: int = 8080, *, settings: Any = None) -> None:
+        self.settings = settings
+        self.services: dict[str, Any] = {}
+        self.server = viser.ViserServer(host=host, port=port, label="ParoLab", verbose=False)
+        self.server.gui.configure_theme(
+            control_layout="collapsible",
+            control_width="medium",
+            show_share_button=False,
+            brand_color=(47, 111, 214),
+        )
+        self.sessions: dict[int, Session] = {}
+        self._lock = threading.Lock()
+        self.server.on_client_connect(self._connect)
+        self.server.on_client_disconnect(self._disconnect)
+
+    @property
+    def port(self) -> int:
+        return self.server.get_port()
+
+    def _connect(self, client: viser.ClientHandle) -> None:
+        session = Session(client, app=self)
+        with self._lock:
+            self.sessions[client.client_id] = session
+
+    def _disconnect(self, client: viser.ClientHandle) -> None:
+        with self._lock:
+            session = self.sessions.pop(client.client_id, None)
+        if session is not None:
+            for p in session.panels:
+                p.close()
+
+    def switch_robot(self, client: viser.ClientHandle, kind: str) -> None:
+        old = self.sessions.get(client.client_id)
+        if old is not None:
+            old.close()
+        session = Session(client, kind, app=self)
+        with self._lock:
+            self.sessions[client.client_id] = session
+
+    def stop(self) -> None:
+        for s in list(self.sessions.values()):
+            for p in s.panels:
+                p.close()
+        self.server.stop()

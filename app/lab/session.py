@@ -1,0 +1,523 @@
+"""One browser tab's lab: its robot, geometry, joints, chosen assembly mode and panels.
+
+Model vs state: the :class:`robots.Robot` and its geometry are immutable models; this
+:class:`Session` is the per-tab state (two students never move each other's robot). Data
+flows one way: a GUI event calls ``set_joints`` / ``set_pose`` / ``set_geometry``, which ask
+``robots/`` for the configuration and then redraw the robot and every panel. No maths here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+import time
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import viser
+
+import robots
+from app.lab.boards import Board
+from app.lab.draw import RobotDrawing, label_color
+from kinematics import FieldError, tracking
+from robots import Box, FKSolutions, Polygon, Primitive, Robot, Segment
+
+if TYPE_CHECKING:
+    from app.lab.panels import Panel
+
+GHOST_TINT = (255, 255, 255)
+
+
+@dataclasses.dataclass
+class Timing:
+    """Server time of the last update (ms), read by the benchmark and the status line."""
+
+    last_ms: float = 0.0
+
+
+class Session:
+    """Per-tab state and the update pipeline; panels plug in through :mod:`app.lab.panels`."""
+
+    def __init__(self, client: viser.ClientHandle, kind: str | None = None, *, app: Any = None):
+        self.client = client
+        self.app = app  # the LabServer (settings, shared services such as hardware or jobs)
+        self.lock = threading.RLock()
+        self.timing = Timing()
+        self.robot: Robot = robots.get(kind) if kind else next(iter(robots.REGISTRY.values()))
+        self.g: Any = self.robot.default_geometry
+        self.q: np.ndarray = self.robot.home(self.g)
+        self.mode: str = "FK"
+        self.fk: FKSolutions | None = None
+        #: order[i] = index in ``fk`` of the solution carrying label i (tracking, thesis 3.2.1)
+        self.order: np.ndarray = np.arange(0)
+        self.selected: int = 0
+        self.working_mode: int = 0
+        self.ik_x: np.ndarray | None = None
+        self.show_ghosts = True
+        self.highlight: set[str] = set()
+        self.boards: dict[str, Board] = {}
+        self.panels: list[Panel] = []
+        self._prev_features: np.ndarray | None = None
+        self._first_solve = True
+        self._drawing: RobotDrawing | None = None
+        self._ghosts: list[RobotDrawing] = []
+        self._ghost_handles: list[viser.IcosphereHandle] = []
+        self._listeners: list[Callable[[set[str]], None]] = []
+        self._build()
+
+    # ------------------------------------------------------------------ public state
+
+    @property
+    def x(self) -> np.ndarray:
+        """Pose (complex) of the selected assembly mode."""
+        assert self.fk is not None
+        return self.fk.pose[self.order[self.selected]]
+
+    @property
+    def real_labels(self) -> list[int]:
+        """Labels of the real solutions, one per distinct pose (multiple ones listed once)."""
+        assert self.fk is not None
+        out: list[int] = []
+        seen: list[np.ndarray] = []
+        for lab, idx in enumerate(self.order):
+            if not self.fk.real[idx]:
+                continue
+            p = np.real(self.fk.pose[idx])
+            if any(np.allclose(p, s, atol=1e-7) for s in seen):
+                continue
+            seen.append(p)
+            out.append(lab)
+        return out
+
+    def solution_label(self, label: int) -> str:
+        assert self.fk is not None
+        idx = self.order[label]
+        kind = "real" if self.fk.real[idx] else "complex"
+        m = int(self.fk.multiplicity[idx])
+        mult = f", x{m}" if m > 1 else ""
+        return f"σ{label + 1} ({kind}{mult})"
+
+    # ------------------------------------------------------------------ actions
+
+    def set_joints(self, q: np.ndarray, *, pose_hint: np.ndarray | None = None) -> None:
+        """Move to joints ``q``; track labels; keep the selected assembly mode."""
+        with self.lock:
+            t0 = time.perf_counter()
+            lo, hi = self.robot.joint_limits(self.g)
+            self.q = np.clip(np.asarray(q, dtype=float), lo, hi)
+            self._solve_fk(pose_hint)
+            self._redraw({"q"})
+            self.timing.last_ms = 1e3 * (time.perf_counter() - t0)
+
+    def set_pose(self, x: np.ndarray) -> None:
+        """IK mode: place the end effector at ``x`` in the chosen working mode."""
+        with self.lock:
+            ik = self.robot.ik(self.g, np.asarray(x, dtype=float))
+            w = ik.joints.shape[-2]
+            self.working_mode = min(self.working_mode, w - 1)
+            if not ik.real[self.working_mode]:
+                real = np.flatnonzero(ik.real)
+                if len(real) == 0:
+                    self.notify("Pose out of reach: no real inverse-kinematics solution.")
+                    return
+                self.working_mode = int(real[0])
+            self.ik_x = np.asarray(x, dtype=float)
+            self.ik = ik
+            q = np.real(ik.joints[self.working_mode])
+            if not ik.within_limits[self.working_mode]:
+                self.status(f"working mode {self.working_mode + 1} violates the joint limits")
+            self.set_joints(q, pose_hint=self.ik_x)
+
+    def select(self, label: int) -> None:
+        """Choose the displayed assembly mode (a real solution; complex ones are shown
+        with their real parts and flagged as non-physical)."""
+        with self.lock:
+            self.selected = int(label)
+            self._redraw({"selection"})
+
+    def set_geometry(self, values: dict[str, Any] | Any) -> bool:
+        """Apply a new design; returns False (and tells the student why) if invalid."""
+        with self.lock:
+            try:
+                g = (
+                    values
+                    if dataclasses.is_dataclass(values)
+                    else self.robot.geometry({**dataclasses.asdict(self.g), **values})
+                )
+            except FieldError as exc:
+                self.notify(f"Invalid geometry: {exc}")
+                return False
+            self.g = g
+            self._prev_features = None
+            self._first_solve = True
+            lo, hi = self.robot.joint_limits(g)
+            self.q = np.clip(self.q, lo, hi)
+            for h, spec in zip(self.joint_sliders, self.robot.joint_specs(g), strict=True):
+                h.min, h.max = spec.min, spec.max
+                h.step = (spec.max - spec.min) / 1000
+            self._solve_fk(None)
+            self._redraw({"geometry", "q"})
+            return True
+
+    def on_change(self, callback: Callable[[set[str]], None]) -> None:
+        """Register ``callback(changed)`` run after every redraw (panels use it)."""
+        self._listeners.append(callback)
+
+    def notify(self, message: str) -> None:
+        self.client.add_notification("ParoLab", message, auto_close_seconds=6.0)
+
+    def status(self, text: str) -> None:
+        self.status_md.content = text
+
+    # ------------------------------------------------------------------ boards
+
+    def board(self, name: str, **kwargs: Any) -> Board:
+        """The board ``name`` (created in the next free slot right of the robot)."""
+        if name in self.boards:
+            return self.boards[name]
+        size = self.extent * 2.0
+        slot = len(self.boards)
+        origin = (self.extent * 1.4 + slot * size * 1.35, -size / 2, 0.0)
+        b = Board(self.client.scene, name, origin, size, **kwargs)
+        self.boards[name] = b
+        self._refresh_views()
+        return b
+
+    # ------------------------------------------------------------------ internals
+
+    def _solve_fk(self, pose_hint: np.ndarray | None) -> None:
+        fk = self.robot.fk(self.g, self.q)
+        feats = tracking.features(fk.pose, np.array(self.robot.pose_angular))
+        if self._prev_features is not None and len(self._prev_features) == len(feats):
+            self.order = tracking.match(self._prev_features, feats)
+        else:
+            self.order = np.arange(fk.count)
+        self.fk = fk
+        self._prev_features = feats[self.order]
+        if pose_hint is not None:
+            d = np.abs(fk.pose[self.order] - pose_hint)
+            ang = np.array(self.robot.pose_angular)
+            d[:, ang] = np.abs(np.angle(np.exp(1j * (fk.pose[self.order][:, ang] - pose_hint[ang]))))
+            self.selected = int(np.argmin(d.sum(axis=-1) + 1e3 * ~fk.real[self.order]))
+        self.selected = min(self.selected, fk.count - 1)
+        if not fk.real[self.order[self.selected]] and fk.real.any() and pose_hint is None:
+            if self._first_solve:
+                self.selected = int(np.flatnonzero(fk.real[self.order])[0])
+        self._first_solve = False
+
+    def _redraw(self, changed: set[str]) -> None:
+        assert self.fk is not None
+        with self.client.atomic():
+            x = self.x
+            prims = self.robot.scene(self.g, self.q, np.real(x))
+            if self._drawing is None:
+                self._drawing = RobotDrawing(self.client.scene, "/robot", prims)
+            else:
+                self._drawing.update(prims, self.highlight)
+            self._draw_ghosts()
+            self._update_gui()
+            for cb in self._listeners:
+                cb(changed)
+
+    def _draw_ghosts(self) -> None:
+        assert self.fk is not None
+        labels = [lab for lab in self.real_labels if lab != self.selected] if self.show_ghosts else []
+        for i, lab in enumerate(labels):
+            prims = self.robot.scene(self.g, self.q, np.real(self.fk.pose[self.order[lab]]))
+            tint = label_color(lab)
+            if i < len(self._ghosts):
+                self._ghosts[i].tint = tint
+                self._ghosts[i].update(prims)
+                self._ghosts[i].set_visible(True)
+            else:
+                self._ghosts.append(
+                    RobotDrawing(self.client.scene, f"/ghosts/{i}", prims, tint=tint, line_scale=0.7)
+                )
+            self._ghost_handle(i, lab, _anchor(prims))
+        for j in range(len(labels), len(self._ghosts)):
+            self._ghosts[j].set_visible(False)
+            if j < len(self._ghost_handles):
+                self._ghost_handles[j].visible = False
+
+    def _ghost_handle(self, i: int, label: int, position: np.ndarray) -> None:
+        """The small clickable ball on a ghost's platform: click it to choose that mode
+        (PaRoLa's "small circle", 4.4.1)."""
+        if i >= len(self._ghost_handles):
+            h = self.client.scene.add_icosphere(
+                f"/ghost_handles/{i}",
+                radius=0.06 * self.extent,
+                color=label_color(label),
+                subdivisions=2,
+            )
+            h._label = label  # type: ignore[attr-defined]
+
+            @h.on_click
+            def _(_e: object, h: viser.IcosphereHandle = h) -> None:
+                self.select(h._label)  # type: ignore[attr-defined]
+
+            self._ghost_handles.append(h)
+        h = self._ghost_handles[i]
+        h._label = label  # type: ignore[attr-defined]
+        h.color = label_color(label)
+        h.position = tuple(position)
+        h.visible = True
+
+    def _update_gui(self) -> None:
+        assert self.fk is not None
+        self._syncing = True
+        try:
+            for h, v in zip(self.joint_sliders, self.q, strict=True):
+                if abs(h.value - v) > 1e-12:
+                    h.value = float(v)
+            options = [self.solution_label(i) for i in range(self.fk.count)]
+            if tuple(self.mode_dropdown.options) != tuple(options):
+                self.mode_dropdown.options = options
+            self.mode_dropdown.value = options[self.selected]
+            x = self.x
+            for h, v in zip(self.pose_numbers, np.real(x), strict=True):
+                h.value = round(float(v), 6)
+            real = bool(self.fk.real[self.order[self.selected]])
+            n_real = len(self.real_labels)
+            warn = "" if real else " — **complex: no physical posture (real parts drawn)**"
+            self.status(
+                f"{n_real} real assembly mode(s) of {self.fk.count}; showing "
+                f"{self.solution_label(self.selected)}{warn}"
+            )
+        finally:
+            self._syncing = False
+
+    # ------------------------------------------------------------------ GUI
+
+    def _build(self) -> None:
+        from app.lab.panels import panels_for
+
+        gui = self.client.gui
+        self._syncing = False
+        self.extent = self._measure_extent()
+        top = gui.add_folder("Robot", order=0)
+        with top:
+            self.robot_dropdown = gui.add_dropdown(
+                "Robot", [r.kind for r in robots.REGISTRY.values()], initial_value=self.robot.kind
+            )
+            self.preset_dropdown = gui.add_dropdown("Preset", list(self.robot.presets))
+            self.view_dropdown = gui.add_dropdown("View", ["Robot"])
+            self.status_md = gui.add_markdown("")
+        self.tabs = gui.add_tab_group(order=1)
+        fk_tab = self.tabs.add_tab("FK")
+        with fk_tab:
+            self.joint_sliders = []
+            for spec, v in zip(self.robot.joint_specs(self.g), self.q, strict=True):
+                h = gui.add_slider(
+                    f"{spec.name} [{spec.unit}]",
+                    spec.min,
+                    spec.max,
+                    (spec.max - spec.min) / 1000,
+                    float(v),
+                )
+                h.on_update(self._on_joint_slider)
+                self.joint_sliders.append(h)
+            self.mode_dropdown = gui.add_dropdown("Assembly mode", ["σ1"])
+            self.ghost_checkbox = gui.add_checkbox("Show other modes (ghosts)", True)
+        ik_tab = self.tabs.add_tab("IK")
+        with ik_tab:
+            self.pose_numbers = []
+            for name in self.robot.pose_names:
+                h = gui.add_number(name, 0.0, step=0.001)
+                h.on_update(self._on_pose_number)
+                self.pose_numbers.append(h)
+            self.wm_dropdown = gui.add_dropdown("Working mode", ["1"])
+            self.drag_checkbox = gui.add_checkbox("Drag the platform", False)
+        geo_tab = self.tabs.add_tab("Geometry")
+        with geo_tab:
+            self.geometry_numbers: dict[str, viser.GuiNumberHandle] = {}
+            for f in dataclasses.fields(self.g):
+                v = getattr(self.g, f.name)
+                if isinstance(v, int | float) and not isinstance(v, bool):
+                    h = gui.add_number(f.name, float(v), step=0.01)
+                    h.on_update(self._on_geometry_number)
+                    self.geometry_numbers[f.name] = h
+
+        self.robot_dropdown.on_update(self._on_robot)
+        self.preset_dropdown.on_update(self._on_preset)
+        self.view_dropdown.on_update(lambda _e: self._apply_view())
+        self.mode_dropdown.on_update(self._on_mode_dropdown)
+        self.ghost_checkbox.on_update(self._on_ghost_checkbox)
+        self.wm_dropdown.on_update(self._on_working_mode)
+        self.drag_checkbox.on_update(self._on_drag_checkbox)
+        self._drag_handle: viser.TransformControlsHandle | None = None
+
+        self._solve_fk(None)
+        self._redraw({"q", "geometry"})
+        self.panels = [factory(self) for factory in panels_for(self.robot)]
+        self._redraw({"q", "geometry"})
+        # The client reports its own camera once connected; apply ours after that.
+        self._view_applied = False
+
+        @self.client.camera.on_update
+        def _(_cam: object) -> None:
+            if not self._view_applied:
+                self._view_applied = True
+                threading.Timer(0.8, self._apply_view).start()
+
+    def _measure_extent(self) -> float:
+        """Half-size of the robot drawing at home (sets board sizes and camera distance)."""
+        fk = self.robot.fk(self.g, self.q)
+        real = np.flatnonzero(fk.real)
+        x = np.real(fk.pose[real[0] if len(real) else 0])
+        return _extent(self.robot.scene(self.g, self.q, x))
+
+    def _refresh_views(self) -> None:
+        names = ["Robot", *[b.title for b in self.boards.values()], "All"]
+        if tuple(self.view_dropdown.options) != tuple(names):
+            self.view_dropdown.options = names
+
+    def _apply_view(self) -> None:
+        view = self.view_dropdown.value
+        cam = self.client.camera
+        if view == "Robot":
+            center, half = np.zeros(3), self.extent
+        elif view == "All" and self.boards:
+            lo = min(b.origin[0] for b in self.boards.values())
+            hi = max(b.origin[0] + b.size for b in self.boards.values())
+            lo = min(lo, -self.extent)
+            center = np.array([(lo + hi) / 2, 0.0, 0.0])
+            half = (hi - lo) / 2
+        else:
+            b = next((b for b in self.boards.values() if b.title == view), None)
+            if b is None:
+                return
+            center, half = b.center, b.size / 2
+        with self.client.atomic():
+            if self.robot.planar or view != "Robot":
+                cam.up_direction = (0.0, 1.0, 0.0)
+                cam.look_at = tuple(center)
+                cam.position = tuple(center + np.array([0.0, 0.0, 2.8 * half]))
+            else:
+                cam.up_direction = (0.0, 0.0, 1.0)
+                cam.look_at = tuple(center)
+                cam.position = tuple(center + half * np.array([1.8, -2.2, 1.4]))
+
+    # -- callbacks ----------------------------------------------------------------
+
+    def _on_joint_slider(self, _e: object) -> None:
+        if self._syncing:
+            return
+        self.mode = "FK"
+        self.set_joints(np.array([h.value for h in self.joint_sliders]))
+
+    def _on_pose_number(self, _e: object) -> None:
+        if self._syncing:
+            return
+        self.mode = "IK"
+        self.set_pose(np.array([h.value for h in self.pose_numbers]))
+
+    def _on_mode_dropdown(self, _e: object) -> None:
+        if self._syncing or self.fk is None:
+            return
+        options = list(self.mode_dropdown.options)
+        if self.mode_dropdown.value in options:
+            self.select(options.index(self.mode_dropdown.value))
+
+    def _on_ghost_checkbox(self, _e: object) -> None:
+        self.show_ghosts = bool(self.ghost_checkbox.value)
+        with self.lock:
+            self._redraw({"selection"})
+
+    def _on_working_mode(self, _e: object) -> None:
+        if self._syncing:
+            return
+        self.working_mode = int(self.wm_dropdown.value) - 1
+        self.set_pose(np.real(self.x))
+
+    def _on_drag_checkbox(self, _e: object) -> None:
+        if self.drag_checkbox.value:
+            frame = self.robot.ee_frame(self.g, np.real(self.x))
+            if frame is None:
+                self.notify("This robot has no draggable end effector; type the pose instead.")
+                self.drag_checkbox.value = False
+                return
+            pos, wxyz = frame
+            axes, rot = self.robot.ee_dofs
+            h = self.client.scene.add_transform_controls(
+                "/ik_handle",
+                scale=0.5 * self.extent,
+                position=pos,
+                wxyz=wxyz,
+                active_axes=axes,
+                disable_rotations=not rot,
+                depth_test=False,
+            )
+
+            @h.on_update
+            def _(_e: object) -> None:
+                x = self.robot.pose_from_frame(self.g, np.array(h.position), np.array(h.wxyz))
+                self.mode = "IK"
+                self.set_pose(x)
+
+            self._drag_handle = h
+        elif self._drag_handle is not None:
+            self._drag_handle.remove()
+            self._drag_handle = None
+
+    def _on_geometry_number(self, _e: object) -> None:
+        if self._syncing:
+            return
+        values = {k: h.value for k, h in self.geometry_numbers.items()}
+        if not self.set_geometry(values):
+            self._syncing = True
+            for k, h in self.geometry_numbers.items():
+                h.value = float(getattr(self.g, k))
+            self._syncing = False
+
+    def _on_preset(self, _e: object) -> None:
+        g = self.robot.presets[self.preset_dropdown.value]
+        self._syncing = True
+        for k, h in self.geometry_numbers.items():
+            h.value = float(getattr(g, k))
+        self._syncing = False
+        self.q = self.robot.home(g)
+        self.set_geometry(g)
+        self.set_joints(self.robot.home(g))
+
+    def _on_robot(self, _e: object) -> None:
+        kind = self.robot_dropdown.value
+        if kind == self.robot.kind:
+            return
+        if self.app is not None:
+            self.app.switch_robot(self.client, kind)
+
+    def close(self) -> None:
+        for p in self.panels:
+            p.close()
+        self.client.gui.reset()
+        self.client.scene.reset()
+
+
+def _extent(prims: list[Primitive]) -> float:
+    pts = []
+    for p in prims:
+        if isinstance(p, Segment):
+            pts += [p.start, p.end]
+        elif isinstance(p, Box | Polygon):
+            pts += [p.center] if isinstance(p, Box) else list(p.points)
+        else:
+            pts.append(p.center)
+    a = np.abs(np.array(pts, dtype=float))
+    return float(max(a.max(), 1e-3)) * 1.15
+
+
+def _anchor(prims: list[Primitive]) -> np.ndarray:
+    """Where a ghost's handle goes: the platform's centre."""
+    plat = [p for p in prims if getattr(p, "role", "") == "platform"]
+    pts = []
+    for p in plat:
+        if isinstance(p, Segment):
+            pts += [p.start, p.end]
+        elif isinstance(p, Polygon):
+            pts += list(p.points)
+        elif isinstance(p, Box):
+            pts.append(p.center)
+    if not pts:
+        pts = [p.end for p in prims if isinstance(p, Segment)][-1:]
+    return np.mean(np.array(pts, dtype=float), axis=0)
