@@ -1,6 +1,7 @@
 """``python -m app``: start the REST API + landing page and the viser lab.
 
     python -m app [--host 127.0.0.1] [--port 8000] [--lab-port 8080]
+                  [--hardware NAME=SERIAL_PORT ...] [--camera URL]
 
 Prints both URLs and stops cleanly on Ctrl-C (SIGINT) or SIGTERM.
 """
@@ -15,6 +16,7 @@ import threading
 import uvicorn
 
 from app.api import create_app
+from app.hardware.driver import parse_hardware_option, startup_banner
 from app.lab.server import LabServer
 from app.settings import Settings
 
@@ -24,7 +26,24 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--host", default=None, help="bind address (default 127.0.0.1)")
     p.add_argument("--port", type=int, default=None, help="REST API + landing page (8000)")
     p.add_argument("--lab-port", type=int, default=None, help="viser lab (8080)")
+    p.add_argument(
+        "--hardware",
+        action="append",
+        type=_hardware_option,
+        metavar="NAME=SERIAL_PORT",
+        help="a real robot's controller (repeatable; any pyserial port or URL); control needs "
+        "the token in PAROLAB_HARDWARE_TOKEN, without it hardware is read-only",
+    )
+    p.add_argument("--camera", default=None, metavar="URL", help="MJPEG stream for the real-robot panel")
     return p.parse_args(argv)
+
+
+def _hardware_option(entry: str) -> str:
+    try:
+        parse_hardware_option(entry)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return entry
 
 
 def build_settings(args: argparse.Namespace) -> Settings:
@@ -37,6 +56,10 @@ def main(argv: list[str] | None = None) -> int:
     settings = build_settings(args)
     lab = LabServer(settings.host, settings.lab_port, settings=settings)
     api = create_app(settings)
+    lab.services["hardware"] = api.state.hardware
+    banner = startup_banner(settings.hardware, settings.hardware_token)
+    if banner:
+        print(banner, flush=True)
     config = uvicorn.Config(api, host=settings.host, port=settings.port, log_level="warning")
     server = uvicorn.Server(config)
     server.install_signal_handlers = lambda: None  # type: ignore[method-assign]

@@ -404,3 +404,19 @@ class HardwareSet:
     def close(self) -> None:
         for link in self.links.values():
             link.close()
+
+
+def startup_banner(entries: list[str], token: str | None) -> str | None:
+    """What ``python -m app`` prints about hardware at start (None without hardware)."""
+    if not entries:
+        return None
+    names = ", ".join(f"{n} on {p}" for n, p in map(parse_hardware_option, entries))
+    if token is None:
+        return (
+            f"Hardware: {names} -- READ-ONLY (set PAROLAB_HARDWARE_TOKEN to allow control). "
+            "The browser stop is a protective stop, not an emergency stop."
+        )
+    return (
+        f"Hardware: {names} -- control enabled for clients holding PAROLAB_HARDWARE_TOKEN. "
+        "The browser stop is a protective stop: keep the hard-wired emergency stop within reach."
+    )
