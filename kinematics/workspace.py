@@ -1,0 +1,843 @@
+"""Workspaces by sampling (thesis ch. 6): classical Monte Carlo and Gaussian Growth (GG).
+
+Robot-agnostic and pure numpy: a workspace :class:`Problem` is a sampling space (the joint
+coordinates q, or the independent ones q_ind of 6.5.2.2) plus a batch map
+``q (N, n) -> (points (N, m, d), valid (N, m))`` giving, for each sample, its m candidate
+task-space points (one per assembly mode; m = 1 for HyReCRo's H+ mode) and whether each one
+satisfies every constraint (real FK, joint limits of dependent joints, no collision, narrow
+orientation inequalities 6.16, ...). The map is built by ``robots/`` (``Robot.workspace_problem``);
+nothing here knows a robot.
+
+Cell database (6.4.1, fig. 6.7): a box B split into ``cells = (nx, ny[, nz])`` equal cells;
+each cell stores up to ``Nc`` points and the joint vectors that produced them (first come,
+first served). Axes with a single cell are not discretised (the planar slab of 6.5.2.1), so
+neighbourhoods (fig. 6.1b) are the 8 (2 active axes) or 26 (3 active axes) surrounding cells.
+Neighbours outside B count as empty, so the faces of B that cut the workspace show up as
+boundary.
+
+Sampling (6.1, 6.13): bounded coordinates ``q = q_min + (q_max - q_min) r`` with r uniform or
+U-shaped beta(beta, beta); unbounded revolute coordinates (6.2.1.1) always uniform, and
+wrapped into ``[q_min, q_max)`` after Gaussian steps.
+
+Gaussian Growth, Algorithm 3, batched. The serial pseudo-code (kept verbatim, slow, as
+:func:`gaussian_growth_reference`) densifies one pending cell at a time. :func:`gaussian_growth`
+runs the same rules on every pending cell at once, in rounds, so each round is one vectorised
+map call. Where the batched version differs:
+
+1. Order: all pending cells (or the first ``max_batch`` samples' worth, FIFO) are densified in
+   the same round instead of one cell to completion; growth is breadth-first.
+2. Each pending cell C gets ``Nc - count(C)`` attempts per round (the minimum that could fill
+   it), multiplied by up to ``max_boost`` when the whole round would be smaller than
+   ``min_batch`` (the slow tail of boundary cells), all drawn with the sigma C had at the
+   start of the round; the serial loop may shrink sigma between two of those attempts, and
+   stops as soon as C is full, while boosted attempts keep landing in (and growing) the
+   neighbours of C.
+3. The failure counter n_f is replayed after the round from the ordered outcomes of C's
+   attempts (n_f = attempts since the last success in C, carrying over when none succeeded),
+   and sigma is divided by omega once per n_f_max + 1 consecutive failures, as lines 8-11 do.
+4. The "all neighbours filled" test (lines 6-7) runs once per round, before sampling.
+5. Several samples of a round landing in the same cell are stored in sample order up to Nc;
+   the rest are dropped (line 20), so a round can overshoot the attempts a cell needed.
+6. Safety nets the pseudo-code lacks: a time budget, a cancellation flag, and a cell whose
+   sigma has shrunk below ``sigma_floor`` times its initial value is dropped (it can only be
+   a cell whose stored points all sit where the map is discontinuous).
+
+The test ``tests/kinematics/test_workspace.py`` shows both versions reach the same cells.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from itertools import product
+from typing import Literal
+
+import numpy as np
+
+from kinematics._checks import FieldError
+
+#: ``q (N, n) -> (points (N, m, d), valid (N, m))``
+WorkspaceMap = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
+ProgressFn = Callable[[float], None]
+CancelFn = Callable[[], bool]
+
+#: Largest cell database (cells x Nc slots) accepted, to keep memory bounded (~0.4 GB).
+MAX_SLOTS = 100_000_000
+#: Largest number of cells in a box.
+MAX_CELLS = 8_000_000
+
+Status = Literal["done", "budget", "cancelled"]
+
+
+# ----------------------------------------------------------------------------- spaces
+
+
+@dataclass(frozen=True)
+class SamplingSpace:
+    """The coordinates sampled: limits ``lo``, ``hi`` ``(n,)`` and which ones are unbounded
+    revolute joints (``periodic``; their limits are one turn, not true limits, 6.2.1.1)."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+    periodic: np.ndarray
+    names: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        lo = np.array(self.lo, dtype=float).reshape(-1)
+        hi = np.array(self.hi, dtype=float).reshape(-1)
+        per = np.zeros(lo.shape, bool) if self.periodic is None else np.array(self.periodic, bool)
+        if lo.shape != hi.shape or per.shape != lo.shape or lo.size == 0:
+            raise FieldError("space", "lo, hi and periodic must have the same length n >= 1")
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+            raise FieldError("space", "limits must be finite")
+        if np.any(hi <= lo):
+            raise FieldError("space", "every upper limit must exceed its lower limit")
+        names = tuple(self.names) or tuple(f"q{i + 1}" for i in range(lo.size))
+        if len(names) != lo.size:
+            raise FieldError("space", "one name per coordinate")
+        object.__setattr__(self, "lo", lo)
+        object.__setattr__(self, "hi", hi)
+        object.__setattr__(self, "periodic", per)
+        object.__setattr__(self, "names", names)
+
+    @property
+    def n(self) -> int:
+        return int(self.lo.size)
+
+    @property
+    def span(self) -> np.ndarray:
+        """Delta q_k = q_max - q_min (2 pi for a full turn), used for sigma_init (6.5.1)."""
+        return self.hi - self.lo
+
+    def sample(self, rng: np.random.Generator, count: int, beta: float | None = None) -> np.ndarray:
+        """``(count, n)`` samples by (6.1): r uniform (``beta=None``) or beta(beta, beta) (6.13)
+        for bounded coordinates; periodic ones always uniform."""
+        r = rng.random((count, self.n))
+        if beta is not None and beta != 1.0:
+            bounded = ~self.periodic
+            if np.any(bounded):
+                r[:, bounded] = rng.beta(beta, beta, size=(count, int(bounded.sum())))
+        return self.lo + self.span * r
+
+    def wrap(self, q: np.ndarray) -> np.ndarray:
+        """A copy of ``q`` with periodic coordinates wrapped into ``[lo, hi)``."""
+        if not np.any(self.periodic):
+            return q
+        out = q.copy()
+        p = self.periodic
+        out[:, p] = self.lo[p] + np.mod(q[:, p] - self.lo[p], self.span[p])
+        return out
+
+    def inside(self, q: np.ndarray) -> np.ndarray:
+        """bool ``(N,)``: bounded coordinates within their limits (line 15 of Algorithm 3)."""
+        b = ~self.periodic
+        return np.all((q[:, b] >= self.lo[b]) & (q[:, b] <= self.hi[b]), axis=1)
+
+
+@dataclass(frozen=True)
+class CellGrid:
+    """Box B = [lo, hi] split into ``cells`` equal cells per axis (fig. 6.1a)."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+    cells: tuple[int, ...]
+
+    def __post_init__(self) -> None:
+        lo = np.array(self.lo, dtype=float).reshape(-1)
+        hi = np.array(self.hi, dtype=float).reshape(-1)
+        if lo.size not in (2, 3) or hi.shape != lo.shape:
+            raise FieldError("box.max", "box.min and box.max must both have 2 or 3 entries")
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+            raise FieldError("box", "limits must be finite")
+        if np.any(hi <= lo):
+            raise FieldError("box.max", "every entry must exceed box.min")
+        cells = tuple(self.cells)
+        if len(cells) != lo.size:
+            raise FieldError("box.cells", f"must have {lo.size} entries like box.min")
+        for c in cells:
+            if isinstance(c, bool) or not isinstance(c, int | np.integer) or c < 1:
+                raise FieldError("box.cells", "entries must be integers >= 1")
+        cells = tuple(int(c) for c in cells)
+        if int(np.prod(cells)) > MAX_CELLS:
+            raise FieldError("box.cells", f"at most {MAX_CELLS} cells in total")
+        if sum(c > 1 for c in cells) < 1:
+            raise FieldError("box.cells", "at least one axis must have more than one cell")
+        object.__setattr__(self, "lo", lo)
+        object.__setattr__(self, "hi", hi)
+        object.__setattr__(self, "cells", cells)
+
+    @property
+    def d(self) -> int:
+        return int(self.lo.size)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return self.cells
+
+    @property
+    def size(self) -> int:
+        return int(np.prod(self.cells))
+
+    @property
+    def cell_size(self) -> np.ndarray:
+        return (self.hi - self.lo) / np.array(self.cells)
+
+    @property
+    def active(self) -> np.ndarray:
+        """Axes split into more than one cell (the others are not discretised)."""
+        return np.array(self.cells) > 1
+
+    def locate(self, points: np.ndarray) -> np.ndarray:
+        """Flat cell index ``(N,)`` of points ``(N, d)``; -1 outside B (the max face is in)."""
+        cells = np.array(self.cells)
+        f = (points - self.lo) / (self.hi - self.lo) * cells
+        inside = np.all((f >= 0) & (f <= cells), axis=1)
+        ijk = np.minimum(np.floor(np.where(inside[:, None], f, 0)).astype(np.int64), cells - 1)
+        flat = np.ravel_multi_index(tuple(ijk.T), self.cells)
+        return np.where(inside, flat, -1)
+
+    def centers(self, flat: np.ndarray) -> np.ndarray:
+        """Centres ``(k, d)`` of cells with flat indices ``flat``."""
+        ijk = np.stack(np.unravel_index(np.asarray(flat, dtype=np.int64), self.cells), axis=-1)
+        return self.lo + (ijk + 0.5) * self.cell_size
+
+    def layer(self, axis: int, value: float) -> int:
+        """Index along ``axis`` of the layer of cells containing the plane ``x_axis = value``."""
+        if not 0 <= axis < self.d:
+            raise FieldError("slice.axis", f"must be in [0, {self.d - 1}]")
+        if not self.lo[axis] <= value <= self.hi[axis]:
+            raise FieldError("slice.value", f"must lie in [{self.lo[axis]}, {self.hi[axis]}]")
+        k = int((value - self.lo[axis]) / self.cell_size[axis])
+        return min(k, self.cells[axis] - 1)
+
+
+@dataclass(frozen=True)
+class Problem:
+    """What to sample (``space``), how samples map to task-space points (``map``) and the
+    names of the task-space axes (``axes``, length d = the box dimension)."""
+
+    space: SamplingSpace
+    map: WorkspaceMap
+    axes: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class GGParams:
+    """Parameters of GG (6.4, defaults of the benchmark 6.5.1).
+
+    seeds: N_s valid seed points of stage 1; seed_beta: beta of the seed sampling (None =
+    uniform); Nc: points per cell; nf_max: consecutive failures before sigma /= omega;
+    sigma_init_factor: sigma_init = factor * Delta q (1/6 in 6.5.1); max_batch: samples per
+    round; min_batch: when the pending cells need fewer attempts than this, each gets up to
+    ``max_boost`` times its need (``max_boost=1`` keeps the serial count); max_seed_samples:
+    stage 1 gives up after this many samples (None = 1000 N_s);
+    sigma_floor: drop a cell whose sigma fell below this fraction of sigma_init.
+    """
+
+    seeds: int = 10_000
+    seed_beta: float | None = 0.1
+    Nc: int = 10
+    nf_max: int = 10
+    omega: float = 1.01
+    sigma_init_factor: float = 1.0 / 6.0
+    max_batch: int = 400_000
+    min_batch: int = 20_000
+    max_boost: int = 64
+    max_seed_samples: int | None = None
+    sigma_floor: float = 1e-9
+
+    def __post_init__(self) -> None:
+        _check_int(self.seeds, "gg.seeds", 1, 10_000_000)
+        if self.seed_beta is not None:
+            check_beta(self.seed_beta, "gg.seed_beta")
+        _check_int(self.Nc, "gg.Nc", 1, 1000)
+        _check_int(self.nf_max, "gg.nf_max", 0, 1_000_000)
+        _check_float(self.omega, "gg.omega", 1.0, 100.0, open_lo=True)
+        _check_float(self.sigma_init_factor, "gg.sigma_init_factor", 0.0, 10.0, open_lo=True)
+        _check_int(self.max_batch, "gg.max_batch", 1, 50_000_000)
+        _check_int(self.min_batch, "gg.min_batch", 1, 50_000_000)
+        _check_int(self.max_boost, "gg.max_boost", 1, 1_000_000)
+        if self.max_seed_samples is not None:
+            _check_int(self.max_seed_samples, "gg.max_seed_samples", 1, 10**12)
+        _check_float(self.sigma_floor, "gg.sigma_floor", 0.0, 1.0, open_lo=True)
+
+
+# ----------------------------------------------------------------------------- results
+
+
+@dataclass(frozen=True)
+class WorkspaceResult:
+    """A computed workspace: stored points ``(P, d)``, their joint vectors ``(P, n)`` and
+    cells ``(P,)``; per-cell counts ``(cells,)``; ``samples`` joint vectors evaluated,
+    ``generated`` valid task-space points produced (in or out of B, stored or not)."""
+
+    grid: CellGrid
+    points: np.ndarray
+    joints: np.ndarray
+    cell: np.ndarray
+    counts: np.ndarray
+    samples: int
+    generated: int
+    seconds: float
+    method: str
+    status: Status
+    stats: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def occupied(self) -> np.ndarray:
+        """bool grid shaped ``grid.cells``: reachable cells."""
+        return (self.counts > 0).reshape(self.grid.cells)
+
+    @property
+    def boundary(self) -> np.ndarray:
+        """bool grid: non-empty cells with an empty neighbour (6.2)."""
+        return boundary_mask(self.occupied)
+
+    @property
+    def cells_reached(self) -> int:
+        return int(np.count_nonzero(self.counts))
+
+    @property
+    def boundary_cells(self) -> int:
+        return int(np.count_nonzero(self.boundary))
+
+    def boundary_points(self) -> np.ndarray:
+        """Centres ``(k, d)`` of the boundary cells (how fig. 6.8 draws the boundary)."""
+        return self.grid.centers(np.flatnonzero(self.boundary.reshape(-1)))
+
+    def slice(self, axis: int, value: float) -> np.ndarray:
+        """Centres ``(k, d)`` of the boundary cells cut by the plane ``x_axis = value``
+        (fig. 6.9): the boundary cells of the layer containing the plane."""
+        k = self.grid.layer(axis, value)
+        b = np.moveaxis(self.boundary, axis, 0)[k]
+        ijk = np.argwhere(b)
+        full = np.insert(ijk, axis, k, axis=1)
+        return self.grid.lo + (full + 0.5) * self.grid.cell_size
+
+    def summary(self) -> dict[str, float | int | str]:
+        return {
+            "points": int(self.points.shape[0]),
+            "generated": int(self.generated),
+            "samples": int(self.samples),
+            "cells_reached": self.cells_reached,
+            "boundary_cells": self.boundary_cells,
+            "seconds": float(self.seconds),
+            "method": self.method,
+            "stopped": self.status,
+        }
+
+
+def _neighbour_offsets(active: np.ndarray) -> list[tuple[int, ...]]:
+    ranges = [(-1, 0, 1) if a else (0,) for a in active]
+    return [o for o in product(*ranges) if any(o)]
+
+
+def boundary_mask(occupied: np.ndarray) -> np.ndarray:
+    """Non-empty cells with at least one empty neighbour (8 in 2D, 26 in 3D, over the axes
+    with more than one cell; neighbours outside the grid count as empty). Shape kept."""
+    occ = np.asarray(occupied, dtype=bool)
+    active = np.array(occ.shape) > 1
+    pad = [(1, 1) if a else (0, 0) for a in active]
+    p = np.pad(occ, pad, constant_values=False)
+    all_full = np.ones(occ.shape, dtype=bool)
+    for off in _neighbour_offsets(active):
+        sl = tuple(
+            slice(1 + o, 1 + o + s) if a else slice(None)
+            for o, s, a in zip(off, occ.shape, active, strict=True)
+        )
+        all_full &= p[sl]
+    return occ & ~all_full
+
+
+# ----------------------------------------------------------------------------- database
+
+
+class _CellDatabase:
+    """Cells of ``grid`` holding up to ``capacity`` points + joint vectors (fig. 6.7c).
+
+    Storage is append-only: ``slots[c, j]`` indexes the ``j``-th point stored in cell c.
+    """
+
+    def __init__(self, grid: CellGrid, capacity: int, n: int) -> None:
+        if grid.size * capacity > MAX_SLOTS:
+            raise FieldError("box.cells", f"cells x points per cell must be <= {MAX_SLOTS} (memory bound)")
+        self.grid = grid
+        self.capacity = capacity
+        self.count = np.zeros(grid.size, dtype=np.int32)
+        self.slots = np.full((grid.size, capacity), -1, dtype=np.int32)
+        self._pts = np.empty((1024, grid.d))
+        self._q = np.empty((1024, n))
+        self._cell = np.empty(1024, dtype=np.int64)
+        self.size = 0
+
+    def _reserve(self, extra: int) -> None:
+        need = self.size + extra
+        if need <= self._pts.shape[0]:
+            return
+        cap = max(need, 2 * self._pts.shape[0])
+        for name in ("_pts", "_q", "_cell"):
+            old = getattr(self, name)
+            new = np.empty((cap, *old.shape[1:]), dtype=old.dtype)
+            new[: self.size] = old[: self.size]
+            setattr(self, name, new)
+
+    def insert(self, cells: np.ndarray, pts: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Store points in order, each cell up to capacity; returns accepted mask ``(k,)``.
+        ``cells`` must be valid flat indices (>= 0)."""
+        k = cells.size
+        accepted = np.zeros(k, dtype=bool)
+        if k == 0:
+            return accepted
+        order = np.argsort(cells, kind="stable")
+        c = cells[order]
+        first = np.empty(k, dtype=bool)
+        first[0] = True
+        first[1:] = c[1:] != c[:-1]
+        starts = np.flatnonzero(first)
+        rank = np.arange(k) - np.repeat(starts, np.diff(np.append(starts, k)))
+        ok = rank < (self.capacity - self.count[c])
+        sel, csel = order[ok], c[ok]
+        if sel.size == 0:
+            return accepted
+        slot = self.count[csel] + rank[ok]
+        self._reserve(sel.size)
+        idx = np.arange(self.size, self.size + sel.size)
+        self._pts[idx] = pts[sel]
+        self._q[idx] = q[sel]
+        self._cell[idx] = csel
+        self.slots[csel, slot] = idx
+        ucell, ucount = np.unique(csel, return_counts=True)
+        self.count[ucell] += ucount.astype(np.int32)
+        self.size += sel.size
+        accepted[sel] = True
+        return accepted
+
+    def pick(self, rng: np.random.Generator, cells: np.ndarray) -> np.ndarray:
+        """Joint vectors of one stored point picked at random in each of ``cells`` (line 12)."""
+        j = (rng.random(cells.size) * self.count[cells]).astype(np.int64)
+        return self._q[self.slots[cells, j]]
+
+    def result(self, **kw: object) -> WorkspaceResult:
+        n = self.size
+        return WorkspaceResult(
+            grid=self.grid,
+            points=self._pts[:n].copy(),
+            joints=self._q[:n].copy(),
+            cell=self._cell[:n].copy(),
+            counts=self.count.copy(),
+            **kw,  # type: ignore[arg-type]
+        )
+
+
+def _evaluate(
+    problem: Problem, q: np.ndarray, grid: CellGrid
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Map samples ``q (N, n)``: returns (sample index, cell, point, joints) of every valid
+    point in B, in sample-then-mode order, and the valid points per sample ``(N,)`` (in or
+    out of B)."""
+    pts, valid = problem.map(q)
+    if pts.ndim != 3 or pts.shape[:2] != valid.shape or pts.shape[0] != q.shape[0]:
+        raise ValueError(
+            f"workspace map returned points {pts.shape} / valid {valid.shape} for {q.shape[0]} "
+            "samples; expected (N, m, d) and (N, m)"
+        )
+    if pts.shape[2] != grid.d:
+        raise FieldError("box.min", f"box has {grid.d} axes but the workspace has {pts.shape[2]}")
+    valid = valid & np.all(np.isfinite(pts), axis=2)
+    s, mode = np.nonzero(valid)
+    p = pts[s, mode]
+    cells = grid.locate(p)
+    inb = cells >= 0
+    return s[inb], cells[inb], p[inb], q[s[inb]], valid.sum(axis=1)
+
+
+# ----------------------------------------------------------------------------- classical MC
+
+
+def monte_carlo(
+    problem: Problem,
+    grid: CellGrid,
+    *,
+    beta: float | None = None,
+    points: int | None = None,
+    time_budget_s: float | None = None,
+    capacity: int = 10,
+    seed: int | np.random.Generator = 0,
+    chunk: int = 200_000,
+    max_samples: int | None = None,
+    progress: ProgressFn | None = None,
+    cancel: CancelFn | None = None,
+) -> WorkspaceResult:
+    """Classical Monte Carlo (Algorithm 2, 6.2-6.3): sample q by (6.1) with r uniform
+    (``beta=None``) or beta(beta, beta) (6.13), map, keep valid points.
+
+    Stops after ``points`` valid points (``generated``), or ``time_budget_s`` seconds, or
+    ``max_samples`` samples, or cancellation, whichever comes first (at least one of the first
+    three is required; with ``points`` alone, ``max_samples`` defaults to 1000 ``points`` so a
+    map that never yields a valid point cannot hang). Every valid point counts as generated;
+    the database stores up to ``capacity`` per cell (enough for cells reached and
+    boundaries; the rest are only counted).
+    """
+    if points is None and time_budget_s is None and max_samples is None:
+        raise FieldError("points", "give points, time_budget_s or max_samples")
+    if beta is not None:
+        check_beta(beta, "beta")
+    if points is not None:
+        _check_int(points, "points", 1, 10**10)
+    if time_budget_s is not None:
+        _check_float(time_budget_s, "time_budget_s", 0.0, 1e6, open_lo=True)
+    _check_int(capacity, "cell_capacity", 1, 1000)
+    if time_budget_s is None and max_samples is None:
+        max_samples = max(10**6, 1000 * int(points))  # type: ignore[arg-type]  # never hang
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    db = _CellDatabase(grid, capacity, problem.space.n)
+    t0 = time.perf_counter()
+    samples = generated = 0
+    status: Status = "done"
+    while True:
+        if cancel is not None and cancel():
+            status = "cancelled"
+            break
+        elapsed = time.perf_counter() - t0
+        if time_budget_s is not None and elapsed >= time_budget_s:
+            status = "budget" if points is not None else "done"
+            break
+        if points is not None and generated >= points:
+            break
+        if max_samples is not None and samples >= max_samples:
+            status = "budget" if points is not None else "done"
+            break
+        k = chunk
+        if points is not None and generated > 0:
+            rate = generated / samples
+            k = int(min(chunk, max(1024, 1.1 * (points - generated) / rate)))
+        if max_samples is not None:
+            k = min(k, max_samples - samples)
+        q = problem.space.sample(rng, k, beta)
+        s, cells, p, qs, per = _evaluate(problem, q, grid)
+        nvalid = int(per.sum())
+        if points is not None and generated + nvalid > points:
+            # Keep exactly `points` valid points: the first ones in sample order.
+            cut = _cut(per, points - generated)
+            keep = s < cut
+            s, cells, p, qs = s[keep], cells[keep], p[keep], qs[keep]
+            nvalid = int(per[:cut].sum())
+            samples += cut
+        else:
+            samples += k
+        generated += nvalid
+        db.insert(cells, p, qs)
+        if progress is not None:
+            fr = [0.0]
+            if points is not None:
+                fr.append(generated / points)
+            if time_budget_s is not None:
+                fr.append((time.perf_counter() - t0) / time_budget_s)
+            if max_samples is not None:
+                fr.append(samples / max_samples)
+            progress(min(1.0, max(fr)))
+    method = "uniform" if beta is None else f"beta({beta:g})"
+    return db.result(
+        samples=samples,
+        generated=generated,
+        seconds=time.perf_counter() - t0,
+        method=method,
+        status=status,
+    )
+
+
+def _cut(per_sample: np.ndarray, need: int) -> int:
+    """Number of leading samples holding at least ``need`` valid points (whole samples)."""
+    return int(np.searchsorted(np.cumsum(per_sample), need) + 1)
+
+
+# ----------------------------------------------------------------------------- Gaussian growth
+
+
+def seed_stage(
+    problem: Problem,
+    grid: CellGrid,
+    params: GGParams,
+    rng: np.random.Generator,
+    *,
+    deadline: float | None,
+    cancel: CancelFn | None,
+    progress: ProgressFn | None = None,
+) -> tuple[_CellDatabase, int, int, bool]:
+    """Stage 1 (6.4.1): classical MC until N_s valid points, stored in the database.
+
+    Returns (database, samples, generated, cancelled)."""
+    db = _CellDatabase(grid, params.Nc, problem.space.n)
+    max_samples = params.max_seed_samples or 1000 * params.seeds
+    samples = generated = 0
+    while generated < params.seeds and samples < max_samples:
+        if cancel is not None and cancel():
+            return db, samples, generated, True
+        if deadline is not None and time.perf_counter() >= deadline:
+            break
+        k = min(max_samples - samples, max(4096, min(params.max_batch, 4 * params.seeds)))
+        q = problem.space.sample(rng, k, params.seed_beta)
+        s, cells, p, qs, per = _evaluate(problem, q, grid)
+        nvalid = int(per.sum())
+        if generated + nvalid > params.seeds:
+            cut = _cut(per, params.seeds - generated)
+            keep = s < cut
+            s, cells, p, qs = s[keep], cells[keep], p[keep], qs[keep]
+            nvalid = int(per[:cut].sum())
+            k = cut
+        samples += k
+        generated += nvalid
+        db.insert(cells, p, qs)
+        if progress is not None:
+            progress(0.05 * min(1.0, generated / params.seeds))
+    return db, samples, generated, False
+
+
+class _Neighbours:
+    """Flat-index offsets of the 8/26 neighbours in a grid padded by one empty cell."""
+
+    def __init__(self, grid: CellGrid) -> None:
+        active = grid.active
+        self.pshape = tuple(c + 2 if a else c for c, a in zip(grid.cells, active, strict=True))
+        self.shift = np.array([1 if a else 0 for a in active])
+        offs = np.array(_neighbour_offsets(active))
+        strides = np.array([int(np.prod(self.pshape[i + 1 :])) for i in range(grid.d)])
+        self.offsets = offs @ strides
+        self.grid = grid
+
+    def padded_index(self, flat: np.ndarray) -> np.ndarray:
+        ijk = np.stack(np.unravel_index(flat, self.grid.cells), axis=-1) + self.shift
+        return np.ravel_multi_index(tuple(ijk.T), self.pshape)
+
+    def all_filled(self, occ_padded: np.ndarray, pidx: np.ndarray) -> np.ndarray:
+        return occ_padded[pidx[:, None] + self.offsets[None, :]].all(axis=1)
+
+
+def gaussian_growth(
+    problem: Problem,
+    grid: CellGrid,
+    params: GGParams | None = None,
+    *,
+    time_budget_s: float | None = None,
+    seed: int | np.random.Generator = 0,
+    progress: ProgressFn | None = None,
+    cancel: CancelFn | None = None,
+) -> WorkspaceResult:
+    """GG (6.4): stage 1 seeds, then Algorithm 3 batched (differences in the module doc).
+
+    Runs until no cell is pending, ``time_budget_s`` elapses (both stages) or ``cancel()``
+    returns True; the partial database is returned in the last two cases (``status``).
+    ``stats``: seed samples/points/seconds, rounds, cells dropped by the sigma floor.
+    """
+    params = params or GGParams()
+    if time_budget_s is not None:
+        _check_float(time_budget_s, "time_budget_s", 0.0, 1e6, open_lo=True)
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    t0 = time.perf_counter()
+    deadline = None if time_budget_s is None else t0 + time_budget_s
+    db, samples, generated, cancelled = seed_stage(
+        problem, grid, params, rng, deadline=deadline, cancel=cancel, progress=progress
+    )
+    t_seed = time.perf_counter() - t0
+    stats: dict[str, float] = {
+        "seed_samples": samples,
+        "seed_points": generated,
+        "seed_seconds": t_seed,
+    }
+    if cancelled:
+        return db.result(
+            samples=samples, generated=generated, seconds=t_seed, method="gg",
+            status="cancelled", stats=stats,
+        )  # fmt: skip
+    space, Nc = problem.space, params.Nc
+    sigma_init = params.sigma_init_factor * space.span
+    log_omega = np.log(params.omega)
+    max_shrinks = np.ceil(-np.log(params.sigma_floor) / log_omega)
+    nb = _Neighbours(grid)
+    occ_p = np.zeros(int(np.prod(nb.pshape)), dtype=bool)
+    nonempty = np.flatnonzero(db.count)
+    occ_p[nb.padded_index(nonempty)] = True
+    shrinks = np.zeros(grid.size, dtype=np.int32)  # sigma_C = sigma_init / omega**shrinks
+    nf = np.zeros(grid.size, dtype=np.int32)
+    pend = nonempty[db.count[nonempty] < Nc]  # FIFO list PC
+    rounds = dropped = 0
+    status: Status = "done"
+    best = 0.05
+    while pend.size:
+        if cancel is not None and cancel():
+            status = "cancelled"
+            break
+        if deadline is not None and time.perf_counter() >= deadline:
+            status = "budget"
+            break
+        rounds += 1
+        # Lines 6-7: drop cells whose neighbours all contain points.
+        pend = pend[~nb.all_filled(occ_p, nb.padded_index(pend))]
+        if not pend.size:
+            break
+        need = Nc - db.count[pend]
+        csum = np.cumsum(need)
+        take = int(np.searchsorted(csum, params.max_batch, side="right")) or 1
+        cur, rest = pend[:take], pend[take:]
+        k = need[:take]
+        boost = params.min_batch // int(csum[take - 1])
+        if boost > 1:  # few pending cells: more attempts each, same vectorised cost
+            k = k * min(boost, params.max_boost)
+        src = np.repeat(cur, k)
+        q0 = db.pick(rng, src)
+        sig = sigma_init[None, :] * np.exp(-log_omega * shrinks[src])[:, None]
+        q = space.wrap(q0 + rng.standard_normal(q0.shape) * sig)  # line 14
+        ok = space.inside(q)  # line 15
+        qi = q[ok]
+        samples += int(src.size)
+        s, cells, p, qs, per = _evaluate(problem, qi, grid)  # lines 16-19
+        generated += int(per.sum())
+        before = db.count[cells] == 0
+        acc = db.insert(cells, p, qs)  # lines 20-23
+        # Cells that received their first point join PC (lines 21-22).
+        newc = np.unique(cells[acc & before])
+        occ_p[nb.padded_index(newc)] = True
+        # Success in the source cell (lines 26-27), per attempt in order.
+        att = np.flatnonzero(ok)[s]  # attempt index of each in-box valid point
+        succ = np.zeros(src.size, dtype=bool)
+        hit = acc & (cells == src[att])
+        succ[att[hit]] = True
+        # Replay n_f (lines 8-11, 26-27) from the ordered outcomes of each cell's attempts.
+        starts = np.concatenate([[0], np.cumsum(k)[:-1]])
+        pos = np.arange(src.size) - np.repeat(starts, k)
+        last = np.full(cur.size, -1)
+        owner = np.repeat(np.arange(cur.size), k)
+        np.maximum.at(last, owner[succ], pos[succ])
+        fails = np.where(last >= 0, k - 1 - last, nf[cur] + k)
+        shrinks[cur] += (fails // (params.nf_max + 1)).astype(np.int32)
+        nf[cur] = fails % (params.nf_max + 1)
+        # Remove full cells (lines 24-25) and cells at the sigma floor; append new cells.
+        keep = db.count[cur] < Nc
+        floor = shrinks[cur] >= max_shrinks
+        dropped += int(np.count_nonzero(keep & floor))
+        cur = cur[keep & ~floor]
+        rest = rest[db.count[rest] < Nc]
+        pend = np.concatenate([rest, cur, newc[db.count[newc] < Nc]])
+        if progress is not None:
+            settled = int(np.count_nonzero(db.count)) - pend.size
+            frac = 0.05 + 0.95 * settled / max(1, settled + pend.size)
+            if deadline is not None:
+                frac = max(frac, (time.perf_counter() - t0) / time_budget_s)  # type: ignore[operator]
+            best = max(best, min(frac, 0.999))
+            progress(best)
+    stats.update({"rounds": rounds, "dropped_cells": dropped})
+    return db.result(
+        samples=samples,
+        generated=generated,
+        seconds=time.perf_counter() - t0,
+        method="gg",
+        status=status,
+        stats=stats,
+    )
+
+
+def gaussian_growth_reference(
+    problem: Problem,
+    grid: CellGrid,
+    params: GGParams | None = None,
+    *,
+    seed: int | np.random.Generator = 0,
+    max_attempts: int = 10_000_000,
+) -> WorkspaceResult:
+    """Algorithm 3 exactly as printed, one attempt at a time (slow; for tests and reading).
+
+    Stage 1 is :func:`seed_stage`. ``max_attempts`` bounds the total attempts.
+    """
+    params = params or GGParams()
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    t0 = time.perf_counter()
+    db, samples, generated, _ = seed_stage(problem, grid, params, rng, deadline=None, cancel=None)
+    space, Nc = problem.space, params.Nc
+    sigma_init = params.sigma_init_factor * space.span
+    nb = _Neighbours(grid)
+    occ_p = np.zeros(int(np.prod(nb.pshape)), dtype=bool)
+    occ_p[nb.padded_index(np.flatnonzero(db.count))] = True
+    pc = [int(c) for c in np.flatnonzero(db.count) if db.count[c] < Nc]
+    pending = set(pc)
+    attempts = 0
+    status: Status = "done"
+    while pc and attempts < max_attempts:  # line 1
+        C = pc.pop(0)  # line 2
+        if C not in pending:
+            continue
+        sigma = sigma_init.copy()  # line 3
+        n_f = 0  # line 4
+        pC = nb.padded_index(np.array([C]))
+        while db.count[C] < Nc and attempts < max_attempts:  # line 5
+            if nb.all_filled(occ_p, pC)[0]:  # line 6
+                break  # line 7
+            if n_f > params.nf_max:  # line 8
+                n_f = 0  # line 9
+                sigma = sigma / params.omega  # line 10
+            n_f += 1  # line 11
+            q0 = db.pick(rng, np.array([C]))  # lines 12-13
+            q = space.wrap(q0 + rng.standard_normal(q0.shape) * sigma)  # line 14
+            attempts += 1
+            samples += 1
+            if not space.inside(q)[0]:  # line 15
+                continue
+            _, cells, p, qs, per = _evaluate(problem, q, grid)  # lines 16-19
+            generated += int(per.sum())
+            for j in range(cells.size):
+                Cs = int(cells[j])
+                if db.count[Cs] >= Nc:  # line 20
+                    continue
+                if db.count[Cs] == 0:  # lines 21-22
+                    pc.append(Cs)
+                    pending.add(Cs)
+                    occ_p[nb.padded_index(np.array([Cs]))] = True
+                db.insert(cells[j : j + 1], p[j : j + 1], qs[j : j + 1])  # line 23
+                if db.count[Cs] >= Nc:  # lines 24-25
+                    pending.discard(Cs)
+                if Cs == C:  # lines 26-27
+                    n_f = 0
+        pending.discard(C)
+    if pc and attempts >= max_attempts:
+        status = "budget"
+    return db.result(
+        samples=samples,
+        generated=generated,
+        seconds=time.perf_counter() - t0,
+        method="gg-serial",
+        status=status,
+    )
+
+
+# ----------------------------------------------------------------------------- checks
+
+
+def check_beta(value: object, field_name: str) -> float:
+    """beta of (6.13): a number in (0, 1]."""
+    return _check_float(value, field_name, 0.0, 1.0, open_lo=True)
+
+
+def _check_int(value: object, field_name: str, lo: int, hi: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or not lo <= value <= hi:
+        raise FieldError(field_name, f"must be an integer in [{lo}, {hi}]")
+    return int(value)
+
+
+def _check_float(value: object, field_name: str, lo: float, hi: float, *, open_lo: bool) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise FieldError(field_name, "must be a number")
+    v = float(value)
+    bad = not np.isfinite(v) or v > hi or v < lo or (open_lo and v == lo)
+    if bad:
+        raise FieldError(field_name, f"must be in {'(' if open_lo else '['}{lo:g}, {hi:g}]")
+    return v
+
+
+def grid_from(lo: Sequence[float], hi: Sequence[float], cells: Sequence[int]) -> CellGrid:
+    """A validated :class:`CellGrid` (FieldError naming ``box.*`` on bad input)."""
+    try:
+        return CellGrid(np.asarray(lo, dtype=float), np.asarray(hi, dtype=float), tuple(cells))
+    except (TypeError, ValueError) as exc:
+        if isinstance(exc, FieldError):
+            raise
+        raise FieldError("box", str(exc)) from None
