@@ -20,10 +20,11 @@ from robots._base import (
     Sphere,
     geometry_to_dict,
 )
+from robots.hyrecro import HyReCRo, HyReCRoGeometry
 from robots.rprpr import RPRPR, RPRPRGeometry
 
 #: kind -> robot instance, in the order the lab lists them.
-REGISTRY: dict[str, Robot] = {r.kind: r for r in (RPRPR(),)}
+REGISTRY: dict[str, Robot] = {r.kind: r for r in (RPRPR(), HyReCRo())}
 
 
 def get(kind: str) -> Robot:
@@ -36,6 +37,8 @@ __all__ = [
     "REGISTRY",
     "Box",
     "FKSolutions",
+    "HyReCRo",
+    "HyReCRoGeometry",
     "IKSolutions",
     "JointSpec",
     "Polygon",

@@ -50,6 +50,11 @@ class FKResponse(BaseModel):
 
 
 class IKRequest(_Model):
+    """Extra top-level fields are robot-specific IK options (e.g. HyReCRo's ``decision``
+    and ``branch``): forwarded to ``Robot.ik`` as the keyword-only arguments it declares;
+    any other field is a 422 naming it."""
+
+    model_config = ConfigDict(allow_inf_nan=False, extra="allow")
     geometry: dict[str, Any] | None = None
     pose: dict[str, Any]
 

@@ -6,6 +6,7 @@ only translate JSON <-> arrays; the maths is in ``robots/`` and ``kinematics/``.
 
 from __future__ import annotations
 
+import inspect
 from typing import Any
 
 import numpy as np
@@ -50,7 +51,7 @@ def forward_kinematics(robot: RobotDep, req: schemas.FKRequest) -> JSONResponse:
 def inverse_kinematics(robot: RobotDep, req: schemas.IKRequest) -> JSONResponse:
     g = robot.geometry(req.geometry)
     x = robot.parse_pose(req.pose)
-    sols = robot.ik(g, x)
+    sols = robot.ik(g, x, **ik_options(robot, dict(req.model_extra or {})))
     w = sols.joints.shape[-2]
     if x.ndim == 1:
         return JSONResponse({"solutions": [ik_solution(robot, sols, (i,)) for i in range(w)]})
@@ -97,6 +98,17 @@ def robot_verb(
     options = dict(body)
     g = robot.geometry(options.pop("geometry", None))
     return JSONResponse(handlers[verb](g, options))
+
+
+def ik_options(robot: Robot, extra: dict[str, Any]) -> dict[str, Any]:
+    """The extra IK request fields, checked against the keyword-only parameters of
+    ``robot.ik`` (FieldError naming the first unknown field)."""
+    params = inspect.signature(robot.ik).parameters.values()
+    accepted = {p.name for p in params if p.kind is inspect.Parameter.KEYWORD_ONLY}
+    unknown = sorted(set(extra) - accepted)
+    if unknown:
+        raise FieldError(unknown[0], f"unknown field; {robot.kind} IK accepts {sorted(accepted)}")
+    return extra
 
 
 def _named(names: tuple[str, ...], values: np.ndarray) -> dict[str, float]:

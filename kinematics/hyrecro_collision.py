@@ -1,0 +1,200 @@
+"""Collision model of HyReCRo (thesis 6.5 and 7.4.2.1) checked with python-fcl.
+
+As in the thesis, each leg is the union of two cuboids: one encloses the foot, the other the
+central body of the leg (core link and the four linear actuators); 7.4.2.2 adds the hip and
+the beams of the structure. The thesis gives no dimensions, so they are derived from the
+geometry ``g = (b, p, rho0, drho, t, h)`` (same units, cm for the thesis designs):
+
+foot j (frame j, origin on the sole, +Y_j along the leg)
+    x in [-1.25 p, 1.25 p] (the platform joints sit at x = +-p), y in [gap, 0.5 p],
+    z in [-p, p]. ``gap = 0.01 p``: a foot resting on a beam face touches it without
+    counting as a collision; any deeper penetration does.
+leg body j (frame F_j of the core link)
+    x in [-w, w] with w = max(b, p) + 0.25 p (the actuator joints are at +-b on the core
+    link and +-p on the platforms), z in [-0.75 p, 0.75 p] (actuators on both sides of
+    Pi_j), y from -y_1j + c (just above the foot) to y_2j - h (the platform G_j), where
+    c = (0.5 p + w sin phi_max) / cos phi_max keeps the box above the foot's top face and
+    above the plane of the sole for every |phi_1j| <= phi_max (WS_pm, eq. 5.39).
+hip (frame H_A; H_B is at (t, 0, 0))
+    x in [-0.5 p, t + 0.5 p], y in [0, 0.5 p], z in [-p, p].
+
+Self-collisions are the four pairs between a cuboid of leg A and one of leg B (6.5,
+7.4.2.1); structure collisions pair every robot cuboid (feet, leg bodies, hip) with every
+beam (7.4.2.2). A cuboid is a centre frame ``T`` (4, 4) and full side lengths ``size`` (3,).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import fcl
+import numpy as np
+
+from kinematics import hyrecro as K
+
+
+@dataclass(frozen=True)
+class Cuboid:
+    """A box: ``T`` (4, 4) is its centre frame in the reference frame, ``size`` (3,) its
+    full side lengths along the frame's axes."""
+
+    name: str
+    T: np.ndarray
+    size: np.ndarray
+
+
+@dataclass(frozen=True)
+class BoxDimensions:
+    """The derived dimensions documented in the module docstring (units of the geometry)."""
+
+    foot_half_x: float
+    foot_half_z: float
+    foot_height: float
+    gap: float
+    body_half_x: float
+    body_half_z: float
+    body_clearance: float
+    hip_margin: float
+    hip_height: float
+    hip_half_z: float
+
+
+def box_dimensions(g: K.Geometry) -> BoxDimensions:
+    b, p = g[0], g[1]
+    pm = K.phi_limit(g)
+    w = max(b, p) + 0.25 * p
+    return BoxDimensions(
+        foot_half_x=1.25 * p,
+        foot_half_z=p,
+        foot_height=0.5 * p,
+        gap=0.01 * p,
+        body_half_x=w,
+        body_half_z=0.75 * p,
+        body_clearance=(0.5 * p + w * np.sin(pm)) / np.cos(pm),
+        hip_margin=0.5 * p,
+        hip_height=0.5 * p,
+        hip_half_z=p,
+    )
+
+
+def _offset(T: np.ndarray, centre: Sequence[float]) -> np.ndarray:
+    out = T.copy()
+    out[..., :3, 3] = T[..., :3, 3] + np.einsum("...ij,j->...i", T[..., :3, :3], np.asarray(centre))
+    return out
+
+
+def robot_cuboids(g: K.Geometry, frames: dict[str, np.ndarray], intermediate: np.ndarray) -> list[Cuboid]:
+    """Cuboids of one real posture in the frame of ``frames`` (from
+    :func:`kinematics.hyrecro.leg_frames`): foot_A, body_A, foot_B, body_B, hip."""
+    d = box_dimensions(g)
+    h, t = g[5], g[4]
+    v = np.real(np.asarray(intermediate, dtype=complex))
+    out = []
+    for j, (y1, y2) in (("A", (v[1], v[3])), ("B", (v[5], v[7]))):
+        fy = 0.5 * (d.gap + d.foot_height)
+        out.append(
+            Cuboid(
+                f"foot_{j}",
+                _offset(frames[j], (0.0, fy, 0.0)),
+                np.array([2 * d.foot_half_x, d.foot_height - d.gap, 2 * d.foot_half_z]),
+            )
+        )
+        lo, hi = -y1 + d.body_clearance, y2 - h
+        out.append(
+            Cuboid(
+                f"body_{j}",
+                _offset(frames[f"F_{j}"], (0.0, 0.5 * (lo + hi), 0.0)),
+                np.array([2 * d.body_half_x, max(hi - lo, 1e-9), 2 * d.body_half_z]),
+            )
+        )
+    out.append(
+        Cuboid(
+            "hip",
+            _offset(frames["H_A"], (0.5 * t, 0.5 * d.hip_height, 0.0)),
+            np.array([t + 2 * d.hip_margin, d.hip_height, 2 * d.hip_half_z]),
+        )
+    )
+    return out
+
+
+def transformed(T: np.ndarray, cuboids: Sequence[Cuboid]) -> list[Cuboid]:
+    """The cuboids re-expressed through ``T`` (4, 4): T @ c.T for each."""
+    return [Cuboid(c.name, T @ c.T, c.size) for c in cuboids]
+
+
+def _fcl(c: Cuboid) -> fcl.CollisionObject:
+    T = np.asarray(c.T, dtype=float)
+    return fcl.CollisionObject(fcl.Box(*map(float, c.size)), fcl.Transform(T[:3, :3], T[:3, 3]))
+
+
+def _collide(a: fcl.CollisionObject, b: fcl.CollisionObject) -> bool:
+    return fcl.collide(a, b, fcl.CollisionRequest(), fcl.CollisionResult()) > 0
+
+
+SELF_PAIRS = (("foot_A", "foot_B"), ("foot_A", "body_B"), ("body_A", "foot_B"), ("body_A", "body_B"))
+
+
+def self_collisions(cuboids: Sequence[Cuboid]) -> list[tuple[str, str]]:
+    """The pairs of ``SELF_PAIRS`` whose cuboids intersect (legs interfering, 7.4.2.1)."""
+    objs = {c.name: _fcl(c) for c in cuboids}
+    return [(a, b) for a, b in SELF_PAIRS if _collide(objs[a], objs[b])]
+
+
+def structure_collisions(cuboids: Sequence[Cuboid], beams: Sequence[Cuboid]) -> list[tuple[str, str]]:
+    """(robot part, beam) pairs that intersect (7.4.2.2); both in the same frame."""
+    parts = [(c.name, _fcl(c)) for c in cuboids]
+    out = []
+    for beam in beams:
+        ob = _fcl(beam)
+        out += [(n, beam.name) for n, o in parts if _collide(o, ob)]
+    return out
+
+
+def postures_collide(
+    g: K.Geometry,
+    intermediate: np.ndarray,
+    theta: np.ndarray,
+    beams: Sequence[Cuboid] = (),
+    T_world_A: np.ndarray | None = None,
+) -> np.ndarray:
+    """bool ``(N,)``: real postures ``intermediate (N, 10)``, ``theta (N, 2)`` with legs
+    interfering or, when ``beams`` (in the world frame, foot A at ``T_world_A``) are given,
+    any part inside a beam. Frames are computed in one batch; fcl is called per posture."""
+    inter = np.real(np.asarray(intermediate, dtype=complex))
+    th = np.real(np.asarray(theta, dtype=complex))
+    frames = K.leg_frames(g, inter, th)
+    TW = np.eye(4) if T_world_A is None else np.asarray(T_world_A, dtype=float)
+    out = np.zeros(inter.shape[0], dtype=bool)
+    for i in range(inter.shape[0]):
+        cub = robot_cuboids(g, {k: v[i] for k, v in frames.items()}, inter[i])
+        if self_collisions(cub):
+            out[i] = True
+        elif beams and structure_collisions(transformed(TW, cub), beams):
+            out[i] = True
+    return out
+
+
+def support_face(
+    beams: Sequence[Cuboid], T_world_foot: np.ndarray, tol: float, angle_tol: float = 0.05
+) -> str | None:
+    """``"<beam>:<face>"`` when the sole (origin of the foot frame) lies within ``tol`` of
+    a face of an axis-aligned or rotated beam, inside the face's rectangle (within ``tol``),
+    and the foot's +Y is within ``angle_tol`` rad of that face's outward normal; else None.
+    A foot may be attached to the structure only there (fixing the "walk on the air" of the
+    original simulator, 5.5.1)."""
+    o = np.asarray(T_world_foot, dtype=float)[:3, 3]
+    n_foot = np.asarray(T_world_foot, dtype=float)[:3, 1]
+    for beam in beams:
+        R, c, half = beam.T[:3, :3], beam.T[:3, 3], 0.5 * np.asarray(beam.size, dtype=float)
+        local = R.T @ (o - c)
+        for axis in range(3):
+            for sign in (-1.0, 1.0):
+                dist = sign * local[axis] - half[axis]
+                others = [k for k in range(3) if k != axis]
+                inside = all(abs(local[k]) <= half[k] + tol for k in others)
+                normal = sign * R[:, axis]
+                aligned = float(np.dot(normal, n_foot)) >= np.cos(angle_tol)
+                if abs(dist) <= tol and inside and aligned:
+                    return f"{beam.name}:{'-+'[sign > 0]}{'xyz'[axis]}"
+    return None
