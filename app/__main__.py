@@ -2,6 +2,7 @@
 
     python -m app [--host 127.0.0.1] [--port 8000] [--lab-port 8080]
                   [--hardware NAME=SERIAL_PORT ...] [--camera URL]
+                  [--dask-scheduler tcp://HOST:PORT]
 
 Prints both URLs and stops cleanly on Ctrl-C (SIGINT) or SIGTERM.
 """
@@ -35,6 +36,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "the token in PAROLAB_HARDWARE_TOKEN, without it hardware is read-only",
     )
     p.add_argument("--camera", default=None, metavar="URL", help="MJPEG stream for the real-robot panel")
+    p.add_argument(
+        "--dask-scheduler",
+        default=None,
+        metavar="tcp://HOST:PORT",
+        help="run workspace jobs on an existing Dask cluster (default: a LocalCluster started here)",
+    )
     return p.parse_args(argv)
 
 
@@ -57,6 +64,8 @@ def main(argv: list[str] | None = None) -> int:
     lab = LabServer(settings.host, settings.lab_port, settings=settings)
     api = create_app(settings)
     lab.services["hardware"] = api.state.hardware
+    lab.services["jobs"] = api.state.jobs
+    api.state.jobs.start_in_background()  # the workspace cluster warms up while we serve
     banner = startup_banner(settings.hardware, settings.hardware_token)
     if banner:
         print(banner, flush=True)

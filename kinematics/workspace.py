@@ -66,6 +66,8 @@ CancelFn = Callable[[], bool]
 MAX_SLOTS = 100_000_000
 #: Largest number of cells in a box.
 MAX_CELLS = 8_000_000
+#: Target duration of one classical Monte Carlo chunk (seconds).
+CHUNK_S = 0.25
 
 Status = Literal["done", "budget", "cancelled"]
 
@@ -494,6 +496,7 @@ def monte_carlo(
     db = _CellDatabase(grid, capacity, problem.space.n)
     t0 = time.perf_counter()
     samples = generated = 0
+    size = min(chunk, 4096)
     status: Status = "done"
     while True:
         if cancel is not None and cancel():
@@ -508,14 +511,18 @@ def monte_carlo(
         if max_samples is not None and samples >= max_samples:
             status = "budget" if points is not None else "done"
             break
-        k = chunk
+        k = size
         if points is not None and generated > 0:
             rate = generated / samples
-            k = int(min(chunk, max(1024, 1.1 * (points - generated) / rate)))
+            k = int(min(size, max(1024, 1.1 * (points - generated) / rate)))
         if max_samples is not None:
             k = min(k, max_samples - samples)
+        tc = time.perf_counter()
         q = problem.space.sample(rng, k, beta)
         s, cells, p, qs, per = _evaluate(problem, q, grid)
+        # adapt the chunk so one takes ~CHUNK_S (progress and cancellation stay responsive)
+        dt = max(time.perf_counter() - tc, 1e-6)
+        size = int(min(chunk, max(1024, min(4 * k, k * CHUNK_S / dt))))
         nvalid = int(per.sum())
         if points is not None and generated + nvalid > points:
             # Keep exactly `points` valid points: the first ones in sample order.
@@ -620,19 +627,23 @@ def gaussian_growth(
     params: GGParams | None = None,
     *,
     time_budget_s: float | None = None,
+    max_points: int | None = None,
     seed: int | np.random.Generator = 0,
     progress: ProgressFn | None = None,
     cancel: CancelFn | None = None,
 ) -> WorkspaceResult:
     """GG (6.4): stage 1 seeds, then Algorithm 3 batched (differences in the module doc).
 
-    Runs until no cell is pending, ``time_budget_s`` elapses (both stages) or ``cancel()``
-    returns True; the partial database is returned in the last two cases (``status``).
+    Runs until no cell is pending, ``time_budget_s`` elapses (both stages), ``max_points``
+    points are stored (checked once per round) or ``cancel()`` returns True; the partial
+    database is returned in the last three cases (``status``).
     ``stats``: seed samples/points/seconds, rounds, cells dropped by the sigma floor.
     """
     params = params or GGParams()
     if time_budget_s is not None:
         _check_float(time_budget_s, "time_budget_s", 0.0, 1e6, open_lo=True)
+    if max_points is not None:
+        _check_int(max_points, "points", 1, 10**10)
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     t0 = time.perf_counter()
     deadline = None if time_budget_s is None else t0 + time_budget_s
@@ -669,6 +680,9 @@ def gaussian_growth(
             status = "cancelled"
             break
         if deadline is not None and time.perf_counter() >= deadline:
+            status = "budget"
+            break
+        if max_points is not None and db.size >= max_points:
             status = "budget"
             break
         rounds += 1

@@ -9,6 +9,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
+from app import jobs
 from app.api.routers import hardware as hardware_router
 from app.api.routers import robots as robots_router
 from app.settings import Settings
@@ -46,6 +47,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         ]
         return JSONResponse(status_code=422, content={"detail": errors})
 
+    # before the robots router: its catch-all POST /robots/{kind}/{verb} would shadow
+    # /robots/{kind}/workspace
+    jobs.install(api, settings)
     api.include_router(robots_router.router, prefix="/api/v1")
     hardware_router.install(api, settings)
 

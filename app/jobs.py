@@ -1,0 +1,603 @@
+"""Workspace jobs on dask.distributed (thesis ch. 6 as cancellable background work).
+
+:class:`JobManager` owns a ``distributed.Client``: by default on a ``LocalCluster`` started
+with the server (2 worker processes, 1 thread each, no dashboard), or on an existing cluster
+given by ``--dask-scheduler tcp://host:port`` (its workers must have this package installed).
+It is created by :func:`install` (no cluster at import) and started in the app's lifespan, or
+lazily on the first job.
+
+A job is a :class:`WorkspacePlan` (plain data, validated once on submission, so bad input is
+a 422 and never a failed job) run by :func:`run_plan` on a worker. The worker reports progress
+and polls for cancellation through the scheduler's metadata store (every ``POLL_S``); a
+cancelled job returns the partial workspace. Any exception inside a job (or a dead worker)
+makes that job ``failed`` with the message; the server is untouched.
+
+Design sweeps (5.3.2, 6.2.1.3): one geometric parameter over a list of values, one job per
+value, all submitted at once so they fan out over the cluster's workers.
+"""
+
+from __future__ import annotations
+
+import io
+import threading
+import time
+import uuid
+from collections.abc import Mapping, Sequence
+from contextlib import asynccontextmanager
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Literal
+
+import numpy as np
+
+import robots
+from kinematics import FieldError
+from kinematics import workspace as W
+from robots._workspace import WorkspaceSpec
+
+if TYPE_CHECKING:
+    from fastapi import FastAPI
+
+    from app.settings import Settings
+
+Method = Literal["uniform", "beta", "gg"]
+JobStatus = Literal["queued", "running", "done", "failed", "cancelled"]
+
+#: Limits of one job (a job must end: every run has a time budget).
+MAX_TIME_BUDGET_S = 3600.0
+DEFAULT_GG_BUDGET_S = 600.0
+DEFAULT_POINTS = 100_000
+MAX_POINTS = 50_000_000
+#: Finished jobs kept in memory (the oldest finished ones are forgotten first).
+MAX_JOBS = 200
+#: How often a worker reports progress / checks for cancellation (seconds).
+POLL_S = 0.2
+
+
+# ----------------------------------------------------------------------------- plans
+
+
+@dataclass(frozen=True)
+class WorkspacePlan:
+    """One validated workspace computation (plain data, sent to a worker)."""
+
+    kind: str
+    geometry: Mapping[str, Any] | None
+    spec: WorkspaceSpec
+    box_lo: tuple[float, ...]
+    box_hi: tuple[float, ...]
+    cells: tuple[int, ...]
+    method: Method
+    beta: float | None
+    points: int | None
+    time_budget_s: float
+    gg: W.GGParams
+    seed: int
+    cell_capacity: int
+    axes: tuple[str, ...] = ()
+    joint_names: tuple[str, ...] = ()
+
+    def build(self) -> tuple[W.Problem, W.CellGrid]:
+        robot = robots.get(self.kind)
+        g = robot.geometry(self.geometry)
+        return robot.workspace_problem(g, self.spec), W.grid_from(self.box_lo, self.box_hi, self.cells)
+
+
+def plan_workspace(kind: str, body: Mapping[str, Any]) -> WorkspacePlan:
+    """Validate a workspace request (the JSON of ``POST /robots/{kind}/workspace``, already
+    structurally checked by pydantic); FieldError names the offending field."""
+    robot = robots.get(kind)
+    g = robot.geometry(body.get("geometry"))
+    axes = robot.workspace_axes()
+    box = body.get("box") or {}
+    lo, hi, cells = box.get("min"), box.get("max"), box.get("cells")
+    for name, v in (("min", lo), ("max", hi), ("cells", cells)):
+        if v is None or len(v) != len(axes):
+            raise FieldError(f"box.{name}", f"needs {len(axes)} entries, one per axis {list(axes)}")
+    grid = W.grid_from(lo, hi, cells)
+    method = body.get("method", "gg")
+    if method not in ("uniform", "beta", "gg"):
+        raise FieldError("method", "must be 'uniform', 'beta' or 'gg'")
+    beta = body.get("beta")
+    if beta is not None and method != "beta":
+        raise FieldError("beta", "only with method 'beta' (GG seeds use gg.seed_beta)")
+    if method == "beta":
+        beta = W.check_beta(0.1 if beta is None else beta, "beta")
+    points = body.get("points")
+    budget = body.get("time_budget_s")
+    if points is not None:
+        W._check_int(points, "points", 1, MAX_POINTS)
+    if budget is not None:
+        W._check_float(budget, "time_budget_s", 0.0, MAX_TIME_BUDGET_S, open_lo=True)
+    if method != "gg" and points is None and budget is None:
+        points = DEFAULT_POINTS
+    if budget is None:
+        budget = DEFAULT_GG_BUDGET_S if method == "gg" or points is not None else None
+    gg_body = dict(body.get("gg") or {})
+    if gg_body and method != "gg":
+        raise FieldError("gg", "only with method 'gg'")
+    try:
+        gg = W.GGParams(**gg_body)
+    except TypeError as exc:
+        raise FieldError("gg", str(exc)) from None
+    capacity = body.get("cell_capacity", gg.Nc if method == "gg" else 10)
+    W._check_int(capacity, "cell_capacity", 1, 1000)
+    if grid.size * (gg.Nc if method == "gg" else capacity) > W.MAX_SLOTS:
+        raise FieldError("box.cells", f"cells x points per cell must be <= {W.MAX_SLOTS}")
+    seed = body.get("seed", 0)
+    W._check_int(seed, "seed", 0, 2**63 - 1)
+    spec = WorkspaceSpec(
+        type=body.get("type", "reachable"),
+        orientation=body.get("orientation"),
+        tolerance=body.get("tolerance", 0.01),
+        constraint=body.get("constraint", "inequalities"),
+        collisions=bool(body.get("collisions", True)),
+        box_lo=tuple(float(v) for v in lo),
+        box_hi=tuple(float(v) for v in hi),
+    )
+    robot.workspace_problem(g, spec)  # validates type/orientation/tolerance now
+    return WorkspacePlan(
+        kind=kind,
+        geometry=body.get("geometry"),
+        spec=spec,
+        box_lo=tuple(float(v) for v in lo),
+        box_hi=tuple(float(v) for v in hi),
+        cells=tuple(int(c) for c in cells),
+        method=method,
+        beta=beta,
+        points=points,
+        time_budget_s=float(budget) if budget is not None else MAX_TIME_BUDGET_S,
+        gg=gg,
+        seed=int(seed),
+        cell_capacity=int(capacity),
+        axes=tuple(axes),
+        joint_names=tuple(robot.workspace_problem(g, spec).space.names),
+    )
+
+
+def plan_sweep(
+    kind: str, body: Mapping[str, Any], parameter: str, values: Sequence[float]
+) -> list[WorkspacePlan]:
+    """One plan per value of geometry ``parameter`` (the rest of ``body`` shared)."""
+    robot = robots.get(kind)
+    if not values:
+        raise FieldError("values", "must not be empty")
+    if len(values) > 64:
+        raise FieldError("values", "at most 64 values")
+    base = dict(body.get("geometry") or {})
+    if parameter not in robot.geometry(base).__dataclass_fields__:
+        names = sorted(robot.geometry(base).__dataclass_fields__)
+        raise FieldError("parameter", f"unknown geometry field; expected one of {names}")
+    plans = []
+    for i, v in enumerate(values):
+        try:
+            plans.append(plan_workspace(kind, {**body, "geometry": {**base, parameter: v}}))
+        except FieldError as exc:
+            if exc.field.startswith("geometry"):
+                raise FieldError(f"values.{i}", exc.message) from None
+            raise
+    return plans
+
+
+def run_plan(
+    plan: WorkspacePlan,
+    progress: W.ProgressFn | None = None,
+    cancel: W.CancelFn | None = None,
+) -> W.WorkspaceResult:
+    """Run one plan (in a worker, or inline in tests and scripts)."""
+    problem, grid = plan.build()
+    if plan.method == "gg":
+        return W.gaussian_growth(
+            problem,
+            grid,
+            plan.gg,
+            time_budget_s=plan.time_budget_s,
+            max_points=plan.points,
+            seed=plan.seed,
+            progress=progress,
+            cancel=cancel,
+        )
+    return W.monte_carlo(
+        problem,
+        grid,
+        beta=plan.beta if plan.method == "beta" else None,
+        points=plan.points,
+        time_budget_s=plan.time_budget_s,
+        capacity=plan.cell_capacity,
+        seed=plan.seed,
+        progress=progress,
+        cancel=cancel,
+    )
+
+
+def _task(plan: WorkspacePlan, job_id: str) -> W.WorkspaceResult:
+    """The Dask task: run ``plan`` reporting progress and honouring cancellation, both via
+    the scheduler's metadata store (``["parolab", id, "progress" | "cancel"]``)."""
+    from distributed import get_client
+
+    client = get_client()
+    client.set_metadata(["parolab", job_id, "progress"], 0.0)
+    last = {"p": 0.0, "c": 0.0, "cancelled": False}
+
+    def progress(fraction: float) -> None:
+        now = time.monotonic()
+        if now - last["p"] >= POLL_S:
+            last["p"] = now
+            client.set_metadata(["parolab", job_id, "progress"], float(fraction))
+
+    def cancel() -> bool:
+        now = time.monotonic()
+        if not last["cancelled"] and now - last["c"] >= POLL_S:
+            last["c"] = now
+            flag = client.get_metadata(["parolab", job_id, "cancel"], default=False)
+            last["cancelled"] = bool(flag)
+        return bool(last["cancelled"])
+
+    result = run_plan(plan, progress, cancel)
+    client.set_metadata(["parolab", job_id, "progress"], 1.0)
+    return result
+
+
+# ----------------------------------------------------------------------------- manager
+
+
+class JobNotFound(KeyError):
+    pass
+
+
+class JobNotReady(RuntimeError):
+    pass
+
+
+class ClusterUnavailable(RuntimeError):
+    pass
+
+
+@dataclass
+class _Job:
+    id: str
+    plan: WorkspacePlan | None
+    future: Any = None
+    created: float = field(default_factory=time.time)
+    children: list[str] = field(default_factory=list)
+    sweep: dict[str, Any] | None = None
+    result: W.WorkspaceResult | None = None
+    error: str | None = None
+    cancel_requested: bool = False
+    finished: bool = False
+
+
+class JobManager:
+    """Submit, watch, cancel and fetch workspace jobs on a Dask cluster."""
+
+    def __init__(
+        self,
+        scheduler: str | None = None,
+        *,
+        n_workers: int = 2,
+        processes: bool = True,
+        threads_per_worker: int = 1,
+    ) -> None:
+        self.scheduler = scheduler
+        self.n_workers = n_workers
+        self.processes = processes
+        self.threads_per_worker = threads_per_worker
+        self.client: Any = None
+        self._cluster: Any = None
+        self.start_error: str | None = None
+        self._jobs: dict[str, _Job] = {}
+        self._lock = threading.RLock()
+        self._start_lock = threading.Lock()
+
+    # -- lifecycle --------------------------------------------------------------------
+
+    def start(self) -> None:
+        """Connect to the scheduler, or start the LocalCluster (idempotent)."""
+        with self._start_lock:
+            if self.client is not None:
+                return
+            from distributed import Client, LocalCluster
+
+            if self.scheduler:
+                self.client = Client(self.scheduler, timeout="10s")
+            else:
+                self._cluster = LocalCluster(
+                    n_workers=self.n_workers,
+                    threads_per_worker=self.threads_per_worker,
+                    processes=self.processes,
+                    dashboard_address=None,
+                    scheduler_port=0,
+                    silence_logs=40,
+                )
+                self.client = Client(self._cluster)
+
+    def start_in_background(self) -> threading.Thread:
+        """Start the cluster without blocking (the server is usable meanwhile; a failure is
+        kept in :attr:`start_error` and retried by the next job)."""
+
+        def run() -> None:
+            try:
+                self.start()
+            except Exception as exc:  # noqa: BLE001 - reported on the next submit
+                self.start_error = f"{type(exc).__name__}: {exc}"
+
+        t = threading.Thread(target=run, name="parolab-dask-start", daemon=True)
+        t.start()
+        return t
+
+    def close(self) -> None:
+        with self._start_lock:
+            for job in list(self._jobs.values()):
+                if not job.finished and job.future is not None:
+                    self._request_cancel(job)
+            if self.client is not None:
+                self.client.close()
+            if self._cluster is not None:
+                self._cluster.close()
+            self.client = self._cluster = None
+
+    @property
+    def started(self) -> bool:
+        return self.client is not None
+
+    # -- submission -------------------------------------------------------------------
+
+    def submit(self, plan: WorkspacePlan) -> str:
+        try:
+            self.start()
+        except Exception as exc:  # noqa: BLE001 - any connection/cluster failure
+            raise ClusterUnavailable(f"Dask cluster unavailable: {type(exc).__name__}: {exc}") from exc
+        job = _Job(id=uuid.uuid4().hex[:12], plan=plan)
+        job.future = self.client.submit(_task, plan, job.id, key=f"parolab-{job.id}", pure=False)
+        self._add(job)
+        return job.id
+
+    def submit_workspace(self, kind: str, body: Mapping[str, Any]) -> str:
+        return self.submit(plan_workspace(kind, body))
+
+    def submit_sweep(
+        self, kind: str, body: Mapping[str, Any], parameter: str, values: Sequence[float]
+    ) -> tuple[str, list[str]]:
+        plans = plan_sweep(kind, body, parameter, values)
+        children = [self.submit(p) for p in plans]
+        sweep = _Job(id=uuid.uuid4().hex[:12], plan=None, children=children)
+        sweep.sweep = {"parameter": parameter, "values": [float(v) for v in values]}
+        self._add(sweep)
+        return sweep.id, children
+
+    def _add(self, job: _Job) -> None:
+        with self._lock:
+            self._jobs[job.id] = job
+            if len(self._jobs) > MAX_JOBS:
+                done = [j for j in self._jobs.values() if self._refresh(j) in ("done", "failed", "cancelled")]
+                for old in sorted(done, key=lambda j: j.created)[: len(self._jobs) - MAX_JOBS]:
+                    self._jobs.pop(old.id, None)
+
+    # -- queries ----------------------------------------------------------------------
+
+    def _get(self, job_id: str) -> _Job:
+        with self._lock:
+            if job_id not in self._jobs:
+                raise JobNotFound(job_id)
+            return self._jobs[job_id]
+
+    def _refresh(self, job: _Job) -> JobStatus:
+        """Status of one (non-sweep) job, collecting its result when the future is done."""
+        if job.sweep is not None:
+            return self._sweep_status(job)[0]
+        if not job.finished:
+            st = job.future.status
+            if st == "finished":
+                try:
+                    job.result = job.future.result()
+                except Exception as exc:  # noqa: BLE001 - any job failure is reported, not raised
+                    job.error = f"{type(exc).__name__}: {exc}"
+                job.finished = True
+            elif st in ("error", "lost"):
+                exc = job.future.exception() if st == "error" else None
+                job.error = f"{type(exc).__name__}: {exc}" if exc else f"worker {st}"
+                job.finished = True
+            elif st == "cancelled":
+                job.finished = True
+            else:
+                return "running" if self._progress(job) is not None else "queued"
+        if job.error is not None:
+            return "failed"
+        if job.result is None or job.result.status == "cancelled":
+            return "cancelled"
+        return "done"
+
+    def _progress(self, job: _Job) -> float | None:
+        """Last progress reported by the worker; None while the job is queued."""
+        p = self.client.get_metadata(["parolab", job.id, "progress"], default=None)
+        return None if p is None else float(p)
+
+    def status(self, job_id: str) -> dict[str, Any]:
+        """``{"status", "progress", "result"?, "error"?}`` (sweeps add ``"jobs"``)."""
+        job = self._get(job_id)
+        with self._lock:
+            if job.sweep is not None:
+                return self._sweep_json(job)
+            st = self._refresh(job)
+            out: dict[str, Any] = {"job": job.id, "status": st, "progress": 0.0}
+            if st == "running":
+                out["progress"] = min(1.0, max(0.0, self._progress(job) or 0.0))
+            elif st in ("done", "cancelled") and job.result is not None:
+                out["progress"] = 1.0 if st == "done" else self._last_fraction(job)
+                out["result"] = result_json(job.result, job.plan)
+            elif st == "failed":
+                out["error"] = job.error
+            return out
+
+    def _last_fraction(self, job: _Job) -> float:
+        r = job.result
+        return 0.0 if r is None else round(min(1.0, r.cells_reached / max(1, r.grid.size)), 6)
+
+    def _sweep_status(self, job: _Job) -> tuple[JobStatus, list[JobStatus]]:
+        kids = [self._refresh(self._get(c)) for c in job.children]
+        if any(k in ("queued", "running") for k in kids):
+            return ("running" if any(k != "queued" for k in kids) else "queued"), kids
+        if any(k == "failed" for k in kids):
+            return "failed", kids
+        if any(k == "cancelled" for k in kids):
+            return "cancelled", kids
+        return "done", kids
+
+    def _sweep_json(self, job: _Job) -> dict[str, Any]:
+        st, _ = self._sweep_status(job)
+        children = [self.status(c) for c in job.children]
+        progress = float(np.mean([c["progress"] if c["status"] != "done" else 1.0 for c in children]))
+        out: dict[str, Any] = {"job": job.id, "status": st, "progress": progress, "jobs": job.children}
+        assert job.sweep is not None
+        out["result"] = {
+            **job.sweep,
+            "results": [c.get("result") for c in children],
+            "status": [c["status"] for c in children],
+        }
+        errors = [c.get("error") for c in children if c.get("error")]
+        if errors:
+            out["error"] = errors[0]
+        return out
+
+    def result(self, job_id: str) -> tuple[W.WorkspaceResult, WorkspacePlan]:
+        """The (possibly partial, if cancelled) result; JobNotReady while it runs."""
+        job = self._get(job_id)
+        with self._lock:
+            if job.sweep is not None:
+                raise JobNotReady("a sweep has no points of its own; fetch each job in 'jobs'")
+            st = self._refresh(job)
+            if job.result is None or job.plan is None:
+                raise JobNotReady(f"job is {st}" + (f": {job.error}" if job.error else ""))
+            return job.result, job.plan
+
+    def wait(self, job_id: str, timeout: float = 60.0) -> dict[str, Any]:
+        """Poll until the job (or sweep) is finished; returns its status JSON."""
+        end = time.monotonic() + timeout
+        while True:
+            s = self.status(job_id)
+            if s["status"] in ("done", "failed", "cancelled") or time.monotonic() > end:
+                return s
+            time.sleep(0.05)
+
+    # -- cancellation -----------------------------------------------------------------
+
+    def cancel(self, job_id: str) -> dict[str, Any]:
+        job = self._get(job_id)
+        for j in [job, *(self._get(c) for c in job.children)]:
+            if j.sweep is None and not j.finished:
+                self._request_cancel(j)
+        return self.status(job_id)
+
+    def _request_cancel(self, job: _Job) -> None:
+        job.cancel_requested = True
+        self.client.set_metadata(["parolab", job.id, "cancel"], True)
+        if job.future.status == "pending" and self._progress(job) is None:
+            job.future.cancel()  # still queued: never starts
+
+
+# ----------------------------------------------------------------------------- JSON + export
+
+
+def result_json(r: W.WorkspaceResult, plan: WorkspacePlan | None = None) -> dict[str, Any]:
+    out: dict[str, Any] = {
+        "points": int(r.points.shape[0]),
+        "cells_reached": r.cells_reached,
+        "boundary_cells": r.boundary_cells,
+        "seconds": round(float(r.seconds), 6),
+        "generated": int(r.generated),
+        "samples": int(r.samples),
+        "method": r.method,
+        "stopped": r.status,
+    }
+    if plan is not None:
+        out["axes"] = list(plan.axes)
+    return out
+
+
+def export(r: W.WorkspaceResult, plan: WorkspacePlan, fmt: str, subset: str = "all") -> tuple[bytes, str]:
+    """The points (or the boundary-cell centres) as ``npz``, ``csv`` or ``ply`` bytes."""
+    if subset not in ("all", "boundary"):
+        raise FieldError("subset", "must be 'all' or 'boundary'")
+    axes = list(plan.axes)
+    if subset == "boundary":
+        pts, q = r.boundary_points(), None
+    else:
+        pts, q = r.points, r.joints
+    if fmt == "npz":
+        buf = io.BytesIO()
+        arrays: dict[str, Any] = {
+            "points": pts,
+            "axes": np.array(axes),
+            "box_min": r.grid.lo,
+            "box_max": r.grid.hi,
+            "cells": np.array(r.grid.cells),
+            "counts": r.counts.reshape(r.grid.cells),
+            "boundary": r.boundary,
+        }
+        if q is not None:
+            arrays.update(joints=q, cell=r.cell, joint_names=np.array(plan.joint_names))
+        np.savez_compressed(buf, **arrays)
+        return buf.getvalue(), "application/octet-stream"
+    if fmt == "csv":
+        header = axes + (list(plan.joint_names) if q is not None else [])
+        data = pts if q is None else np.hstack([pts, q])
+        buf = io.StringIO()
+        np.savetxt(buf, data, delimiter=",", header=",".join(header), comments="", fmt="%.9g")
+        return buf.getvalue().encode(), "text/csv"
+    if fmt == "ply":
+        p3 = np.zeros((pts.shape[0], 3))
+        p3[:, : pts.shape[1]] = pts
+        head = (
+            "ply\nformat ascii 1.0\n"
+            f"comment ParoLab workspace ({r.method}); axes {' '.join(axes)}\n"
+            f"element vertex {p3.shape[0]}\nproperty float x\nproperty float y\nproperty float z\n"
+            "end_header\n"
+        )
+        buf = io.StringIO()
+        buf.write(head)
+        np.savetxt(buf, p3, fmt="%.7g")
+        return buf.getvalue().encode(), "application/octet-stream"
+    raise FieldError("format", "must be 'npz', 'csv' or 'ply'")
+
+
+# ----------------------------------------------------------------------------- app wiring
+
+
+def install(api: FastAPI, settings: Settings, manager: JobManager | None = None) -> JobManager:
+    """Create the manager (no cluster yet: it starts on the first job, or at launch when
+    ``python -m app`` calls :meth:`JobManager.start_in_background`), mount the routers and
+    close the cluster when the app shuts down."""
+    from starlette.concurrency import run_in_threadpool
+
+    from app.api.routers import jobs as jobs_router
+
+    jobs = manager or JobManager(settings.dask_scheduler)
+    api.state.jobs = jobs
+    api.include_router(jobs_router.router, prefix="/api/v1")
+    api.include_router(jobs_router.robot_router, prefix="/api/v1")
+    previous = api.router.lifespan_context
+
+    @asynccontextmanager
+    async def lifespan(app: Any) -> Any:
+        try:
+            async with previous(app) as state:
+                yield state
+        finally:
+            await run_in_threadpool(app.state.jobs.close)  # tests may swap the manager
+
+    api.router.lifespan_context = lifespan
+    return jobs
+
+
+__all__ = [
+    "ClusterUnavailable",
+    "JobManager",
+    "JobNotFound",
+    "JobNotReady",
+    "WorkspacePlan",
+    "export",
+    "install",
+    "plan_sweep",
+    "plan_workspace",
+    "result_json",
+    "run_plan",
+]

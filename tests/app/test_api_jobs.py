@@ -1,0 +1,211 @@
+"""Workspace jobs over REST on a real dask LocalCluster of two worker processes."""
+
+from __future__ import annotations
+
+import io
+import time
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+from app.api import create_app
+from app.jobs import JobManager, WorkspacePlan, plan_workspace
+from app.settings import Settings
+
+BOX = {"min": [-3.2, -2.2], "max": [3.2, 2.2], "cells": [48, 40]}
+GG = {"method": "gg", "box": BOX, "gg": {"seeds": 300, "Nc": 4}, "seed": 1}
+
+
+@pytest.fixture(scope="module")
+def jobs() -> Iterator[JobManager]:
+    manager = JobManager(n_workers=2, processes=True)
+    manager.start()
+    try:
+        yield manager
+    finally:
+        manager.close()
+
+
+@pytest.fixture(scope="module")
+def api(jobs: JobManager) -> Iterator[TestClient]:
+    app = create_app(Settings())
+    app.state.jobs = jobs
+    with TestClient(app) as c:
+        yield c
+
+
+def _wait(api: TestClient, job: str, timeout: float = 60.0) -> tuple[dict, list[float]]:
+    seen: list[float] = []
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        s = api.get(f"/api/v1/jobs/{job}").json()
+        seen.append(s["progress"])
+        if s["status"] in ("done", "failed", "cancelled"):
+            return s, seen
+        time.sleep(0.1)
+    raise AssertionError(f"job {job} still {s['status']} after {timeout} s")
+
+
+def test_cluster_has_two_workers(jobs: JobManager) -> None:
+    assert len(jobs.client.scheduler_info()["workers"]) == 2
+
+
+def test_gg_job_runs_and_exports(api: TestClient) -> None:
+    r = api.post("/api/v1/robots/2rpr-pr/workspace", json=GG)
+    assert r.status_code == 202
+    job = r.json()["job"]
+    s, seen = _wait(api, job)
+    assert s["status"] == "done" and s["progress"] == 1.0
+    res = s["result"]
+    assert res["points"] > 1000 and res["axes"] == ["phi", "y"]
+    assert 0 < res["boundary_cells"] < res["cells_reached"] <= 48 * 40
+    assert seen == sorted(seen)
+    # csv: header then one row per point, joints reproduce the points through the FK
+    csv = api.get(f"/api/v1/jobs/{job}/points", params={"format": "csv"})
+    assert csv.status_code == 200 and "attachment" in csv.headers["content-disposition"]
+    lines = csv.text.splitlines()
+    assert lines[0] == "phi,y,l1,l2"
+    data = np.loadtxt(io.StringIO(csv.text), delimiter=",", skiprows=1)
+    assert data.shape == (res["points"], 4)
+    assert np.all((data[:, 2:] >= 0.05 - 1e-9) & (data[:, 2:] <= 2.0 + 1e-9))
+    fk = api.post(
+        "/api/v1/robots/2rpr-pr/ik",
+        json={"pose": {"phi": data[:50, 0].tolist(), "y": data[:50, 1].tolist()}},
+    ).json()
+    l1 = [b[0]["joints"]["l1"] for b in fk["batch"]]
+    np.testing.assert_allclose(l1, data[:50, 2], rtol=1e-6)
+    # npz: the same points, the counts grid and the boundary mask
+    npz = np.load(io.BytesIO(api.get(f"/api/v1/jobs/{job}/points?format=npz").content))
+    np.testing.assert_allclose(npz["points"], data[:, :2], rtol=1e-8, atol=1e-8)
+    assert npz["counts"].shape == (48, 40) and int(npz["boundary"].sum()) == res["boundary_cells"]
+    assert list(npz["joint_names"]) == ["l1", "l2"]
+    # ply of the boundary cells: a vertex per boundary cell
+    ply = api.get(f"/api/v1/jobs/{job}/points?format=ply&subset=boundary").text
+    head, body = ply.split("end_header\n")
+    assert f"element vertex {res['boundary_cells']}" in head
+    verts = np.loadtxt(io.StringIO(body))
+    assert verts.shape == (res["boundary_cells"], 3) and np.all(verts[:, 2] == 0)
+    bad = api.get(f"/api/v1/jobs/{job}/points?format=xyz")
+    assert bad.status_code == 422 and bad.json()["detail"][0]["loc"][-1] == "format"
+
+
+def test_classical_job_progress_increases_and_cancel_stops_it(api: TestClient) -> None:
+    body = {"method": "beta", "beta": 0.5, "box": BOX, "time_budget_s": 120}
+    job = api.post("/api/v1/robots/2rpr-pr/workspace", json=body).json()["job"]
+    seen = []
+    end = time.monotonic() + 30
+    while time.monotonic() < end:
+        s = api.get(f"/api/v1/jobs/{job}").json()
+        if s["status"] == "running":
+            seen.append(s["progress"])
+        if len(set(seen)) >= 3:
+            break
+        time.sleep(0.2)
+    assert len(set(seen)) >= 3 and seen == sorted(seen) and 0 < seen[-1] < 0.5
+    pending = api.get(f"/api/v1/jobs/{job}/points")
+    assert pending.status_code == 409
+    t0 = time.monotonic()
+    assert api.delete(f"/api/v1/jobs/{job}").status_code == 200
+    s, _ = _wait(api, job, timeout=10)
+    assert s["status"] == "cancelled" and time.monotonic() - t0 < 5
+    assert s["result"]["stopped"] == "cancelled" and s["result"]["seconds"] < 60
+    assert s["result"]["cells_reached"] > 0
+    part = api.get(f"/api/v1/jobs/{job}/points?format=npz")  # the partial workspace
+    assert np.load(io.BytesIO(part.content))["points"].shape[0] == s["result"]["points"]
+
+
+def test_sweep_fans_out_and_workspace_grows_with_stroke(api: TestClient) -> None:
+    body = {"method": "uniform", "box": BOX, "points": 20_000, "parameter": "l_max", "values": [1.2, 2.0]}
+    r = api.post("/api/v1/robots/2rpr-pr/workspace-sweep", json=body)
+    assert r.status_code == 202
+    sweep, kids = r.json()["job"], r.json()["jobs"]
+    assert len(kids) == 2
+    s, _ = _wait(api, sweep)
+    assert s["status"] == "done" and s["result"]["values"] == [1.2, 2.0]
+    small, large = s["result"]["results"]
+    assert large["cells_reached"] > 1.2 * small["cells_reached"]
+    assert api.get(f"/api/v1/jobs/{kids[0]}").json()["result"] == small
+    assert api.get(f"/api/v1/jobs/{sweep}/points").status_code == 409
+
+
+def test_failing_job_is_reported_and_the_server_keeps_working(api: TestClient, jobs: JobManager) -> None:
+    plan = plan_workspace("2rpr-pr", GG)
+    broken = WorkspacePlan(**{**plan.__dict__, "kind": "no-such-robot"})
+    job = jobs.submit(broken)
+    s = jobs.wait(job, timeout=30)
+    assert s["status"] == "failed" and "no-such-robot" in s["error"]
+    assert api.get(f"/api/v1/jobs/{job}").json()["status"] == "failed"
+    assert api.get(f"/api/v1/jobs/{job}/points").status_code == 409
+    ok = api.post("/api/v1/robots/2rpr-pr/workspace", json={**GG, "gg": {"seeds": 50, "Nc": 2}})
+    assert _wait(api, ok.json()["job"])[0]["status"] == "done"
+
+
+def test_unknown_job_and_robot(api: TestClient) -> None:
+    assert api.get("/api/v1/jobs/nope").status_code == 404
+    assert api.get("/api/v1/jobs/nope/points").status_code == 404
+    assert api.delete("/api/v1/jobs/nope").status_code == 404
+    assert api.post("/api/v1/robots/nope/workspace", json=GG).status_code == 404
+
+
+@pytest.mark.parametrize(
+    ("patch", "loc"),
+    [
+        ({"box": {"min": [0], "max": [1], "cells": [3]}}, ["box", "min"]),
+        ({"box": {**BOX, "cells": [48, 0]}}, ["box", "cells"]),
+        ({"box": {**BOX, "max": [3.2, -3.0]}}, ["box", "max"]),
+        ({"box": {**BOX, "cells": [3000, 3000]}}, ["box", "cells"]),
+        ({"method": "grid"}, ["method"]),
+        ({"method": "beta", "beta": 0, "gg": None}, ["beta"]),
+        ({"method": "beta", "beta": 1.5, "gg": None}, ["beta"]),
+        ({"beta": 0.3}, ["beta"]),
+        ({"gg": {"omega": 1.0}}, ["gg", "omega"]),
+        ({"gg": {"Nc": 0}}, ["gg", "Nc"]),
+        ({"gg": {"seeds": 10, "bogus": 1}}, ["gg", "bogus"]),
+        ({"time_budget_s": -1}, ["time_budget_s"]),
+        ({"points": 0}, ["points"]),
+        ({"geometry": {"zz": 1}}, ["geometry", "zz"]),
+        ({"geometry": {"b1": -1}}, ["geometry", "b1"]),
+        ({"orientation": {"phi": 0.1}}, ["orientation"]),
+        ({"type": "constant-orientation", "orientation": {}}, ["type"]),
+        ({"colour": "red"}, ["colour"]),
+        ({"seed": -3}, ["seed"]),
+    ],
+)
+def test_bad_input_is_422_naming_the_field(api: TestClient, patch: dict, loc: list[str]) -> None:
+    body = {**GG, **patch}
+    body = {k: v for k, v in body.items() if v is not None}
+    r = api.post("/api/v1/robots/2rpr-pr/workspace", json=body)
+    assert r.status_code == 422, r.text
+    assert r.json()["detail"][0]["loc"][-len(loc) :] == loc, r.json()
+
+
+def test_bad_sweep_input(api: TestClient) -> None:
+    base = {"method": "uniform", "box": BOX, "points": 1000}
+    r = api.post("/api/v1/robots/2rpr-pr/workspace-sweep", json={**base, "parameter": "zz", "values": [1]})
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"][-1] == "parameter"
+    r = api.post(
+        "/api/v1/robots/2rpr-pr/workspace-sweep", json={**base, "parameter": "l_max", "values": [1.0, -1.0]}
+    )
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"][-2:] == ["values", "1"]
+    r = api.post("/api/v1/robots/2rpr-pr/workspace-sweep", json={**base, "parameter": "l_max", "values": []})
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"][-1] == "values"
+
+
+def test_existing_scheduler_runs_the_same_jobs(jobs: JobManager) -> None:
+    """``--dask-scheduler tcp://host:port`` connects to a running cluster instead."""
+    from app.__main__ import build_settings, parse_args
+
+    address = jobs.client.scheduler.address
+    settings = build_settings(parse_args(["--dask-scheduler", address]))
+    assert settings.dask_scheduler == address
+    remote = JobManager(settings.dask_scheduler)
+    try:
+        job = remote.submit_workspace("2rpr-pr", {**GG, "gg": {"seeds": 50, "Nc": 2}})
+        s = remote.wait(job, timeout=30)
+        assert s["status"] == "done" and s["result"]["cells_reached"] > 100
+        assert remote._cluster is None  # no LocalCluster of its own
+    finally:
+        remote.close()
+    assert len(jobs.client.scheduler_info()["workers"]) == 2  # the cluster survived
