@@ -9,7 +9,8 @@ probability, S seconds), ``mute``/``unmute`` (drop every reply), ``quit``.
 
 Joint names and limits come from ``robots/`` (the default geometry of the robot); each
 joint is a first-order actuator (velocity follows the PID output with time constant
-``tau``) whose set-point ramps to the target at ``vmax`` (full stroke in ``--stroke-time``).
+``tau``) whose set-point ramps to the target at ``vmax`` (``app/hardware/profile.py``, or a
+full stroke in ``--stroke-time``), with the firmware's PID, anti-windup and duty limit.
 """
 
 from __future__ import annotations
@@ -60,17 +61,16 @@ class Controller:
     events: list[str] = field(default_factory=list)
 
     @classmethod
-    def for_robot(cls, kind: str, stroke_time: float = 2.0, tau: float = 0.02) -> Controller:
-        import robots
+    def for_robot(cls, kind: str, stroke_time: float | None = None, tau: float = 0.02) -> Controller:
+        """Joints, limits, home and gains as the firmware's ``robot_config.h`` (``profile``);
+        ``stroke_time`` (s) overrides vmax with range / stroke_time."""
+        from app.hardware.profile import profile
 
-        robot = robots.get(kind)
-        specs = robot.joint_specs(robot.default_geometry)
-        home = robot.home(robot.default_geometry)
         joints = []
-        for s, h in zip(specs, home, strict=True):
-            h = float(min(max(float(h), s.min), s.max))
+        for j in profile(kind):
+            vmax = j.vmax if stroke_time is None else (j.hi - j.lo) / stroke_time
             joints.append(
-                Joint(s.name, s.min, s.max, (s.max - s.min) / stroke_time, q=h, target=h, setpoint=h)
+                Joint(j.name, j.lo, j.hi, vmax, j.kp, j.ki, j.kd, q=j.home, target=j.home, setpoint=j.home)
             )
         return cls(robot=kind, joints=joints, tau=tau)
 
@@ -176,6 +176,9 @@ class Controller:
             j.setpoint += max(-step, min(step, j.target - j.setpoint))
             e = j.setpoint - j.q
             j.integral += e * dt
+            if j.ki > 0:  # anti-windup, as the firmware
+                imax = 1.5 * j.vmax / j.ki
+                j.integral = max(-imax, min(imax, j.integral))
             u = j.kp * e + j.ki * j.integral + j.kd * (e - j.last_error) / dt
             j.last_error = e
             u = max(-1.5 * j.vmax, min(1.5 * j.vmax, u))
@@ -304,7 +307,9 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(prog="python -m app.hardware.emulator", description=__doc__)
     ap.add_argument("--robot", required=True, help=f"robot kind, one of {sorted(robots.REGISTRY)}")
     ap.add_argument("--link", help="also make this path a symlink to the pty (stable across restarts)")
-    ap.add_argument("--stroke-time", type=float, default=2.0, help="seconds for a full stroke at vmax")
+    ap.add_argument(
+        "--stroke-time", type=float, default=None, help="seconds for a full stroke (default: profile vmax)"
+    )
     ap.add_argument("--tau", type=float, default=0.02, help="actuator time constant, s")
     ap.add_argument("--drop", type=float, default=0.0, help="probability of dropping a reply")
     ap.add_argument("--delay", type=float, default=0.0, help="delay of every reply, s")
@@ -313,7 +318,7 @@ def main(argv: list[str] | None = None) -> None:
     a = ap.parse_args(argv)
     if a.robot not in robots.REGISTRY:
         ap.error(f"--robot: unknown robot {a.robot!r}; known: {sorted(robots.REGISTRY)}")
-    if a.stroke_time <= 0 or a.tau <= 0:
+    if (a.stroke_time is not None and a.stroke_time <= 0) or a.tau <= 0:
         ap.error("--stroke-time and --tau must be positive")
     ctl = Controller.for_robot(a.robot, stroke_time=a.stroke_time, tau=a.tau)
     try:

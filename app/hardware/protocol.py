@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 VERSION = 1
 BAUD = 115200
-MAX_LINE = 200  #: bytes per line, checksum and newline included
+MAX_LINE = 256  #: bytes per line, checksum and newline included
 REPLY_TIMEOUT_S = 0.100
 WATCHDOG_S = 0.300
 POLL_S = 0.050

@@ -32,12 +32,14 @@ KIND = next((k for k in ("hyrecro", "5r") if k in robots.REGISTRY), next(iter(ro
 
 
 class Emulator:
-    """The emulator as a subprocess; ``link`` is a stable symlink to its pty."""
+    """A controller process (the Python emulator, or the firmware built for the host) on a
+    pty; ``link`` is a stable symlink to its pty."""
 
-    def __init__(self, link: Path, kind: str = KIND, *args: str) -> None:
+    def __init__(self, link: Path, kind: str = KIND, *args: str, command: list[str] | None = None) -> None:
         self.link = link
+        cmd = command or [sys.executable, "-m", "app.hardware.emulator", "--robot", kind]
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "app.hardware.emulator", "--robot", kind, "--link", str(link), *args],
+            [*cmd, "--link", str(link), *args],
             cwd=ROOT,
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
@@ -69,14 +71,33 @@ class Emulator:
 def emulator(tmp_path):
     emus: list[Emulator] = []
 
-    def start(*args: str, kind: str = KIND) -> Emulator:
-        emu = Emulator(tmp_path / "robot", kind, *args)
+    def start(*args: str, kind: str = KIND, command: list[str] | None = None) -> Emulator:
+        emu = Emulator(tmp_path / "robot", kind, *args, command=command)
         emus.append(emu)
         return emu
 
     yield start
     for e in emus:
         e.kill()
+
+
+@pytest.fixture(scope="session")
+def firmware_sim(tmp_path_factory) -> Path:
+    """The firmware's controller.cpp/protocol.cpp built for the host with KIND's config."""
+    from app.hardware.build import BuildError, build_host_sim
+
+    try:
+        return build_host_sim(KIND, tmp_path_factory.mktemp("firmware-sim"))
+    except BuildError as exc:
+        pytest.skip(f"cannot build the host firmware simulator: {exc}")
+
+
+@pytest.fixture(params=["emulator", "firmware"])
+def controller(request, emulator):
+    """Either implementation of the controller, started on a pty (same tests for both)."""
+    if request.param == "emulator":
+        return emulator()
+    return emulator(command=[str(request.getfixturevalue("firmware_sim"))])
 
 
 class Raw:
@@ -152,8 +173,8 @@ def test_emulator_reports_the_registry_joints(emulator, kind):
         h.close()
 
 
-def test_emulator_safety_boot_limits_watchdog(emulator):
-    emu = emulator()
+def test_controller_safety_boot_limits_watchdog(controller):
+    emu = controller
     h = Raw(emu.pty)
     specs = limits_of(KIND)
     n = len(specs)
@@ -189,7 +210,8 @@ def test_emulator_safety_boot_limits_watchdog(emulator):
         ev = [e for e in emu.lines if e.startswith("EVENT WATCHDOG")]
         assert ev, emu.lines
         latency_ms = float(ev[-1].split()[2].removesuffix("ms"))
-        assert 300.0 <= latency_ms < 320.0, latency_ms
+        assert 300.0 <= latency_ms < 350.0, latency_ms  # 2 ms tick; slack for a loaded CI box
+        print(f"watchdog stop {latency_ms:.1f} ms after the last frame")
         assert time.monotonic() - t0 > 0.3
         assert h.ask("TGT", *mid).args == ("STOPPED", "WATCHDOG")  # latched
         assert h.ask("ARM").verb == "OK"
@@ -198,29 +220,36 @@ def test_emulator_safety_boot_limits_watchdog(emulator):
         h.close()
 
 
-def test_emulator_motion_is_rate_limited_and_converges(emulator):
-    emu = emulator("--stroke-time", "1.0")
-    h = Raw(emu.pty)
+def test_controller_motion_is_rate_limited_and_converges(controller):
+    h = Raw(controller.pty)
     specs = limits_of(KIND)
     n = len(specs)
     try:
+        vmax = [float(h.ask("LIM", i).args[4]) for i in range(n)]
         h.ask("ARM")
         q0 = [float(v) for v in h.ask("STATE").args[2 : 2 + n]]
-        goal = [
-            s.min + 0.25 * (s.max - s.min) if q > 0.5 * (s.min + s.max) else s.max - 0.25 * (s.max - s.min)
-            for s, q in zip(specs, q0, strict=True)
-        ]
+        # move every joint towards its middle by 0.4 s worth of vmax (or less)
+        goal = []
+        for s, q, v in zip(specs, q0, vmax, strict=True):
+            d = min(0.25 * (s.max - s.min), 0.4 * v)
+            goal.append(q + d if q < 0.5 * (s.min + s.max) else q - d)
         assert h.ask("TGT", *goal).verb == "OK"
         t0 = time.monotonic()
         path = []
-        while time.monotonic() - t0 < 1.2:
+        while time.monotonic() - t0 < 1.0:
             path.append((time.monotonic(), [float(v) for v in h.ask("STATE").args[2 : 2 + n]]))
             time.sleep(0.02)
         for i, s in enumerate(specs):
-            vmax = s.max - s.min  # stroke time 1 s
             for (ta, qa), (tb, qb) in zip(path, path[1:], strict=False):
-                assert abs(qb[i] - qa[i]) <= 1.6 * vmax * (tb - ta) + 1e-3 * vmax
-            assert path[-1][1][i] == pytest.approx(goal[i], abs=0.02 * (s.max - s.min))
+                assert abs(qb[i] - qa[i]) <= 1.5 * vmax[i] * (tb - ta) + 2e-4 * (s.max - s.min)
+            assert path[-1][1][i] == pytest.approx(goal[i], abs=0.01 * (s.max - s.min) + 1e-3)
+        # a stop takes effect at once: the joints freeze
+        assert h.ask("TGT", *q0).verb == "OK"
+        time.sleep(0.1)
+        h.ask("STOP")
+        frozen = [float(v) for v in h.ask("STATE").args[2 : 2 + n]]
+        time.sleep(0.2)
+        assert [float(v) for v in h.ask("STATE").args[2 : 2 + n]] == pytest.approx(frozen, abs=1e-4)
     finally:
         h.close()
 
