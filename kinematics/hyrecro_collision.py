@@ -80,42 +80,59 @@ def box_dimensions(g: K.Geometry) -> BoxDimensions:
 
 def _offset(T: np.ndarray, centre: Sequence[float]) -> np.ndarray:
     out = T.copy()
-    out[..., :3, 3] = T[..., :3, 3] + np.einsum("...ij,j->...i", T[..., :3, :3], np.asarray(centre))
+    out[..., :3, 3] = T[..., :3, 3] + np.einsum("...ij,...j->...i", T[..., :3, :3], np.asarray(centre))
     return out
 
 
 def robot_cuboids(g: K.Geometry, frames: dict[str, np.ndarray], intermediate: np.ndarray) -> list[Cuboid]:
-    """Cuboids of one real posture in the frame of ``frames`` (from
-    :func:`kinematics.hyrecro.leg_frames`): foot_A, body_A, foot_B, body_B, hip."""
+    """Cuboids of real postures in the frame of ``frames`` (from
+    :func:`kinematics.hyrecro.leg_frames`, ``(*batch, 4, 4)``): foot_A, body_A, foot_B,
+    body_B, hip, each with ``T`` ``(*batch, 4, 4)`` and ``size`` ``(*batch, 3)``."""
     d = box_dimensions(g)
     h, t = g[5], g[4]
     v = np.real(np.asarray(intermediate, dtype=complex))
+    one = np.ones(v.shape[:-1])
     out = []
-    for j, (y1, y2) in (("A", (v[1], v[3])), ("B", (v[5], v[7]))):
+    for j, (y1, y2) in (("A", (v[..., 1], v[..., 3])), ("B", (v[..., 5], v[..., 7]))):
         fy = 0.5 * (d.gap + d.foot_height)
-        out.append(
-            Cuboid(
-                f"foot_{j}",
-                _offset(frames[j], (0.0, fy, 0.0)),
-                np.array([2 * d.foot_half_x, d.foot_height - d.gap, 2 * d.foot_half_z]),
-            )
-        )
+        foot_size = np.array([2 * d.foot_half_x, d.foot_height - d.gap, 2 * d.foot_half_z])
+        out.append(Cuboid(f"foot_{j}", _offset(frames[j], (0.0, fy, 0.0)), one[..., None] * foot_size))
         lo, hi = -y1 + d.body_clearance, y2 - h
-        out.append(
-            Cuboid(
-                f"body_{j}",
-                _offset(frames[f"F_{j}"], (0.0, 0.5 * (lo + hi), 0.0)),
-                np.array([2 * d.body_half_x, max(hi - lo, 1e-9), 2 * d.body_half_z]),
-            )
+        centre = np.stack([0 * lo, 0.5 * (lo + hi), 0 * lo], axis=-1)
+        size = np.stack(
+            [2 * d.body_half_x * one, np.maximum(hi - lo, 1e-9), 2 * d.body_half_z * one], axis=-1
         )
+        out.append(Cuboid(f"body_{j}", _offset(frames[f"F_{j}"], centre), size))
+    hip_size = np.array([t + 2 * d.hip_margin, d.hip_height, 2 * d.hip_half_z])
     out.append(
-        Cuboid(
-            "hip",
-            _offset(frames["H_A"], (0.5 * t, 0.5 * d.hip_height, 0.0)),
-            np.array([t + 2 * d.hip_margin, d.hip_height, 2 * d.hip_half_z]),
-        )
+        Cuboid("hip", _offset(frames["H_A"], (0.5 * t, 0.5 * d.hip_height, 0.0)), one[..., None] * hip_size)
     )
     return out
+
+
+def obb_overlap(Ta: np.ndarray, size_a: np.ndarray, Tb: np.ndarray, size_b: np.ndarray) -> np.ndarray:
+    """bool ``(*batch,)``: boxes (centre frames ``(*batch, 4, 4)``, full sizes ``(*batch, 3)``)
+    intersect, by the Separating Axis Theorem over the 15 candidate axes (the test the
+    thesis uses, 6.5 and 7.4.2.1; touching counts as intersecting, as in fcl)."""
+    ea, eb = 0.5 * np.asarray(size_a), 0.5 * np.asarray(size_b)
+    Ra, Rb = Ta[..., :3, :3], Tb[..., :3, :3]
+    R = np.swapaxes(Ra, -1, -2) @ Rb
+    t = np.einsum("...ji,...j->...i", Ra, Tb[..., :3, 3] - Ta[..., :3, 3])
+    A = np.abs(R) + 1e-12
+    sep = np.zeros(R.shape[:-2], dtype=bool)
+    for i in range(3):
+        sep |= np.abs(t[..., i]) > ea[..., i] + np.einsum("...j,...j->...", eb, A[..., i, :])
+        tb = np.einsum("...k,...k->...", t, R[..., :, i])
+        sep |= np.abs(tb) > np.einsum("...k,...k->...", ea, A[..., :, i]) + eb[..., i]
+    for i in range(3):
+        i1, i2 = (i + 1) % 3, (i + 2) % 3
+        for j in range(3):
+            j1, j2 = (j + 1) % 3, (j + 2) % 3
+            ra = ea[..., i1] * A[..., i2, j] + ea[..., i2] * A[..., i1, j]
+            rb = eb[..., j1] * A[..., i, j2] + eb[..., j2] * A[..., i, j1]
+            dist = np.abs(t[..., i2] * R[..., i1, j] - t[..., i1] * R[..., i2, j])
+            sep |= dist > ra + rb
+    return ~sep
 
 
 def transformed(T: np.ndarray, cuboids: Sequence[Cuboid]) -> list[Cuboid]:
@@ -160,18 +177,22 @@ def postures_collide(
 ) -> np.ndarray:
     """bool ``(N,)``: real postures ``intermediate (N, 10)``, ``theta (N, 2)`` with legs
     interfering or, when ``beams`` (in the world frame, foot A at ``T_world_A``) are given,
-    any part inside a beam. Frames are computed in one batch; fcl is called per posture."""
+    any part inside a beam. Vectorized: frames, cuboids and the SAT test
+    (:func:`obb_overlap`) run on the whole batch; the tests check it against python-fcl."""
     inter = np.real(np.asarray(intermediate, dtype=complex))
     th = np.real(np.asarray(theta, dtype=complex))
-    frames = K.leg_frames(g, inter, th)
-    TW = np.eye(4) if T_world_A is None else np.asarray(T_world_A, dtype=float)
+    cub = {c.name: c for c in robot_cuboids(g, K.leg_frames(g, inter, th), inter)}
     out = np.zeros(inter.shape[0], dtype=bool)
-    for i in range(inter.shape[0]):
-        cub = robot_cuboids(g, {k: v[i] for k, v in frames.items()}, inter[i])
-        if self_collisions(cub):
-            out[i] = True
-        elif beams and structure_collisions(transformed(TW, cub), beams):
-            out[i] = True
+    for a, b in SELF_PAIRS:
+        out |= obb_overlap(cub[a].T, cub[a].size, cub[b].T, cub[b].size)
+    if beams:
+        TW = np.eye(4) if T_world_A is None else np.asarray(T_world_A, dtype=float)
+        for c in cub.values():
+            Tw = TW @ c.T
+            for beam in beams:
+                Tb = np.broadcast_to(beam.T, Tw.shape)
+                sb = np.broadcast_to(np.asarray(beam.size, dtype=float), c.size.shape)
+                out |= obb_overlap(Tw, c.size, Tb, sb)
     return out
 
 
