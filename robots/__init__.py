@@ -20,11 +20,16 @@ from robots._base import (
     Sphere,
     geometry_to_dict,
 )
+from robots.fivebar import FiveBar, FiveBarGeometry
 from robots.hyrecro import HyReCRo, HyReCRoGeometry
 from robots.rprpr import RPRPR, RPRPRGeometry
+from robots.threerpr import ThreeRPR, ThreeRPRGeometry
+from robots.threerrr import ThreeRRR, ThreeRRRGeometry
 
 #: kind -> robot instance, in the order the lab lists them.
-REGISTRY: dict[str, Robot] = {r.kind: r for r in (RPRPR(), HyReCRo())}
+REGISTRY: dict[str, Robot] = {
+    r.kind: r for r in (RPRPR(), HyReCRo(), FiveBar(), ThreeRPR(), ThreeRRR())
+}
 
 
 def get(kind: str) -> Robot:
@@ -36,6 +41,8 @@ __all__ = [
     "MAX_BATCH",
     "REGISTRY",
     "Box",
+    "FiveBar",
+    "FiveBarGeometry",
     "FKSolutions",
     "HyReCRo",
     "HyReCRoGeometry",
@@ -49,6 +56,10 @@ __all__ = [
     "Segment",
     "SingularityCurve",
     "Sphere",
+    "ThreeRPR",
+    "ThreeRPRGeometry",
+    "ThreeRRR",
+    "ThreeRRRGeometry",
     "geometry_to_dict",
     "get",
 ]

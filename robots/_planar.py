@@ -1,0 +1,50 @@
+"""Helpers shared by the planar robots 5R, 3RPR and 3RRR (option parsing, JSON of polylines)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from kinematics import FieldError
+
+
+def check_options(options: Mapping[str, Any], allowed: set[str]) -> None:
+    unknown = sorted(set(options) - allowed)
+    if unknown:
+        raise FieldError(unknown[0], f"unknown option; expected one of {sorted(allowed)}")
+
+
+def int_value(options: Mapping[str, Any], name: str, default: int, lo: int, hi: int) -> int:
+    v = options.get(name, default)
+    if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+        raise FieldError(name, f"must be an integer in [{lo}, {hi}]")
+    return v
+
+
+def float_value(
+    options: Mapping[str, Any], name: str, default: float | None, lo: float, hi: float
+) -> float | None:
+    """A finite number in [lo, hi] (or ``default`` when absent; ``None`` allowed as value
+    only when the default is None)."""
+    v = options.get(name, default)
+    if v is None and default is None:
+        return None
+    if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
+        raise FieldError(name, "must be a finite number")
+    if not lo <= v <= hi:
+        raise FieldError(name, f"must be in [{lo:g}, {hi:g}]")
+    return float(v)
+
+
+def choice(options: Mapping[str, Any], name: str, default: str, allowed: Sequence[str]) -> str:
+    v = options.get(name, default)
+    if v not in allowed:
+        raise FieldError(name, f"must be one of {list(allowed)}")
+    return str(v)
+
+
+def polylines(lines: Sequence[np.ndarray]) -> list[list[list[float]]]:
+    """JSON of polylines ``(k, d)``."""
+    return [np.asarray(ln, dtype=float).round(12).tolist() for ln in lines]

@@ -1,0 +1,188 @@
+"""The planar 3RRR robot (thesis 7.3.3, fig. 7.13, eqs. 7.17-7.19; PaRoLa 4.3.1), kind ``3rrr``.
+
+Maths in :mod:`kinematics.threerrr`. Joints ``(alpha1, alpha2, alpha3)``, pose ``(x, y, phi)``
+of the platform centre; up to six assembly modes (complex included) and eight working modes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from kinematics import FieldError, check_finite, check_positive
+from kinematics import threerrr as K
+from robots._base import (
+    FKSolutions,
+    IKSolutions,
+    JointSpec,
+    Polygon,
+    Primitive,
+    Robot,
+    Segment,
+    SingularityCurve,
+    Sphere,
+    vec3,
+)
+from robots._planar import check_options, choice, float_value, int_value, polylines
+
+
+def _triple(value: Any, name: str) -> tuple[float, float, float]:
+    if isinstance(value, str) or not hasattr(value, "__len__") or len(value) != 3:
+        raise FieldError(f"geometry.{name}", "must be a list of 3 positive numbers")
+    return tuple(check_positive(v, f"geometry.{name}") for v in value)  # type: ignore[return-value]
+
+
+@dataclass(frozen=True)
+class ThreeRRRGeometry:
+    """Design of fig. 7.13 (metres): a, b: proximal and distal link lengths of the three
+    legs; h: side of the platform triangle; O2 = (c2x, 0), O3 = (c3x, c3y) (O1 = (0, 0)).
+    Thesis values a_j = 0.18, b_j = 0.22, h = 0.15, c2x = 0.5, c3x = c3y = 0.3."""
+
+    a: tuple[float, float, float] = (0.18, 0.18, 0.18)
+    b: tuple[float, float, float] = (0.22, 0.22, 0.22)
+    h: float = 0.15
+    c2x: float = 0.5
+    c3x: float = 0.3
+    c3y: float = 0.3
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "a", _triple(self.a, "a"))
+        object.__setattr__(self, "b", _triple(self.b, "b"))
+        check_positive(self.h, "geometry.h")
+        c2x = check_finite(self.c2x, "geometry.c2x")
+        c3x = check_finite(self.c3x, "geometry.c3x")
+        c3y = check_finite(self.c3y, "geometry.c3y")
+        if c2x == 0.0:
+            raise FieldError("geometry.c2x", "must not be 0 (O2 would coincide with O1)")
+        if c3y == 0.0 and c3x in (0.0, c2x):
+            raise FieldError("geometry.c3y", "O3 must differ from O1 and O2")
+
+    @property
+    def g(self) -> K.Geometry:
+        return (
+            np.array(self.a, dtype=float),
+            np.array(self.b, dtype=float),
+            float(self.h),
+            float(self.c2x),
+            float(self.c3x),
+            float(self.c3y),
+        )
+
+
+class ThreeRRR(Robot):
+    kind = "3rrr"
+    name = "3RRR planar robot"
+    Geometry = ThreeRRRGeometry
+    presets = {
+        "thesis-7.3.3": ThreeRRRGeometry(),
+        "long-distal": ThreeRRRGeometry(a=(0.15, 0.15, 0.15), b=(0.3, 0.3, 0.3)),
+    }
+    joint_names = ("alpha1", "alpha2", "alpha3")
+    pose_names = ("x", "y", "phi")
+    pose_angular = (False, False, True)
+    complex_coordinate = "phi"
+    planar = True
+    #: working-mode labels (elbow of legs 1, 2, 3), index 4 i1 + 2 i2 + i3
+    working_modes = ("+++", "++-", "+-+", "+--", "-++", "-+-", "--+", "---")
+
+    def joint_specs(self, g: ThreeRRRGeometry) -> tuple[JointSpec, ...]:
+        return tuple(JointSpec(n, -np.pi, np.pi, "rad") for n in self.joint_names)
+
+    def unbounded_joints(self, g: ThreeRRRGeometry) -> np.ndarray:
+        """The three revolute joints turn freely (no limits in thesis 7.3.3)."""
+        return np.ones(3, dtype=bool)
+
+    def home(self, g: ThreeRRRGeometry) -> np.ndarray:
+        """IK of the platform at the centroid of O1 O2 O3 with phi = 0, first real mode."""
+        o = K.base_points(g.g)
+        pose = np.array([*o.mean(axis=0), 0.0])
+        q = K.inverse(g.g, pose)
+        real = np.nonzero(np.all(np.abs(q.imag) <= 1e-12, axis=-1))[0]
+        return q[real[0]].real if real.size else np.zeros(3)
+
+    def fk(self, g: ThreeRRRGeometry, q: np.ndarray) -> FKSolutions:
+        """Up to six assembly modes (the three-circle sextic), complex included."""
+        f = K.forward(g.g, q)
+        if np.any(f.degenerate):
+            raise FieldError("joints", "the FK polynomial vanishes: self-motion, no isolated solutions")
+        return FKSolutions(pose=f.pose, real=f.real, multiplicity=f.multiplicity)
+
+    def ik(self, g: ThreeRRRGeometry, x: np.ndarray) -> IKSolutions:
+        """The eight working modes ``working_modes``; complex where a leg cannot reach."""
+        q = K.inverse(g.g, x)
+        real = np.all(np.abs(q.imag) <= 1e-12, axis=-1)
+        return IKSolutions(joints=q, real=real, within_limits=real & self.within_limits(g, q))
+
+    def slice_options(self, g: ThreeRRRGeometry, options: Mapping[str, Any]) -> tuple[int, float, int]:
+        """Parse ``fixed`` (default alpha1), ``value`` (rad, default: home) and ``samples``
+        (48..241, default 121)."""
+        check_options(options, {"fixed", "value", "samples"})
+        fixed = self.joint_names.index(choice(options, "fixed", "alpha1", self.joint_names))
+        value = float_value(options, "value", float(self.home(g)[fixed]), -np.pi, np.pi)
+        return fixed, float(value), int_value(options, "samples", 121, 48, 241)
+
+    def singularities(self, g: ThreeRRRGeometry, **options: Any) -> list[SingularityCurve]:
+        """Parallel and serial singularities in the slice alpha_fixed = value of the joint
+        space (fig. 4.10c); options ``fixed``, ``value``, ``samples``."""
+        fixed, value, n = self.slice_options(g, options)
+        return [
+            SingularityCurve(kind, q, p, label=f"{kind}, {self.joint_names[fixed]} fixed")
+            for kind, q, p in K.slice_curves(g.g, fixed, value, n)
+        ]
+
+    def scene(self, g: ThreeRRRGeometry, q: np.ndarray, x: np.ndarray) -> list[Primitive]:
+        alpha = np.real(np.asarray(q, dtype=complex)).astype(float)
+        pose = np.real(np.asarray(x, dtype=complex)).astype(float)
+        o = K.base_points(g.g)
+        a = K.elbows(g.g, alpha)
+        b = K.platform_joints(g.g, pose)
+        r = 0.02 * K.scale_of(g.g)
+        prims: list[Primitive] = [Polygon("platform", tuple(vec3(p) for p in b), "platform")]
+        for j in range(3):
+            prims += [
+                Segment(f"proximal{j + 1}", vec3(o[j]), vec3(a[j]), r, "actuator"),
+                Segment(f"distal{j + 1}", vec3(a[j]), vec3(b[j]), r, "link"),
+                Sphere(f"O{j + 1}", vec3(o[j]), 1.6 * r, "base"),
+                Sphere(f"A{j + 1}", vec3(a[j]), 1.3 * r),
+                Sphere(f"B{j + 1}", vec3(b[j]), 1.3 * r),
+            ]
+        prims.append(Sphere("P", vec3(pose[:2]), 1.2 * r, "tool"))
+        return prims
+
+    # -- data of the 3RRR lab panels -----------------------------------------------------
+
+    def cusps(self, g: ThreeRRRGeometry, fixed: int, value: float, n: int = 121) -> np.ndarray:
+        """Candidate cusps ``(m, 3)`` of the slice (reversals of the joint-plane curve)."""
+        return K.cusps(K.slice_curves(g.g, fixed, value, n), fixed)
+
+    def cusp_path(self, centre: np.ndarray, fixed: int, radius: float = 0.05, steps: int = 360) -> np.ndarray:
+        """Joints ``(steps, 3)`` of a closed circle around ``centre`` in the slice plane."""
+        return K.circle_path(centre, fixed, radius, steps)
+
+    def planar_workspace(self, g: ThreeRRRGeometry, phi: float | None, n: int = 121) -> dict[str, Any]:
+        """Constant-orientation (``phi``) or reachable (``phi=None``) workspace of P
+        (figs. 4.10a-b) and its border."""
+        x, y, mask = K.workspace_grid(g.g, phi, n)
+        from kinematics.threerpr import workspace_boundary
+
+        return {"x": x, "y": y, "mask": mask, "boundary": workspace_boundary(mask, x, y)}
+
+    def extra_verbs(self) -> Mapping[str, Callable[[Any, Mapping[str, Any]], dict[str, Any]]]:
+        return {"planar-workspace": self._verb_planar_workspace, "cusps": self._verb_cusps}
+
+    def _verb_planar_workspace(self, g: ThreeRRRGeometry, body: Mapping[str, Any]) -> dict[str, Any]:
+        check_options(body, {"phi", "samples"})
+        phi = float_value(body, "phi", None, -2 * np.pi, 2 * np.pi)
+        w = self.planar_workspace(g, phi, int_value(body, "samples", 121, 32, 301))
+        return {
+            "phi": phi,
+            "boundary": polylines(w["boundary"]),
+            "area": float(w["mask"].sum() * (w["x"][1] - w["x"][0]) * (w["y"][1] - w["y"][0])),
+        }
+
+    def _verb_cusps(self, g: ThreeRRRGeometry, body: Mapping[str, Any]) -> dict[str, Any]:
+        fixed, value, n = self.slice_options(g, body)
+        return {"cusps": [self.joints_dict(c) for c in self.cusps(g, fixed, value, n)]}

@@ -1,0 +1,83 @@
+"""3RRR kinematics (thesis 7.3.3, eqs. 7.17-7.19): six assembly modes, eight working modes,
+round trips on seeded random designs, singularity slices."""
+
+import numpy as np
+
+from kinematics import threerrr as K
+
+THESIS = (np.full(3, 0.18), np.full(3, 0.22), 0.15, 0.5, 0.3, 0.3)
+
+
+def random_design(rng):
+    return (
+        rng.uniform(0.12, 0.25, 3),
+        rng.uniform(0.15, 0.3, 3),
+        rng.uniform(0.08, 0.2),
+        rng.uniform(0.4, 0.6),
+        rng.uniform(0.2, 0.4),
+        rng.uniform(0.2, 0.4),
+    )
+
+
+def random_poses(rng, n):
+    return np.column_stack(
+        [rng.uniform(0.0, 0.5, n), rng.uniform(-0.1, 0.4, n), rng.uniform(-np.pi, np.pi, n)]
+    )
+
+
+def test_ik_eight_working_modes_residuals():
+    rng = np.random.default_rng(0)
+    pose = random_poses(rng, 500)
+    q = K.inverse(THESIS, pose)
+    assert q.shape == (500, 8, 3)
+    assert np.max(np.abs(K.constraint_residuals(THESIS, q, pose[:, None, :]))) < 1e-12
+    real = np.all(np.abs(q.imag) <= 1e-12, axis=-1)
+    # each leg reaches with both elbows or not at all: eight real modes or none
+    assert set(np.unique(real.sum(axis=-1))) == {0, 8}
+
+
+def test_fk_six_solutions_round_trip_on_random_designs():
+    rng = np.random.default_rng(0)
+    for _ in range(4):
+        g = random_design(rng)
+        pose = random_poses(rng, 400)
+        q = K.inverse(g, pose)
+        real = np.all(np.abs(q.imag) <= 1e-12, axis=-1)
+        rows, modes = np.nonzero(real)
+        alpha = q[rows, modes].real
+        alpha0 = alpha.copy()
+        f = K.forward(g, alpha)
+        assert np.array_equal(alpha, alpha0)
+        assert f.pose.shape == (len(alpha), 6, 3)
+        assert np.max(np.abs(K.constraint_residuals(g, alpha[:, None, :], f.pose))) < 1e-9
+        target = pose[rows]
+        d = np.abs(f.pose[..., :2] - target[:, None, :2]).max(axis=-1)
+        d = np.maximum(d, np.abs(np.angle(np.exp(1j * (f.pose[..., 2].real - target[:, None, 2])))))
+        d += np.abs(f.pose[..., 2].imag)
+        assert d.min(axis=-1).max() < 1e-8
+        assert np.all(f.real.sum(axis=-1) % 2 == 0)
+
+
+def test_slice_curves_singular():
+    curves = K.slice_curves(THESIS, 0, 0.5, 91)
+    kinds = {c[0] for c in curves}
+    assert kinds == {"parallel", "serial"}
+    for kind, q, p in curves:
+        assert np.allclose(q[:, 0], 0.5)
+        assert np.max(np.abs(K.constraint_residuals(THESIS, q, p))) < 1e-9
+        if kind == "parallel":
+            assert np.max(np.abs(K.det_parallel(THESIS, q, p))) < 1e-9
+        else:
+            assert np.max(np.min(np.abs(K.det_serial(THESIS, q, p)), axis=-1)) < 1e-6
+
+
+def test_workspaces_nested():
+    x, y, m0 = K.workspace_grid(THESIS, 0.0, 61)
+    _, _, mr = K.workspace_grid(THESIS, None, 61)
+    assert m0.any() and np.all(mr[m0]) and mr.sum() > m0.sum()
+    lines = K.constant_orientation_singularities(THESIS, 0.0, 0, (x[0], x[-1], y[0], y[-1]), 81)
+    for ln in lines:
+        pose = np.column_stack([ln, np.zeros(len(ln))])
+        q = K.inverse(THESIS, pose)[:, 0, :]
+        ok = np.all(np.abs(q.imag) < 1e-9, axis=-1)
+        assert np.max(np.abs(K.det_parallel(THESIS, q[ok].real, pose[ok]))) < 1e-9
