@@ -36,6 +36,8 @@ REAL_TOL = 1e-6
 MERGE_TOL = 1e-6
 #: Seed of the generic start system (reproducible results).
 START_SEED = 20180705
+#: |det_jpose| below this on a whole slice: the plane is singular everywhere (no curves).
+IDENTICALLY_SINGULAR = 1e-10
 #: Number of complex solutions of the general Stewart platform (Raghavan 1993).
 GENERIC_COUNT = 40
 
@@ -565,7 +567,8 @@ def singularity_slice_pose(
     """Planar slice of the parallel-singularity locus det_jpose = 0 in pose space: the two
     coordinates ``axes`` vary over ``[lo, hi]`` (a ``samples x samples`` grid, marching
     squares, then Newton refinement onto the curve), the others stay at ``pose (6,)``.
-    Returns polylines ``(k, 6)`` of full poses."""
+    Returns polylines ``(k, 6)`` of full poses; none when det_jpose vanishes identically on
+    the plane (:data:`IDENTICALLY_SINGULAR`)."""
     from kinematics._contour import refine, zero_contours
 
     i, k = axes
@@ -580,6 +583,9 @@ def singularity_slice_pose(
 
     U, V = np.meshgrid(u, v, indexing="ij")
     f = fun(np.stack([U, V], axis=-1))
+    if np.max(np.abs(f)) < IDENTICALLY_SINGULAR:
+        # det vanishes on the whole plane (e.g. the double ring with R = I): no curve to draw.
+        return []
     step = min(u[1] - u[0], v[1] - v[0])
     out = []
     for line in zero_contours(f, u, v):

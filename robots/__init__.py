@@ -20,15 +20,17 @@ from robots._base import (
     Sphere,
     geometry_to_dict,
 )
+from robots.delta import Delta, DeltaGeometry
 from robots.fivebar import FiveBar, FiveBarGeometry
 from robots.hyrecro import HyReCRo, HyReCRoGeometry
 from robots.rprpr import RPRPR, RPRPRGeometry
+from robots.stewart import Stewart, StewartGeometry
 from robots.threerpr import ThreeRPR, ThreeRPRGeometry
 from robots.threerrr import ThreeRRR, ThreeRRRGeometry
 
 #: kind -> robot instance, in the order the lab lists them.
 REGISTRY: dict[str, Robot] = {
-    r.kind: r for r in (RPRPR(), HyReCRo(), FiveBar(), ThreeRPR(), ThreeRRR())
+    r.kind: r for r in (RPRPR(), HyReCRo(), FiveBar(), ThreeRPR(), ThreeRRR(), Delta(), Stewart())
 }
 
 
@@ -41,6 +43,8 @@ __all__ = [
     "MAX_BATCH",
     "REGISTRY",
     "Box",
+    "Delta",
+    "DeltaGeometry",
     "FiveBar",
     "FiveBarGeometry",
     "FKSolutions",
@@ -56,6 +60,8 @@ __all__ = [
     "Segment",
     "SingularityCurve",
     "Sphere",
+    "Stewart",
+    "StewartGeometry",
     "ThreeRPR",
     "ThreeRPRGeometry",
     "ThreeRRR",

@@ -1,0 +1,167 @@
+"""Collision model of the Stewart platform (thesis 7.3.1) checked with python-fcl.
+
+Eight links, all cylinders as in the thesis: legs L1..L6 of radius ``LEG_RADIUS`` = 0.025
+whose axis runs from A_j to B_j (the centres of its end sections); the base L0, centred at
+the origin of W with axis +z, radius ``BASE_RADIUS`` = 0.65 and height ``DISC_HEIGHT`` =
+0.025; the platform L7, centred at the origin of Sigma with axis z_Sigma, radius
+``PLATFORM_RADIUS`` = 0.4 and the same height. Every pair of links is checked except the
+pairs that touch by construction: two legs sharing a joint centre (e.g. the platform joints
+of a 6-3 design), and a leg whose joint centre lies inside the disc it is attached to
+(distance from the joint to the disc below the leg radius).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from kinematics import stewart as K
+
+LEG_RADIUS = 0.025
+BASE_RADIUS = 0.65
+PLATFORM_RADIUS = 0.4
+DISC_HEIGHT = 0.025
+#: Link names, index = link number (L0 base, L1..L6 legs, L7 platform).
+LINKS = ("base", "leg1", "leg2", "leg3", "leg4", "leg5", "leg6", "platform")
+
+
+@dataclass(frozen=True)
+class CollisionModel:
+    """Sizes of the links (defaults of thesis 7.3.1) and the pairs that are checked."""
+
+    leg_radius: float = LEG_RADIUS
+    base_radius: float = BASE_RADIUS
+    platform_radius: float = PLATFORM_RADIUS
+    disc_height: float = DISC_HEIGHT
+
+
+def _disc_distance(point: np.ndarray, radius: float, height: float) -> float:
+    """Distance from ``point`` (in the disc frame, axis z, centred) to the solid disc."""
+    rad = max(float(np.hypot(point[0], point[1])) - radius, 0.0)
+    ax = max(abs(float(point[2])) - 0.5 * height, 0.0)
+    return float(np.hypot(rad, ax))
+
+
+def checked_pairs(
+    a: np.ndarray, b: np.ndarray, model: CollisionModel = CollisionModel()
+) -> list[tuple[int, int]]:
+    """The link pairs (i < k, link numbers as in :data:`LINKS`) that are checked for design
+    ``a, b (6, 3)``."""
+    pairs = []
+    for i in range(8):
+        for k in range(i + 1, 8):
+            if 1 <= i <= 6 and 1 <= k <= 6:
+                j, m = i - 1, k - 1
+                if np.linalg.norm(a[j] - a[m]) < 1e-9 or np.linalg.norm(b[j] - b[m]) < 1e-9:
+                    continue
+            if i == 0 and 1 <= k <= 6:
+                if _disc_distance(a[k - 1], model.base_radius, model.disc_height) < model.leg_radius:
+                    continue
+            if k == 7 and 1 <= i <= 6:
+                if _disc_distance(b[i - 1], model.platform_radius, model.disc_height) < model.leg_radius:
+                    continue
+            pairs.append((i, k))
+    return pairs
+
+
+def _frame_z_to(direction: np.ndarray) -> np.ndarray:
+    """A rotation matrix whose z axis is the unit vector ``direction``."""
+    z = direction / np.linalg.norm(direction)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    return np.stack([x, np.cross(z, x), z], axis=-1)
+
+
+def link_shapes(
+    a: np.ndarray, b: np.ndarray, pose: np.ndarray, model: CollisionModel = CollisionModel()
+) -> list[tuple[float, float, np.ndarray, np.ndarray]]:
+    """``(radius, length, R, centre)`` of the eight cylinders at one real pose ``(6,)``."""
+    R = K.euler_matrix(np.asarray(pose[3:], dtype=float))
+    p = np.asarray(pose[:3], dtype=float)
+    B = b @ R.T + p
+    shapes = [(model.base_radius, model.disc_height, np.eye(3), np.zeros(3))]
+    for j in range(6):
+        d = B[j] - a[j]
+        length = float(np.linalg.norm(d))
+        Rj = _frame_z_to(d) if length > 0 else np.eye(3)
+        shapes.append((model.leg_radius, max(length, 1e-9), Rj, 0.5 * (a[j] + B[j])))
+    shapes.append((model.platform_radius, model.disc_height, R, p))
+    return shapes
+
+
+def colliding_pairs(
+    a: np.ndarray, b: np.ndarray, pose: np.ndarray, model: CollisionModel = CollisionModel()
+) -> list[tuple[int, int]]:
+    """Pairs of links (see :data:`LINKS`) that intersect at the real pose ``(6,)``."""
+    import fcl
+
+    shapes = link_shapes(a, b, pose, model)
+    objs: dict[int, fcl.CollisionObject] = {}
+
+    def obj(i: int) -> fcl.CollisionObject:
+        if i not in objs:
+            radius, length, Rm, c = shapes[i]
+            objs[i] = fcl.CollisionObject(fcl.Cylinder(radius, length), fcl.Transform(Rm, c))
+        return objs[i]
+
+    out = []
+    req = fcl.CollisionRequest()
+    for i, k in checked_pairs(a, b, model):
+        if _separated(shapes[i], shapes[k], model.leg_radius):
+            continue
+        if fcl.collide(obj(i), obj(k), req, fcl.CollisionResult()) > 0:
+            out.append((i, k))
+    return out
+
+
+def _separated(s1: tuple, s2: tuple, leg_radius: float) -> bool:
+    """Cheap exact-safe pre-test: bounding capsules (cylinder axis swept by its radius, plus
+    half the height for the discs) farther apart than the sum of their radii."""
+    (r1, l1, R1, c1), (r2, l2, R2, c2) = s1, s2
+    p1, q1 = c1 - 0.5 * l1 * R1[:, 2], c1 + 0.5 * l1 * R1[:, 2]
+    p2, q2 = c2 - 0.5 * l2 * R2[:, 2], c2 + 0.5 * l2 * R2[:, 2]
+    # A disc is enclosed by the capsule of radius hypot(r, h/2) around its centre point.
+    if r1 != leg_radius:
+        p1 = q1 = c1
+        r1 = float(np.hypot(r1, 0.5 * l1))
+    if r2 != leg_radius:
+        p2 = q2 = c2
+        r2 = float(np.hypot(r2, 0.5 * l2))
+    return _segment_distance(p1, q1, p2, q2) > r1 + r2 + 1e-9
+
+
+def _segment_distance(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> float:
+    """Distance between segments [p1, q1] and [p2, q2] (Ericson, Real-Time Collision
+    Detection, 5.1.9)."""
+    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
+    a, e, f = d1 @ d1, d2 @ d2, d2 @ r
+    if a <= 1e-300 and e <= 1e-300:
+        return float(np.linalg.norm(r))
+    if a <= 1e-300:
+        s, t = 0.0, float(np.clip(f / e, 0.0, 1.0))
+    else:
+        c = d1 @ r
+        if e <= 1e-300:
+            s, t = float(np.clip(-c / a, 0.0, 1.0)), 0.0
+        else:
+            bb = d1 @ d2
+            den = a * e - bb * bb
+            s = float(np.clip((bb * f - c * e) / den, 0.0, 1.0)) if den > 1e-300 else 0.0
+            t = (bb * s + f) / e
+            if t < 0.0:
+                s, t = float(np.clip(-c / a, 0.0, 1.0)), 0.0
+            elif t > 1.0:
+                s, t = float(np.clip((bb - c) / a, 0.0, 1.0)), 1.0
+    return float(np.linalg.norm(p1 + d1 * s - (p2 + d2 * t)))
+
+
+def collides(
+    a: np.ndarray, b: np.ndarray, pose: np.ndarray, model: CollisionModel = CollisionModel()
+) -> np.ndarray:
+    """bool ``(*batch,)``: any checked pair intersects at real poses ``(*batch, 6)``."""
+    pose = np.asarray(pose, dtype=float)
+    flat = pose.reshape(-1, 6)
+    out = np.array([bool(colliding_pairs(a, b, x, model)) for x in flat], dtype=bool)
+    return out.reshape(pose.shape[:-1])
