@@ -91,22 +91,14 @@ def module_forward(b: float, p: float, lr: np.ndarray) -> ModuleForward:
     k2 = 2 * b**2 + 2 * p**2 - q  # (5.8)
     k1 = ((b + p) ** 2 - q / 2) * ((b - p) ** 2 - q / 2)  # (5.9)
     k0 = b**2 * (l + r) ** 2 * (l - r) ** 2 / 4  # (5.10)
-    roots = cubic_roots(np.stack([np.ones_like(k2), k2, k1, k0], axis=-1))
     scale2 = max(b, p, 1.0) ** 2 + np.max(q, initial=0.0)
-    is_real = (np.abs(roots.imag) <= 1e-7 * scale2) & (roots.real >= -1e-9 * scale2)
-    key = np.where(is_real, roots.real, -np.inf)
-    best = np.argmax(key, axis=-1)
-    has_real = np.any(is_real, axis=-1)
-    best = np.where(has_real, best, np.argmax(roots.real, axis=-1))
-    U = np.take_along_axis(roots, best[..., None], axis=-1)[..., 0]
-    U = np.where(has_real, np.maximum(U.real, 0.0), U)
-    # One Newton step on the cubic (5.7) restores full precision after the eigen-solve.
+    U, has_real = _largest_root(k2, k1, k0, scale2)
+    # One Newton step on the cubic (5.7) polishes the root to full precision.
     f = ((U + k2) * U + k1) * U + k0
     df = (3 * U + 2 * k2) * U + k1
     step = np.where(np.abs(df) > 1e-12 * scale2**2, f / np.where(df == 0, 1, df), 0)
     U = np.where(has_real, np.maximum((U - step).real, 0.0), U)
-    if np.all(has_real):
-        U = U.real
+    U = U.real if np.all(has_real) else U.astype(complex)
     y = _sqrt(U)
     cos = (2 * U + 2 * b**2 + 2 * p**2 - q) / (4 * b * p)  # (5.5)
     y_small = np.abs(y) <= 1e-12 * max(b, p)
@@ -118,6 +110,44 @@ def module_forward(b: float, p: float, lr: np.ndarray) -> ModuleForward:
         phi = np.where(has_real, phi.real, phi)
         y = np.where(has_real, np.real(y), y)
     return ModuleForward(phi=phi, y=y, real=has_real)
+
+
+def _largest_root(
+    k2: np.ndarray, k1: np.ndarray, k0: np.ndarray, scale2: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Largest real non-negative root of U^3 + k2 U^2 + k1 U + k0 (5.7) and whether it exists.
+
+    Three real roots (the usual case): the trigonometric form of the depressed cubic, exact
+    and branch-free. Elsewhere (one real root, or a rounding-level discriminant) the
+    companion-matrix roots of :func:`kinematics.rprpr.cubic_roots`; without a real
+    non-negative root the root of largest real part is returned (complex), flag False.
+    """
+    a = k2 / 3
+    pp = k1 - k2 * a  # depressed cubic t^3 + pp t + qq, U = t - k2 / 3
+    qq = 2 * a**3 - a * k1 + k0
+    disc = -(4 * pp**3 + 27 * qq**2)
+    three = (disc > 1e-9 * scale2**3) & (pp < 0)
+    m = 2 * np.sqrt(np.where(three, -pp / 3, 1.0))
+    arg = np.clip(3 * qq / np.where(three, pp * m, 1.0), -1, 1)
+    U = m * np.cos(np.arccos(arg) / 3) - a  # the largest of the three
+    ok = three & (U >= -1e-9 * scale2)
+    U = np.where(ok, np.maximum(U, 0.0), U)
+    rest = ~three
+    if not rest.any():
+        return U, ok
+    roots = cubic_roots(np.stack([np.ones_like(k2[rest]), k2[rest], k1[rest], k0[rest]], axis=-1))
+    is_real = (np.abs(roots.imag) <= 1e-7 * scale2) & (roots.real >= -1e-9 * scale2)
+    has = np.any(is_real, axis=-1)
+    best = np.where(
+        has, np.argmax(np.where(is_real, roots.real, -np.inf), axis=-1), np.argmax(roots.real, axis=-1)
+    )
+    Ur = np.take_along_axis(roots, best[..., None], axis=-1)[..., 0]
+    Ur = np.where(has, np.maximum(Ur.real, 0.0) + 0j, Ur)
+    out = U.astype(complex if not np.all(has) else float)
+    out[rest] = Ur if np.iscomplexobj(out) else Ur.real
+    ok = ok.copy()
+    ok[rest] = has
+    return out, ok
 
 
 def module_inverse(b: float, p: float, phi: np.ndarray, y: np.ndarray) -> np.ndarray:
