@@ -1,0 +1,244 @@
+"""Stewart 6-UPS kinematics (thesis 7.3.1, eq. 7.9): IK, complete FK by homotopy, tracking,
+Jacobians and singularity slices."""
+
+import numpy as np
+
+from kinematics import stewart as K
+from kinematics.rotations import rot_x, rot_y, rot_z
+
+
+def ring(radius, degrees, z):
+    t = np.deg2rad(degrees)
+    return np.stack([radius * np.cos(t), radius * np.sin(t), np.full(len(t), z)], axis=-1)
+
+
+# Table 7.2 (double ring).
+A72 = np.array([ring(r, [ang], 0.05)[0] for ang in (0, 120, -120) for r in (0.6, 0.36)])
+B72 = np.array(
+    [
+        ring(r, [ang], -0.05)[0]
+        for pair in ((0, 180), (120, 300), (-120, -300))
+        for r, ang in zip((0.34, 0.17), pair, strict=True)
+    ]
+)
+
+
+def random_design(rng):
+    """A general (non-planar, non-symmetric) 6-6 design."""
+    a = np.concatenate(
+        [ring(0.6, rng.uniform(0, 360, 6), 0.0)[:, :2], rng.uniform(-0.1, 0.1, (6, 1))], axis=1
+    )
+    b = np.concatenate(
+        [ring(0.35, rng.uniform(0, 360, 6), 0.0)[:, :2], rng.uniform(-0.1, 0.1, (6, 1))], axis=1
+    )
+    return a, b
+
+
+def random_pose(rng):
+    return np.array([*rng.uniform(-0.1, 0.1, 2), rng.uniform(0.5, 0.8), *rng.uniform(-0.3, 0.3, 3)])
+
+
+def test_ik_is_eq_7_9_with_xyz_euler_angles():
+    rng = np.random.default_rng(0)
+    x = np.array([0.1, -0.2, 0.7, 0.3, -0.4, 1.1])
+    R = rot_x(x[3]) @ rot_y(x[4]) @ rot_z(x[5])
+    expected = np.linalg.norm(B72 @ R.T + x[:3] - A72, axis=-1)
+    assert np.allclose(K.inverse(A72, B72, x), expected, atol=1e-15)
+    batch = rng.uniform(-0.3, 0.3, (4, 5, 6))
+    before = batch.copy()
+    assert K.inverse(A72, B72, batch).shape == (4, 5, 6)
+    assert np.array_equal(batch, before)
+
+
+def test_euler_round_trip_real_and_complex():
+    rng = np.random.default_rng(1)
+    e = rng.uniform(-1.4, 1.4, (20, 3))
+    assert np.allclose(K.euler_from_matrix(K.euler_matrix(e)), e, atol=1e-12)
+    ec = e + 1j * rng.normal(scale=0.3, size=e.shape)
+    R = K.euler_matrix(ec)
+    assert np.allclose(K.euler_matrix(K.euler_from_matrix(R)), R, atol=1e-10)
+
+
+def test_soma_coordinates_satisfy_the_leg_quadrics():
+    rng = np.random.default_rng(2)
+    x = random_pose(rng)
+    rho = K.inverse(A72, B72, x)
+    z = K.soma_from_pose(x) * (0.7 - 1.3j)  # projective: any scale
+    c = np.sum(A72**2, -1) + np.sum(B72**2, -1) - rho**2
+    Q0, _, _ = K._leg_quadrics(A72, B72, c, A72, B72, c)
+    assert np.max(np.abs(np.einsum("i,kij,j->k", z, Q0, z))) < 1e-13
+    c_wrong = c + 0.01
+    Qw, _, _ = K._leg_quadrics(A72, B72, c_wrong, A72, B72, c_wrong)
+    assert np.min(np.abs(np.einsum("i,kij,j->k", z, Qw, z)[:6])) > 1e-3
+    pose, _, finite = K.pose_from_soma(z)
+    assert finite and np.allclose(pose, x, atol=1e-12)
+
+
+def test_start_system_has_40_distinct_nonsingular_solutions():
+    st = K.start_system()
+    assert st.z.shape == (K.GENERIC_COUNT, 8)
+    assert st.total_degree_paths == 128
+    Q0, _, _ = K._leg_quadrics(st.a, st.b, st.c, st.a, st.b, st.c)
+    res = np.einsum("pi,kij,pj->pk", st.z, Q0, st.z)
+    assert np.max(np.abs(res)) < 1e-9
+    assert np.allclose(st.z @ st.h, 1.0)
+    d = np.linalg.norm(st.z[:, None] - st.z[None], axis=-1) + np.eye(40)
+    assert d.min() > 1e-6
+    J = np.concatenate([2 * np.einsum("kij,pj->pki", Q0, st.z), np.broadcast_to(st.h, (40, 1, 8))], axis=1)
+    assert np.max(np.linalg.cond(J)) < 1e8
+
+
+def test_fk_finds_the_ik_pose_without_a_hint_on_random_designs():
+    rng = np.random.default_rng(3)
+    for _ in range(4):
+        a, b = random_design(rng)
+        x = random_pose(rng)
+        rho = K.inverse(a, b, x)
+        before = rho.copy()
+        f = K.forward(a, b, rho)
+        assert np.array_equal(rho, before)
+        assert f.pose.shape == (40, 6)
+        assert f.success.sum() == 40  # a general design: all 40 complex solutions
+        assert np.all(f.multiplicity[f.success] == 1)  # no two paths on one solution
+        real = f.pose[f.real].real
+        assert np.min(np.linalg.norm(real - x, axis=-1)) < 1e-9
+        # Every real assembly mode reproduces the leg lengths.
+        assert np.max(np.abs(K.inverse(a, b, real) - rho)) < 1e-10
+        assert np.all(f.residual[f.real] < 1e-10)
+        assert np.all(f.residual[f.success] < 1e-7)
+        assert np.all(f.iterations[f.success] > 0)
+        # Real ones come first, highest z first.
+        n = f.real.sum()
+        assert np.all(f.real[:n]) and not f.real[n:].any()
+        assert np.all(np.diff(real[:, 2]) <= 1e-12)
+        # Complex ones really are complex.
+        assert np.all(np.max(np.abs(f.pose[f.success & ~f.real].imag), axis=-1) > 1e-6)
+
+
+def test_fk_double_ring_has_mirror_pairs_and_special_designs_fewer_modes():
+    x = np.array([0.3, -0.1, 0.6, 0.63, 0.0, 0.2])
+    f = K.forward(A72, B72, K.inverse(A72, B72, x))
+    assert f.success.sum() == 40
+    real = f.pose[f.real].real
+    assert np.min(np.linalg.norm(real - x, axis=-1)) < 1e-9
+    # Planar base (z = 0.05) and planar platform joints: reflecting the platform in the base
+    # plane is another assembly mode, so the real modes pair up with the platform-joint
+    # centroid at heights c and 0.1 - c.
+    Rs = K.euler_matrix(real[:, 3:])
+    centroid = np.einsum("nij,kj->nki", Rs, B72).mean(axis=1) + real[:, :3]
+    cz = np.sort(centroid[:, 2])
+    assert np.allclose(cz, np.sort(0.1 - cz), atol=1e-9)
+    assert np.sum(cz > 0.05) == np.sum(cz < 0.05) >= 1
+    # A 6-3 design (platform joints pairwise coincident): 16 finite assembly modes.
+    a = ring(0.5, [-10, 10, 110, 130, 230, 250], 0.05)
+    b = ring(0.3, [0, 0, 120, 120, 240, 240], -0.05)
+    x = np.array([0.02, -0.03, 0.6, 0.1, -0.05, 0.2])
+    f = K.forward(a, b, K.inverse(a, b, x))
+    assert f.success.sum() == 16
+    assert np.min(np.linalg.norm(f.pose[f.real].real - x, axis=-1)) < 1e-9
+    assert np.all(f.pose[~f.success] == 0)
+
+
+def test_batch_fk_equals_single_solves():
+    rng = np.random.default_rng(4)
+    a, b = random_design(rng)
+    X = np.stack([random_pose(rng) for _ in range(2)])
+    rho = K.inverse(a, b, X)
+    fb = K.forward(a, b, rho)
+    assert fb.pose.shape == (2, 40, 6)
+    for i in range(2):
+        fi = K.forward(a, b, rho[i])
+        assert np.array_equal(fb.success[i], fi.success)
+        assert np.allclose(fb.pose[i], fi.pose, atol=1e-9)
+
+
+def test_tracking_follows_a_smooth_trajectory_without_jumping_modes():
+    t = np.linspace(0, 2 * np.pi, 200)
+    path = np.stack(
+        [
+            0.3 + 0.05 * np.sin(t),
+            -0.1 + 0.1 * np.cos(t),
+            0.65 + 0.05 * np.sin(t),
+            0.63 + 0.05 * np.sin(2 * t),
+            0.05 * np.cos(t),
+            0.2 + 0.1 * np.sin(t),
+        ],
+        axis=-1,
+    )
+    # The path stays on one side of the singularity locus (else the mode ends at a fold).
+    assert np.all(K.det_jpose(A72, B72, path) > 1e-3)
+    rho = K.inverse(A72, B72, path)
+    r = K.track_trajectory(A72, B72, rho, path[0])
+    assert r.success.all()
+    assert np.max(np.abs(r.pose - path)) < 1e-9  # the same assembly mode all along
+    assert np.all(r.residual < 1e-10)
+    assert r.iterations.max() <= 8
+    # The mirror mode (below the base) is followed as itself, not pulled to the upper one.
+    mirror = K.forward(A72, B72, rho[0])
+    low = mirror.pose[mirror.real].real
+    low = low[np.argmin(low[:, 2])]
+    rl = K.track_trajectory(A72, B72, rho, low)
+    assert rl.success.all() and np.all(rl.pose[:, 2] < 0.05)
+
+
+def test_tracking_reports_failure_without_nan():
+    x = np.array([0.0, 0.0, 0.7, 0.0, 0.0, 0.5])
+    rho = np.full(6, 0.02)  # far too short: no assembly
+    r = K.forward_tracking(A72, B72, rho, x)
+    assert not r.success
+    assert np.all(np.isfinite(r.pose)) and np.isfinite(r.residual) and r.residual > 1e-3
+    assert r.iterations == 20
+
+
+def test_det_jpose_and_pose_jacobian():
+    rng = np.random.default_rng(5)
+    x = np.array([0.3, -0.1, 0.6, 0.63, 0.2, 0.1])
+    J = K.pose_jacobian(A72, B72, x)
+    h = 1e-7
+    Jfd = np.stack(
+        [(K.inverse(A72, B72, x + h * e) - K.inverse(A72, B72, x - h * e)) / (2 * h) for e in np.eye(6)], -1
+    )
+    assert np.allclose(J, Jfd, atol=1e-7)
+    assert np.isclose(np.linalg.det(J), K.det_jpose(A72, B72, x) * np.cos(x[4]), rtol=1e-9)
+    # Twist Jacobian: rho_dot = J_t [v; omega] for a random rigid motion.
+    v, w = rng.normal(size=3), rng.normal(size=3)
+    R = K.euler_matrix(x[3:])
+    Rb = B72 @ R.T
+    l = Rb + x[:3] - A72
+    rho_dot = np.sum(l * (v + np.cross(w, Rb)), -1) / np.linalg.norm(l, axis=-1)
+    assert np.allclose(K.twist_jacobian(A72, B72, x) @ np.concatenate([v, w]), rho_dot)
+
+
+def test_pose_slice_points_are_singular():
+    x0 = np.array([0.3, 0.0, 0.6, 0.63, 0.0, 0.0])
+    lines = K.singularity_slice_pose(A72, B72, x0, (1, 2), (-1.0, 0.05), (1.0, 1.2), 80)
+    assert lines
+    pts = np.concatenate(lines)
+    assert np.allclose(pts[:, [0, 3, 4, 5]], x0[[0, 3, 4, 5]])
+    d = K.det_jpose(A72, B72, pts)
+    typical = np.max(
+        np.abs(
+            K.det_jpose(
+                A72, B72, np.array([x0 + [0, dy, dz, 0, 0, 0] for dy in (-0.5, 0, 0.5) for dz in (0, 0.3)])
+            )
+        )
+    )
+    assert np.max(np.abs(d)) < 1e-6 * typical
+
+
+def test_joint_slice_curve_keeps_four_legs_and_is_singular():
+    x = np.array([0.3, -0.1, 0.7, 0.63, 0.0, 0.2])
+    rho0 = K.inverse(A72, B72, x)
+    curves = K.singularity_slice_joints(A72, B72, rho0, (0, 1), x[None], 0.4, 1.2, step=0.02, max_points=300)
+    assert curves
+    for c in curves:
+        rho = K.inverse(A72, B72, c)
+        assert np.allclose(rho[:, 2:], rho0[2:], atol=1e-9)
+        assert np.max(np.abs(K.det_jpose(A72, B72, c))) < 1e-9
+        assert len(c) >= 10
+
+
+def test_forward_of_unreachable_lengths_has_no_real_mode_and_no_nan():
+    f = K.forward(A72, B72, np.full(6, 0.02))  # legs far shorter than the joint offsets
+    assert not f.real.any()
+    assert np.all(np.isfinite(f.pose)) and np.all(np.isfinite(f.residual))
