@@ -169,3 +169,13 @@ def refine(
         p[ok, 0] += du[ok]
         p[ok, 1] += dv[ok]
     return p
+
+
+def refine_lines(
+    lines: list[np.ndarray], fun: Callable[[np.ndarray], np.ndarray], step: float, iterations: int = 4
+) -> list[np.ndarray]:
+    """:func:`refine` applied to all polylines at once (one batched call per iteration)."""
+    if not lines:
+        return []
+    sizes = np.cumsum([len(ln) for ln in lines])[:-1]
+    return np.split(refine(np.concatenate(lines), fun, step, iterations), sizes)

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from kinematics._contour import refine, zero_contours
+from kinematics._contour import refine_lines, zero_contours
 
 #: Relative tolerance under which two FK solutions count as one (multiplicity 2).
 MERGE_TOL = 1e-7
@@ -188,8 +188,7 @@ def parallel_curves(g: Geometry, n: int = 181) -> list[tuple[np.ndarray, np.ndar
             b1, b2 = elbows(g, qq)
             return np.sum((b2 - b1) ** 2, axis=-1) - r**2
 
-        for line in zero_contours(f(q), t, t, (True, True)):
-            line = refine(line, f, 2 * np.pi / n)
+        for line in refine_lines(zero_contours(f(q), t, t, (True, True)), f, 2 * np.pi / n):
             b1, b2 = elbows(g, line)
             p, _, _ = circle_intersections(b1, l2, b2, l3)
             out.append((line, p[..., 0, :].real))

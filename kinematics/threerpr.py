@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kinematics._contour import refine, zero_contours
+from kinematics._contour import refine_lines, zero_contours
 from kinematics.rprpr import complex_acos, cubic_roots
 
 Geometry = tuple[float, float, float, float, float, float]
@@ -473,8 +473,7 @@ def slice_curves(g: Geometry, fixed: int, value: float, n: int = 181) -> list[tu
 
     grid = f(np.stack([T, P], axis=-1))
     out = []
-    for line in zero_contours(grid, t, t, (True, True)):
-        line = refine(line, f, 2 * np.pi / n)
+    for line in refine_lines(zero_contours(grid, t, t, (True, True)), f, 2 * np.pi / n):
         pose = slice_configurations(g, fixed, value, line)
         pose[:, 2] = (pose[:, 2] + np.pi) % (2 * np.pi) - np.pi
         out.append((inverse(g, pose), pose))
@@ -495,7 +494,7 @@ def constant_orientation_singularities(
 
     grid = f(np.stack([X, Y], axis=-1))
     step = max(x[1] - x[0], y[1] - y[0])
-    return [refine(line, f, step) for line in zero_contours(grid, x, y)]
+    return refine_lines(zero_contours(grid, x, y), f, step)
 
 
 def workspace_grid(

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from kinematics._contour import refine, zero_contours
+from kinematics._contour import refine_lines, zero_contours
 from kinematics.fivebar import leg_angles
 from kinematics.threerpr import ThreeCircleForward, circle_fk, pose_jacobian_det, rotate
 
@@ -174,8 +174,8 @@ def slice_curves(
             d = det_parallel(g, q.real, pose)
             return np.where(reach, d, np.nan)
 
-        for line in zero_contours(f(tp), t, t, (True, True)):
-            line = refine(line, lambda x, f=f: np.nan_to_num(f(x)), step)
+        lines = zero_contours(f(tp), t, t, (True, True))
+        for line in refine_lines(lines, lambda x, f=f: np.nan_to_num(f(x)), step):
             pose = slice_configurations(g, fixed, value, line)
             q = _slice_joints(g, fixed, value, pose, mode)
             ok = np.all(np.abs(q.imag) <= 1e-12, axis=-1)
@@ -192,8 +192,7 @@ def slice_curves(
                 pj = bj[..., :2] + rotate(platform_points(g)[j], bj[..., 2])
                 return np.sum((pj - o[j]) ** 2, axis=-1) - r**2
 
-            for line in zero_contours(fs(tp), t, t, (True, True)):
-                line = refine(line, fs, step)
+            for line in refine_lines(zero_contours(fs(tp), t, t, (True, True)), fs, step):
                 pose = slice_configurations(g, fixed, value, line)
                 k = [m for m in others if m != j][0]
                 for bit in (0, 1):
@@ -290,7 +289,5 @@ def constant_orientation_singularities(
         return np.where(ok, det_parallel(g, q.real, pose), np.nan)
 
     step = max(x[1] - x[0], y[1] - y[0])
-    return [
-        refine(line, lambda p: np.nan_to_num(f(p)), step)
-        for line in zero_contours(f(np.stack([X, Y], axis=-1)), x, y)
-    ]
+    lines = zero_contours(f(np.stack([X, Y], axis=-1)), x, y)
+    return refine_lines(lines, lambda p: np.nan_to_num(f(p)), step)

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from kinematics import FieldError, check_positive
+from kinematics import FieldError, check_positive, rotations
 from kinematics import fivebar as K
 from robots._base import (
     FKSolutions,
@@ -69,6 +69,14 @@ class FiveBar(Robot):
     planar = True
     #: working-mode labels (elbow of leg 1, elbow of leg 2), index as in kinematics.fivebar
     working_modes = ("++", "+-", "-+", "--")
+    ee_dofs = ((True, True, False), False)
+
+    def ee_frame(self, g: FiveBarGeometry, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The end effector P in the z = 0 plane (no orientation)."""
+        return np.array([float(np.real(x[0])), float(np.real(x[1])), 0.0]), rotations.wxyz_from_yaw(0.0)
+
+    def pose_from_frame(self, g: FiveBarGeometry, position: np.ndarray, wxyz: np.ndarray) -> np.ndarray:
+        return np.array([float(position[0]), float(position[1])])
 
     def joint_specs(self, g: FiveBarGeometry) -> tuple[JointSpec, ...]:
         return tuple(JointSpec(n, -np.pi, np.pi, "rad") for n in self.joint_names)

@@ -103,3 +103,12 @@ def test_5r_panel_data():
     assert jp["count"].shape == (41, 41) and jp["parallel"]
     with pytest.raises(FieldError):
         r.fk(r.default_geometry, np.array([np.pi / 3, 2 * np.pi / 3]))
+
+
+@pytest.mark.parametrize("kind", PLANAR)
+def test_ee_frame_round_trip(kind):
+    r = robots.get(kind)
+    g = r.default_geometry
+    x = np.array([0.3, 0.2, 0.7])[: len(r.pose_names)]
+    pos, wxyz = r.ee_frame(g, x)
+    assert np.allclose(r.pose_from_frame(g, pos, wxyz), x)
