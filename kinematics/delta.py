@@ -270,12 +270,17 @@ def pose_slice(
         x[:, i], x[:, k], x[:, other] = line[:, 0], line[:, 1], value
         return x
 
-    A, B, C = _arm_coefficients(g, P)
-    disc = (A**2 + B**2 - C**2) / (g[2] * g[3]) ** 2  # >= 0 where each arm reaches
-    reach = np.min(disc, axis=-1)
-    serial = [pose_of(line) for line in zero_contours(reach, u, v)]
-    q, real = inverse_modes(g, P)
+    def reach(x: np.ndarray) -> np.ndarray:
+        # min over the arms of (A^2 + B^2 - C^2): >= 0 where every arm reaches the point.
+        A, B, C = _arm_coefficients(g, x)
+        return np.min((A**2 + B**2 - C**2) / (g[2] * g[3]) ** 2, axis=-1)
+
     step = min(u[1] - u[0], v[1] - v[0])
+    serial = []
+    for line in zero_contours(reach(P), u, v):
+        x = pose_of(refine(line, lambda uv: reach(pose_of(uv)), step))
+        serial.extend(_runs(x, np.abs(reach(x)) < 1e-9))
+    q, real = inverse_modes(g, P)
     parallel = []
     for mode in range(8):
 

@@ -70,7 +70,7 @@ class Delta(Robot):
         "default": DeltaGeometry(),
         # Long arms relative to the forearms: the parallel-singularity surface enters the
         # joint limits (fig. 4.10c-like slices inside the range).
-        "short-forearm": DeltaGeometry(R=0.2, r=0.05, la=0.3, lb=0.35),
+        "short-forearm": DeltaGeometry(R=0.2, r=0.05, la=0.3, lb=0.42),
     }
     joint_names = ("theta1", "theta2", "theta3")
     pose_names = ("x", "y", "z")
