@@ -87,11 +87,27 @@ def plan_workspace(kind: str, body: Mapping[str, Any]) -> WorkspacePlan:
     structurally checked by pydantic); FieldError names the offending field."""
     robot = robots.get(kind)
     g = robot.geometry(body.get("geometry"))
-    axes = robot.workspace_axes()
     box = body.get("box") or {}
     lo, hi, cells = box.get("min"), box.get("max"), box.get("cells")
     for name, v in (("min", lo), ("max", hi), ("cells", cells)):
-        if v is None or len(v) != len(axes):
+        if not isinstance(v, list | tuple) or not v:
+            raise FieldError(f"box.{name}", "required: a list with one entry per workspace axis")
+    spec = WorkspaceSpec(
+        type=body.get("type", "reachable"),
+        orientation=body.get("orientation"),
+        tolerance=body.get("tolerance"),
+        constraint=body.get("constraint", "inequalities"),
+        collisions=bool(body.get("collisions", True)),
+        box_lo=tuple(float(v) for v in lo),
+        box_hi=tuple(float(v) for v in hi),
+        coordinates=body.get("coordinates", "actuated"),
+    )
+    problem = robot.workspace_problem(g, spec)  # validates type/orientation/tolerance now
+    # a robot may refuse a map only when it runs (e.g. a too slow FK): probe it once here
+    problem.map(problem.space.sample(np.random.default_rng(0), 2))
+    axes = problem.axes
+    for name, v in (("min", lo), ("max", hi), ("cells", cells)):
+        if len(v) != len(axes):
             raise FieldError(f"box.{name}", f"needs {len(axes)} entries, one per axis {list(axes)}")
     grid = W.grid_from(lo, hi, cells)
     method = body.get("method", "gg")
@@ -125,16 +141,6 @@ def plan_workspace(kind: str, body: Mapping[str, Any]) -> WorkspacePlan:
         raise FieldError("box.cells", f"cells x points per cell must be <= {W.MAX_SLOTS}")
     seed = body.get("seed", 0)
     W._check_int(seed, "seed", 0, 2**63 - 1)
-    spec = WorkspaceSpec(
-        type=body.get("type", "reachable"),
-        orientation=body.get("orientation"),
-        tolerance=body.get("tolerance", 0.01),
-        constraint=body.get("constraint", "inequalities"),
-        collisions=bool(body.get("collisions", True)),
-        box_lo=tuple(float(v) for v in lo),
-        box_hi=tuple(float(v) for v in hi),
-    )
-    robot.workspace_problem(g, spec)  # validates type/orientation/tolerance now
     return WorkspacePlan(
         kind=kind,
         geometry=body.get("geometry"),
@@ -150,7 +156,7 @@ def plan_workspace(kind: str, body: Mapping[str, Any]) -> WorkspacePlan:
         seed=int(seed),
         cell_capacity=int(capacity),
         axes=tuple(axes),
-        joint_names=tuple(robot.workspace_problem(g, spec).space.names),
+        joint_names=tuple(problem.space.names),
     )
 
 

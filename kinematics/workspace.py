@@ -27,11 +27,11 @@ map call. Where the batched version differs:
 1. Order: all pending cells (or the first ``max_batch`` samples' worth, FIFO) are densified in
    the same round instead of one cell to completion; growth is breadth-first.
 2. Each pending cell C gets ``Nc - count(C)`` attempts per round (the minimum that could fill
-   it), multiplied by up to ``max_boost`` when the whole round would be smaller than
-   ``min_batch`` (the slow tail of boundary cells), all drawn with the sigma C had at the
-   start of the round; the serial loop may shrink sigma between two of those attempts, and
-   stops as soon as C is full, while boosted attempts keep landing in (and growing) the
-   neighbours of C.
+   it), doubled for every consecutive round in which none of C's attempts landed in C (up to
+   ``max_boost`` times; the serial loop would keep trying C), all drawn with the sigma C had
+   at the start of the round; the serial loop may shrink sigma between two of those attempts,
+   and stops as soon as C is full, while the extra attempts of a round keep landing in (and
+   growing) the neighbours of C.
 3. The failure counter n_f is replayed after the round from the ordered outcomes of C's
    attempts (n_f = attempts since the last success in C, carrying over when none succeeded),
    and sigma is divided by omega once per n_f_max + 1 consecutive failures, as lines 8-11 do.
@@ -124,17 +124,21 @@ class SamplingSpace:
 
     def wrap(self, q: np.ndarray) -> np.ndarray:
         """A copy of ``q`` with periodic coordinates wrapped into ``[lo, hi)``."""
-        if not np.any(self.periodic):
-            return q
-        out = q.copy()
-        p = self.periodic
-        out[:, p] = self.lo[p] + np.mod(q[:, p] - self.lo[p], self.span[p])
-        return out
+        return self._wrap(q.copy())
+
+    def _wrap(self, q: np.ndarray) -> np.ndarray:
+        """In place (engine-internal arrays only)."""
+        for j in np.flatnonzero(self.periodic):
+            q[:, j] = self.lo[j] + np.mod(q[:, j] - self.lo[j], self.span[j])
+        return q
 
     def inside(self, q: np.ndarray) -> np.ndarray:
         """bool ``(N,)``: bounded coordinates within their limits (line 15 of Algorithm 3)."""
-        b = ~self.periodic
-        return np.all((q[:, b] >= self.lo[b]) & (q[:, b] <= self.hi[b]), axis=1)
+        ok = np.ones(q.shape[0], dtype=bool)
+        for j in np.flatnonzero(~self.periodic):
+            col = q[:, j]
+            ok &= (col >= self.lo[j]) & (col <= self.hi[j])
+        return ok
 
 
 @dataclass(frozen=True)
@@ -231,8 +235,8 @@ class GGParams:
     seeds: N_s valid seed points of stage 1; seed_beta: beta of the seed sampling (None =
     uniform); Nc: points per cell; nf_max: consecutive failures before sigma /= omega;
     sigma_init_factor: sigma_init = factor * Delta q (1/6 in 6.5.1); max_batch: samples per
-    round; min_batch: when the pending cells need fewer attempts than this, each gets up to
-    ``max_boost`` times its need (``max_boost=1`` keeps the serial count); max_seed_samples:
+    round; max_boost: most attempts per round of a cell that keeps failing, in multiples of its
+    need (``max_boost=1`` keeps the minimal count); max_seed_samples:
     stage 1 gives up after this many samples (None = 1000 N_s);
     sigma_floor: drop a cell whose sigma fell below this fraction of sigma_init.
     """
@@ -244,7 +248,6 @@ class GGParams:
     omega: float = 1.01
     sigma_init_factor: float = 1.0 / 6.0
     max_batch: int = 400_000
-    min_batch: int = 20_000
     max_boost: int = 64
     max_seed_samples: int | None = None
     sigma_floor: float = 1e-9
@@ -258,7 +261,6 @@ class GGParams:
         _check_float(self.omega, "gg.omega", 1.0, 100.0, open_lo=True)
         _check_float(self.sigma_init_factor, "gg.sigma_init_factor", 0.0, 10.0, open_lo=True)
         _check_int(self.max_batch, "gg.max_batch", 1, 50_000_000)
-        _check_int(self.min_batch, "gg.min_batch", 1, 50_000_000)
         _check_int(self.max_boost, "gg.max_boost", 1, 1_000_000)
         if self.max_seed_samples is not None:
             _check_int(self.max_seed_samples, "gg.max_seed_samples", 1, 10**12)
@@ -671,6 +673,7 @@ def gaussian_growth(
     occ_p[nb.padded_index(nonempty)] = True
     shrinks = np.zeros(grid.size, dtype=np.int32)  # sigma_C = sigma_init / omega**shrinks
     nf = np.zeros(grid.size, dtype=np.int32)
+    streak = np.zeros(grid.size, dtype=np.int64)  # rounds in a row without success in C
     pend = nonempty[db.count[nonempty] < Nc]  # FIFO list PC
     rounds = dropped = 0
     status: Status = "done"
@@ -690,18 +693,15 @@ def gaussian_growth(
         pend = pend[~nb.all_filled(occ_p, nb.padded_index(pend))]
         if not pend.size:
             break
-        need = Nc - db.count[pend]
+        need = (Nc - db.count[pend]) * np.minimum(np.left_shift(1, streak[pend]), params.max_boost)
         csum = np.cumsum(need)
         take = int(np.searchsorted(csum, params.max_batch, side="right")) or 1
         cur, rest = pend[:take], pend[take:]
         k = need[:take]
-        boost = params.min_batch // int(csum[take - 1])
-        if boost > 1:  # few pending cells: more attempts each, same vectorised cost
-            k = k * min(boost, params.max_boost)
         src = np.repeat(cur, k)
         q0 = db.pick(rng, src)
         sig = sigma_init[None, :] * np.exp(-log_omega * shrinks[src])[:, None]
-        q = space.wrap(q0 + rng.standard_normal(q0.shape) * sig)  # line 14
+        q = space._wrap(q0 + rng.standard_normal(q0.shape) * sig)  # line 14
         ok = space.inside(q)  # line 15
         qi = q[ok]
         samples += int(src.size)
@@ -724,6 +724,7 @@ def gaussian_growth(
         owner = np.repeat(np.arange(cur.size), k)
         np.maximum.at(last, owner[succ], pos[succ])
         fails = np.where(last >= 0, k - 1 - last, nf[cur] + k)
+        streak[cur] = np.where(last >= 0, 0, np.minimum(streak[cur] + 1, 20))
         shrinks[cur] += (fails // (params.nf_max + 1)).astype(np.int32)
         nf[cur] = fails % (params.nf_max + 1)
         # Remove full cells (lines 24-25) and cells at the sigma floor; append new cells.

@@ -42,15 +42,18 @@ DEFAULT_TOLERANCE = 0.01
 class WorkspaceSpec:
     """What workspace to compute. ``orientation``: ``{pose name: value}`` for every pose
     coordinate outside the workspace axes (constant-orientation only); ``tolerance``: the
-    epsilon of (6.16); ``box_lo``/``box_hi``: the box B (needed by ``solve``)."""
+    epsilon of (6.16) (None: :data:`DEFAULT_TOLERANCE`); ``box_lo``/``box_hi``: the box B
+    (needed by ``solve``); ``coordinates``: what is sampled, "actuated" joints by default
+    (robots may offer others, e.g. HyReCRo's "intermediate", 6.2)."""
 
     type: WorkspaceType = "reachable"
-    orientation: Mapping[str, float] | None = None
-    tolerance: float = DEFAULT_TOLERANCE
+    orientation: Mapping[str, Any] | None = None
+    tolerance: float | None = None
     constraint: ConstraintMode = "inequalities"
     collisions: bool = True
     box_lo: tuple[float, ...] | None = None
     box_hi: tuple[float, ...] | None = None
+    coordinates: str = "actuated"
 
 
 def default_axes(robot: Robot) -> tuple[str, ...]:
@@ -144,7 +147,9 @@ def problem(robot: Robot, g: Any, spec: WorkspaceSpec) -> W.Problem:
         raise FieldError("type", "must be 'reachable' or 'constant-orientation'")
     if spec.constraint not in ("inequalities", "solve"):
         raise FieldError("constraint", "must be 'inequalities' or 'solve'")
-    tol = spec.tolerance
+    if spec.coordinates != "actuated":
+        raise FieldError("coordinates", f"{robot.kind} samples only its 'actuated' joints")
+    tol = DEFAULT_TOLERANCE if spec.tolerance is None else spec.tolerance
     if isinstance(tol, bool) or not isinstance(tol, int | float) or not 0 < tol < 1e6:
         raise FieldError("tolerance", "must be a positive number")
     lo, hi = robot.joint_limits(g)
@@ -158,8 +163,8 @@ def problem(robot: Robot, g: Any, spec: WorkspaceSpec) -> W.Problem:
             return _flat(robot.workspace_map(g, q, None, tol, collisions), q.shape[0], len(axes))
 
         return W.Problem(joints, reach, axes)
+    _orientation_vector(robot, spec.orientation)  # validate now, not inside a job
     orientation = dict(spec.orientation or {})
-    _orientation_vector(robot, orientation)  # validate now, not inside a job
     if spec.constraint == "inequalities":
 
         def narrow(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -169,6 +174,9 @@ def problem(robot: Robot, g: Any, spec: WorkspaceSpec) -> W.Problem:
         return W.Problem(joints, narrow, axes)
     if spec.box_lo is None or spec.box_hi is None:
         raise FieldError("box", "required by constraint 'solve' (the independent coordinates)")
+    for name, v in (("min", spec.box_lo), ("max", spec.box_hi)):
+        if len(v) != len(axes):
+            raise FieldError(f"box.{name}", f"needs {len(axes)} entries, one per axis {list(axes)}")
     box = W.SamplingSpace(np.asarray(spec.box_lo, float), np.asarray(spec.box_hi, float), None, axes)
 
     def solve(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -491,6 +491,15 @@ class HyReCRo(Robot):
             out[ok] = C.postures_collide(g.g, np.real(f.intermediate[ok]), q.reshape(-1, 10)[ok, 8:])
         return out.reshape(q.shape[:-1])
 
+    # -- workspaces (thesis 6.2, 6.5; maps in kinematics.hyrecro_workspace) ---------------
+
+    def workspace_problem(self, g: HyReCRoGeometry, spec: Any) -> Any:
+        """Actuated (6.5) or intermediate (6.2) coordinates; constant orientation Rz(pi/2)
+        by solving q_dep (6.5.2.2) or by the inequalities (6.16): robots/_hyrecro_workspace.py."""
+        from robots import _hyrecro_workspace
+
+        return _hyrecro_workspace.problem(self, g, spec)
+
     # -- scene ------------------------------------------------------------------------
 
     def frames(self, g: HyReCRoGeometry, q: np.ndarray) -> dict[str, np.ndarray]:

@@ -42,13 +42,14 @@ class GGIn(_Model):
 class WorkspaceRequest(_Model):
     geometry: dict[str, Any] | None = Field(None, description="overrides of the default design")
     type: Literal["reachable", "constant-orientation"] = "reachable"
-    orientation: dict[str, float] | None = Field(
+    orientation: dict[str, Any] | None = Field(
         None, description="{pose name: value} of the coordinates outside the workspace axes"
     )
     tolerance: float | None = Field(None, description="epsilon of the inequalities (6.16)")
     constraint: Literal["inequalities", "solve"] = Field(
         "inequalities", description="constant orientation by narrow inequalities or by IK"
     )
+    coordinates: str = Field("actuated", description="what is sampled (HyReCRo: or 'intermediate')")
     method: Literal["uniform", "beta", "gg"] = "gg"
     beta: float | None = Field(None, description="U-shaped beta parameter in (0, 1]")
     box: BoxIn
