@@ -38,12 +38,18 @@ class QuadricHomotopy:
         self.G, self.m, self.n, self.K = G, m, n, paths_per_group
         self.h = np.asarray(h, dtype=complex)
 
-    def evaluate(self, z: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``H (P, n)``, ``H_z (P, n, n)``, ``H_s (P, n)`` at ``z (P, n)``, ``s (P,)``,
-        P = G * paths_per_group."""
+    def evaluate(
+        self, z: np.ndarray, s: np.ndarray, groups: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``H (P, n)``, ``H_z (P, n, n)``, ``H_s (P, n)`` at ``z (P, n)``, ``s (P,)``.
+
+        The rows of ``z`` are ``len(groups)`` equal blocks, block i belonging to group
+        ``groups[i]`` (default: every group, ``paths_per_group`` rows each); a single group
+        may have any number of rows."""
         m, n = self.m, self.n
         P = len(z)
-        W = (z.reshape(self.G, self.K, n) @ self.Qt).reshape(P, 3 * m, n)  # rows: (Q z)^T
+        Qt = self.Qt if groups is None else self.Qt[groups]
+        W = (z.reshape(len(Qt), -1, n) @ Qt).reshape(P, 3 * m, n)  # rows: (Q z)^T
         s_ = s[:, None, None]
         Qz = W[:, :m] + s_ * (W[:, m : 2 * m] + s_ * W[:, 2 * m :])
         dQz = W[:, m : 2 * m] + 2 * s_ * W[:, 2 * m :]
@@ -58,6 +64,10 @@ class QuadricHomotopy:
         return H, J, Hs
 
 
+#: Failure reasons of :class:`PathResult`.
+STALLED, BLOWUP, DIVERGING, MAX_STEPS, SINGULAR_END = 1, 2, 3, 4, 5
+
+
 @dataclass(frozen=True)
 class PathResult:
     """End points of P tracked paths.
@@ -67,7 +77,10 @@ class PathResult:
     ``steps (P,)``: accepted predictor-corrector steps plus final Newton iterations;
     ``residual (P,)``: max |H(z, 1)| (finite; for failed paths at their last point);
     ``cond (P,)``: condition number of H_z at the end
-    (large at singular end points).
+    (large at singular end points); ``reason (P,)``: 0 arrived, :data:`STALLED` (step below
+    the minimum before s = 1), :data:`BLOWUP`, :data:`DIVERGING`, :data:`MAX_STEPS`,
+    :data:`SINGULAR_END` (reached s = 1 but Newton does not converge there: a singular or
+    infinite end point).
     """
 
     z: np.ndarray
@@ -76,6 +89,7 @@ class PathResult:
     steps: np.ndarray
     residual: np.ndarray
     cond: np.ndarray
+    reason: np.ndarray
 
 
 def _solve(J: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -126,45 +140,61 @@ def track(
     steps = np.zeros(P, dtype=int)
     failed = np.zeros(P, dtype=bool)
     done = np.zeros(P, dtype=bool)
+    reason = np.zeros(P, dtype=int)
     parked = np.zeros(P, dtype=bool)
     z_fail = np.zeros_like(z)
     s_fail = np.zeros(P)
+    K = system.K
     for _ in range(max_steps):
         active = ~(done | failed)
         if not active.any():
             break
-        h = np.where(active, np.minimum(ds, 1.0 - s), 0.0)
+        # Work only on the groups that still have active paths (and, when one group is
+        # left, only on its active paths): finished paths cost nothing.
+        act = np.flatnonzero(active)
+        groups = np.unique(act // K)
+        if len(groups) == 1:
+            rows = act
+        else:
+            rows = (groups[:, None] * K + np.arange(K)).ravel()
+        zi, si = z[rows], s[rows]
+        acti = active[rows]
+        h = np.where(acti, np.minimum(ds[rows], 1.0 - si), 0.0)
 
-        def tangent(zz: np.ndarray, ss: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            _, J, Hs = system.evaluate(zz, ss)
+        def tangent(
+            zz: np.ndarray, ss: np.ndarray, groups: np.ndarray = groups
+        ) -> tuple[np.ndarray, np.ndarray]:
+            _, J, Hs = system.evaluate(zz, ss, groups)
             return _solve(J, -Hs)
 
-        k1, ok1 = tangent(z, s)
-        k2, ok2 = tangent(z + 0.5 * h[:, None] * k1, s + 0.5 * h)
-        k3, ok3 = tangent(z + 0.5 * h[:, None] * k2, s + 0.5 * h)
-        k4, ok4 = tangent(z + h[:, None] * k3, s + h)
-        zp = z + (h[:, None] / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-        sp = s + h
+        k1, ok1 = tangent(zi, si)
+        k2, ok2 = tangent(zi + 0.5 * h[:, None] * k1, si + 0.5 * h)
+        k3, ok3 = tangent(zi + 0.5 * h[:, None] * k2, si + 0.5 * h)
+        k4, ok4 = tangent(zi + h[:, None] * k3, si + h)
+        zp = zi + (h[:, None] / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+        sp = si + h
         ok = ok1 & ok2 & ok3 & ok4
         scale = 1.0 + np.linalg.norm(zp, axis=-1)
-        first = last = np.zeros(P)
+        first = last = np.zeros(len(rows))
         for it in range(3):
-            H, J, _ = system.evaluate(zp, sp)
+            H, J, _ = system.evaluate(zp, sp, groups)
             dz, okn = _solve(J, H)
             ok &= okn
             zp = zp - dz
             last = np.linalg.norm(dz, axis=-1)
             if it == 0:
                 first = last
-        good = (
-            active
+        good_i = (
+            acti
             & ok
             & (first <= predictor_tol * scale)
             & (last <= corrector_tol * scale)
             & np.all(np.isfinite(zp), axis=-1)
         )
-        z[good] = zp[good]
-        s[good] = np.where(1.0 - sp[good] <= 1e-14, 1.0, sp[good])
+        good = np.zeros(P, dtype=bool)
+        good[rows[good_i]] = True
+        z[rows[good_i]] = zp[good_i]
+        s[rows[good_i]] = np.where(1.0 - sp[good_i] <= 1e-14, 1.0, sp[good_i])
         steps[good] += 1
         streak[good] += 1
         grow = good & (streak >= 2)
@@ -175,9 +205,16 @@ def track(
         streak[rej] = 0
         done |= s >= 1.0
         norms = np.linalg.norm(z, axis=-1)
-        failed |= (~done) & ((ds < step_min) | (norms > blowup))
-        if diverging is not None:
-            failed |= (~done) & diverging(z, s)
+        live = ~(done | failed)
+        for code, cond in (
+            (STALLED, ds < step_min),
+            (BLOWUP, norms > blowup),
+            (DIVERGING, diverging(z, s) if diverging is not None else np.zeros(P, dtype=bool)),
+        ):
+            hit = live & cond
+            reason[hit] = code
+            failed |= hit
+            live &= ~hit
         newly = failed & ~parked
         if newly.any():
             # Park failed paths at their (nonsingular) start point so that the batched linear
@@ -207,4 +244,6 @@ def track(
         residual[parked] = np.where(np.isfinite(rf), rf, np.finfo(float).max)[parked]
     cond[parked] = np.inf
     success = done & np.all(np.isfinite(z), axis=-1) & (residual <= 1e-8 * (1 + np.linalg.norm(z, axis=-1)))
-    return PathResult(z=z, s=s, success=success, steps=steps, residual=residual, cond=cond)
+    reason[~(done | failed)] = MAX_STEPS
+    reason[done & ~success] = SINGULAR_END
+    return PathResult(z=z, s=s, success=success, steps=steps, residual=residual, cond=cond, reason=reason)

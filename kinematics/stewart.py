@@ -320,12 +320,14 @@ def _dedupe(z: np.ndarray, tol: float = 1e-6) -> np.ndarray:
 
 
 def _at_infinity(z: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """Paths that near the end (s > 0.9) head to e = 0, the excess component of the soma
-    formulation where the 88 non-solution paths of the total-degree homotopy (and the
-    missing solutions of non-generic designs) end: bool ``(P,)``."""
-    ne2 = np.sum(np.abs(z[:, :4]) ** 2, axis=-1)
+    """Paths heading, near the end, to e = 0 (s > 0.9; the excess component of the soma
+    formulation, where the 88 non-solution paths of the total-degree homotopy end) or to
+    e.e = 0 (s > 0.99; poses at infinity, where the missing solutions of non-generic designs
+    such as the 6-3 go; 1e-5 of |z|^2 is a platform ~1e3 times the design away): bool (P,)."""
     nz2 = np.sum(np.abs(z) ** 2, axis=-1)
-    return (s > 0.9) & (ne2 < 1e-8 * nz2)
+    ne2 = np.sum(np.abs(z[:, :4]) ** 2, axis=-1)
+    ee = np.abs(np.sum(z[:, :4] ** 2, axis=-1))
+    return ((s > 0.9) & (ne2 < 1e-8 * nz2)) | ((s > 0.99) & (ee < 1e-5 * nz2))
 
 
 @functools.cache
@@ -408,7 +410,9 @@ def forward(a: np.ndarray, b: np.ndarray, rho: np.ndarray) -> StewartForward:
     Q0, Q1, Q2 = _leg_quadrics(st.a, st.b, st.c[None, :], a1, b1, c1)  # (B, 7, 8, 8)
     m = len(st.z)
     system = homotopy.QuadricHomotopy(Q0=Q0, Q1=Q1, Q2=Q2, h=st.h, paths_per_group=m)
-    res = homotopy.track(system, np.tile(st.z, (B, 1)), max_steps=1000, step_min=1e-6, diverging=_at_infinity)
+    z0 = np.tile(st.z, (B, 1))
+    res = homotopy.track(system, z0, max_steps=1000, step_min=1e-6, diverging=_at_infinity)
+    res = _retry_stalled(res, z0, Q0, Q1, Q2, st.h, m)
     pose, _, finite = pose_from_soma(res.z)
     ok = res.success & finite & (res.cond < 1e10)
     pose = pose.reshape(B, m, 6)
@@ -442,6 +446,44 @@ def forward(a: np.ndarray, b: np.ndarray, rho: np.ndarray) -> StewartForward:
         iterations=iters.reshape(*batch, m),
         residual=residual.reshape(*batch, m),
     )
+
+
+def _retry_stalled(
+    res: homotopy.PathResult,
+    z0: np.ndarray,
+    Q0: np.ndarray,
+    Q1: np.ndarray,
+    Q2: np.ndarray,
+    h: np.ndarray,
+    m: int,
+) -> homotopy.PathResult:
+    """Track again, with 10x smaller steps and a 10x stricter predictor test, the paths that
+    stalled or ran out of steps (not those that went to infinity, which non-generic designs
+    such as the 6-3 legitimately have); keep the new end points that arrived."""
+    bad = np.flatnonzero(np.isin(res.reason, (homotopy.STALLED, homotopy.MAX_STEPS)))
+    if len(bad) == 0:
+        return res
+    grp = bad // m
+    system = homotopy.QuadricHomotopy(Q0=Q0[grp], Q1=Q1[grp], Q2=Q2[grp], h=h, paths_per_group=1)
+    again = homotopy.track(
+        system,
+        z0[bad],
+        step0=0.002,
+        step_max=0.01,
+        predictor_tol=1e-4,
+        max_steps=4000,
+        step_min=1e-8,
+        diverging=_at_infinity,
+    )
+    fields = {
+        k: np.array(getattr(res, k)) for k in ("z", "s", "success", "steps", "residual", "cond", "reason")
+    }
+    fixed = again.success
+    steps = fields["steps"][bad] + again.steps
+    for k in fields:
+        fields[k][bad[fixed]] = getattr(again, k)[fixed]
+    fields["steps"][bad] = steps
+    return homotopy.PathResult(**fields)
 
 
 def _multiplicity(pose: np.ndarray, ok: np.ndarray, scale: float) -> np.ndarray:
