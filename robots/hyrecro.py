@@ -205,8 +205,10 @@ class HyReCRo(Robot):
         "prototype-8.1": HyReCRoGeometry(b=2.5, p=3.15, rho0=10.0, drho=5.0, t=11.0, h=7.0),
     }
     joint_names = K.JOINTS
-    pose_names = ("T",)
-    pose_angular = (False,)
+    #: the 16 entries of T_B/A, row-major (T14, T24, T34 = p_x, p_y, p_z of eq. 5.41); in JSON
+    #: the pose is one field ``{"T": 4x4}`` (:meth:`parse_pose`, :meth:`pose_dict`)
+    pose_names = tuple(f"T{i}{j}" for i in range(1, 5) for j in range(1, 5))
+    pose_angular = (False,) * 16
     complex_coordinate = None
     planar = False
 
@@ -218,6 +220,10 @@ class HyReCRo(Robot):
             JointSpec("thetaA", -np.pi, np.pi, "rad"),
             JointSpec("thetaB", -np.pi, np.pi, "rad"),
         )
+
+    def workspace_axes(self) -> tuple[str, ...]:
+        """The position of foot B in frame A (p_x, p_y, p_z of 5.41), as in ch. 6."""
+        return ("T14", "T24", "T34")
 
     def unbounded_joints(self, g: HyReCRoGeometry) -> np.ndarray:
         return np.array([False] * 8 + [True, True])
@@ -662,6 +668,30 @@ class HyReCRo(Robot):
     ) -> K.Inverse:
         """The posture of an R_f point (y_1A, y_1B at the bottom of their ranges)."""
         return K.posture_at(g.g, T, np.asarray(point, dtype=float)[None], float(branch[0]), float(branch[1]))
+
+    def psik(self, g: HyReCRoGeometry, fixed: str, mu: float, omega: float, y1: float, y2: float) -> K.PSIK:
+        """PSIK posture (5.20)-(5.29) with foot ``fixed`` on the structure."""
+        if fixed not in ("A", "B"):
+            raise FieldError("fixed_foot", "must be 'A' or 'B'")
+        return K.psik(g.g, fixed, mu, omega, y1, y2)
+
+    def module_states(self, g: HyReCRoGeometry, q: np.ndarray) -> np.ndarray:
+        """(phi_ij, y_ij) of modules 1A, 2A, 1B, 2B at joints ``q``: ``(4, 2)``."""
+        it = np.real(K.forward(g.g, q).intermediate)
+        return it[:8].reshape(4, 2)
+
+    @staticmethod
+    def world_pose(position: np.ndarray, euler_zxz: np.ndarray) -> np.ndarray:
+        """T (4, 4) from a position and Z1 X2 Z3 Euler angles (5.5.2)."""
+        T = np.eye(4)
+        T[:3, :3] = K.euler_zxz_matrix(np.asarray(euler_zxz, dtype=float))
+        T[:3, 3] = position
+        return T
+
+    @staticmethod
+    def euler_of(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(position, Z1 X2 Z3 angles) of a transform (5.5.2)."""
+        return np.asarray(T)[:3, 3].copy(), K.euler_zxz_from_matrix(np.asarray(T)[:3, :3])
 
     def psik_workspace(self, g: HyReCRoGeometry, samples: int, seed: int) -> np.ndarray:
         return K.psik_workspace(g.g, samples, np.random.default_rng(seed))[0]

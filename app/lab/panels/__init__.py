@@ -26,8 +26,12 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Protocol
 
 from app.lab.panels.complex_plane import ComplexPlanePanel
+from app.lab.panels.fivebar import FiveBarPanel
+from app.lab.panels.hyrecro import HyReCRoPanel
 from app.lab.panels.joint_plane import JointPlanePanel
 from app.lab.panels.rprpr import RPRPRPanel
+from app.lab.panels.threerpr import ThreeRPRPanel
+from app.lab.panels.threerrr import ThreeRRRPanel
 
 if TYPE_CHECKING:
     from app.lab.session import Session
@@ -48,6 +52,10 @@ GENERIC_PANELS: list[type] = [ComplexPlanePanel, JointPlanePanel]
 #: robot kind -> extra panels
 ROBOT_PANELS: dict[str, list[type]] = {
     "2rpr-pr": [RPRPRPanel],
+    "5r": [FiveBarPanel],
+    "3rpr": [ThreeRPRPanel],
+    "3rrr": [ThreeRRRPanel],
+    "hyrecro": [HyReCRoPanel],
 }
 
 

@@ -1,0 +1,109 @@
+"""The HyReCRo lab in a real headless Chromium: move a joint, switch the fixed foot (only on a
+beam face), solve an IK target and see the feasible regions R_f."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+import pytest
+from conftest import wait_for
+
+pytestmark = pytest.mark.browser
+
+
+def _shot(page) -> np.ndarray:
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB")).astype(int)
+
+
+def _changed(a: np.ndarray, b: np.ndarray) -> int:
+    return int((np.abs(a[:, :900] - b[:, :900]).sum(axis=-1) > 30).sum())
+
+
+def _open_hyrecro(browser, lab):
+    page = browser.new_page(viewport={"width": 1280, "height": 800})
+    before = set(lab.sessions)
+    page.goto(f"http://127.0.0.1:{lab.port}/")
+    page.wait_for_selector("text=Robot", timeout=30000)
+    assert wait_for(lambda: set(lab.sessions) - before)
+    (cid,) = set(lab.sessions) - before
+    first = lab.sessions[cid]
+    first.robot_dropdown.value = "hyrecro"  # the robot list (same callback as the dropdown)
+    assert wait_for(lambda: lab.sessions[cid] is not first and lab.sessions[cid].robot.kind == "hyrecro")
+    s = lab.sessions[cid]
+    page.get_by_role("tab", name="Climb").wait_for(timeout=30000)
+    page.wait_for_timeout(2500)
+    panel = next(p for p in s.panels if type(p).__name__ == "HyReCRoPanel")
+    return page, s, panel
+
+
+def _tab(page, name: str) -> None:
+    page.get_by_role("tab", name=name).click()
+    page.wait_for_timeout(400)
+
+
+def test_hyrecro_lab_joint_switch_foot_and_ik(browser, lab):
+    page, s, panel = _open_hyrecro(browser, lab)
+    assert panel.fixed == "A"
+    # at home both feet stand on beam b1: foot B may be attached
+    _tab(page, "Climb")
+    page.get_by_role("button", name="Switch foot").click()
+    assert wait_for(lambda: panel.fixed == "B")
+    T_B = panel.T_world_B.copy()
+
+    # move a joint of leg A from the browser: foot B stays fixed, foot A leaves the beam
+    _tab(page, "FK")
+    img0 = _shot(page)
+    q0 = s.q.copy()
+    slider = page.get_by_role("slider").nth(0)
+    slider.focus()
+    for _ in range(20):
+        slider.press("ArrowRight")
+    assert wait_for(lambda: s.q[0] > q0[0] + 0.1)
+    slider.press("End")  # l1A to its upper limit: foot A tilts off the beam
+    assert wait_for(lambda: s.q[0] == pytest.approx(s.robot.joint_limits(s.g)[1][0]))
+    page.wait_for_timeout(1200)
+    assert _changed(img0, _shot(page)) > 200
+    assert np.allclose(panel.T_world_B, T_B, atol=1e-9)
+    assert not np.allclose(panel.T_world_A[:3, 3], np.array(panel.structure.start)[:3, 3], atol=1e-3)
+
+    # foot A is in the air now: switching is refused (no "walking on the air", 5.5.1)
+    _tab(page, "Climb")
+    page.get_by_role("button", name="Switch foot").click()
+    page.wait_for_timeout(1000)
+    assert panel.fixed == "B"
+
+    # IK: put foot A back on the beam 25 cm behind foot B, same orientation
+    _tab(page, "R_f")
+    page.get_by_role("button", name="Target = current free foot").click()
+    page.wait_for_timeout(500)
+    target = T_B.copy()
+    target[:3, 3] += T_B[:3, :3] @ np.array([-25.0, 0.0, 0.0])
+    pos, ang = s.robot.euler_of(target)
+    for label, v in zip(
+        ("x [cm]", "y [cm]", "z [cm]", "Z1 [rad]", "X2 [rad]", "Z3 [rad]"), (*pos, *ang), strict=True
+    ):
+        box = (
+            page.get_by_role("spinbutton", name=label)
+            if page.get_by_role("spinbutton", name=label).count()
+            else page.get_by_label(label)
+        )
+        box.first.fill(f"{v:.6f}")
+        box.first.press("Enter")
+    assert wait_for(lambda: abs(panel.tx.value - pos[0]) < 1e-4 and abs(panel.ec.value - ang[2]) < 1e-4)
+    s.view_dropdown.value = "R_f (φ1B, yB)"
+    s._apply_view()
+    page.wait_for_timeout(1200)
+    rf0 = _shot(page)
+    page.get_by_role("button", name="Solve IK (feasible regions R_f)").click()
+    assert wait_for(lambda: panel.regions and any(len(p) for p in panel.regions.values()), timeout=60)
+    assert set(panel.regions) == {(0, -1), (0, 1)}  # feet parallel: Case 2, two branches
+    page.wait_for_timeout(1500)
+    assert _changed(rf0, _shot(page)) > 200  # the R_f cloud is drawn
+    # the robot moved to a point of R_f: foot A is at the target and may attach again
+    assert wait_for(lambda: np.allclose(panel.T_world_A, target, atol=1e-6))
+    assert np.allclose(panel.T_world_B, T_B, atol=1e-9)
+    assert s.robot.support(panel.structure, panel.T_world_A, 0.05) is not None
+    page.close()
