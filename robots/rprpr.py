@@ -131,7 +131,7 @@ class RPRPR(Robot):
         a1, a2, b1, b2 = g.g
         phi, y = float(np.real(x[0])), float(np.real(x[1]))
         s = K.scale_of(g.g)
-        r = 0.025 * s
+        r = 0.04 * s
         A1, A2 = np.array([a1, 0.0]), np.array([a2, 0.0])
         B1 = np.array([b1 * np.cos(phi), y + b1 * np.sin(phi)])
         B2 = np.array([-b2 * np.cos(phi), y - b2 * np.sin(phi)])

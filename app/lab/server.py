@@ -24,6 +24,7 @@ class LabServer:
             brand_color=(47, 111, 214),
         )
         self.sessions: dict[int, Session] = {}
+        self._camera_set = False
         self._lock = threading.Lock()
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
@@ -35,7 +36,21 @@ class LabServer:
     def _connect(self, client: viser.ClientHandle) -> None:
         session = Session(client, app=self)
         with self._lock:
+            first = not self.sessions and not self._camera_set
             self.sessions[client.client_id] = session
+        if first:
+            self._set_initial_camera(session)
+
+    def _set_initial_camera(self, session: Session) -> None:
+        """New tabs open on the default robot's view (the client ignores camera messages sent
+        before it has initialised, so this goes through viser's initial camera)."""
+        position, look_at, up = session.view_camera("Robot")  # type: ignore[misc]
+        cam = self.server.initial_camera
+        cam.up = up
+        cam.look_at = tuple(look_at)
+        cam.position = tuple(position)
+        self._camera_set = True
+        session._apply_view()
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._lock:
@@ -51,6 +66,7 @@ class LabServer:
         session = Session(client, kind, app=self)
         with self._lock:
             self.sessions[client.client_id] = session
+        session._apply_view()
 
     def stop(self) -> None:
         for s in list(self.sessions.values()):

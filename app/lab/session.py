@@ -351,14 +351,8 @@ class Session:
         self._redraw({"q", "geometry"})
         self.panels = [factory(self) for factory in panels_for(self.robot)]
         self._redraw({"q", "geometry"})
-        # The client reports its own camera once connected; apply ours after that.
-        self._view_applied = False
-
-        @self.client.camera.on_update
-        def _(_cam: object) -> None:
-            if not self._view_applied:
-                self._view_applied = True
-                threading.Timer(0.8, self._apply_view).start()
+        # A new tab starts from the server's initial camera (LabServer sets it to this
+        # view); after a robot switch the LabServer calls ``apply_view``.
 
     def _measure_extent(self) -> float:
         """Half-size of the robot drawing at home (sets board sizes and camera distance)."""
@@ -372,9 +366,8 @@ class Session:
         if tuple(self.view_dropdown.options) != tuple(names):
             self.view_dropdown.options = names
 
-    def _apply_view(self) -> None:
-        view = self.view_dropdown.value
-        cam = self.client.camera
+    def view_camera(self, view: str) -> tuple[np.ndarray, np.ndarray, tuple[float, float, float]] | None:
+        """Camera (position, look_at, up) framing ``view``: the robot, a board, or all."""
         if view == "Robot":
             center, half = np.zeros(3), self.extent
         elif view == "All" and self.boards:
@@ -386,17 +379,22 @@ class Session:
         else:
             b = next((b for b in self.boards.values() if b.title == view), None)
             if b is None:
-                return
+                return None
             center, half = b.center, b.size / 2
+        if self.robot.planar or view != "Robot":
+            return center + np.array([0.0, 0.0, 2.8 * half]), center, (0.0, 1.0, 0.0)
+        return center + half * np.array([1.8, -2.2, 1.4]), center, (0.0, 0.0, 1.0)
+
+    def _apply_view(self) -> None:
+        cam_view = self.view_camera(self.view_dropdown.value)
+        if cam_view is None:
+            return
+        position, look_at, up = cam_view
+        cam = self.client.camera
         with self.client.atomic():
-            if self.robot.planar or view != "Robot":
-                cam.up_direction = (0.0, 1.0, 0.0)
-                cam.look_at = tuple(center)
-                cam.position = tuple(center + np.array([0.0, 0.0, 2.8 * half]))
-            else:
-                cam.up_direction = (0.0, 0.0, 1.0)
-                cam.look_at = tuple(center)
-                cam.position = tuple(center + half * np.array([1.8, -2.2, 1.4]))
+            cam.up_direction = up
+            cam.look_at = tuple(look_at)
+            cam.position = tuple(position)
 
     # -- callbacks ----------------------------------------------------------------
 

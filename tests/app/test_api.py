@@ -136,7 +136,7 @@ def test_fk_bad_input_is_422_naming_field(client, body, field):
 
 @pytest.mark.parametrize("bad", ["NaN", "Infinity", "-Infinity"])
 def test_fk_nan_inf_rejected(client, bad):
-    body = '{"joints": {"l1": %s, "l2": 1.0}}' % bad
+    body = f'{{"joints": {{"l1": {bad}, "l2": 1.0}}}}'
     r = client.post("/api/v1/robots/2rpr-pr/fk", content=body, headers={"content-type": "application/json"})
     assert r.status_code == 422
     assert "l1" in str(r.json()["detail"])
