@@ -65,7 +65,9 @@ class FiveBar(Robot):
     joint_names = ("theta1", "theta2")
     pose_names = ("x", "y")
     pose_angular = (False, False)
-    complex_coordinate = "y"
+    #: no angular pose coordinate for the modified-polar plot (3.27); the 5R panel lists
+    #: both solutions with their imaginary parts instead
+    complex_coordinate = None
     planar = True
     #: working-mode labels (elbow of leg 1, elbow of leg 2), index as in kinematics.fivebar
     working_modes = ("++", "+-", "-+", "--")

@@ -1,0 +1,105 @@
+"""5R panels (PaRoLa 4.3.1, figs. 4.11-4.13): the two circles of the real plane and their
+intersections, the region of the joint plane where the robot cannot be assembled, and the
+task-plane workspace with its parallel singularities, splitting into two parts as the
+proximal links shrink."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from app.lab.draw import label_color
+from app.lab.panels.planar import BOUNDARY_COLOR, CONIC_COLOR
+
+if TYPE_CHECKING:
+    from app.lab.session import Session
+
+CIRCLE1 = (220, 40, 40)
+CIRCLE2 = (40, 80, 220)
+FORBIDDEN = (250, 205, 205)
+
+
+class FiveBarPanel:
+    def __init__(self, session: Session) -> None:
+        self.s = session
+        g = session.g
+        half = max(g.l1 + g.l2, g.l4 + g.l3) + g.d / 2
+        xr = (g.d / 2 - half, g.d / 2 + half)
+        yr = (-half, half)
+        self.real = session.board(
+            "real", xrange=xr, yrange=yr, title="Real plane: leg circles", xlabel="x", ylabel="y"
+        )
+        self.task = session.board(
+            "task", xrange=xr, yrange=yr, title="Workspace (fig. 4.11)", xlabel="x", ylabel="y"
+        )
+        gui = session.client.gui
+        with session.tabs.add_tab("5R"):
+            gui.add_markdown(
+                "Red/blue: the circles of P around B1 (radius l2) and B2 (radius l3); their "
+                "intersections are the assembly modes. Pink in the joint plane: no assembly "
+                "(fig. 4.13)."
+            )
+            self.table = gui.add_markdown("")
+            gui.add_markdown("**Shrink the proximal links** (fig. 4.11): the workspace splits.")
+            self.proximal = gui.add_slider("l1 = l4", 0.05, 2.0 * max(g.l1, g.l4), 0.01, float(g.l1))
+            self.parts = gui.add_markdown("")
+        self.proximal.on_update(lambda _e: self._shrink())
+        self._static()
+        session.on_change(self.update)
+
+    def _shrink(self) -> None:
+        v = float(self.proximal.value)
+        if (v, v) != (self.s.g.l1, self.s.g.l4):
+            self.s.set_geometry({"l1": v, "l4": v})
+
+    def _static(self) -> None:
+        s = self.s
+        joints = s.boards.get("joints")
+        if joints is not None:
+            jp = s.robot.joint_plane(s.g, 61)
+            t = jp["theta"]
+            T1, T2 = np.meshgrid(t, t, indexing="ij")
+            bad = jp["count"] == 0
+            uv = np.stack([T1[bad], T2[bad]], axis=-1)
+            joints.points("forbidden", uv, FORBIDDEN, size=1.0 / 61, shape="square", below=True)
+        w = s.robot.task_plane(s.g, 121)
+        self.task.curves("boundary", w["boundary"], BOUNDARY_COLOR, thickness=0.005)
+        self.task.curves("parallel", w["parallel"], CONIC_COLOR, thickness=0.005)
+        n = w["components"]
+        self.parts.content = f"Workspace: **{n}** connected part{'s' if n != 1 else ''}" + (
+            ", no parallel singularities" if not w["parallel"] else ""
+        )
+
+    def update(self, changed: set[str]) -> None:
+        s = self.s
+        if "geometry" in changed:
+            self._static()
+        rp = s.robot.real_plane(s.g, s.q)
+        self.real.curves("circle1", [rp["circle1"]], CIRCLE1, thickness=0.005)
+        self.real.curves("circle2", [rp["circle2"]], CIRCLE2, thickness=0.005)
+        self.real.marker("B1", rp["B1"], CIRCLE1, radius=0.012)
+        self.real.marker("B2", rp["B2"], CIRCLE2, radius=0.012)
+        rows = ["| σ | x | y | |", "|---|---|---|---|"]
+        for lab in range(s.fk.count):
+            idx = s.order[lab]
+            p = s.fk.pose[idx]
+            real = bool(s.fk.real[idx])
+            for board in (self.real, self.task):
+                if real:
+                    board.marker(
+                        f"sol{lab}",
+                        np.real(p),
+                        label_color(lab),
+                        radius=0.026 if lab == s.selected else 0.018,
+                        on_click=lambda lab=lab: s.select(lab),
+                    )
+                else:
+                    board.hide(f"marker/sol{lab}")
+            tag = "real" if real else "complex"
+            x, y = (f"{c.real:+.4f}{c.imag:+.4f}i" for c in p)
+            rows.append(f"| σ{lab + 1} | {x} | {y} | {tag} |")
+        self.table.content = "\n".join(rows)
+
+    def close(self) -> None:
+        pass

@@ -1,0 +1,93 @@
+"""3RPR panels (thesis 3.4, figs. 3.15-3.17, 4.10-4.11): the joint-space slice with the
+current point draggable, the pi- and 0-hyperboloids and gamma-curves of the analytic robot,
+shifting joint F while the singularity locus deforms (figs. 4.11c-g), the workspaces, and
+the nonsingular transitions t0 (3.48) and the constant-rho2 circle (3.49)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from app.lab.panels.planar import PATH_COLOR, Playback, SliceBoard, WorkspaceBoard
+
+if TYPE_CHECKING:
+    from app.lab.session import Session
+
+PI_COLOR = (120, 60, 160)
+ZERO_COLOR = (30, 140, 120)
+GAMMA_COLOR = (230, 120, 20)
+
+
+class ThreeRPRPanel:
+    def __init__(self, session: Session) -> None:
+        self.s = session
+        robot, g = session.robot, session.g
+        span = 1.6 * max(abs(g.c2), abs(g.c3), abs(g.d3), g.l2, g.l3)
+        gui = session.client.gui
+        with session.tabs.add_tab("Slice"):
+            gui.add_markdown(
+                "Singularity locus cut by a plane of the joint space (fig. 4.10c). Drag the red "
+                "point or click the plane to run the FK there (fig. 4.10d)."
+            )
+            self.slice = SliceBoard(session, [(0.0, span)] * 3, 121, 1, self._overlays)
+            gui.add_markdown("**Shift joint F** (figs. 4.11c-g): the locus deforms live.")
+            self.c3 = gui.add_slider("F: c3", -1.5 * span, 1.5 * span, 0.005, float(g.c3))
+            self.d3 = gui.add_slider("F: d3", -span, span, 0.005, float(g.d3))
+        with session.tabs.add_tab("Workspace"):
+            self.ws = WorkspaceBoard(session, (-1.5 * span, 1.5 * span), (-1.5 * span, 1.5 * span))
+        with session.tabs.add_tab("Transitions"):
+            gui.add_markdown(
+                "Closed joint paths around **γ0⁻** (thesis 3.4.2): the tracked solution comes "
+                "back as another assembly mode without crossing a singularity (figs. 3.15-3.17)."
+            )
+            self.t0 = Playback(session, "Play t0 (3.48)", lambda: robot.transition_path("t0", 240))
+            self.circle = Playback(
+                session, "Play ρ2 = 1 circle (3.49)", lambda: robot.transition_path("rho2-circle", 240)
+            )
+        self.c3.on_update(lambda _e: self._shift_f())
+        self.d3.on_update(lambda _e: self._shift_f())
+        session.on_change(self.update)
+
+    def _shift_f(self) -> None:
+        g = self.s.g
+        c3, d3 = float(self.c3.value), float(self.d3.value)
+        if (c3, d3) != (g.c3, g.d3):
+            self.s.set_geometry({"c3": c3, "d3": d3})
+
+    def _overlays(self, fixed: int, value: float) -> None:
+        s, b = self.s, self.slice.board
+        free = [j for j in range(3) if j != fixed]
+        if s.robot.is_analytic(s.g):
+            o = s.robot.analytic_overlays(s.g, fixed, value)
+            b.curves("pi-hyperboloid", [c[:, free] for c in o["pi_hyperboloid"]], PI_COLOR, thickness=0.004)
+            b.curves(
+                "zero-hyperboloid", [c[:, free] for c in o["zero_hyperboloid"]], ZERO_COLOR, thickness=0.004
+            )
+            for name, pts in o["gamma_points"].items():
+                key = "gamma_" + name.replace("+", "p").replace("-", "m")
+                if len(pts):
+                    b.marker(key, pts[0][free], GAMMA_COLOR, radius=0.014)
+                else:
+                    b.hide(f"marker/{key}")
+        else:
+            b.hide("curve/pi-hyperboloid")
+            b.hide("curve/zero-hyperboloid")
+            b.hide("marker/gamma_")
+        if fixed == 1 and abs(value - 1.0) < 1e-9:
+            path = s.robot.transition_path("rho2-circle", 121)
+            b.curves("path-3.49", [path[:, free]], PATH_COLOR, thickness=0.003)
+        else:
+            b.hide("curve/path-3.49")
+
+    def update(self, changed: set[str]) -> None:
+        if "geometry" in changed:
+            g = self.s.g
+            if float(self.c3.value) != g.c3:
+                self.c3.value = float(g.c3)
+            if float(self.d3.value) != g.d3:
+                self.d3.value = float(g.d3)
+        self.slice.update(changed)
+        self.ws.update(changed)
+
+    def close(self) -> None:
+        for part in (self.slice, self.ws, self.t0, self.circle):
+            part.close()

@@ -1,0 +1,96 @@
+"""3RRR panels (thesis 7.3.3, PaRoLa 4.3.1): the joint-space slice with parallel and serial
+singularities and the current point draggable (figs. 4.10c-d), the workspaces (figs.
+4.10a-b), and a closed path around a cusp of the slice (a nonsingular transition)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from app.lab.panels.planar import PATH_COLOR, Playback, SliceBoard, WorkspaceBoard
+
+if TYPE_CHECKING:
+    from app.lab.session import Session
+
+CUSP_COLOR = (230, 120, 20)
+
+
+class ThreeRRRPanel:
+    def __init__(self, session: Session) -> None:
+        self.s = session
+        gui = session.client.gui
+        with session.tabs.add_tab("Slice"):
+            gui.add_markdown(
+                "Singularities in a plane of the joint space (parallel: black, serial: magenta). "
+                "Drag the red point or click to run the FK there (fig. 4.10d)."
+            )
+            self.slice = SliceBoard(session, [(-np.pi, np.pi)] * 3, 81, 0, self._overlays)
+        with session.tabs.add_tab("Workspace"):
+            o = np.array([[0.0, 0.0], [session.g.c2x, 0.0], [session.g.c3x, session.g.c3y]])
+            reach = float(max(np.add(session.g.a, session.g.b)))
+            lo, hi = o.min(axis=0) - reach, o.max(axis=0) + reach
+            side = float(max(hi - lo))
+            self.ws = WorkspaceBoard(session, (lo[0], lo[0] + side), (lo[1], lo[1] + side))
+        with session.tabs.add_tab("Cusps"):
+            gui.add_markdown(
+                "Cusps of the current slice (triple FK solutions). A small circle around one "
+                "of them is a path along which assembly modes can change without a singularity."
+            )
+            self.find = gui.add_button("Find cusps in this slice")
+            self.pick = gui.add_dropdown("Cusp", ["-"])
+            self.radius = gui.add_slider("Circle radius [rad]", 0.005, 0.3, 0.005, 0.05)
+            self.play = Playback(session, "Play circle around the cusp", self._path)
+        self.cusps = np.zeros((0, 3))
+        self.find.on_click(lambda _e: self._find())
+        self.pick.on_update(lambda _e: self._draw_path())
+        self.radius.on_update(lambda _e: self._draw_path())
+        session.on_change(self.update)
+
+    def _find(self) -> None:
+        s = self.s
+        self.cusps = s.robot.cusps(s.g, self.slice.fixed, self.slice.value)
+        names = [f"{i + 1}: " + ", ".join(f"{v:+.3f}" for v in c) for i, c in enumerate(self.cusps)]
+        self.pick.options = names or ["-"]
+        self._overlays(self.slice.fixed, self.slice.value)
+        self._draw_path()
+        s.status(f"{len(self.cusps)} cusp(s) in the slice")
+
+    def _current(self) -> np.ndarray | None:
+        if not len(self.cusps) or self.pick.value == "-":
+            return None
+        return self.cusps[int(self.pick.value.split(":")[0]) - 1]
+
+    def _path(self) -> np.ndarray:
+        c = self._current()
+        if c is None:
+            raise ValueError("find and pick a cusp first")
+        return self.s.robot.cusp_path(c, self.slice.fixed, float(self.radius.value), 360)
+
+    def _draw_path(self) -> None:
+        free = self.slice.free
+        c = self._current()
+        if c is None:
+            self.slice.board.hide("curve/cusp-path")
+            return
+        path = self.s.robot.cusp_path(c, self.slice.fixed, float(self.radius.value), 181)
+        self.slice.board.curves("cusp-path", [path[:, free]], PATH_COLOR, thickness=0.003)
+
+    def _overlays(self, fixed: int, value: float) -> None:
+        b = self.slice.board
+        b.hide("marker/cusp")
+        free = [j for j in range(3) if j != fixed]
+        for i, c in enumerate(self.cusps):
+            if c[fixed] == value:
+                b.marker(f"cusp{i}", c[free], CUSP_COLOR, radius=0.014)
+
+    def update(self, changed: set[str]) -> None:
+        if "geometry" in changed:
+            self.cusps = np.zeros((0, 3))
+            self.pick.options = ["-"]
+        self.slice.update(changed)
+        self.ws.update(changed)
+
+    def close(self) -> None:
+        for part in (self.slice, self.ws, self.play):
+            part.close()
