@@ -699,11 +699,18 @@ def gaussian_growth(
         cur, rest = pend[:take], pend[take:]
         k = need[:take]
         src = np.repeat(cur, k)
-        q0 = db.pick(rng, src)
-        sig = sigma_init[None, :] * np.exp(-log_omega * shrinks[src])[:, None]
-        q = space._wrap(q0 + rng.standard_normal(q0.shape) * sig)  # line 14
-        ok = space.inside(q)  # line 15
-        qi = q[ok]
+        # Line 14, coordinate-major (n, N) so that the per-coordinate work is contiguous.
+        scale = np.exp(-log_omega * shrinks[src])
+        qT = rng.standard_normal((space.n, src.size))
+        qT *= sigma_init[:, None] * scale[None, :]
+        qT += db.pick(rng, src).T
+        ok = np.ones(src.size, dtype=bool)
+        for j in range(space.n):
+            if space.periodic[j]:
+                qT[j] = space.lo[j] + np.mod(qT[j] - space.lo[j], space.span[j])
+            else:  # line 15
+                ok &= (qT[j] >= space.lo[j]) & (qT[j] <= space.hi[j])
+        qi = qT[:, ok].T
         samples += int(src.size)
         s, cells, p, qs, per = _evaluate(problem, qi, grid)  # lines 16-19
         generated += int(per.sum())
@@ -722,7 +729,10 @@ def gaussian_growth(
         pos = np.arange(src.size) - np.repeat(starts, k)
         last = np.full(cur.size, -1)
         owner = np.repeat(np.arange(cur.size), k)
-        np.maximum.at(last, owner[succ], pos[succ])
+        si = np.flatnonzero(succ)  # ascending, so each owner's last success ends its run
+        end = np.ones(si.size, dtype=bool)
+        end[:-1] = owner[si[1:]] != owner[si[:-1]]
+        last[owner[si[end]]] = pos[si[end]]
         fails = np.where(last >= 0, k - 1 - last, nf[cur] + k)
         streak[cur] = np.where(last >= 0, 0, np.minimum(streak[cur] + 1, 20))
         shrinks[cur] += (fails // (params.nf_max + 1)).astype(np.int32)
