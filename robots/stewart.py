@@ -129,7 +129,7 @@ class Stewart(Robot):
     joint_names = ("rho1", "rho2", "rho3", "rho4", "rho5", "rho6")
     pose_names = POSE_NAMES
     pose_angular = (False, False, False, True, True, True)
-    complex_coordinate = "z"
+    complex_coordinate = "gamma"
     planar = False
 
     def joint_specs(self, g: StewartGeometry) -> tuple[JointSpec, ...]:

@@ -26,10 +26,12 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Protocol
 
 from app.lab.panels.complex_plane import ComplexPlanePanel
+from app.lab.panels.delta import DeltaPanel
 from app.lab.panels.fivebar import FiveBarPanel
 from app.lab.panels.hyrecro import HyReCRoPanel
 from app.lab.panels.joint_plane import JointPlanePanel
 from app.lab.panels.rprpr import RPRPRPanel
+from app.lab.panels.stewart import StewartPanel
 from app.lab.panels.threerpr import ThreeRPRPanel
 from app.lab.panels.threerrr import ThreeRRRPanel
 
@@ -56,6 +58,8 @@ ROBOT_PANELS: dict[str, list[type]] = {
     "3rpr": [ThreeRPRPanel],
     "3rrr": [ThreeRRRPanel],
     "hyrecro": [HyReCRoPanel],
+    "delta": [DeltaPanel],
+    "stewart": [StewartPanel],
 }
 
 

@@ -1,0 +1,252 @@
+"""Stewart panels (thesis 7.3.1, figs. 7.8-7.10; PaRoLa 4.10): the joint-space slice of the
+singularity locus (two leg lengths free, the other four at their current values) with the
+current point draggable, the constant-orientation workspace slice in (y, z) with the
+poses in collision and the parallel singularities, the joint positions a_j, b_j editable as
+a table, and the colliding links drawn in red. No maths here: every curve, mask and
+collision comes from ``session.robot`` (:mod:`robots.stewart`)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from app.lab.draw import label_color
+from app.lab.panels.planar import SING_COLORS, Worker
+from kinematics import FieldError
+
+if TYPE_CHECKING:
+    from app.lab.session import Session
+
+INSIDE_COLOR = (150, 200, 150)
+COLLIDING_COLOR = (235, 120, 120)
+BOUNDARY_COLOR = (40, 60, 90)
+#: (y, z) box of the workspace slice: the task box T of 7.3.1 widened.
+Y_RANGE = (-0.6, 0.4)
+Z_RANGE = (0.3, 1.1)
+
+
+class StewartPanel:
+    def __init__(self, session: Session) -> None:
+        self.s = session
+        robot, g = session.robot, session.g
+        names = list(robot.joint_names)
+        gui = session.client.gui
+        with session.tabs.add_tab("Slice"):
+            gui.add_markdown(
+                "Singularity locus cut by a plane of the joint space: two leg lengths vary, the "
+                "other four stay at their current values (fig. 4.10c). The curves are traced "
+                "from the real assembly modes. Drag the red point or click to run the FK there "
+                "(fig. 4.10d)."
+            )
+            self.ax_u = gui.add_dropdown("Horizontal", names, initial_value=names[0])
+            self.ax_v = gui.add_dropdown("Vertical", names, initial_value=names[1])
+            self.slice_info = gui.add_markdown("")
+        with session.tabs.add_tab("Workspace"):
+            gui.add_markdown(
+                "Constant-orientation workspace slice in (y, z) at the current x, α, β, γ "
+                "(thesis 7.3.1): green within the leg limits and collision-free, red in "
+                "collision, black the parallel singularities."
+            )
+            self.collisions_box = gui.add_checkbox("Forbid collisions", True)
+            self.ws_info = gui.add_markdown("")
+        with session.tabs.add_tab("Joints"):
+            gui.add_markdown("Joint centres a_j (base frame) and b_j (platform frame), metres.")
+            self.rows = []
+            for j, (a, b) in enumerate(zip(g.a, g.b, strict=True)):
+                ha = gui.add_vector3(f"a{j + 1}", a, step=0.005)
+                hb = gui.add_vector3(f"b{j + 1}", b, step=0.005)
+                self.rows.append((ha, hb))
+            self.apply = gui.add_button("Apply joint positions")
+            self.collision_md = gui.add_markdown("")
+        lo, hi = g.rho_min, g.rho_max
+        self.slice_board = session.board(
+            "slice",
+            xrange=(lo, hi),
+            yrange=(lo, hi),
+            title="Joint-space slice (fig. 4.10c)",
+            xlabel=f"{names[0]} [m]",
+            ylabel=f"{names[1]} [m]",
+        )
+        self.ws_board = session.board(
+            "workspace",
+            xrange=Y_RANGE,
+            yrange=Z_RANGE,
+            title="Workspace (y, z), 7.3.1",
+            xlabel="y",
+            ylabel="z",
+        )
+        self.slice_board.on_click(self._goto)
+        self.slice_board.draggable("current", session.q[:2], self._goto)
+        self.ax_u.on_update(lambda _e: self._on_axes())
+        self.ax_v.on_update(lambda _e: self._on_axes())
+        self.collisions_box.on_update(lambda _e: self.ws_worker.request())
+        self.apply.on_click(lambda _e: self._apply_table())
+        self._slice_at: np.ndarray | None = None
+        self._ws_at: np.ndarray | None = None
+        self.slice_worker = Worker(self._compute_slice, lambda e: session.notify(f"Slice: {e}"))
+        self.ws_worker = Worker(self._compute_ws, lambda e: session.notify(f"Workspace: {e}"))
+        self.slice_worker.request()
+        self.ws_worker.request()
+        session.on_change(self.update)
+
+    # -- joint-space slice --------------------------------------------------------------
+
+    @property
+    def axes(self) -> list[int]:
+        names = list(self.s.robot.joint_names)
+        return [names.index(self.ax_u.value), names.index(self.ax_v.value)]
+
+    def _on_axes(self) -> None:
+        if self.ax_u.value == self.ax_v.value:
+            self.s.notify("Choose two different legs for the slice plane.")
+            return
+        b = self.slice_board
+        b.xlabel, b.ylabel = f"{self.ax_u.value} [m]", f"{self.ax_v.value} [m]"
+        b.set_ranges(b.xrange, b.yrange)
+        self.slice_worker.request()
+
+    def _goto(self, uv: np.ndarray) -> None:
+        q = self.s.q.copy()
+        q[self.axes] = np.asarray(uv, dtype=float)
+        self.s.mode = "FK"
+        self.s.set_joints(q)
+
+    def _compute_slice(self) -> None:
+        s = self.s
+        if self.ax_u.value == self.ax_v.value:
+            return
+        q, g = s.q.copy(), s.g
+        at = s.robot.joints_dict(q)
+        curves = s.robot.singularities(g, slice="joints", axes=[self.ax_u.value, self.ax_v.value], at=at)
+        ax = self.axes
+        self.slice_board.curves(
+            "sing", [c.joints[:, ax] for c in curves], SING_COLORS["parallel"], thickness=0.006
+        )
+        fixed = ", ".join(f"{n} = {q[i]:.3f}" for i, n in enumerate(s.robot.joint_names) if i not in ax)
+        self.slice_info.content = f"{len(curves)} singular curve(s) with {fixed}"
+        self._slice_at = q
+
+    # -- workspace slice ----------------------------------------------------------------
+
+    def _compute_ws(self) -> None:
+        s = self.s
+        x, g = np.real(s.x).copy(), s.g
+        forbid = bool(self.collisions_box.value)
+        w = s.robot.workspace_slice(
+            g,
+            x,
+            axes=(1, 2),
+            lo=(Y_RANGE[0], Z_RANGE[0]),
+            hi=(Y_RANGE[1], Z_RANGE[1]),
+            samples=40,
+            collisions=forbid,
+        )
+        U, V = np.meshgrid(w["u"], w["v"], indexing="ij")
+        b = self.ws_board
+        b.points(
+            "inside",
+            np.stack([U[w["inside"]], V[w["inside"]]], -1),
+            INSIDE_COLOR,
+            size=0.024,
+            shape="square",
+            below=True,
+        )
+        b.points(
+            "colliding",
+            np.stack([U[w["colliding"]], V[w["colliding"]]], -1),
+            COLLIDING_COLOR,
+            size=0.024,
+            shape="square",
+            below=True,
+        )
+        b.curves("limits", w["boundary"], BOUNDARY_COLOR, thickness=0.004)
+        at = s.robot.pose_dict(x)
+        curves = s.robot.singularities(
+            g,
+            slice="pose",
+            axes=["y", "z"],
+            at=at,
+            lo=[Y_RANGE[0], Z_RANGE[0]],
+            hi=[Y_RANGE[1], Z_RANGE[1]],
+            samples=60,
+        )
+        b.curves("sing", [c.pose[:, 1:3] for c in curves], SING_COLORS["parallel"], thickness=0.005)
+        self.ws_info.content = (
+            f"x = {x[0]:+.3f}, α = {x[3]:+.3f}, β = {x[4]:+.3f}, γ = {x[5]:+.3f}: "
+            f"{int(w['inside'].sum())} free, {int(w['colliding'].sum())} colliding grid poses"
+        )
+        self._ws_at = x
+
+    # -- joint table --------------------------------------------------------------------
+
+    def _apply_table(self) -> None:
+        s = self.s
+        rows = [[*ha.value, *hb.value] for ha, hb in self.rows]
+        try:
+            g = s.robot.geometry_from_table(s.g, rows)
+        except FieldError as exc:
+            s.notify(f"Invalid joint positions: {exc}")
+            return
+        s.set_geometry(g)
+
+    def _sync_table(self) -> None:
+        g = self.s.g
+        for (ha, hb), a, b in zip(self.rows, g.a, g.b, strict=True):
+            if tuple(ha.value) != tuple(a):
+                ha.value = a
+            if tuple(hb.value) != tuple(b):
+                hb.value = b
+
+    # -- every redraw -------------------------------------------------------------------
+
+    def update(self, changed: set[str]) -> None:
+        s = self.s
+        if "geometry" in changed:
+            self._sync_table()
+            lo, hi = s.g.rho_min, s.g.rho_max
+            self.slice_board.set_ranges((lo, hi), (lo, hi))
+            self.slice_worker.request()
+            self.ws_worker.request()
+        else:
+            if self._slice_at is None or np.max(np.abs(np.delete(s.q - self._slice_at, self.axes))) > 1e-3:
+                self.slice_worker.request()
+            x = np.real(s.x)
+            if self._ws_at is None or np.max(np.abs(x[[0, 3, 4, 5]] - self._ws_at[[0, 3, 4, 5]])) > 0.01:
+                self.ws_worker.request()
+        uv = s.q[self.axes]
+        self.slice_board.marker("current", uv, (230, 30, 30), radius=0.02)
+        self.slice_board.move_draggable("current", uv)
+        for lab in range(s.fk.count):
+            idx = s.order[lab]
+            if s.fk.real[idx]:
+                p = np.real(s.fk.pose[idx])
+                self.ws_board.marker(
+                    f"sol{lab}",
+                    p[1:3],
+                    label_color(lab),
+                    radius=0.026 if lab == s.selected else 0.016,
+                    on_click=lambda lab=lab: s.select(lab),
+                )
+            else:
+                self.ws_board.hide(f"marker/sol{lab}")
+        self._show_collisions()
+
+    def _show_collisions(self) -> None:
+        s = self.s
+        x = np.real(s.x)
+        real = bool(s.fk.real[s.order[s.selected]])
+        pairs = s.robot.colliding_links(s.g, x) if real else []
+        hits = {a for a, _ in pairs} | {b for _, b in pairs}
+        self.collision_md.content = "Collisions: " + (
+            ", ".join(f"{a}–{b}" for a, b in pairs) if pairs else "none"
+        )
+        if hits != s.highlight:
+            s.highlight = hits
+            # Repaint the robot now in the new colours (the session draws before panels run).
+            if s._drawing is not None:
+                s._drawing.update(s.robot.scene(s.g, s.q, x), s.highlight)
+
+    def close(self) -> None:
+        self.slice_worker.close()
+        self.ws_worker.close()
