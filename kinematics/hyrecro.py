@@ -32,8 +32,9 @@ INTERMEDIATE = ("phi1A", "y1A", "phi2A", "y2A", "phi1B", "y1B", "phi2B", "y2B", 
 
 #: Imaginary parts below this (relative to the length scale) count as real.
 REAL_TOL = 1e-9
-#: (R31, R32) with a norm below this is Case 2 of the IK (R33^2 = 1, thesis 5.4.3.2).
-CASE2_TOL = 1e-9
+#: (R31, R32) with a norm below this is Case 2 of the IK (R33^2 = 1, thesis 5.4.3.2): feet
+#: parallel to 1e-6 rad (poses typed with a few decimals stay in Case 2).
+CASE2_TOL = 1e-6
 #: Slack on the joint limits and the WS_pm bounds (absorbs rounding at the boundary).
 LIMIT_TOL = 1e-9
 

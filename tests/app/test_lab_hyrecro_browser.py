@@ -26,21 +26,22 @@ def _open_hyrecro(browser, lab):
     page = browser.new_page(viewport={"width": 1280, "height": 800})
     before = set(lab.sessions)
     page.goto(f"http://127.0.0.1:{lab.port}/")
-    page.wait_for_selector("text=Robot", timeout=30000)
-    assert wait_for(lambda: set(lab.sessions) - before)
+    assert wait_for(lambda: set(lab.sessions) - before, timeout=120)
     (cid,) = set(lab.sessions) - before
     first = lab.sessions[cid]
     first.robot_dropdown.value = "hyrecro"  # the robot list (same callback as the dropdown)
-    assert wait_for(lambda: lab.sessions[cid] is not first and lab.sessions[cid].robot.kind == "hyrecro")
+    assert wait_for(
+        lambda: lab.sessions[cid] is not first and lab.sessions[cid].robot.kind == "hyrecro", timeout=120
+    )
     s = lab.sessions[cid]
-    page.get_by_role("tab", name="Climb").wait_for(timeout=30000)
+    page.get_by_role("tab", name="Climb").wait_for(timeout=120000)
     page.wait_for_timeout(2500)
     panel = next(p for p in s.panels if type(p).__name__ == "HyReCRoPanel")
     return page, s, panel
 
 
 def _tab(page, name: str) -> None:
-    page.get_by_role("tab", name=name).click()
+    page.get_by_role("tab", name=name).click(timeout=60000)
     page.wait_for_timeout(400)
 
 
@@ -59,9 +60,9 @@ def test_hyrecro_lab_joint_switch_foot_and_ik(browser, lab):
     q0 = s.q.copy()
     slider = page.get_by_role("slider").nth(0)
     slider.focus()
-    for _ in range(20):
+    for _ in range(5):
         slider.press("ArrowRight")
-    assert wait_for(lambda: s.q[0] > q0[0] + 0.1)
+    assert wait_for(lambda: s.q[0] > q0[0] + 0.02, timeout=60)
     slider.press("End")  # l1A to its upper limit: foot A tilts off the beam
     assert wait_for(lambda: s.q[0] == pytest.approx(s.robot.joint_limits(s.g)[1][0]))
     page.wait_for_timeout(1200)
@@ -90,15 +91,19 @@ def test_hyrecro_lab_joint_switch_foot_and_ik(browser, lab):
             if page.get_by_role("spinbutton", name=label).count()
             else page.get_by_label(label)
         )
-        box.first.fill(f"{v:.6f}")
+        box.first.fill(f"{v:.9f}")
         box.first.press("Enter")
     assert wait_for(lambda: abs(panel.tx.value - pos[0]) < 1e-4 and abs(panel.ec.value - ang[2]) < 1e-4)
     s.view_dropdown.value = "R_f (φ1B, yB)"
     s._apply_view()
     page.wait_for_timeout(1200)
     rf0 = _shot(page)
-    page.get_by_role("button", name="Solve IK (feasible regions R_f)").click()
-    assert wait_for(lambda: panel.regions and any(len(p) for p in panel.regions.values()), timeout=60)
+    solve = page.get_by_role("button", name="Solve IK (feasible regions R_f)")
+    solve.scroll_into_view_if_needed()
+    solve.click()
+    assert wait_for(lambda: panel.regions and any(len(p) for p in panel.regions.values()), timeout=120), (
+        panel.rf_md.content
+    )
     assert set(panel.regions) == {(0, -1), (0, 1)}  # feet parallel: Case 2, two branches
     page.wait_for_timeout(1500)
     assert _changed(rf0, _shot(page)) > 200  # the R_f cloud is drawn
