@@ -164,13 +164,16 @@ class ThreeRRR(Robot):
 
     # -- data of the 3RRR lab panels -----------------------------------------------------
 
-    def cusps(self, g: ThreeRRRGeometry, fixed: int, value: float, n: int = 121) -> np.ndarray:
-        """Candidate cusps ``(m, 3)`` of the slice (reversals of the joint-plane curve)."""
-        return K.cusps(K.slice_curves(g.g, fixed, value, n), fixed)
+    def cusps(self, g: ThreeRRRGeometry, fixed: int, value: float, n: int = 81) -> np.ndarray:
+        """Verified cusps ``(m, 3)`` (joints) of the slice alpha_fixed = value."""
+        return K.cusps(g.g, fixed, value, K.slice_curves(g.g, fixed, value, n))[0]
 
-    def cusp_path(self, centre: np.ndarray, fixed: int, radius: float = 0.05, steps: int = 360) -> np.ndarray:
-        """Joints ``(steps, 3)`` of a closed circle around ``centre`` in the slice plane."""
-        return K.circle_path(centre, fixed, radius, steps)
+    def cusp_path(
+        self, g: ThreeRRRGeometry, cusp: np.ndarray, fixed: int, radius: float = 0.03, steps: int = 2000
+    ) -> np.ndarray:
+        """Joints ``(steps, 3)`` of a closed circle around ``cusp`` in the slice plane,
+        starting inside the cusp's three-solution wedge (:func:`kinematics.threerrr.cusp_loop`)."""
+        return K.cusp_loop(g.g, fixed, np.asarray(cusp, dtype=float), radius, steps)
 
     def planar_workspace(self, g: ThreeRRRGeometry, phi: float | None, n: int = 121) -> dict[str, Any]:
         """Constant-orientation (``phi``) or reachable (``phi=None``) workspace of P

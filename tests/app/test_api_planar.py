@@ -136,3 +136,10 @@ def test_robot_verbs(client):
     assert len(body["joints"]) == 361 and body["start"] != body["end"]
     r = client.post(f"{API}/3rrr/planar-workspace", json={"phi": 0.0, "samples": 61})
     assert r.status_code == 200 and r.json()["area"] > 0
+
+
+def test_3rrr_cusps_verb(client):
+    r = client.post(f"{API}/3rrr/cusps", json={"fixed": "alpha1", "value": -1.5, "samples": 81})
+    assert r.status_code == 200
+    cusps = r.json()["cusps"]
+    assert len(cusps) >= 1 and all(c["alpha1"] == -1.5 for c in cusps)

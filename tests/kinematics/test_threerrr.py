@@ -81,3 +81,38 @@ def test_workspaces_nested():
         q = K.inverse(THESIS, pose)[:, 0, :]
         ok = np.all(np.abs(q.imag) < 1e-9, axis=-1)
         assert np.max(np.abs(K.det_parallel(THESIS, q[ok].real, pose[ok]))) < 1e-9
+
+
+def test_cusp_of_a_slice_is_a_triple_solution_and_encircling_it_changes_mode():
+    from kinematics import tracking
+
+    curves = K.slice_curves(THESIS, 0, -1.5, 81)
+    qs, ps = K.cusps(THESIS, 0, -1.5, curves)
+    assert len(qs) >= 1
+    q_c, p_c = qs[0], ps[0]
+    assert q_c[0] == -1.5
+    # a triple FK solution at the cusp (three solutions within 1e-3 of the cusp pose)
+    d = np.sort(np.abs(K.forward(THESIS, q_c).pose - p_c).max(axis=-1))
+    assert d[2] < 1e-3 and d[3] > 1e-2
+    assert abs(K.det_parallel(THESIS, q_c, p_c)) < 1e-9
+    # a closed circle around it, started inside the cusp's wedge
+    path = K.cusp_loop(THESIS, 0, q_c, 0.05, 3000)
+    assert np.allclose(path[0], path[-1]) and np.allclose(path[:, 0], -1.5)
+    assert np.allclose(np.linalg.norm(path[:, 1:] - q_c[1:], axis=-1), 0.05)
+    f = K.forward(THESIS, path)
+    order = tracking.track(tracking.features(f.pose, np.array([False, False, True])))
+    steps = np.arange(len(path))
+    moved = []
+    for lab in range(6):
+        idx = order[:, lab]
+        if not f.real[steps, idx].all():
+            continue
+        pose = f.pose[steps, idx]
+        others = np.abs(f.pose - pose[:, None, :]).max(axis=-1)
+        others[steps, idx] = np.inf
+        # never meets another solution (no singularity crossed) ...
+        assert others.min() > 1e-3
+        # ... and ends as a different assembly mode for the transitioning one
+        if np.abs(pose[-1] - pose[0]).max() > 1e-2:
+            moved.append(lab)
+    assert len(moved) == 1

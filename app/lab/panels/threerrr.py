@@ -39,7 +39,7 @@ class ThreeRRRPanel:
             )
             self.find = gui.add_button("Find cusps in this slice")
             self.pick = gui.add_dropdown("Cusp", ["-"])
-            self.radius = gui.add_slider("Circle radius [rad]", 0.005, 0.3, 0.005, 0.05)
+            self.radius = gui.add_slider("Circle radius [rad]", 0.005, 0.2, 0.005, 0.03)
             self.play = Playback(session, "Play circle around the cusp", self._path)
         self.cusps = np.zeros((0, 3))
         self.find.on_click(lambda _e: self._find())
@@ -65,7 +65,7 @@ class ThreeRRRPanel:
         c = self._current()
         if c is None:
             raise ValueError("find and pick a cusp first")
-        return self.s.robot.cusp_path(c, self.slice.fixed, float(self.radius.value), 360)
+        return self.s.robot.cusp_path(self.s.g, c, self.slice.fixed, float(self.radius.value), 1200)
 
     def _draw_path(self) -> None:
         free = self.slice.free
@@ -73,7 +73,7 @@ class ThreeRRRPanel:
         if c is None:
             self.slice.board.hide("curve/cusp-path")
             return
-        path = self.s.robot.cusp_path(c, self.slice.fixed, float(self.radius.value), 181)
+        path = self.s.robot.cusp_path(self.s.g, c, self.slice.fixed, float(self.radius.value), 181)
         self.slice.board.curves("cusp-path", [path[:, free]], PATH_COLOR, thickness=0.003)
 
     def _overlays(self, fixed: int, value: float) -> None:
