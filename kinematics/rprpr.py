@@ -210,22 +210,19 @@ def scale_of(g: tuple[float, float, float, float]) -> float:
 
 
 def _split_runs(points: np.ndarray, valid: np.ndarray, max_jump: float) -> list[np.ndarray]:
-    """Split ``points`` into runs of consecutive valid rows without large jumps in y."""
-    runs: list[np.ndarray] = []
-    start = None
-    for i in range(len(points) + 1):
-        good = i < len(points) and valid[i]
-        if good and start is not None and abs(points[i, 1] - points[i - 1, 1]) > max_jump:
-            if i - start > 1:
-                runs.append(points[start:i])
-            start = i
-            continue
-        if good and start is None:
-            start = i
-        elif not good and start is not None:
-            if i - start > 1:
-                runs.append(points[start:i])
-            start = None
+    """Split ``points`` into runs (>= 2 rows) of consecutive valid rows without jumps in y
+    larger than ``max_jump``."""
+    jump = np.zeros(len(points), dtype=bool)
+    jump[1:] = np.abs(np.diff(points[:, 1])) > max_jump
+    # a run starts at a valid row whose predecessor is invalid or separated by a jump
+    prev_valid = np.concatenate([[False], valid[:-1]])
+    starts = np.flatnonzero(valid & (~prev_valid | jump))
+    ends = np.concatenate([starts[1:], [len(points)]])
+    runs = []
+    for a, b in zip(starts, ends, strict=True):
+        stop = a + int(np.argmin(valid[a:b])) if not valid[a:b].all() else b
+        if stop - a > 1:
+            runs.append(points[a:stop])
     return runs
 
 

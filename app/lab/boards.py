@@ -37,6 +37,7 @@ class Board:
         self.title, self.xlabel, self.ylabel = title, xlabel, ylabel
         self._nodes: dict[str, object] = {}
         self._click: Callable[[np.ndarray], None] | None = None
+        self._pick: dict[str, tuple[np.ndarray, float, Callable[[int], None] | None]] = {}
         self._drag: dict[str, tuple[viser.TransformControlsHandle, Callable]] = {}
         self._root_node = scene.add_frame(self.root, show_axes=False)
         self.set_ranges(xrange, yrange)
@@ -132,14 +133,18 @@ class Board:
         self,
         name: str,
         polylines: Sequence[np.ndarray],
-        color: tuple[int, int, int],
+        color: tuple[int, int, int] | Sequence[tuple[int, int, int]],
         *,
         thickness: float = 0.006,
         clip: bool = True,
     ) -> None:
-        """Draw (or replace) a set of polylines ``(k, 2)`` in data coordinates."""
-        segs = []
-        for line in polylines:
+        """Draw (or replace) polylines ``(k, 2)`` in data coordinates as ONE scene node.
+
+        ``color`` is one RGB for all, or one RGB per polyline.
+        """
+        per_line = len(color) > 0 and not isinstance(color[0], int | np.integer)
+        segs, cols = [], []
+        for i, line in enumerate(polylines):
             line = np.asarray(line, dtype=float)
             if len(line) < 2:
                 continue
@@ -155,22 +160,27 @@ class Board:
             if keep.any():
                 w = self.to_world(line)
                 segs.append(np.stack([w[:-1][keep], w[1:][keep]], axis=1))
+                c = color[i] if per_line else color
+                cols.append(np.broadcast_to(np.asarray(c, dtype=np.uint8), (int(keep.sum()), 2, 3)))
         key = f"curve/{name}"
+        node = self._nodes.get(key)
         if not segs:
-            if key in self._nodes:
-                self._nodes[key].visible = False  # type: ignore[attr-defined]
+            if node is not None:
+                node.visible = False  # type: ignore[attr-defined]
             return
         pts = np.concatenate(segs).astype(np.float32)
-        node = self._nodes.get(key)
-        if node is not None and getattr(node, "_color", None) == color:
+        rgb = np.concatenate(cols)
+        if node is not None:  # update in place (no node re-creation on every event)
+            if len(node.points) != len(pts) or not np.array_equal(node.colors, rgb):  # type: ignore[attr-defined]
+                node.colors = rgb  # type: ignore[attr-defined]
             node.points = pts  # type: ignore[attr-defined]
             node.visible = True  # type: ignore[attr-defined]
             return
         if node is not None:
             node.remove()  # type: ignore[attr-defined]
-        h = self.scene.add_line_segments(f"{self.root}/{key}", pts, color, thickness=thickness * self.size)
-        h._color = color  # type: ignore[attr-defined]
-        self._nodes[key] = h
+        self._nodes[key] = self.scene.add_line_segments(
+            f"{self.root}/{key}", pts, rgb, thickness=thickness * self.size
+        )
 
     def points(
         self,
@@ -218,7 +228,7 @@ class Board:
         w[2] += 0.01 * self.size
         node = self._nodes.get(key)
         if node is not None and getattr(node, "_color", None) == (color, opacity, radius):
-            node.position = w  # type: ignore[attr-defined]
+            node.position = tuple(float(v) for v in w)  # type: ignore[attr-defined]
             node.visible = True  # type: ignore[attr-defined]
             return node  # type: ignore[return-value]
         if node is not None:
@@ -236,6 +246,40 @@ class Board:
             h.on_click(lambda _e: on_click())
         self._nodes[key] = h
         return h
+
+    def pickable_points(
+        self,
+        name: str,
+        uv: np.ndarray,
+        colors: np.ndarray,
+        on_pick: Callable[[int], None] | None,
+        *,
+        size: float = 0.035,
+    ) -> None:
+        """A cloud of markers in one message; clicking the board near marker i (within
+        its size) calls ``on_pick(i)``. Used for FK solutions, which move on every event."""
+        uv = np.asarray(uv, dtype=float).reshape(-1, 2)
+        w = self.to_world(uv).astype(np.float32)
+        w[:, 2] += 0.006 * self.size
+        cols = np.asarray(colors, dtype=np.uint8).reshape(-1, 3)
+        key = f"pick/{name}"
+        node = self._nodes.get(key)
+        if node is not None and len(node.points) == len(w):  # type: ignore[attr-defined]
+            node.points = w  # type: ignore[attr-defined]
+            if not np.array_equal(node.colors, cols):  # type: ignore[attr-defined]
+                node.colors = cols  # type: ignore[attr-defined]
+        else:
+            if node is not None:
+                node.remove()  # type: ignore[attr-defined]
+            self._nodes[key] = self.scene.add_point_cloud(
+                f"{self.root}/{key}",
+                w,
+                cols,
+                point_size=size * self.size,
+                point_shape="circle",
+                precision="float32",
+            )
+        self._pick[name] = (uv, size, on_pick)
 
     def hide(self, prefix: str) -> None:
         for key, node in self._nodes.items():
@@ -280,13 +324,22 @@ class Board:
             self._drag[name][0].position = w
 
     def _on_bg_click(self, event: viser.SceneNodePointerEvent) -> None:
-        if self._click is None:
-            return
         o, d = np.array(event.ray_origin), np.array(event.ray_direction)
         if abs(d[2]) < 1e-9:
             return
         t = (self.origin[2] - o[2]) / d[2]
-        self._click(self.to_data(o + t * d))
+        uv = self.to_data(o + t * d)
+        span = np.array([self.xrange[1] - self.xrange[0], self.yrange[1] - self.yrange[0]])
+        for pts, size, on_pick in self._pick.values():
+            if on_pick is None or len(pts) == 0:
+                continue
+            dist = np.linalg.norm((pts - uv) / span, axis=-1)
+            i = int(np.argmin(dist))
+            if dist[i] <= size:
+                on_pick(i)
+                return
+        if self._click is not None:
+            self._click(uv)
 
     def remove(self) -> None:
         """Remove the board and everything under its scene path."""

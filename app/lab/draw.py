@@ -75,6 +75,7 @@ class RobotDrawing:
         self._boxes: dict[str, viser.BoxHandle] = {}
         self._polys: dict[str, viser.MeshHandle] = {}
         self._highlight: set[str] = set()
+        self._last_colors: tuple = (set(), tint)
         self._create(primitives)
 
     @staticmethod
@@ -85,11 +86,16 @@ class RobotDrawing:
         c = COLLISION_RED if name in self._highlight else ROLE_COLORS.get(role, (120, 120, 120))
         return _mix(c, self.tint, 0.6) if self.tint is not None else c
 
-    def _create(self, primitives: Sequence[Primitive]) -> None:
+    def _by_role(self, primitives: Sequence[Primitive]) -> dict[str, list[Segment]]:
+        """Segments grouped into one node per role; a ghost uses a single thin node."""
         by_role: dict[str, list[Segment]] = defaultdict(list)
         for p in primitives:
             if isinstance(p, Segment):
-                by_role[p.role].append(p)
+                by_role["all" if self.tint is not None else p.role].append(p)
+        return by_role
+
+    def _create(self, primitives: Sequence[Primitive]) -> None:
+        by_role = self._by_role(primitives)
         for role, segs in by_role.items():
             pts, cols = self._segment_arrays(segs)
             self._segments[role] = self.scene.add_line_segments(
@@ -99,6 +105,8 @@ class RobotDrawing:
                 thickness=2 * segs[0].radius * self.line_scale,
                 thickness_units="world",
             )
+        if self.tint is not None:  # ghosts: lines only, one message per update
+            return
         spheres = [p for p in primitives if isinstance(p, Sphere)]
         if spheres:
             self._joints = self.scene.add_point_cloud(
@@ -143,30 +151,39 @@ class RobotDrawing:
             self._signature = self._sig(primitives)
             self._create(primitives)
             return
-        by_role: dict[str, list[Segment]] = defaultdict(list)
-        for p in primitives:
-            if isinstance(p, Segment):
-                by_role[p.role].append(p)
+        by_role = self._by_role(primitives)
+        recolor = (self._highlight, self.tint) != self._last_colors
+        self._last_colors = (set(self._highlight), self.tint)
         for role, segs in by_role.items():
             pts, cols = self._segment_arrays(segs)
             h = self._segments[role]
-            h.points = pts
-            h.colors = cols
+            if not np.array_equal(h.points, pts):
+                h.points = pts
+            if recolor:
+                h.colors = cols
         spheres = [p for p in primitives if isinstance(p, Sphere)]
         if spheres and self._joints is not None:
-            self._joints.points = np.array([s.center for s in spheres], dtype=np.float32)
+            pts = np.array([s.center for s in spheres], dtype=np.float32)
+            if not np.array_equal(self._joints.points, pts):
+                self._joints.points = pts
+            if recolor:
+                self._joints.colors = np.array([self._color(s.role, s.name) for s in spheres], dtype=np.uint8)
         for p in primitives:
-            if isinstance(p, Box):
+            if isinstance(p, Box) and p.name in self._boxes:
                 h = self._boxes[p.name]
-                h.position = p.center
+                h.position = p.center  # hashable tuples: viser skips unchanged values
                 h.wxyz = p.wxyz
                 h.dimensions = p.size
                 h.color = self._color(p.role, p.name)
-            elif isinstance(p, Polygon):
+            elif isinstance(p, Polygon) and p.name in self._polys:
                 v, _ = _fan(p.points)
-                self._polys[p.name].vertices = v
+                if not np.array_equal(self._polys[p.name].vertices, v):
+                    self._polys[p.name].vertices = v
 
     def set_visible(self, visible: bool) -> None:
+        if getattr(self, "_visible", True) == visible:
+            return
+        self._visible = visible
         for h in (*self._segments.values(), *self._boxes.values(), *self._polys.values()):
             h.visible = visible
         if self._joints is not None:

@@ -77,17 +77,16 @@ class Session:
     @property
     def real_labels(self) -> list[int]:
         """Labels of the real solutions, one per distinct pose (multiple ones listed once)."""
+        return self._real_labels
+
+    def _distinct_real_labels(self) -> list[int]:
         assert self.fk is not None
+        pose = np.real(self.fk.pose[self.order])
+        real = self.fk.real[self.order]
         out: list[int] = []
-        seen: list[np.ndarray] = []
-        for lab, idx in enumerate(self.order):
-            if not self.fk.real[idx]:
-                continue
-            p = np.real(self.fk.pose[idx])
-            if any(np.allclose(p, s, atol=1e-7) for s in seen):
-                continue
-            seen.append(p)
-            out.append(lab)
+        for lab in np.flatnonzero(real):
+            if not out or np.abs(pose[out] - pose[lab]).max(axis=-1).min() > 1e-7:
+                out.append(int(lab))
         return out
 
     def solution_label(self, label: int) -> str:
@@ -168,7 +167,8 @@ class Session:
         self.client.add_notification("ParoLab", message, auto_close_seconds=6.0)
 
     def status(self, text: str) -> None:
-        self.status_md.content = text
+        if self.status_md.content != text:
+            self.status_md.content = text
 
     # ------------------------------------------------------------------ boards
 
@@ -195,6 +195,7 @@ class Session:
             self.order = np.arange(fk.count)
         self.fk = fk
         self._prev_features = feats[self.order]
+        self._real_labels = self._distinct_real_labels()
         if pose_hint is not None:
             d = np.abs(fk.pose[self.order] - pose_hint)
             ang = np.array(self.robot.pose_angular)
@@ -260,7 +261,7 @@ class Session:
         h = self._ghost_handles[i]
         h._label = label  # type: ignore[attr-defined]
         h.color = label_color(label)
-        h.position = tuple(position)
+        h.position = tuple(float(v) for v in position)
         h.visible = True
 
     def _update_gui(self) -> None:
@@ -276,7 +277,7 @@ class Session:
             self.mode_dropdown.value = options[self.selected]
             x = self.x
             for h, v in zip(self.pose_numbers, np.real(x), strict=True):
-                h.value = round(float(v), 6)
+                h.value = round(float(v), 4)
             real = bool(self.fk.real[self.order[self.selected]])
             n_real = len(self.real_labels)
             warn = "" if real else " — **complex: no physical posture (real parts drawn)**"

@@ -70,7 +70,7 @@ class ComplexPlanePanel:
 
     def _clear_trails(self) -> None:
         self.trails = []
-        self.board.hide("curve/trail")
+        self.board.hide("curve/trails")
         if self.s.fk is not None:
             self.update({"q"})
 
@@ -89,19 +89,15 @@ class ComplexPlanePanel:
             self.trails = []
         phi = s.fk.pose[s.order, self.j]
         uv = self._uv(phi)
+        real = s.fk.real[s.order]
+        colors = np.array(
+            [label_color(lab) if real[lab] else _pale(label_color(lab)) for lab in range(len(uv))]
+        )
+        self.board.pickable_points("solutions", uv, colors, self._pick)
+        self.board.marker("selected", uv[s.selected], (20, 20, 20), radius=0.012)
         rows = ["| σ | Re | Im | |", "|---|---|---|---|"]
-        for lab, p in enumerate(uv):
-            idx = s.order[lab]
-            real = bool(s.fk.real[idx])
-            self.board.marker(
-                f"sol{lab}",
-                p,
-                label_color(lab),
-                radius=0.03 if lab == s.selected else 0.022,
-                opacity=None if real else 0.45,
-                on_click=(lambda lab=lab: s.select(lab)) if real else None,
-            )
-            tag = "real" if real else "complex"
+        for lab in range(len(uv)):
+            tag = "real" if real[lab] else "complex"
             rows.append(f"| σ{lab + 1} | {phi[lab].real:+.4f} | {phi[lab].imag:+.4f} | {tag} |")
         self.table.content = "\n".join(rows)
         if self.trail.value:
@@ -112,8 +108,24 @@ class ComplexPlanePanel:
                 if not tr or np.linalg.norm(tr[-1] - p) > 1e-3:
                     tr.append(p)
                     del tr[:-600]
-                if len(tr) > 1:
-                    self.board.curves(f"trail{lab}", [np.array(tr)], label_color(lab), thickness=0.004)
+            self.board.curves(
+                "trails",
+                [np.array(tr) for tr in self.trails],
+                [label_color(lab) for lab in range(len(self.trails))],
+                thickness=0.004,
+            )
+
+    def _pick(self, label: int) -> None:
+        s = self.s
+        if s.fk is not None and s.fk.real[s.order[label]]:
+            s.select(label)
+        else:
+            s.notify(f"σ{label + 1} is complex: it has no physical posture.")
 
     def close(self) -> None:
         pass
+
+
+def _pale(c: tuple[int, int, int]) -> tuple[int, int, int]:
+    """Complex (non-physical) solutions are drawn washed out."""
+    return tuple(int(0.45 * v + 0.55 * 255) for v in c)  # type: ignore[return-value]

@@ -76,23 +76,16 @@ class RPRPRPanel:
         if "geometry" in changed:
             self._draw_overlays()
         c1, c2 = s.robot.real_plane(s.g, s.q)
-        self.real_plane.curves("c41", c1, CURVE_41, thickness=0.005)
-        self.real_plane.curves("c42", c2, CURVE_42, thickness=0.005)
-        real = [lab for lab in range(s.fk.count) if s.fk.real[s.order[lab]]]
-        for lab in range(s.fk.count):
-            name = f"sol{lab}"
-            if lab in real:
-                x = np.real(s.fk.pose[s.order[lab]])
-                x = np.array([np.angle(np.exp(1j * x[0])), x[1]])
-                self.real_plane.marker(
-                    name,
-                    x,
-                    label_color(lab),
-                    radius=0.028 if lab == s.selected else 0.02,
-                    on_click=lambda lab=lab: s.select(lab),
-                )
-            else:
-                self.real_plane.hide(f"marker/{name}")
+        self.real_plane.curves(
+            "constraints", [*c1, *c2], [CURVE_41] * len(c1) + [CURVE_42] * len(c2), thickness=0.005
+        )
+        labels = [lab for lab in range(s.fk.count) if s.fk.real[s.order[lab]]]
+        x = np.real(s.fk.pose[s.order[labels]]).reshape(-1, 2)
+        x[:, 0] = np.angle(np.exp(1j * x[:, 0]))
+        colors = np.array([label_color(lab) for lab in labels]).reshape(-1, 3)
+        self.real_plane.pickable_points("solutions", x, colors, lambda i: s.select(labels[i]))
+        if s.selected in labels:
+            self.real_plane.marker("selected", x[labels.index(s.selected)], (20, 20, 20), radius=0.012)
 
     # -- transition playback ------------------------------------------------------------
 
