@@ -24,6 +24,7 @@ Two FK solvers:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -159,7 +160,7 @@ def _pad(a: np.ndarray, width: int) -> np.ndarray:
     return np.pad(a, [(0, 0)] * (a.ndim - 1) + [(k, k)])
 
 
-def sextic(base: np.ndarray, rho: np.ndarray, plat: np.ndarray) -> np.ndarray:
+def sextic(base: np.ndarray, rho: np.ndarray, plat: np.ndarray, with_scale: bool = False) -> Any:
     """Coefficients (highest first) of the degree-6 polynomial in z = exp(i phi) whose roots
     are the FK orientations of the three-circle problem, ``(*batch, 7)``.
 
@@ -169,7 +170,9 @@ def sextic(base: np.ndarray, rho: np.ndarray, plat: np.ndarray) -> np.ndarray:
     D of degree 1 in exp(i phi)) and |X|^2 = rho_1^2 becomes |N|^2 - 4 rho_1^2 D^2 = 0, a
     trigonometric polynomial of degree 4 whose exp(+-4 i phi) terms cancel identically
     (N_x + i N_y has no exp(-2 i phi) term): a sextic after multiplying by z^3.
-    ``base (*batch, 3, 2)``, ``rho (*batch, 3)``, ``plat (3, 2)``.
+    ``base (*batch, 3, 2)``, ``rho (*batch, 3)``, ``plat (3, 2)``. With ``with_scale`` also
+    returns the size ``(*batch,)`` of the two terms, against which a vanishing polynomial
+    (no isolated solution) is detected.
     """
     a = base[..., 1:, :] - base[..., :1, :]  # (*batch, 2, 2)
     q = plat[1:] - plat[:1]  # (2, 2)
@@ -183,10 +186,14 @@ def sextic(base: np.ndarray, rho: np.ndarray, plat: np.ndarray) -> np.ndarray:
     nx = _tmul(b[..., 0, :], vy[..., 1, :]) - _tmul(b[..., 1, :], vy[..., 0, :])
     ny = _tmul(vx[..., 0, :], b[..., 1, :]) - _tmul(vx[..., 1, :], b[..., 0, :])
     d = _tmul(vx[..., 0, :], vy[..., 1, :]) - _tmul(vy[..., 0, :], vx[..., 1, :])
-    poly = _tmul(nx, nx) + _tmul(ny, ny) - 4 * r2[..., :1] * _pad(_tmul(d, d), 9)
+    nn = _tmul(nx, nx) + _tmul(ny, ny)
+    dd = 4 * r2[..., :1] * _pad(_tmul(d, d), 9)
     # poly[..., 0] and poly[..., 8] (exp(-+4 i phi)) vanish identically; all are real-valued
     # trigonometric polynomials so c_{-k} = conj(c_k).
-    return poly[..., 7:0:-1]
+    poly = (nn - dd)[..., 7:0:-1]
+    if with_scale:
+        return poly, np.maximum(np.abs(nn).max(axis=-1), np.abs(dd).max(axis=-1))
+    return poly
 
 
 def _merge_roots(r: np.ndarray, tol: float) -> np.ndarray:
@@ -224,9 +231,9 @@ def circle_fk(base: np.ndarray, rho: np.ndarray, plat: np.ndarray) -> ThreeCircl
     base = np.broadcast_to(base, (*batch, 3, 2))
     scale = max(float(np.max(np.abs(plat))), 1e-300)
     scale = np.maximum(scale, np.max(np.abs(base - base[..., :1, :]), axis=(-1, -2)))
-    c = sextic(base, rho, plat)
+    c, terms = sextic(base, rho, plat, with_scale=True)
     cmax = np.max(np.abs(c), axis=-1)
-    degenerate = cmax <= 1e-13 * (scale + np.max(rho, axis=-1)) ** 6
+    degenerate = cmax <= 1e-10 * terms
     c = np.where(degenerate[..., None], np.array([1, 0, 0, 0, 0, 0, -1], dtype=complex), c)
     # A vanishing leading (trailing) coefficient sends a root to z = inf (0): keep it finite.
     tiny = 1e-12 * np.maximum(cmax, 1e-300)

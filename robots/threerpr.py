@@ -136,7 +136,14 @@ class ThreeRPR(Robot):
         return K.is_analytic(g.g)
 
     def fk(self, g: ThreeRPRGeometry, q: np.ndarray) -> FKSolutions:
-        """All six solutions: cubic (3.36)-(3.41) for flat designs, sextic otherwise."""
+        """All six solutions: cubic (3.36)-(3.41) for flat designs, sextic otherwise.
+        Lengths must be >= 0 and at most 100 times the design scale (beyond that the
+        elimination loses all digits); FieldError naming the joint otherwise."""
+        bound = 100.0 * K.scale_of(g.g)
+        for j, name in enumerate(self.joint_names):
+            col = np.asarray(q)[..., j]
+            if np.any(col < 0) or np.any(col > bound):
+                raise FieldError(f"joints.{name}", f"must be in [0, {bound:g}]")
         f = K.forward(g.g, q)
         if np.any(f.degenerate):
             raise FieldError("joints", "the FK polynomial vanishes: self-motion, no isolated solutions")

@@ -107,6 +107,8 @@ def test_singularities_carry_type_joints_and_pose(client, kind, body):
         ("5r", "fk", {"joints": {"theta1": 0}}, "joints.theta2"),
         ("3rpr", "fk", {"geometry": {"l3": 0.7}, "joints": {"rho1": 1, "rho2": 1, "rho3": 1}}, "geometry.l3"),
         ("3rpr", "singularities", {"fixed": "rho4"}, "fixed"),
+        ("3rpr", "fk", {"joints": {"rho1": -1, "rho2": 1, "rho3": 1}}, "joints.rho1"),
+        ("3rpr", "fk", {"joints": {"rho1": 1, "rho2": 1e6, "rho3": 1}}, "joints.rho2"),
         ("3rpr", "analytic", {"geometry": {"d3": 0.1}}, "geometry.d3"),
         ("3rpr", "transition", {"path": "nope"}, "path"),
         ("3rrr", "ik", {"geometry": {"a": [1, 2]}, "pose": {"x": 0, "y": 0, "phi": 0}}, "geometry.a"),
