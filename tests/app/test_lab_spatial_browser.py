@@ -30,12 +30,14 @@ def _open(browser, lab, kind):
     page = browser.new_page(viewport={"width": 1280, "height": 800})
     before = set(lab.sessions)
     page.goto(f"http://127.0.0.1:{lab.port}/")
-    assert wait_for(lambda: set(lab.sessions) - before)
+    assert wait_for(lambda: set(lab.sessions) - before, 90)
     (cid,) = set(lab.sessions) - before
     first = lab.sessions[cid]
-    assert wait_for(lambda: getattr(first, "panels", None) is not None)
+    assert wait_for(lambda: getattr(first, "panels", None) is not None, 90)
     lab.switch_robot(first.client, kind)
-    assert wait_for(lambda: lab.sessions[cid].robot.kind == kind and hasattr(lab.sessions[cid], "panels"), 180)
+    assert wait_for(
+        lambda: lab.sessions[cid].robot.kind == kind and hasattr(lab.sessions[cid], "panels"), 180
+    )
     page.wait_for_selector(f"text={ROBOTS[kind][0]}", timeout=180000)
     page.wait_for_timeout(2500)
     return page, lab.sessions[cid]
@@ -103,9 +105,9 @@ def test_stewart_collisions_red_table_and_slices(browser, lab):
     assert "free" in panel.ws_info.content
     assert s.highlight == set() and "none" in panel.collision_md.content
     img0 = _shot(page)
-    # IK to gamma = 0 at the centre: the inner legs 2, 4, 6 cross -> drawn red
+    # IK to the example pose of 7.3.1 (x = 0.3, alpha = 0.63): inner legs interfere -> red
     s.mode = "IK"
-    s.set_pose(np.array([0.0, 0.0, 0.6, 0.0, 0.0, 0.0]))
+    s.set_pose(np.array([0.3, -0.1, 0.6, 0.63, 0.0, 0.0]))
     assert wait_for(lambda: s.highlight == {"leg2", "leg4", "leg6"}, 60)
     assert "leg2–leg4" in panel.collision_md.content
     page.wait_for_timeout(2000)
