@@ -4,8 +4,10 @@ Arduino core, via ``firmware/Makefile``) or as the host simulator (g++, ``firmwa
     python -m app.hardware.build --robot hyrecro --out /tmp/fw          # AVR .elf/.hex
     python -m app.hardware.build --robot hyrecro --out /tmp/fw --host   # ./parolab-sim
 
-Both stage a copy of ``firmware/parolab`` with ``robot_config.h`` generated from ``robots/``
-(``app.hardware.profile``), so the limits compiled in are the registry's.
+``build_simavr_runner`` compiles ``firmware/simavr/run.c``, which runs the AVR build in simavr
+with its UART on a pseudo-terminal. Both firmware builds stage a copy of ``firmware/parolab``
+with ``robot_config.h`` generated from ``robots/`` (``app.hardware.profile``), so the limits
+compiled in are the registry's.
 """
 
 from __future__ import annotations
@@ -104,6 +106,50 @@ def build_host_sim(kind: str, out: Path) -> Path:
         ]
     )
     return exe
+
+
+SIMAVR_INCLUDE = Path("/usr/include/simavr")
+
+
+def missing_simavr() -> str | None:
+    """Why the firmware cannot run in simavr here, or None."""
+    if not (SIMAVR_INCLUDE / "parts" / "uart_pty.h").exists():
+        return "simavr headers not installed (Debian: libsimavr-dev libsimavrparts1)"
+    if shutil.which("cc") is None:
+        return "no host C compiler"
+    return None
+
+
+def build_simavr_runner(out: Path) -> Path:
+    """``parolab-simavr``: simavr with UART0 on a pty, paced to real time (firmware/simavr)."""
+    why = missing_simavr()
+    if why:
+        raise BuildError(why)
+    out.mkdir(parents=True, exist_ok=True)
+    exe = out / "parolab-simavr"
+    src = FIRMWARE / "simavr" / "run.c"
+    _run(
+        [
+            "cc",
+            "-O2",
+            "-Wall",
+            f"-I{SIMAVR_INCLUDE}",
+            str(src),
+            "-o",
+            str(exe),
+            "-lsimavr",
+            "-lsimavrparts",
+            "-lpthread",
+        ]
+    )
+    return exe
+
+
+def pot_millivolts(kind: str) -> list[int]:
+    """ADC inputs (mV at 5 V) that put each potentiometer joint at its home position."""
+    from app.hardware.profile import profile
+
+    return [round(5000 * (j.home - j.lo) / (j.hi - j.lo)) for j in profile(kind) if j.sensor == "pot"]
 
 
 def main(argv: list[str] | None = None) -> None:

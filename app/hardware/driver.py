@@ -101,6 +101,7 @@ class HardwareLink:
         self.name = name
         self.port = port
         self.robot: str | None = None
+        self.preset: str | None = None  #: the robot preset whose joint limits the controller has
         self.limits: tuple[JointLimit, ...] = ()
         self._opener = opener
         self._poll_s = poll_s
@@ -176,12 +177,12 @@ class HardwareLink:
                 for i in range(n):
                     r = self._send_locked("LIM", i)
                     limits.append(JointLimit(r[1], float(r[2]), float(r[3]), float(r[4])))
-                check_limits(robot, limits)
+                preset = check_limits(robot, limits)
                 self._send_locked("STOP")
             except (LinkError, Refused, ValueError, IndexError) as exc:
                 self._drop_locked(f"handshake: {exc}")
                 return
-            self.robot, self.limits = robot, tuple(limits)
+            self.robot, self.preset, self.limits = robot, preset, tuple(limits)
         self._set(connected=True, error=None)
         self._note(f"connected to {robot} on {self.port}")
         self._poll()
@@ -368,22 +369,30 @@ class HardwareLink:
         del self.events[:-100]
 
 
-def check_limits(robot: str, limits: list[JointLimit]) -> None:
-    """The controller's joints must be the registry's (names, limits to float32 precision)."""
+def check_limits(robot: str, limits: list[JointLimit]) -> str:
+    """The controller's joints must be the registry's (names, and the limits of one of the
+    robot's presets to float32 precision). Returns that preset's name."""
     import robots
 
     if robot not in robots.REGISTRY:
         raise LinkError(f"controller reports robot {robot!r}, not one of {sorted(robots.REGISTRY)}")
     r = robots.get(robot)
-    specs = r.joint_specs(r.default_geometry)
-    if [s.name for s in specs] != [j.name for j in limits]:
-        raise LinkError(f"controller joints {[j.name for j in limits]} != {[s.name for s in specs]}")
-    for s, j in zip(specs, limits, strict=True):
-        tol = 1e-5 * max(1.0, abs(s.max - s.min))
-        if abs(s.min - j.min) > tol or abs(s.max - j.max) > tol:
-            raise LinkError(f"controller limits of {s.name} [{j.min}, {j.max}] != [{s.min}, {s.max}]")
+    names = [j.name for j in limits]
+    if list(r.joint_names) != names:
+        raise LinkError(f"controller joints {names} != {list(r.joint_names)}")
+    for j in limits:
         if not (math.isfinite(j.vmax) and j.vmax > 0):
-            raise LinkError(f"controller vmax of {s.name} must be positive")
+            raise LinkError(f"controller vmax of {j.name} must be positive")
+    for preset, g in r.presets.items():
+        specs = r.joint_specs(g)
+        if all(
+            abs(s.min - j.min) <= 1e-5 * max(1.0, s.max - s.min)
+            and abs(s.max - j.max) <= 1e-5 * max(1.0, s.max - s.min)
+            for s, j in zip(specs, limits, strict=True)
+        ):
+            return preset
+    got = ", ".join(f"{j.name} [{j.min}, {j.max}]" for j in limits)
+    raise LinkError(f"controller limits ({got}) match no preset of {robot}: {sorted(r.presets)}")
 
 
 class HardwareSet:

@@ -61,13 +61,15 @@ class Controller:
     events: list[str] = field(default_factory=list)
 
     @classmethod
-    def for_robot(cls, kind: str, stroke_time: float | None = None, tau: float = 0.02) -> Controller:
+    def for_robot(
+        cls, kind: str, stroke_time: float | None = None, tau: float = 0.02, preset: str | None = None
+    ) -> Controller:
         """Joints, limits, home and gains as the firmware's ``robot_config.h`` (``profile``);
         ``stroke_time`` (s) overrides vmax with range / stroke_time."""
         from app.hardware.profile import profile
 
         joints = []
-        for j in profile(kind):
+        for j in profile(kind, preset):
             vmax = j.vmax if stroke_time is None else (j.hi - j.lo) / stroke_time
             joints.append(
                 Joint(j.name, j.lo, j.hi, vmax, j.kp, j.ki, j.kd, q=j.home, target=j.home, setpoint=j.home)
@@ -306,6 +308,7 @@ def main(argv: list[str] | None = None) -> None:
 
     ap = argparse.ArgumentParser(prog="python -m app.hardware.emulator", description=__doc__)
     ap.add_argument("--robot", required=True, help=f"robot kind, one of {sorted(robots.REGISTRY)}")
+    ap.add_argument("--preset", help="geometry preset the robot is built to (default: as the firmware)")
     ap.add_argument("--link", help="also make this path a symlink to the pty (stable across restarts)")
     ap.add_argument(
         "--stroke-time", type=float, default=None, help="seconds for a full stroke (default: profile vmax)"
@@ -320,7 +323,10 @@ def main(argv: list[str] | None = None) -> None:
         ap.error(f"--robot: unknown robot {a.robot!r}; known: {sorted(robots.REGISTRY)}")
     if (a.stroke_time is not None and a.stroke_time <= 0) or a.tau <= 0:
         ap.error("--stroke-time and --tau must be positive")
-    ctl = Controller.for_robot(a.robot, stroke_time=a.stroke_time, tau=a.tau)
+    try:
+        ctl = Controller.for_robot(a.robot, stroke_time=a.stroke_time, tau=a.tau, preset=a.preset)
+    except KeyError as exc:
+        ap.error(f"--preset: {exc}")
     try:
         serve(ctl, Faults(a.drop, a.delay, a.garble), a.link, a.seed)
     except KeyboardInterrupt:

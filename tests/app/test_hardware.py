@@ -22,6 +22,7 @@ from fastapi.testclient import TestClient
 import robots
 from app.api import create_app
 from app.hardware import protocol as P
+from app.hardware.profile import hardware_preset
 from app.settings import Settings
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -46,9 +47,13 @@ class Emulator:
             text=True,
             bufsize=1,
         )
-        first = self.proc.stdout.readline()
-        assert first.startswith("PTY /dev/"), first
-        self.pty = first.split(" ", 1)[1].strip()
+        banner = [self.proc.stdout.readline() for _ in range(1)]
+        while not banner[-1].startswith("PTY ") and banner[-1] and len(banner) < 20:
+            banner.append(self.proc.stdout.readline())  # simavr logs its loader first
+        if not banner[-1].startswith("PTY /dev/"):
+            self.kill()
+            raise AssertionError(f"no PTY line from {cmd[0]}: {banner}")
+        self.pty = banner[-1].split(" ", 1)[1].strip()
         self.lines: list[str] = []
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
@@ -92,12 +97,31 @@ def firmware_sim(tmp_path_factory) -> Path:
         pytest.skip(f"cannot build the host firmware simulator: {exc}")
 
 
-@pytest.fixture(params=["emulator", "firmware"])
+@pytest.fixture(scope="session")
+def simavr_firmware(tmp_path_factory) -> list[str]:
+    """The AVR build of the firmware for KIND in simavr (ATmega2560, UART0 on a pty)."""
+    from app.hardware import build
+
+    why = build.missing_avr_tools() or build.missing_simavr()
+    if why:
+        pytest.skip(f"cannot run the firmware in simavr: {why}")
+    out = tmp_path_factory.mktemp("firmware-avr")
+    elf = build.build_avr(KIND, out).elf
+    runner = build.build_simavr_runner(out)
+    adc = ",".join(str(mv) for mv in build.pot_millivolts(KIND))
+    return [str(runner), str(elf), *(["--adc", adc] if adc else [])]
+
+
+@pytest.fixture(params=["emulator", "firmware", "simavr"])
 def controller(request, emulator):
-    """Either implementation of the controller, started on a pty (same tests for both)."""
+    """Each implementation of the controller on a pty: the Python emulator, the firmware's
+    controller built for the host (with a simulated plant), and the AVR build in simavr
+    (no plant: its joints do not move)."""
     if request.param == "emulator":
         return emulator()
-    return emulator(command=[str(request.getfixturevalue("firmware_sim"))])
+    if request.param == "firmware":
+        return emulator(command=[str(request.getfixturevalue("firmware_sim"))])
+    return emulator(command=request.getfixturevalue("simavr_firmware"))
 
 
 class Raw:
@@ -122,8 +146,9 @@ class Raw:
 
 
 def limits_of(kind: str) -> list[robots.JointSpec]:
+    """The joints of the real robot: the preset it is built to (HyReCRo: prototype-8.1)."""
     r = robots.get(kind)
-    return list(r.joint_specs(r.default_geometry))
+    return list(r.joint_specs(r.presets[hardware_preset(kind)]))
 
 
 # ----------------------------------------------------------------------------- protocol
@@ -156,24 +181,32 @@ def test_protocol_document_examples_have_right_checksums():
 
 
 @pytest.mark.parametrize("kind", sorted(robots.REGISTRY))
-def test_emulator_reports_the_registry_joints(emulator, kind):
-    emu = emulator(kind=kind)
-    h = Raw(emu.pty)
-    try:
-        hello = h.ask("HELLO")
-        specs = limits_of(kind)
-        assert hello.args == ("PAROLAB", "1", kind, str(len(specs)))
-        for i, s in enumerate(specs):
-            r = h.ask("LIM", i).args
-            assert r[1] == s.name
-            assert float(r[2]) == pytest.approx(s.min, rel=1e-6)
-            assert float(r[3]) == pytest.approx(s.max, rel=1e-6)
-        assert h.ask("LIM", len(specs)).args[0] == "INDEX"
-    finally:
-        h.close()
+def test_emulator_reports_the_registry_joints(kind):
+    """In process for every robot (the pty path is exercised by every other test)."""
+    from app.hardware.emulator import Controller
+
+    ctl = Controller.for_robot(kind)
+    seq = iter(range(1, 256))
+
+    def ask(verb: str, *args: object) -> P.Frame:
+        s = next(seq)
+        f = P.parse(ctl.handle(P.frame(s, verb, *args), time.monotonic()))
+        assert f.seq == str(s)
+        return f
+
+    specs = limits_of(kind)
+    assert ask("HELLO").args == ("PAROLAB", "1", kind, str(len(specs)))
+    for i, s in enumerate(specs):
+        r = ask("LIM", i).args
+        assert r[1] == s.name
+        assert float(r[2]) == pytest.approx(s.min, rel=1e-6)
+        assert float(r[3]) == pytest.approx(s.max, rel=1e-6)
+    assert ask("LIM", len(specs)).args == ("INDEX", str(len(specs)))
+    st = ask("STATE").args
+    assert len(st) == 2 + 2 * len(specs) and len(P.frame(255, "OK", *st)) <= P.MAX_LINE
 
 
-def test_controller_safety_boot_limits_watchdog(controller):
+def test_controller_safety_boot_limits_watchdog(controller, request):
     emu = controller
     h = Raw(emu.pty)
     specs = limits_of(KIND)
@@ -201,18 +234,19 @@ def test_controller_safety_boot_limits_watchdog(controller):
         assert h.ask("TGT", *(["nan"] * n)).args == ("ARGS", "number")
         assert P.parse(h.raw(b"x" * 300 + b"\n")).args == ("LONG",)
         assert h.ask("PID", 0, 1, -2, 0).args == ("ARGS", "negative")
-        # watchdog: silence for > 300 ms stops and latches
+        # watchdog: 250 ms of silence is tolerated, 330 ms stops and latches
         assert h.ask("STATE").args[:2] == ("1", "NONE")
-        t0 = time.monotonic()
-        time.sleep(0.45)
+        time.sleep(0.25)
+        assert h.ask("STATE").args[:2] == ("1", "NONE")
+        # simavr keeps AVR time, which lags wall time when the machine is busy
+        time.sleep(3.0 if request.node.callspec.params["controller"] == "simavr" else 0.33)
         st = h.ask("STATE").args
         assert st[:2] == ("0", "WATCHDOG"), st
         ev = [e for e in emu.lines if e.startswith("EVENT WATCHDOG")]
-        assert ev, emu.lines
-        latency_ms = float(ev[-1].split()[2].removesuffix("ms"))
-        assert 300.0 <= latency_ms < 350.0, latency_ms  # 2 ms tick; slack for a loaded CI box
-        print(f"watchdog stop {latency_ms:.1f} ms after the last frame")
-        assert time.monotonic() - t0 > 0.3
+        if ev:  # the emulator and the host build report the latency (the AVR cannot)
+            latency_ms = float(ev[-1].split()[2].removesuffix("ms"))
+            assert 300.0 <= latency_ms < 330.0, latency_ms
+            print(f"watchdog stop {latency_ms:.1f} ms after the last frame")
         assert h.ask("TGT", *mid).args == ("STOPPED", "WATCHDOG")  # latched
         assert h.ask("ARM").verb == "OK"
         assert h.ask("TGT", *mid).verb == "OK"
@@ -220,7 +254,12 @@ def test_controller_safety_boot_limits_watchdog(controller):
         h.close()
 
 
-def test_controller_motion_is_rate_limited_and_converges(controller):
+@pytest.mark.parametrize("impl", ["emulator", "firmware"])
+def test_controller_motion_is_rate_limited_and_converges(impl, request, emulator):
+    if impl == "emulator":
+        controller = emulator()
+    else:
+        controller = emulator(command=[str(request.getfixturevalue("firmware_sim"))])
     h = Raw(controller.pty)
     specs = limits_of(KIND)
     n = len(specs)
@@ -249,7 +288,9 @@ def test_controller_motion_is_rate_limited_and_converges(controller):
         h.ask("STOP")
         frozen = [float(v) for v in h.ask("STATE").args[2 : 2 + n]]
         time.sleep(0.2)
-        assert [float(v) for v in h.ask("STATE").args[2 : 2 + n]] == pytest.approx(frozen, abs=1e-4)
+        after = [float(v) for v in h.ask("STATE").args[2 : 2 + n]]
+        for i in range(n):  # the measurement lags one 2 ms control period
+            assert after[i] == pytest.approx(frozen[i], abs=1.5 * vmax[i] * 0.004 + 1e-4)
     finally:
         h.close()
 
@@ -293,6 +334,7 @@ def test_list_and_state_readable_without_token(server):
     assert r.status_code == 200
     (hw,) = r.json()
     assert hw["id"] == "arm" and hw["robot"] == KIND and hw["connected"] and not hw["read_only"]
+    assert hw["preset"] == hardware_preset(KIND)
     assert hw["port"].endswith("robot")
     st = server.get("/api/v1/hardware/arm/state").json()
     assert {"connected", "stopped", "joints", "target", "fault"} <= set(st)

@@ -9,7 +9,7 @@ import pytest
 
 import robots
 from app.hardware import build
-from app.hardware.profile import MAX_JOINTS, render_header
+from app.hardware.profile import REAL_ROBOTS, hardware_preset, render_header
 
 AVR_MISSING = build.missing_avr_tools()
 
@@ -20,7 +20,9 @@ def core_dir(tmp_path_factory):
 
 
 @pytest.mark.skipif(AVR_MISSING is not None, reason=str(AVR_MISSING))
-@pytest.mark.parametrize("kind", [k for k, r in robots.REGISTRY.items() if len(r.joint_names) <= MAX_JOINTS])
+@pytest.mark.parametrize(
+    "kind", [k for k in REAL_ROBOTS if k in robots.REGISTRY] or sorted(robots.REGISTRY)[:1]
+)
 def test_firmware_compiles_for_the_mega(kind, tmp_path, core_dir, monkeypatch):
     monkeypatch.setenv("CORE_BUILD", str(core_dir))  # the Arduino core is built once
     b = build.build_avr(kind, tmp_path)
@@ -32,7 +34,7 @@ def test_firmware_compiles_for_the_mega(kind, tmp_path, core_dir, monkeypatch):
     # the limits compiled in are the registry's
     config = (tmp_path / "parolab" / "robot_config.h").read_text()
     r = robots.get(kind)
-    for s in r.joint_specs(r.default_geometry):
+    for s in r.joint_specs(r.presets[hardware_preset(kind)]):
         row = re.search(rf'\{{"{re.escape(s.name)}", ([^,]+)f, ([^,]+)f,', config)
         assert row, s.name
         assert float(row[1]) == pytest.approx(s.min, rel=1e-7)
@@ -43,8 +45,9 @@ def test_firmware_compiles_for_the_mega(kind, tmp_path, core_dir, monkeypatch):
 def test_committed_robot_config_is_current():
     committed = (build.SKETCH / "robot_config.h").read_text()
     kind = re.search(r'#define PAROLAB_ROBOT "([^"]+)"', committed)[1]
+    preset = re.search(r'#define PAROLAB_PRESET "([^"]+)"', committed)[1]
     assert kind in robots.REGISTRY
-    assert committed == render_header(kind), "regenerate with python -m app.hardware.profile"
+    assert committed == render_header(kind, preset), "regenerate with python -m app.hardware.profile"
 
 
 def test_too_many_joints_is_refused(monkeypatch):

@@ -35,6 +35,7 @@ class _Model(BaseModel):
 class HardwareInfo(BaseModel):
     id: str
     robot: str | None
+    preset: str | None = Field(description="the robot preset whose joint limits the controller has")
     port: str
     connected: bool
     read_only: bool
@@ -55,6 +56,7 @@ class LeaseOut(BaseModel):
 class HardwareState(BaseModel):
     id: str
     robot: str | None
+    preset: str | None
     connected: bool
     stopped: bool
     armed: bool
@@ -107,6 +109,7 @@ def _state(link: HardwareLink) -> dict[str, Any]:
     return {
         "id": link.name,
         "robot": link.robot,
+        "preset": link.preset,
         "connected": s.connected,
         "stopped": not s.armed,
         "armed": s.armed,
@@ -157,6 +160,7 @@ def list_hardware(request: Request) -> list[dict[str, Any]]:
         {
             "id": link.name,
             "robot": link.robot,
+            "preset": link.preset,
             "port": link.port,
             "connected": link.state().connected,
             "read_only": read_only,
