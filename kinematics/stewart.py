@@ -68,32 +68,6 @@ def euler_matrix(euler: np.ndarray) -> np.ndarray:
     return R.reshape(*euler.shape[:-1], 3, 3)
 
 
-def euler_derivatives(euler: np.ndarray) -> np.ndarray:
-    """dR/dalpha, dR/dbeta, dR/dgamma stacked as ``(*batch, 3, 3, 3)`` (first axis: angle)."""
-    a, b, g = euler[..., 0], euler[..., 1], euler[..., 2]
-    zero = np.zeros_like(a)
-    one = np.ones_like(a)
-
-    def rx(t: np.ndarray, d: bool) -> np.ndarray:
-        c, s = np.cos(t), np.sin(t)
-        m = [zero, zero, zero, zero, -s, -c, zero, c, -s] if d else [one, zero, zero, zero, c, -s, zero, s, c]
-        return np.stack(m, axis=-1).reshape(*t.shape, 3, 3)
-
-    def ry(t: np.ndarray, d: bool) -> np.ndarray:
-        c, s = np.cos(t), np.sin(t)
-        m = [-s, zero, c, zero, zero, zero, -c, zero, -s] if d else [c, zero, s, zero, one, zero, -s, zero, c]
-        return np.stack(m, axis=-1).reshape(*t.shape, 3, 3)
-
-    def rz(t: np.ndarray, d: bool) -> np.ndarray:
-        c, s = np.cos(t), np.sin(t)
-        m = [-s, -c, zero, c, -s, zero, zero, zero, zero] if d else [c, -s, zero, s, c, zero, zero, zero, one]
-        return np.stack(m, axis=-1).reshape(*t.shape, 3, 3)
-
-    X, Y, Z = rx(a, False), ry(b, False), rz(g, False)
-    dX, dY, dZ = rx(a, True), ry(b, True), rz(g, True)
-    return np.stack([dX @ Y @ Z, X @ dY @ Z, X @ Y @ dZ], axis=-3)
-
-
 def euler_from_matrix(R: np.ndarray) -> np.ndarray:
     """XYZ Euler angles ``(*batch, 3)`` of (possibly complex) rotation matrices ``(*batch, 3, 3)``.
 
@@ -136,14 +110,28 @@ def inverse(a: np.ndarray, b: np.ndarray, pose: np.ndarray) -> np.ndarray:
     return np.linalg.norm(leg_vectors(a, b, pose), axis=-1)
 
 
+def _rho_and_jacobian(a: np.ndarray, b: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Leg lengths ``(*batch, 6)`` and d rho / d pose ``(*batch, 6, 6)`` from one rotation.
+
+    dR/dalpha b = e_x x (R b), dR/dbeta b = (Rx e_y) x (R b), dR/dgamma b = (R e_z) x (R b),
+    so column k of the angular block is ``(R b_j x n_j) . w_k`` with the Euler axes
+    w = (e_x, Rx e_y, R e_z) in W."""
+    R = euler_matrix(pose[..., 3:])
+    Rb = np.einsum("...ij,kj->...ki", R, b)
+    l = Rb + pose[..., None, :3] - a
+    rho = np.sqrt(np.sum(l * l, axis=-1))
+    n = l / rho[..., None]
+    al = pose[..., 3]
+    zero, one = np.zeros_like(al), np.ones_like(al)
+    W = np.stack(
+        [np.stack([one, zero, zero], -1), np.stack([zero, np.cos(al), np.sin(al)], -1), R[..., :, 2]], axis=-1
+    )  # (*batch, 3, 3): columns w_k
+    return rho, np.concatenate([n, np.cross(Rb, n) @ W], axis=-1)
+
+
 def pose_jacobian(a: np.ndarray, b: np.ndarray, pose: np.ndarray) -> np.ndarray:
     """d rho / d pose ``(*batch, 6, 6)`` (columns x, y, z, alpha, beta, gamma)."""
-    l = leg_vectors(a, b, pose)
-    rho = np.linalg.norm(l, axis=-1, keepdims=True)
-    n = l / rho
-    dR = euler_derivatives(pose[..., 3:])  # (*batch, 3 angles, 3, 3)
-    dRb = np.einsum("...aij,kj->...kai", dR, b)  # (*batch, 6 legs, 3 angles, 3)
-    return np.concatenate([n, np.einsum("...ki,...kai->...ka", n, dRb)], axis=-1)
+    return _rho_and_jacobian(a, b, pose)[1]
 
 
 def twist_jacobian(a: np.ndarray, b: np.ndarray, pose: np.ndarray) -> np.ndarray:
@@ -425,7 +413,7 @@ def forward(a: np.ndarray, b: np.ndarray, rho: np.ndarray) -> StewartForward:
     # Polish the real solutions in pose space (real Newton on rho(pose) = rho).
     xr = np.where(real[..., None], pose.real, 0.0)
     target = np.broadcast_to(rho2[:, None, :], xr.shape)
-    polished, n_it, resid = _newton(a1, b1, target, wrap_angles(xr), max_iter=8)
+    polished, n_it, resid, _ = _newton(a1, b1, target, wrap_angles(xr), max_iter=8)
     good = real & (resid <= 1e-9 * scale)
     pose = np.where(real[..., None], np.where(good[..., None], polished, xr) + 0j, pose)
     residual = np.where(real, resid, hres)
@@ -515,30 +503,31 @@ def _newton(
     max_iter: int = 20,
     tol: float = 1e-12,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Batched Newton on rho(x) = rho from x0; returns (x, iterations, residual)."""
+    """Batched Newton on rho(x) = rho from x0; returns (x, iterations, residual, J_pose)."""
     x = np.array(x0, dtype=float)
     it = np.zeros(x.shape[:-1], dtype=int)
-    resid = np.max(np.abs(inverse(a, b, x) - rho), axis=-1)
+    r, J = _rho_and_jacobian(a, b, x)
+    F = r - rho
+    resid = np.max(np.abs(F), axis=-1)
     for _ in range(max_iter):
         active = resid > tol
         if not active.any():
             break
-        J = pose_jacobian(a, b, x)
-        F = inverse(a, b, x) - rho
         with np.errstate(all="ignore"):
             try:
                 dx = np.linalg.solve(J, F[..., None])[..., 0]
-            except np.linalg.LinAlgError:
-                dx = np.linalg.lstsq(J.reshape(-1, 6, 6)[0], F.reshape(-1, 6)[0], rcond=None)[0]
-                dx = np.broadcast_to(dx, x.shape)
+            except np.linalg.LinAlgError:  # an exactly singular Jacobian somewhere
+                dx = (np.linalg.pinv(J) @ F[..., None])[..., 0]
         dx = np.where(np.isfinite(dx), dx, 0.0)
         # Limit the step (no jumps to another assembly mode far away).
         nrm = np.linalg.norm(dx, axis=-1, keepdims=True)
         dx = np.where(nrm > 0.2, dx * (0.2 / np.maximum(nrm, 1e-300)), dx)
         x = np.where(active[..., None], x - dx, x)
         it = it + active
-        resid = np.max(np.abs(inverse(a, b, x) - rho), axis=-1)
-    return x, it, resid
+        r, J = _rho_and_jacobian(a, b, x)
+        F = r - rho
+        resid = np.max(np.abs(F), axis=-1)
+    return x, it, resid, J
 
 
 def forward_tracking(
@@ -549,9 +538,13 @@ def forward_tracking(
     that det_jpose kept its sign (the mode did not jump across a singularity)."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
-    x, it, resid = _newton(a, b, rho, previous, max_iter=max_iter)
+    previous = np.asarray(previous, dtype=float)
+    x, it, resid, J = _newton(a, b, rho, previous, max_iter=max_iter)
     scale = 1.0 + np.max(np.abs(a)) + np.max(np.abs(b))
-    same_side = np.sign(det_jpose(a, b, x)) == np.sign(det_jpose(a, b, previous))
+    # det_jpose = det(J_pose) / cos(beta), from the Jacobians Newton already has.
+    d_new = np.linalg.det(J) * np.sign(np.cos(x[..., 4]))
+    d_old = np.linalg.det(_rho_and_jacobian(a, b, previous)[1]) * np.sign(np.cos(previous[..., 4]))
+    same_side = np.sign(d_new) == np.sign(d_old)
     success = (resid <= 1e-10 * scale) & same_side
     return TrackedPose(pose=wrap_angles(x), success=success, iterations=it, residual=resid)
 

@@ -57,7 +57,7 @@ def multistart(
         ],
         axis=-1,
     )
-    x, _, res = K._newton(a, b, np.broadcast_to(rho, (starts, 6)), x0, max_iter=40)
+    x, _, res, _ = K._newton(a, b, np.broadcast_to(rho, (starts, 6)), x0, max_iter=40)
     x = K.wrap_angles(x[res < 1e-10])
     keep: list[np.ndarray] = []
     for p in x:
