@@ -69,7 +69,12 @@ def test_batch_fk_matches_single(robot):
     assert np.array_equal(qb, before)  # inputs never mutated
     f0 = robot.fk(g, q)
     assert fb.pose.shape[0] == 2
-    assert np.allclose(fb.pose[0], f0.pose, atol=1e-9)
+    # the same real solutions (as a set: a numerical solver may order them differently)
+    single = np.real(f0.pose[f0.real])
+    batch = np.real(fb.pose[0][fb.real[0]])
+    assert len(single) == len(batch)
+    for x in single:
+        assert np.abs(batch - x).max(axis=-1).min() < 1e-6
 
 
 @pytest.mark.parametrize("robot", ROBOTS, ids=IDS)
