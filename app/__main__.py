@@ -82,6 +82,12 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _signal)
     thread = threading.Thread(target=server.run, name="uvicorn", daemon=True)
     thread.start()
+    while not server.started and thread.is_alive() and not stop.is_set():
+        stop.wait(0.05)  # print the URLs only once both servers accept connections
+    if not thread.is_alive():
+        lab.stop()
+        print(f"ParoLab: the REST API could not start on {settings.host}:{settings.port}", flush=True)
+        return 1
     print(f"ParoLab REST API + landing page: http://{settings.host}:{settings.port}/", flush=True)
     print(f"ParoLab lab:                     http://{settings.host}:{lab.port}/", flush=True)
     print("Press Ctrl-C to stop.", flush=True)
