@@ -374,8 +374,11 @@ class StewartForward:
     Successful real solutions come first (highest z first), then complex ones, then the
     paths that failed or went to infinity (non-generic designs such as 6-3 platforms have
     fewer than 40 finite solutions); failed entries have ``pose`` 0 and ``success`` False.
+    ``soma`` complex ``(*batch, 40, 8)``: the homotopy end points (same order), for a
+    :class:`WarmStart`.
     """
 
+    soma: np.ndarray
     pose: np.ndarray
     real: np.ndarray
     success: np.ndarray
@@ -384,9 +387,73 @@ class StewartForward:
     residual: np.ndarray
 
 
-def forward(a: np.ndarray, b: np.ndarray, rho: np.ndarray) -> StewartForward:
+@dataclass(frozen=True)
+class WarmStart:
+    """A complete FK solution set to continue from (same design): leg lengths ``rho (6,)``,
+    the soma end points ``soma (40, 8)`` on the start patch and ``success (40,)``, as
+    returned in :class:`StewartForward` by a previous :func:`forward`."""
+
+    rho: np.ndarray
+    soma: np.ndarray
+    success: np.ndarray
+
+
+def _leg_c(a: np.ndarray, b: np.ndarray, rho: np.ndarray) -> np.ndarray:
+    return np.sum(a * a, axis=-1) + np.sum(b * b, axis=-1) - rho**2
+
+
+def _warm_paths(
+    a1: np.ndarray, b1: np.ndarray, rho: np.ndarray, warm: WarmStart
+) -> homotopy.PathResult | None:
+    """Continue every solution of ``warm`` to leg lengths ``rho (6,)``: parameter homotopy in
+    c with a complex detour, c(s) = (1 - s) c_prev + s c + gamma s (1 - s) delta (a random
+    complex delta keeps the path off the real discriminant, so no two solutions meet on
+    the way). None (use the full solve) unless every continued path arrives, none of them
+    coincide and the number of solutions is unchanged."""
+    st = start_system()
+    idx = np.flatnonzero(warm.success)
+    if len(idx) == 0 or warm.soma.shape != (len(st.z), 8):
+        return None
+    c0, c1 = _leg_c(a1, b1, np.asarray(warm.rho, dtype=float)), _leg_c(a1, b1, rho)
+    Q0, Q1, Q2 = _leg_quadrics(a1, b1, c0[None], a1, b1, c1[None])
+    rng = np.random.default_rng(START_SEED)
+    delta = (rng.normal(size=6) + 1j * rng.normal(size=6)) * (np.max(np.abs(c1 - c0)) + 1e-3)
+    bump = np.zeros((1, 7, 8, 8), dtype=complex)
+    bump[0, :6, :4, :4] = delta[:, None, None] * np.eye(4)
+    Q1, Q2 = Q1 + bump, Q2 - bump
+    system = homotopy.QuadricHomotopy(Q0=Q0, Q1=Q1, Q2=Q2, h=st.h, paths_per_group=len(idx))
+    res = homotopy.track(
+        system, warm.soma[idx], max_steps=400, step_min=1e-6, step0=0.1, diverging=_at_infinity
+    )
+    _, _, finite = pose_from_soma(res.z)
+    if not np.all(res.success & finite & (res.cond < 1e10)) or len(_dedupe(res.z)) != len(idx):
+        return None
+    m = len(st.z)
+    z = np.array(warm.soma, dtype=complex)
+    z[idx] = res.z
+    success = np.zeros(m, dtype=bool)
+    success[idx] = True
+    steps = np.zeros(m, dtype=int)
+    steps[idx] = res.steps
+    residual = np.full(m, np.finfo(float).max)
+    residual[idx] = res.residual
+    cond = np.full(m, np.inf)
+    cond[idx] = res.cond
+    reason = np.full(m, homotopy.DIVERGING)
+    reason[idx] = 0
+    return homotopy.PathResult(
+        z=z, s=np.ones(m), success=success, steps=steps, residual=residual, cond=cond, reason=reason
+    )
+
+
+def forward(a: np.ndarray, b: np.ndarray, rho: np.ndarray, warm: WarmStart | None = None) -> StewartForward:
     """FK by parameter homotopy from :func:`start_system`: every assembly mode of leg lengths
-    ``rho (*batch, 6)`` for the real design ``a, b (6, 3)``; no starting guess."""
+    ``rho (*batch, 6)`` for the real design ``a, b (6, 3)``; no starting guess.
+
+    ``warm`` (single ``rho (6,)`` only): a complete solution set of the same design at
+    nearby leg lengths; its solutions are continued (a short homotopy, ~5x faster) and the
+    full solve runs instead whenever that continuation is not clean (:func:`_warm_paths`).
+    """
     st = start_system()
     rho = np.asarray(rho, dtype=float)
     batch = rho.shape[:-1]
@@ -394,13 +461,15 @@ def forward(a: np.ndarray, b: np.ndarray, rho: np.ndarray) -> StewartForward:
     rho2 = rho.reshape(B, 6)
     a1 = np.asarray(a, dtype=float)
     b1 = np.asarray(b, dtype=float)
-    c1 = np.sum(a1 * a1, axis=-1) + np.sum(b1 * b1, axis=-1) - rho2**2  # (B, 6)
-    Q0, Q1, Q2 = _leg_quadrics(st.a, st.b, st.c[None, :], a1, b1, c1)  # (B, 7, 8, 8)
     m = len(st.z)
-    system = homotopy.QuadricHomotopy(Q0=Q0, Q1=Q1, Q2=Q2, h=st.h, paths_per_group=m)
-    z0 = np.tile(st.z, (B, 1))
-    res = homotopy.track(system, z0, max_steps=1000, step_min=1e-6, diverging=_at_infinity)
-    res = _retry_stalled(res, z0, Q0, Q1, Q2, st.h, m)
+    res = _warm_paths(a1, b1, rho, warm) if warm is not None and rho.shape == (6,) else None
+    if res is None:
+        c1 = _leg_c(a1, b1, rho2)  # (B, 6)
+        Q0, Q1, Q2 = _leg_quadrics(st.a, st.b, st.c[None, :], a1, b1, c1)  # (B, 7, 8, 8)
+        system = homotopy.QuadricHomotopy(Q0=Q0, Q1=Q1, Q2=Q2, h=st.h, paths_per_group=m)
+        z0 = np.tile(st.z, (B, 1))
+        res = homotopy.track(system, z0, max_steps=1000, step_min=1e-6, diverging=_at_infinity)
+        res = _retry_stalled(res, z0, Q0, Q1, Q2, st.h, m)
     pose, _, finite = pose_from_soma(res.z)
     ok = res.success & finite & (res.cond < 1e10)
     pose = pose.reshape(B, m, 6)
@@ -419,14 +488,19 @@ def forward(a: np.ndarray, b: np.ndarray, rho: np.ndarray) -> StewartForward:
     residual = np.where(real, resid, hres)
     iters = iters + np.where(real, n_it, 0)
     pose = np.where(ok[..., None], pose, 0.0)
-    # Order: real (highest z first), complex, failed.
-    key = np.where(real, 0.0, np.where(ok, 1.0, 2.0)) * 1e6 - np.where(real, pose.real[..., 2], 0.0)
-    order = np.argsort(key, axis=-1, kind="stable")
+    # Order: real (highest z first), complex (by Re z, then Im z), failed -- independent of
+    # the path order, so warm and full solves list the same solutions the same way.
+    cls = np.where(real, 0, np.where(ok, 1, 2))
+    zr = np.round(pose.real[..., 2], 9)
+    zi = np.round(pose.imag[..., 2], 9)
+    order = np.lexsort((zi, np.where(real, -zr, zr), cls), axis=-1)
     take = functools.partial(np.take_along_axis, indices=order, axis=-1)
     pose = np.take_along_axis(pose, order[..., None], axis=-2)
+    soma = np.take_along_axis(res.z.reshape(B, m, 8), order[..., None], axis=-2)
     real, ok, iters, residual = take(real), take(ok), take(iters), take(residual)
     mult = _multiplicity(pose, ok, scale)
     return StewartForward(
+        soma=soma.reshape(*batch, m, 8),
         pose=pose.reshape(*batch, m, 6),
         real=real.reshape(*batch, m),
         success=ok.reshape(*batch, m),
@@ -752,6 +826,7 @@ __all__ = [
     "StartSystem",
     "StewartForward",
     "TrackedPose",
+    "WarmStart",
     "det_jpose",
     "euler_from_matrix",
     "euler_matrix",

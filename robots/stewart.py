@@ -11,6 +11,7 @@ R = Rx(alpha) Ry(beta) Rz(gamma) (eq. 7.9).
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -99,8 +100,12 @@ class StewartGeometry:
         return np.array(self.b)
 
 
-#: The four pose coordinates of an orientation held constant, by name.
 POSE_NAMES = ("x", "y", "z", "alpha", "beta", "gamma")
+#: Warm starts: joints within this (max |d rho|, m) of a recent solve of the same design;
+#: recent solves kept per design, and designs kept.
+WARM_RADIUS = 0.1
+WARM_KEEP = 4
+WARM_DESIGNS = 8
 
 
 class Stewart(Robot):
@@ -157,16 +162,47 @@ class Stewart(Robot):
 
     # -- maths ------------------------------------------------------------------------
 
+    def __init__(self) -> None:
+        #: recent complete solves per design, reused as warm starts (a cache: the result is
+        #: the same complete solution set, only faster; see :func:`kinematics.stewart.forward`)
+        self._recent: dict[StewartGeometry, list[K.WarmStart]] = {}
+        self._recent_lock = threading.Lock()
+
     def fk(self, g: StewartGeometry, q: np.ndarray) -> FKSolutions:
         """Every assembly mode (40 complex for a general design) by parameter homotopy,
-        without a starting guess; ``extra``: success, iterations, residual per solution."""
-        f = K.forward(g.A, g.B, np.asarray(q, dtype=float))
+        without a starting guess; ``extra``: success, iterations, residual per solution.
+
+        A single joint vector within ``WARM_RADIUS`` of a recent solve of the same design
+        continues that solve's complete solution set (~80 ms instead of ~400 ms, checked:
+        every path arrives, none coincide, same count) -- the lab's sliders."""
+        q = np.asarray(q, dtype=float)
+        warm = self._nearest_solve(g, q) if q.shape == (6,) else None
+        f = K.forward(g.A, g.B, q, warm)
+        if q.shape == (6,):
+            self._remember(g, K.WarmStart(q.copy(), f.soma, f.success))
         return FKSolutions(
             pose=f.pose,
             real=f.real,
             multiplicity=f.multiplicity,
             extra={"success": f.success, "iterations": f.iterations, "residual": f.residual},
         )
+
+    def _nearest_solve(self, g: StewartGeometry, q: np.ndarray) -> K.WarmStart | None:
+        with self._recent_lock:
+            recent = list(self._recent.get(g, ()))
+        if not recent:
+            return None
+        d = [float(np.max(np.abs(w.rho - q))) for w in recent]
+        i = int(np.argmin(d))
+        return recent[i] if d[i] <= WARM_RADIUS else None
+
+    def _remember(self, g: StewartGeometry, w: K.WarmStart) -> None:
+        with self._recent_lock:
+            lst = self._recent.pop(g, [])
+            lst = [*lst[-(WARM_KEEP - 1) :], w]
+            self._recent[g] = lst
+            while len(self._recent) > WARM_DESIGNS:
+                self._recent.pop(next(iter(self._recent)))
 
     def fk_track(self, g: StewartGeometry, q: np.ndarray, previous: np.ndarray) -> K.TrackedPose:
         """Continue the assembly mode of pose ``previous (*batch, 6)`` to joints ``q`` (~1 ms)."""

@@ -242,3 +242,33 @@ def test_forward_of_unreachable_lengths_has_no_real_mode_and_no_nan():
     f = K.forward(A72, B72, np.full(6, 0.02))  # legs far shorter than the joint offsets
     assert not f.real.any()
     assert np.all(np.isfinite(f.pose)) and np.all(np.isfinite(f.residual))
+
+
+def _same_solution_sets(f1, f2):
+    """Pose sets equal (angles modulo 2 pi) with the same real/success flags."""
+    assert np.array_equal(f1.success, f2.success) and np.array_equal(f1.real, f2.real)
+    d = f1.pose - f2.pose
+    d[..., 3:] = (d[..., 3:].real + np.pi) % (2 * np.pi) - np.pi + 1j * d[..., 3:].imag
+    return np.max(np.abs(d))
+
+
+def test_warm_start_continues_the_complete_set():
+    x = np.array([0.3, -0.1, 0.65, 0.63, 0.0, 0.3])
+    rho = K.inverse(A72, B72, x)
+    f = K.forward(A72, B72, rho)
+    rho2 = rho + 0.03 * np.array([1.0, -1.0, 0.5, 0.2, -0.7, 1.0])
+    warm = K.forward(A72, B72, rho2, K.WarmStart(rho, f.soma, f.success))
+    cold = K.forward(A72, B72, rho2)
+    assert warm.success.sum() == 40
+    assert _same_solution_sets(warm, cold) < 1e-7
+    # The warm solve took the short path: fewer steps than the full homotopy.
+    assert warm.iterations[warm.success].mean() < cold.iterations[cold.success].mean()
+    # A 6-3 design keeps its 16 finite modes through the warm start.
+    a = ring(0.5, [-10, 10, 110, 130, 230, 250], 0.05)
+    b = ring(0.3, [0, 0, 120, 120, 240, 240], -0.05)
+    x = np.array([0.02, -0.03, 0.6, 0.1, -0.05, 0.2])
+    rho = K.inverse(a, b, x)
+    f = K.forward(a, b, rho)
+    w = K.forward(a, b, rho + 0.01, K.WarmStart(rho, f.soma, f.success))
+    assert w.success.sum() == 16
+    assert _same_solution_sets(w, K.forward(a, b, rho + 0.01)) < 1e-7
