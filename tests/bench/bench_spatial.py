@@ -149,6 +149,24 @@ def main() -> None:
             ok += int(np.min(np.linalg.norm(f.pose[f.real].real - x, axis=-1)) < 1e-8)
         print(f"{name}: finite solutions {counts}, real {reals}, IK pose recovered {ok}/5")
 
+    # Warm start: continuing a complete solution set to nearby leg lengths (the lab's sliders).
+    g = robot.default_geometry
+    x0 = robot.home_pose(g)
+    rho0 = K.inverse(g.A, g.B, x0)
+    f0 = K.forward(g.A, g.B, rho0)
+    warm_times, same = [], 0
+    for _ in range(10):
+        rho1 = rho0 + rng.uniform(-0.02, 0.02, 6)
+        t = time.perf_counter()
+        fw = K.forward(g.A, g.B, rho1, K.WarmStart(rho0, f0.soma, f0.success))
+        warm_times.append(time.perf_counter() - t)
+        fc = K.forward(g.A, g.B, rho1)
+        same += int(np.array_equal(fw.real, fc.real) and fw.success.sum() == fc.success.sum())
+    print(
+        f"warm-started complete FK (|d rho| <= 0.02): median {1e3 * np.median(warm_times):.0f} ms per solve, "
+        f"same solution set as the full solve in {same}/10"
+    )
+
     # Tracking along a smooth path (one assembly mode, previous pose as the start).
     g = robot.default_geometry
     x0 = robot.home_pose(g)
