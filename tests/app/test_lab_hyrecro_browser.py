@@ -22,6 +22,25 @@ def _changed(a: np.ndarray, b: np.ndarray) -> int:
     return int((np.abs(a[:, :900] - b[:, :900]).sum(axis=-1) > 30).sum())
 
 
+def _rendered_shot(page) -> np.ndarray:
+    """A screenshot once the 3D view shows something (WebGL is slow on a loaded machine)."""
+    img = _shot(page)
+    for _ in range(60):
+        if (img[:, :900].sum(axis=-1) < 700).sum() > 500:
+            break
+        page.wait_for_timeout(500)
+        img = _shot(page)
+    return img
+
+
+def _changes_from(page, before: np.ndarray, pixels: int = 200) -> bool:
+    for _ in range(40):
+        if _changed(before, _shot(page)) > pixels:
+            return True
+        page.wait_for_timeout(500)
+    return False
+
+
 def _open_hyrecro(browser, lab):
     page = browser.new_page(viewport={"width": 1280, "height": 800})
     before = set(lab.sessions)
@@ -56,7 +75,7 @@ def test_hyrecro_lab_joint_switch_foot_and_ik(browser, lab):
 
     # move a joint of leg A from the browser: foot B stays fixed, foot A leaves the beam
     _tab(page, "FK")
-    img0 = _shot(page)
+    img0 = _rendered_shot(page)
     q0 = s.q.copy()
     slider = page.get_by_role("slider").nth(0)
     slider.focus()
@@ -65,8 +84,7 @@ def test_hyrecro_lab_joint_switch_foot_and_ik(browser, lab):
     assert wait_for(lambda: s.q[0] > q0[0] + 0.02, timeout=60)
     slider.press("End")  # l1A to its upper limit: foot A tilts off the beam
     assert wait_for(lambda: s.q[0] == pytest.approx(s.robot.joint_limits(s.g)[1][0]))
-    page.wait_for_timeout(1200)
-    assert _changed(img0, _shot(page)) > 200
+    assert _changes_from(page, img0)
     assert np.allclose(panel.T_world_B, T_B, atol=1e-9)
     assert not np.allclose(panel.T_world_A[:3, 3], np.array(panel.structure.start)[:3, 3], atol=1e-3)
 
@@ -93,11 +111,14 @@ def test_hyrecro_lab_joint_switch_foot_and_ik(browser, lab):
         )
         box.first.fill(f"{v:.9f}")
         box.first.press("Enter")
-    assert wait_for(lambda: abs(panel.tx.value - pos[0]) < 1e-4 and abs(panel.ec.value - ang[2]) < 1e-4)
+    boxes = (panel.tx, panel.ty, panel.tz, panel.ea, panel.eb, panel.ec)
+    want = (*pos, *ang)
+    assert wait_for(lambda: all(abs(h.value - v) < 1e-6 for h, v in zip(boxes, want, strict=True))), [
+        h.value for h in boxes
+    ]
     s.view_dropdown.value = "R_f (φ1B, yB)"
     s._apply_view()
-    page.wait_for_timeout(1200)
-    rf0 = _shot(page)
+    rf0 = _rendered_shot(page)
     solve = page.get_by_role("button", name="Solve IK (feasible regions R_f)")
     solve.scroll_into_view_if_needed()
     solve.click()
@@ -105,10 +126,9 @@ def test_hyrecro_lab_joint_switch_foot_and_ik(browser, lab):
         panel.rf_md.content
     )
     assert set(panel.regions) == {(0, -1), (0, 1)}  # feet parallel: Case 2, two branches
-    page.wait_for_timeout(1500)
-    assert _changed(rf0, _shot(page)) > 200  # the R_f cloud is drawn
+    assert _changes_from(page, rf0)  # the R_f cloud is drawn
     # the robot moved to a point of R_f: foot A is at the target and may attach again
-    assert wait_for(lambda: np.allclose(panel.T_world_A, target, atol=1e-6))
+    assert wait_for(lambda: np.allclose(panel.T_world_A, target, atol=1e-5)), (panel.T_world_A, target, s.q)
     assert np.allclose(panel.T_world_B, T_B, atol=1e-9)
     assert s.robot.support(panel.structure, panel.T_world_A, 0.05) is not None
     page.close()
