@@ -38,13 +38,9 @@ def forward_kinematics(robot: RobotDep, req: schemas.FKRequest) -> JSONResponse:
     q = robot.parse_joints(req.joints)
     sols = robot.fk(g, q)
     if q.ndim == 1:
-        return JSONResponse({"solutions": [fk_solution(robot, sols, (i,)) for i in range(sols.count)]})
+        return JSONResponse({"solutions": fk_solutions(robot, sols, [()], None)[0]})
     order = robot.track(sols) if req.track else None
-    batch = []
-    for b in range(q.shape[0]):
-        idx = order[b] if order is not None else range(sols.count)
-        batch.append([fk_solution(robot, sols, (b, int(i))) for i in idx])
-    return JSONResponse({"batch": batch})
+    return JSONResponse({"batch": fk_solutions(robot, sols, [(b,) for b in range(q.shape[0])], order)})
 
 
 @router.post("/{kind}/ik", response_model=schemas.IKResponse)
@@ -113,6 +109,45 @@ def ik_options(robot: Robot, extra: dict[str, Any]) -> dict[str, Any]:
 
 def _named(names: tuple[str, ...], values: np.ndarray) -> dict[str, float]:
     return {n: float(v) for n, v in zip(names, values, strict=True)}
+
+
+def fk_solutions(
+    robot: Robot, sols: FKSolutions, rows: list[tuple], order: np.ndarray | None
+) -> list[list[dict[str, Any]]]:
+    """JSON of every solution of every batch row (``order[b]``: tracked label order).
+
+    Converts whole arrays with ``tolist`` once (10^4 x 6 solutions in ~0.1 s); robots that
+    customise ``pose_dict`` or ``solution_extra`` go through them per solution.
+    """
+    custom = type(robot).pose_dict is not Robot.pose_dict or (
+        type(robot).solution_extra is not Robot.solution_extra
+    )
+    out = []
+    if custom:
+        for r in rows:
+            idx = order[r[0]] if order is not None else range(sols.count)
+            out.append([fk_solution(robot, sols, (*r, int(i))) for i in idx])
+        return out
+    names = robot.pose_names
+    re, im = np.real(sols.pose).tolist(), np.imag(sols.pose).tolist()
+    real, mult = sols.real.tolist(), sols.multiplicity.tolist()
+    if not rows[0]:  # single configuration: add the batch axis
+        re, im, real, mult = [re], [im], [real], [mult]
+        rows = [(0,)]
+    for (b,) in rows:
+        idx = order[b].tolist() if order is not None else range(sols.count)
+        sol = []
+        for i in idx:
+            d: dict[str, Any] = {
+                "pose": dict(zip(names, re[b][i], strict=True)),
+                "imag": dict(zip(names, im[b][i], strict=True)),
+                "real": real[b][i],
+            }
+            if mult[b][i] > 0:
+                d["multiplicity"] = mult[b][i]
+            sol.append(d)
+        out.append(sol)
+    return out
 
 
 def fk_solution(robot: Robot, sols: FKSolutions, index: tuple) -> dict[str, Any]:
