@@ -20,6 +20,7 @@ ordered ``INTERMEDIATE``. Everything is batch-first and never mutates its inputs
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -159,6 +160,7 @@ def module_inverse(b: float, p: float, phi: np.ndarray, y: np.ndarray) -> np.nda
     return np.stack([l, r], axis=-1)
 
 
+@lru_cache(maxsize=128)
 def phi_limit(g: Geometry, n: int = 4097) -> float:
     """phi_max of the module workspace WS_pm (5.39); phi_min = -phi_max by symmetry.
 
@@ -166,7 +168,8 @@ def phi_limit(g: Geometry, n: int = 4097) -> float:
     s_k = sqrt(rho_k^2 - c^2), both legs positive (y -+ p sin phi = +sqrt(l^2 - c^2)) gives
     y in [s_0 + p|sin phi|, s_1 - p|sin phi|], non-empty while
     s_1 - s_0 >= 2 p |sin phi|. phi_max is the first zero of that margin on (0, pi/2]
-    (a fine grid, then bisection), capped at pi/2 where the diamond model stops.
+    (a fine grid, then bisection), capped at pi/2 where the diamond model stops. Cached per
+    geometry (a pure function of the hashable tuple ``g``).
     """
     b, p, rho0, drho = g[0], g[1], g[2], g[3]
     rho1 = rho0 + drho

@@ -461,13 +461,11 @@ class HyReCRo(Robot):
 
         lo = [-pm, -np.inf, -np.inf, -np.inf] + ([-pm] if case2 else [])
         hi = [pm, np.inf, np.inf, np.inf] + ([pm] if case2 else [])
-        best_v, best_c = cand[0], np.inf
-        for c0 in cand:
-            c0 = np.clip(c0, np.array(lo) + 1e-12, np.array(hi) - 1e-12)
-            r = least_squares(resid, c0, bounds=(lo, hi), xtol=1e-14, ftol=1e-14, gtol=1e-14)
-            if r.cost < best_c:
-                best_v, best_c = r.x, r.cost
-        return best_v
+        # one local solve, from the candidate that starts closer to the reference
+        starts = [np.clip(c0, np.array(lo) + 1e-12, np.array(hi) - 1e-12) for c0 in cand]
+        c0 = min(starts, key=lambda v: float(np.sum(resid(v) ** 2)))
+        r = least_squares(resid, c0, bounds=(lo, hi), xtol=1e-14, ftol=1e-14, gtol=1e-14)
+        return r.x
 
     def singularities(self, g: HyReCRoGeometry, **options: Any) -> list[SingularityCurve]:
         """Serial singularities of each module's IK map (5.37)-(5.38) inside WS_pm are its
