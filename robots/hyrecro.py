@@ -118,30 +118,29 @@ STRUCTURES = ("fig-5.4", "fig-5.13", "fig-7.19")
 def structure(name: str, width: float = 22.0, height: float = 22.0, reach: float = 27.4) -> Structure:
     """The beam structures of the lab (cross-section ``width`` x ``height``, cm).
 
-    fig-5.4: beam b1 along X (top face z = 0) crossed by the vertical beam b2 whose face is
-    ``reach`` (mu of 5.3.1.1) ahead of foot A: the concave transition of fig. 5.4a.
+    fig-5.4: beam b1 along X (top face z = 0) and the vertical beam b2 standing on it, whose
+    face is ``reach`` (mu of 5.3.1.1) ahead of foot A: the concave transition of fig. 5.4a.
     fig-5.13: one beam along Y, foot A centred on the top face and oriented across the beam,
     so a convex transition (5.4.6.2, fig. 5.13) reaches the side face.
-    fig-7.19: an L corner: b1 along X ending at beam 2, vertical, as in figs. 7.19-7.20.
+    fig-7.19: an L corner: beam 1 along X ends against the vertical beam 2 (figs. 7.19-7.20).
     """
     w = check_positive(width, "structure.width")
     hh = check_positive(height, "structure.height")
-    L = 200.0
+    L, top = 90.0, 70.0  # beams end close to the robot so the lab's boards stay clear
     if name == "fig-5.4":
         beams = (
-            _beam("b1", (-L / 2, -w / 2, -hh), (L / 2, w / 2, 0.0)),
-            _beam("b2", (reach, -w / 2, -hh - 40.0), (reach + hh, w / 2, 120.0)),
+            _beam("b1", (-L, -w / 2, -hh), (reach + hh, w / 2, 0.0)),
+            _beam("b2", (reach, -w / 2, 0.0), (reach + hh, w / 2, top)),
         )
         return Structure(name, "Two perpendicular beams (fig. 5.4)", beams, _foot_on_top(0, 0, 0))
     if name == "fig-5.13":
-        beams = (_beam("beam", (-w / 2, -L / 2, -hh), (w / 2, L / 2, 0.0)),)
-        return Structure(
-            name, "Convex transition on one beam (fig. 5.13)", beams, _foot_on_top(0, 0, 0, np.pi)
-        )
+        beams = (_beam("beam", (-w / 2, -L, -hh), (w / 2, L / 2, 0.0)),)
+        start = _foot_on_top(0, 0, 0, np.pi)
+        return Structure(name, "Convex transition on one beam (fig. 5.13)", beams, start)
     if name == "fig-7.19":
         beams = (
-            _beam("beam1", (-L / 2, -w / 2, -hh), (reach, w / 2, 0.0)),
-            _beam("beam2", (reach, -w / 2, -hh), (reach + hh, w / 2, 120.0)),
+            _beam("beam1", (-L, -w / 2, -hh), (reach, w / 2, 0.0)),
+            _beam("beam2", (reach, -w / 2, -hh), (reach + hh, w / 2, top)),
         )
         return Structure(name, "Beam corner (figs. 7.19-7.20)", beams, _foot_on_top(0, 0, 0))
     raise FieldError("structure", f"unknown structure {name!r}; expected one of {list(STRUCTURES)}")

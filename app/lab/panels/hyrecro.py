@@ -48,6 +48,7 @@ class HyReCRoPanel:
         self.branch: tuple[int, int] | None = None
         self._rf3d: dict[int, object] = {}
         self._syncing = False
+        self._resolving = False
         self.case2 = False
         gui = session.client.gui
         with session.tabs.add_tab("Climb"):
@@ -132,10 +133,9 @@ class HyReCRoPanel:
             h.on_update(lambda _e: self._self_motion())
         self._robot_frame = session.client.scene.add_frame("/robot", show_axes=False)
         self._draw_structure()
-        self._draw_static()
-        self._target_from_current()
         session.on_change(self.update)
         self.update({"q", "geometry"})
+        self._target_from_current()
 
     # -- structure and feet -------------------------------------------------------------
 
@@ -372,8 +372,18 @@ class HyReCRoPanel:
 
     def update(self, changed: set[str]) -> None:
         s = self.s
-        if "geometry" in changed and hasattr(self, "ws_board"):
+        if "geometry" in changed:
             self._draw_static()
+            pm = float(self.robot.module_workspace(s.g)[:, 0].max())
+            for h in (self.d_phi1B, self.d_phi2B):
+                h.min, h.max = -pm, pm
+            if self.target_T is not None and not self._resolving:
+                # a new design: recompute R_f for the same target (fig. 5.16)
+                self._resolving = True
+                try:
+                    self.solve()
+                finally:
+                    self._resolving = False
         self.T_world_A, self.T_world_B = self.robot.world_feet(s.g, s.q, self.fixed, self.T_world_fixed)
         from kinematics.rotations import matrix_to_wxyz
 
