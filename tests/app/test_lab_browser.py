@@ -113,3 +113,18 @@ def test_phone_viewport_loads_and_controls_work(browser, lab):
     _nudge_slider(page, 0, 10)
     assert wait_for(lambda: s.q[0] != q0[0])
     page.close()
+
+
+def test_ik_mode_typed_pose_moves_joints(browser, lab):
+    page, s = _open(browser, lab)
+    page.get_by_role("tab", name="IK").click()
+    box = page.get_by_label("y", exact=True)
+    box.fill("1.1")
+    box.press("Enter")
+    assert wait_for(lambda: s.mode == "IK" and abs(np.real(s.x)[1] - 1.1) < 1e-6)
+    # l1, l2 follow: the IK of the typed pose, and the FK of them contains that pose
+    ik = s.robot.ik(s.g, np.real(s.x)).joints[0].real
+    assert np.allclose(s.q, ik, atol=1e-9)
+    slider_values = [h.value for h in s.joint_sliders]
+    assert np.allclose(slider_values, s.q, atol=1e-6)
+    page.close()
