@@ -160,8 +160,79 @@ def _segment_distance(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.nda
 def collides(
     a: np.ndarray, b: np.ndarray, pose: np.ndarray, model: CollisionModel = CollisionModel()
 ) -> np.ndarray:
-    """bool ``(*batch,)``: any checked pair intersects at real poses ``(*batch, 6)``."""
+    """bool ``(*batch,)``: any checked pair intersects at real poses ``(*batch, 6)``.
+
+    A vectorised bounding-capsule test (legs as capsules, discs as balls) clears most
+    pose/pair combinations at numpy speed; fcl decides only the remaining candidates."""
+    import fcl
+
     pose = np.asarray(pose, dtype=float)
     flat = pose.reshape(-1, 6)
-    out = np.array([bool(colliding_pairs(a, b, x, model)) for x in flat], dtype=bool)
+    N = len(flat)
+    out = np.zeros(N, dtype=bool)
+    if N == 0:
+        return out.reshape(pose.shape[:-1])
+    R = K.euler_matrix(flat[:, 3:])
+    p = flat[:, :3]
+    B = np.einsum("nij,kj->nki", R, b) + p[:, None, :]  # (N, 6, 3)
+    A = np.broadcast_to(a, B.shape)
+    rb = float(np.hypot(model.base_radius, 0.5 * model.disc_height))
+    rp = float(np.hypot(model.platform_radius, 0.5 * model.disc_height))
+    rl = model.leg_radius
+    zero = np.zeros((N, 3))
+    candidates = np.zeros((N, 0), dtype=bool)
+    pairs = checked_pairs(a, b, model)
+    cols = []
+    for i, k in pairs:
+        if i == 0 and k == 7:
+            near = np.linalg.norm(p, axis=-1) <= rb + rp
+        elif i == 0:
+            near = _segment_distances(A[:, k - 1], B[:, k - 1], zero, zero) <= rb + rl
+        elif k == 7:
+            near = _segment_distances(A[:, i - 1], B[:, i - 1], p, p) <= rp + rl
+        else:
+            near = _segment_distances(A[:, i - 1], B[:, i - 1], A[:, k - 1], B[:, k - 1]) <= 2 * rl
+        cols.append(near)
+    if cols:
+        candidates = np.stack(cols, axis=-1)
+    req = fcl.CollisionRequest()
+    for n in np.flatnonzero(candidates.any(axis=-1)):
+        shapes = link_shapes(a, b, flat[n], model)
+        objs: dict[int, fcl.CollisionObject] = {}
+        for col in np.flatnonzero(candidates[n]):
+            i, k = pairs[col]
+            for j in (i, k):
+                if j not in objs:
+                    radius, length, Rm, c = shapes[j]
+                    objs[j] = fcl.CollisionObject(fcl.Cylinder(radius, length), fcl.Transform(Rm, c))
+            if fcl.collide(objs[i], objs[k], req, fcl.CollisionResult()) > 0:
+                out[n] = True
+                break
     return out.reshape(pose.shape[:-1])
+
+
+def _segment_distances(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> np.ndarray:
+    """Distances ``(N,)`` between segments [p1, q1] and [p2, q2] (each ``(N, 3)``), the
+    vectorised form of :func:`_segment_distance` (degenerate segments are points)."""
+    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
+    a = np.sum(d1 * d1, -1)
+    e = np.sum(d2 * d2, -1)
+    f = np.sum(d2 * r, -1)
+    c = np.sum(d1 * r, -1)
+    bb = np.sum(d1 * d2, -1)
+    den = a * e - bb * bb
+    tiny = 1e-300
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(den > tiny, np.clip((bb * f - c * e) / np.where(den > tiny, den, 1.0), 0.0, 1.0), 0.0)
+        t = np.where(e > tiny, (bb * s + f) / np.where(e > tiny, e, 1.0), 0.0)
+        s_lo = np.where(a > tiny, np.clip(-c / np.where(a > tiny, a, 1.0), 0.0, 1.0), 0.0)
+        s_hi = np.where(a > tiny, np.clip((bb - c) / np.where(a > tiny, a, 1.0), 0.0, 1.0), 0.0)
+    s = np.where(t < 0.0, s_lo, np.where(t > 1.0, s_hi, s))
+    t = np.clip(t, 0.0, 1.0)
+    # Point-segment cases (a zero-length segment).
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(a <= tiny, np.clip(f / np.where(e > tiny, e, 1.0), 0.0, 1.0), t)
+    s = np.where(a <= tiny, 0.0, s)
+    t = np.where(e <= tiny, 0.0, t)
+    s = np.where((e <= tiny) & (a > tiny), s_lo, s)
+    return np.linalg.norm(p1 + d1 * s[:, None] - (p2 + d2 * t[:, None]), axis=-1)

@@ -104,6 +104,9 @@ POSE_NAMES = ("x", "y", "z", "alpha", "beta", "gamma")
 #: Warm starts: joints within this (max |d rho|, m) of a recent solve of the same design;
 #: recent solves kept per design, and designs kept.
 WARM_RADIUS = 0.1
+#: Largest FK batch: the complete FK tracks 40 paths per joint vector (~0.1-0.4 s each), so
+#: bigger requests are refused (422) instead of running for minutes.
+FK_MAX_BATCH = 256
 WARM_KEEP = 4
 WARM_DESIGNS = 8
 
@@ -176,6 +179,8 @@ class Stewart(Robot):
         continues that solve's complete solution set (~80 ms instead of ~400 ms, checked:
         every path arrives, none coincide, same count) -- the lab's sliders."""
         q = np.asarray(q, dtype=float)
+        if q.ndim > 1 and int(np.prod(q.shape[:-1])) > FK_MAX_BATCH:
+            raise FieldError("joints", f"batch larger than {FK_MAX_BATCH} (the complete FK is a homotopy)")
         warm = self._nearest_solve(g, q) if q.shape == (6,) else None
         f = K.forward(g.A, g.B, q, warm)
         if q.shape == (6,):
@@ -381,8 +386,8 @@ class Stewart(Robot):
         collision) and ``boundary`` (polylines ``(k, 2)`` where a leg reaches a limit)."""
         from kinematics._contour import zero_contours
 
-        if not 4 <= samples <= 400:
-            raise FieldError("samples", "must be in [4, 400]")
+        if not 4 <= samples <= 120:
+            raise FieldError("samples", "must be in [4, 120]")
         i, k = axes
         u = np.linspace(lo[0], hi[0], samples)
         v = np.linspace(lo[1], hi[1], samples)

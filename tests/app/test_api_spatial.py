@@ -132,3 +132,9 @@ def test_spatial_bad_input_is_422_naming_the_field(client):
         r = client.post(f"{API}/{path}", json=body)
         assert r.status_code == 422, (path, r.text)
         assert r.json()["detail"][0]["loc"] == loc, (path, r.json())
+
+
+def test_stewart_refuses_batches_that_would_hang(client):
+    big = {f"rho{i}": [0.7] * 300 for i in range(1, 7)}
+    r = client.post(f"{API}/stewart/fk", json={"joints": big})
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "joints"]

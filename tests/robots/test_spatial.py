@@ -224,3 +224,20 @@ def test_delta_workspace_slice_counts_modes():
     ws = DELTA.workspace_slice(g, (0, 2), 0.0, (-0.6, -0.8), (0.6, 0.0), samples=31)
     assert ws["inside"].any() and not ws["inside"].all()
     assert ws["modes"].max() <= 8 and ws["modes"].max() >= 1
+
+
+def test_batched_collision_check_matches_the_per_pose_fcl_check():
+    from kinematics import stewart_collision as C
+
+    g = STEWART.default_geometry
+    rng = np.random.default_rng(7)
+    X = np.concatenate(
+        [rng.uniform(-0.3, 0.3, (300, 2)), rng.uniform(0.0, 1.0, (300, 1)), rng.uniform(-0.8, 0.8, (300, 3))],
+        -1,
+    )
+    before = X.copy()
+    batched = C.collides(g.A, g.B, X)
+    assert np.array_equal(X, before)
+    per_pose = np.array([bool(C.colliding_pairs(g.A, g.B, x)) for x in X])
+    assert np.array_equal(batched, per_pose)
+    assert 0.1 < batched.mean() < 0.95  # both outcomes occur
