@@ -24,7 +24,7 @@ import time
 import uuid
 from collections.abc import Mapping, Sequence
 from contextlib import asynccontextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
@@ -158,6 +158,32 @@ def plan_workspace(kind: str, body: Mapping[str, Any]) -> WorkspacePlan:
         axes=tuple(axes),
         joint_names=tuple(problem.space.names),
     )
+
+
+def suggest_box(kind: str, body: Mapping[str, Any], samples: int = 20_000) -> dict[str, list]:
+    """A box B around a quick classical sample of the workspace described by ``body`` (its
+    ``box`` is ignored), for callers that do not know the extent (the lab)."""
+    robot = robots.get(kind)
+    g = robot.geometry(body.get("geometry"))
+    probe = dict(body)
+    spec = WorkspaceSpec(
+        type=probe.get("type", "reachable"),
+        orientation=probe.get("orientation"),
+        tolerance=probe.get("tolerance"),
+        constraint=probe.get("constraint", "inequalities"),
+        collisions=bool(probe.get("collisions", True)),
+        coordinates=probe.get("coordinates", "actuated"),
+    )
+    if spec.type == "constant-orientation" and spec.constraint == "solve":
+        # the independent coordinates may be the position itself: bound the reachable one
+        reach = robot.workspace_problem(g, WorkspaceSpec(collisions=spec.collisions))
+        lo, hi = W.bounding_box(reach, samples)
+        spec = replace(spec, box_lo=tuple(lo), box_hi=tuple(hi))
+        d = len(robot.workspace_problem(g, spec).axes)
+        lo, hi = lo[:d], hi[:d]
+    else:
+        lo, hi = W.bounding_box(robot.workspace_problem(g, spec), samples)
+    return {"min": [float(v) for v in lo], "max": [float(v) for v in hi]}
 
 
 def plan_sweep(
@@ -606,4 +632,5 @@ __all__ = [
     "plan_workspace",
     "result_json",
     "run_plan",
+    "suggest_box",
 ]

@@ -319,6 +319,15 @@ class WorkspaceResult:
         full = np.insert(ijk, axis, k, axis=1)
         return self.grid.lo + (full + 0.5) * self.grid.cell_size
 
+    def sample_points(self, max_points: int, seed: int = 0) -> np.ndarray:
+        """At most ``max_points`` of the stored points (a uniform random subset when there
+        are more), e.g. to draw a capped cloud."""
+        n = self.points.shape[0]
+        if n <= max_points:
+            return self.points
+        idx = np.sort(np.random.default_rng(seed).choice(n, size=max_points, replace=False))
+        return self.points[idx]
+
     def summary(self) -> dict[str, float | int | str]:
         return {
             "points": int(self.points.shape[0]),
@@ -832,6 +841,24 @@ def gaussian_growth_reference(
         method="gg-serial",
         status=status,
     )
+
+
+def bounding_box(
+    problem: Problem, samples: int = 20_000, seed: int = 0, margin: float = 0.1, beta: float | None = 0.1
+) -> tuple[np.ndarray, np.ndarray]:
+    """A box around ``samples`` classical samples (beta-distributed by default, so the
+    limits are represented), enlarged by ``margin`` of its size on every side: a starting B
+    for a workspace whose extent is unknown. FieldError if no sample is valid."""
+    _check_int(samples, "samples", 1, 10_000_000)
+    q = problem.space.sample(np.random.default_rng(seed), samples, beta)
+    pts, valid = problem.map(q)
+    valid = valid & np.all(np.isfinite(pts), axis=2)
+    p = pts[valid]
+    if p.shape[0] == 0:
+        raise FieldError("box", f"no valid point among {samples} samples: give the box explicitly")
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    pad = margin * np.maximum(hi - lo, 1e-6 * np.maximum(1.0, np.abs(hi)))
+    return lo - pad, hi + pad
 
 
 # ----------------------------------------------------------------------------- checks

@@ -38,19 +38,30 @@ R_TRANSITION = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
 
 
 def _check_orientation(orientation: Any) -> None:
-    if not isinstance(orientation, dict) or set(orientation) != {"T"}:
-        raise FieldError("orientation", 'must be {"T": 4x4 (or 3x3) rotation of foot B in foot A}')
-    try:
-        R = np.asarray(orientation["T"], dtype=float)
-    except (TypeError, ValueError):
-        raise FieldError("orientation.T", "must be a numeric 4x4 or 3x3 matrix") from None
-    if R.shape not in ((4, 4), (3, 3)) or not np.all(np.isfinite(R)):
-        raise FieldError("orientation.T", "must be a finite 4x4 or 3x3 matrix")
-    if not np.allclose(R[:3, :3], R_TRANSITION, atol=1e-9):
-        raise FieldError(
-            "orientation.T",
-            "only the plane-transition orientation Rz(pi/2) of eq. (6.14) is implemented",
-        )
+    """``{"T": 4x4 or 3x3}`` or the pose entries ``{"T11": ..., ..., "T33": ...}`` (extra
+    entries of T such as the position are ignored: only R_B/A is constant)."""
+    if not isinstance(orientation, dict):
+        raise FieldError("orientation", 'must be {"T": 4x4 rotation of foot B in foot A}')
+    if "T" in orientation:
+        try:
+            R = np.asarray(orientation["T"], dtype=float)
+        except (TypeError, ValueError):
+            raise FieldError("orientation.T", "must be a numeric 4x4 or 3x3 matrix") from None
+        if R.shape not in ((4, 4), (3, 3)) or not np.all(np.isfinite(R)):
+            raise FieldError("orientation.T", "must be a finite 4x4 or 3x3 matrix")
+        R, field = R[:3, :3], "orientation.T"
+    else:
+        names = [f"T{i}{j}" for i in range(1, 4) for j in range(1, 4)]
+        missing = [n for n in names if n not in orientation]
+        if missing:
+            raise FieldError(f"orientation.{missing[0]}", 'missing (or give {"T": 4x4})')
+        try:
+            R = np.array([float(orientation[n]) for n in names]).reshape(3, 3)
+        except (TypeError, ValueError):
+            raise FieldError("orientation", "entries must be numbers") from None
+        field = "orientation"
+    if not np.allclose(R, R_TRANSITION, atol=1e-6):
+        raise FieldError(field, "only the plane-transition orientation Rz(pi/2) of eq. (6.14) is implemented")
 
 
 def problem(robot: HyReCRo, geometry: Any, spec: WorkspaceSpec) -> W.Problem:

@@ -35,6 +35,7 @@ from app.lab.panels.rprpr import RPRPRPanel
 from app.lab.panels.stewart import StewartPanel
 from app.lab.panels.threerpr import ThreeRPRPanel
 from app.lab.panels.threerrr import ThreeRRRPanel
+from app.lab.panels.workspace import WorkspacePanel
 
 if TYPE_CHECKING:
     from app.lab.session import Session
@@ -50,7 +51,7 @@ class Panel(Protocol):
 PanelFactory = Callable[["Session"], Panel]
 
 #: panels offered for every robot whose ``applies(robot)`` is true, in this order
-GENERIC_PANELS: list[type] = [ComplexPlanePanel, JointPlanePanel, RealRobotPanel]
+GENERIC_PANELS: list[type] = [ComplexPlanePanel, JointPlanePanel, WorkspacePanel, RealRobotPanel]
 
 #: robot kind -> extra panels
 ROBOT_PANELS: dict[str, list[type]] = {

@@ -1,0 +1,89 @@
+"""The workspace panel in a real headless Chromium: run, progress, cancel, export, compare."""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+from conftest import wait_for
+
+from app.jobs import JobManager
+
+pytestmark = pytest.mark.browser
+
+
+@pytest.fixture(scope="module")
+def jobs() -> Iterator[JobManager]:
+    manager = JobManager(n_workers=2, processes=False)
+    manager.start()
+    try:
+        yield manager
+    finally:
+        manager.close()
+
+
+def _open(browser, lab, jobs):
+    lab.services["jobs"] = jobs
+    page = browser.new_page(viewport={"width": 1280, "height": 800})
+    page.set_default_timeout(90000)  # a loaded 2-core machine renders slowly
+    before = set(lab.sessions)
+    page.goto(f"http://127.0.0.1:{lab.port}/")
+    assert wait_for(lambda: set(lab.sessions) - before)
+    (cid,) = set(lab.sessions) - before
+    s = lab.sessions[cid]
+    assert wait_for(lambda: bool(getattr(s, "panels", None)))
+    page.wait_for_selector("text=MC workspace", timeout=30000)
+    page.wait_for_timeout(2500)  # first frames rendered
+    page.get_by_role("tab", name="MC workspace").click(timeout=90000)
+    panel = next(p for p in s.panels if type(p).__name__ == "WorkspacePanel")
+    return page, s, panel
+
+
+def test_run_export_compare_and_cancel(browser, lab, jobs):
+    page, s, panel = _open(browser, lab, jobs)
+    panel.budget.value = 5.0
+    panel.cells.value = 30
+    page.get_by_role("button", name="Run workspace").click()
+    assert wait_for(lambda: panel.completed == 1, timeout=90)
+    res, plan = panel.results["run"]
+    assert res.method == "gg" and res.cells_reached > 50 and plan.axes == ("phi", "y")
+    assert "mc-workspace-0" in s.boards
+    page.wait_for_selector("text=boundary", timeout=20000)
+    assert "| gg |" in panel.info.content
+    # export from the browser button: the CSV of the stored points (with joints) is sent to
+    # the tab (this headless Chromium emits no download event for viser's blob link and the
+    # "Received" notice closes itself, so the bytes are read on the way out)
+    sent: list[tuple[str, bytes]] = []
+    original = s.client.send_file_download
+    s.client.send_file_download = lambda name, data, **kw: (
+        sent.append((name, data)),
+        original(name, data, **kw),
+    )
+    page.get_by_role("button", name="Download points").click()
+    assert wait_for(lambda: bool(sent), timeout=30)
+    assert sent[0][0] == "workspace-2rpr-pr-gg.csv"
+    text = sent[0][1].decode()
+    assert text.splitlines()[0] == "phi,y,l1,l2"
+    data = np.loadtxt(io.StringIO(text), delimiter=",", skiprows=1)
+    assert data.shape == (res.points.shape[0], 4)
+    # a long classical job is cancelled from the GUI and keeps its partial workspace
+    panel.method.value = "uniform"  # then GG again for the comparison below
+    panel.budget.value = 120.0
+    page.get_by_role("button", name="Run workspace").click()
+    assert wait_for(lambda: panel._active and panel.progress.value > 0, timeout=60)
+    page.get_by_role("button", name="Cancel").click()
+    assert wait_for(lambda: panel.completed == 2, timeout=30)
+    res, _ = panel.results["run"]
+    assert res.status == "cancelled" and res.seconds < 60 and res.cells_reached > 0
+    # side by side at equal time budget: three boards, one table row each
+    panel.budget.value = 2.0
+    panel.method.value = "gg"
+    page.get_by_role("button", name="Compare uniform / β(0.1) / GG").click()
+    assert wait_for(lambda: panel.completed == 3, timeout=90)
+    assert len(panel.results) == 3
+    assert {"mc-workspace-0", "mc-workspace-1", "mc-workspace-2"} <= set(s.boards)
+    rows = [ln for ln in panel.info.content.splitlines() if ln.startswith("| ") and "method" not in ln]
+    assert [r.split("|")[1].strip() for r in rows] == ["uniform", "beta(0.1)", "gg"]
+    page.close()
