@@ -311,11 +311,13 @@ def _at_infinity(z: np.ndarray, s: np.ndarray) -> np.ndarray:
     """Paths heading, near the end, to e = 0 (s > 0.9; the excess component of the soma
     formulation, where the 88 non-solution paths of the total-degree homotopy end) or to
     e.e = 0 (s > 0.99; poses at infinity, where the missing solutions of non-generic designs
-    such as the 6-3 go; 1e-5 of |z|^2 is a platform ~1e3 times the design away): bool (P,)."""
+    such as the 6-3 go). The e.e threshold, 1e-9 of |z|^2, is a platform ~3e4 times the
+    design away: general designs do have complex solutions with |p| in the thousands
+    (measured), which a looser threshold would drop. Returns bool (P,)."""
     nz2 = np.sum(np.abs(z) ** 2, axis=-1)
     ne2 = np.sum(np.abs(z[:, :4]) ** 2, axis=-1)
     ee = np.abs(np.sum(z[:, :4] ** 2, axis=-1))
-    return ((s > 0.9) & (ne2 < 1e-8 * nz2)) | ((s > 0.99) & (ee < 1e-5 * nz2))
+    return ((s > 0.9) & (ne2 < 1e-8 * nz2)) | ((s > 0.99) & (ee < 1e-9 * nz2))
 
 
 @functools.cache
