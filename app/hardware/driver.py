@@ -81,7 +81,7 @@ def open_serial(port: str) -> Any:
     import serial  # optional part: imported where used
 
     return serial.serial_for_url(
-        port, baudrate=P.BAUD, bytesize=8, parity="N", stopbits=1, timeout=READ_SLICE_S
+        port, baudrate=P.BAUD, bytesize=8, parity="N", stopbits=1, timeout=READ_SLICE_S, exclusive=True
     )
 
 

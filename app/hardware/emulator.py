@@ -20,6 +20,7 @@ import math
 import os
 import random
 import select
+import signal
 import sys
 import time
 import tty
@@ -327,6 +328,9 @@ def main(argv: list[str] | None = None) -> None:
         ctl = Controller.for_robot(a.robot, stroke_time=a.stroke_time, tau=a.tau, preset=a.preset)
     except KeyError as exc:
         ap.error(f"--preset: {exc}")
+    # SIGTERM unwinds like Ctrl-C, so the --link symlink is removed: a host still retrying it
+    # must not reach whichever process reuses the pty number
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
     try:
         serve(ctl, Faults(a.drop, a.delay, a.garble), a.link, a.seed)
     except KeyboardInterrupt:

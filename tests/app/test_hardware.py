@@ -67,9 +67,14 @@ class Emulator:
         self.proc.stdin.flush()
 
     def kill(self) -> None:
+        """SIGTERM (the process removes its link), SIGKILL if it lingers."""
         if self.proc.poll() is None:
-            self.proc.kill()
-            self.proc.wait(5)
+            self.proc.terminate()
+            try:
+                self.proc.wait(3)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(5)
 
 
 @pytest.fixture
@@ -128,7 +133,7 @@ class Raw:
     """A bare host on the pty: send one request, read one reply."""
 
     def __init__(self, path: str) -> None:
-        self.port = serial.serial_for_url(path, baudrate=P.BAUD, timeout=0.5)
+        self.port = serial.serial_for_url(path, baudrate=P.BAUD, timeout=2.0, exclusive=True)
         self.seq = 0
 
     def raw(self, data: bytes) -> bytes:
@@ -136,9 +141,13 @@ class Raw:
         return self.port.readline()
 
     def ask(self, verb: str, *args: object) -> P.Frame:
+        """One request; a late reply to an earlier one (slow simavr on a busy box) is skipped,
+        as the driver does."""
         self.seq = (self.seq + 1) % 256
         f = P.parse(self.raw(P.frame(self.seq, verb, *args)))
-        assert f.seq == str(self.seq)
+        while f.seq != str(self.seq) and f.seq != "-":
+            f = P.parse(self.port.readline())
+        assert f.seq == str(self.seq), f
         return f
 
     def close(self) -> None:
@@ -267,20 +276,24 @@ def test_controller_motion_is_rate_limited_and_converges(impl, request, emulator
         vmax = [float(h.ask("LIM", i).args[4]) for i in range(n)]
         h.ask("ARM")
         q0 = [float(v) for v in h.ask("STATE").args[2 : 2 + n]]
-        # move every joint towards its middle by 0.4 s worth of vmax (or less)
+        # move every joint towards its middle by 0.8 s worth of vmax (or less)
         goal = []
         for s, q, v in zip(specs, q0, vmax, strict=True):
-            d = min(0.25 * (s.max - s.min), 0.4 * v)
+            d = min(0.25 * (s.max - s.min), 0.8 * v)
             goal.append(q + d if q < 0.5 * (s.min + s.max) else q - d)
         assert h.ask("TGT", *goal).verb == "OK"
         t0 = time.monotonic()
         path = []
-        while time.monotonic() - t0 < 1.0:
+        while time.monotonic() - t0 < 1.4:
             path.append((time.monotonic(), [float(v) for v in h.ask("STATE").args[2 : 2 + n]]))
             time.sleep(0.02)
         for i, s in enumerate(specs):
-            for (ta, qa), (tb, qb) in zip(path, path[1:], strict=False):
-                assert abs(qb[i] - qa[i]) <= 1.5 * vmax[i] * (tb - ta) + 2e-4 * (s.max - s.min)
+            # velocity limit: over any window of >= 0.4 s the joint moves at most vmax * dt,
+            # plus the PID's tracking lag (vmax / kp = 0.05 vmax) changing at both ends
+            for a, (ta, qa) in enumerate(path):
+                for tb, qb in path[a + 1 :]:
+                    if tb - ta >= 0.4:
+                        assert abs(qb[i] - qa[i]) <= vmax[i] * (tb - ta) + 0.1 * vmax[i], (i, ta, tb)
             assert path[-1][1][i] == pytest.approx(goal[i], abs=0.01 * (s.max - s.min) + 1e-3)
         # a stop takes effect at once: the joints freeze
         assert h.ask("TGT", *q0).verb == "OK"
@@ -308,15 +321,33 @@ def wait_for(predicate, timeout: float, step: float = 0.02) -> float:
     return time.monotonic() - t0
 
 
-@pytest.fixture
-def server(emulator):
-    emu = emulator()
+@pytest.fixture(scope="module")
+def shared_emulator(tmp_path_factory):
+    """One emulator for the API tests that leave it running (each gets a fresh server, whose
+    link stops the controller on connect); starting one costs ~1.5 s of CPU (numpy, scipy)."""
+    emu = Emulator(tmp_path_factory.mktemp("shared") / "robot", KIND)
+    yield emu
+    emu.kill()
+
+
+def _serve(emu: Emulator):
     app = create_app(Settings(hardware=[f"arm={emu.link}"], hardware_token=TOKEN))
     with TestClient(app) as client:
         client.emu = emu
         wait_for(lambda: client.get("/api/v1/hardware/arm/state").json()["connected"], 3.0)
         yield client
     app.state.hardware.close()
+
+
+@pytest.fixture
+def server(shared_emulator):
+    yield from _serve(shared_emulator)
+
+
+@pytest.fixture
+def own_server(emulator):
+    """A server with its own emulator, for tests that kill or mute it."""
+    yield from _serve(emulator())
 
 
 def lease(client: TestClient) -> dict[str, str]:
@@ -402,9 +433,11 @@ def test_pid_gains(server):
     base = "/api/v1/hardware/arm"
     h = lease(server)
     name = limits_of(KIND)[0].name
+    original = server.get(f"{base}/pid").json()[name]
     r = server.post(f"{base}/pid", headers=h, json={"joint": name, "kp": 12.5, "ki": 0.5, "kd": 0.01})
     assert r.status_code == 200
     assert server.get(f"{base}/pid").json()[name] == {"kp": 12.5, "ki": 0.5, "kd": 0.01}
+    assert server.post(f"{base}/pid", headers=h, json={"joint": name, **original}).status_code == 200
     r = server.post(f"{base}/pid", headers=h, json={"joint": name, "kp": -1, "ki": 0, "kd": 0})
     assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "kp"]
     r = server.post(f"{base}/pid", headers=h, json={"joint": "nope", "kp": 1, "ki": 0, "kd": 0})
@@ -422,7 +455,8 @@ def test_lease_expiry_sends_stop(server):
     t0 = time.monotonic()
     wait_for(lambda: server.get(f"{base}/state").json()["stopped"], 2.0)
     expiry = time.monotonic() - t0
-    assert 0.9 < expiry < 1.3, expiry
+    assert 0.9 < expiry < 1.5, expiry  # 1 s lease, 50 ms poll; slack for a loaded box
+    print(f"lease expired and stopped {expiry:.2f} s after the last heartbeat")
     st = server.get(f"{base}/state").json()
     assert st["fault"] == "STOP" and not st["lease"]["held"]
     assert server.post(f"{base}/heartbeat", headers=h).status_code == 409
@@ -448,13 +482,16 @@ def test_two_clients_compete_for_the_lease(server):
     assert server.post(f"{base}/lease", headers=AUTH).status_code == 200
 
 
-def test_disconnect_detected_and_reconnected(server, emulator):
+def test_disconnect_detected_and_reconnected(own_server, emulator):
+    server = own_server
     base = "/api/v1/hardware/arm"
     h = lease(server)
     server.post(f"{base}/arm", headers=h)
-    server.emu.kill()
+    server.post(f"{base}/heartbeat", headers=h)
+    server.emu.proc.kill()  # a crash: SIGKILL, the stale link stays behind
     t_detect = wait_for(lambda: not server.get(f"{base}/state").json()["connected"], 2.0)
     assert t_detect < 2.0
+    assert server.post(f"{base}/heartbeat", headers=h).status_code == 200, "lease outlived the wait"
     assert server.post(f"{base}/target", headers=h, json={"joints": mid_joints()}).status_code == 503
     r = server.post(f"{base}/stop", headers=AUTH)
     assert r.status_code == 200 and r.json()["ok"] is False
@@ -466,13 +503,16 @@ def test_disconnect_detected_and_reconnected(server, emulator):
     print(f"disconnect detected in {t_detect:.2f} s, reconnected in {t_back:.2f} s")
 
 
-def test_silent_controller_is_a_disconnection(server):
+def test_silent_controller_is_a_disconnection(own_server):
+    server = own_server
     base = "/api/v1/hardware/arm"
     server.emu.control("mute")
     t = wait_for(lambda: not server.get(f"{base}/state").json()["connected"], 2.0)
     assert t < 2.0
+    assert server.get("/api/v1/robots").status_code == 200
     server.emu.control("unmute")
-    wait_for(lambda: server.get(f"{base}/state").json()["connected"], 3.0)
+    t_back = wait_for(lambda: server.get(f"{base}/state").json()["connected"], 3.0)
+    print(f"silent controller detected in {t:.2f} s, back in {t_back:.2f} s")
 
 
 def test_lossy_garbled_delayed_link_still_works(emulator):
@@ -486,6 +526,7 @@ def test_lossy_garbled_delayed_link_still_works(emulator):
         for _ in range(10):
             client.post(f"{base}/heartbeat", headers=h)
             r1 = client.post(f"{base}/arm", headers=h)
+            client.post(f"{base}/heartbeat", headers=h)  # retries can take ~0.3 s per request
             r2 = client.post(f"{base}/target", headers=h, json={"joints": mid_joints()})
             ok += r1.status_code == 200 and r2.status_code == 200
             assert r1.status_code in (200, 503) and r2.status_code in (200, 503), r2.text

@@ -48,7 +48,7 @@ def rig(tmp_path):
     finally:
         lab.stop()
         hw.close()
-        emu.kill()
+        emu.terminate()  # the emulator removes its link on SIGTERM
         emu.wait(5)
 
 

@@ -9,6 +9,7 @@
 #include <fcntl.h>
 #include <math.h>
 #include <poll.h>
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -21,6 +22,9 @@
 
 using parolab::Controller;
 using parolab::Writer;
+
+static volatile sig_atomic_t g_quit = 0;
+static void onSignal(int) { g_quit = 1; }
 
 static uint32_t nowMs() {
   timespec t;
@@ -57,6 +61,10 @@ int main(int argc, char** argv) {
     unlink(link);
     if (symlink(path, link)) return perror("symlink"), 1;
   }
+  // SIGTERM/SIGINT end the loop so the --link symlink is removed (a host still retrying it
+  // must not reach whichever process reuses the pty number)
+  signal(SIGTERM, onSignal);
+  signal(SIGINT, onSignal);
   printf("PTY %s\n", path);
   fflush(stdout);
 
@@ -76,8 +84,8 @@ int main(int argc, char** argv) {
   const double tick = 0.002;
   bool was_armed = false;
   pollfd fds[2] = {{master, POLLIN, 0}, {0, POLLIN, 0}};
-  while (true) {
-    if (poll(fds, 2, 1) < 0) break;
+  while (!g_quit) {
+    if (poll(fds, 2, 1) < 0) continue;  // EINTR: g_quit decides
     if (fds[1].revents) {
       char cmd[64];
       ssize_t k = read(0, cmd, sizeof cmd - 1);

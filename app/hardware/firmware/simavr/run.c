@@ -10,6 +10,7 @@
  * protocol, limits and watchdog. Prints "PTY <path>" first, like the emulator; --link makes
  * PATH a symlink to the pty.
  */
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -23,6 +24,13 @@
 #include <simavr/sim_elf.h>
 
 static uart_pty_t uart_pty;
+static const char* link_path = NULL;
+
+static void on_signal(int sig) {
+  (void)sig;
+  if (link_path) unlink(link_path); /* async-signal-safe */
+  _exit(0);
+}
 
 static double wall(void) {
   struct timespec t;
@@ -77,6 +85,9 @@ int main(int argc, char** argv) {
       return 1;
     }
   }
+  link_path = link;
+  signal(SIGTERM, on_signal);
+  signal(SIGINT, on_signal);
   printf("PTY %s\n", uart_pty.port[0].slavename);
   fflush(stdout);
 
@@ -89,8 +100,14 @@ int main(int argc, char** argv) {
       return 1;
     }
     if (((avr->cycle - c0) & 0x3fff) < 64) {  /* about every millisecond of AVR time */
-      double ahead = (double)(avr->cycle - c0) / avr->frequency - (wall() - t0);
-      if (ahead > 0.002) usleep((useconds_t)(ahead * 1e6));
+      double now = wall();
+      double ahead = (double)(avr->cycle - c0) / avr->frequency - (now - t0);
+      if (ahead > 0.002) {
+        usleep((useconds_t)(ahead * 1e6));
+      } else if (ahead < -0.010) { /* behind (busy host): never race to catch up, since */
+        t0 = now;                  /* that would squeeze 300 ms of AVR time into less   */
+        c0 = avr->cycle;           /* wall time; the AVR just runs slower than real time */
+      }
     }
   }
 }
