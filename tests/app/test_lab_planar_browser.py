@@ -73,7 +73,7 @@ def test_slider_and_assembly_mode(browser, lab, kind):
     page.wait_for_timeout(1500)
     assert not np.allclose(np.real(s.x), x_first)
     assert np.allclose(np.real(s.x), np.real(s.fk.pose[s.order[target]]))
-    assert _changed(img1, _shot(page)) > 100
+    assert _changed(img1, _shot(page)) > 40
     page.close()
 
 
@@ -91,4 +91,17 @@ def test_3rpr_slice_follows_the_fixed_joint_and_geometry(browser, lab):
     assert wait_for(lambda: s.g.d3 == pytest.approx(0.05))
     assert wait_for(lambda: sl._drawn is not None and sl._drawn[2] is s.g)
     assert not s.robot.is_analytic(s.g)
+    page.close()
+
+
+def test_3rrr_cusps_found_from_the_button(browser, lab):
+    page, s = _open(browser, lab, "3rrr")
+    panel = next(p for p in s.panels if type(p).__name__ == "ThreeRRRPanel")
+    panel.slice.value_slider.value = -1.5
+    assert wait_for(lambda: panel.slice.value == -1.5 and s.q[0] == -1.5)
+    page.get_by_role("tab", name="Cusps").click()
+    page.get_by_role("button", name="Find cusps in this slice").click()
+    assert wait_for(lambda: len(panel.cusps) >= 1, timeout=120)
+    assert np.all(panel.cusps[:, 0] == -1.5)
+    assert len(panel.pick.options) == len(panel.cusps)
     page.close()

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from app.lab.panels.planar import PATH_COLOR, Playback, SliceBoard, WorkspaceBoard
+from app.lab.panels.planar import PATH_COLOR, Playback, SliceBoard, Worker, WorkspaceBoard
 
 if TYPE_CHECKING:
     from app.lab.session import Session
@@ -42,10 +42,15 @@ class ThreeRRRPanel:
             self.radius = gui.add_slider("Circle radius [rad]", 0.005, 0.2, 0.005, 0.03)
             self.play = Playback(session, "Play circle around the cusp", self._path)
         self.cusps = np.zeros((0, 3))
-        self.find.on_click(lambda _e: self._find())
+        self.finder = Worker(self._find, lambda e: session.notify(f"Cusps: {e}"))
+        self.find.on_click(lambda _e: self._start_find())
         self.pick.on_update(lambda _e: self._draw_path())
         self.radius.on_update(lambda _e: self._draw_path())
         session.on_change(self.update)
+
+    def _start_find(self) -> None:
+        self.s.status("searching the slice for cusps…")
+        self.finder.request()
 
     def _find(self) -> None:
         s = self.s
@@ -92,5 +97,5 @@ class ThreeRRRPanel:
         self.ws.update(changed)
 
     def close(self) -> None:
-        for part in (self.slice, self.ws, self.play):
+        for part in (self.slice, self.ws, self.play, self.finder):
             part.close()
