@@ -221,11 +221,17 @@ class CellGrid:
 @dataclass(frozen=True)
 class Problem:
     """What to sample (``space``), how samples map to task-space points (``map``) and the
-    names of the task-space axes (``axes``, length d = the box dimension)."""
+    names of the task-space axes (``axes``, length d = the box dimension).
+
+    ``collides``: optional extra constraint ``(q (k, n), points (k, d)) -> bool (k,)``
+    evaluated only on the points the map found valid (line 17 of Algorithm 3), for maps that
+    do not check collisions themselves (a robot's map usually does, via ``Robot.collides``).
+    """
 
     space: SamplingSpace
     map: WorkspaceMap
     axes: tuple[str, ...]
+    collides: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
 
 
 @dataclass(frozen=True)
@@ -460,6 +466,11 @@ def _evaluate(
     valid = valid & np.all(np.isfinite(pts), axis=2)
     s, mode = np.nonzero(valid)
     p = pts[s, mode]
+    if problem.collides is not None and s.size:
+        free = ~np.asarray(problem.collides(q[s], p), dtype=bool)
+        valid = valid.copy()
+        valid[s[~free], mode[~free]] = False
+        s, mode, p = s[free], mode[free], p[free]
     cells = grid.locate(p)
     inb = cells >= 0
     return s[inb], cells[inb], p[inb], q[s[inb]], valid.sum(axis=1)

@@ -278,3 +278,23 @@ def test_slice_of_a_ball() -> None:
     with pytest.raises(FieldError) as e:
         res.slice(2, 5.0)
     assert e.value.field == "slice.value"
+
+
+def test_collision_callable_removes_points() -> None:
+    """A collision model given as a callable (line 17): a wall at x < 0.2 is never entered."""
+    calls: list[int] = []
+
+    def wall(q: np.ndarray, p: np.ndarray) -> np.ndarray:
+        calls.append(len(q))
+        return p[:, 0] < 0.2
+
+    prob = W.Problem(arm_problem().space, arm_map, ("x", "y"), collides=wall)
+    for res in (
+        W.monte_carlo(prob, GRID, points=5000, seed=0),
+        W.gaussian_growth(prob, GRID, W.GGParams(seeds=50, Nc=3), seed=0),
+    ):
+        assert res.points.shape[0] > 100 and np.all(res.points[:, 0] >= 0.2)
+    free = W.monte_carlo(arm_problem(), GRID, points=5000, seed=0)
+    assert free.points[:, 0].min() < 0.0 and calls
+    res = W.monte_carlo(prob, GRID, points=5000, seed=0)
+    assert res.generated == 5000 and res.samples > 5000  # colliding samples do not count
