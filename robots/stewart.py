@@ -334,7 +334,13 @@ class Stewart(Robot):
         unknown = sorted(set(value) - set(names))
         if unknown:
             raise FieldError(f"at.{unknown[0]}", f"unknown; expected {list(names)}")
-        return np.array([float(check_batch(value[n], None, f"at.{n}")) for n in names])
+        out = []
+        for n in names:
+            v = value[n]
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                raise FieldError(f"at.{n}", "must be a number")
+            out.append(float(check_batch(v, None, f"at.{n}")))
+        return np.array(out)
 
     # -- scene ------------------------------------------------------------------------
 

@@ -118,6 +118,12 @@ def test_spatial_bad_input_is_422_naming_the_field(client):
         ("stewart/fk", {"joints": {f"rho{i}": 0.7 for i in range(1, 6)}}, ["body", "joints", "rho6"]),
         ("stewart/ik", {"geometry": {"rho_min": 2.0}, "pose": {"x": 0}}, ["body", "geometry", "rho_max"]),
         ("stewart/singularities", {"axes": ["y", "q"]}, ["body", "axes"]),
+        (
+            "stewart/singularities",
+            {"slice": "joints", "at": {**{f"rho{i}": 0.7 for i in range(1, 6)}, "rho6": [0.7, 0.8]}},
+            ["body", "at", "rho6"],
+        ),
+        ("stewart/singularities", {"lo": ["a", 1]}, ["body", "lo"]),
         ("stewart/fk-track", {"joints": {f"rho{i}": 0.7 for i in range(1, 7)}}, ["body", "previous"]),
         ("stewart/collisions", {"pose": {"x": 0}}, ["body", "pose", "y"]),
         (
