@@ -545,3 +545,55 @@ def test_bad_hardware_option_and_unreachable_port(tmp_path):
         assert client.post("/api/v1/hardware/ghost/stop", headers=AUTH).json()["ok"] is False
     app.state.hardware.close()
     assert os.path.exists(tmp_path)
+
+
+def test_cli_hardware_options_and_read_only_banner(emulator):
+    from app.__main__ import build_settings, parse_args
+
+    args = parse_args(
+        ["--hardware", "a=/dev/ttyACM0", "--hardware", "b=socket://h:7", "--camera", "http://c/m"]
+    )
+    st = build_settings(args)
+    assert st.hardware == ["a=/dev/ttyACM0", "b=socket://h:7"] and st.camera == "http://c/m"
+    with pytest.raises(SystemExit):
+        parse_args(["--hardware", "no-port"])
+    # end to end: the server says it is read-only, and lists the connected controller
+    emu = emulator()
+    port, lab_port = _free_port(), _free_port()
+    env = {k: v for k, v in os.environ.items() if k != "PAROLAB_HARDWARE_TOKEN"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "app", "--port", str(port), "--lab-port", str(lab_port)]
+        + ["--hardware", f"bench={emu.link}"],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env={**env, "PYTHONUNBUFFERED": "1"},
+    )
+    try:
+        lines = []
+        while not any("Press Ctrl-C" in line for line in lines):
+            line = proc.stdout.readline()
+            assert line, "".join(lines)
+            lines.append(line)
+        assert any("READ-ONLY" in line and "bench on" in line for line in lines), lines
+        import json
+        import urllib.request
+
+        def listed() -> bool:
+            with urllib.request.urlopen(f"http://127.0.0.1:{port}/api/v1/hardware", timeout=5) as r:
+                (hw,) = json.loads(r.read())
+            return hw["id"] == "bench" and hw["connected"] and hw["read_only"]
+
+        wait_for(listed, 5.0)
+    finally:
+        proc.terminate()
+        proc.wait(20)
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
