@@ -296,8 +296,24 @@ def forward(g: Geometry, q: np.ndarray) -> Forward:
     Each module by :func:`module_forward` (H+), y_j = y_1j + y_2j - h (5.40), T_{H_j/j}
     (5.43) and T_{B/A} = T_{H_A/A} T_{H_B/H_A} (T_{H_B/B})^-1 (5.18).
     """
-    b, p, _, _, t, h = g
     q = np.asarray(q, dtype=float)
+    if q.ndim > 1 and q[..., 0].size > 2 * RF_CHUNK:
+        # big batches in cache-sized blocks (temporaries below malloc's mmap threshold)
+        flat = q.reshape(-1, 10)
+        parts = [_forward(g, flat[i : i + RF_CHUNK]) for i in range(0, len(flat), RF_CHUNK)]
+        T = np.concatenate([f.T_B_A for f in parts])
+        inter = np.concatenate([f.intermediate for f in parts])
+        real = np.concatenate([f.real for f in parts])
+        return Forward(
+            T_B_A=T.reshape(*q.shape[:-1], 4, 4),
+            intermediate=inter.reshape(*q.shape[:-1], 10),
+            real=real.reshape(q.shape[:-1]),
+        )
+    return _forward(g, q)
+
+
+def _forward(g: Geometry, q: np.ndarray) -> Forward:
+    b, p, _, _, t, h = g
     mods = [module_forward(b, p, q[..., [2 * k, 2 * k + 1]]) for k in range(4)]
     (p1A, y1A), (p2A, y2A), (p1B, y1B), (p2B, y2B) = ((m.phi, m.y) for m in mods)
     real = mods[0].real & mods[1].real & mods[2].real & mods[3].real

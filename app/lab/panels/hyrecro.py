@@ -361,7 +361,7 @@ class HyReCRoPanel:
         )
         self.ws_board.curves("ws", [outline, outline[:1]], (40, 40, 40), thickness=0.004)
         self.ws_board.curves("ws-close", [np.stack([outline[-1], outline[0]])], (40, 40, 40), thickness=0.004)
-        pts = self.robot.psik_workspace(s.g, 20000, 0)
+        pts = self.robot.psik_workspace(s.g, 6000, 0)
         top = float(pts[:, 1].max()) * 1.1 if len(pts) else 60.0
         self.psik_board.set_ranges((0.0, np.pi), (0.0, top))
         self.psik_board.points("ws", pts, (150, 170, 210), size=0.006, below=True)
