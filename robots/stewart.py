@@ -181,6 +181,9 @@ class Stewart(Robot):
         q = np.asarray(q, dtype=float)
         if q.ndim > 1 and int(np.prod(q.shape[:-1])) > FK_MAX_BATCH:
             raise FieldError("joints", f"batch larger than {FK_MAX_BATCH} (the complete FK is a homotopy)")
+        neg = np.flatnonzero(np.any(q.reshape(-1, 6) < 0, axis=0))
+        if len(neg):
+            raise FieldError(f"joints.{self.joint_names[neg[0]]}", "leg lengths must be >= 0")
         warm = self._nearest_solve(g, q) if q.shape == (6,) else None
         f = K.forward(g.A, g.B, q, warm)
         if q.shape == (6,):

@@ -116,6 +116,11 @@ def test_spatial_bad_input_is_422_naming_the_field(client):
             ["body", "geometry", "a"],
         ),
         ("stewart/fk", {"joints": {f"rho{i}": 0.7 for i in range(1, 6)}}, ["body", "joints", "rho6"]),
+        (
+            "stewart/fk",
+            {"joints": {**{f"rho{i}": 0.7 for i in range(1, 6)}, "rho6": -0.7}},
+            ["body", "joints", "rho6"],
+        ),
         ("stewart/ik", {"geometry": {"rho_min": 2.0}, "pose": {"x": 0}}, ["body", "geometry", "rho_max"]),
         ("stewart/singularities", {"axes": ["y", "q"]}, ["body", "axes"]),
         (
