@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from kinematics._contour import refine_lines, zero_contours
+from kinematics._cusps import is_triple, newton_cusp, reversals
 from kinematics.rprpr import complex_acos, cubic_roots
 
 Geometry = tuple[float, float, float, float, float, float]
@@ -108,14 +109,17 @@ def constraint_residuals(g: Geometry, rho: np.ndarray, pose: np.ndarray) -> np.n
     return np.sum(u**2, axis=-1) - rho**2
 
 
-def pose_jacobian_det(base: np.ndarray, plat: np.ndarray, pose: np.ndarray) -> np.ndarray:
-    """det of d(|u_j|^2 / 2)/d(x, y, phi): rows (u_j, cross(R q_j, u_j)); zero at parallel
-    singularities (the three leg lines concurrent or parallel). Shape ``(*batch,)``."""
+def pose_jacobian(base: np.ndarray, plat: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """d(|u_j|^2 / 2)/d(x, y, phi), rows (u_j, cross(R q_j, u_j)), ``(*batch, 3, 3)``."""
     u = joints_of(base, plat, pose)
     r = rotate(plat, pose[..., None, 2])
-    m = np.concatenate(
-        [u, (r[..., 0] * u[..., 1] - r[..., 1] * u[..., 0])[..., None]], axis=-1
-    )  # (*batch, 3, 3)
+    return np.concatenate([u, (r[..., 0] * u[..., 1] - r[..., 1] * u[..., 0])[..., None]], axis=-1)
+
+
+def pose_jacobian_det(base: np.ndarray, plat: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """det of :func:`pose_jacobian`; zero at parallel singularities (the three leg lines
+    concurrent or parallel). Shape ``(*batch,)``."""
+    m = pose_jacobian(base, plat, pose)
     return np.linalg.det(m) if np.isrealobj(m) else _det3(m)
 
 
@@ -485,6 +489,37 @@ def slice_curves(g: Geometry, fixed: int, value: float, n: int = 181) -> list[tu
         pose[:, 2] = (pose[:, 2] + np.pi) % (2 * np.pi) - np.pi
         out.append((inverse(g, pose), pose))
     return out
+
+
+def cusps(
+    g: Geometry, fixed: int, value: float, curves: list[tuple[np.ndarray, np.ndarray]]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Cusps of the slice rho_fixed = value (triple FK solutions; two of them meet at a
+    swallowtail when the design is deformed, figs. 4.11d-g): Newton
+    (:func:`kinematics._cusps.newton_cusp`) from the reversals of the slice ``curves`` of
+    :func:`slice_curves`. Returns joints ``(m, 3)`` and poses ``(m, 3)``."""
+    base, plat = base_points(g), platform_points(g)
+
+    def config(tp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        p = slice_configurations(g, fixed, value, tp)
+        return p, pose_jacobian(base, plat, p)
+
+    qs: list[np.ndarray] = []
+    ps: list[np.ndarray] = []
+    for _, p0 in reversals(curves, [j for j in range(3) if j != fixed]):
+        pk = p0[:2] + rotate(plat[fixed], p0[2]) - base[fixed]
+        tp = newton_cusp(config, fixed, np.array([np.arctan2(pk[1], pk[0]), p0[2]]))
+        if tp is None:
+            continue
+        pose_c = slice_configurations(g, fixed, value, tp)
+        q_c = inverse(g, pose_c)
+        if not is_triple(forward(g, q_c).pose, pose_c):
+            continue
+        pose_c[2] = (pose_c[2] + np.pi) % (2 * np.pi) - np.pi
+        if all(np.abs(q_c - q).max() > 1e-6 for q in qs):
+            qs.append(q_c)
+            ps.append(pose_c)
+    return np.array(qs).reshape(-1, 3), np.array(ps).reshape(-1, 3)
 
 
 def constant_orientation_singularities(

@@ -21,8 +21,9 @@ from __future__ import annotations
 import numpy as np
 
 from kinematics._contour import refine_lines, zero_contours
+from kinematics._cusps import is_triple, newton_cusp, reversals
 from kinematics.fivebar import leg_angles
-from kinematics.threerpr import ThreeCircleForward, circle_fk, pose_jacobian_det, rotate
+from kinematics.threerpr import ThreeCircleForward, circle_fk, pose_jacobian, pose_jacobian_det, rotate
 
 #: Directions t_j of the platform joints (7.17)-(7.19), B_j = P - (h/sqrt 3) e(phi + t_j).
 PLATFORM_ANGLES = (np.pi / 6, 5 * np.pi / 6, -np.pi / 2)
@@ -215,23 +216,6 @@ def _runs(mask: np.ndarray) -> list[np.ndarray]:
     return [r for r in np.split(idx, np.nonzero(np.diff(idx) > 1)[0] + 1) if len(r) > 1]
 
 
-def cusp_candidates(curves: list[tuple[str, np.ndarray, np.ndarray]], fixed: int) -> list[tuple]:
-    """Vertices where a parallel-singularity polyline of a slice reverses direction in the
-    joint plane (consecutive chords at more than 150 degrees): ``(joints (3,), pose (3,))``
-    starting points for :func:`refine_cusp`."""
-    others = [j for j in range(3) if j != fixed]
-    found = []
-    for kind, joints, pose in curves:
-        if kind != "parallel" or len(joints) < 5:
-            continue
-        d = np.diff(joints[:, others], axis=0)
-        n = np.linalg.norm(d, axis=-1)
-        u = d / np.where(n > 0, n, 1.0)[:, None]
-        cosang = np.sum(u[:-1] * u[1:], axis=-1)
-        found += [(joints[i + 1], pose[i + 1]) for i in np.nonzero(cosang < np.cos(np.deg2rad(150)))[0]]
-    return found
-
-
 def cusps(
     g: Geometry, fixed: int, value: float, curves: list[tuple[str, np.ndarray, np.ndarray]]
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -239,7 +223,8 @@ def cusps(
     nonsingular assembly-mode changes are possible): joints ``(m, 3)`` and poses ``(m, 3)``."""
     qs: list[np.ndarray] = []
     ps: list[np.ndarray] = []
-    for q0, p0 in cusp_candidates(curves, fixed):
+    parallel = [(q, p) for kind, q, p in curves if kind == "parallel"]
+    for q0, p0 in reversals(parallel, [j for j in range(3) if j != fixed]):
         # start from the vertex and, failing that, from its most singular real FK solution
         f = forward(g, q0)
         sing = np.abs(det_parallel(g, np.broadcast_to(q0, (6, 3)), f.pose.real))
@@ -251,90 +236,37 @@ def cusps(
     return np.array(qs).reshape(-1, 3), np.array(ps).reshape(-1, 3)
 
 
-def _pose_jacobian(g: Geometry, alpha: np.ndarray, pose: np.ndarray) -> np.ndarray:
-    """Rows (u_j, cross(R q_j, u_j)) of d(constraints)/d(x, y, phi) / 2, ``(*batch, 3, 3)``."""
-    r = rotate(platform_points(g), pose[..., None, 2])
-    u = pose[..., None, :2] + r - elbows(g, alpha)
-    return np.concatenate([u, (r[..., 0] * u[..., 1] - r[..., 1] * u[..., 0])[..., None]], axis=-1)
-
-
-def _cusp_equations(g: Geometry, fixed: int, value: float, mode: tuple[int, int], tp: np.ndarray):
-    """(det J_pose, sigma) at slice parameters ``tp (2,)``: sigma = det[n, t, k] with n the
-    normal of the slice (row ``fixed`` of J_pose), t the tangent of the singular curve and k
-    the kernel of J_pose. At a cusp of the joint-space curve t is along k (the joints stop
-    moving along the curve): sigma = 0."""
-
-    def det(x: np.ndarray) -> float:
-        pose = slice_configurations(g, fixed, value, x)
-        return float(det_parallel(g, _slice_joints(g, fixed, value, pose, mode).real, pose))
-
-    h = 1e-7
-    gt = (det(tp + [h, 0.0]) - det(tp - [h, 0.0])) / (2 * h)
-    gp = (det(tp + [0.0, h]) - det(tp - [0.0, h])) / (2 * h)
-    tpar = np.array([-gp, gt]) / max(np.hypot(gt, gp), 1e-300)
-    t = (
-        slice_configurations(g, fixed, value, tp + h * tpar)
-        - slice_configurations(g, fixed, value, tp - h * tpar)
-    ) / (2 * h)
-    pose = slice_configurations(g, fixed, value, tp)
-    jac = _pose_jacobian(g, _slice_joints(g, fixed, value, pose, mode).real, pose)
-    k = np.linalg.svd(jac)[2][-1]
-    n = jac[fixed] / np.linalg.norm(jac[fixed])
-    return np.array([det(tp), np.linalg.det(np.stack([n, t / np.linalg.norm(t), k]))])
-
-
 def refine_cusp(
     g: Geometry, fixed: int, value: float, alpha: np.ndarray, pose: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray] | None:
-    """Newton on (det J_pose, sigma) of :func:`_cusp_equations` from a singular
-    configuration near a cusp; returns the cusp ``(joints (3,), pose (3,))`` once the FK there
-    has three solutions within 1e-3 of the cusp pose (a triple solution), else None."""
+    """Newton (:func:`kinematics._cusps.newton_cusp`) from a singular configuration near a
+    cusp, on the sheet of its working mode; returns the cusp ``(joints (3,), pose (3,))``
+    once the FK there has three solutions within 1e-3 of the cusp pose, else None."""
     q = inverse(g, pose)
     d = np.abs(np.angle(np.exp(1j * (q.real - alpha)))).max(axis=-1) + np.abs(q.imag).max(axis=-1)
     m = int(np.argmin(d))
     bits = (m >> 2 & 1, m >> 1 & 1, m & 1)
     others = [j for j in range(3) if j != fixed]
     mode = (bits[others[0]], bits[others[1]])
+
+    def config(tp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        p = slice_configurations(g, fixed, value, tp)
+        return p, pose_jacobian(
+            elbows(g, _slice_joints(g, fixed, value, p, mode).real), platform_points(g), p
+        )
+
     a = np.asarray(g[0])
     ak = base_points(g)[fixed] + a[fixed] * np.array([np.cos(value), np.sin(value)])
     bk = pose[:2] + rotate(platform_points(g)[fixed], pose[2])
-    tp = np.array([np.arctan2(bk[1] - ak[1], bk[0] - ak[0]), pose[2]])
-    for _ in range(12):
-        f = _cusp_equations(g, fixed, value, mode, tp)
-        h = 1e-5
-        jac = np.column_stack(
-            [
-                (
-                    _cusp_equations(g, fixed, value, mode, tp + [h, 0.0])
-                    - _cusp_equations(g, fixed, value, mode, tp - [h, 0.0])
-                )
-                / (2 * h),
-                (
-                    _cusp_equations(g, fixed, value, mode, tp + [0.0, h])
-                    - _cusp_equations(g, fixed, value, mode, tp - [0.0, h])
-                )
-                / (2 * h),
-            ]
-        )
-        if abs(np.linalg.det(jac)) < 1e-300:
-            return None
-        step = np.linalg.solve(jac, f)
-        if np.linalg.norm(step) > 0.2:
-            return None
-        tp = tp - step
-        if np.linalg.norm(step) < 1e-11:
-            break
+    tp = newton_cusp(config, fixed, np.array([np.arctan2(bk[1] - ak[1], bk[0] - ak[0]), pose[2]]))
+    if tp is None:
+        return None
     pose_c = slice_configurations(g, fixed, value, tp)
     q_c = _slice_joints(g, fixed, value, pose_c, mode)
-    if np.any(np.abs(q_c.imag) > 1e-9):
-        return None
-    q_c = q_c.real
-    sols = forward(g, q_c).pose
-    dist = np.sort(np.abs(sols - pose_c).max(axis=-1))
-    if dist[2] > 1e-3:
+    if np.any(np.abs(q_c.imag) > 1e-9) or not is_triple(forward(g, q_c.real).pose, pose_c):
         return None
     pose_c[2] = _wrap(pose_c[2])
-    return q_c, pose_c
+    return q_c.real, pose_c
 
 
 def circle_path(centre: np.ndarray, fixed: int, radius: float, steps: int, start: float = 0.0) -> np.ndarray:

@@ -203,6 +203,10 @@ class ThreeRPR(Robot):
         """Joint polylines ``(k, 3)`` of the singularity slice rho_fixed = value."""
         return [q for q, _ in K.slice_curves(g.g, fixed, value, n)]
 
+    def cusps(self, g: ThreeRPRGeometry, fixed: int, value: float, n: int = 151) -> np.ndarray:
+        """Cusps ``(m, 3)`` (joints; triple FK solutions) of the slice rho_fixed = value."""
+        return K.cusps(g.g, fixed, value, K.slice_curves(g.g, fixed, value, n))[0]
+
     def analytic_overlays(self, g: ThreeRPRGeometry, fixed: int, value: float) -> dict[str, Any]:
         """Flat designs only: the gamma-curves (3.44), (3.47) as joint polylines ``(k, 3)``
         with the points where they cross the slice plane, and the pi- and 0-hyperboloids
@@ -260,7 +264,12 @@ class ThreeRPR(Robot):
             "planar-workspace": self._verb_planar_workspace,
             "analytic": self._verb_analytic,
             "transition": self._verb_transition,
+            "cusps": self._verb_cusps,
         }
+
+    def _verb_cusps(self, g: ThreeRPRGeometry, body: Mapping[str, Any]) -> dict[str, Any]:
+        fixed, value, n = self.slice_options(g, body)
+        return {"cusps": [self.joints_dict(c) for c in self.cusps(g, fixed, value, n)]}
 
     def _verb_planar_workspace(self, g: ThreeRPRGeometry, body: Mapping[str, Any]) -> dict[str, Any]:
         check_options(body, {"phi", "samples"})

@@ -145,3 +145,11 @@ def test_3rrr_cusps_verb(client):
     assert r.status_code == 200
     cusps = r.json()["cusps"]
     assert len(cusps) >= 1 and all(c["alpha1"] == -1.5 for c in cusps)
+
+
+def test_3rpr_cusps_verb(client):
+    geom = {"c3": 0.4, "d3": 0.8, "l3": 0.6, "beta": 0.9, "c2": 1.0}
+    r = client.post(f"{API}/3rpr/cusps", json={"geometry": geom, "fixed": "rho1", "value": 0.4})
+    assert r.status_code == 200
+    cusps = r.json()["cusps"]
+    assert len(cusps) == 6 and all(c["rho1"] == pytest.approx(0.4) for c in cusps)

@@ -167,3 +167,19 @@ def test_constant_orientation_singularities_and_workspace():
     _, _, m_reach = K.workspace_grid(g, 0.05, 2.0, None, 61)
     assert m_const.any() and np.all(m_reach[m_const])
     assert m_reach.sum() > m_const.sum()
+
+
+def test_cusps_are_triple_and_appear_in_pairs_when_f_moves():
+    # figs. 4.11d-g: shifting F deforms the locus; cusps are created or destroyed in pairs
+    # (swallowtail) between c3 = 0.6 and c3 = 0.4 in the slice rho1 = 0.4
+    counts = []
+    for c3 in (0.6, 0.4):
+        g = (1.0, c3, 0.8, 0.7, 0.6, 0.9)
+        qs, ps = K.cusps(g, 0, 0.4, K.slice_curves(g, 0, 0.4, 151))
+        for q, p in zip(qs, ps, strict=True):
+            assert np.allclose(q[0], 0.4) and np.allclose(K.inverse(g, p), q)
+            assert abs(K.det_parallel(g, p)) < 1e-9
+            d = np.sort(pose_distance(K.forward(g, q).pose, p))
+            assert d[2] < 1e-3 and d[3] > 1e-2
+        counts.append(len(qs))
+    assert counts == [4, 6]

@@ -89,7 +89,12 @@ def test_cusp_of_a_slice_is_a_triple_solution_and_encircling_it_changes_mode():
     curves = K.slice_curves(THESIS, 0, -1.5, 81)
     qs, ps = K.cusps(THESIS, 0, -1.5, curves)
     assert len(qs) >= 1
-    q_c, p_c = qs[0], ps[0]
+    # every returned cusp is a triple solution; encircle the one near (2.906, -0.876)
+    for q, p in zip(qs, ps, strict=True):
+        d = np.sort(np.abs(K.forward(THESIS, q).pose - p).max(axis=-1))
+        assert d[2] < 1e-3
+    k = int(np.argmin(np.abs(qs[:, 1:] - [2.906, -0.876]).sum(axis=-1)))
+    q_c, p_c = qs[k], ps[k]
     assert q_c[0] == -1.5
     # a triple FK solution at the cusp (three solutions within 1e-3 of the cusp pose)
     d = np.sort(np.abs(K.forward(THESIS, q_c).pose - p_c).max(axis=-1))
