@@ -6,6 +6,7 @@
 // SAFETY: this is a protective stop only. The actuator supply must go through a hard-wired
 // emergency stop (IEC 60204-1 stop category 0 or 1) that does not depend on this code.
 #include <Arduino.h>
+#include <avr/wdt.h>
 
 #include "board.h"
 #define PAROLAB_BOARD
@@ -105,10 +106,20 @@ void setup() {
   readJoints();
   for (uint8_t i = 0; i < PAROLAB_JOINTS; ++i) controller.setMeasured(i, measured[i]);
   last_tick_us = micros();
+#ifndef PAROLAB_NO_HW_WATCHDOG
+  // The AVR's own watchdog resets the board if this loop ever hangs (after a reset every pin
+  // is an input: the amplifier board must pull its PWM inputs low). Old Mega 2560 bootloaders
+  // loop on a watchdog reset; build with -DPAROLAB_NO_HW_WATCHDOG for those.
+  wdt_enable(WDTO_120MS);
+#endif
 }
 
 void loop() {
-  while (Serial.available() > 0) {
+#ifndef PAROLAB_NO_HW_WATCHDOG
+  wdt_reset();
+#endif
+  // at most 64 bytes per pass, so a flood of input never starves the control tick
+  for (uint8_t budget = 64; budget > 0 && Serial.available() > 0; --budget) {
     int c = Serial.read();
     if (c == '\n') {
       Writer out(reply, sizeof reply);
