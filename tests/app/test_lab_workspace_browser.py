@@ -86,4 +86,9 @@ def test_run_export_compare_and_cancel(browser, lab, jobs):
     assert {"mc-workspace-0", "mc-workspace-1", "mc-workspace-2"} <= set(s.boards)
     rows = [ln for ln in panel.info.content.splitlines() if ln.startswith("| ") and "method" not in ln]
     assert [r.split("|")[1].strip() for r in rows] == ["uniform", "beta(0.1)", "gg"]
+    # the GUI stays usable after a comparison: a new run replaces the three views
+    page.get_by_role("button", name="Run workspace").click()
+    assert wait_for(lambda: panel.completed == 4, timeout=90)
+    assert list(panel.results) == ["run"]
+    assert not any(n.visible for k, n in s.boards["mc-workspace-2"]._nodes.items() if k.startswith("points/"))
     page.close()

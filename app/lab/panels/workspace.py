@@ -76,6 +76,7 @@ class WorkspacePanel:
         self._thread: threading.Thread | None = None
         self._closed = False
         self.completed = 0  #: finished runs (results drawn or error shown)
+        self._drawn = 0
         self.run.on_click(lambda _e: self._start([("run", self.method.value, float(self.beta.value))]))
         self.compare.on_click(lambda _e: self._start(list(_compare_list())))
         self.cancel.on_click(lambda _e: self._cancel())
@@ -186,6 +187,12 @@ class WorkspacePanel:
 
     def _draw_all(self) -> None:
         scene = self.s.client.scene
+        for i in range(len(self.results), self._drawn):  # views of an earlier comparison
+            board = self.s.boards.get(f"mc-workspace-{i}")
+            if board is not None:
+                board.hide("points/")
+            scene.remove_by_name(f"/panels/workspace/{i}")
+        self._drawn = len(self.results)
         for i, (label, (res, plan)) in enumerate(self.results.items()):
             color = COLORS.get(label, COLORS.get(plan.method, (120, 120, 120)))
             pts = self._points(res)
@@ -195,7 +202,7 @@ class WorkspacePanel:
                     f"mc-workspace-{i}",
                     xrange=(x0, x1),
                     yrange=(y0, y1),
-                    title=f"{res.method} workspace",
+                    title=f"MC workspace {i + 1}",  # unique per slot (the View list)
                     xlabel=plan.axes[0],
                     ylabel=plan.axes[1],
                 )
