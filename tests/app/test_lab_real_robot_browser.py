@@ -40,7 +40,8 @@ def rig(tmp_path):
     assert emu.stdout.readline().startswith("PTY ")
     hw = HardwareSet([f"bench={link_path}"])
     hw.start()
-    lab = LabServer("127.0.0.1", free_port(), settings=Settings(hardware_token=TOKEN))
+    settings = Settings(hardware_token=TOKEN, camera="http://127.0.0.1:9/stream.mjpg")
+    lab = LabServer("127.0.0.1", free_port(), settings=settings)
     lab.services["hardware"] = hw
     try:
         assert wait_for(lambda: hw.links["bench"].state().connected, 10)
@@ -94,6 +95,7 @@ def test_real_robot_panel(browser, rig):
     panel.joint_dropdown.value = names[0]
     before = link.state().joints[names[0]]
     page.get_by_text("Real robot", exact=True).first.click()
+    assert page.locator('img[alt="camera"][src="http://127.0.0.1:9/stream.mjpg"]').count() == 1
     button = page.get_by_role("button", name="Jog + (hold)")
     button.scroll_into_view_if_needed()
     box = button.bounding_box()
