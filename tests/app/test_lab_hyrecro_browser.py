@@ -59,6 +59,15 @@ def _open_hyrecro(browser, lab):
     return page, s, panel
 
 
+def _look(s, position, look_at, up=(0.0, 0.0, 1.0)) -> None:
+    """Point the camera (position first: viser keeps the offset when position is set)."""
+    cam = s.client.camera
+    with s.client.atomic():
+        cam.up_direction = up
+        cam.position = tuple(float(v) for v in position)
+        cam.look_at = tuple(float(v) for v in look_at)
+
+
 def _tab(page, name: str) -> None:
     page.get_by_role("tab", name=name).click(timeout=60000)
     page.wait_for_timeout(400)
@@ -75,6 +84,7 @@ def test_hyrecro_lab_joint_switch_foot_and_ik(browser, lab):
 
     # move a joint of leg A from the browser: foot B stays fixed, foot A leaves the beam
     _tab(page, "FK")
+    _look(s, (90.0, -160.0, 90.0), (10.0, 0.0, 15.0))
     img0 = _rendered_shot(page)
     q0 = s.q.copy()
     slider = page.get_by_role("slider").nth(0)
@@ -116,8 +126,8 @@ def test_hyrecro_lab_joint_switch_foot_and_ik(browser, lab):
     assert wait_for(lambda: all(abs(h.value - v) < 1e-6 for h, v in zip(boxes, want, strict=True))), [
         h.value for h in boxes
     ]
-    s.view_dropdown.value = "R_f (φ1B, yB)"
-    s._apply_view()
+    board = s.boards["rf"]
+    _look(s, board.center + np.array([0.0, 0.0, 1.4 * board.size]), board.center, (0.0, 1.0, 0.0))
     rf0 = _rendered_shot(page)
     solve = page.get_by_role("button", name="Solve IK (feasible regions R_f)")
     solve.scroll_into_view_if_needed()

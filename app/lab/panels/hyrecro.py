@@ -164,6 +164,8 @@ class HyReCRoPanel:
                 dimensions=b.size,
                 position=b.center,
                 opacity=0.55,
+                cast_shadow=False,
+                receive_shadow=False,
             )
             for b in self.structure.beams
         ]
@@ -399,6 +401,8 @@ class HyReCRoPanel:
                 position=tuple(T_fix[:3, :3] @ np.array([0.0, 0.15 * s.g.p, 0.0]) + T_fix[:3, 3]),
                 wxyz=tuple(matrix_to_wxyz(T_fix[:3, :3])),
                 opacity=0.8,
+                cast_shadow=False,
+                receive_shadow=False,
             )
             self._draw_collision_boxes()
             for k, (phi, y) in enumerate(self.robot.module_states(s.g, s.q)):
@@ -428,6 +432,8 @@ class HyReCRoPanel:
                 position=b.center,
                 wxyz=b.wxyz,
                 opacity=0.25,
+                cast_shadow=False,
+                receive_shadow=False,
             )
             for b in boxes
         ]
