@@ -45,11 +45,16 @@ class QuadricHomotopy:
 
         The rows of ``z`` are ``len(groups)`` equal blocks, block i belonging to group
         ``groups[i]`` (default: every group, ``paths_per_group`` rows each); a single group
-        may have any number of rows."""
+        may have any number of rows, and ``len(groups) == len(z)`` means one row per entry
+        (repeats allowed)."""
         m, n = self.m, self.n
         P = len(z)
-        Qt = self.Qt if groups is None else self.Qt[groups]
-        W = (z.reshape(len(Qt), -1, n) @ Qt).reshape(P, 3 * m, n)  # rows: (Q z)^T
+        if groups is not None and len(groups) == P and P > 1:
+            # One row per listed group (a few straggling paths of many groups).
+            W = (z[:, None, :] @ self.Qt[groups])[:, 0].reshape(P, 3 * m, n)
+        else:
+            Qt = self.Qt if groups is None else self.Qt[groups]
+            W = (z.reshape(len(Qt), -1, n) @ Qt).reshape(P, 3 * m, n)  # rows: (Q z)^T
         s_ = s[:, None, None]
         Qz = W[:, :m] + s_ * (W[:, m : 2 * m] + s_ * W[:, 2 * m :])
         dQz = W[:, m : 2 * m] + 2 * s_ * W[:, 2 * m :]
@@ -150,11 +155,13 @@ def track(
         if not active.any():
             break
         # Work only on the groups that still have active paths (and, when one group is
-        # left, only on its active paths): finished paths cost nothing.
+        # left or few paths remain, only on the active paths): finished paths cost nothing.
         act = np.flatnonzero(active)
         groups = np.unique(act // K)
         if len(groups) == 1:
             rows = act
+        elif len(act) < 0.25 * len(groups) * K:
+            rows, groups = act, act // K  # stragglers: one row each
         else:
             rows = (groups[:, None] * K + np.arange(K)).ravel()
         zi, si = z[rows], s[rows]

@@ -521,7 +521,7 @@ def _retry_stalled(
     h: np.ndarray,
     m: int,
 ) -> homotopy.PathResult:
-    """Track again, with 10x smaller steps and a 10x stricter predictor test, the paths that
+    """Track again, with 3x smaller steps and a 10x stricter predictor test, the paths that
     stalled or ran out of steps (not those that went to infinity, which non-generic designs
     such as the 6-3 legitimately have); keep the new end points that arrived."""
     bad = np.flatnonzero(np.isin(res.reason, (homotopy.STALLED, homotopy.MAX_STEPS)))
@@ -532,10 +532,10 @@ def _retry_stalled(
     again = homotopy.track(
         system,
         z0[bad],
-        step0=0.002,
-        step_max=0.01,
+        step0=0.005,
+        step_max=0.03,
         predictor_tol=1e-4,
-        max_steps=4000,
+        max_steps=3000,
         step_min=1e-8,
         diverging=_at_infinity,
     )
