@@ -29,13 +29,16 @@ T_EX2 = np.array([[0, 1, 0, 11], [-1, 0, 0, -11], [0, 0, 1, 0], [0, 0, 0, 1.0]])
 
 
 def median_ms(fn: Callable[[], object], repeats: int) -> tuple[float, float]:
+    """(median wall ms, median CPU ms of this process): on a shared machine the CPU time is
+    the compute the issue budgets; the wall time includes waiting for a core."""
     fn()  # warm-up
-    ts = []
+    wall, cpu = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        ts.append(time.perf_counter() - t0)
-    return 1e3 * float(np.median(ts)), 1e3 * float(np.min(ts))
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return 1e3 * float(np.median(wall)), 1e3 * float(np.median(cpu))
 
 
 def main() -> None:
@@ -45,11 +48,11 @@ def main() -> None:
     args = ap.parse_args()
     n = args.samples
     rng = np.random.default_rng(0)
-    print(f"R_f (Algorithm 1), {n} samples per branch, median / min of {args.repeats}:")
+    print(f"R_f (Algorithm 1), {n} samples per branch, medians of {args.repeats}:")
     for name, T in (("5.4.6.1 (Case 1, 4 branches)", T_EX1), ("5.4.6.2 (Case 2, 2 branches)", T_EX2)):
         med, lo = median_ms(lambda T=T: K.feasible_region(G, T, n, rng), args.repeats)
         sizes = [len(r.points) for r in K.feasible_region(G, T, n, np.random.default_rng(0))]
-        print(f"  {name}: {med:7.1f} ms (min {lo:.1f})  points per branch {sizes}")
+        print(f"  {name}: {med:7.1f} ms wall, {lo:.1f} ms CPU  points per branch {sizes}")
 
     def rf_collisions() -> None:
         for r in K.feasible_region(G, T_EX1, n, rng):
@@ -58,7 +61,7 @@ def main() -> None:
                 C.postures_collide(G, s.intermediate, s.joints[:, 8:])
 
     med, lo = median_ms(rf_collisions, max(3, args.repeats // 3))
-    print(f"  5.4.6.1 with leg collisions (SAT): {med:7.1f} ms (min {lo:.1f})")
+    print(f"  5.4.6.1 with leg collisions (SAT): {med:7.1f} ms wall, {lo:.1f} ms CPU")
 
     m = 100_000
     q = np.empty((m, 10))
