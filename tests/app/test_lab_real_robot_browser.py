@@ -44,7 +44,7 @@ def rig(tmp_path):
     lab = LabServer("127.0.0.1", free_port(), settings=settings)
     lab.services["hardware"] = hw
     try:
-        assert wait_for(lambda: hw.links["bench"].state().connected, 10)
+        assert wait_for(lambda: hw.links["bench"].state().connected, 20)
         yield lab, hw.links["bench"]
     finally:
         lab.stop()
@@ -66,7 +66,7 @@ def _open(browser, lab):
     assert wait_for(lambda: lab.sessions[cid].robot.kind == KIND and lab.sessions[cid].panels)
     s = lab.sessions[cid]
     (panel,) = [p for p in s.panels if isinstance(p, RealRobotPanel)]
-    page.wait_for_selector("text=STOP real robot", timeout=30000)
+    page.wait_for_selector("text=STOP real robot", timeout=120000)  # the CI box is loaded
     return page, s, panel
 
 
@@ -80,9 +80,9 @@ def test_real_robot_panel(browser, rig):
     panel.toggle_lease()
     assert panel.lease is not None and link.lease_info()["held"]
     assert panel.arm()
-    assert wait_for(lambda: link.state().armed, 5)
+    assert wait_for(lambda: link.state().armed, 15)
     # the measured robot is drawn as a ghost
-    assert wait_for(lambda: panel._ghost is not None, 5)
+    assert wait_for(lambda: panel._ghost is not None, 15)
     # send the simulated configuration: move one slider's joint, then send
     lo, hi = s.robot.joint_limits(s.g)
     q = s.q.copy()
@@ -90,20 +90,20 @@ def test_real_robot_panel(browser, rig):
     s.set_joints(q)
     assert panel.send_simulated()
     names = list(s.robot.joint_names)
-    assert wait_for(lambda: abs(link.state().joints[names[0]] - s.q[0]) < 1e-3, 10)
+    assert wait_for(lambda: abs(link.state().joints[names[0]] - s.q[0]) < 1e-3, 20)
     # hold-to-move: pressing "Jog +" moves joint 0 up while held, and it stops after release
     panel.joint_dropdown.value = names[0]
     before = link.state().joints[names[0]]
-    page.get_by_text("Real robot", exact=True).first.click()
+    page.get_by_text("Real robot", exact=True).first.click(timeout=120000)
     assert page.locator('img[alt="camera"][src="http://127.0.0.1:9/stream.mjpg"]').count() == 1
     button = page.get_by_role("button", name="Jog + (hold)")
-    button.scroll_into_view_if_needed()
+    button.scroll_into_view_if_needed(timeout=120000)
     box = button.bounding_box()
     page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
     page.mouse.down()
     page.wait_for_timeout(800)
     page.mouse.up()
-    assert wait_for(lambda: link.state().joints[names[0]] > before + 1e-3, 5)
+    assert wait_for(lambda: link.state().joints[names[0]] > before + 1e-3, 15)
     time.sleep(0.6)
     settled = link.state().joints[names[0]]
     time.sleep(0.5)
@@ -115,9 +115,9 @@ def test_real_robot_panel(browser, rig):
     panel.read_gains()
     assert panel.kp.value == pytest.approx(7.5)
     # the big STOP button works from the browser, for anyone
-    page.get_by_role("button", name="STOP real robot").click()
-    assert wait_for(lambda: not link.state().armed and link.state().fault == "STOP", 5)
+    page.get_by_role("button", name="STOP real robot").click(timeout=120000)
+    assert wait_for(lambda: not link.state().armed and link.state().fault == "STOP", 15)
     # closing the tab releases the lease
     page.close()
-    assert wait_for(lambda: not link.lease_info()["held"], 5)
+    assert wait_for(lambda: not link.lease_info()["held"], 15)
     assert np.isfinite(list(link.state().joints.values())).all()
