@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import least_squares
 
-from kinematics import FieldError, check_batch, check_positive
+from kinematics import FieldError, check_batch, check_positive, rprpr
 from kinematics import hyrecro as K
 from kinematics.rotations import matrix_to_wxyz as _wxyz
 from robots._base import (
@@ -33,6 +33,7 @@ from robots._base import (
     Segment,
     SingularityCurve,
     Sphere,
+    int_option,
     vec3,
 )
 
@@ -467,19 +468,22 @@ class HyReCRo(Robot):
         return r.x
 
     def singularities(self, g: HyReCRoGeometry, **options: Any) -> list[SingularityCurve]:
-        """Serial singularities of each module's IK map (5.37)-(5.38) inside WS_pm are its
-        boundary curves (a length at rho0 or rho0 + drho); returned, per module, as the
-        outline of WS_pm (fig. 5.10) with the other modules at home. No options."""
-        _reject_unknown(options, set())
-        outline = K.module_workspace_outline(g.g)
+        """Parallel singularities of each module: det J_pose = 0 (3.23) of the symmetric
+        2RPR-PR (a1 = -a2 = b, b1 = b2 = p, :func:`kinematics.rprpr.singularity_branches`),
+        mapped to the lengths by (5.37)-(5.38) with the other modules at :meth:`home`.
+        Option ``samples`` (int, 16..20000, default 721): phi samples over [-pi, pi]."""
+        samples = int_option(options, {"samples"}, "samples", 721, 16, 20000)
         home = self.home(g)
         curves = []
-        for k, label in enumerate(("module 1A", "module 2A", "module 1B", "module 2B")):
-            lr = K.module_inverse(g.b, g.p, outline[:, 0], outline[:, 1])
-            q = np.tile(home, (len(outline), 1))
-            q[:, 2 * k], q[:, 2 * k + 1] = lr[:, 0], lr[:, 1]
-            x = K.forward(g.g, q).T_B_A.reshape(-1, 16)
-            curves.append(SingularityCurve("serial", q, np.real(x), label=f"{label}: WS_pm boundary (5.39)"))
+        for branch in rprpr.singularity_branches((g.b, -g.b, g.p, g.p), samples):
+            lr = K.module_inverse(g.b, g.p, branch[:, 0], branch[:, 1])
+            for k, label in enumerate(("1A", "2A", "1B", "2B")):
+                q = np.tile(home, (len(branch), 1))
+                q[:, 2 * k], q[:, 2 * k + 1] = lr[:, 0], lr[:, 1]
+                x = np.real(K.forward(g.g, q).T_B_A).reshape(-1, 16)
+                curves.append(
+                    SingularityCurve("parallel", q, x, label=f"module {label}: det J_pose = 0 (3.23)")
+                )
         return curves
 
     def collides(self, g: HyReCRoGeometry, q: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -709,7 +713,9 @@ class HyReCRo(Robot):
     def _verb_psik(self, g: HyReCRoGeometry, body: Mapping[str, Any]) -> dict[str, Any]:
         """PSIK (5.20)-(5.29): {fixed_foot, mu, omega, y1, y2} -> joints, feasible."""
         _reject_unknown(body, {"fixed_foot", "mu", "omega", "y1", "y2"})
-        foot = body.get("fixed_foot", "A")
+        if "fixed_foot" not in body:
+            raise FieldError("fixed_foot", "missing ('A' or 'B')")
+        foot = body["fixed_foot"]
         if foot not in ("A", "B"):
             raise FieldError("fixed_foot", "must be 'A' or 'B'")
         vals = {}

@@ -153,6 +153,7 @@ def test_psik_and_module_workspaces(client):
         ("ik", {"pose": {"T": T_EX2}, "decision": {"phi1B": 0, "yB": 26, "y1A": 22, "y1B": 22}}, "phi2B"),
         ("ik", {"pose": {"T": T_EX1}, "bogus": 1}, "bogus"),
         ("psik", {"fixed_foot": "C", "mu": 1, "omega": 1, "y1": 20, "y2": 20}, "fixed_foot"),
+        ("psik", {"mu": 1, "omega": 1, "y1": 20, "y2": 20}, "fixed_foot"),
         ("psik", {"fixed_foot": "A", "mu": 1, "omega": 1, "y1": 20}, "y2"),
         ("feasible-region", {"pose": {"T": T_EX1}, "samples": 10**9}, "samples"),
         ("feasible-region", {"pose": {"T": T_EX1}, "seed": -1}, "seed"),

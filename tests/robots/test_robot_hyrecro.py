@@ -229,11 +229,17 @@ def test_feasible_region_collision_free_removes_the_void():
     assert sum(len(r.points) for r in free) == 0
 
 
-def test_singularities_are_the_module_workspace_boundaries():
-    curves = R.singularities(G)
-    assert len(curves) == 4 and all(c.type == "serial" for c in curves)
-    q = curves[0].joints
-    on_limit = np.isclose(q[:, :2], 19.0, atol=1e-6) | np.isclose(q[:, :2], 25.0, atol=1e-6)
-    assert on_limit.any(axis=1).all()
+def test_singularities_are_module_parallel_singularities():
+    from kinematics import rprpr
+
+    curves = R.singularities(G, samples=181)
+    assert len(curves) % 4 == 0 and curves and all(c.type == "parallel" for c in curves)
+    for k, c in enumerate(curves[:4]):
+        lr = c.joints[:, 2 * k : 2 * k + 2]
+        # the module pose at those lengths: one of its FK solutions is singular (3.23)
+        f = rprpr.forward((4.0, -4.0, 4.0, 4.0), lr[:, ::-1])
+        pose = np.stack([f.phi, f.y], axis=-1)
+        det = np.abs(rprpr.det_jpose((4.0, -4.0, 4.0, 4.0), pose)).min(axis=-1)
+        assert np.all(det < 1e-6 * (1 + np.abs(pose).max())), c.label
     with pytest.raises(FieldError):
         R.singularities(G, samples=3)
