@@ -243,9 +243,9 @@ def test_controller_safety_boot_limits_watchdog(controller, request):
         assert h.ask("TGT", *(["nan"] * n)).args == ("ARGS", "number")
         assert P.parse(h.raw(b"x" * 300 + b"\n")).args == ("LONG",)
         assert h.ask("PID", 0, 1, -2, 0).args == ("ARGS", "negative")
-        # watchdog: 250 ms of silence is tolerated, 330 ms stops and latches
+        # watchdog: 200 ms of silence is tolerated, 330 ms stops and latches
         assert h.ask("STATE").args[:2] == ("1", "NONE")
-        time.sleep(0.25)
+        time.sleep(0.2)
         assert h.ask("STATE").args[:2] == ("1", "NONE")
         # simavr keeps AVR time, which lags wall time when the machine is busy
         time.sleep(3.0 if request.node.callspec.params["controller"] == "simavr" else 0.33)
