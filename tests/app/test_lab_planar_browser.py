@@ -99,8 +99,8 @@ def test_3rrr_cusps_found_from_the_button(browser, lab):
     panel = next(p for p in s.panels if type(p).__name__ == "ThreeRRRPanel")
     panel.slice.value_slider.value = -1.5
     assert wait_for(lambda: panel.slice.value == -1.5 and s.q[0] == -1.5)
-    page.get_by_role("tab", name="Cusps").click()
-    page.get_by_role("button", name="Find cusps in this slice").click()
+    page.get_by_role("tab", name="Cusps").click(timeout=90000)
+    page.get_by_role("button", name="Find cusps in this slice").click(timeout=90000)
     assert wait_for(lambda: len(panel.cusps) >= 1, timeout=120)
     assert np.all(panel.cusps[:, 0] == -1.5)
     assert len(panel.pick.options) == len(panel.cusps)

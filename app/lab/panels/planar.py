@@ -20,6 +20,7 @@ SING_COLORS = {"parallel": (20, 20, 20), "serial": (200, 30, 160)}
 PATH_COLOR = (150, 150, 150)
 BOUNDARY_COLOR = (40, 60, 90)
 CONIC_COLOR = (40, 80, 220)
+CUSP_COLOR = (230, 120, 20)
 
 
 class Worker:
@@ -191,6 +192,34 @@ class SliceBoard:
         self.s.set_joints(q)
         self.worker.request()
 
+    # -- cusps (triple FK solutions) ---------------------------------------------------
+
+    def add_cusp_finder(self, on_found: Callable[[np.ndarray], None] | None = None) -> None:
+        """A "Find cusps" button (in the current GUI container) that asks the robot for the
+        cusps of the current slice in the background and marks them on the board."""
+        self.cusps = np.zeros((0, len(self.s.robot.joint_names)))
+        self._on_cusps = on_found
+        self.find_button = self.s.client.gui.add_button("Find cusps in this slice")
+        self.finder = Worker(self._find_cusps, lambda e: self.s.notify(f"Cusps: {e}"))
+        self.find_button.on_click(lambda _e: self.finder.request())
+
+    def _find_cusps(self) -> None:
+        s = self.s
+        self.s.status("searching the slice for cusps…")
+        self.cusps = s.robot.cusps(s.g, self.fixed, self.value)
+        self._draw_cusps()
+        s.status(
+            f"{len(self.cusps)} cusp(s) in the slice {s.robot.joint_names[self.fixed]} = {self.value:.4g}"
+        )
+        if self._on_cusps is not None:
+            self._on_cusps(self.cusps)
+
+    def _draw_cusps(self) -> None:
+        self.board.hide("marker/cusp")
+        for i, c in enumerate(getattr(self, "cusps", ())):
+            if c[self.fixed] == self.value:
+                self.board.marker(f"cusp{i}", c[self.free], CUSP_COLOR, radius=0.014)
+
     # -- drawing ------------------------------------------------------------------------
 
     def _compute(self) -> None:
@@ -205,6 +234,7 @@ class SliceBoard:
         if self.overlays is not None:
             self.overlays(fixed, value)
         self._drawn = (fixed, value, g)
+        self._draw_cusps()
         n_par = sum(c.type == "parallel" for c in curves)
         self.info.content = f"{name} = {value:.4g}: {n_par} parallel-singularity arcs"
 
@@ -223,6 +253,8 @@ class SliceBoard:
 
     def close(self) -> None:
         self.worker.close()
+        if hasattr(self, "finder"):
+            self.finder.close()
 
 
 class WorkspaceBoard:

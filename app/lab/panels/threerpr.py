@@ -29,6 +29,7 @@ class ThreeRPRPanel:
                 "point or click the plane to run the FK there (fig. 4.10d)."
             )
             self.slice = SliceBoard(session, [(0.0, span)] * 3, 121, 1, self._overlays)
+            self.slice.add_cusp_finder()
             gui.add_markdown("**Shift joint F** (figs. 4.11c-g): the locus deforms live.")
             self.c3 = gui.add_slider("F: c3", -1.5 * span, 1.5 * span, 0.005, float(g.c3))
             self.d3 = gui.add_slider("F: d3", -span, span, 0.005, float(g.d3))

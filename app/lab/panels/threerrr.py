@@ -8,12 +8,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from app.lab.panels.planar import PATH_COLOR, Playback, SliceBoard, Worker, WorkspaceBoard
+from app.lab.panels.planar import PATH_COLOR, Playback, SliceBoard, WorkspaceBoard
 
 if TYPE_CHECKING:
     from app.lab.session import Session
-
-CUSP_COLOR = (230, 120, 20)
 
 
 class ThreeRRRPanel:
@@ -25,7 +23,7 @@ class ThreeRRRPanel:
                 "Singularities in a plane of the joint space (parallel: black, serial: magenta). "
                 "Drag the red point or click to run the FK there (fig. 4.10d)."
             )
-            self.slice = SliceBoard(session, [(-np.pi, np.pi)] * 3, 81, 0, self._overlays)
+            self.slice = SliceBoard(session, [(-np.pi, np.pi)] * 3, 81, 0, None)
         with session.tabs.add_tab("Workspace"):
             o = np.array([[0.0, 0.0], [session.g.c2x, 0.0], [session.g.c3x, session.g.c3y]])
             reach = float(max(np.add(session.g.a, session.g.b)))
@@ -34,32 +32,26 @@ class ThreeRRRPanel:
             self.ws = WorkspaceBoard(session, (lo[0], lo[0] + side), (lo[1], lo[1] + side))
         with session.tabs.add_tab("Cusps"):
             gui.add_markdown(
-                "Cusps of the current slice (triple FK solutions). A small circle around one "
-                "of them is a path along which assembly modes can change without a singularity."
+                "Cusps of the current slice (triple FK solutions, orange). A circle around one, "
+                "started inside its thin three-solution wedge, changes the assembly mode "
+                "without meeting a singularity."
             )
-            self.find = gui.add_button("Find cusps in this slice")
+            self.slice.add_cusp_finder(self._found)
             self.pick = gui.add_dropdown("Cusp", ["-"])
             self.radius = gui.add_slider("Circle radius [rad]", 0.005, 0.2, 0.005, 0.03)
             self.play = Playback(session, "Play circle around the cusp", self._path)
-        self.cusps = np.zeros((0, 3))
-        self.finder = Worker(self._find, lambda e: session.notify(f"Cusps: {e}"))
-        self.find.on_click(lambda _e: self._start_find())
         self.pick.on_update(lambda _e: self._draw_path())
         self.radius.on_update(lambda _e: self._draw_path())
         session.on_change(self.update)
 
-    def _start_find(self) -> None:
-        self.s.status("searching the slice for cusps…")
-        self.finder.request()
+    @property
+    def cusps(self) -> np.ndarray:
+        return self.slice.cusps
 
-    def _find(self) -> None:
-        s = self.s
-        self.cusps = s.robot.cusps(s.g, self.slice.fixed, self.slice.value)
-        names = [f"{i + 1}: " + ", ".join(f"{v:+.3f}" for v in c) for i, c in enumerate(self.cusps)]
+    def _found(self, cusps: np.ndarray) -> None:
+        names = [f"{i + 1}: " + ", ".join(f"{v:+.3f}" for v in c) for i, c in enumerate(cusps)]
         self.pick.options = names or ["-"]
-        self._overlays(self.slice.fixed, self.slice.value)
         self._draw_path()
-        s.status(f"{len(self.cusps)} cusp(s) in the slice")
 
     def _current(self) -> np.ndarray | None:
         if not len(self.cusps) or self.pick.value == "-":
@@ -73,29 +65,20 @@ class ThreeRRRPanel:
         return self.s.robot.cusp_path(self.s.g, c, self.slice.fixed, float(self.radius.value), 1200)
 
     def _draw_path(self) -> None:
-        free = self.slice.free
         c = self._current()
         if c is None:
             self.slice.board.hide("curve/cusp-path")
             return
         path = self.s.robot.cusp_path(self.s.g, c, self.slice.fixed, float(self.radius.value), 181)
-        self.slice.board.curves("cusp-path", [path[:, free]], PATH_COLOR, thickness=0.003)
-
-    def _overlays(self, fixed: int, value: float) -> None:
-        b = self.slice.board
-        b.hide("marker/cusp")
-        free = [j for j in range(3) if j != fixed]
-        for i, c in enumerate(self.cusps):
-            if c[fixed] == value:
-                b.marker(f"cusp{i}", c[free], CUSP_COLOR, radius=0.014)
+        self.slice.board.curves("cusp-path", [path[:, self.slice.free]], PATH_COLOR, thickness=0.003)
 
     def update(self, changed: set[str]) -> None:
-        if "geometry" in changed:
-            self.cusps = np.zeros((0, 3))
+        if "geometry" in changed and len(self.cusps):
+            self.slice.cusps = np.zeros((0, 3))
             self.pick.options = ["-"]
         self.slice.update(changed)
         self.ws.update(changed)
 
     def close(self) -> None:
-        for part in (self.slice, self.ws, self.play, self.finder):
+        for part in (self.slice, self.ws, self.play):
             part.close()
