@@ -112,3 +112,17 @@ def test_ee_frame_round_trip(kind):
     x = np.array([0.3, 0.2, 0.7])[: len(r.pose_names)]
     pos, wxyz = r.ee_frame(g, x)
     assert np.allclose(r.pose_from_frame(g, pos, wxyz), x)
+
+
+@pytest.mark.parametrize("kind", PLANAR)
+def test_inputs_not_mutated(kind):
+    r = robots.get(kind)
+    g = r.default_geometry
+    q = np.tile(r.home(g), (4, 1))
+    q0 = q.copy()
+    sols = r.fk(g, q)
+    assert np.array_equal(q, q0)
+    x = np.real(sols.pose[:, 0, :]).copy()
+    x0 = x.copy()
+    r.ik(g, x)
+    assert np.array_equal(x, x0)
