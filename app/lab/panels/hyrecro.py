@@ -66,6 +66,7 @@ class HyReCRoPanel:
             self.y1 = gui.add_slider("y1 [cm]", 15.0, 30.0, 0.05, 22.0)
             self.y2 = gui.add_slider("y2 [cm]", 15.0, 30.0, 0.05, 22.0)
             self.psik_btn = gui.add_button("Apply PSIK posture")
+            self.step_btn = gui.add_button("Step: PSIK posture, then attach the free foot")
             self.psik_md = gui.add_markdown("")
         with session.tabs.add_tab("R_f"):
             gui.add_markdown("Target of the **free foot** in the world frame (Z1X2Z3 Euler, 5.5.2)")
@@ -124,6 +125,7 @@ class HyReCRoPanel:
         self.show_boxes.on_update(lambda _e: self.update({"q"}))
         self.psik_dd.on_update(lambda _e: self._preset_mu())
         self.psik_btn.on_click(lambda _e: self.apply_psik())
+        self.step_btn.on_click(lambda _e: self.step())
         self.use_current.on_click(lambda _e: self._target_from_current())
         self.solve_btn.on_click(lambda _e: self.solve())
         for h in self.branch_boxes.values():
@@ -183,6 +185,11 @@ class HyReCRoPanel:
                 f"Foot {free} is not on a beam face (within {self.tol.value} cm): it cannot attach."
             )
             return False
+        hits = self.robot.structure_collisions(self.s.g, self.s.q, self.structure, self.T_world_A)
+        inside = [beam for part, beam in hits if part == f"foot_{free}"]
+        if inside:
+            self.s.notify(f"Foot {free} is inside {', '.join(inside)}: it cannot attach.")
+            return False
         self.fixed, self.T_world_fixed = free, T_free.copy()
         self.s.status(f"Foot {free} attached to {face}; foot {self.free_foot()} is free.")
         self.update({"q"})
@@ -209,6 +216,11 @@ class HyReCRoPanel:
         self.s.mode = "FK"
         self.s.set_joints(sol.joints)
         return bool(sol.feasible)
+
+    def step(self) -> bool:
+        """One step of a gait (figs. 5.7-5.8): the PSIK posture of the chosen movement, then
+        the free foot attaches if it landed on a beam face (else the robot stays put)."""
+        return self.apply_psik() and self.switch_foot()
 
     # -- IK target and R_f -----------------------------------------------------------------
 
