@@ -264,6 +264,11 @@ def serve(ctl: Controller, faults: Faults, link: str | None, seed: int) -> None:
             fds = [master] + ([stdin] if stdin_open else [])
             ready, _, _ = select.select(fds, [], [], timeout)
             now = time.monotonic()
+            # physics and watchdog first: a frame that arrives while this process was not
+            # scheduled must not feed a watchdog that should already have fired
+            while now - last >= TICK_S:
+                last += TICK_S
+                ctl.step(TICK_S, last)
             if stdin in ready:
                 chunk = os.read(stdin, 1024)
                 stdin_open = bool(chunk)  # closed stdin: keep serving without control
@@ -291,9 +296,6 @@ def serve(ctl: Controller, faults: Faults, link: str | None, seed: int) -> None:
                     pending.append((now + faults.delay, P.frame("-", "ERR", "LONG")))
             while pending and pending[0][0] <= now:
                 os.write(master, pending.pop(0)[1])
-            while now - last >= TICK_S:
-                last += TICK_S
-                ctl.step(TICK_S, last)
             for e in ctl.events:
                 print(f"EVENT {e}", flush=True)
             ctl.events.clear()

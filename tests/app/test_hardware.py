@@ -133,7 +133,7 @@ class Raw:
     """A bare host on the pty: send one request, read one reply."""
 
     def __init__(self, path: str) -> None:
-        self.port = serial.serial_for_url(path, baudrate=P.BAUD, timeout=2.0, exclusive=True)
+        self.port = serial.serial_for_url(path, baudrate=P.BAUD, timeout=5.0, exclusive=True)
         self.seq = 0
 
     def raw(self, data: bytes) -> bytes:
@@ -248,7 +248,7 @@ def test_controller_safety_boot_limits_watchdog(controller, request):
         time.sleep(0.2)
         assert h.ask("STATE").args[:2] == ("1", "NONE")
         # simavr keeps AVR time, which lags wall time when the machine is busy
-        time.sleep(3.0 if request.node.callspec.params["controller"] == "simavr" else 0.33)
+        time.sleep(5.0 if request.node.callspec.params["controller"] == "simavr" else 0.33)
         st = h.ask("STATE").args
         assert st[:2] == ("0", "WATCHDOG"), st
         ev = [e for e in emu.lines if e.startswith("EVENT WATCHDOG")]

@@ -86,6 +86,26 @@ int main(int argc, char** argv) {
   pollfd fds[2] = {{master, POLLIN, 0}, {0, POLLIN, 0}};
   while (!g_quit) {
     if (poll(fds, 2, 1) < 0) continue;  // EINTR: g_quit decides
+    // control ticks first: input that arrived while this process was not scheduled must not
+    // feed a watchdog that should already have fired
+    double t = nowS();
+    while (t - last >= tick) {
+      last += tick;
+      ctl.tick(nowMs(), (float)tick, q, duty);
+      for (uint8_t i = 0; i < n; ++i) {
+        double u = ctl.armed() ? duty[i] * 1.5 * kJoints[i].vmax : 0.0;
+        v[i] += (u - v[i]) * (1 - exp(-tick / tau));
+        if (!ctl.armed()) v[i] = 0;
+        q[i] += v[i] * tick;
+      }
+      if (was_armed && !ctl.armed()) {
+        if (ctl.fault() == parolab::FAULT_WATCHDOG)
+          printf("EVENT WATCHDOG %u.0ms\n", (unsigned)ctl.lastWatchdogLatency());
+        printf("EVENT STOPPED %s\n", ctl.faultName());
+        fflush(stdout);
+      }
+      was_armed = ctl.armed();
+    }
     if (fds[1].revents) {
       char cmd[64];
       ssize_t k = read(0, cmd, sizeof cmd - 1);
@@ -115,24 +135,6 @@ int main(int argc, char** argv) {
           too_long = true;
         }
       }
-    }
-    double t = nowS();
-    while (t - last >= tick) {
-      last += tick;
-      ctl.tick(nowMs(), (float)tick, q, duty);
-      for (uint8_t i = 0; i < n; ++i) {
-        double u = ctl.armed() ? duty[i] * 1.5 * kJoints[i].vmax : 0.0;
-        v[i] += (u - v[i]) * (1 - exp(-tick / tau));
-        if (!ctl.armed()) v[i] = 0;
-        q[i] += v[i] * tick;
-      }
-      if (was_armed && !ctl.armed()) {
-        if (ctl.fault() == parolab::FAULT_WATCHDOG)
-          printf("EVENT WATCHDOG %u.0ms\n", (unsigned)ctl.lastWatchdogLatency());
-        printf("EVENT STOPPED %s\n", ctl.faultName());
-        fflush(stdout);
-      }
-      was_armed = ctl.armed();
     }
   }
   if (link) unlink(link);

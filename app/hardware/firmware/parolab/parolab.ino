@@ -118,6 +118,15 @@ void loop() {
 #ifndef PAROLAB_NO_HW_WATCHDOG
   wdt_reset();
 #endif
+  // control tick first, then input: a late frame never feeds an expired host watchdog
+  uint32_t now = micros();
+  if ((uint32_t)(now - last_tick_us) >= kTickUs) {
+    float dt = (float)(now - last_tick_us) * 1e-6f;
+    last_tick_us = now;
+    readJoints();
+    controller.tick(millis(), dt, measured, duty);
+    writeDrives();
+  }
   // at most 64 bytes per pass, so a flood of input never starves the control tick
   for (uint8_t budget = 64; budget > 0 && Serial.available() > 0; --budget) {
     int c = Serial.read();
@@ -138,13 +147,5 @@ void loop() {
     } else {
       line_too_long = true;
     }
-  }
-  uint32_t now = micros();
-  if ((uint32_t)(now - last_tick_us) >= kTickUs) {
-    float dt = (float)(now - last_tick_us) * 1e-6f;
-    last_tick_us = now;
-    readJoints();
-    controller.tick(millis(), dt, measured, duty);
-    writeDrives();
   }
 }
