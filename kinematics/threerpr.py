@@ -491,6 +491,12 @@ def slice_curves(g: Geometry, fixed: int, value: float, n: int = 181) -> list[tu
     return out
 
 
+def surface_slices(g: Geometry, fixed: int, values: np.ndarray, n: int = 101) -> list[np.ndarray]:
+    """The joint-space singularity surface (fig. 3.15a) as a stack of slices
+    rho_fixed = v for each of ``values``: joint polylines ``(k, 3)``."""
+    return [q for v in np.asarray(values, dtype=float) for q, _ in slice_curves(g, fixed, float(v), n)]
+
+
 def cusps(
     g: Geometry, fixed: int, value: float, curves: list[tuple[np.ndarray, np.ndarray]]
 ) -> tuple[np.ndarray, np.ndarray]:

@@ -203,6 +203,12 @@ class ThreeRPR(Robot):
         """Joint polylines ``(k, 3)`` of the singularity slice rho_fixed = value."""
         return [q for q, _ in K.slice_curves(g.g, fixed, value, n)]
 
+    def singularity_surface(self, g: ThreeRPRGeometry, span: float, levels: int = 14) -> list[np.ndarray]:
+        """Joint polylines ``(k, 3)`` of the singularity surface sliced at ``levels``
+        values of rho2 in (0, span] (fig. 3.15a)."""
+        values = np.linspace(span / levels, span, levels)
+        return K.surface_slices(g.g, 1, values, 81)
+
     def cusps(self, g: ThreeRPRGeometry, fixed: int, value: float, n: int = 151) -> np.ndarray:
         """Cusps ``(m, 3)`` (joints; triple FK solutions) of the slice rho_fixed = value."""
         return K.cusps(g.g, fixed, value, K.slice_curves(g.g, fixed, value, n))[0]

@@ -183,3 +183,13 @@ def test_cusps_are_triple_and_appear_in_pairs_when_f_moves():
             assert d[2] < 1e-3 and d[3] > 1e-2
         counts.append(len(qs))
     assert counts == [4, 6]
+
+
+def test_surface_slices_stack_singular_slices():
+    values = np.array([0.5, 1.0])
+    lines = K.surface_slices(THESIS, 1, values, 81)
+    assert lines
+    levels = {round(float(ln[0, 1]), 12) for ln in lines}
+    assert levels <= {0.5, 1.0} and len(levels) == 2
+    for ln in lines:
+        assert np.allclose(ln[:, 1], ln[0, 1])

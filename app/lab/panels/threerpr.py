@@ -7,7 +7,9 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from app.lab.panels.planar import PATH_COLOR, Playback, SliceBoard, WorkspaceBoard
+import numpy as np
+
+from app.lab.panels.planar import PATH_COLOR, Playback, SliceBoard, Worker, WorkspaceBoard
 
 if TYPE_CHECKING:
     from app.lab.session import Session
@@ -35,6 +37,18 @@ class ThreeRPRPanel:
             self.d3 = gui.add_slider("F: d3", -span, span, 0.005, float(g.d3))
         with session.tabs.add_tab("Workspace"):
             self.ws = WorkspaceBoard(session, (-1.5 * span, 1.5 * span), (-1.5 * span, 1.5 * span))
+        self.span = span
+        self.space = session.board(
+            "joint3d",
+            xrange=(0.0, span),
+            yrange=(0.0, span),
+            title="Joint space (fig. 3.15a): height ρ2, orbit to see it",
+            xlabel="rho1 [u]",
+            ylabel="rho3 [u]",
+        )
+        self._space_nodes: dict[str, object] = {}
+        self.space_worker = Worker(self._draw_space, lambda e: session.notify(f"Joint space: {e}"))
+        self.space_worker.request()
         with session.tabs.add_tab("Transitions"):
             gui.add_markdown(
                 "Closed joint paths around **γ0⁻** (thesis 3.4.2): the tracked solution comes "
@@ -79,7 +93,57 @@ class ThreeRPRPanel:
         else:
             b.hide("curve/path-3.49")
 
+    # -- 3D joint space (fig. 3.15a) ----------------------------------------------------
+
+    def _to_space(self, q: np.ndarray) -> np.ndarray:
+        """Joints ``(..., 3)`` -> world points on the joint3d board, rho2 as height."""
+        b = self.space
+        w = b.to_world(np.stack([q[..., 0], q[..., 2]], axis=-1))
+        w[..., 2] += q[..., 1] / self.span * b.size
+        return w
+
+    def _segments(
+        self, name: str, lines: list[np.ndarray], color: tuple[int, int, int], width: float
+    ) -> None:
+        segs = [
+            np.stack([self._to_space(ln[:-1]), self._to_space(ln[1:])], axis=1) for ln in lines if len(ln) > 1
+        ]
+        old = self._space_nodes.pop(name, None)
+        if old is not None:
+            old.remove()
+        if segs:
+            self._space_nodes[name] = self.s.client.scene.add_line_segments(
+                f"{self.space.root}/space/{name}",
+                np.concatenate(segs).astype(np.float32),
+                color,
+                thickness=width * self.space.size,
+            )
+
+    def _draw_space(self) -> None:
+        s = self.s
+        inside = [
+            ln[np.all((ln >= 0) & (ln <= self.span), axis=-1)]
+            for ln in s.robot.singularity_surface(s.g, self.span)
+        ]
+        self._segments("surface", inside, (60, 60, 70), 0.002)
+        if s.robot.is_analytic(s.g):
+            o = s.robot.analytic_overlays(s.g, 1, 1.0)
+            gam = [c[np.all(c <= self.span, axis=-1)] for c in o["gamma"].values()]
+            self._segments("gamma", gam, GAMMA_COLOR, 0.005)
+        else:
+            self._segments("gamma", [], GAMMA_COLOR, 0.005)
+        self._segments("t0", [s.robot.transition_path("t0", 121)], PATH_COLOR, 0.003)
+
+    def _draw_current(self) -> None:
+        w = self._to_space(np.asarray(self.s.q, dtype=float))
+        self.s.client.scene.add_icosphere(
+            f"{self.space.root}/space/current", radius=0.02 * self.space.size, color=(230, 30, 30), position=w
+        )
+
     def update(self, changed: set[str]) -> None:
+        if "geometry" in changed:
+            self.space_worker.request()
+        self._draw_current()
         if "geometry" in changed:
             g = self.s.g
             if float(self.c3.value) != g.c3:
@@ -90,5 +154,5 @@ class ThreeRPRPanel:
         self.ws.update(changed)
 
     def close(self) -> None:
-        for part in (self.slice, self.ws, self.t0, self.circle):
+        for part in (self.slice, self.ws, self.t0, self.circle, self.space_worker):
             part.close()
