@@ -22,7 +22,6 @@ import numpy as np
 
 from kinematics import FieldError, check_batch, tracking
 from robots import _workspace
-from robots import _workspace
 
 #: Largest batch the REST API and :meth:`Robot.parse_joints` accept (documented in README).
 MAX_BATCH = 100_000
@@ -258,39 +257,6 @@ class Robot(ABC):
         """A comfortable start configuration (joints ``(n,)``); default mid-range."""
         lo, hi = self.joint_limits(g)
         return 0.5 * (lo + hi)
-
-    # -- workspaces (thesis ch. 6; optional overrides, defaults in robots/_workspace.py) ---
-
-    def workspace_axes(self) -> tuple[str, ...]:
-        """Pose coordinates spanning the workspace (the box B axes): by default the
-        non-angular ones when there are 2 or 3, else the whole pose."""
-        return _workspace.default_axes(self)
-
-    def unbounded_joints(self, g: Any) -> np.ndarray:
-        """bool ``(n,)``: revolute joints without true limits (sampled uniformly, 6.2.1.1)."""
-        return np.zeros(len(self.joint_names), dtype=bool)
-
-    def collides(self, g: Any, q: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """bool ``(*batch,)``: configurations (joints ``(*batch, n)``, pose ``(*batch, k)``)
-        in collision; default none (robots with a collision model override this)."""
-        return np.zeros(np.shape(x)[:-1], dtype=bool)
-
-    def workspace_map(
-        self,
-        g: Any,
-        q: np.ndarray,
-        orientation: Mapping[str, float] | None = None,
-        tolerance: float = 0.01,
-        collisions: bool = True,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Joint samples ``(*batch, n)`` -> task-space points ``(*batch, m, d)`` and validity
-        ``(*batch, m)``, one per FK solution (reachable; or constant-orientation within
-        ``tolerance``, eq. 6.16). Overrides may return ``(*batch, d)`` / ``(*batch,)``."""
-        return _workspace.fk_map(self, g, q, orientation, tolerance, collisions)
-
-    def workspace_problem(self, g: Any, spec: _workspace.WorkspaceSpec) -> Any:
-        """The :class:`kinematics.workspace.Problem` (sampling space + map) for ``spec``."""
-        return _workspace.problem(self, g, spec)
 
     # -- workspaces (thesis ch. 6; optional overrides, defaults in robots/_workspace.py) ---
 
