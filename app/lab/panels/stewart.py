@@ -7,13 +7,14 @@ collision comes from ``session.robot`` (:mod:`robots.stewart`)."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from app.lab.draw import label_color
+from app.lab.draw import COLLISION_RED, label_color
 from app.lab.panels.planar import SING_COLORS, Worker
 from kinematics import FieldError
+from robots import Polygon
 
 if TYPE_CHECKING:
     from app.lab.session import Session
@@ -82,6 +83,7 @@ class StewartPanel:
         self.ax_v.on_update(lambda _e: self._on_axes())
         self.collisions_box.on_update(lambda _e: self.ws_worker.request())
         self.apply.on_click(lambda _e: self._apply_table())
+        self._red: dict[str, Any] = {}
         self._slice_at: np.ndarray | None = None
         self._ws_at: np.ndarray | None = None
         self.slice_worker = Worker(self._compute_slice, lambda e: session.notify(f"Slice: {e}"))
@@ -241,11 +243,23 @@ class StewartPanel:
         self.collision_md.content = "Collisions: " + (
             ", ".join(f"{a}–{b}" for a, b in pairs) if pairs else "none"
         )
+        prims = s.robot.scene(s.g, s.q, x)
         if hits != s.highlight:
             s.highlight = hits
             # Repaint the robot now in the new colours (the session draws before panels run).
             if s._drawing is not None:
-                s._drawing.update(s.robot.scene(s.g, s.q, x), s.highlight)
+                s._drawing.update(prims, s.highlight)
+        # The drawing recolours links (segments); the two discs get a red overlay instead.
+        for poly in (p for p in prims if isinstance(p, Polygon)):
+            path = f"/panels/stewart/collision/{poly.name}"
+            if poly.name in hits:
+                v = np.asarray(poly.points, dtype=np.float32)
+                f = np.array([[0, i, i + 1] for i in range(1, len(v) - 1)], dtype=np.uint32)
+                self._red[poly.name] = s.client.scene.add_mesh_simple(
+                    path, v + np.float32([0, 0, 0.002]), f, color=COLLISION_RED, side="double", opacity=0.9
+                )
+            elif poly.name in self._red:
+                self._red.pop(poly.name).remove()
 
     def close(self) -> None:
         self.slice_worker.close()
