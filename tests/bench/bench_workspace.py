@@ -85,14 +85,15 @@ def main(argv: list[str] | None = None) -> int:
     params = W.GGParams(seeds=10_000, seed_beta=0.1, Nc=10, nf_max=10, omega=1.01, sigma_init_factor=1 / 6)
 
     header(f"6.5.1 reachable workspace, {n3}^3 cells", "slice z=0.45")
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     gg = W.gaussian_growth(reach, grid, params, time_budget_s=args.budget, seed=0)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     sl = lambda res: res.slice(2, 0.45).shape[0]  # noqa: E731
     row("GG (Algorithm 3, batched)", gg, f"{sl(gg):>9,}  [{gg.status}]")
     print(
         f"  seeds {gg.stats['seed_points']:.0f} in {gg.stats['seed_seconds']:.2f} s, "
-        f"{gg.stats['rounds']:.0f} rounds, {gg.samples:,} joint samples; "
+        f"{gg.stats['rounds']:.0f} rounds, {gg.samples:,} joint samples, CPU {cpu:.1f} s "
+        f"(wall {wall:.1f} s on a shared machine); "
         f"Java: {JAVA_S:.0f} s for {JAVA_POINTS:,} points -> speed-up x{JAVA_S / wall:.1f}, "
         f"points ratio {gg.points.shape[0] / JAVA_POINTS:.3f}"
     )
