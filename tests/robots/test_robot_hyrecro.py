@@ -243,3 +243,22 @@ def test_singularities_are_module_parallel_singularities():
         assert np.all(det < 1e-6 * (1 + np.abs(pose).max())), c.label
     with pytest.raises(FieldError):
         R.singularities(G, samples=3)
+
+
+def test_inchworm_steps_along_fig_5_4_until_beam_b2():
+    s = structure("fig-5.4")
+    fixed, T_fixed = "A", np.array(s.start)
+    walked = []
+    for _ in range(2):
+        ps = R.psik(G, fixed, 10.0, np.pi / 2, 21.0, 21.0)  # omega = pi/2: feet 2 mu apart
+        assert ps.feasible
+        TA, TB = R.world_feet(G, ps.joints, fixed, T_fixed)
+        free, T_free = ("B", TB) if fixed == "A" else ("A", TA)
+        walked.append(T_free[0, 3])
+        hits = R.structure_collisions(G, ps.joints, s, TA)
+        if R.support(s, T_free, 0.05) and not hits:
+            fixed, T_fixed = free, T_free
+    # the first step lands 20 cm ahead on b1; the second would put foot A inside b2 (x >= 27.4)
+    assert walked == pytest.approx([20.0, 40.0])
+    assert fixed == "B" and T_fixed[0, 3] == pytest.approx(20.0)
+    assert ("foot_A", "b2") in R.structure_collisions(G, ps.joints, s, TA)
