@@ -7,6 +7,10 @@ PY     := $(VENV)/bin/python
 
 .PHONY: run test bench lint clean
 
+# Small matrix products run faster single-threaded (and threads oversubscribe 2-core CI).
+export OPENBLAS_NUM_THREADS ?= 1
+export OMP_NUM_THREADS ?= 1
+
 $(VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip

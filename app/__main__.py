@@ -9,6 +9,13 @@ Prints both URLs and stops cleanly on Ctrl-C (SIGINT) or SIGTERM.
 
 from __future__ import annotations
 
+import os
+
+# Before numpy loads: small matrix products are faster single-threaded (kinematics is
+# batch-vectorised; threads only oversubscribe the cores shared with the lab and Dask).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
 import argparse
 import signal
 import sys

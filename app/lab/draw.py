@@ -179,6 +179,7 @@ class RobotDrawing:
                 v, _ = _fan(p.points)
                 if not np.array_equal(self._polys[p.name].vertices, v):
                     self._polys[p.name].vertices = v
+                self._polys[p.name].color = self._color(p.role, p.name)
 
     def set_visible(self, visible: bool) -> None:
         if getattr(self, "_visible", True) == visible:

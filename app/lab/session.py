@@ -159,6 +159,17 @@ class Session:
             self._redraw({"geometry", "q"})
             return True
 
+    def set_highlight(self, names: set[str]) -> None:
+        """Draw the named primitives in collision red (panels call this after a collision
+        check); repaints the robot at once."""
+        with self.lock:
+            names = set(names)
+            if names == self.highlight:
+                return
+            self.highlight = names
+            if self._drawing is not None and self.fk is not None:
+                self._drawing.update(self.robot.scene(self.g, self.q, np.real(self.x)), names)
+
     def on_change(self, callback: Callable[[set[str]], None]) -> None:
         """Register ``callback(changed)`` run after every redraw (panels use it)."""
         self._listeners.append(callback)
@@ -393,9 +404,10 @@ class Session:
         position, look_at, up = cam_view
         cam = self.client.camera
         with self.client.atomic():
+            # viser keeps look_at - position when the position is set: position first.
             cam.up_direction = up
-            cam.look_at = tuple(look_at)
             cam.position = tuple(position)
+            cam.look_at = tuple(look_at)
 
     # -- callbacks ----------------------------------------------------------------
 

@@ -244,11 +244,7 @@ class StewartPanel:
             ", ".join(f"{a}–{b}" for a, b in pairs) if pairs else "none"
         )
         prims = s.robot.scene(s.g, s.q, x)
-        if hits != s.highlight:
-            s.highlight = hits
-            # Repaint the robot now in the new colours (the session draws before panels run).
-            if s._drawing is not None:
-                s._drawing.update(prims, s.highlight)
+        s.set_highlight(hits)
         # The drawing recolours links (segments); the two discs get a red overlay instead.
         for poly in (p for p in prims if isinstance(p, Polygon)):
             path = f"/panels/stewart/collision/{poly.name}"
