@@ -429,7 +429,7 @@ class HyReCRoPanel:
         beam_hits = self.robot.structure_collisions(s.g, s.q, self.structure, self.T_world_A)
         hits = [f"{a}–{b}" for a, b in self_hits + beam_hits]
         self.collision_md.content = "Collisions: " + (", ".join(hits) if hits else "none")
-        s.highlight = {a for a, _ in self_hits + beam_hits} | {b for _, b in self_hits}
+        s.set_highlight({a for a, _ in self_hits + beam_hits} | {b for _, b in self_hits})
 
     def _draw_collision_boxes(self) -> None:
         scene = self.s.client.scene
