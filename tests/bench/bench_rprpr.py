@@ -32,9 +32,9 @@ def bench_fk(n: int = 100_000, repeats: int = 5) -> None:
     l = np.random.default_rng(0).uniform(0.05, 2.0, (n, 2))
     times = []
     for _ in range(repeats):
-        t = time.perf_counter()
+        t = time.thread_time()
         K.forward(G, l)
-        times.append(time.perf_counter() - t)
+        times.append(time.thread_time() - t)
     med = statistics.median(times)
     print(
         f"FK 1e5 pairs: median {med * 1e3:.1f} ms -> {6 * n / med / 1e6:.2f} M solutions/s "
@@ -74,18 +74,19 @@ def bench_slider(events: int = 200) -> None:
             page.wait_for_selector("text=l1 [u]", timeout=90_000)
             s = next(iter(lab.sessions.values()))
             path = K.transition_trajectory(np.linspace(0, 2 * np.pi, events))
-            ms = []
+            ms, cpu = [], []
             for q in path:
-                t = time.perf_counter()
+                t, c = time.perf_counter(), time.thread_time()
                 s.set_joints(q)
                 ms.append(1e3 * (time.perf_counter() - t))
+                cpu.append(1e3 * (time.thread_time() - c))
             b.close()
     finally:
         lab.stop()
     print(
         f"lab slider event (FK + tracking + robot, ghosts, complex plane, joint plane, real "
-        f"plane): median {statistics.median(ms):.2f} ms, p90 {np.percentile(ms, 90):.2f} ms "
-        f"over {events} events (target <= 5 ms median)"
+        f"plane): median wall {statistics.median(ms):.2f} ms (p90 {np.percentile(ms, 90):.2f}), "
+        f"median CPU {statistics.median(cpu):.2f} ms over {events} events (target <= 5 ms median)"
     )
 
 

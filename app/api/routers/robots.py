@@ -11,10 +11,10 @@ from typing import Any
 
 import numpy as np
 from fastapi import APIRouter, Body, HTTPException
-from fastapi.responses import JSONResponse
 
 import robots
 from app.api import schemas
+from app.api.responses import FastJSONResponse as JSONResponse
 from app.api.deps import RobotDep
 from kinematics import FieldError
 from robots import FKSolutions, IKSolutions, Robot
