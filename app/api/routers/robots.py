@@ -14,8 +14,8 @@ from fastapi import APIRouter, Body, HTTPException
 
 import robots
 from app.api import schemas
-from app.api.responses import FastJSONResponse as JSONResponse
 from app.api.deps import RobotDep
+from app.api.responses import FastJSONResponse as JSONResponse
 from kinematics import FieldError
 from robots import FKSolutions, IKSolutions, Robot
 
