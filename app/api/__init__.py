@@ -54,13 +54,16 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     hardware_router.install(api, settings)
 
     @api.get("/", response_class=HTMLResponse, include_in_schema=False)
-    def landing() -> HTMLResponse:
+    def landing(request: Request) -> HTMLResponse:
         from robots import REGISTRY
 
-        lab = settings.lab_url or f"http://{settings.host}:{settings.lab_port}"
+        # The lab runs on its own port of the host the visitor reached us by (so the link
+        # works behind Docker's 0.0.0.0 bind and from other machines of a teaching lab).
+        host = request.url.hostname or settings.host
+        lab = settings.lab_url or f"http://{host}:{settings.lab_port}"
         items = "\n".join(
-            f'<li><a href="{lab}/?robot={r.kind}"><b>{r.name}</b></a> <code>{r.kind}</code> '
-            f"&middot; joints {', '.join(r.joint_names)} &middot; pose {', '.join(r.pose_names)}</li>"
+            f'<li><b>{r.name}</b> <code>{r.kind}</code> '
+            f"&middot; joints {', '.join(r.joint_names)}</li>"
             for r in REGISTRY.values()
         )
         html = (STATIC_DIR / "index.html").read_text()
