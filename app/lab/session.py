@@ -393,9 +393,17 @@ class Session:
             if b is None:
                 return None
             center, half = b.center, b.size / 2
+        try:
+            portrait = float(self.client.camera.aspect) < 1.0
+        except (AttributeError, TypeError, ValueError):  # before the client reported it
+            portrait = False
         if self.robot.planar or view != "Robot":
+            if portrait:  # phone: the control sheet covers the lower half; frame above it
+                look = center - np.array([0.0, 0.55 * half, 0.0])
+                return look + np.array([0.0, 0.0, 4.2 * half]), look, (0.0, 1.0, 0.0)
             return center + np.array([0.0, 0.0, 2.8 * half]), center, (0.0, 1.0, 0.0)
-        return center + half * np.array([1.8, -2.2, 1.4]), center, (0.0, 0.0, 1.0)
+        dist = 1.6 if portrait else 1.0
+        return center + dist * half * np.array([1.8, -2.2, 1.4]), center, (0.0, 0.0, 1.0)
 
     def _apply_view(self) -> None:
         cam_view = self.view_camera(self.view_dropdown.value)
