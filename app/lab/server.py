@@ -18,11 +18,11 @@ class LabServer:
         self.services: dict[str, Any] = {}
         self.server = viser.ViserServer(host=host, port=port, label="ParoLab", verbose=False)
         self.server.gui.configure_theme(
-            control_layout="collapsible",
             control_width="medium",
             show_share_button=False,
             brand_color=(47, 111, 214),
         )
+        self.server.gui.main_panel.dock_right()  # docked on desktops, a bottom sheet on phones
         self.sessions: dict[int, Session] = {}
         self._camera_set = False
         self._lock = threading.Lock()
