@@ -74,6 +74,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--budget", type=float, default=600.0, help="time cap of each GG run (s)")
     ap.add_argument("--quick", action="store_true", help="50^3 / 100^2 cells (a smoke run)")
     ap.add_argument("--skip-planar", action="store_true")
+    ap.add_argument("--skip-reachable", action="store_true")
     args = ap.parse_args(argv)
     print(f"load average before: {os.getloadavg()}, cores: {os.cpu_count()}, threads: {args.threads}")
 
@@ -84,28 +85,31 @@ def main(argv: list[str] | None = None) -> int:
     reach = threaded(r.workspace_problem(g, WorkspaceSpec(collisions=True)), args.threads)
     params = W.GGParams(seeds=10_000, seed_beta=0.1, Nc=10, nf_max=10, omega=1.01, sigma_init_factor=1 / 6)
 
-    header(f"6.5.1 reachable workspace, {n3}^3 cells", "slice z=0.45")
-    t0, c0 = time.perf_counter(), time.process_time()
-    gg = W.gaussian_growth(reach, grid, params, time_budget_s=args.budget, seed=0)
-    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    sl = lambda res: res.slice(2, 0.45).shape[0]  # noqa: E731
-    row("GG (Algorithm 3, batched)", gg, f"{sl(gg):>9,}  [{gg.status}]")
-    print(
-        f"  seeds {gg.stats['seed_points']:.0f} in {gg.stats['seed_seconds']:.2f} s, "
-        f"{gg.stats['rounds']:.0f} rounds, {gg.samples:,} joint samples, CPU {cpu:.1f} s "
-        f"(wall {wall:.1f} s on a shared machine); "
-        f"Java: {JAVA_S:.0f} s for {JAVA_POINTS:,} points -> speed-up x{JAVA_S / wall:.1f}, "
-        f"points ratio {gg.points.shape[0] / JAVA_POINTS:.3f}"
-    )
-    results = {"gg": gg}
-    for name, beta in (("uniform", None), ("beta(0.1)", 0.1), ("beta(0.5)", 0.5)):
-        res = W.monte_carlo(reach, grid, beta=beta, time_budget_s=wall, capacity=10, seed=1)
-        results[name] = res
-        row(f"{name} (equal wall time)", res, f"{sl(res):>9,}")
-    print(
-        "  cells reached relative to GG: "
-        + ", ".join(f"{k} {v.cells_reached / gg.cells_reached:.3f}" for k, v in results.items() if k != "gg")
-    )
+    if not args.skip_reachable:
+        header(f"6.5.1 reachable workspace, {n3}^3 cells", "slice z=0.45")
+        t0, c0 = time.perf_counter(), time.process_time()
+        gg = W.gaussian_growth(reach, grid, params, time_budget_s=args.budget, seed=0)
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        sl = lambda res: res.slice(2, 0.45).shape[0]  # noqa: E731
+        row("GG (Algorithm 3, batched)", gg, f"{sl(gg):>9,}  [{gg.status}]")
+        print(
+            f"  seeds {gg.stats['seed_points']:.0f} in {gg.stats['seed_seconds']:.2f} s, "
+            f"{gg.stats['rounds']:.0f} rounds, {gg.samples:,} joint samples, CPU {cpu:.1f} s "
+            f"(wall {wall:.1f} s on a shared machine); "
+            f"Java: {JAVA_S:.0f} s for {JAVA_POINTS:,} points -> speed-up x{JAVA_S / wall:.1f}, "
+            f"points ratio {gg.points.shape[0] / JAVA_POINTS:.3f}"
+        )
+        results = {"gg": gg}
+        for name, beta in (("uniform", None), ("beta(0.1)", 0.1), ("beta(0.5)", 0.5)):
+            res = W.monte_carlo(reach, grid, beta=beta, time_budget_s=wall, capacity=10, seed=1)
+            results[name] = res
+            row(f"{name} (equal wall time)", res, f"{sl(res):>9,}")
+        print(
+            "  cells reached relative to GG: "
+            + ", ".join(
+                f"{k} {v.cells_reached / gg.cells_reached:.3f}" for k, v in results.items() if k != "gg"
+            )
+        )
 
     if not args.skip_planar:
         n2 = 100 if args.quick else 200
