@@ -7,7 +7,21 @@ from typing import Any
 
 import numpy as np
 
-from kinematics import FieldError
+from kinematics import FieldError, rotations
+
+
+class PlatformFrameXYPhi:
+    """Mixin for planar robots with pose (x, y, phi): the lab's drag handle is the platform
+    frame at (x, y, 0) turned by phi about +z, translating in x, y and rotating."""
+
+    ee_dofs = ((True, True, False), True)
+
+    def ee_frame(self, g: Any, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        xr = np.real(np.asarray(x, dtype=complex)).astype(float)
+        return np.array([xr[0], xr[1], 0.0]), rotations.wxyz_from_yaw(float(xr[2]))
+
+    def pose_from_frame(self, g: Any, position: np.ndarray, wxyz: np.ndarray) -> np.ndarray:
+        return np.array([float(position[0]), float(position[1]), rotations.yaw_from_wxyz(wxyz)])
 
 
 def check_options(options: Mapping[str, Any], allowed: set[str]) -> None:

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from kinematics import FieldError, check_finite, check_positive, rotations
+from kinematics import FieldError, check_finite, check_positive
 from kinematics import threerpr as K
 from robots._base import (
     FKSolutions,
@@ -32,7 +32,7 @@ from robots._base import (
     Sphere,
     vec3,
 )
-from robots._planar import check_options, choice, float_value, int_value, polylines
+from robots._planar import PlatformFrameXYPhi, check_options, choice, float_value, int_value, polylines
 
 GAMMA_NAMES = ("0-", "0+", "pi+", "pi-")
 
@@ -91,7 +91,7 @@ class ThreeRPRGeometry:
         )
 
 
-class ThreeRPR(Robot):
+class ThreeRPR(PlatformFrameXYPhi, Robot):
     kind = "3rpr"
     name = "3RPR planar robot (general and analytic)"
     Geometry = ThreeRPRGeometry
@@ -109,15 +109,6 @@ class ThreeRPR(Robot):
     pose_angular = (False, False, True)
     complex_coordinate = "phi"
     planar = True
-    ee_dofs = ((True, True, False), True)
-
-    def ee_frame(self, g: ThreeRPRGeometry, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The platform frame: origin (x, y, 0), turned by phi about +z."""
-        xr = np.real(np.asarray(x, dtype=complex)).astype(float)
-        return np.array([xr[0], xr[1], 0.0]), rotations.wxyz_from_yaw(float(xr[2]))
-
-    def pose_from_frame(self, g: ThreeRPRGeometry, position: np.ndarray, wxyz: np.ndarray) -> np.ndarray:
-        return np.array([float(position[0]), float(position[1]), rotations.yaw_from_wxyz(wxyz)])
 
     def joint_specs(self, g: ThreeRPRGeometry) -> tuple[JointSpec, ...]:
         s = K.scale_of(g.g)

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from kinematics import FieldError, check_finite, check_positive, rotations
+from kinematics import FieldError, check_finite, check_positive
 from kinematics import threerrr as K
 from robots._base import (
     FKSolutions,
@@ -26,7 +26,7 @@ from robots._base import (
     Sphere,
     vec3,
 )
-from robots._planar import check_options, choice, float_value, int_value, polylines
+from robots._planar import PlatformFrameXYPhi, check_options, choice, float_value, int_value, polylines
 
 
 def _triple(value: Any, name: str) -> tuple[float, float, float]:
@@ -72,7 +72,7 @@ class ThreeRRRGeometry:
         )
 
 
-class ThreeRRR(Robot):
+class ThreeRRR(PlatformFrameXYPhi, Robot):
     kind = "3rrr"
     name = "3RRR planar robot"
     Geometry = ThreeRRRGeometry
@@ -85,15 +85,6 @@ class ThreeRRR(Robot):
     pose_angular = (False, False, True)
     complex_coordinate = "phi"
     planar = True
-    ee_dofs = ((True, True, False), True)
-
-    def ee_frame(self, g: ThreeRRRGeometry, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The platform frame: origin (x, y, 0), turned by phi about +z."""
-        xr = np.real(np.asarray(x, dtype=complex)).astype(float)
-        return np.array([xr[0], xr[1], 0.0]), rotations.wxyz_from_yaw(float(xr[2]))
-
-    def pose_from_frame(self, g: ThreeRRRGeometry, position: np.ndarray, wxyz: np.ndarray) -> np.ndarray:
-        return np.array([float(position[0]), float(position[1]), rotations.yaw_from_wxyz(wxyz)])
 
     #: working-mode labels (elbow of legs 1, 2, 3), index 4 i1 + 2 i2 + i3
     working_modes = ("+++", "++-", "+-+", "+--", "-++", "-+-", "--+", "---")
