@@ -191,6 +191,8 @@ class Robot(ABC):
     presets: ClassVar[Mapping[str, Any]]  #: name -> Geometry; the first is the default
     joint_names: ClassVar[tuple[str, ...]]
     pose_names: ClassVar[tuple[str, ...]]
+    #: JSON field names of a pose when they differ from ``pose_names`` (HyReCRo: ("T",))
+    pose_fields: ClassVar[tuple[str, ...] | None] = None
     #: which pose coordinates are angles (tracking features, wrapping)
     pose_angular: ClassVar[tuple[bool, ...]]
     #: pose coordinate shown in the complex-plane plot (thesis 3.2.1), or None
@@ -332,7 +334,7 @@ class Robot(ABC):
             "kind": self.kind,
             "name": self.name,
             "joints": [dataclasses.asdict(s) for s in self.joint_specs(g)],
-            "pose": list(self.pose_names),
+            "pose": list(self.pose_fields or self.pose_names),
             "geometry": geometry_to_dict(g),
             "presets": {k: geometry_to_dict(v) for k, v in self.presets.items()},
         }

@@ -179,6 +179,7 @@ def test_every_robot_answers_every_verb(client, kind):
     assert fk.status_code == 200, fk.text
     real = [s for s in fk.json()["solutions"] if s["real"]]
     assert real
+    assert set(real[0]["pose"]) == set(info["pose"])  # the listed pose fields are the JSON keys
     ik = client.post(f"/api/v1/robots/{kind}/ik", json={"pose": real[0]["pose"]})
     assert ik.status_code == 200, ik.text
     best = min(max(abs(s["joints"][n] - joints[n]) for n in joints) for s in ik.json()["solutions"])

@@ -18,7 +18,7 @@ def test_describe_has_names_limits_and_presets(robot):
     assert d["kind"] == robot.kind
     assert [j["name"] for j in d["joints"]] == list(robot.joint_names)
     assert all(j["min"] < j["max"] for j in d["joints"])
-    assert d["pose"] == list(robot.pose_names)
+    assert d["pose"] == list(robot.pose_fields or robot.pose_names)
     assert d["presets"] and set(d["geometry"]) == {f.name for f in dataclasses.fields(robot.Geometry)}
 
 
