@@ -38,7 +38,15 @@ map call. Where the batched version differs:
 4. The "all neighbours filled" test (lines 6-7) runs once per round, before sampling.
 5. Several samples of a round landing in the same cell are stored in sample order up to Nc;
    the rest are dropped (line 20), so a round can overshoot the attempts a cell needed.
-6. Safety nets the pseudo-code lacks: a time budget, a cancellation flag, and a cell whose
+6. Lines 12-15 are drawn by their law, not by trial (:func:`_gaussian_steps`): an attempt
+   picks a stored vector q0 of C, passes the limit test of line 15 with the probability
+   P(q0) that q0 + N(0, sigma_C^2) lies within the limits (a product of normal CDFs over
+   the bounded coordinates, computed once per picked stored vector and round), and if it
+   passes its bounded coordinates are drawn from the normals truncated to the limits. The
+   attempts that pass and their joint vectors have the same distribution as drawing q whole
+   and rejecting it; a rejected attempt still counts as a sample and as a failure (n_f).
+   Only the random stream differs (and the cost: most HyReCRo attempts fail at the limits).
+7. Safety nets the pseudo-code lacks: a time budget, a cancellation flag, and a cell whose
    sigma has shrunk below ``sigma_floor`` times its initial value is dropped (it can only be
    a cell whose stored points all sit where the map is discontinuous).
 
@@ -54,6 +62,7 @@ from itertools import product
 from typing import Literal
 
 import numpy as np
+from scipy import special
 
 from kinematics._checks import FieldError
 
@@ -437,6 +446,10 @@ class _CellDatabase:
         j = (rng.random(cells.size) * self.count[cells]).astype(np.int64)
         return self._q[self.slots[cells, j]]
 
+    def joints_at(self, cells: np.ndarray, j: np.ndarray) -> np.ndarray:
+        """Joint vectors ``(k, n)`` of the ``j``-th point stored in each of ``cells``."""
+        return self._q[self.slots[cells, j]]
+
     def result(self, **kw: object) -> WorkspaceResult:
         n = self.size
         return WorkspaceResult(
@@ -643,6 +656,60 @@ class _Neighbours:
         return occ_padded[pidx[:, None] + self.offsets[None, :]].all(axis=1)
 
 
+def _gaussian_steps(
+    db: _CellDatabase,
+    rng: np.random.Generator,
+    cur: np.ndarray,
+    k: np.ndarray,
+    sigma: np.ndarray,
+    space: SamplingSpace,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Lines 12-15 for ``k[r]`` attempts around cell ``cur[r]`` with sigma ``sigma[r] (n,)``:
+    returns the joint vectors that pass the limit test (line 15) and their attempt indices
+    (attempts numbered cell after cell, in order).
+
+    Drawn by their law rather than by trial: an attempt picks a stored vector q0 of its cell
+    uniformly (line 12), and q0 + N(0, sigma^2) lies within the limits with probability
+    P(q0) = prod_j [Phi((hi_j - q0_j) / sigma_j) - Phi((lo_j - q0_j) / sigma_j)] over the
+    bounded coordinates; so each attempt is kept with probability P(q0) (one uniform), and a
+    kept attempt draws every bounded coordinate from its normal truncated to the limits
+    (inverse CDF), the periodic ones from the plain normal, then wrapped. The kept attempts
+    and their vectors have exactly the law of drawing q whole and rejecting it at line 15;
+    only the cost differs (P is computed once per stored vector and round, and the ~85 % of
+    HyReCRo attempts rejected at the limits cost one uniform each instead of n normals)."""
+    cnt = db.count[cur].astype(np.int64)
+    u = rng.random(int(k.sum())) * np.repeat(cnt, k)
+    slot = u.astype(np.int64)  # line 12: a stored vector per attempt
+    first = np.cumsum(cnt) - cnt  # (cell, slot) pairs numbered cell after cell
+    pair = np.repeat(first, k) + slot
+    used = np.zeros(int(cnt.sum()), dtype=bool)
+    used[pair] = True
+    up = np.flatnonzero(used)  # P is needed only for the pairs some attempt picked
+    inv = np.empty(used.size, dtype=np.int64)
+    inv[up] = np.arange(up.size)
+    row = np.repeat(np.arange(cur.size), cnt)[up]
+    q0 = db.joints_at(cur[row], up - first[row])  # (used pairs, n)
+    sg = sigma[row]
+    bnd = np.flatnonzero(~space.periodic)
+    per = np.flatnonzero(space.periodic)
+    Fa = special.ndtr((space.lo[bnd] - q0[:, bnd]) / sg[:, bnd])
+    Fb = special.ndtr((space.hi[bnd] - q0[:, bnd]) / sg[:, bnd])
+    p_in = np.prod(Fb - Fa, axis=1)
+    pair = inv[pair]
+    alive = np.flatnonzero((u - slot) < p_in[pair])  # the fractional part is a fresh uniform
+    pa = pair[alive]
+    q = q0[pa]
+    if bnd.size:
+        fa, fb = Fa[pa], Fb[pa]
+        z = special.ndtri(fa + rng.random(fa.shape) * (fb - fa))
+        xb = q[:, bnd] + sg[pa][:, bnd] * z
+        q[:, bnd] = np.clip(xb, space.lo[bnd], space.hi[bnd])  # rounding only
+    if per.size:
+        xp = q[:, per] + sg[pa][:, per] * rng.standard_normal((pa.size, per.size))
+        q[:, per] = space.lo[per] + np.mod(xp - space.lo[per], space.span[per])
+    return q, alive
+
+
 def gaussian_growth(
     problem: Problem,
     grid: CellGrid,
@@ -718,20 +785,11 @@ def gaussian_growth(
         take = int(np.searchsorted(csum, params.max_batch, side="right")) or 1
         cur, rest = pend[:take], pend[take:]
         k = need[:take]
-        src = np.repeat(cur, k)
-        # Line 14, coordinate-major (n, N) so that the per-coordinate work is contiguous.
-        scale = np.exp(-log_omega * shrinks[src])
-        qT = rng.standard_normal((space.n, src.size))
-        qT *= sigma_init[:, None] * scale[None, :]
-        qT += db.pick(rng, src).T
-        ok = np.ones(src.size, dtype=bool)
-        for j in range(space.n):
-            if space.periodic[j]:
-                qT[j] = space.lo[j] + np.mod(qT[j] - space.lo[j], space.span[j])
-            else:  # line 15
-                ok &= (qT[j] >= space.lo[j]) & (qT[j] <= space.hi[j])
-        qi = qT[:, ok].T
-        samples += int(src.size)
+        # Lines 12-15 (limit rejection drawn by its law, see _gaussian_steps).
+        sigma = sigma_init * np.exp(-log_omega * shrinks[cur])[:, None]
+        qi, alive = _gaussian_steps(db, rng, cur, k, sigma, space)
+        ends = np.cumsum(k)
+        samples += int(ends[-1])
         s, cells, p, qs, per = _evaluate(problem, qi, grid)  # lines 16-19
         generated += int(per.sum())
         before = db.count[cells] == 0
@@ -740,19 +798,16 @@ def gaussian_growth(
         newc = np.unique(cells[acc & before])
         occ_p[nb.padded_index(newc)] = True
         # Success in the source cell (lines 26-27), per attempt in order.
-        att = np.flatnonzero(ok)[s]  # attempt index of each in-box valid point
-        succ = np.zeros(src.size, dtype=bool)
-        hit = acc & (cells == src[att])
-        succ[att[hit]] = True
+        att = alive[s]  # attempt index of each in-box valid point (ascending)
+        hit = acc & (cells == cur[np.searchsorted(ends, att, side="right")])
+        si = np.unique(att[hit])
         # Replay n_f (lines 8-11, 26-27) from the ordered outcomes of each cell's attempts.
-        starts = np.concatenate([[0], np.cumsum(k)[:-1]])
-        pos = np.arange(src.size) - np.repeat(starts, k)
+        owner = np.searchsorted(ends, si, side="right")
+        pos = si - (ends[owner] - k[owner])
         last = np.full(cur.size, -1)
-        owner = np.repeat(np.arange(cur.size), k)
-        si = np.flatnonzero(succ)  # ascending, so each owner's last success ends its run
         end = np.ones(si.size, dtype=bool)
-        end[:-1] = owner[si[1:]] != owner[si[:-1]]
-        last[owner[si[end]]] = pos[si[end]]
+        end[:-1] = owner[1:] != owner[:-1]  # si ascending: each owner's last success
+        last[owner[end]] = pos[end]
         fails = np.where(last >= 0, k - 1 - last, nf[cur] + k)
         streak[cur] = np.where(last >= 0, 0, np.minimum(streak[cur] + 1, 20))
         shrinks[cur] += (fails // (params.nf_max + 1)).astype(np.int32)

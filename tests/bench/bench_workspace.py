@@ -1,6 +1,6 @@
 """Benchmark of the workspace engine against the thesis (Peidró 2018, 6.5).
 
-    .venv/bin/python tests/bench/bench_workspace.py [--threads 2] [--budget 600] [--quick]
+    .venv/bin/python tests/bench/bench_workspace.py [--threads 2] [--budget 600] [--quick] [--gg-only]
 
 1. Example 6.5.1: HyReCRo (b = p = 4, h = 16, t = 15.6, rho0 = 19, drho = 6 cm), reachable
    workspace of foot B by actuated joints, legs must not interfere; GG with N_s = 1e4 seeds
@@ -75,6 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="50^3 / 100^2 cells (a smoke run)")
     ap.add_argument("--skip-planar", action="store_true")
     ap.add_argument("--skip-reachable", action="store_true")
+    ap.add_argument("--gg-only", action="store_true", help="6.5.1: GG only, no equal-time MC runs")
     args = ap.parse_args(argv)
     print(f"load average before: {os.getloadavg()}, cores: {os.cpu_count()}, threads: {args.threads}")
 
@@ -100,16 +101,17 @@ def main(argv: list[str] | None = None) -> int:
             f"points ratio {gg.points.shape[0] / JAVA_POINTS:.3f}"
         )
         results = {"gg": gg}
-        for name, beta in (("uniform", None), ("beta(0.1)", 0.1), ("beta(0.5)", 0.5)):
+        for name, beta in () if args.gg_only else (("uniform", None), ("beta(0.1)", 0.1), ("beta(0.5)", 0.5)):
             res = W.monte_carlo(reach, grid, beta=beta, time_budget_s=wall, capacity=10, seed=1)
             results[name] = res
             row(f"{name} (equal wall time)", res, f"{sl(res):>9,}")
-        print(
-            "  cells reached relative to GG: "
-            + ", ".join(
-                f"{k} {v.cells_reached / gg.cells_reached:.3f}" for k, v in results.items() if k != "gg"
+        if len(results) > 1:
+            print(
+                "  cells reached relative to GG: "
+                + ", ".join(
+                    f"{k} {v.cells_reached / gg.cells_reached:.3f}" for k, v in results.items() if k != "gg"
+                )
             )
-        )
 
     if not args.skip_planar:
         n2 = 100 if args.quick else 200
