@@ -135,7 +135,7 @@ class RPRPR(Robot):
         A1, A2 = np.array([a1, 0.0]), np.array([a2, 0.0])
         B1 = np.array([b1 * np.cos(phi), y + b1 * np.sin(phi)])
         B2 = np.array([-b2 * np.cos(phi), y - b2 * np.sin(phi)])
-        top = max(g.l_max + s, abs(y) + s)
+        top = max(y, 0.0) + s
         return [
             Segment("base", vec3(A2), vec3(A1), r, "base"),
             Segment("guide", (0.0, -0.2 * s, 0.0), (0.0, top, 0.0), 0.5 * r, "base"),

@@ -84,7 +84,8 @@ class RobotDrawing:
 
     def _color(self, role: str, name: str = "") -> tuple[int, int, int]:
         c = COLLISION_RED if name in self._highlight else ROLE_COLORS.get(role, (120, 120, 120))
-        return _mix(c, self.tint, 0.6) if self.tint is not None else c
+        # ghosts: the label colour, washed out so the selected robot stands in front
+        return _mix(_mix(c, self.tint, 0.7), (255, 255, 255), 0.35) if self.tint is not None else c
 
     def _by_role(self, primitives: Sequence[Primitive]) -> dict[str, list[Segment]]:
         """Segments grouped into one node per role; a ghost uses a single thin node."""

@@ -244,7 +244,7 @@ class Session:
                 self._ghosts[i].set_visible(True)
             else:
                 self._ghosts.append(
-                    RobotDrawing(self.client.scene, f"/ghosts/{i}", prims, tint=tint, line_scale=0.7)
+                    RobotDrawing(self.client.scene, f"/ghosts/{i}", prims, tint=tint, line_scale=0.45)
                 )
             self._ghost_handle(i, lab, _anchor(prims))
         for j in range(len(labels), len(self._ghosts)):
@@ -401,7 +401,7 @@ class Session:
             if portrait:  # phone: the control sheet covers the lower half; frame above it
                 look = center - np.array([0.0, 0.55 * half, 0.0])
                 return look + np.array([0.0, 0.0, 4.2 * half]), look, (0.0, 1.0, 0.0)
-            return center + np.array([0.0, 0.0, 2.8 * half]), center, (0.0, 1.0, 0.0)
+            return center + np.array([0.0, 0.0, 2.4 * half]), center, (0.0, 1.0, 0.0)
         dist = 1.6 if portrait else 1.0
         return center + dist * half * np.array([1.8, -2.2, 1.4]), center, (0.0, 0.0, 1.0)
 
