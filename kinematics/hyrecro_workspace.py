@@ -141,22 +141,29 @@ def foot_b(g: Geometry, p1A, p2A, yA, p1B, p2B, yB, thA, thB) -> tuple[np.ndarra
 # ----------------------------------------------------------------------------- collisions
 
 
-def obb_overlap_parts(cA: list, RA: Mat, hA: list, cB: list, RB: Mat, hB: list) -> np.ndarray:
+def obb_overlap_parts(
+    cA: list, RA: Mat, hA: list, cB: list, RB: Mat, hB: list, skip: np.ndarray | None = None
+) -> np.ndarray:
     """bool ``(N,)``: oriented boxes intersect (15-axis separating axis theorem, Gottschalk).
-    Boxes: centre (3 arrays), axes = columns of the rotation, half sizes (3 arrays)."""
+    Boxes: centre (3 arrays), axes = columns of the rotation, half sizes (3 arrays); any
+    entry may be a scalar shared by all N. Rows where ``skip`` is True are not tested
+    (returned False)."""
     n = np.broadcast_shapes(*(np.shape(x) for x in (*cA, *cB, *hA, *hB)))[0]
     d = [np.broadcast_to(cB[k] - cA[k], (n,)) for k in range(3)]
     rA = sum(np.asarray(h) ** 2 for h in hA)
     rB = sum(np.asarray(h) ** 2 for h in hB)
     dist2 = d[0] ** 2 + d[1] ** 2 + d[2] ** 2
-    idx = np.flatnonzero(dist2 <= (np.sqrt(rA) + np.sqrt(rB)) ** 2 + np.zeros(n))
+    near = dist2 <= (np.sqrt(rA) + np.sqrt(rB)) ** 2 + np.zeros(n)
+    if skip is not None:
+        near &= ~skip
+    idx = np.flatnonzero(near)
     out = np.zeros(n, dtype=bool)
     if idx.size == 0:
         return out
 
-    def take(x: object) -> np.ndarray:
+    def take(x: object) -> np.ndarray | float:
         a = np.asarray(x)
-        return a[idx] if a.ndim else np.full(idx.size, float(a))
+        return a[idx] if a.ndim else float(a)
 
     A = [[take(RA[r][c]) for c in range(3)] for r in range(3)]
     B = [[take(RB[r][c]) for c in range(3)] for r in range(3)]
@@ -220,7 +227,7 @@ def legs_collide_parts(g: Geometry, p1A, yA, p1B, yB, pos: list, R: Mat) -> np.n
     :func:`kinematics.hyrecro_collision.robot_cuboids`), all in the frame of foot A."""
     bx = _boxes(g)
     n = yA.shape[0]
-    zero, one = np.zeros(n), np.ones(n)
+    zero, one = 0.0, 1.0  # constant entries stay scalars (broadcast)
 
     def body(p1: np.ndarray, y: np.ndarray) -> tuple[list, Mat, list]:
         c, s = np.cos(p1), np.sin(p1)
@@ -238,23 +245,8 @@ def legs_collide_parts(g: Geometry, p1A, yA, p1B, yB, pos: list, R: Mat) -> np.n
     bB = ([pos[k] + cBw[k] for k in range(3)], _mul(R, RF), hB)
     hit = np.zeros(n, dtype=bool)
     for a, b in ((bA, bB), (bA, fB), (fA, bB), (fA, fB)):
-        sel = np.flatnonzero(~hit)
-        if sel.size == 0:
-            break
-        hit[sel] = obb_overlap_parts(*_subset(a, sel, n), *_subset(b, sel, n))
+        hit |= obb_overlap_parts(*a, *b, skip=hit)  # pairs already found hitting are skipped
     return hit
-
-
-def _subset(box: tuple, sel: np.ndarray, n: int) -> tuple:
-    """The rows ``sel`` of a box (centre, axes, half sizes); scalars stay scalars."""
-    if sel.size == n:
-        return box
-    c, M, h = box
-
-    def pick(x: object) -> object:
-        return x[sel] if np.ndim(x) else x  # type: ignore[index]
-
-    return [pick(x) for x in c], [[pick(x) for x in row] for row in M], [pick(x) for x in h]
 
 
 def legs_collide(g: Geometry, p1A, yA, p1B, yB, pos_B: np.ndarray, R_B: np.ndarray) -> np.ndarray:

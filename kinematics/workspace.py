@@ -655,6 +655,11 @@ class _Neighbours:
     def all_filled(self, occ_padded: np.ndarray, pidx: np.ndarray) -> np.ndarray:
         return occ_padded[pidx[:, None] + self.offsets[None, :]].all(axis=1)
 
+    def count_new(self, filled: np.ndarray, pidx: np.ndarray) -> None:
+        """Add newly occupied cells ``pidx`` (padded, distinct, not occupied before) to the
+        per-cell count of occupied neighbours ``filled`` (in place)."""
+        np.add.at(filled, (pidx[:, None] + self.offsets[None, :]).reshape(-1), 1)
+
 
 def _gaussian_steps(
     db: _CellDatabase,
@@ -755,9 +760,9 @@ def gaussian_growth(
     log_omega = np.log(params.omega)
     max_shrinks = np.ceil(-np.log(params.sigma_floor) / log_omega)
     nb = _Neighbours(grid)
-    occ_p = np.zeros(int(np.prod(nb.pshape)), dtype=bool)
+    filled = np.zeros(int(np.prod(nb.pshape)), dtype=np.int16)  # occupied neighbours per cell
     nonempty = np.flatnonzero(db.count)
-    occ_p[nb.padded_index(nonempty)] = True
+    nb.count_new(filled, nb.padded_index(nonempty))
     shrinks = np.zeros(grid.size, dtype=np.int32)  # sigma_C = sigma_init / omega**shrinks
     nf = np.zeros(grid.size, dtype=np.int32)
     streak = np.zeros(grid.size, dtype=np.int64)  # rounds in a row without success in C
@@ -777,7 +782,7 @@ def gaussian_growth(
             break
         rounds += 1
         # Lines 6-7: drop cells whose neighbours all contain points.
-        pend = pend[~nb.all_filled(occ_p, nb.padded_index(pend))]
+        pend = pend[filled[nb.padded_index(pend)] < nb.offsets.size]
         if not pend.size:
             break
         need = (Nc - db.count[pend]) * np.minimum(np.left_shift(1, streak[pend]), params.max_boost)
@@ -796,7 +801,7 @@ def gaussian_growth(
         acc = db.insert(cells, p, qs)  # lines 20-23
         # Cells that received their first point join PC (lines 21-22).
         newc = np.unique(cells[acc & before])
-        occ_p[nb.padded_index(newc)] = True
+        nb.count_new(filled, nb.padded_index(newc))
         # Success in the source cell (lines 26-27), per attempt in order.
         att = alive[s]  # attempt index of each in-box valid point (ascending)
         hit = acc & (cells == cur[np.searchsorted(ends, att, side="right")])
