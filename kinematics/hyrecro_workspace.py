@@ -51,15 +51,17 @@ def cubic_largest_real_root(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.n
     Q = 2.0 * a3 * a3 * a3 - a3 * b + c  # x*x*x: numpy's ** 3 takes the slow pow() path
     P3 = P / 3.0
     D = (Q / 2.0) ** 2 + P3 * P3 * P3
-    three = D <= 0
+    one = np.flatnonzero(D > 0)  # one real root (Cardano); rare for the HyReCRo modules
     with np.errstate(invalid="ignore", divide="ignore"):
         m = np.sqrt(np.maximum(-P / 3.0, 0.0))
         m_ = np.where(m > 0, m, 1.0)
         arg = np.where(m > 0, -Q / (2.0 * m_ * m_ * m_), 0.0)
-        x3 = 2.0 * m * np.cos(np.arccos(np.clip(arg, -1.0, 1.0)) / 3.0)
-        sd = np.sqrt(np.maximum(D, 0.0))
-        x1 = np.cbrt(-Q / 2.0 + sd) + np.cbrt(-Q / 2.0 - sd)
-    x = np.where(three, x3, x1) - a3
+        x = 2.0 * m * np.cos(np.arccos(np.clip(arg, -1.0, 1.0)) / 3.0)  # three real roots
+        if one.size:
+            sd = np.sqrt(D[one])
+            Qh = Q[one] / 2.0
+            x[one] = np.cbrt(-Qh + sd) + np.cbrt(-Qh - sd)
+    x -= a3
     f = ((x + a) * x + b) * x + c
     df = (3.0 * x + 2.0 * a) * x + b
     ok = np.abs(df) > 1e-300
