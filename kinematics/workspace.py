@@ -38,14 +38,17 @@ map call. Where the batched version differs:
 4. The "all neighbours filled" test (lines 6-7) runs once per round, before sampling.
 5. Several samples of a round landing in the same cell are stored in sample order up to Nc;
    the rest are dropped (line 20), so a round can overshoot the attempts a cell needed.
-6. Lines 12-15 are drawn by their law, not by trial (:func:`_gaussian_steps`): an attempt
-   picks a stored vector q0 of C, passes the limit test of line 15 with the probability
-   P(q0) that q0 + N(0, sigma_C^2) lies within the limits (a product of normal CDFs over
-   the bounded coordinates, computed once per picked stored vector and round), and if it
-   passes its bounded coordinates are drawn from the normals truncated to the limits. The
-   attempts that pass and their joint vectors have the same distribution as drawing q whole
-   and rejecting it; a rejected attempt still counts as a sample and as a failure (n_f).
-   Only the random stream differs (and the cost: most HyReCRo attempts fail at the limits).
+6. Lines 12-15 are drawn by their law, not by trial (:func:`_gaussian_steps`): with
+   P(q0) the probability that q0 + N(0, sigma_C^2) lies within the limits (a product of
+   normal CDFs over the bounded coordinates, once per stored vector of C and round), the
+   attempts of C pass line 15 independently with probability mean(P) over C's stored
+   vectors (their positions drawn through geometric gaps, so failing attempts cost
+   nothing); a passing attempt took q0 with probability P(q0) / sum(P), and its bounded
+   coordinates are drawn from the normals truncated to the limits. The attempts that pass
+   and their joint vectors have the same distribution as drawing q whole and rejecting it;
+   a rejected attempt still counts as a sample and as a failure (n_f). Only the random
+   stream differs (and a floor of 1e-12 on mean(P)), plus the cost: ~85 % of the HyReCRo
+   attempts of 6.5.1 fail at the limits.
 7. Safety nets the pseudo-code lacks: a time budget, a cancellation flag, and a cell whose
    sigma has shrunk below ``sigma_floor`` times its initial value is dropped (it can only be
    a cell whose stored points all sit where the map is discontinuous).
@@ -671,48 +674,82 @@ def _gaussian_steps(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Lines 12-15 for ``k[r]`` attempts around cell ``cur[r]`` with sigma ``sigma[r] (n,)``:
     returns the joint vectors that pass the limit test (line 15) and their attempt indices
-    (attempts numbered cell after cell, in order).
+    (attempts numbered cell after cell, in order; ascending).
 
-    Drawn by their law rather than by trial: an attempt picks a stored vector q0 of its cell
-    uniformly (line 12), and q0 + N(0, sigma^2) lies within the limits with probability
+    Drawn by their law rather than by trial. An attempt picks a stored vector q0 of its
+    cell uniformly (line 12), and q0 + N(0, sigma^2) lies within the limits with probability
     P(q0) = prod_j [Phi((hi_j - q0_j) / sigma_j) - Phi((lo_j - q0_j) / sigma_j)] over the
-    bounded coordinates; so each attempt is kept with probability P(q0) (one uniform), and a
-    kept attempt draws every bounded coordinate from its normal truncated to the limits
-    (inverse CDF), the periodic ones from the plain normal, then wrapped. The kept attempts
-    and their vectors have exactly the law of drawing q whole and rejecting it at line 15;
-    only the cost differs (P is computed once per stored vector and round, and the ~85 % of
-    HyReCRo attempts rejected at the limits cost one uniform each instead of n normals)."""
+    bounded coordinates. So the attempts of cell r pass independently with probability
+    p_r = mean of P over its stored vectors: their positions are drawn as a Bernoulli(p_r)
+    sequence through geometric gaps; a passing attempt picked q0 with probability
+    proportional to P(q0), and draws every bounded coordinate from its normal truncated to
+    the limits (inverse CDF), the periodic ones from the plain normal, then wrapped. This
+    is exactly the law of drawing q whole and rejecting it at line 15; only the cost
+    differs: ~85 % of HyReCRo attempts fail at the limits and now cost nothing."""
     cnt = db.count[cur].astype(np.int64)
-    u = rng.random(int(k.sum())) * np.repeat(cnt, k)
-    slot = u.astype(np.int64)  # line 12: a stored vector per attempt
     first = np.cumsum(cnt) - cnt  # (cell, slot) pairs numbered cell after cell
-    pair = np.repeat(first, k) + slot
-    used = np.zeros(int(cnt.sum()), dtype=bool)
-    used[pair] = True
-    up = np.flatnonzero(used)  # P is needed only for the pairs some attempt picked
-    inv = np.empty(used.size, dtype=np.int64)
-    inv[up] = np.arange(up.size)
-    row = np.repeat(np.arange(cur.size), cnt)[up]
-    q0 = db.joints_at(cur[row], up - first[row])  # (used pairs, n)
+    row = np.repeat(np.arange(cur.size), cnt)
+    q0 = db.joints_at(cur[row], np.arange(row.size) - first[row])  # (pairs, n)
     sg = sigma[row]
     bnd = np.flatnonzero(~space.periodic)
     per = np.flatnonzero(space.periodic)
     Fa = special.ndtr((space.lo[bnd] - q0[:, bnd]) / sg[:, bnd])
     Fb = special.ndtr((space.hi[bnd] - q0[:, bnd]) / sg[:, bnd])
     p_in = np.prod(Fb - Fa, axis=1)
-    pair = inv[pair]
-    alive = np.flatnonzero((u - slot) < p_in[pair])  # the fractional part is a fresh uniform
-    pa = pair[alive]
-    q = q0[pa]
+    mass = np.bincount(row, weights=p_in, minlength=cur.size)
+    p_cell = np.clip(mass / cnt, 1e-12, 1.0)
+    owner, pos = _bernoulli_positions(rng, k, p_cell)
+    alive = (np.cumsum(k) - k)[owner] + pos
+    # The stored vector of each passing attempt, with probability P(q0) / mass (line 12).
+    cp = np.cumsum(p_in)
+    u = (cp[first] - p_in[first])[owner] + rng.random(owner.size) * mass[owner]
+    pa = np.clip(np.searchsorted(cp, u, side="right"), first[owner], first[owner] + cnt[owner] - 1)
+    q = np.empty((pa.size, space.n))
     if bnd.size:
-        fa, fb = Fa[pa], Fb[pa]
-        z = special.ndtri(fa + rng.random(fa.shape) * (fb - fa))
-        xb = q[:, bnd] + sg[pa][:, bnd] * z
-        q[:, bnd] = np.clip(xb, space.lo[bnd], space.hi[bnd])  # rounding only
+        z = rng.random((pa.size, bnd.size))
+        z *= (Fb - Fa)[pa]
+        z += Fa[pa]
+        special.ndtri(z, out=z)
+        z *= sg[:, bnd][pa]
+        z += q0[:, bnd][pa]
+        q[:, bnd] = np.clip(z, space.lo[bnd], space.hi[bnd], out=z)  # clip: rounding only
     if per.size:
-        xp = q[:, per] + sg[pa][:, per] * rng.standard_normal((pa.size, per.size))
-        q[:, per] = space.lo[per] + np.mod(xp - space.lo[per], space.span[per])
+        x = rng.standard_normal((pa.size, per.size))
+        x *= sg[:, per][pa]
+        x += q0[:, per][pa] - space.lo[per]
+        q[:, per] = space.lo[per] + np.mod(x, space.span[per], out=x)
     return q, alive
+
+
+def _bernoulli_positions(
+    rng: np.random.Generator, k: np.ndarray, p: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Successes of independent Bernoulli(p[r]) sequences of lengths k[r]: (sequence,
+    position) pairs sorted by sequence then position, drawn through geometric gaps."""
+    owners, places = [], []
+    base = np.full(k.size, -1, dtype=np.int64)  # last position drawn so far
+    todo = np.arange(k.size)
+    while todo.size:
+        pp = p[todo]
+        mu = (k[todo] - 1 - base[todo]) * pp
+        m = (mu + 5.0 * np.sqrt(mu) + 5.0).astype(np.int64)  # gaps drawn per sequence
+        own = np.repeat(todo, m)
+        cs = np.cumsum(rng.geometric(np.repeat(pp, m)))
+        ends = np.cumsum(m)
+        before = np.concatenate([[0], cs[ends[:-1] - 1]])  # cumsum before each sequence
+        at = base[own] + cs - np.repeat(before, m)
+        keep = at < k[own]
+        owners.append(own[keep])
+        places.append(at[keep])
+        last = at[ends - 1]
+        more = last < k[todo]  # all gaps used inside the sequence: draw more
+        base[todo[more]] = last[more]
+        todo = todo[more]
+    owner, pos = np.concatenate(owners), np.concatenate(places)
+    if len(owners) > 1:
+        order = np.lexsort((pos, owner))
+        owner, pos = owner[order], pos[order]
+    return owner, pos
 
 
 def gaussian_growth(
