@@ -109,12 +109,19 @@ class Session:
             self._redraw({"q"})
             self.timing.last_ms = 1e3 * (time.perf_counter() - t0)
 
-    def set_pose(self, x: np.ndarray) -> None:
-        """IK mode: place the end effector at ``x`` in the chosen working mode."""
+    def set_pose(self, x: np.ndarray, *, working_mode: int | None = None) -> None:
+        """IK mode: place the end effector at ``x``. The working mode is ``working_mode`` when
+        the student picks one, else the real one closest to the current joints (so typing or
+        dragging a pose continues the current posture)."""
         with self.lock:
             ik = self.robot.ik(self.g, np.asarray(x, dtype=float))
             w = ik.joints.shape[-2]
-            self.working_mode = min(self.working_mode, w - 1)
+            if working_mode is not None:
+                self.working_mode = min(int(working_mode), w - 1)
+            else:
+                d = np.abs(ik.joints - self.q).max(axis=-1) + 1e9 * ~ik.real
+                self.working_mode = int(np.argmin(d))
+            self._show_working_modes(ik)
             if not ik.real[self.working_mode]:
                 real = np.flatnonzero(ik.real)
                 if len(real) == 0:
@@ -127,6 +134,21 @@ class Session:
             if not ik.within_limits[self.working_mode]:
                 self.status(f"working mode {self.working_mode + 1} violates the joint limits")
             self.set_joints(q, pose_hint=self.ik_x)
+
+    def _show_working_modes(self, ik: Any) -> None:
+        labels = []
+        for i in range(ik.joints.shape[-2]):
+            tag = "" if ik.real[i] else " (complex)"
+            if ik.real[i] and not ik.within_limits[i]:
+                tag = " (outside limits)"
+            labels.append(f"{i + 1}{tag}")
+        self._syncing = True
+        try:
+            if tuple(self.wm_dropdown.options) != tuple(labels):
+                self.wm_dropdown.options = labels
+            self.wm_dropdown.value = labels[self.working_mode]
+        finally:
+            self._syncing = False
 
     def select(self, label: int) -> None:
         """Choose the displayed assembly mode (a real solution; complex ones are shown
@@ -446,8 +468,9 @@ class Session:
     def _on_working_mode(self, _e: object) -> None:
         if self._syncing:
             return
-        self.working_mode = int(self.wm_dropdown.value) - 1
-        self.set_pose(np.real(self.x))
+        options = list(self.wm_dropdown.options)
+        if self.wm_dropdown.value in options:
+            self.set_pose(np.real(self.x), working_mode=options.index(self.wm_dropdown.value))
 
     def _on_drag_checkbox(self, _e: object) -> None:
         if self.drag_checkbox.value:

@@ -128,3 +128,23 @@ def test_ik_mode_typed_pose_moves_joints(browser, lab):
     slider_values = [h.value for h in s.joint_sliders]
     assert np.allclose(slider_values, s.q, atol=1e-6)
     page.close()
+
+
+def test_ik_working_modes_are_selectable(browser, lab):
+    page, s = _open(browser, lab)
+    lab.switch_robot(s.client, "5r")
+    s = lab.sessions[s.client.client_id]
+    page.wait_for_selector("text=theta1 [rad]")
+    page.get_by_role("tab", name="IK").click()
+    box = page.get_by_label("x", exact=True)
+    box.fill(str(round(float(np.real(s.x)[0]) + 0.01, 4)))
+    box.press("Enter")
+    assert wait_for(lambda: s.mode == "IK")
+    assert wait_for(lambda: len(s.wm_dropdown.options) == 4)  # the 4 working modes of the 5R
+    ik = s.robot.ik(s.g, np.real(s.x))
+    target = next(i for i in range(4) if ik.real[i] and i != s.working_mode)
+    page.locator("input[value^='" + s.wm_dropdown.value + "']").first.click()
+    page.get_by_role("option", name=s.wm_dropdown.options[target]).click()
+    assert wait_for(lambda: s.working_mode == target)
+    assert np.allclose(s.q, np.real(ik.joints[target]), atol=1e-6) or not ik.within_limits[target]
+    page.close()
