@@ -234,6 +234,12 @@ class Robot(ABC):
     def ik(self, g: Any, x: np.ndarray) -> IKSolutions:
         """All IK solutions (working modes) for poses ``(*batch, k)``."""
 
+    def ik_solutions(self, g: Any, q: np.ndarray, tol: float = 1e-12) -> IKSolutions:
+        """IKSolutions from complex working-mode joints ``(*batch, w, n)``: a mode is real
+        when every joint's imaginary part is below ``tol``."""
+        real = np.all(np.abs(np.imag(q)) <= tol, axis=-1)
+        return IKSolutions(joints=q, real=real, within_limits=real & self.within_limits(g, q))
+
     @abstractmethod
     def singularities(self, g: Any, **options: Any) -> list[SingularityCurve]:
         """The singularity locus; ``options`` are robot-specific (FieldError if unknown)."""

@@ -108,9 +108,7 @@ class FiveBar(Robot):
 
     def ik(self, g: FiveBarGeometry, x: np.ndarray) -> IKSolutions:
         """The four working modes ``working_modes``; complex where a leg cannot reach."""
-        q = K.inverse(g.g, x)
-        real = np.all(np.abs(q.imag) <= 1e-12, axis=-1)
-        return IKSolutions(joints=q, real=real, within_limits=real & self.within_limits(g, q))
+        return self.ik_solutions(g, K.inverse(g.g, x))
 
     def singularities(self, g: FiveBarGeometry, **options: Any) -> list[SingularityCurve]:
         """Parallel singularities in the joint plane (|B1 B2| = l2 + l3 or |l2 - l3|, the

@@ -113,9 +113,7 @@ class ThreeRRR(PlatformFrameXYPhi, Robot):
 
     def ik(self, g: ThreeRRRGeometry, x: np.ndarray) -> IKSolutions:
         """The eight working modes ``working_modes``; complex where a leg cannot reach."""
-        q = K.inverse(g.g, x)
-        real = np.all(np.abs(q.imag) <= 1e-12, axis=-1)
-        return IKSolutions(joints=q, real=real, within_limits=real & self.within_limits(g, q))
+        return self.ik_solutions(g, K.inverse(g.g, x))
 
     def slice_options(self, g: ThreeRRRGeometry, options: Mapping[str, Any]) -> tuple[int, float, int]:
         """Parse ``fixed`` (default alpha1), ``value`` (rad, default: home) and ``samples``
