@@ -101,7 +101,9 @@ def test_3rrr_cusps_found_from_the_button(browser, lab):
     assert wait_for(lambda: panel.slice.value == -1.5 and s.q[0] == -1.5)
     page.get_by_role("tab", name="Cusps").click(timeout=90000)
     page.get_by_role("button", name="Find cusps in this slice").click(timeout=90000)
-    assert wait_for(lambda: len(panel.cusps) >= 1, timeout=120)
+    # The search runs in a worker: the cusps array is set first, then the dropdown is filled.
+    assert wait_for(lambda: len(panel.cusps) >= 1 and len(panel.pick.options) == len(panel.cusps),
+                    timeout=120)
     assert np.all(panel.cusps[:, 0] == -1.5)
-    assert len(panel.pick.options) == len(panel.cusps)
+    assert panel.pick.options[0].startswith("1: -1.500")
     page.close()
