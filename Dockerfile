@@ -11,7 +11,10 @@ COPY robots ./robots
 RUN pip install --no-cache-dir -c constraints.txt .
 
 FROM python:3.11-slim AS run
-RUN useradd --create-home --uid 10001 parolab
+# libgomp1: numba's OpenMP threading layer (the workspace kernels run on every core).
+RUN apt-get update && apt-get install -y --no-install-recommends libgomp1 \
+    && rm -rf /var/lib/apt/lists/* \
+    && useradd --create-home --uid 10001 parolab
 COPY --from=build /opt/venv /opt/venv
 WORKDIR /home/parolab/app
 COPY --chown=parolab:parolab static ./static

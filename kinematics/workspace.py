@@ -65,8 +65,8 @@ from itertools import product
 from typing import Literal
 
 import numpy as np
-from scipy import special
 
+from kinematics import _workspace_kernels as _kernels
 from kinematics._checks import FieldError
 
 #: ``q (N, n) -> (points (N, m, d), valid (N, m))``
@@ -208,12 +208,8 @@ class CellGrid:
 
     def locate(self, points: np.ndarray) -> np.ndarray:
         """Flat cell index ``(N,)`` of points ``(N, d)``; -1 outside B (the max face is in)."""
-        cells = np.array(self.cells)
-        f = (points - self.lo) / (self.hi - self.lo) * cells
-        inside = np.all((f >= 0) & (f <= cells), axis=1)
-        ijk = np.minimum(np.floor(np.where(inside[:, None], f, 0)).astype(np.int64), cells - 1)
-        flat = np.ravel_multi_index(tuple(ijk.T), self.cells)
-        return np.where(inside, flat, -1)
+        pts = np.ascontiguousarray(points, dtype=float)
+        return _kernels.locate(pts, self.lo, self.hi, np.array(self.cells, dtype=np.int64))
 
     def centers(self, flat: np.ndarray) -> np.ndarray:
         """Centres ``(k, d)`` of cells with flat indices ``flat``."""
@@ -416,33 +412,29 @@ class _CellDatabase:
     def insert(self, cells: np.ndarray, pts: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Store points in order, each cell up to capacity; returns accepted mask ``(k,)``.
         ``cells`` must be valid flat indices (>= 0)."""
-        k = cells.size
-        accepted = np.zeros(k, dtype=bool)
-        if k == 0:
-            return accepted
-        order = np.argsort(cells, kind="stable")
-        c = cells[order]
-        first = np.empty(k, dtype=bool)
-        first[0] = True
-        first[1:] = c[1:] != c[:-1]
-        starts = np.flatnonzero(first)
-        rank = np.arange(k) - np.repeat(starts, np.diff(np.append(starts, k)))
-        ok = rank < (self.capacity - self.count[c])
-        sel, csel = order[ok], c[ok]
-        if sel.size == 0:
-            return accepted
-        slot = self.count[csel] + rank[ok]
-        self._reserve(sel.size)
-        idx = np.arange(self.size, self.size + sel.size)
-        self._pts[idx] = pts[sel]
-        self._q[idx] = q[sel]
-        self._cell[idx] = csel
-        self.slots[csel, slot] = idx
-        ucell, ucount = np.unique(csel, return_counts=True)
-        self.count[ucell] += ucount.astype(np.int32)
-        self.size += sel.size
-        accepted[sel] = True
+        self._reserve(cells.size)
+        accepted, self.size = _kernels.insert(
+            np.ascontiguousarray(cells, dtype=np.int64),
+            np.ascontiguousarray(pts, dtype=float),
+            np.ascontiguousarray(q, dtype=float),
+            self.count, self.slots, self._pts, self._q, self._cell, self.size,
+        )  # fmt: skip
         return accepted
+
+    def settle(
+        self, pts: np.ndarray, valid: np.ndarray, q: np.ndarray, pos: np.ndarray, row: np.ndarray,
+        cur: np.ndarray, offsets: np.ndarray, filled: np.ndarray,
+    ) -> tuple[int, np.ndarray, np.ndarray]:  # fmt: skip
+        """One GG round's mapped samples, see :func:`kinematics._workspace_kernels.settle`:
+        returns (valid points generated, new cells in order, last success per row)."""
+        self._reserve(valid.size)
+        g = self.grid
+        self.size, generated, new, last = _kernels.settle(
+            np.ascontiguousarray(pts, dtype=float), np.ascontiguousarray(valid, dtype=bool),
+            q, pos, row, cur, g.lo, g.hi, np.array(g.cells, dtype=np.int64), offsets,
+            self.count, self.slots, self._pts, self._q, self._cell, self.size, filled,
+        )  # fmt: skip
+        return int(generated), new, last
 
     def pick(self, rng: np.random.Generator, cells: np.ndarray) -> np.ndarray:
         """Joint vectors of one stored point picked at random in each of ``cells`` (line 12)."""
@@ -465,12 +457,9 @@ class _CellDatabase:
         )
 
 
-def _evaluate(
-    problem: Problem, q: np.ndarray, grid: CellGrid
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Map samples ``q (N, n)``: returns (sample index, cell, point, joints) of every valid
-    point in B, in sample-then-mode order, and the valid points per sample ``(N,)`` (in or
-    out of B)."""
+def _map(problem: Problem, q: np.ndarray, grid: CellGrid) -> tuple[np.ndarray, np.ndarray]:
+    """``problem.map`` with its shapes checked and ``problem.collides`` applied: points
+    ``(N, m, d)`` and validity ``(N, m)`` (non-finite points may still be marked valid)."""
     pts, valid = problem.map(q)
     if pts.ndim != 3 or pts.shape[:2] != valid.shape or pts.shape[0] != q.shape[0]:
         raise ValueError(
@@ -479,14 +468,25 @@ def _evaluate(
         )
     if pts.shape[2] != grid.d:
         raise FieldError("box.min", f"box has {grid.d} axes but the workspace has {pts.shape[2]}")
+    if problem.collides is not None:
+        valid = valid & np.all(np.isfinite(pts), axis=2)
+        s, mode = np.nonzero(valid)
+        if s.size:
+            hit = np.asarray(problem.collides(q[s], pts[s, mode]), dtype=bool)
+            valid[s[hit], mode[hit]] = False
+    return pts, valid
+
+
+def _evaluate(
+    problem: Problem, q: np.ndarray, grid: CellGrid
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Map samples ``q (N, n)``: returns (sample index, cell, point, joints) of every valid
+    point in B, in sample-then-mode order, and the valid points per sample ``(N,)`` (in or
+    out of B)."""
+    pts, valid = _map(problem, q, grid)
     valid = valid & np.all(np.isfinite(pts), axis=2)
     s, mode = np.nonzero(valid)
     p = pts[s, mode]
-    if problem.collides is not None and s.size:
-        free = ~np.asarray(problem.collides(q[s], p), dtype=bool)
-        valid = valid.copy()
-        valid[s[~free], mode[~free]] = False
-        s, mode, p = s[free], mode[free], p[free]
     cells = grid.locate(p)
     inb = cells >= 0
     return s[inb], cells[inb], p[inb], q[s[inb]], valid.sum(axis=1)
@@ -640,7 +640,8 @@ def seed_stage(
 
 
 class _Neighbours:
-    """Flat-index offsets of the 8/26 neighbours in a grid padded by one empty cell."""
+    """Flat-index offsets of the 8/26 neighbours in a grid padded by one empty cell (for
+    :func:`gaussian_growth_reference`)."""
 
     def __init__(self, grid: CellGrid) -> None:
         active = grid.active
@@ -658,11 +659,6 @@ class _Neighbours:
     def all_filled(self, occ_padded: np.ndarray, pidx: np.ndarray) -> np.ndarray:
         return occ_padded[pidx[:, None] + self.offsets[None, :]].all(axis=1)
 
-    def count_new(self, filled: np.ndarray, pidx: np.ndarray) -> None:
-        """Add newly occupied cells ``pidx`` (padded, distinct, not occupied before) to the
-        per-cell count of occupied neighbours ``filled`` (in place)."""
-        np.add.at(filled, (pidx[:, None] + self.offsets[None, :]).reshape(-1), 1)
-
 
 def _gaussian_steps(
     db: _CellDatabase,
@@ -671,10 +667,10 @@ def _gaussian_steps(
     k: np.ndarray,
     sigma: np.ndarray,
     space: SamplingSpace,
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Lines 12-15 for ``k[r]`` attempts around cell ``cur[r]`` with sigma ``sigma[r] (n,)``:
-    returns the joint vectors that pass the limit test (line 15) and their attempt indices
-    (attempts numbered cell after cell, in order; ascending).
+    returns the joint vectors that pass the limit test (line 15), their positions among the
+    attempts of their cell (ascending) and their rows (ascending).
 
     Drawn by their law rather than by trial. An attempt picks a stored vector q0 of its
     cell uniformly (line 12), and q0 + N(0, sigma^2) lies within the limits with probability
@@ -685,71 +681,12 @@ def _gaussian_steps(
     proportional to P(q0), and draws every bounded coordinate from its normal truncated to
     the limits (inverse CDF), the periodic ones from the plain normal, then wrapped. This
     is exactly the law of drawing q whole and rejecting it at line 15; only the cost
-    differs: ~85 % of HyReCRo attempts fail at the limits and now cost nothing."""
-    cnt = db.count[cur].astype(np.int64)
-    first = np.cumsum(cnt) - cnt  # (cell, slot) pairs numbered cell after cell
-    row = np.repeat(np.arange(cur.size), cnt)
-    q0 = db.joints_at(cur[row], np.arange(row.size) - first[row])  # (pairs, n)
-    sg = sigma[row]
-    bnd = np.flatnonzero(~space.periodic)
-    per = np.flatnonzero(space.periodic)
-    Fa = special.ndtr((space.lo[bnd] - q0[:, bnd]) / sg[:, bnd])
-    Fb = special.ndtr((space.hi[bnd] - q0[:, bnd]) / sg[:, bnd])
-    p_in = np.prod(Fb - Fa, axis=1)
-    mass = np.bincount(row, weights=p_in, minlength=cur.size)
-    p_cell = np.clip(mass / cnt, 1e-12, 1.0)
-    owner, pos = _bernoulli_positions(rng, k, p_cell)
-    alive = (np.cumsum(k) - k)[owner] + pos
-    # The stored vector of each passing attempt, with probability P(q0) / mass (line 12).
-    cp = np.cumsum(p_in)
-    u = (cp[first] - p_in[first])[owner] + rng.random(owner.size) * mass[owner]
-    pa = np.clip(np.searchsorted(cp, u, side="right"), first[owner], first[owner] + cnt[owner] - 1)
-    q = np.empty((pa.size, space.n))
-    if bnd.size:
-        z = rng.random((pa.size, bnd.size))
-        z *= (Fb - Fa)[pa]
-        z += Fa[pa]
-        special.ndtri(z, out=z)
-        z *= sg[:, bnd][pa]
-        z += q0[:, bnd][pa]
-        q[:, bnd] = np.clip(z, space.lo[bnd], space.hi[bnd], out=z)  # clip: rounding only
-    if per.size:
-        x = rng.standard_normal((pa.size, per.size))
-        x *= sg[:, per][pa]
-        x += q0[:, per][pa] - space.lo[per]
-        q[:, per] = space.lo[per] + np.mod(x, space.span[per], out=x)
-    return q, alive
-
-
-def _bernoulli_positions(
-    rng: np.random.Generator, k: np.ndarray, p: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Successes of independent Bernoulli(p[r]) sequences of lengths k[r]: (sequence,
-    position) pairs sorted by sequence then position, drawn through geometric gaps."""
-    owners, places = [], []
-    base = np.full(k.size, -1, dtype=np.int64)  # last position drawn so far
-    todo = np.arange(k.size)
-    while todo.size:
-        pp = p[todo]
-        mu = (k[todo] - 1 - base[todo]) * pp
-        m = (mu + 5.0 * np.sqrt(mu) + 5.0).astype(np.int64)  # gaps drawn per sequence
-        own = np.repeat(todo, m)
-        cs = np.cumsum(rng.geometric(np.repeat(pp, m)))
-        ends = np.cumsum(m)
-        before = np.concatenate([[0], cs[ends[:-1] - 1]])  # cumsum before each sequence
-        at = base[own] + cs - np.repeat(before, m)
-        keep = at < k[own]
-        owners.append(own[keep])
-        places.append(at[keep])
-        last = at[ends - 1]
-        more = last < k[todo]  # all gaps used inside the sequence: draw more
-        base[todo[more]] = last[more]
-        todo = todo[more]
-    owner, pos = np.concatenate(owners), np.concatenate(places)
-    if len(owners) > 1:
-        order = np.lexsort((pos, owner))
-        owner, pos = owner[order], pos[order]
-    return owner, pos
+    differs: ~85 % of HyReCRo attempts fail at the limits and now cost nothing. Compiled:
+    :func:`kinematics._workspace_kernels.gaussian_steps` (one random stream per cell)."""
+    seed = int(rng.integers(2**63))
+    return _kernels.gaussian_steps(
+        seed, cur, k, sigma, db.count, db.slots, db._q, space.lo, space.hi, space.periodic
+    )
 
 
 def gaussian_growth(
@@ -796,10 +733,11 @@ def gaussian_growth(
     sigma_init = params.sigma_init_factor * space.span
     log_omega = np.log(params.omega)
     max_shrinks = np.ceil(-np.log(params.sigma_floor) / log_omega)
-    nb = _Neighbours(grid)
-    filled = np.zeros(int(np.prod(nb.pshape)), dtype=np.int16)  # occupied neighbours per cell
+    offsets = np.array(_neighbour_offsets(grid.active), dtype=np.int64)  # (8 or 26, d)
+    cells_arr = np.array(grid.cells, dtype=np.int64)
+    filled = np.zeros(grid.size, dtype=np.int16)  # occupied neighbours (inside B) per cell
     nonempty = np.flatnonzero(db.count)
-    nb.count_new(filled, nb.padded_index(nonempty))
+    _kernels.count_neighbours(filled, nonempty, cells_arr, offsets)
     shrinks = np.zeros(grid.size, dtype=np.int32)  # sigma_C = sigma_init / omega**shrinks
     nf = np.zeros(grid.size, dtype=np.int32)
     streak = np.zeros(grid.size, dtype=np.int64)  # rounds in a row without success in C
@@ -818,8 +756,8 @@ def gaussian_growth(
             status = "budget"
             break
         rounds += 1
-        # Lines 6-7: drop cells whose neighbours all contain points.
-        pend = pend[filled[nb.padded_index(pend)] < nb.offsets.size]
+        # Lines 6-7: drop cells whose neighbours all contain points (never on the faces of B).
+        pend = pend[filled[pend] < offsets.shape[0]]
         if not pend.size:
             break
         need = (Nc - db.count[pend]) * np.minimum(np.left_shift(1, streak[pend]), params.max_boost)
@@ -829,27 +767,14 @@ def gaussian_growth(
         k = need[:take]
         # Lines 12-15 (limit rejection drawn by its law, see _gaussian_steps).
         sigma = sigma_init * np.exp(-log_omega * shrinks[cur])[:, None]
-        qi, alive = _gaussian_steps(db, rng, cur, k, sigma, space)
-        ends = np.cumsum(k)
-        samples += int(ends[-1])
-        s, cells, p, qs, per = _evaluate(problem, qi, grid)  # lines 16-19
-        generated += int(per.sum())
-        before = db.count[cells] == 0
-        acc = db.insert(cells, p, qs)  # lines 20-23
-        # Cells that received their first point join PC (lines 21-22).
-        newc = np.unique(cells[acc & before])
-        nb.count_new(filled, nb.padded_index(newc))
-        # Success in the source cell (lines 26-27), per attempt in order.
-        att = alive[s]  # attempt index of each in-box valid point (ascending)
-        hit = acc & (cells == cur[np.searchsorted(ends, att, side="right")])
-        si = np.unique(att[hit])
+        qi, pos, row = _gaussian_steps(db, rng, cur, k, sigma, space)
+        samples += int(k.sum())
+        pts, valid = _map(problem, qi, grid)  # lines 16-19
+        # Lines 20-23 in sample order; cells receiving their first point join PC (21-22);
+        # last[r]: the last attempt of row r that stored a point in its own cell (26-27).
+        gen, newc, last = db.settle(pts, valid, qi, pos, row, cur, offsets, filled)
+        generated += gen
         # Replay n_f (lines 8-11, 26-27) from the ordered outcomes of each cell's attempts.
-        owner = np.searchsorted(ends, si, side="right")
-        pos = si - (ends[owner] - k[owner])
-        last = np.full(cur.size, -1)
-        end = np.ones(si.size, dtype=bool)
-        end[:-1] = owner[1:] != owner[:-1]  # si ascending: each owner's last success
-        last[owner[end]] = pos[end]
         fails = np.where(last >= 0, k - 1 - last, nf[cur] + k)
         streak[cur] = np.where(last >= 0, 0, np.minimum(streak[cur] + 1, 20))
         shrinks[cur] += (fails // (params.nf_max + 1)).astype(np.int32)
