@@ -341,6 +341,16 @@ class JobManager:
                     silence_logs=40,
                 )
                 self.client = Client(self._cluster)
+            self._warm_up_workers()
+
+    def _warm_up_workers(self) -> None:
+        """Compile the workspace kernels on every worker now rather than in the first job
+        (one fire-and-forget task per worker; a job queues behind it at most ~15 s, once)."""
+        from distributed import fire_and_forget
+
+        for addr in self.client.scheduler_info().get("workers", {}):
+            task = self.client.submit(W.warm_up, workers=[addr], allow_other_workers=False, pure=False)
+            fire_and_forget(task)
 
     def start_in_background(self) -> threading.Thread:
         """Start the cluster without blocking (the server is usable meanwhile; a failure is

@@ -876,6 +876,23 @@ def gaussian_growth_reference(
     )
 
 
+def warm_up() -> float:
+    """Compile (or load from numba's on-disk cache) the engine's kernels on a tiny problem so
+    that the first real job does not wait for the compiler (~15 s cold, ~0.5 s cached).
+    Returns the seconds it took."""
+    t0 = time.perf_counter()
+    space = SamplingSpace([0.0, -np.pi], [1.0, np.pi], [False, True])
+
+    def disc(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        xy = q[:, :1] * np.stack([np.cos(q[:, 1]), np.sin(q[:, 1])], -1)
+        return xy[:, None, :], np.ones((q.shape[0], 1), dtype=bool)
+
+    grid = grid_from([-1.0, -1.0], [1.0, 1.0], [8, 8])
+    gaussian_growth(Problem(space, disc, ("x", "y")), grid, GGParams(seeds=20, Nc=2), seed=0)
+    monte_carlo(Problem(space, disc, ("x", "y")), grid, max_samples=100, seed=0)
+    return time.perf_counter() - t0
+
+
 def bounding_box(
     problem: Problem, samples: int = 20_000, seed: int = 0, margin: float = 0.1, beta: float | None = 0.1
 ) -> tuple[np.ndarray, np.ndarray]:
