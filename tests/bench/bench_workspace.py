@@ -2,6 +2,9 @@
 
     .venv/bin/python tests/bench/bench_workspace.py [--threads 2] [--budget 600] [--quick] [--gg-only]
 
+The engine and the HyReCRo maps are numba kernels: they are compiled (or loaded from the
+on-disk cache) before the timings, and run on ``--threads`` threads (default: every core).
+
 1. Example 6.5.1: HyReCRo (b = p = 4, h = 16, t = 15.6, rho0 = 19, drho = 6 cm), reachable
    workspace of foot B by actuated joints, legs must not interfere; GG with N_s = 1e4 seeds
    from beta(0.1), box [-70, 70] x [-30, 70] x [-45, 45] cm in 100^3 cells, Nc = 10,
@@ -22,9 +25,9 @@ import argparse
 import os
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+import numba
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
@@ -37,22 +40,6 @@ THESIS = {"b": 4.0, "p": 4.0, "h": 16.0, "t": 15.6, "rho0": 19.0, "drho": 6.0}
 JAVA_S, JAVA_POINTS = 17.76 * 60, 3_527_664
 JAVA_PLANAR_S, JAVA_PLANAR_POINTS = 2.95 * 60, 521_212
 R_TRANSITION = [[0, -1, 0, 0], [1, 0, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
-
-
-def threaded(problem: W.Problem, threads: int, min_chunk: int = 20_000) -> W.Problem:
-    """The same problem with its map evaluated on ``threads`` slices of each batch in a
-    thread pool (numpy releases the GIL inside its loops)."""
-    if threads <= 1:
-        return problem
-    pool = ThreadPoolExecutor(threads)
-
-    def run(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        if q.shape[0] < threads * min_chunk:
-            return problem.map(q)
-        parts = list(pool.map(problem.map, np.array_split(q, threads)))
-        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
-
-    return W.Problem(problem.space, run, problem.axes)
 
 
 def row(name: str, r: W.WorkspaceResult, extra: str = "") -> None:
@@ -70,21 +57,28 @@ def header(title: str, last: str = "") -> None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--threads", type=int, default=2, help="threads evaluating each batch (2 cores)")
+    ap.add_argument("--threads", type=int, default=os.cpu_count(), help="numba threads of the kernels")
     ap.add_argument("--budget", type=float, default=600.0, help="time cap of each GG run (s)")
     ap.add_argument("--quick", action="store_true", help="50^3 / 100^2 cells (a smoke run)")
     ap.add_argument("--skip-planar", action="store_true")
     ap.add_argument("--skip-reachable", action="store_true")
     ap.add_argument("--gg-only", action="store_true", help="6.5.1: GG only, no equal-time MC runs")
     args = ap.parse_args(argv)
+    numba.set_num_threads(args.threads)
     print(f"load average before: {os.getloadavg()}, cores: {os.cpu_count()}, threads: {args.threads}")
 
     r = robots.get("hyrecro")
     g = r.geometry(THESIS)
     n3 = 50 if args.quick else 100
     grid = W.grid_from([-70, -30, -45], [70, 70, 45], [n3, n3, n3])
-    reach = threaded(r.workspace_problem(g, WorkspaceSpec(collisions=True)), args.threads)
+    reach = r.workspace_problem(g, WorkspaceSpec(collisions=True))
     params = W.GGParams(seeds=10_000, seed_beta=0.1, Nc=10, nf_max=10, omega=1.01, sigma_init_factor=1 / 6)
+
+    # Compile (or load from numba's cache) the engine and map kernels outside the timings.
+    t_warm = time.perf_counter()
+    W.warm_up()
+    reach.map(reach.space.sample(np.random.default_rng(0), 1000))
+    print(f"kernels compiled or loaded from the cache in {time.perf_counter() - t_warm:.2f} s")
 
     if not args.skip_reachable:
         header(f"6.5.1 reachable workspace, {n3}^3 cells", "slice z=0.45")
@@ -118,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
         box = ([-25.0, -20.0], [65.0, 60.0])
         grid2 = W.grid_from(*box, [n2, n2])
         spec = WorkspaceSpec("constant-orientation", {"T": R_TRANSITION}, constraint="solve")
-        planar = threaded(r.workspace_problem(g, spec), args.threads)
+        planar = r.workspace_problem(g, spec)
         p2 = W.GGParams(seeds=1000, seed_beta=0.1, Nc=50, nf_max=100, omega=1.01, sigma_init_factor=1 / 6)
         header(f"6.5.2.2 planar constant orientation (solving q_dep), {n2}^2 cells")
         ggp = W.gaussian_growth(planar, grid2, p2, time_budget_s=args.budget, seed=0)
