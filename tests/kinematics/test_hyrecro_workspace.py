@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
 import pytest
 
@@ -47,6 +50,50 @@ def test_actuated_map_matches_chain_fk_and_fcl_collisions() -> None:
     assert 0.05 < ref.mean() < 0.5  # both outcomes are well represented
     np.testing.assert_array_equal(~ok_c, ref)
     np.testing.assert_array_equal(q, q0)
+
+
+def test_actuated_map_one_real_root_modules_and_large_hip_angles() -> None:
+    """Lengths far outside the limits (the cubic (5.7) often has one real root: the Cardano
+    fix-up of the SIMD loop) and hip angles beyond the range of the fast sin/cos."""
+    rng = np.random.default_rng(7)
+    q = np.concatenate([11 + 22 * rng.random((4000, 8)), rng.uniform(-3e6, 3e6, (4000, 2))], 1)
+    q[:8, 8:] = [[np.inf, 0.0], [np.nan, 1.0], [1e300, -2.0], [-8e5, 8e5]] * 2
+    pos, ok = H.actuated_map(G, q, collisions=False)
+    f = K.forward(G, q[8:])
+    np.testing.assert_array_equal(ok[8:], f.real)
+    assert 0.05 < ok.mean() < 0.5
+    np.testing.assert_allclose(pos[8:][ok[8:]], np.real(f.T_B_A[ok[8:], :3, 3]), atol=1e-10)
+    assert np.all(np.isnan(pos[:2]).any(-1)) and np.all(np.isfinite(pos[6:8]))
+
+
+def test_maps_do_not_depend_on_the_number_of_threads() -> None:
+    q = joints(20_000, seed=8)
+    threads = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = H.actuated_map(G, q), H.narrow_map(G, q, eps=(2.0, 0.5, 0.05))
+    finally:
+        numba.set_num_threads(threads)
+    many = H.actuated_map(G, q), H.narrow_map(G, q, eps=(2.0, 0.5, 0.05))
+    for a, b in zip(one, many, strict=True):
+        np.testing.assert_array_equal(a[0], b[0])
+        np.testing.assert_array_equal(a[1], b[1])
+
+
+def test_fast_cos_acos_third_and_sincos_match_libm() -> None:
+    """The two libm replacements of the SIMD loops stay within 2 ulp of libm."""
+    x = np.concatenate(
+        [np.linspace(-1, 1, 4001), -1 + np.logspace(-17, -1, 200), 1 - np.logspace(-17, -1, 200)]
+    )
+    ref = np.array([math.cos(math.acos(v) / 3) for v in x])
+    got = np.array([H._cos_acos_third(v) for v in x])
+    assert np.max(np.abs(got - ref)) <= 2.3e-16
+    rng = np.random.default_rng(9)
+    near = np.arange(-50, 51)[:, None] * (np.pi / 2) + np.linspace(-1e-7, 1e-7, 21)
+    x = np.concatenate([rng.uniform(-np.pi, np.pi, 3000), rng.uniform(-8e5, 8e5, 3000), near.ravel()])
+    got = np.array([H._sincos(v) for v in x])
+    assert np.max(np.abs(got[:, 0] - np.sin(x))) <= 2.3e-16
+    assert np.max(np.abs(got[:, 1] - np.cos(x))) <= 2.3e-16
 
 
 def test_obb_overlap_basic_cases() -> None:
