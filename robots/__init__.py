@@ -19,6 +19,7 @@ from robots._base import (
     SingularityCurve,
     Sphere,
     geometry_to_dict,
+    scalar_fields,
 )
 from robots.delta import Delta, DeltaGeometry
 from robots.fivebar import FiveBar, FiveBarGeometry
@@ -67,5 +68,6 @@ __all__ = [
     "ThreeRRR",
     "ThreeRRRGeometry",
     "geometry_to_dict",
+    "scalar_fields",
     "get",
 ]

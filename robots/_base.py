@@ -164,6 +164,16 @@ def geometry_from_mapping(cls: type, values: Mapping[str, Any] | None, base: Any
         raise FieldError("geometry", str(exc)) from None
 
 
+def scalar_fields(g: Any) -> tuple[str, ...]:
+    """Names of the numeric (non-bool, non-tuple) fields of geometry ``g``: the ones the lab
+    edits one by one and a design sweep can vary (5.3.2, 6.2.1.3)."""
+    return tuple(
+        f.name
+        for f in dataclasses.fields(g)
+        if isinstance(getattr(g, f.name), int | float) and not isinstance(getattr(g, f.name), bool)
+    )
+
+
 def geometry_to_dict(g: Any) -> dict[str, Any]:
     """JSON-ready dict of a geometry dataclass (tuples become lists)."""
 

@@ -282,9 +282,13 @@ class Board:
         self._pick[name] = (uv, size, on_pick)
 
     def hide(self, prefix: str) -> None:
+        self.set_visible(prefix, False)
+
+    def set_visible(self, prefix: str, visible: bool) -> None:
+        """Show or hide every node whose key starts with ``prefix`` (e.g. ``"points/a"``)."""
         for key, node in self._nodes.items():
             if key.startswith(prefix):
-                node.visible = False  # type: ignore[attr-defined]
+                node.visible = visible  # type: ignore[attr-defined]
 
     def on_click(self, callback: Callable[[np.ndarray], None]) -> None:
         """Call ``callback(uv)`` when the board background is clicked."""

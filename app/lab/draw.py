@@ -39,6 +39,9 @@ LABEL_COLORS: tuple[tuple[int, int, int], ...] = (
     (100, 100, 100),
 )
 
+#: names of :data:`LABEL_COLORS`, for legends
+LABEL_COLOR_NAMES: tuple[str, ...] = ("red", "blue", "green", "purple", "orange", "brown", "pink", "grey")
+
 COLLISION_RED = (230, 20, 20)
 
 

@@ -365,12 +365,10 @@ class Session:
         geo_tab = self.tabs.add_tab("Geometry")
         with geo_tab:
             self.geometry_numbers: dict[str, viser.GuiNumberHandle] = {}
-            for f in dataclasses.fields(self.g):
-                v = getattr(self.g, f.name)
-                if isinstance(v, int | float) and not isinstance(v, bool):
-                    h = gui.add_number(f.name, float(v), step=0.01)
-                    h.on_update(self._on_geometry_number)
-                    self.geometry_numbers[f.name] = h
+            for name in robots.scalar_fields(self.g):
+                h = gui.add_number(name, float(getattr(self.g, name)), step=0.01)
+                h.on_update(self._on_geometry_number)
+                self.geometry_numbers[name] = h
 
         self.robot_dropdown.on_update(self._on_robot)
         self.preset_dropdown.on_update(self._on_preset)

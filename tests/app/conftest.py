@@ -54,6 +54,19 @@ def lab() -> Iterator[object]:
         server.stop()
 
 
+@pytest.fixture(scope="module")
+def lab_jobs() -> Iterator[object]:
+    """An in-process Dask cluster (2 workers) for the lab's workspace jobs."""
+    from app.jobs import JobManager
+
+    manager = JobManager(n_workers=2, processes=False)
+    manager.start()
+    try:
+        yield manager
+    finally:
+        manager.close()
+
+
 @pytest.fixture(scope="session")
 def browser() -> Iterator[object]:
     if not shutil.which(CHROMIUM) and not os.path.exists(CHROMIUM):
@@ -78,3 +91,22 @@ def wait_for(predicate, timeout: float = 20.0, interval: float = 0.1) -> bool:
             return True
         time.sleep(interval)
     return bool(predicate())
+
+
+def open_workspace_tab(browser, lab, jobs) -> tuple[object, object, object]:
+    """A page on the lab (default robot) with the "MC workspace" tab open, the tab's jobs on
+    ``jobs``; returns ``(page, session, WorkspacePanel)``."""
+    lab.services["jobs"] = jobs
+    page = browser.new_page(viewport={"width": 1280, "height": 800})
+    page.set_default_timeout(90000)  # a loaded 2-core machine renders slowly
+    before = set(lab.sessions)
+    page.goto(f"http://127.0.0.1:{lab.port}/")
+    assert wait_for(lambda: set(lab.sessions) - before)
+    (cid,) = set(lab.sessions) - before
+    s = lab.sessions[cid]
+    assert wait_for(lambda: bool(getattr(s, "panels", None)))
+    page.wait_for_selector("text=MC workspace", timeout=30000)
+    page.wait_for_timeout(2500)  # first frames rendered
+    page.get_by_role("tab", name="MC workspace").click(timeout=90000)
+    panel = next(p for p in s.panels if type(p).__name__ == "WorkspacePanel")
+    return page, s, panel

@@ -10,9 +10,19 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
+import robots
 from app.api import create_app
-from app.jobs import JobManager, WorkspacePlan, plan_workspace
+from app.jobs import (
+    JobManager,
+    WorkspacePlan,
+    plan_workspace,
+    suggest_box,
+    suggest_sweep_box,
+    sweep_range,
+    sweep_values,
+)
 from app.settings import Settings
+from kinematics import FieldError
 
 BOX = {"min": [-3.2, -2.2], "max": [3.2, 2.2], "cells": [48, 40]}
 GG = {"method": "gg", "box": BOX, "gg": {"seeds": 300, "Nc": 4}, "seed": 1}
@@ -191,6 +201,37 @@ def test_bad_sweep_input(api: TestClient) -> None:
     assert r.status_code == 422 and r.json()["detail"][0]["loc"][-2:] == ["values", "1"]
     r = api.post("/api/v1/robots/2rpr-pr/workspace-sweep", json={**base, "parameter": "l_max", "values": []})
     assert r.status_code == 422 and r.json()["detail"][0]["loc"][-1] == "values"
+
+
+def test_sweep_helpers_of_the_lab() -> None:
+    """The lab's range -> values, default range and shared box (no maths in the GUI)."""
+    assert sweep_values(1.5, 2.5, 3) == [1.5, 2.0, 2.5]
+    for args, field in (
+        ((2.0, 1.0, 3), "to"),
+        ((1.0, 1.0, 3), "to"),
+        ((1.0, 2.0, 1), "count"),
+        ((1.0, 2.0, 2.5), "count"),
+    ):
+        with pytest.raises(FieldError) as err:
+            sweep_values(*args)
+        assert err.value.field == field
+    with pytest.raises(FieldError):
+        sweep_values(1.0, 2.0, 9, max_count=8)
+    for kind, robot in robots.REGISTRY.items():  # around the value, both ends valid designs
+        g = robot.default_geometry
+        for name in robots.scalar_fields(g):
+            lo, hi = sweep_range(kind, None, name)
+            assert lo < getattr(g, name) < hi, (kind, name)
+            for end in (lo, hi):
+                robot.geometry({name: end})  # raises FieldError if invalid
+    assert sweep_range("2rpr-pr", None, "l_max") == (1.6, 2.4)
+    body = {"type": "reachable"}
+    box = suggest_sweep_box("2rpr-pr", body, "l_max", [1.2, 2.0])
+    big = suggest_box("2rpr-pr", {"geometry": {"l_max": 2.0}})
+    assert box["min"][1] <= big["min"][1] and box["max"][1] >= big["max"][1]
+    with pytest.raises(FieldError) as err:
+        suggest_sweep_box("2rpr-pr", body, "l_max", [1.0, -1.0])
+    assert err.value.field == "values.1" and "l_max = -1" in err.value.message
 
 
 def test_existing_scheduler_runs_the_same_jobs(jobs: JobManager) -> None:

@@ -3,46 +3,16 @@
 from __future__ import annotations
 
 import io
-from collections.abc import Iterator
 
 import numpy as np
 import pytest
-from conftest import wait_for
-
-from app.jobs import JobManager
+from conftest import open_workspace_tab, wait_for
 
 pytestmark = pytest.mark.browser
 
 
-@pytest.fixture(scope="module")
-def jobs() -> Iterator[JobManager]:
-    manager = JobManager(n_workers=2, processes=False)
-    manager.start()
-    try:
-        yield manager
-    finally:
-        manager.close()
-
-
-def _open(browser, lab, jobs):
-    lab.services["jobs"] = jobs
-    page = browser.new_page(viewport={"width": 1280, "height": 800})
-    page.set_default_timeout(90000)  # a loaded 2-core machine renders slowly
-    before = set(lab.sessions)
-    page.goto(f"http://127.0.0.1:{lab.port}/")
-    assert wait_for(lambda: set(lab.sessions) - before)
-    (cid,) = set(lab.sessions) - before
-    s = lab.sessions[cid]
-    assert wait_for(lambda: bool(getattr(s, "panels", None)))
-    page.wait_for_selector("text=MC workspace", timeout=30000)
-    page.wait_for_timeout(2500)  # first frames rendered
-    page.get_by_role("tab", name="MC workspace").click(timeout=90000)
-    panel = next(p for p in s.panels if type(p).__name__ == "WorkspacePanel")
-    return page, s, panel
-
-
-def test_run_export_compare_and_cancel(browser, lab, jobs):
-    page, s, panel = _open(browser, lab, jobs)
+def test_run_export_compare_and_cancel(browser, lab, lab_jobs):
+    page, s, panel = open_workspace_tab(browser, lab, lab_jobs)
     panel.budget.value = 5.0
     panel.cells.value = 30
     page.get_by_role("button", name="Run workspace").click()

@@ -1,7 +1,8 @@
 """Workspace panel for every robot (thesis ch. 6; PaRoLa fig. 4.10a-b): Monte Carlo or
 Gaussian Growth as a background job, with progress, cancel, boundary or cloud, plane slices
 (fig. 6.9), the constant orientation taken from the current pose, export, and a side-by-side
-comparison of methods at equal time (figs. 6.8, 6.11, 6.13).
+comparison of methods at equal time (figs. 6.8, 6.11, 6.13), and a design sweep overlaid
+(figs. 6.2-6.3, :mod:`app.lab.panels.sweep`).
 
 No maths here: the box comes from :func:`app.jobs.suggest_box`, the jobs run on the shared
 :class:`app.jobs.JobManager` (``session.app.services["jobs"]``; a lab started without the
@@ -13,12 +14,13 @@ a point cloud in the robot's frame; each cloud is sent once (capped at :data:`MA
 from __future__ import annotations
 
 import threading
-import time
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from app import jobs as J
+from app.lab.panels._workspace_view import add_cloud, jobs_for, watch, workspace_board
+from app.lab.panels.sweep import DesignSweep
 from robots import geometry_to_dict
 from robots._workspace import orientation_names
 
@@ -30,13 +32,6 @@ MAX_CLOUD = 1_000_000
 COLORS = {"uniform": (200, 60, 40), "beta": (40, 120, 200), "gg": (30, 150, 60)}
 COMPARE = (("uniform", None), ("beta", 0.1), ("gg", None))
 FORMATS = ("csv", "npz", "ply")
-
-
-def _jobs(session: Session) -> J.JobManager:
-    services = session.app.services if session.app is not None else {}
-    if "jobs" not in services:  # a lab without the REST API: one in-process cluster for all tabs
-        services.setdefault("jobs", J.JobManager(n_workers=2, processes=False))
-    return services["jobs"]
 
 
 class WorkspacePanel:
@@ -71,6 +66,7 @@ class WorkspacePanel:
             self.info = gui.add_markdown("")
             self.fmt = gui.add_dropdown("Export format", list(FORMATS), initial_value="csv")
             self.download = gui.add_button("Download points", disabled=True)
+            self.sweep = DesignSweep(self)
         self.results: dict[str, tuple[Any, Any]] = {}  # label -> (WorkspaceResult, plan)
         self._active: list[str] = []
         self._thread: threading.Thread | None = None
@@ -118,27 +114,18 @@ class WorkspacePanel:
 
     def _run(self, runs: list[tuple[str, str, float | None]]) -> None:
         s = self.s
-        manager = _jobs(s)
+        manager = jobs_for(s)
         self.run.disabled = self.compare.disabled = True
         self.cancel.visible = self.progress.visible = True
         self.progress.value = 0.0
         self.info.content = "Finding the box and starting the cluster..."
         try:
-            probe = self.body(runs[0][1], runs[0][2])
-            box = J.suggest_box(s.robot.kind, probe)
-            n = int(self.cells.value)
-            box["cells"] = [n] * len(box["min"])
-            self._set_slider(box)
+            box = self.grid(J.suggest_box(s.robot.kind, self.body(runs[0][1], runs[0][2])))
             self._active = [
                 manager.submit_workspace(s.robot.kind, {**self.body(m, b), "box": box}) for _, m, b in runs
             ]
             labels = [label for label, _, _ in runs]
-            while not self._closed:
-                states = [manager.status(j) for j in self._active]
-                self.progress.value = 100.0 * float(np.mean([st["progress"] for st in states]))
-                if all(st["status"] in ("done", "failed", "cancelled") for st in states):
-                    break
-                time.sleep(0.25)
+            states = watch(manager, self._active, self.progress, lambda: self._closed)
             self.results = {}
             lines = ["| method | points | cells | boundary | s |", "|---|---|---|---|---|"]
             for label, job, st in zip(labels, self._active, states, strict=True):
@@ -164,9 +151,15 @@ class WorkspacePanel:
             self.completed += 1
 
     def _cancel(self) -> None:
-        manager = _jobs(self.s)
+        manager = jobs_for(self.s)
         for j in list(self._active):
             manager.cancel(j)
+
+    def grid(self, box: dict[str, list]) -> dict[str, list]:
+        """``box`` split in the panel's cells per axis; the slice slider spans it."""
+        box = {**box, "cells": [int(self.cells.value)] * len(box["min"])}
+        self._set_slider(box)
+        return box
 
     def _set_slider(self, box: dict[str, list]) -> None:
         if len(box["min"]) == 3:
@@ -178,7 +171,8 @@ class WorkspacePanel:
 
     # -- drawing ------------------------------------------------------------------------
 
-    def _points(self, res: Any) -> np.ndarray:
+    def points(self, res: Any) -> np.ndarray:
+        """What the panel draws of ``res``: the slice, the (capped) cloud or the boundary."""
         if self.slice_on.value and res.grid.d == 3:
             return res.slice(int(self.slice_axis.value), float(self.slice_value.value))
         if self.show.value == "cloud":
@@ -195,29 +189,15 @@ class WorkspacePanel:
         self._drawn = len(self.results)
         for i, (label, (res, plan)) in enumerate(self.results.items()):
             color = COLORS.get(label, COLORS.get(plan.method, (120, 120, 120)))
-            pts = self._points(res)
+            pts = self.points(res)
             if res.grid.d == 2:
-                (x0, y0), (x1, y1) = res.grid.lo, res.grid.hi
-                board = self.s.board(
-                    f"mc-workspace-{i}",
-                    xrange=(x0, x1),
-                    yrange=(y0, y1),
-                    title=f"MC workspace {i + 1}",  # unique per slot (the View list)
-                    xlabel=plan.axes[0],
-                    ylabel=plan.axes[1],
-                )
-                board.set_ranges((x0, x1), (y0, y1))
+                # titles unique per slot (the View list)
+                board = workspace_board(self.s, f"mc-workspace-{i}", f"MC workspace {i + 1}", res, plan)
                 board.points("workspace", pts, color, size=0.012)
             else:
                 width = float(res.grid.hi[0] - res.grid.lo[0])
-                offset = np.array([1.2 * width * i, 0.0, 0.0], dtype=np.float32)
-                size = float(np.min(res.grid.cell_size)) * 0.6
-                scene.add_point_cloud(
-                    f"/panels/workspace/{i}",
-                    (pts + offset).astype(np.float32),
-                    np.broadcast_to(np.array(color, dtype=np.uint8), (len(pts), 3)).copy(),
-                    point_size=size,
-                    precision="float32",
+                add_cloud(
+                    scene, f"/panels/workspace/{i}", res, pts, color, offset=(1.2 * width * i, 0.0, 0.0)
                 )
 
     def _download(self, client: Any) -> None:
@@ -237,6 +217,7 @@ class WorkspacePanel:
     def close(self) -> None:
         self._closed = True
         self._cancel()
+        self.sweep.close()
 
 
 def _compare_list() -> tuple[tuple[str, str, float | None], ...]:
