@@ -61,4 +61,14 @@ def test_run_export_compare_and_cancel(browser, lab, lab_jobs):
     assert wait_for(lambda: panel.completed == 4, timeout=90)
     assert list(panel.results) == ["run"]
     assert not any(n.visible for k, n in s.boards["mc-workspace-2"]._nodes.items() if k.startswith("points/"))
+    # a comparison cancelled at once: three jobs on two workers, so one is still queued and
+    # has no points; the table says so instead of failing the whole comparison
+    panel.budget.value = 60.0
+    page.get_by_role("button", name="Compare uniform / β(0.1) / GG").click()
+    assert wait_for(lambda: len(panel._active) == 3, timeout=60)
+    page.get_by_role("button", name="Cancel").click()
+    assert wait_for(lambda: panel.completed == 5, timeout=60)
+    assert "**Error**" not in panel.info.content
+    rows = [ln for ln in panel.info.content.splitlines() if ln.startswith("| ") and "method" not in ln]
+    assert len(rows) == 3 and all("cancelled" in r for r in rows), rows
     page.close()

@@ -132,7 +132,11 @@ class WorkspacePanel:
                 if st["status"] == "failed":
                     lines.append(f"| {label} | failed: {st.get('error')} | | | |")
                     continue
-                res, plan = manager.result(job)
+                try:
+                    res, plan = manager.result(job)
+                except J.JobNotReady:  # cancelled while still queued: it has no points
+                    lines.append(f"| {label} | {st['status']} before it started | | | |")
+                    continue
                 self.results[label] = (res, plan)
                 lines.append(
                     f"| {res.method} | {res.points.shape[0]:,} | {res.cells_reached:,} | "
