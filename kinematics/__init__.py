@@ -3,8 +3,19 @@
 Every public function takes arrays shaped ``(*batch, n)`` and returns arrays shaped
 ``(*batch, ...)``; inputs are never mutated. Docstrings cite the thesis (Peidró, 2018)
 equation they implement.
+
+Two hot paths are compiled with numba (plain Python over arrays, same inputs and outputs):
+the workspace engine's rounds (:mod:`kinematics._workspace_kernels`) and the HyReCRo
+workspace maps (:mod:`kinematics.hyrecro_workspace`); a workspace run evaluates ~1e8 attempts.
+Their parallel loops need a thread-safe threading layer (OpenMP or TBB, never numba's
+workqueue, which aborts the process when two threads, e.g. two lab jobs, launch kernels at
+once): it is selected here, before any kernel runs.
 """
 
+import numba
+
 from kinematics._checks import FieldError, check_batch, check_finite, check_positive
+
+numba.config.THREADING_LAYER = "threadsafe"
 
 __all__ = ["FieldError", "check_batch", "check_finite", "check_positive"]

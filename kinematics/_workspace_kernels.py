@@ -16,9 +16,8 @@ alone took longer than the 20 s target. Here the same steps are plain loops:
   Monte Carlo and stage 1.
 
 Pure functions of arrays (no robot, no GUI); numba compiles them on first use and caches the
-machine code next to this file (``cache=True``). Parallel loops need a thread-safe numba
-threading layer (OpenMP's libgomp or TBB): :data:`THREADING_LAYER` selects one, so two
-threads (e.g. two lab jobs) may run kernels at once.
+machine code next to this file (``cache=True``). The thread-safe threading layer (OpenMP's
+libgomp or TBB) is selected in :mod:`kinematics`, so two threads may run kernels at once.
 """
 
 from __future__ import annotations
@@ -28,11 +27,6 @@ import math
 import numba
 import numpy as np
 from numba import njit, prange
-
-#: OpenMP or TBB, never the workqueue layer, which aborts the process when two Python threads
-#: launch parallel kernels at the same time.
-THREADING_LAYER = "threadsafe"
-numba.config.THREADING_LAYER = THREADING_LAYER
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)

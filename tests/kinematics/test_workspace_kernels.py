@@ -173,3 +173,26 @@ def test_settle_matches_a_plain_replay_and_counts_neighbours() -> None:
     pad = np.pad(grid, 1)
     want_filled = sum(np.roll(np.roll(pad, a, 0), b, 1) for a, b in offsets)[1:-1, 1:-1]
     np.testing.assert_array_equal(filled.reshape(6, 5), want_filled)
+
+
+def test_two_threads_may_launch_kernels_at_once() -> None:
+    """Lab jobs run in threads: the threading layer must be thread-safe (OpenMP or TBB; numba's
+    workqueue layer would abort the process here)."""
+    import threading
+
+    pts = np.random.default_rng(0).uniform(-1.2, 1.2, (50_000, 3))
+    lo, hi, cells = np.full(3, -1.0), np.full(3, 1.0), np.array([20, 20, 20])
+    want = K.locate(pts, lo, hi, cells)
+    results: list[bool] = []
+
+    def work() -> None:
+        results.append(all(np.array_equal(K.locate(pts, lo, hi, cells), want) for _ in range(20)))
+
+    threads = [threading.Thread(target=work) for _ in range(3)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert results == [True, True, True]
+    assert numba.threading_layer() in ("omp", "tbb")
+    assert np.count_nonzero(want < 0) > 0 and np.all(want[np.all(np.abs(pts) < 1, axis=1)] >= 0)
