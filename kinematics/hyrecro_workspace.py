@@ -28,7 +28,9 @@ code, helpers inlined, ``error_model="numpy"`` so that divisions need no zero ch
 libm calls would prevent that and are replaced, within 2 ulp of libm (tested):
 cos(arccos(x) / 3) of the trigonometric cubic (:func:`_cos_acos_third`) and sin, cos
 (:func:`_sincos`, fdlibm). sin and cos of phi come from the module equations directly, not
-through atan2. Foot B and the separating axis test then run one sample at a time.
+through atan2. A vectorised pass also rules out interference where every box pair is
+separated by its bounding spheres or a face axis (~85% of the samples of 6.5.1); foot B and
+the full separating axis test of the remaining samples run one sample at a time.
 
 Parametrisations of the sampled vector q:
 
@@ -236,13 +238,13 @@ def _sincos(x: float) -> tuple[float, float]:
 # ----------------------------------------------------------------------------- chain
 
 
-@_scalar
+@_inline
 def _dot(A: tuple, i: int, B: tuple, j: int, si: int, sj: int) -> float:
     """sum_k A[i + si k] B[j + sj k]: a row (s = 1, start 3 r) or column (s = 3) product."""
     return A[i] * B[j] + A[i + si] * B[j + sj] + A[i + 2 * si] * B[j + 2 * sj]
 
 
-@_scalar
+@_inline
 def _mul_t(A: tuple, B: tuple) -> tuple:
     """A @ B^T."""
     return (
@@ -252,7 +254,7 @@ def _mul_t(A: tuple, B: tuple) -> tuple:
     )  # fmt: skip
 
 
-@_scalar
+@_inline
 def _t_mul(A: tuple, B: tuple) -> tuple:
     """A^T @ B."""
     return (
@@ -262,19 +264,19 @@ def _t_mul(A: tuple, B: tuple) -> tuple:
     )  # fmt: skip
 
 
-@_scalar
+@_inline
 def _apply(A: tuple, v: tuple) -> tuple:
     """A @ v."""
     return (_dot(A, 0, v, 0, 1, 1), _dot(A, 3, v, 0, 1, 1), _dot(A, 6, v, 0, 1, 1))
 
 
-@_scalar
+@_inline
 def _R_hip(cj: float, sj: float, ct: float, st: float) -> tuple:
     """Rotation of T_{H_j/j} (5.43) from cos, sin of phi_1j - phi_2j and of theta_j."""
     return (ct * cj, sj, st * cj, -ct * sj, cj, -st * sj, -st, 0.0, ct)
 
 
-@_scalar
+@_inline
 def _foot_b(t: float, sA: float, cA: float, RA: tuple, yA: float, sB: float, cB: float, RB: tuple, yB: float):
     """Position and rotation R_{B/A} of foot B in foot A, (5.18) and (6.2)-(6.3):
     T_{B/A} = T_{H_A/A} Trans(t, 0, 0) T_{H_B/B}^-1 with T_{H_j/j} of (5.43) (rotation
@@ -303,7 +305,7 @@ def _foot_b_angles(t, p1A, p2A, yA, p1B, p2B, yB, thA, thB):
 # ----------------------------------------------------------------------------- collisions
 
 
-@_scalar
+@_inline
 def _near(d: tuple, a: tuple, b: tuple) -> bool:
     """Bounding spheres of two boxes (half sizes ``a``, ``b``, centres ``d`` apart) meet."""
     rA = np.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
@@ -311,38 +313,39 @@ def _near(d: tuple, a: tuple, b: tuple) -> bool:
     return d[0] * d[0] + d[1] * d[1] + d[2] * d[2] <= (rA + rB) * (rA + rB)
 
 
+@_inline
+def _face_separated(T: tuple, R: tuple, a: tuple, b: tuple) -> bool:
+    """One of the six face axes of :func:`_sat` separates the boxes; all six are evaluated
+    (no branches: the outcome is data-dependent, mispredicted jumps cost more)."""
+    eps = 1e-9
+    E00, E01, E02 = abs(R[0]) + eps, abs(R[1]) + eps, abs(R[2]) + eps
+    E10, E11, E12 = abs(R[3]) + eps, abs(R[4]) + eps, abs(R[5]) + eps
+    E20, E21, E22 = abs(R[6]) + eps, abs(R[7]) + eps, abs(R[8]) + eps
+    return (
+        (abs(T[0]) > a[0] + b[0] * E00 + b[1] * E01 + b[2] * E02)
+        | (abs(T[1]) > a[1] + b[0] * E10 + b[1] * E11 + b[2] * E12)
+        | (abs(T[2]) > a[2] + b[0] * E20 + b[1] * E21 + b[2] * E22)
+        | (abs(T[0] * R[0] + T[1] * R[3] + T[2] * R[6]) > a[0] * E00 + a[1] * E10 + a[2] * E20 + b[0])
+        | (abs(T[0] * R[1] + T[1] * R[4] + T[2] * R[7]) > a[0] * E01 + a[1] * E11 + a[2] * E21 + b[1])
+        | (abs(T[0] * R[2] + T[1] * R[5] + T[2] * R[8]) > a[0] * E02 + a[1] * E12 + a[2] * E22 + b[2])
+    )
+
+
 @_scalar
 def _sat(T: tuple, R: tuple, a: tuple, b: tuple) -> bool:
     """Box B (centre ``T``, axes the columns of ``R``, half sizes ``b``, all in the frame of
     box A) intersects box A (axis-aligned at the origin, half sizes ``a``): no separating
-    axis among the 15 of Gottschalk's test. The face axes go first, in the order that most
-    often separates the leg boxes (A0, B0, A2, B2, A1, B1); |R| gets 1e-9 against parallel
-    edges."""
+    axis among the 15 of Gottschalk's test (the 6 face axes, then the 9 edge-edge ones);
+    |R| gets 1e-9 against parallel edges."""
+    if _face_separated(T, R, a, b):
+        return False
     eps = 1e-9
-    E00, E01, E02 = abs(R[0]) + eps, abs(R[1]) + eps, abs(R[2]) + eps
-    if abs(T[0]) > a[0] + b[0] * E00 + b[1] * E01 + b[2] * E02:
-        return False
-    E10, E20 = abs(R[3]) + eps, abs(R[6]) + eps
-    if abs(T[0] * R[0] + T[1] * R[3] + T[2] * R[6]) > a[0] * E00 + a[1] * E10 + a[2] * E20 + b[0]:
-        return False
-    E21, E22 = abs(R[7]) + eps, abs(R[8]) + eps
-    if abs(T[2]) > a[2] + b[0] * E20 + b[1] * E21 + b[2] * E22:
-        return False
-    E12 = abs(R[5]) + eps
-    if abs(T[0] * R[2] + T[1] * R[5] + T[2] * R[8]) > a[0] * E02 + a[1] * E12 + a[2] * E22 + b[2]:
-        return False
-    E11 = abs(R[4]) + eps
-    if abs(T[1]) > a[1] + b[0] * E10 + b[1] * E11 + b[2] * E12:
-        return False
-    if abs(T[0] * R[1] + T[1] * R[4] + T[2] * R[7]) > a[0] * E01 + a[1] * E11 + a[2] * E21 + b[1]:
-        return False
-    E = (E00, E01, E02, E10, E11, E12, E20, E21, E22)
-    for i in range(3):  # the nine edge-edge axes
+    for i in range(3):
         i1, i2 = (i + 1) % 3, (i + 2) % 3
         for j in range(3):
             j1, j2 = (j + 1) % 3, (j + 2) % 3
-            ra = a[i1] * E[3 * i2 + j] + a[i2] * E[3 * i1 + j]
-            rb = b[j1] * E[3 * i + j2] + b[j2] * E[3 * i + j1]
+            ra = a[i1] * (abs(R[3 * i2 + j]) + eps) + a[i2] * (abs(R[3 * i1 + j]) + eps)
+            rb = b[j1] * (abs(R[3 * i + j2]) + eps) + b[j2] * (abs(R[3 * i + j1]) + eps)
             if abs(T[i2] * R[3 * i1 + j] - T[i1] * R[3 * i2 + j]) > ra + rb:
                 return False
     return True
@@ -359,13 +362,13 @@ def _obb_overlap(cA: tuple, A: tuple, a: tuple, cB: tuple, B: tuple, b: tuple) -
     return _sat(T, _t_mul(A, B), a, b)
 
 
-@_scalar
+@_inline
 def _rz_t(c: float, s: float, v: tuple) -> tuple:
     """F^T v for F = T_F_foot's rotation [[c, s, 0], [-s, c, 0], [0, 0, 1]] (5.14)."""
     return (c * v[0] - s * v[1], s * v[0] + c * v[1], v[2])
 
 
-@_scalar
+@_inline
 def _rz_t_mul(c: float, s: float, M: tuple) -> tuple:
     """F^T M, F as in :func:`_rz_t`."""
     return (
@@ -375,7 +378,7 @@ def _rz_t_mul(c: float, s: float, M: tuple) -> tuple:
     )  # fmt: skip
 
 
-@_scalar
+@_inline
 def _mul_rz(M: tuple, c: float, s: float) -> tuple:
     """M F, F as in :func:`_rz_t`."""
     return (
@@ -383,6 +386,26 @@ def _mul_rz(M: tuple, c: float, s: float) -> tuple:
         M[3] * c - M[4] * s, M[3] * s + M[4] * c, M[5],
         M[6] * c - M[7] * s, M[6] * s + M[7] * c, M[8],
     )  # fmt: skip
+
+
+@_inline
+def _leg_boxes(sA, cA, yA, sB, cB, yB, pos, R, fc, hx, hz, cl):
+    """The leg boxes of :func:`_legs_collide` in the frame of foot A: centres of body A,
+    body B and foot B, half sizes of the bodies, rotation of body B (foot A is axis-aligned
+    at (0, fc, 0), body A rotated by F_A (5.14), foot B by ``R``)."""
+    mA, mB = 0.5 * (yA + cl), 0.5 * (yB + cl)  # body centres: (y_j + c) / 2 along the core link
+    hyA, hyB = yA - cl, yB - cl
+    hbA = (hx, 0.5 * (1e-9 if hyA < 1e-9 else hyA), hz)  # (a select: max() is a call)
+    hbB = (hx, 0.5 * (1e-9 if hyB < 1e-9 else hyB), hz)
+    cbA = (mA * sA, mA * cA, 0.0)
+    cw = (
+        R[0] * (mB * sB) + R[1] * (mB * cB),
+        R[3] * (mB * sB) + R[4] * (mB * cB),
+        R[6] * (mB * sB) + R[7] * (mB * cB),
+    )
+    cbB = (pos[0] + cw[0], pos[1] + cw[1], pos[2] + cw[2])
+    cfB = (pos[0] + fc * R[1], pos[1] + fc * R[4], pos[2] + fc * R[7])
+    return cbA, hbA, cbB, hbB, _mul_rz(R, cB, sB), cfB
 
 
 @_scalar
@@ -395,21 +418,10 @@ def _legs_collide(sA, cA, yA, sB, cB, yB, pos, R, fc, f0, f1, f2, hx, hz, cl) ->
     along their frames, so the products of :func:`_obb_overlap` reduce to rotations about z
     (the same sums without the zero terms)."""
     fh = (f0, f1, f2)
-    mA, mB = 0.5 * (yA + cl), 0.5 * (yB + cl)
-    hbA = (hx, 0.5 * max(yA - cl, 1e-9), hz)
-    hbB = (hx, 0.5 * max(yB - cl, 1e-9), hz)
-    cbA = (mA * sA, mA * cA, 0.0)  # body centres: (y_j + c) / 2 along the core link
-    cw = (
-        R[0] * (mB * sB) + R[1] * (mB * cB),
-        R[3] * (mB * sB) + R[4] * (mB * cB),
-        R[6] * (mB * sB) + R[7] * (mB * cB),
-    )
-    cbB = (pos[0] + cw[0], pos[1] + cw[1], pos[2] + cw[2])
-    RbB = _mul_rz(R, cB, sB)
+    cbA, hbA, cbB, hbB, RbB, cfB = _leg_boxes(sA, cA, yA, sB, cB, yB, pos, R, fc, hx, hz, cl)
     d = (cbB[0] - cbA[0], cbB[1] - cbA[1], cbB[2] - cbA[2])
     if _near(d, hbA, hbB) and _sat(_rz_t(cA, sA, d), _rz_t_mul(cA, sA, RbB), hbA, hbB):
         return True
-    cfB = (pos[0] + fc * R[1], pos[1] + fc * R[4], pos[2] + fc * R[7])
     d = (cfB[0] - cbA[0], cfB[1] - cbA[1], cfB[2] - cbA[2])
     if _near(d, hbA, fh) and _sat(_rz_t(cA, sA, d), _rz_t_mul(cA, sA, R), hbA, fh):
         return True
@@ -418,6 +430,25 @@ def _legs_collide(sA, cA, yA, sB, cB, yB, pos, R, fc, f0, f1, f2, hx, hz, cl) ->
         return True
     d = (cfB[0] - 0.0, cfB[1] - fc, cfB[2] - 0.0)
     return _near(d, fh, fh) and _sat(d, R, fh, fh)
+
+
+@_inline
+def _legs_may_collide(sA, cA, yA, sB, cB, yB, pos, R, fc, f0, f1, f2, hx, hz, cl) -> bool:
+    """False where :func:`_legs_collide` is certainly False: every pair is separated by its
+    bounding spheres or a face axis. Branch-free (vectorised), so the per-sample test runs
+    only for the few samples left."""
+    fh = (f0, f1, f2)
+    cbA, hbA, cbB, hbB, RbB, cfB = _leg_boxes(sA, cA, yA, sB, cB, yB, pos, R, fc, hx, hz, cl)
+    d1 = (cbB[0] - cbA[0], cbB[1] - cbA[1], cbB[2] - cbA[2])
+    d2 = (cfB[0] - cbA[0], cfB[1] - cbA[1], cfB[2] - cbA[2])
+    d3 = (cbB[0] - 0.0, cbB[1] - fc, cbB[2] - 0.0)
+    d4 = (cfB[0] - 0.0, cfB[1] - fc, cfB[2] - 0.0)
+    return (
+        (_near(d1, hbA, hbB) & (not _face_separated(_rz_t(cA, sA, d1), _rz_t_mul(cA, sA, RbB), hbA, hbB)))
+        | (_near(d2, hbA, fh) & (not _face_separated(_rz_t(cA, sA, d2), _rz_t_mul(cA, sA, R), hbA, fh)))
+        | (_near(d3, fh, hbB) & (not _face_separated(d3, RbB, fh, hbB)))
+        | (_near(d4, fh, fh) & (not _face_separated(d4, R, fh, fh)))
+    )
 
 
 @dataclass(frozen=True)
@@ -448,6 +479,8 @@ def _box_args(g: Geometry) -> tuple[float, ...]:
 
 # ----------------------------------------------------------------------------- kernels
 
+_BLOCK = 256  # samples per block of the block kernels (their buffers stay in L1)
+
 
 @_kernel
 def _cubic_kernel(a, b, c, x):
@@ -457,9 +490,13 @@ def _cubic_kernel(a, b, c, x):
 
 @_kernel
 def _module_kernel(b, p, l, r, phi, y, real):
-    for i in numba.prange(l.shape[0]):
-        sin, cos, y[i], real[i] = _module(b, p, l[i], r[i])
-        phi[i] = np.arctan2(sin, cos)
+    n = l.shape[0]
+    for blk in numba.prange((n + _BLOCK - 1) // _BLOCK):
+        i0, i1 = blk * _BLOCK, min(n, (blk + 1) * _BLOCK)
+        s, c = np.empty(i1 - i0), np.empty(i1 - i0)
+        _modules(b, p, l[i0:i1], r[i0:i1], s, c, y[i0:i1], real[i0:i1])
+        for j in range(i1 - i0):
+            phi[i0 + j] = np.arctan2(s[j], c[j])
 
 
 @_kernel
@@ -512,16 +549,63 @@ def _sincos_rows(x: np.ndarray, s: np.ndarray, c: np.ndarray) -> None:
             s[j], c[j] = np.sin(x[j]), np.cos(x[j])
 
 
-_BLOCK = 256  # samples per block of the actuated kernel (its buffers stay in L1)
+@_inline
+def _foot_b_column(t: float, h: float, v: np.ndarray, j: int):
+    """Foot B (:func:`_foot_b`) of sample ``j`` of a block of the actuated kernel: ``v``
+    ``(16, m)`` holds sin phi, cos phi, y of the modules 1A, 2A, 1B, 2B and sin, cos of
+    thetaA, thetaB. Also returns sin, cos of phi_1A, phi_1B, y_A, y_B and cos, sin of
+    Phi_A = phi_1A - phi_2A and Phi_B."""
+    s1A, c1A, y1A, s2A, c2A, y2A = v[0, j], v[1, j], v[2, j], v[3, j], v[4, j], v[5, j]
+    s1B, c1B, y1B, s2B, c2B, y2B = v[6, j], v[7, j], v[8, j], v[9, j], v[10, j], v[11, j]
+    cjA, sjA = c1A * c2A + s1A * s2A, s1A * c2A - c1A * s2A
+    cjB, sjB = c1B * c2B + s1B * s2B, s1B * c2B - c1B * s2B
+    yA, yB = y1A + y2A - h, y1B + y2B - h  # (5.12)
+    RA, RB = _R_hip(cjA, sjA, v[13, j], v[12, j]), _R_hip(cjB, sjB, v[15, j], v[14, j])
+    x, R = _foot_b(t, s1A, c1A, RA, yA, s1B, c1B, RB, yB)
+    return x, R, (s1A, c1A, yA, s1B, c1B, yB), (cjA, sjA, cjB, sjB)
+
+
+@_scalar
+def _may_collide_rows(t, h, v, fc, f0, f1, f2, hx, hz, cl, may) -> None:
+    """:func:`_legs_may_collide` for a block (``v`` as in :func:`_foot_b_column`), in a
+    vectorised loop (it writes only ``may``: more output rows would defeat LLVM's alias
+    checks)."""
+    for j in range(v.shape[1]):
+        x, R, (sA, cA, yA, sB, cB, yB), _ = _foot_b_column(t, h, v, j)
+        may[j] = _legs_may_collide(sA, cA, yA, sB, cB, yB, x, R, fc, f0, f1, f2, hx, hz, cl)
+
+
+@_scalar
+def _finish_rows(
+    i0, t, h, v, real, may, fc, f0, f1, f2, hx, hz, cl, collisions, narrow, eps, pos, valid
+) -> None:
+    """Samples ``i0 + j`` of a block of the actuated kernel, one at a time: foot B into
+    ``pos``, validity (real modules, the inequalities (6.16) if ``narrow``, no collision:
+    :func:`_legs_collide` where :func:`_legs_may_collide` left a doubt) into ``valid``."""
+    for j in range(v.shape[1]):
+        i = i0 + j
+        x, R, (sA, cA, yA, sB, cB, yB), (cjA, sjA, cjB, sjB) = _foot_b_column(t, h, v, j)
+        pos[i, 0], pos[i, 1], pos[i, 2] = x
+        ok = real[0, j] and real[1, j] and real[2, j] and real[3, j]
+        if narrow:
+            ok = (
+                ok
+                and abs(v[13, j] * v[15, j] + v[12, j] * v[14, j] - 1) < eps[1]  # cos(thetaA - thetaB)
+                and abs(sjA * cjB - cjA * sjB + 1) < eps[2]  # sin(Phi_A - Phi_B)
+                and abs(x[2]) < eps[0]
+            )
+        if ok and collisions and may[j]:
+            ok = not _legs_collide(sA, cA, yA, sB, cB, yB, x, R, fc, f0, f1, f2, hx, hz, cl)
+        valid[i] = ok
 
 
 @_kernel
 def _actuated_kernel(q, b, p, t, h, fc, f0, f1, f2, hx, hz, cl, collisions, narrow, eps, pos, valid):
     """actuated_map and narrow_map (``narrow``: the inequalities (6.16) with ``eps``).
 
-    Blocks of samples: the joints are copied into columns, the four modules and the hip
-    angles of the block solved in SIMD loops (:func:`_modules`, :func:`_sincos_rows`), then
-    foot B and the collisions one sample at a time."""
+    Blocks of samples: the joints are copied into columns; the four modules, the hip angles
+    and the interference pre-test of the block run in SIMD loops (:func:`_modules`,
+    :func:`_sincos_rows`, :func:`_may_collide_rows`), then :func:`_finish_rows`."""
     n = q.shape[0]
     for blk in numba.prange((n + _BLOCK - 1) // _BLOCK):
         i0 = blk * _BLOCK
@@ -536,29 +620,10 @@ def _actuated_kernel(q, b, p, t, h, fc, f0, f1, f2, hx, hz, cl, collisions, narr
             _modules(b, p, qT[2 * k], qT[2 * k + 1], v[3 * k], v[3 * k + 1], v[3 * k + 2], real[k])
         _sincos_rows(qT[8], v[12], v[13])
         _sincos_rows(qT[9], v[14], v[15])
-        for j in range(m):
-            i = i0 + j
-            s1A, c1A, y1A, s2A, c2A, y2A = v[0, j], v[1, j], v[2, j], v[3, j], v[4, j], v[5, j]
-            s1B, c1B, y1B, s2B, c2B, y2B = v[6, j], v[7, j], v[8, j], v[9, j], v[10, j], v[11, j]
-            stA, ctA, stB, ctB = v[12, j], v[13, j], v[14, j], v[15, j]
-            cjA, sjA = c1A * c2A + s1A * s2A, s1A * c2A - c1A * s2A  # phi_1A - phi_2A
-            cjB, sjB = c1B * c2B + s1B * s2B, s1B * c2B - c1B * s2B
-            yA, yB = y1A + y2A - h, y1B + y2B - h  # (5.12)
-            x, R = _foot_b(
-                t, s1A, c1A, _R_hip(cjA, sjA, ctA, stA), yA, s1B, c1B, _R_hip(cjB, sjB, ctB, stB), yB
-            )
-            pos[i, 0], pos[i, 1], pos[i, 2] = x
-            ok = real[0, j] and real[1, j] and real[2, j] and real[3, j]
-            if narrow:
-                ok = (
-                    ok
-                    and abs(ctA * ctB + stA * stB - 1) < eps[1]  # cos(thetaA - thetaB)
-                    and abs(sjA * cjB - cjA * sjB + 1) < eps[2]  # sin(Phi_A - Phi_B)
-                    and abs(x[2]) < eps[0]
-                )
-            if ok and collisions:
-                ok = not _legs_collide(s1A, c1A, yA, s1B, c1B, yB, x, R, fc, f0, f1, f2, hx, hz, cl)
-            valid[i] = ok
+        may = np.empty(m, dtype=np.bool_)
+        if collisions:
+            _may_collide_rows(t, h, v, fc, f0, f1, f2, hx, hz, cl, may)
+        _finish_rows(i0, t, h, v, real, may, fc, f0, f1, f2, hx, hz, cl, collisions, narrow, eps, pos, valid)
 
 
 @_kernel
