@@ -19,8 +19,9 @@ expressions these maps cost ~1.5 us per sample, mostly in temporaries. Here the 
 scalar code compiled by numba (``njit``, no fastmath: IEEE arithmetic in the order written,
 so the results are those of the numpy formulation up to rounding), and each map is one
 ``prange`` kernel writing into preallocated outputs. The kernels release the GIL, run on
-numba's default number of threads and are cached on disk (``cache=True``: the first call
-in a fresh checkout compiles them, ~10 s; later processes load them in ~0.5 s).
+numba's default number of threads (thread-safe layer: :mod:`kinematics`) and are cached on
+disk (``cache=True``: the first call in a fresh checkout compiles them, ~10 s; later
+processes load them in ~0.5 s).
 
 The actuated kernel (the hot one) works on blocks of samples: the four modules and the sin,
 cos of the hip angles of a block are computed in loops that LLVM vectorises (branch-free
@@ -46,8 +47,6 @@ phi_1A = phi_2A + Phi_B - pi/2, from which r1A follows by the module IK (5.37)-(
 
 from __future__ import annotations
 
-import threading
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -640,24 +639,6 @@ def _frames_kernel(v, ok_in, t, fc, f0, f1, f2, hx, hz, cl, collisions, pos, val
         valid[i] = ok
 
 
-_LAUNCH = threading.Lock()
-
-
-def _launch(kernel: Callable[..., None], *args: Any) -> None:
-    """Run a parallel kernel. The omp and tbb threading layers accept launches from several
-    Python threads at once (the workspace benchmark maps slices in a thread pool); numba's
-    fallback ``workqueue`` aborts the process on that, so there the launches are serialised."""
-    try:
-        safe = numba.threading_layer() in ("omp", "tbb")
-    except ValueError:  # no parallel kernel has run yet
-        safe = False
-    if safe:
-        kernel(*args)
-    else:
-        with _LAUNCH:
-            kernel(*args)
-
-
 def _flat(*xs: Any) -> tuple[tuple[int, ...], list[np.ndarray]]:
     """Broadcast ``xs`` and return the common shape and contiguous float64 copies, raveled."""
     arrs = np.broadcast_arrays(*(np.asarray(x, dtype=np.float64) for x in xs))
@@ -679,7 +660,7 @@ def cubic_largest_real_root(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.n
     arrays broadcast together."""
     shape, (a, b, c) = _flat(a, b, c)
     x = np.empty(a.shape[0])
-    _launch(_cubic_kernel, a, b, c, x)
+    _cubic_kernel(a, b, c, x)
     return x.reshape(shape)
 
 
@@ -688,7 +669,7 @@ def module_h_plus(b: float, p: float, l: np.ndarray, r: np.ndarray) -> tuple[np.
     (5.5)-(5.12): the same branch as :func:`kinematics.hyrecro.module_forward`."""
     shape, (l, r) = _flat(l, r)
     phi, y, real = np.empty(l.shape[0]), np.empty(l.shape[0]), np.empty(l.shape[0], dtype=bool)
-    _launch(_module_kernel, float(b), float(p), l, r, phi, y, real)
+    _module_kernel(float(b), float(p), l, r, phi, y, real)
     return phi.reshape(shape), y.reshape(shape), real.reshape(shape)
 
 
@@ -699,7 +680,7 @@ def foot_b(g: Geometry, p1A, p2A, yA, p1B, p2B, yB, thA, thB) -> tuple[np.ndarra
     shape, cols = _flat(p1A, p2A, yA, p1B, p2B, yB, thA, thB)
     v = np.stack(cols, -1)
     pos, R = np.empty((v.shape[0], 3)), np.empty((v.shape[0], 3, 3))
-    _launch(_foot_b_kernel, float(g[4]), v, pos, R)
+    _foot_b_kernel(float(g[4]), v, pos, R)
     return pos.reshape(*shape, 3), R.reshape(*shape, 3, 3)
 
 
@@ -718,7 +699,7 @@ def obb_overlap(
     cA, hA, cB, hB = (arr(x, (3,)).reshape(-1, 3) for x in (cA, hA, cB, hB))
     RA, RB = (arr(x, (3, 3)).reshape(-1, 3, 3) for x in (RA, RB))
     out = np.empty(cA.shape[0], dtype=bool)
-    _launch(_obb_kernel, cA, RA, hA, cB, RB, hB, out)
+    _obb_kernel(cA, RA, hA, cB, RB, hB, out)
     return out.reshape(n)
 
 
@@ -739,7 +720,7 @@ def _actuated(
     pos, valid = np.empty((q.shape[0], 3)), np.empty(q.shape[0], dtype=bool)
     e = np.zeros(3) if eps is None else np.asarray(eps, dtype=np.float64)
     boxes = _box_args(g)
-    _launch(_actuated_kernel, q, b, p, t, h, *boxes, bool(collisions), eps is not None, e, pos, valid)
+    _actuated_kernel(q, b, p, t, h, *boxes, bool(collisions), eps is not None, e, pos, valid)
     return pos, valid
 
 
@@ -750,7 +731,7 @@ def _frames(
     coordinates ``v`` = [phi1A, phi2A, yA, phi1B, phi2B, yB, thetaA, thetaB]."""
     v = np.stack(v, -1).astype(np.float64, copy=False)
     pos, valid = np.empty((v.shape[0], 3)), np.empty(v.shape[0], dtype=bool)
-    _launch(_frames_kernel, v, ok, float(g[4]), *_box_args(g), bool(collisions), pos, valid)
+    _frames_kernel(v, ok, float(g[4]), *_box_args(g), bool(collisions), pos, valid)
     return pos, valid
 
 
