@@ -15,7 +15,7 @@ of millions of samples:
   coordinates (phi_1j, phi_2j, y_j) only.
 
 Why compiled: the workspace engine maps ~2e7 samples per run (GG, 6.5.1), and as numpy array
-expressions these maps cost ~1.5 us per sample, mostly in temporaries. Here the maths is
+expressions these maps cost ~1.5-2 us per sample, mostly in temporaries. Here the maths is
 scalar code compiled by numba (``njit``, no fastmath: IEEE arithmetic in the order written,
 so the results are those of the numpy formulation up to rounding), and each map is one
 ``prange`` kernel writing into preallocated outputs. The kernels release the GIL, run on
