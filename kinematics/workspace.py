@@ -47,13 +47,17 @@ map call. Where the batched version differs:
    coordinates are drawn from the normals truncated to the limits. The attempts that pass
    and their joint vectors have the same distribution as drawing q whole and rejecting it;
    a rejected attempt still counts as a sample and as a failure (n_f). Only the random
-   stream differs (and a floor of 1e-12 on mean(P)), plus the cost: ~85 % of the HyReCRo
-   attempts of 6.5.1 fail at the limits.
+   stream differs (one counter-based stream per cell, so results do not depend on the
+   thread count; a floor of 1e-12 on mean(P); truncated normals by an inverse CDF of
+   relative error < 1.2e-9), plus the cost: ~90 % of the HyReCRo attempts of 6.5.1 fail at
+   the limits. ``tests/kinematics/test_workspace_kernels.py`` compares this law with literal
+   drawing and rejecting.
 7. Safety nets the pseudo-code lacks: a time budget, a cancellation flag, and a cell whose
    sigma has shrunk below ``sigma_floor`` times its initial value is dropped (it can only be
    a cell whose stored points all sit where the map is discontinuous).
 
 The test ``tests/kinematics/test_workspace.py`` shows both versions reach the same cells.
+The per-round loops (lines 12-27) are compiled: :mod:`kinematics._workspace_kernels`.
 """
 
 from __future__ import annotations
