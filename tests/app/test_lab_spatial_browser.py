@@ -118,11 +118,10 @@ def test_stewart_collisions_red_table_and_slices(browser, lab):
     assert np.allclose(s.q[:2], q[:2] + 0.01) and np.allclose(s.q[2:], q[2:])
     # platform pushed into the base: both discs get the red overlay, which goes away again
     s.set_pose(np.array([0.0, 0.0, 0.02, 0.0, 0.0, 0.5]))
-    assert wait_for(lambda: {"base", "platform"} <= s.highlight, 60)
-    assert set(panel._red) == {"base", "platform"}
+    discs = {"base", "platform"}
+    assert wait_for(lambda: discs <= s.highlight and set(panel._red) == discs, 60)
     s.set_pose(np.array([0.0, 0.0, 0.74, 0.0, 0.0, 0.5]))
-    assert wait_for(lambda: s.highlight == set(), 60)
-    assert panel._red == {}
+    assert wait_for(lambda: s.highlight == set() and panel._red == {}, 60)
     # the joint table edits the design: move a1 outward by 1 cm
     ha, _ = panel.rows[0]
     a1 = np.array(s.g.a[0])
