@@ -67,7 +67,7 @@ class FiveBar(Robot):
     pose_angular = (False, False)
     #: no angular pose coordinate for the modified-polar plot (3.27); the 5R panel lists
     #: both solutions with their imaginary parts instead
-    complex_coordinate = None
+    complex_coordinate = "y"
     planar = True
     #: working-mode labels (elbow of leg 1, elbow of leg 2), index as in kinematics.fivebar
     working_modes = ("++", "+-", "-+", "--")

@@ -13,7 +13,7 @@ pytestmark = pytest.mark.browser
 
 #: kind -> (slider label shown once the robot is loaded, boards its panels add)
 ROBOTS = {
-    "5r": ("theta1 [rad]", {"joints", "real", "task"}),
+    "5r": ("theta1 [rad]", {"joints", "real", "task", "complex"}),
     "3rpr": ("rho1 [u]", {"complex", "slice", "workspace"}),
     "3rrr": ("alpha1 [rad]", {"complex", "slice", "workspace"}),
 }
@@ -48,6 +48,15 @@ def _changed(a: np.ndarray, b: np.ndarray) -> int:
 def test_slider_and_assembly_mode(browser, lab, kind):
     page, s = _open(browser, lab, kind)
     assert ROBOTS[kind][1] <= set(s.boards)
+    cplx = next(p for p in s.panels if type(p).__name__ == "ComplexPlanePanel")
+    if kind == "5r":  # y is not an angle: its plain complex plane holds every FK solution
+        y = s.fk.pose[:, 1]
+        b = s.boards["complex"]
+        assert not cplx.angular and cplx.view.options == ("Re / Im",)
+        assert b.xrange[0] < y.real.min() <= y.real.max() < b.xrange[1]
+        assert b.yrange[0] < y.imag.min() <= y.imag.max() < b.yrange[1] and b.yrange[0] == -b.yrange[1]
+    else:
+        assert cplx.angular
     # a joint slider moves the robot: only that joint changes, the pose and the picture do
     q0 = s.q.copy()
     x0 = np.real(s.x).copy()

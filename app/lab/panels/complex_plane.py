@@ -3,8 +3,11 @@
 Every solution of ``robot.complex_coordinate`` (e.g. phi) is a coloured ball that keeps its
 label and colour along continuous motion (tracking in the session). Two views: the
 modified-polar one (3.27), rho = rho0 + Im(phi), a ring of radius rho0 holding the real
-solutions; and the cylindrical one, Re(phi) as angle and Im(phi) as height. Complex
-solutions are drawn translucent (non-physical); clicking a real one selects it.
+solutions; and the cylindrical one, Re(phi) as angle and Im(phi) as height. A coordinate
+that is not an angle (the Delta's z, the 5R's y) is drawn in its plain complex plane
+(Re, Im), the real solutions on the real axis; the view grows to keep every solution in
+sight. Complex solutions are drawn translucent (non-physical); clicking a real one selects
+it.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ class ComplexPlanePanel:
         self.s = session
         robot = session.robot
         self.j = robot.pose_names.index(robot.complex_coordinate)
+        self.angular = bool(robot.pose_angular[self.j])
         name = robot.complex_coordinate
         r = RHO0 + 2.5
         self.board = session.board(
@@ -38,14 +42,14 @@ class ComplexPlanePanel:
             xrange=(-r, r),
             yrange=(-r, r),
             title=f"Complex plane of {name}",
-            xlabel="u = ρ cos Re(φ)",
-            ylabel="v = ρ sin Re(φ)",
+            xlabel="u = ρ cos Re(φ)" if self.angular else f"Re({name})",
+            ylabel="v = ρ sin Re(φ)" if self.angular else f"Im({name})",
         )
+        self._span: tuple[float, float] | None = None  # (centre of Re, half side) of a linear view
         gui = session.client.gui
         with session.tabs.add_tab("Complex plane"):
-            self.view = gui.add_dropdown(
-                "Representation", ["modified polar (3.27)", "cylindrical (fig. 3.6c)"]
-            )
+            views = ["modified polar (3.27)", "cylindrical (fig. 3.6c)"] if self.angular else ["Re / Im"]
+            self.view = gui.add_dropdown("Representation", views)
             self.trail = gui.add_checkbox("Trails", True)
             self.clear = gui.add_button("Clear trails")
             self.table = gui.add_markdown("")
@@ -59,6 +63,10 @@ class ComplexPlanePanel:
         return self.view.value.startswith("cylindrical")
 
     def _redraw_static(self) -> None:
+        if not self.angular:
+            self._span = None
+            self._clear_trails()
+            return
         t = np.linspace(0, 2 * np.pi, 181)
         ring = np.stack([RHO0 * np.cos(t), RHO0 * np.sin(t)], axis=-1)
         self.board.curves("real-circle", [ring], (120, 120, 130), thickness=0.004)
@@ -75,11 +83,37 @@ class ComplexPlanePanel:
             self.update({"q"})
 
     def _uv(self, phi: np.ndarray) -> np.ndarray:
+        if not self.angular:
+            uv = np.stack([phi.real, phi.imag], axis=-1)
+            self._fit(uv)
+            return uv
         if not self._cylindrical():
             return tracking.modified_polar(phi)
         # cylinder seen slightly from below: angle -> u, height Im(phi) -> v (oblique)
         c = tracking.cylindrical(phi, radius=RHO0)
         return np.stack([c[..., 0], 0.35 * c[..., 1] + c[..., 2]], axis=-1)
+
+    def _fit(self, uv: np.ndarray) -> None:
+        """Grow the square view of a linear coordinate, centred on the real axis, so that every
+        point of ``uv`` lies well inside it; it only shrinks when the geometry changes."""
+        if not uv.size:
+            return
+        re, im = uv[:, 0], np.abs(uv[:, 1])
+        if self._span is not None:
+            cx, h = self._span
+            if np.all(np.abs(re - cx) <= 0.9 * h) and np.all(im <= 0.9 * h):
+                return
+            lo, hi = min(re.min(), cx - h), max(re.max(), cx + h)
+        else:
+            lo, hi = re.min(), re.max()
+        cx = float((lo + hi) / 2)
+        h = float(max(0.75 * (hi - lo), im.max() / 0.75, 0.05 * max(1.0, abs(cx))))
+        self._span = (cx, h)
+        self.board.set_ranges((cx - h, cx + h), (-h, h))
+        axis = np.array([[cx - h, 0.0], [cx + h, 0.0]])
+        self.board.curves("axes", [axis], (200, 200, 205), thickness=0.002)
+        self.trails = []
+        self.board.hide("curve/trails")
 
     def update(self, changed: set[str]) -> None:
         s = self.s
@@ -87,6 +121,8 @@ class ComplexPlanePanel:
             return
         if "geometry" in changed:
             self.trails = []
+            if not self.angular:
+                self._span = None
         phi = s.fk.pose[s.order, self.j]
         uv = self._uv(phi)
         real = s.fk.real[s.order]
