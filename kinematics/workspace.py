@@ -445,10 +445,6 @@ class _CellDatabase:
         j = (rng.random(cells.size) * self.count[cells]).astype(np.int64)
         return self._q[self.slots[cells, j]]
 
-    def joints_at(self, cells: np.ndarray, j: np.ndarray) -> np.ndarray:
-        """Joint vectors ``(k, n)`` of the ``j``-th point stored in each of ``cells``."""
-        return self._q[self.slots[cells, j]]
-
     def result(self, **kw: object) -> WorkspaceResult:
         n = self.size
         return WorkspaceResult(
