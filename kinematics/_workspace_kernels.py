@@ -257,6 +257,17 @@ def gaussian_steps(
 
 
 @njit(cache=True, inline="always")
+def _store(pt, qi, c, count, slots, store_pts, store_q, store_cell, size) -> int:
+    """Append point ``pt`` with joints ``qi`` to cell c (which has room); the new size."""
+    store_pts[size] = pt
+    store_q[size] = qi
+    store_cell[size] = c
+    slots[c, count[c]] = size
+    count[c] += 1
+    return size + 1
+
+
+@njit(cache=True, inline="always")
 def _locate_one(pt, lo, hi, cells) -> int:
     flat = 0
     for a in range(cells.size):
@@ -339,17 +350,11 @@ def settle(
             c = _locate_one(pts[i, m], lo, hi, cells)
             if c < 0 or count[c] >= cap:
                 continue
-            j = count[c]
-            if j == 0:
+            if count[c] == 0:
                 new[nnew] = c
                 nnew += 1
                 _add_neighbours(filled, c, cells, offsets)
-            store_pts[size] = pts[i, m]
-            store_q[size] = q[i]
-            store_cell[size] = c
-            slots[c, j] = size
-            count[c] = j + 1
-            size += 1
+            size = _store(pts[i, m], q[i], c, count, slots, store_pts, store_q, store_cell, size)
             if c == cur[row[i]]:
                 last[row[i]] = pos[i]
     return size, generated, new[:nnew].copy(), last
@@ -364,14 +369,8 @@ def insert(cells, pts, q, count, slots, store_pts, store_q, store_cell, size):
     accepted = np.zeros(cells.size, dtype=np.bool_)
     for i in range(cells.size):
         c = cells[i]
-        j = count[c]
-        if j >= cap:
+        if count[c] >= cap:
             continue
-        store_pts[size] = pts[i]
-        store_q[size] = q[i]
-        store_cell[size] = c
-        slots[c, j] = size
-        count[c] = j + 1
-        size += 1
+        size = _store(pts[i], q[i], c, count, slots, store_pts, store_q, store_cell, size)
         accepted[i] = True
     return accepted, size
