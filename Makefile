@@ -5,7 +5,7 @@ PYTHON ?= python3.11
 VENV   := .venv
 PY     := $(VENV)/bin/python
 
-.PHONY: run test bench lint clean
+.PHONY: run test bench gallery lint clean
 
 # Small matrix products run faster single-threaded (and threads oversubscribe 2-core CI).
 export OPENBLAS_NUM_THREADS ?= 1
@@ -25,6 +25,9 @@ test: $(VENV)/.installed
 
 bench: $(VENV)/.installed
 	for f in tests/bench/bench_*.py; do $(PY) $$f || exit 1; done
+
+gallery: $(VENV)/.installed
+	$(PY) -m app.lab.gallery --out docs/gallery
 
 lint: $(VENV)/.installed
 	$(PY) -m ruff check .

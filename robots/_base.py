@@ -209,6 +209,8 @@ class Robot(ABC):
     complex_coordinate: ClassVar[str | None] = None
     #: planar robots draw in z = 0 and the lab uses a top view
     planar: ClassVar[bool] = True
+    #: unit of the geometry's lengths and of the pose's positions (README "Frames and units")
+    length_unit: ClassVar[str] = "u"
 
     # -- geometry ---------------------------------------------------------------------
 

@@ -77,6 +77,7 @@ class Delta(Robot):
     pose_angular = (False, False, False)
     complex_coordinate = "z"
     planar = False
+    length_unit = "m"
     ee_dofs = ((True, True, True), False)
 
     def joint_specs(self, g: DeltaGeometry) -> tuple[JointSpec, ...]:

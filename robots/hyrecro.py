@@ -212,6 +212,7 @@ class HyReCRo(Robot):
     pose_angular = (False,) * 16
     complex_coordinate = None
     planar = False
+    length_unit = "cm"
 
     def joint_specs(self, g: HyReCRoGeometry) -> tuple[JointSpec, ...]:
         lo, hi = g.rho0, g.rho0 + g.drho

@@ -139,6 +139,7 @@ class Stewart(Robot):
     pose_angular = (False, False, False, True, True, True)
     complex_coordinate = "gamma"
     planar = False
+    length_unit = "m"
 
     def joint_specs(self, g: StewartGeometry) -> tuple[JointSpec, ...]:
         return tuple(JointSpec(n, g.rho_min, g.rho_max, "m") for n in self.joint_names)

@@ -85,6 +85,7 @@ class ThreeRRR(PlatformFrameXYPhi, Robot):
     pose_angular = (False, False, True)
     complex_coordinate = "phi"
     planar = True
+    length_unit = "m"
 
     #: working-mode labels (elbow of legs 1, 2, 3), index 4 i1 + 2 i2 + i3
     working_modes = ("+++", "++-", "+-+", "+--", "-++", "-+-", "--+", "---")

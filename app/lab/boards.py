@@ -3,7 +3,10 @@
 Living in the scene (instead of a static chart) lets a student click or drag directly in a
 plot, as in PaRoLa (fig. 4.10d): the board's background is clickable and a point can carry a
 transform control restricted to the board's plane. A board maps data coordinates (u, v) in
-``xrange`` x ``yrange`` to a ``size`` rectangle whose lower-left corner is ``origin``.
+``xrange`` x ``yrange`` to a ``size`` x ``size`` square in its own frame (``/boards/<name>``,
+lower-left corner at the frame's origin, +z toward the viewer). The session places that frame
+face-on to the camera (:mod:`app.lab.layout`) and tells the board how many world units a
+screen pixel is, so that its title, axis names, ticks and key keep pixel margins.
 """
 
 from __future__ import annotations
@@ -12,8 +15,13 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 import viser
+import viser.transforms as vtf
+
+from app.lab import layout
 
 AXIS_COLOR = (90, 90, 100)
+#: keys: (text, RGB, kind) with kind "line", "dot" or "area"
+KeyEntry = tuple[str, tuple[int, int, int], str]
 
 
 class Board:
@@ -21,7 +29,6 @@ class Board:
         self,
         scene: viser.SceneApi,
         name: str,
-        origin: tuple[float, float, float],
         size: float,
         xrange: tuple[float, float],
         yrange: tuple[float, float],
@@ -29,12 +36,19 @@ class Board:
         title: str,
         xlabel: str,
         ylabel: str,
+        equal: bool = False,
     ) -> None:
         self.scene = scene
         self.root = f"/boards/{name}"
-        self.origin = np.array(origin, dtype=float)
+        self.origin = np.zeros(3)  # local frame: the square is [0, size]^2 at z = 0
         self.size = float(size)
         self.title, self.xlabel, self.ylabel = title, xlabel, ylabel
+        self.equal = equal
+        self.key_entries: list[KeyEntry] = []
+        self.key_columns = 2  # one under a narrow plot (the layout decides)
+        self._px = 0.003 * self.size  # world units per screen pixel (set by ``place``)
+        self._R = np.eye(3)
+        self._t = np.zeros(3)
         self._nodes: dict[str, object] = {}
         self._click: Callable[[np.ndarray], None] | None = None
         self._pick: dict[str, tuple[np.ndarray, float, Callable[[int], None] | None]] = {}
@@ -42,90 +56,188 @@ class Board:
         self._root_node = scene.add_frame(self.root, show_axes=False)
         self.set_ranges(xrange, yrange)
 
-    # -- coordinates ----------------------------------------------------------------
+    # -- placement --------------------------------------------------------------------
 
-    def set_ranges(self, xrange: tuple[float, float], yrange: tuple[float, float]) -> None:
-        self.xrange = (float(xrange[0]), float(xrange[1]))
-        self.yrange = (float(yrange[0]), float(yrange[1]))
-        self._frame()
+    def place(
+        self, origin: np.ndarray, rotation: np.ndarray, world_per_px: float, key_columns: int = 2
+    ) -> None:
+        """Put the lower-left corner at world ``origin`` with axes ``rotation`` (columns:
+        board x, y, z in the world) and lay the labels out for ``world_per_px``."""
+        self._R = np.asarray(rotation, dtype=float)
+        self._t = np.asarray(origin, dtype=float)
+        self._root_node.wxyz = tuple(float(v) for v in vtf.SO3.from_matrix(self._R).wxyz)
+        self._root_node.position = tuple(float(v) for v in self._t)
+        if abs(world_per_px - self._px) > 1e-9 * self.size or key_columns != self.key_columns:
+            self._px = float(world_per_px)
+            self.key_columns = key_columns
+            self.key(self.key_entries)  # the key's columns depend on the plot's pixel size
+            self._furniture()
+        self._root_node.visible = True
 
-    def to_world(self, uv: np.ndarray) -> np.ndarray:
-        uv = np.asarray(uv, dtype=float)
-        sx = self.size / (self.xrange[1] - self.xrange[0])
-        sy = self.size / (self.yrange[1] - self.yrange[0])
-        x = self.origin[0] + (uv[..., 0] - self.xrange[0]) * sx
-        y = self.origin[1] + (uv[..., 1] - self.yrange[0]) * sy
-        z = np.full_like(x, self.origin[2] + 0.002 * self.size)
-        return np.stack([x, y, z], axis=-1)
+    @property
+    def visible(self) -> bool:
+        return bool(self._root_node.visible)
 
-    def to_data(self, xyz: Sequence[float]) -> np.ndarray:
-        sx = (self.xrange[1] - self.xrange[0]) / self.size
-        sy = (self.yrange[1] - self.yrange[0]) / self.size
-        return np.array(
-            [
-                self.xrange[0] + (xyz[0] - self.origin[0]) * sx,
-                self.yrange[0] + (xyz[1] - self.origin[1]) * sy,
-            ]
-        )
+    @visible.setter
+    def visible(self, value: bool) -> None:
+        self._root_node.visible = bool(value)
 
     @property
     def center(self) -> np.ndarray:
-        return self.origin + np.array([self.size / 2, self.size / 2, 0.0])
+        """World position of the square's centre."""
+        return self._t + self._R @ np.array([self.size / 2, self.size / 2, 0.0])
+
+    def corners_world(self) -> np.ndarray:
+        """The square's four corners in the world (for the gallery's geometric checks)."""
+        local = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=float) * self.size
+        return self._t + local @ self._R.T
+
+    def key_rows(self, columns: int) -> int:
+        return -(-len(self.key_entries) // columns)
+
+
+
+    # -- coordinates ----------------------------------------------------------------
+
+    def set_ranges(self, xrange: tuple[float, float], yrange: tuple[float, float]) -> None:
+        xr = (float(xrange[0]), float(xrange[1]))
+        yr = (float(yrange[0]), float(yrange[1]))
+        if not (np.all(np.isfinite(xr + yr)) and xr[1] > xr[0] and yr[1] > yr[0]):
+            raise ValueError(f"board {self.root}: empty or non-finite range {xr} x {yr}")
+        if self.equal:  # one data unit is the same length along u and v (positions)
+            half = max(xr[1] - xr[0], yr[1] - yr[0]) / 2
+            cx, cy = (xr[0] + xr[1]) / 2, (yr[0] + yr[1]) / 2
+            xr, yr = (cx - half, cx + half), (cy - half, cy + half)
+        self.xrange, self.yrange = xr, yr
+        self._furniture()
+
+    def to_world(self, uv: np.ndarray) -> np.ndarray:
+        """Board-frame coordinates (x, y in [0, size], z just above the face) of data ``uv``."""
+        uv = np.asarray(uv, dtype=float)
+        sx = self.size / (self.xrange[1] - self.xrange[0])
+        sy = self.size / (self.yrange[1] - self.yrange[0])
+        x = (uv[..., 0] - self.xrange[0]) * sx
+        y = (uv[..., 1] - self.yrange[0]) * sy
+        z = np.full_like(x, 0.002 * self.size)
+        return np.stack([x, y, z], axis=-1)
+
+    def to_data(self, xyz: Sequence[float]) -> np.ndarray:
+        """Data coordinates of a board-frame point."""
+        sx = (self.xrange[1] - self.xrange[0]) / self.size
+        sy = (self.yrange[1] - self.yrange[0]) / self.size
+        return np.array([self.xrange[0] + xyz[0] * sx, self.yrange[0] + xyz[1] * sy])
+
+    def inside(self, uv: np.ndarray) -> np.ndarray:
+        """Mask of the data points ``uv`` (..., 2) that lie in the frame."""
+        uv = np.asarray(uv, dtype=float)
+        return (
+            np.all(np.isfinite(uv), axis=-1)
+            & (uv[..., 0] >= self.xrange[0])
+            & (uv[..., 0] <= self.xrange[1])
+            & (uv[..., 1] >= self.yrange[0])
+            & (uv[..., 1] <= self.yrange[1])
+        )
 
     # -- furniture ------------------------------------------------------------------
 
+    def _label(self, key: str, text: str, xy: tuple[float, float], anchor: str, scale: float = 0.85) -> None:
+        pos = (float(xy[0]), float(xy[1]), 0.0)
+        node = self._nodes.get(f"label/{key}")
+        if node is not None and getattr(node, "_text", None) == (text, anchor, scale):
+            node.position = pos  # type: ignore[attr-defined]
+            return
+        if node is not None:
+            node.remove()  # type: ignore[attr-defined]
+        h = self.scene.add_label(
+            f"{self.root}/label/{key}", text, position=pos, anchor=anchor, font_screen_scale=scale  # type: ignore[arg-type]
+        )
+        h._text = (text, anchor, scale)  # type: ignore[attr-defined]
+        self._nodes[f"label/{key}"] = h
+
     def _frame(self) -> None:
-        s, o = self.size, self.origin
-        if "bg" not in self._nodes:
-            bg = self.scene.add_box(
-                f"{self.root}/bg",
-                color=(250, 250, 252),
-                dimensions=(s, s, 0.002 * s),
-                position=(o[0] + s / 2, o[1] + s / 2, o[2] - 0.002 * s),
-                cast_shadow=False,
-                receive_shadow=False,
-            )
-            bg.on_click(self._on_bg_click)
-            self._nodes["bg"] = bg
-            corners = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0, 0]], dtype=float) * s + o[:2]
-            seg = np.stack([corners[:-1], corners[1:]], axis=1)
-            seg3 = np.concatenate([seg, np.full((4, 2, 1), o[2])], axis=-1)
-            self.scene.add_line_segments(
-                f"{self.root}/border", seg3.astype(np.float32), AXIS_COLOR, thickness=0.004 * s
-            )
-            self.scene.add_label(
-                f"{self.root}/title",
-                self.title,
-                position=(o[0], o[1] + 1.06 * s, o[2]),
-                anchor="bottom-left",
-                font_screen_scale=1.1,
-            )
-            self.scene.add_label(
-                f"{self.root}/xlabel",
-                self.xlabel,
-                position=(o[0] + s / 2, o[1] - 0.07 * s, o[2]),
-                anchor="top-center",
-            )
-            self.scene.add_label(
-                f"{self.root}/ylabel",
-                self.ylabel,
-                position=(o[0] - 0.07 * s, o[1] + s / 2, o[2]),
-                anchor="center-right",
-            )
-        ticks = {
-            "x0": (f"{self.xrange[0]:.3g}", (o[0], o[1] - 0.01 * s), "top-center"),
-            "x1": (f"{self.xrange[1]:.3g}", (o[0] + s, o[1] - 0.01 * s), "top-center"),
-            "y0": (f"{self.yrange[0]:.3g}", (o[0] - 0.01 * s, o[1]), "center-right"),
-            "y1": (f"{self.yrange[1]:.3g}", (o[0] - 0.01 * s, o[1] + s), "center-right"),
-        }
-        for key, (text, (x, y), anchor) in ticks.items():
-            self.scene.add_label(
-                f"{self.root}/tick_{key}",
-                text,
-                position=(x, y, o[2]),
-                anchor=anchor,
-                font_screen_scale=0.8,
-            )
+        s = self.size
+        if "bg" in self._nodes:
+            return
+        bg = self.scene.add_box(
+            f"{self.root}/bg",
+            color=(250, 250, 252),
+            dimensions=(s, s, 0.002 * s),
+            position=(s / 2, s / 2, -0.002 * s),
+            cast_shadow=False,
+            receive_shadow=False,
+        )
+        bg.on_click(self._on_bg_click)
+        self._nodes["bg"] = bg
+        corners = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0, 0]], dtype=float) * s
+        seg = np.stack([corners[:-1], corners[1:]], axis=1)
+        seg3 = np.concatenate([seg, np.zeros((4, 2, 1))], axis=-1)
+        self.scene.add_line_segments(
+            f"{self.root}/border", seg3.astype(np.float32), AXIS_COLOR, thickness=0.004 * s
+        )
+
+    def _furniture(self) -> None:
+        """Frame, title, axis names, end ticks and key, kept at pixel offsets from the square:
+        title and the v name above, u ticks and name below, v ticks left, the key under all."""
+        self._frame()
+        s, k = self.size, self._px
+        self._label("title", self.title, (0.0, s + 26 * k), "bottom-left", 1.0)
+        self._label("ylabel", f"↑ {self.ylabel}", (0.0, s + 5 * k), "bottom-left", 0.8)
+        self._label("xlabel", f"{self.xlabel} →", (s / 2, -20 * k), "top-center", 0.8)
+        self._label("tick_x0", f"{self.xrange[0]:.3g}", (0.0, -4 * k), "top-left", 0.7)
+        self._label("tick_x1", f"{self.xrange[1]:.3g}", (s, -4 * k), "top-right", 0.7)
+        self._label("tick_y0", f"{self.yrange[0]:.3g}", (-4 * k, 0.0), "bottom-right", 0.7)
+        self._label("tick_y1", f"{self.yrange[1]:.3g}", (-4 * k, s), "top-right", 0.7)
+        self._draw_key()
+
+    def key(self, entries: Sequence[KeyEntry]) -> None:
+        """The plot's key: one swatch and text per entry, in two columns under the axis name."""
+        self.key_entries = list(entries)
+        for name in [n for n in self._nodes if n.startswith(("label/key", "keyswatch/"))]:
+            self._nodes.pop(name).remove()  # type: ignore[attr-defined]
+        self._draw_key()
+
+    def _draw_key(self) -> None:
+        s, k = self.size, self._px
+        cols = self.key_columns
+        for i, (text, rgb, kind) in enumerate(self.key_entries):
+            row, col = divmod(i, cols)
+            x0 = col * s / cols
+            y = -(layout.MARGIN_BOTTOM_PX + layout.KEY_ROW_PX * (row + 0.5)) * k
+            self._label(f"key{i}", text, (x0 + 20 * k, y), "center-left", 0.7)
+            if kind == "line":
+                seg = np.array([[[x0, y, 0.0], [x0 + 15 * k, y, 0.0]]], dtype=np.float32)
+                node = self.scene.add_line_segments(
+                    f"{self.root}/keyswatch/{i}", seg, rgb, thickness=0.006 * s
+                )
+            else:
+                node = self.scene.add_box(
+                    f"{self.root}/keyswatch/{i}",
+                    color=rgb,
+                    dimensions=(12 * k, (12 if kind == "area" else 8) * k, 0.001 * s),
+                    position=(x0 + 7 * k, y, 0.0),
+                    cast_shadow=False,
+                    receive_shadow=False,
+                )
+            self._nodes[f"keyswatch/{i}"] = node
+
+    def point_labels(self, name: str, uv: np.ndarray, texts: Sequence[str]) -> None:
+        """Small text tags next to data points (e.g. σ1..σn beside the FK solutions); points
+        outside the frame get none."""
+        uv = np.asarray(uv, dtype=float).reshape(-1, 2)
+        inside = self.inside(uv)
+        w = self.to_world(uv)
+        n = 0
+        for i, text in enumerate(texts):
+            if not inside[i]:
+                continue
+            xy = (w[i, 0] + 6 * self._px, w[i, 1] + 6 * self._px)
+            self._label(f"tag_{name}_{n}", text, xy, "bottom-left", 0.65)
+            self._nodes[f"label/tag_{name}_{n}"].visible = True  # type: ignore[attr-defined]
+            n += 1
+        j = n
+        while f"label/tag_{name}_{j}" in self._nodes:
+            self._nodes[f"label/tag_{name}_{j}"].visible = False  # type: ignore[attr-defined]
+            j += 1
 
     # -- content --------------------------------------------------------------------
 
@@ -198,11 +310,15 @@ class Board:
         old = self._nodes.pop(key, None)
         if old is not None:
             old.remove()  # type: ignore[attr-defined]
+        cols = np.broadcast_to(np.asarray(colors, dtype=np.uint8), (len(uv), 3))
+        inside = self.inside(uv)  # nothing is drawn outside the frame
+        uv, cols = uv[inside], cols[inside].copy()
         if len(uv) == 0:
             return
         w = self.to_world(uv).astype(np.float32)
+        half = 0.5 * size * self.size  # a dot on the edge would stick out of the frame by this
+        w[:, :2] = np.clip(w[:, :2], half, self.size - half)
         w[:, 2] += (-0.001 if below else 0.003) * self.size
-        cols = np.broadcast_to(np.asarray(colors, dtype=np.uint8), (len(uv), 3)).copy()
         self._nodes[key] = self.scene.add_point_cloud(
             f"{self.root}/{key}",
             w,
@@ -226,10 +342,11 @@ class Board:
         key = f"marker/{name}"
         w = self.to_world(np.array(uv))
         w[2] += 0.01 * self.size
+        shown = bool(self.inside(np.asarray(uv, dtype=float)))
         node = self._nodes.get(key)
         if node is not None and getattr(node, "_color", None) == (color, opacity, radius):
             node.position = tuple(float(v) for v in w)  # type: ignore[attr-defined]
-            node.visible = True  # type: ignore[attr-defined]
+            node.visible = shown  # type: ignore[attr-defined]
             return node  # type: ignore[return-value]
         if node is not None:
             node.remove()  # type: ignore[attr-defined]
@@ -240,12 +357,32 @@ class Board:
             position=w,
             subdivisions=2,
             opacity=opacity,
+            visible=shown,
         )
         h._color = (color, opacity, radius)  # type: ignore[attr-defined]
         if on_click is not None:
             h.on_click(lambda _e: on_click())
         self._nodes[key] = h
         return h
+
+    def solution_markers(self, s: object, coords: Callable[[np.ndarray], Sequence[float]]) -> None:
+        """One clickable ball per real FK solution of session ``s`` at ``coords(pose)`` (data
+        coordinates), in its label's colour, the selected one larger; a click selects it."""
+        from app.lab.draw import label_color
+
+        fk, order = s.fk, s.order  # type: ignore[attr-defined]
+        for lab in range(fk.count):
+            idx = order[lab]
+            if not fk.real[idx]:
+                self.hide(f"marker/sol{lab}")
+                continue
+            self.marker(
+                f"sol{lab}",
+                coords(np.real(fk.pose[idx])),
+                label_color(lab),
+                radius=0.026 if lab == s.selected else 0.016,  # type: ignore[attr-defined]
+                on_click=lambda lab=lab: s.select(lab),  # type: ignore[attr-defined]
+            )
 
     def pickable_points(
         self,
@@ -262,6 +399,12 @@ class Board:
         w = self.to_world(uv).astype(np.float32)
         w[:, 2] += 0.006 * self.size
         cols = np.asarray(colors, dtype=np.uint8).reshape(-1, 3)
+        # points outside the frame are parked, invisible, at the lower-left corner (the cloud
+        # keeps one point per solution so that updates stay in place)
+        out = ~self.inside(uv)
+        w[out] = (0.0, 0.0, -0.01 * self.size)
+        cols = cols.copy()
+        cols[out] = (250, 250, 252)
         key = f"pick/{name}"
         node = self._nodes.get(key)
         if node is not None and len(node.points) == len(w):  # type: ignore[attr-defined]
@@ -328,10 +471,12 @@ class Board:
             self._drag[name][0].position = w
 
     def _on_bg_click(self, event: viser.SceneNodePointerEvent) -> None:
-        o, d = np.array(event.ray_origin), np.array(event.ray_direction)
+        # the ray in the board's frame, then its intersection with the face z = 0
+        o = self._R.T @ (np.array(event.ray_origin) - self._t)
+        d = self._R.T @ np.array(event.ray_direction)
         if abs(d[2]) < 1e-9:
             return
-        t = (self.origin[2] - o[2]) / d[2]
+        t = -o[2] / d[2]
         uv = self.to_data(o + t * d)
         span = np.array([self.xrange[1] - self.xrange[0], self.yrange[1] - self.yrange[0]])
         for pts, size, on_pick in self._pick.values():

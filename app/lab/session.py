@@ -18,6 +18,7 @@ import numpy as np
 import viser
 
 import robots
+from app.lab import layout
 from app.lab.boards import Board
 from app.lab.draw import RobotDrawing, label_color
 from kinematics import FieldError, tracking
@@ -27,6 +28,7 @@ if TYPE_CHECKING:
     from app.lab.panels import Panel
 
 GHOST_TINT = (255, 255, 255)
+
 
 
 @dataclasses.dataclass
@@ -57,6 +59,8 @@ class Session:
         self.show_ghosts = True
         self.highlight: set[str] = set()
         self.boards: dict[str, Board] = {}
+        #: world pose (4 x 4) of the ``/robot`` drawing when a panel moves it, for framing
+        self.T_world_robot: np.ndarray | None = None
         self.panels: list[Panel] = []
         self._prev_features: np.ndarray | None = None
         self._first_solve = True
@@ -206,13 +210,11 @@ class Session:
     # ------------------------------------------------------------------ boards
 
     def board(self, name: str, **kwargs: Any) -> Board:
-        """The board ``name`` (created in the next free slot right of the robot)."""
+        """The board ``name`` (created hidden; the current view places the boards it shows)."""
         if name in self.boards:
             return self.boards[name]
-        size = self.extent * 2.0
-        slot = len(self.boards)
-        origin = (self.extent * 1.4 + slot * size * 1.35, -size / 2, 0.0)
-        b = Board(self.client.scene, name, origin, size, **kwargs)
+        b = Board(self.client.scene, name, self.extent * 2.0, **kwargs)
+        b.visible = False
         self.boards[name] = b
         self._refresh_views()
         return b
@@ -329,15 +331,26 @@ class Session:
         gui = self.client.gui
         self._syncing = False
         self.extent = self._measure_extent()
-        top = gui.add_folder("Robot", order=0)
+        # On a phone (viser's bottom sheet below 576 CSS px) the controls go into a standalone
+        # panel, which the sheet shows as one collapsed row: the sheet opens as a bar with the
+        # status line, and the robot and plots are framed above it.
+        self.mobile = self.viewport().width < layout.MOBILE_MAX_PX
+        if self.mobile:
+            self.tabs = gui.add_panel()
+            self.status_md = gui.add_markdown("")
+            top = self.tabs.add_tab("Robot")
+        else:
+            top = gui.add_folder("Robot", order=0)
         with top:
             self.robot_dropdown = gui.add_dropdown(
                 "Robot", [r.kind for r in robots.REGISTRY.values()], initial_value=self.robot.kind
             )
             self.preset_dropdown = gui.add_dropdown("Preset", list(self.robot.presets))
             self.view_dropdown = gui.add_dropdown("View", ["Robot"])
-            self.status_md = gui.add_markdown("")
-        self.tabs = gui.add_tab_group(order=1)
+            if not self.mobile:
+                self.status_md = gui.add_markdown("")
+        if not self.mobile:
+            self.tabs = gui.add_tab_group(order=1)
         fk_tab = self.tabs.add_tab("FK")
         with fk_tab:
             self.joint_sliders = []
@@ -383,59 +396,103 @@ class Session:
         self._redraw({"q", "geometry"})
         self.panels = [factory(self) for factory in panels_for(self.robot)]
         self._redraw({"q", "geometry"})
+        self._closed = False
+        self.client.camera.on_update(self._on_camera)
         # A new tab starts from the server's initial camera (LabServer sets it to this
         # view); after a robot switch the LabServer calls ``apply_view``.
 
     def _measure_extent(self) -> float:
-        """Half-size of the robot drawing at home (sets board sizes and camera distance)."""
+        """Half-size of the robot drawing at home (sets board sizes and camera distance); also
+        keeps the drawing's bounding box for framing."""
         fk = self.robot.fk(self.g, self.q)
         real = np.flatnonzero(fk.real)
         x = np.real(fk.pose[real[0] if len(real) else 0])
-        return _extent(self.robot.scene(self.g, self.q, x))
+        prims = self.robot.scene(self.g, self.q, x)
+        self._robot_box = _bbox(prims)
+        return _extent(prims)
 
     def _refresh_views(self) -> None:
         names = ["Robot", *[b.title for b in self.boards.values()], "All"]
         if tuple(self.view_dropdown.options) != tuple(names):
             self.view_dropdown.options = names
 
-    def view_camera(self, view: str) -> tuple[np.ndarray, np.ndarray, tuple[float, float, float]] | None:
-        """Camera (position, look_at, up) framing ``view``: the robot, a board, or all."""
-        if view == "Robot":
-            center, half = np.zeros(3), self.extent
-        elif view == "All" and self.boards:
-            lo = min(b.origin[0] for b in self.boards.values())
-            hi = max(b.origin[0] + b.size for b in self.boards.values())
-            lo = min(lo, -self.extent)
-            center = np.array([(lo + hi) / 2, 0.0, 0.0])
-            half = (hi - lo) / 2
-        else:
-            b = next((b for b in self.boards.values() if b.title == view), None)
-            if b is None:
-                return None
-            center, half = b.center, b.size / 2
+    def viewport(self) -> layout.Viewport:
+        """The tab's canvas as last reported (a 1076 x 900 desktop canvas until then)."""
         try:
-            portrait = float(self.client.camera.aspect) < 1.0
-        except (AttributeError, TypeError, ValueError):  # before the client reported it
-            portrait = False
-        if self.robot.planar or view != "Robot":
-            if portrait:  # phone: the control sheet covers the lower half; frame above it
-                look = center - np.array([0.0, 0.55 * half, 0.0])
-                return look + np.array([0.0, 0.0, 4.2 * half]), look, (0.0, 1.0, 0.0)
-            return center + np.array([0.0, 0.0, 2.4 * half]), center, (0.0, 1.0, 0.0)
-        dist = 1.6 if portrait else 1.0
-        return center + dist * half * np.array([1.8, -2.2, 1.4]), center, (0.0, 0.0, 1.0)
+            cam = self.client.camera
+            return layout.Viewport.from_canvas(int(cam.image_width), int(cam.image_height))
+        except (AttributeError, AssertionError, TypeError, ValueError, ZeroDivisionError):
+            return layout.Viewport(1076.0, 900.0)
+
+    def view_boards(self, view: str) -> list[Board]:
+        """The boards that ``view`` shows beside the robot."""
+        if view == "All":
+            return list(self.boards.values())
+        return [b for b in self.boards.values() if b.title == view]
+
+    def view_layout(self, view: str, vp: layout.Viewport | None = None) -> layout.ViewLayout:
+        """Camera and board placement for ``view`` ("Robot", a board's title, or "All"): the
+        robot and the boards in a grid filling the free canvas, boards face-on
+        (:mod:`app.lab.layout`). Planar robots are seen from above, spatial ones obliquely."""
+        vp = vp or self.viewport()
+        if self.robot.planar:
+            plane = layout.ScreenPlane.looking(np.array([0.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0]))
+        else:
+            plane = layout.ScreenPlane.looking(np.array([1.8, -2.2, 1.4]), np.array([0.0, 0.0, 1.0]))
+        lo, hi = self._robot_box
+        corners = np.array(np.meshgrid(*zip(lo, hi, strict=True), indexing="ij")).reshape(3, -1).T
+        if self.T_world_robot is not None:  # a panel has moved the drawing (HyReCRo climbing)
+            T = self.T_world_robot
+            corners = corners @ T[:3, :3].T + T[:3, 3]
+            lo, hi = corners.min(axis=0), corners.max(axis=0)
+        span = max(np.ptp(corners @ plane.right), np.ptp(corners @ plane.up), 1e-3)
+        if not self.robot.planar:  # the near half of a 3D robot looks larger in perspective
+            span *= 1.12
+        boards = self.view_boards(view)
+        try:
+            fov = float(self.client.camera.fov)
+        except (AttributeError, AssertionError, TypeError, ValueError):
+            fov = np.deg2rad(50.0)
+        args = (vp, plane, (lo + hi) / 2, 1.08 * span, 2.0 * self.extent, len(boards), fov)
+        lay = layout.solve(*args, max((b.key_rows(2) for b in boards), default=0))
+        if boards and 2.0 * self.extent / lay.world_per_px < layout.KEY_TWO_COLUMNS_PX:
+            lay = layout.solve(*args, max(b.key_rows(1) for b in boards))  # narrow: one column
+            lay = dataclasses.replace(lay, key_columns=1)
+        return lay
+
+    def view_camera(self, view: str) -> tuple[np.ndarray, np.ndarray, tuple[float, float, float]] | None:
+        """Camera (position, look_at, up) framing ``view``."""
+        if view not in ("Robot", "All") and not self.view_boards(view):
+            return None
+        lay = self.view_layout(view)
+        return lay.position, lay.look_at, tuple(float(v) for v in lay.up)  # type: ignore[return-value]
 
     def _apply_view(self) -> None:
-        cam_view = self.view_camera(self.view_dropdown.value)
-        if cam_view is None:
+        """Lay the chosen view out: place its boards, hide the others, move the camera."""
+        view = self.view_dropdown.value
+        if view not in ("Robot", "All") and not self.view_boards(view):
             return
-        position, look_at, up = cam_view
+        lay = self.view_layout(view)
+        shown = self.view_boards(view)
         cam = self.client.camera
         with self.client.atomic():
+            for b in self.boards.values():
+                if b not in shown:
+                    b.visible = False
+            for b, origin in zip(shown, lay.board_origins, strict=True):
+                b.place(origin, lay.rotation, lay.world_per_px, lay.key_columns)
             # viser keeps look_at - position when the position is set: position first.
-            cam.up_direction = up
-            cam.position = tuple(position)
-            cam.look_at = tuple(look_at)
+            cam.up_direction = tuple(float(v) for v in lay.up)
+            cam.position = tuple(float(v) for v in lay.position)
+            cam.look_at = tuple(float(v) for v in lay.look_at)
+        self._laid_out_for = self.viewport()
+
+    def _on_camera(self, _cam: object) -> None:
+        """Re-lay the view out when the canvas changes size (window resized, phone turned)."""
+        if self._closed:
+            return
+        if self.viewport() != getattr(self, "_laid_out_for", None):
+            self._apply_view()
 
     # -- callbacks ----------------------------------------------------------------
 
@@ -528,6 +585,10 @@ class Session:
             self.app.switch_robot(self.client, kind)
 
     def close(self) -> None:
+        self._closed = True
+        cbs = self.client.camera._state.camera_cb  # viser has no "remove callback"
+        if self._on_camera in cbs:
+            cbs.remove(self._on_camera)
         for p in self.panels:
             p.close()
         self.client.gui.reset()
@@ -545,6 +606,25 @@ def _extent(prims: list[Primitive]) -> float:
             pts.append(p.center)
     a = np.abs(np.array(pts, dtype=float))
     return float(max(a.max(), 1e-3)) * 1.15
+
+
+def _bbox(prims: list[Primitive]) -> tuple[np.ndarray, np.ndarray]:
+    """Axis-aligned bounds (lo, hi) of a drawing's points, padded by the ball radii."""
+    pts = []
+    for p in prims:
+        if isinstance(p, Segment):
+            pts += [p.start, p.end]
+        elif isinstance(p, Box):
+            c, h = np.asarray(p.center, float), np.asarray(p.size, float) / 2
+            pts += [c - h, c + h]
+        elif isinstance(p, Polygon):
+            pts += list(p.points)
+        else:
+            r = float(getattr(p, "radius", 0.0))
+            c = np.asarray(p.center, float)
+            pts += [c - r, c + r]
+    a = np.array(pts, dtype=float).reshape(-1, 3)
+    return a.min(axis=0), a.max(axis=0)
 
 
 def _anchor(prims: list[Primitive]) -> np.ndarray:

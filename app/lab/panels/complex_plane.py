@@ -23,6 +23,8 @@ if TYPE_CHECKING:
     from app.lab.session import Session
 
 RHO0 = tracking.RHO0
+#: above this many FK solutions only the real ones carry a σ tag on the plane
+MAX_TAGGED = 12
 
 
 class ComplexPlanePanel:
@@ -42,8 +44,17 @@ class ComplexPlanePanel:
             xrange=(-r, r),
             yrange=(-r, r),
             title=f"Complex plane of {name}",
-            xlabel="u = ρ cos Re(φ)" if self.angular else f"Re({name})",
-            ylabel="v = ρ sin Re(φ)" if self.angular else f"Im({name})",
+            xlabel="u = ρ cos Re(φ)" if self.angular else f"Re({name}) [{robot.length_unit}]",
+            ylabel="v = ρ sin Re(φ), ρ = ρ0 + Im(φ)" if self.angular else f"Im({name}) [{robot.length_unit}]",
+            equal=True,
+        )
+        self.board.key(
+            [
+                ("real solution σi (its colour)", (40, 110, 200), "dot"),
+                ("complex solution (pale)", _pale((40, 110, 200)), "dot"),
+                ("ring ρ = ρ0: real φ" if self.angular else "real axis", (120, 120, 130), "line"),
+                ("trail of each σi", (200, 120, 60), "line"),
+            ]
         )
         self._span: tuple[float, float] | None = None  # (centre of Re, half side) of a linear view
         gui = session.client.gui
@@ -131,10 +142,15 @@ class ComplexPlanePanel:
         )
         self.board.pickable_points("solutions", uv, colors, self._pick)
         self.board.marker("selected", uv[s.selected], (20, 20, 20), radius=0.012)
-        rows = ["| σ | Re | Im | |", "|---|---|---|---|"]
+        # every point carries its label; with many solutions (Stewart: 40) only the real ones
+        tagged = [lab for lab in range(len(uv)) if real[lab] or len(uv) <= MAX_TAGGED]
+        self.board.point_labels("sigma", uv[tagged], [f"σ{lab + 1}" for lab in tagged])
+        rows = ["| | σ | Re | Im | |", "|---|---|---|---|---|"]
         for lab in range(len(uv)):
             tag = "real" if real[lab] else "complex"
-            rows.append(f"| σ{lab + 1} | {phi[lab].real:+.4f} | {phi[lab].imag:+.4f} | {tag} |")
+            rgb = label_color(lab) if real[lab] else _pale(label_color(lab))
+            chip = '<span style="color:#{:02x}{:02x}{:02x}">●</span>'.format(*rgb)
+            rows.append(f"| {chip} | σ{lab + 1} | {phi[lab].real:+.4f} | {phi[lab].imag:+.4f} | {tag} |")
         self.table.content = "\n".join(rows)
         if self.trail.value:
             if len(self.trails) != len(uv):

@@ -10,7 +10,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from app.lab.draw import label_color
 from app.lab.panels.planar import SING_COLORS, SliceBoard, Worker
 
 if TYPE_CHECKING:
@@ -44,9 +43,18 @@ class DeltaPanel:
             "workspace",
             xrange=self.xr,
             yrange=self.zr,
-            title="Workspace slice (x, z)",
-            xlabel="x",
-            ylabel="z",
+            title="Workspace slice (x, z) at y = y_P",
+            xlabel="x [m]",
+            ylabel="z [m]",
+            equal=True,
+        )
+        self.ws.key(
+            [
+                ("reachable (some working mode)", INSIDE_COLOR, "area"),
+                ("parallel singularity", SING_COLORS["parallel"], "line"),
+                ("serial: workspace boundary", SING_COLORS["serial"], "line"),
+                ("real FK solutions (click)", (40, 110, 200), "dot"),
+            ]
         )
         self._ws_y: float | None = None
         self._ws_g = None
@@ -87,19 +95,7 @@ class DeltaPanel:
         if "geometry" in changed or self._ws_y is None or abs(y - self._ws_y) > 0.01:
             self._ws_y = y
             self.ws_worker.request()
-        for lab in range(s.fk.count):
-            idx = s.order[lab]
-            if s.fk.real[idx]:
-                p = np.real(s.fk.pose[idx])
-                self.ws.marker(
-                    f"sol{lab}",
-                    [p[0], p[2]],
-                    label_color(lab),
-                    radius=0.026 if lab == s.selected else 0.016,
-                    on_click=lambda lab=lab: s.select(lab),
-                )
-            else:
-                self.ws.hide(f"marker/sol{lab}")
+        self.ws.solution_markers(s, lambda x: x[[0, 2]])
 
     def close(self) -> None:
         self.slice.close()

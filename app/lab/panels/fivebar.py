@@ -9,7 +9,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from app.lab.draw import label_color
 from app.lab.panels.planar import BOUNDARY_COLOR, CONIC_COLOR
 
 if TYPE_CHECKING:
@@ -27,11 +26,23 @@ class FiveBarPanel:
         half = max(g.l1 + g.l2, g.l4 + g.l3) + g.d / 2
         xr = (g.d / 2 - half, g.d / 2 + half)
         yr = (-half, half)
-        self.real = session.board(
-            "real", xrange=xr, yrange=yr, title="Real plane: leg circles", xlabel="x", ylabel="y"
+        u = session.robot.length_unit
+        axes = {"xrange": xr, "yrange": yr, "xlabel": f"x [{u}]", "ylabel": f"y [{u}]", "equal": True}
+        self.real = session.board("real", title="Real plane: leg circles", **axes)
+        self.task = session.board("task", title="Workspace (fig. 4.11)", **axes)
+        self.real.key(
+            [
+                ("circle of P about B1 (radius l2)", CIRCLE1, "line"),
+                ("circle of P about B2 (radius l3)", CIRCLE2, "line"),
+                ("assembly modes (click)", (40, 110, 200), "dot"),
+            ]
         )
-        self.task = session.board(
-            "task", xrange=xr, yrange=yr, title="Workspace (fig. 4.11)", xlabel="x", ylabel="y"
+        self.task.key(
+            [
+                ("workspace boundary", BOUNDARY_COLOR, "line"),
+                ("parallel singularity", CONIC_COLOR, "line"),
+                ("assembly modes (click)", (40, 110, 200), "dot"),
+            ]
         )
         gui = session.client.gui
         with session.tabs.add_tab("5R"):
@@ -81,21 +92,12 @@ class FiveBarPanel:
         self.real.marker("B1", rp["B1"], CIRCLE1, radius=0.012)
         self.real.marker("B2", rp["B2"], CIRCLE2, radius=0.012)
         rows = ["| σ | x | y | |", "|---|---|---|---|"]
+        for board in (self.real, self.task):
+            board.solution_markers(s, lambda x: x)
         for lab in range(s.fk.count):
             idx = s.order[lab]
             p = s.fk.pose[idx]
             real = bool(s.fk.real[idx])
-            for board in (self.real, self.task):
-                if real:
-                    board.marker(
-                        f"sol{lab}",
-                        np.real(p),
-                        label_color(lab),
-                        radius=0.026 if lab == s.selected else 0.018,
-                        on_click=lambda lab=lab: s.select(lab),
-                    )
-                else:
-                    board.hide(f"marker/sol{lab}")
             tag = "real" if real else "complex"
             x, y = (f"{c.real:+.4f}{c.imag:+.4f}i" for c in p)
             rows.append(f"| σ{lab + 1} | {x} | {y} | {tag} |")

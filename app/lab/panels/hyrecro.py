@@ -376,7 +376,8 @@ class HyReCRoPanel:
         self.ws_board.curves("ws", [outline, outline[:1]], (40, 40, 40), thickness=0.004)
         self.ws_board.curves("ws-close", [np.stack([outline[-1], outline[0]])], (40, 40, 40), thickness=0.004)
         pts = self.robot.psik_workspace(s.g, 6000, 0)
-        top = float(pts[:, 1].max()) * 1.1 if len(pts) else 60.0
+        # the axis from the bulk of the points (a few far outliers would squash the plot)
+        top = float(np.quantile(pts[:, 1], 0.99)) * 1.15 if len(pts) else 60.0
         self.psik_board.set_ranges((0.0, np.pi), (0.0, top))
         self.psik_board.points("ws", pts, (150, 170, 210), size=0.006, below=True)
         for k, om in enumerate(PSIK_PRESETS.values()):
@@ -404,6 +405,7 @@ class HyReCRoPanel:
         with s.client.atomic():
             self._robot_frame.position = tuple(self.T_world_A[:3, 3])
             self._robot_frame.wxyz = tuple(matrix_to_wxyz(self.T_world_A[:3, :3]))
+            s.T_world_robot = self.T_world_A
             T_fix = self.T_world_A if self.fixed == "A" else self.T_world_B
             d = 2.6 * s.g.p
             s.client.scene.add_box(

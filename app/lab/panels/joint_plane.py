@@ -15,6 +15,10 @@ if TYPE_CHECKING:
     from app.lab.session import Session
 
 SING_COLORS = {"parallel": (20, 20, 20), "serial": (200, 30, 160)}
+SING_KEY = [
+    ("parallel singularity", SING_COLORS["parallel"], "line"),
+    ("serial singularity", SING_COLORS["serial"], "line"),
+]
 
 
 class JointPlanePanel:
@@ -33,6 +37,7 @@ class JointPlanePanel:
             xlabel=f"{specs[0].name} [{specs[0].unit}]",
             ylabel=f"{specs[1].name} [{specs[1].unit}]",
         )
+        self.board.key(SING_KEY + [("current joints (drag)", (230, 30, 30), "dot")])
         self.board.on_click(self._goto)
         self.board.draggable("current", session.q, self._goto)
         self._draw_singularities()

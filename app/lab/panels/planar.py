@@ -11,8 +11,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from app.lab.draw import label_color
-
 if TYPE_CHECKING:
     from app.lab.session import Session
 
@@ -21,6 +19,10 @@ PATH_COLOR = (150, 150, 150)
 BOUNDARY_COLOR = (40, 60, 90)
 CONIC_COLOR = (40, 80, 220)
 CUSP_COLOR = (230, 120, 20)
+SING_KEY = [
+    ("parallel singularity", SING_COLORS["parallel"], "line"),
+    ("serial singularity", SING_COLORS["serial"], "line"),
+]
 
 
 class Worker:
@@ -142,6 +144,7 @@ class SliceBoard:
             xlabel=f"{specs[free[0]].name} [{specs[free[0]].unit}]",
             ylabel=f"{specs[free[1]].name} [{specs[free[1]].unit}]",
         )
+        self.board.key(SING_KEY + [("current joints (drag)", (230, 30, 30), "dot")])
         gui = session.client.gui
         self.fixed_dropdown = gui.add_dropdown("Fixed joint", list(names), initial_value=names[self.fixed])
         spec = specs[self.fixed]
@@ -269,8 +272,16 @@ class WorkspaceBoard:
             xrange=xrange,
             yrange=yrange,
             title="Workspace (figs. 4.10a-b)",
-            xlabel="x",
-            ylabel="y",
+            xlabel=f"x [{session.robot.length_unit}]",
+            ylabel=f"y [{session.robot.length_unit}]",
+            equal=True,
+        )
+        self.board.key(
+            [
+                ("workspace boundary", BOUNDARY_COLOR, "line"),
+                ("parallel-singularity conic", CONIC_COLOR, "line"),
+                ("real FK solutions (click)", (40, 110, 200), "dot"),
+            ]
         )
         gui = session.client.gui
         self.kind = gui.add_dropdown(
@@ -302,18 +313,7 @@ class WorkspaceBoard:
             if self._phi is None or abs(phi - self._phi) > 0.02:
                 self._phi = phi
                 self.worker.request()
-        for lab in range(s.fk.count):
-            idx = s.order[lab]
-            if s.fk.real[idx]:
-                self.board.marker(
-                    f"sol{lab}",
-                    np.real(s.fk.pose[idx][:2]),
-                    label_color(lab),
-                    radius=0.026 if lab == s.selected else 0.016,
-                    on_click=lambda lab=lab: s.select(lab),
-                )
-            else:
-                self.board.hide(f"marker/sol{lab}")
+        self.board.solution_markers(s, lambda x: x[:2])
 
     def close(self) -> None:
         self.worker.close()

@@ -16,6 +16,9 @@ if TYPE_CHECKING:
 FOUR_REGION = (205, 210, 222)
 CURVE_41 = (220, 40, 40)  # (4.1), red as in fig. 4.7
 CURVE_42 = (40, 80, 220)  # (4.2), blue
+PI_COLOR = (120, 60, 160)
+ZERO_COLOR = (30, 140, 120)
+PATH_GRAY = (160, 160, 160)
 
 
 class RPRPRPanel:
@@ -28,7 +31,24 @@ class RPRPRPanel:
             yrange=(-2.0, 2.0),
             title="Real plane (4.1), (4.2)",
             xlabel="φ [rad]",
-            ylabel="y",
+            ylabel=f"y [{session.robot.length_unit}]",
+        )
+        self.real_plane.key(
+            [
+                ("curve (4.1)", CURVE_41, "line"),
+                ("curve (4.2)", CURVE_42, "line"),
+                ("real solutions (click)", (40, 110, 200), "dot"),
+            ]
+        )
+        self.joints.key(
+            [
+                ("parallel singularity", (20, 20, 20), "line"),
+                ("4 real solutions", FOUR_REGION, "area"),
+                ("π-hyperbola, λπ", PI_COLOR, "line"),
+                ("0-hyperbola, λ0", ZERO_COLOR, "line"),
+                ("circle (3.28)", PATH_GRAY, "line"),
+                ("current joints (drag)", (230, 30, 30), "dot"),
+            ]
         )
         gui = session.client.gui
         with session.tabs.add_tab("Transitions"):
@@ -60,12 +80,12 @@ class RPRPRPanel:
             "four-region", grid[count >= 4], FOUR_REGION, size=1.0 / n, shape="square", below=True
         )
         ov = robot.joint_space_overlays(s.g)
-        self.joints.curves("pi-hyperbola", [ov["pi_hyperbola"]], (120, 60, 160), thickness=0.004)
-        self.joints.curves("zero-hyperbola", [ov["zero_hyperbola"]], (30, 140, 120), thickness=0.004)
-        self.joints.marker("lambda_pi", ov["lambda_pi"], (120, 60, 160), radius=0.014)
-        self.joints.marker("lambda_0", ov["lambda_0"], (30, 140, 120), radius=0.014)
+        self.joints.curves("pi-hyperbola", [ov["pi_hyperbola"]], PI_COLOR, thickness=0.004)
+        self.joints.curves("zero-hyperbola", [ov["zero_hyperbola"]], ZERO_COLOR, thickness=0.004)
+        self.joints.marker("lambda_pi", ov["lambda_pi"], PI_COLOR, radius=0.014)
+        self.joints.marker("lambda_0", ov["lambda_0"], ZERO_COLOR, radius=0.014)
         path = robot.transition_path()
-        self.joints.curves("circle-3.28", [path], (160, 160, 160), thickness=0.003)
+        self.joints.curves("circle-3.28", [path], PATH_GRAY, thickness=0.003)
         ymax = 1.2 * max(abs(s.g.a1), abs(s.g.a2), s.g.b1, s.g.b2) + float(hi.max())
         self.real_plane.set_ranges((-np.pi, np.pi), (-ymax, ymax))
 

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from app.lab.draw import COLLISION_RED, label_color
+from app.lab.draw import COLLISION_RED
 from app.lab.panels.planar import SING_COLORS, Worker
 from kinematics import FieldError
 from robots import Polygon
@@ -69,13 +69,29 @@ class StewartPanel:
             xlabel=f"{names[0]} [m]",
             ylabel=f"{names[1]} [m]",
         )
+        self.slice_board.key(
+            [
+                ("parallel singularity", SING_COLORS["parallel"], "line"),
+                ("current joints (drag)", (230, 30, 30), "dot"),
+            ]
+        )
         self.ws_board = session.board(
             "workspace",
             xrange=Y_RANGE,
             yrange=Z_RANGE,
-            title="Workspace (y, z), 7.3.1",
-            xlabel="y",
-            ylabel="z",
+            title="Workspace slice (y, z), 7.3.1",
+            xlabel="y [m]",
+            ylabel="z [m]",
+            equal=True,
+        )
+        self.ws_board.key(
+            [
+                ("free pose (legs within limits)", INSIDE_COLOR, "area"),
+                ("pose in collision", COLLIDING_COLOR, "area"),
+                ("leg-length limits", BOUNDARY_COLOR, "line"),
+                ("parallel singularity", SING_COLORS["parallel"], "line"),
+                ("real FK solutions (click)", (40, 110, 200), "dot"),
+            ]
         )
         self.slice_board.on_click(self._goto)
         self.slice_board.draggable("current", session.q[:2], self._goto)
@@ -219,19 +235,7 @@ class StewartPanel:
         uv = s.q[self.axes]
         self.slice_board.marker("current", uv, (230, 30, 30), radius=0.02)
         self.slice_board.move_draggable("current", uv)
-        for lab in range(s.fk.count):
-            idx = s.order[lab]
-            if s.fk.real[idx]:
-                p = np.real(s.fk.pose[idx])
-                self.ws_board.marker(
-                    f"sol{lab}",
-                    p[1:3],
-                    label_color(lab),
-                    radius=0.026 if lab == s.selected else 0.016,
-                    on_click=lambda lab=lab: s.select(lab),
-                )
-            else:
-                self.ws_board.hide(f"marker/sol{lab}")
+        self.ws_board.solution_markers(s, lambda x: x[1:3])
         self._show_collisions()
 
     def _show_collisions(self) -> None:

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from app.lab.panels.planar import PATH_COLOR, Playback, SliceBoard, Worker, WorkspaceBoard
+from app.lab.panels.planar import PATH_COLOR, SING_KEY, Playback, SliceBoard, Worker, WorkspaceBoard
 
 if TYPE_CHECKING:
     from app.lab.session import Session
@@ -17,6 +17,9 @@ if TYPE_CHECKING:
 PI_COLOR = (120, 60, 160)
 ZERO_COLOR = (30, 140, 120)
 GAMMA_COLOR = (230, 120, 20)
+CUBE_COLOR = (185, 185, 195)
+#: the rho2 axis of the oblique joint-space view: half length, 30 degrees
+OBLIQUE = 0.5 * np.array([np.cos(np.pi / 6), np.sin(np.pi / 6)])
 
 
 class ThreeRPRPanel:
@@ -32,19 +35,36 @@ class ThreeRPRPanel:
             )
             self.slice = SliceBoard(session, [(0.0, span)] * 3, 121, 1, self._overlays)
             self.slice.add_cusp_finder()
+            self.slice.board.key(
+                [
+                    *SING_KEY,
+                    ("π- and 0-hyperboloids", PI_COLOR, "line"),
+                    ("γ points, cusps", GAMMA_COLOR, "dot"),
+                    ("current joints (drag)", (230, 30, 30), "dot"),
+                ]
+            )
             gui.add_markdown("**Shift joint F** (figs. 4.11c-g): the locus deforms live.")
             self.c3 = gui.add_slider("F: c3", -1.5 * span, 1.5 * span, 0.005, float(g.c3))
             self.d3 = gui.add_slider("F: d3", -span, span, 0.005, float(g.d3))
         with session.tabs.add_tab("Workspace"):
             self.ws = WorkspaceBoard(session, (-1.5 * span, 1.5 * span), (-1.5 * span, 1.5 * span))
         self.span = span
+        depth = span * OBLIQUE  # where the rho2 axis ends on the page
         self.space = session.board(
             "joint3d",
-            xrange=(0.0, span),
-            yrange=(0.0, span),
-            title="Joint space (fig. 3.15a): height ρ2, orbit to see it",
+            xrange=(0.0, span + depth[0]),
+            yrange=(0.0, span + depth[1]),
+            title="Joint space (fig. 3.15a), oblique view",
             xlabel="rho1 [u]",
-            ylabel="rho3 [u]",
+            ylabel="rho3 [u]; rho2 [u] recedes at 30°",
+        )
+        self.space.key(
+            [
+                ("singularity surface", (60, 60, 70), "line"),
+                ("γ-curves at rho2 = 1", GAMMA_COLOR, "line"),
+                ("transition t0 (3.48)", PATH_COLOR, "line"),
+                ("cube [0, span]³", CUBE_COLOR, "line"),
+            ]
         )
         self._space_nodes: dict[str, object] = {}
         self.space_worker = Worker(self._draw_space, lambda e: session.notify(f"Joint space: {e}"))
@@ -96,11 +116,11 @@ class ThreeRPRPanel:
     # -- 3D joint space (fig. 3.15a) ----------------------------------------------------
 
     def _to_space(self, q: np.ndarray) -> np.ndarray:
-        """Joints ``(..., 3)`` -> world points on the joint3d board, rho2 as height."""
-        b = self.space
-        w = b.to_world(np.stack([q[..., 0], q[..., 2]], axis=-1))
-        w[..., 2] += q[..., 1] / self.span * b.size
-        return w
+        """Joints ``(..., 3)`` -> board points of the oblique (cabinet) projection:
+        rho1 to the right, rho3 up, rho2 receding at 30 degrees, half length."""
+        q = np.asarray(q, dtype=float)
+        uv = q[..., [0, 2]] + q[..., 1:2] * OBLIQUE
+        return self.space.to_world(uv)
 
     def _segments(
         self, name: str, lines: list[np.ndarray], color: tuple[int, int, int], width: float
@@ -121,18 +141,22 @@ class ThreeRPRPanel:
 
     def _draw_space(self) -> None:
         s = self.s
-        inside = [
-            ln[np.all((ln >= 0) & (ln <= self.span), axis=-1)]
-            for ln in s.robot.singularity_surface(s.g, self.span)
-        ]
-        self._segments("surface", inside, (60, 60, 70), 0.002)
+        span = self.span
+
+        def in_cube(lines: list[np.ndarray]) -> list[np.ndarray]:
+            return [ln[np.all((ln >= 0) & (ln <= span), axis=-1)] for ln in lines]
+
+        corners = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], float) * span
+        pairs = [(a, b) for a in range(8) for b in range(a + 1, 8)]
+        edges = [corners[[a, b]] for a, b in pairs if np.sum(corners[a] != corners[b]) == 1]
+        self._segments("cube", edges, CUBE_COLOR, 0.002)
+        self._segments("surface", in_cube(s.robot.singularity_surface(s.g, span)), (60, 60, 70), 0.002)
         if s.robot.is_analytic(s.g):
             o = s.robot.analytic_overlays(s.g, 1, 1.0)
-            gam = [c[np.all(c <= self.span, axis=-1)] for c in o["gamma"].values()]
-            self._segments("gamma", gam, GAMMA_COLOR, 0.005)
+            self._segments("gamma", in_cube(list(o["gamma"].values())), GAMMA_COLOR, 0.005)
         else:
             self._segments("gamma", [], GAMMA_COLOR, 0.005)
-        self._segments("t0", [s.robot.transition_path("t0", 121)], PATH_COLOR, 0.003)
+        self._segments("t0", in_cube([s.robot.transition_path("t0", 121)]), PATH_COLOR, 0.003)
 
     def _draw_current(self) -> None:
         w = self._to_space(np.asarray(self.s.q, dtype=float))
