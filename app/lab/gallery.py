@@ -88,8 +88,7 @@ def plot_rects(session: Any, vp: layout.Viewport) -> dict[str, tuple[Rect, float
 def check_view(session: Any, canvas: dict[str, float], panel: dict[str, float] | None) -> list[str]:
     """Problems with the current view (empty when it is fine). ``canvas`` and ``panel`` are
     DOM rectangles (x, y, width, height) of the 3D canvas and the control panel."""
-    cam = session.client.camera
-    vp = layout.Viewport.from_canvas(int(cam.image_width), int(cam.image_height))
+    vp = session.viewport()
     problems = []
     free = Rect(0.0, 0.0, vp.width, vp.height - vp.covered_bottom)
     if panel is not None and panel["width"] > 0:
@@ -147,11 +146,13 @@ def show(page: Any, session: Any, view: str) -> None:
     _pick(page, view)
     if session.mobile:  # close the controls again, as a student would, to see the plot
         page.get_by_role("button", name="Collapse panel").first.click()
-    want = session.view_layout(view).look_at
     assert wait_for(lambda: session.view_dropdown.value == view), f"View {view!r} not applied"
     tol = 1e-3 * session.extent
-    reported = wait_for(lambda: np.allclose(session.client.camera.look_at, want, atol=tol))
-    assert reported, f"camera of {view!r} not reported"
+
+    def framed() -> bool:  # the layout is recomputed: the canvas may change meanwhile
+        return bool(np.allclose(session.client.camera.look_at, session.view_layout(view).look_at, atol=tol))
+
+    assert wait_for(framed), f"camera of {view!r} not reported ({session.viewport()})"
 
 
 def _pick(page: Any, view: str) -> None:
@@ -162,11 +163,16 @@ def _pick(page: Any, view: str) -> None:
 
 def dismiss_notices(page: Any) -> None:
     """Close the "software WebGL" notice that headless Chromium gets (it is not the lab's)."""
-    for button in page.locator(".mantine-Notification-root button").all():
-        try:
-            button.click(timeout=2000)
-        except Exception:  # noqa: BLE001 - the notice may close by itself meanwhile
-            pass
+    try:
+        page.get_by_text("Software WebGL rendering detected").first.wait_for(timeout=8000)
+    except Exception:  # noqa: BLE001 - no notice (a hardware-accelerated browser)
+        return
+    page.evaluate(
+        "() => { for (const e of document.querySelectorAll('*')) {"
+        " if (e.children.length === 0 && e.textContent.trim() === 'Software WebGL rendering detected') {"
+        " let p = e; while (p && !p.querySelector('button')) p = p.parentElement;"
+        " if (p) p.querySelector('button').click(); } } }"
+    )
 
 
 def open_robot(browser: Any, lab: Any, kind: str, viewport: dict[str, int]) -> tuple[Any, Any]:

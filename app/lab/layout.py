@@ -50,16 +50,32 @@ class Viewport:
         return self.width < self.height
 
     @classmethod
-    def from_canvas(cls, image_width: int, image_height: int) -> Viewport:
-        """The viewport from the size the client reports (device pixels of its canvas).
-
-        viser renders at up to 2 device pixels per CSS pixel; a canvas of more than 1400 device
-        rows is taken as a high-density screen. Below ``MOBILE_MAX_PX`` the control sheet
-        overlays the canvas's bottom (on a desktop the docked panel sits beside the canvas)."""
-        dpr = 2.0 if max(image_width, image_height) > 2200 or image_height > 1400 else 1.0
+    def from_canvas(cls, image_width: int, image_height: int, dpr: float | None = None) -> Viewport:
+        """The viewport from the size the client reports (device pixels of its canvas) and
+        ``dpr``, device pixels per CSS pixel (:func:`guess_dpr` when not known). Below
+        ``MOBILE_MAX_PX`` the control sheet overlays the canvas's bottom (on a desktop the
+        docked panel sits beside the canvas)."""
+        dpr = guess_dpr(image_width, image_height) if dpr is None else dpr
         w, h = image_width / dpr, image_height / dpr
         covered = PHONE_SHEET_PX if w < MOBILE_MAX_PX else 0.0
         return cls(float(w), float(h), covered)
+
+
+def guess_dpr(image_width: int, image_height: int) -> float:
+    """Device pixels per CSS pixel of a canvas first reported at this size: viser starts at
+    the screen's ratio, capped at 2; a canvas of more than 1400 device rows (or 2200 columns)
+    is taken as a high-density screen."""
+    return 2.0 if max(image_width, image_height) > 2200 or image_height > 1400 else 1.0
+
+
+def canvas_dpr(old: tuple[int, int], new: tuple[int, int], old_dpr: float) -> float:
+    """The ratio after the canvas went from ``old`` to ``new`` device pixels: the same aspect
+    means viser changed its render resolution (it lowers it when frames are slow), so the CSS
+    size is unchanged; another aspect means the window changed, at the same ratio."""
+    (w0, h0), (w1, h1) = old, new
+    if h0 > 0 and h1 > 0 and abs(w1 / h1 - w0 / h0) <= 0.01 * (w0 / h0):
+        return old_dpr * h1 / h0
+    return old_dpr
 
 
 @dataclasses.dataclass(frozen=True)

@@ -31,6 +31,20 @@ GHOST_TINT = (255, 255, 255)
 
 
 
+@dataclasses.dataclass(frozen=True)
+class Solved:
+    """The session's FK state at one instant: geometry, joints, every FK solution and the
+    tracked label order (label i is solution ``order[i]``). Replaced whole, never mutated."""
+
+    g: Any
+    q: np.ndarray
+    fk: FKSolutions
+    order: np.ndarray
+
+    def pose(self, label: int) -> np.ndarray:
+        return self.fk.pose[self.order[min(label, self.fk.count - 1)]]
+
+
 @dataclasses.dataclass
 class Timing:
     """Server time of the last update (ms), read by the benchmark and the status line."""
@@ -50,9 +64,8 @@ class Session:
         self.g: Any = self.robot.default_geometry
         self.q: np.ndarray = self.robot.home(self.g)
         self.mode: str = "FK"
-        self.fk: FKSolutions | None = None
-        #: order[i] = index in ``fk`` of the solution carrying label i (tracking, thesis 3.2.1)
-        self.order: np.ndarray = np.arange(0)
+        #: the FK state as one immutable snapshot (workers read it once, never a torn state)
+        self.solved: Solved | None = None
         self.selected: int = 0
         self.working_mode: int = 0
         self.ik_x: np.ndarray | None = None
@@ -73,10 +86,21 @@ class Session:
     # ------------------------------------------------------------------ public state
 
     @property
+    def fk(self) -> FKSolutions | None:
+        """Every FK solution at the current joints (of the latest snapshot)."""
+        return None if self.solved is None else self.solved.fk
+
+    @property
+    def order(self) -> np.ndarray:
+        """order[i] = index in ``fk`` of the solution carrying label i (tracking, 3.2.1)."""
+        return np.arange(0) if self.solved is None else self.solved.order
+
+    @property
     def x(self) -> np.ndarray:
         """Pose (complex) of the selected assembly mode."""
-        assert self.fk is not None
-        return self.fk.pose[self.order[self.selected]]
+        snap = self.solved
+        assert snap is not None
+        return snap.pose(self.selected)
 
     @property
     def real_labels(self) -> list[int]:
@@ -225,21 +249,23 @@ class Session:
         fk = self.robot.fk(self.g, self.q)
         feats = tracking.features(fk.pose, np.array(self.robot.pose_angular))
         if self._prev_features is not None and len(self._prev_features) == len(feats):
-            self.order = tracking.match(self._prev_features, feats)
+            order = tracking.match(self._prev_features, feats)
         else:
-            self.order = np.arange(fk.count)
-        self.fk = fk
-        self._prev_features = feats[self.order]
-        self._real_labels = self._distinct_real_labels()
+            order = np.arange(fk.count)
+        order.setflags(write=False)
+        selected = min(self.selected, fk.count - 1)
         if pose_hint is not None:
-            d = np.abs(fk.pose[self.order] - pose_hint)
+            d = np.abs(fk.pose[order] - pose_hint)
             ang = np.array(self.robot.pose_angular)
-            d[:, ang] = np.abs(np.angle(np.exp(1j * (fk.pose[self.order][:, ang] - pose_hint[ang]))))
-            self.selected = int(np.argmin(d.sum(axis=-1) + 1e3 * ~fk.real[self.order]))
-        self.selected = min(self.selected, fk.count - 1)
-        if not fk.real[self.order[self.selected]] and fk.real.any() and pose_hint is None:
-            if self._first_solve:
-                self.selected = int(np.flatnonzero(fk.real[self.order])[0])
+            d[:, ang] = np.abs(np.angle(np.exp(1j * (fk.pose[order][:, ang] - pose_hint[ang]))))
+            selected = int(np.argmin(d.sum(axis=-1) + 1e3 * ~fk.real[order]))
+        if not fk.real[order[selected]] and fk.real.any() and pose_hint is None and self._first_solve:
+            selected = int(np.flatnonzero(fk.real[order])[0])
+        # one assignment publishes the new state: a worker sees the old one or the new one
+        self.solved = Solved(self.g, self.q.copy(), fk, order)
+        self.selected = selected
+        self._prev_features = feats[order]
+        self._real_labels = self._distinct_real_labels()
         self._first_solve = False
 
     def _redraw(self, changed: set[str]) -> None:
@@ -417,12 +443,22 @@ class Session:
             self.view_dropdown.options = names
 
     def viewport(self) -> layout.Viewport:
-        """The tab's canvas as last reported (a 1076 x 900 desktop canvas until then)."""
+        """The tab's canvas in CSS pixels as last reported (a 1076 x 900 desktop canvas until
+        then); a change of viser's render resolution alone keeps the same viewport."""
         try:
             cam = self.client.camera
-            return layout.Viewport.from_canvas(int(cam.image_width), int(cam.image_height))
-        except (AttributeError, AssertionError, TypeError, ValueError, ZeroDivisionError):
+            size = (int(cam.image_width), int(cam.image_height))
+        except (AttributeError, AssertionError, TypeError, ValueError):
             return layout.Viewport(1076.0, 900.0)
+        if size[0] <= 0 or size[1] <= 0:
+            return layout.Viewport(1076.0, 900.0)
+        last = getattr(self, "_canvas", None)
+        if last is None:
+            dpr = layout.guess_dpr(*size)
+        else:
+            dpr = layout.canvas_dpr(last[0], size, last[1])
+        self._canvas = (size, dpr)
+        return layout.Viewport.from_canvas(*size, dpr=dpr)
 
     def view_boards(self, view: str) -> list[Board]:
         """The boards that ``view`` shows beside the robot."""

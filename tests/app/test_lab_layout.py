@@ -59,3 +59,11 @@ def test_viewport_from_canvas():
     assert phone.covered_bottom == layout.PHONE_SHEET_PX and phone.portrait
     with pytest.raises(ValueError, match="n_items"):
         layout.grid(0, phone)
+
+
+def test_render_resolution_changes_keep_the_css_viewport():
+    # viser lowers the canvas resolution when frames are slow: same aspect, same CSS size
+    assert layout.canvas_dpr((1076, 900), (807, 675), 1.0) == 0.75
+    assert layout.Viewport.from_canvas(807, 675, dpr=0.75) == layout.Viewport(1076, 900, 0.0)
+    # a resized window (another aspect) keeps the ratio
+    assert layout.canvas_dpr((1076, 900), (800, 900), 1.0) == 1.0

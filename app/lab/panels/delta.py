@@ -10,7 +10,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from app.lab.panels.planar import SING_COLORS, SliceBoard, Worker
+from app.lab.panels.blocks import SING_COLORS, Worker
+from app.lab.panels.slice_board import SliceBoard
 
 if TYPE_CHECKING:
     from app.lab.session import Session
@@ -63,8 +64,9 @@ class DeltaPanel:
         session.on_change(self.update)
 
     def _compute_ws(self) -> None:
-        s = self.s
-        g, y = s.g, float(np.real(s.x[1]))
+        s, snap = self.s, self.s.solved  # one consistent state for the whole job
+        assert snap is not None
+        g, y = snap.g, float(np.real(snap.pose(s.selected)[1]))
         robot = s.robot
         w = robot.workspace_slice(
             g, (0, 2), y, (self.xr[0], self.zr[0]), (self.xr[1], self.zr[1]), samples=61

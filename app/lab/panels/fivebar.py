@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from app.lab.panels.planar import BOUNDARY_COLOR, CONIC_COLOR
+from app.lab.panels.blocks import BOUNDARY_COLOR, CONIC_COLOR
 
 if TYPE_CHECKING:
     from app.lab.session import Session

@@ -11,14 +11,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from app.lab.panels.blocks import SING_COLORS, SING_KEY
+
 if TYPE_CHECKING:
     from app.lab.session import Session
 
-SING_COLORS = {"parallel": (20, 20, 20), "serial": (200, 30, 160)}
-SING_KEY = [
-    ("parallel singularity", SING_COLORS["parallel"], "line"),
-    ("serial singularity", SING_COLORS["serial"], "line"),
-]
+
 
 
 class JointPlanePanel:

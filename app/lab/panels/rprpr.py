@@ -3,12 +3,12 @@ nonsingular transition around lambda_pi (3.28, figs. 3.9 and 3.11)."""
 
 from __future__ import annotations
 
-import threading
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from app.lab.draw import label_color
+from app.lab.panels.blocks import Playback
 
 if TYPE_CHECKING:
     from app.lab.session import Session
@@ -56,14 +56,12 @@ class RPRPRPanel:
                 "Circle (3.28) around **λπ**: after one turn the tracked solution has changed "
                 "assembly mode without crossing a singularity (figs. 3.9, 3.11)."
             )
-            self.play = gui.add_button("Play circle (3.28)", icon="player-play")
-            self.stop = gui.add_button("Stop", icon="player-stop", visible=False)
-            self.speed = gui.add_slider("Seconds per turn", 2.0, 30.0, 0.5, 8.0)
-            self.progress = gui.add_progress_bar(0.0, visible=False)
-        self.play.on_click(lambda _e: self._start())
-        self.stop.on_click(lambda _e: self._halt())
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
+            self.playback = Playback(
+                session,
+                "Play circle (3.28)",
+                lambda: session.robot.transition_path(240),
+                speed_label="Seconds per turn",
+            )
         self._draw_overlays()
         session.on_change(self.update)
 
@@ -107,32 +105,5 @@ class RPRPRPanel:
         if s.selected in labels:
             self.real_plane.marker("selected", x[labels.index(s.selected)], (20, 20, 20), radius=0.012)
 
-    # -- transition playback ------------------------------------------------------------
-
-    def _start(self) -> None:
-        if self._thread is not None and self._thread.is_alive():
-            return
-        self._stop.clear()
-        self.play.visible, self.stop.visible, self.progress.visible = False, True, True
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
-
-    def _halt(self) -> None:
-        self._stop.set()
-
-    def _run(self) -> None:
-        s = self.s
-        path = s.robot.transition_path(240)
-        try:
-            for k, q in enumerate(path):
-                if self._stop.is_set():
-                    break
-                s.mode = "FK"
-                s.set_joints(q)
-                self.progress.value = 100.0 * (k + 1) / len(path)
-                self._stop.wait(float(self.speed.value) / len(path))
-        finally:
-            self.play.visible, self.stop.visible, self.progress.visible = True, False, False
-
     def close(self) -> None:
-        self._stop.set()
+        self.playback.close()

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from app.lab.draw import COLLISION_RED
-from app.lab.panels.planar import SING_COLORS, Worker
+from app.lab.panels.blocks import SING_COLORS, Worker
 from kinematics import FieldError
 from robots import Polygon
 
@@ -134,7 +134,9 @@ class StewartPanel:
         s = self.s
         if self.ax_u.value == self.ax_v.value:
             return
-        q, g = s.q.copy(), s.g
+        snap = s.solved  # one consistent state for the whole job
+        assert snap is not None
+        q, g = snap.q, snap.g
         at = s.robot.joints_dict(q)
         curves = s.robot.singularities(g, slice="joints", axes=[self.ax_u.value, self.ax_v.value], at=at)
         ax = self.axes
@@ -148,8 +150,9 @@ class StewartPanel:
     # -- workspace slice ----------------------------------------------------------------
 
     def _compute_ws(self) -> None:
-        s = self.s
-        x, g = np.real(s.x).copy(), s.g
+        s, snap = self.s, self.s.solved  # one consistent state for the whole job
+        assert snap is not None
+        x, g = np.real(snap.pose(s.selected)), snap.g
         forbid = bool(self.collisions_box.value)
         w = s.robot.workspace_slice(
             g,

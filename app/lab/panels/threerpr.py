@@ -9,7 +9,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from app.lab.panels.planar import PATH_COLOR, SING_KEY, Playback, SliceBoard, Worker, WorkspaceBoard
+from app.lab.panels.blocks import PATH_COLOR, SING_KEY, Playback, Worker
+from app.lab.panels.planar import WorkspaceBoard
+from app.lab.panels.slice_board import SliceBoard
 
 if TYPE_CHECKING:
     from app.lab.session import Session

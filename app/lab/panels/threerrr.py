@@ -8,7 +8,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from app.lab.panels.planar import PATH_COLOR, Playback, SliceBoard, WorkspaceBoard
+from app.lab.panels.blocks import PATH_COLOR, Playback
+from app.lab.panels.planar import WorkspaceBoard
+from app.lab.panels.slice_board import SliceBoard
 
 if TYPE_CHECKING:
     from app.lab.session import Session

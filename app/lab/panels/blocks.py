@@ -1,0 +1,119 @@
+"""Shared building blocks of the lab panels: a background recomputation worker, trajectory
+playback through the FK, and the colours and keys every plot uses for the same things."""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from app.lab.session import Session
+
+SING_COLORS = {"parallel": (20, 20, 20), "serial": (200, 30, 160)}
+PATH_COLOR = (150, 150, 150)
+BOUNDARY_COLOR = (40, 60, 90)
+CONIC_COLOR = (40, 80, 220)
+CUSP_COLOR = (230, 120, 20)
+SING_KEY = [
+    ("parallel singularity", SING_COLORS["parallel"], "line"),
+    ("serial singularity", SING_COLORS["serial"], "line"),
+]
+
+
+class Worker:
+    """Runs ``job()`` in a daemon thread whenever :meth:`request` is called, coalescing
+    requests that arrive while a job runs (so a dragged slider never queues up work)."""
+
+    def __init__(self, job: Callable[[], None], on_error: Callable[[Exception], None]) -> None:
+        self._job, self._on_error = job, on_error
+        self._wake = threading.Event()
+        self._closed = False
+        self._idle = threading.Event()
+        self._idle.set()
+        self._thread = threading.Thread(target=self._loop, daemon=True)
+        self._thread.start()
+
+    def request(self) -> None:
+        self._idle.clear()
+        self._wake.set()
+
+    def wait_idle(self, timeout: float) -> bool:
+        return self._idle.wait(timeout)
+
+    def _loop(self) -> None:
+        while True:
+            self._wake.wait()
+            if self._closed:
+                return
+            self._wake.clear()
+            try:
+                self._job()
+            except Exception as exc:  # shown to the student, never kills the worker
+                self._on_error(exc)
+            if not self._wake.is_set():
+                self._idle.set()
+
+    def close(self) -> None:
+        self._closed = True
+        self._wake.set()
+
+
+class Playback:
+    """Plays a joint path ``(steps, n)`` through ``session.set_joints`` (FK mode) in a
+    thread, with play/stop buttons and a progress bar added to the current GUI container."""
+
+    def __init__(
+        self,
+        session: Session,
+        label: str,
+        path: Callable[[], np.ndarray],
+        *,
+        speed_label: str | None = None,
+    ) -> None:
+        """``speed_label`` adds a slider for the playing time (seconds for the whole path)."""
+        gui = session.client.gui
+        self.s, self.path = session, path
+        self.play = gui.add_button(label, icon="player-play")
+        self.stop = gui.add_button("Stop", icon="player-stop", visible=False)
+        self.speed = gui.add_slider(speed_label, 2.0, 30.0, 0.5, 8.0) if speed_label else None
+        self.progress = gui.add_progress_bar(0.0, visible=False)
+        self.seconds = 8.0
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.play.on_click(lambda _e: self.start())
+        self.stop.on_click(lambda _e: self._stop.set())
+
+    @property
+    def running(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def start(self) -> None:
+        if self.running:
+            return
+        self._stop.clear()
+        self.play.visible, self.stop.visible, self.progress.visible = False, True, True
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        s = self.s
+        try:
+            path = self.path()
+            for k, q in enumerate(path):
+                if self._stop.is_set():
+                    break
+                s.mode = "FK"
+                s.set_joints(q)
+                self.progress.value = 100.0 * (k + 1) / len(path)
+                seconds = float(self.speed.value) if self.speed is not None else self.seconds
+                self._stop.wait(seconds / len(path))
+        except Exception as exc:  # e.g. a FieldError from the robot: tell the student
+            s.notify(f"Playback stopped: {exc}")
+        finally:
+            self.play.visible, self.stop.visible, self.progress.visible = True, False, False
+
+    def close(self) -> None:
+        self._stop.set()
