@@ -381,12 +381,14 @@ class Session:
         with fk_tab:
             self.joint_sliders = []
             for spec, v in zip(self.robot.joint_specs(self.g), self.q, strict=True):
+                step = _display_step(spec.min, spec.max)
                 h = gui.add_slider(
                     f"{spec.name} [{spec.unit}]",
                     spec.min,
                     spec.max,
-                    (spec.max - spec.min) / 1000,
-                    float(v),
+                    step,
+                    float(np.clip(round(float(v) / step) * step, spec.min, spec.max)),
+                    marks=((spec.min, f"{spec.min:.4g}"), (spec.max, f"{spec.max:.4g}")),
                 )
                 h.on_update(self._on_joint_slider)
                 self.joint_sliders.append(h)
@@ -642,6 +644,12 @@ def _extent(prims: list[Primitive]) -> float:
             pts.append(p.center)
     a = np.abs(np.array(pts, dtype=float))
     return float(max(a.max(), 1e-3)) * 1.15
+
+
+def _display_step(lo: float, hi: float) -> float:
+    """Slider step showing four significant digits of the largest value (0.001 for lengths
+    up to 10 and for angles in radians): the number box then shows the value whole."""
+    return float(10.0 ** (np.floor(np.log10(max(abs(lo), abs(hi), 1e-12))) - 3))
 
 
 def _bbox(prims: list[Primitive]) -> tuple[np.ndarray, np.ndarray]:
