@@ -183,7 +183,9 @@ class HardwareLink:
                 self._drop_locked(f"handshake: {exc}")
                 return
             self.robot, self.preset, self.limits = robot, preset, tuple(limits)
-        self._set(connected=True, error=None)
+        # the STOP above was acknowledged: until the first STATE arrives the link is connected,
+        # disarmed and stopped (never "connected" with the fault of the dropped connection)
+        self._set(connected=True, armed=False, fault="STOP", error=None)
         self._note(f"connected to {robot} on {self.port}")
         self._poll()
 

@@ -5,7 +5,8 @@
 The first line on stdout is ``PTY <path>`` (the slave end, to be opened by the host like a
 serial port). Later stdout lines are events (``EVENT WATCHDOG 301.2ms`` ...). Lines on stdin
 change the fault injection at run time: ``drop P``, ``delay S``, ``garble P`` (P a
-probability, S seconds), ``mute``/``unmute`` (drop every reply), ``quit``.
+probability, S seconds), ``mute``/``unmute`` (drop every reply), ``jolt I Q`` (joint I's
+measured position jumps to Q, as after a slipping coupling), ``quit``.
 
 Joint names and limits come from ``robots/`` (the default geometry of the robot); each
 joint is a first-order actuator (velocity follows the PID output with time constant
@@ -229,6 +230,15 @@ class Faults:
             raise ValueError(f"unknown fault command {line!r}")
 
 
+def jolt(ctl: Controller, line: str) -> None:
+    """``jolt I Q``: joint I's measured position becomes Q (the RANGE stop's test input)."""
+    words = line.split()
+    try:
+        ctl.joints[int(words[1])].q = float(words[2])
+    except (IndexError, ValueError) as exc:
+        raise ValueError(f"expected 'jolt INDEX POSITION', got {line!r}") from exc
+
+
 def garble(reply: bytes, rng: random.Random) -> bytes:
     """Flip one bit of one payload byte (the newline stays, so framing survives)."""
     b = bytearray(reply)
@@ -278,7 +288,10 @@ def serve(ctl: Controller, faults: Faults, link: str | None, seed: int) -> None:
                     if cmd.strip() == b"quit":
                         return
                     try:
-                        faults.apply(cmd.decode(errors="replace"))
+                        if cmd.startswith(b"jolt "):
+                            jolt(ctl, cmd.decode(errors="replace"))
+                        else:
+                            faults.apply(cmd.decode(errors="replace"))
                     except ValueError as exc:
                         print(f"EVENT ERROR {exc}", flush=True)
             if master in ready:

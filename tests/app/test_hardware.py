@@ -1,14 +1,16 @@
-"""Issue 7: the controller protocol, the emulator on a real pty, the driver and the REST API.
+"""The controller protocol, the controllers on a real pty, the driver and the REST API.
 
-Every test talks to ``python -m app.hardware.emulator`` through a real pseudo-terminal, as the
-server would talk to the Arduino. Timings (watchdog 300 ms, lease 1 s, disconnect < 2 s) are
-measured, not assumed.
+These tests talk to ``python -m app.hardware.emulator`` (or the firmware's host and AVR builds)
+through a real pseudo-terminal, as the server would talk to the Arduino. Exact timings (lease
+expiry, disconnect detection, retries) are checked on a fake clock in ``test_hardware_link.py``;
+here real time only bounds waits from above, or is a lower bound a sleep guarantees.
 """
 
 from __future__ import annotations
 
 import os
 import re
+import shutil
 import subprocess
 import sys
 import threading
@@ -17,6 +19,7 @@ from pathlib import Path
 
 import pytest
 import serial
+from childproc import LineReader
 from fastapi.testclient import TestClient
 
 import robots
@@ -47,20 +50,17 @@ class Emulator:
             text=True,
             bufsize=1,
         )
-        banner = [self.proc.stdout.readline() for _ in range(1)]
-        while not banner[-1].startswith("PTY ") and banner[-1] and len(banner) < 20:
-            banner.append(self.proc.stdout.readline())  # simavr logs its loader first
-        if not banner[-1].startswith("PTY /dev/"):
+        self.out = LineReader(self.proc)
+        try:  # simavr logs its loader first
+            banner = self.out.wait_for(lambda line: line.startswith("PTY /dev/"), 60.0)
+        except AssertionError:
             self.kill()
-            raise AssertionError(f"no PTY line from {cmd[0]}: {banner}")
-        self.pty = banner[-1].split(" ", 1)[1].strip()
-        self.lines: list[str] = []
-        self._reader = threading.Thread(target=self._read, daemon=True)
-        self._reader.start()
+            raise
+        self.pty = banner.split(" ", 1)[1].strip()
 
-    def _read(self) -> None:
-        for line in self.proc.stdout:
-            self.lines.append(line.strip())
+    @property
+    def lines(self) -> list[str]:
+        return [line.strip() for line in self.out.lines]
 
     def control(self, command: str) -> None:
         self.proc.stdin.write(command + "\n")
@@ -93,13 +93,13 @@ def emulator(tmp_path):
 
 @pytest.fixture(scope="session")
 def firmware_sim(tmp_path_factory) -> Path:
-    """The firmware's controller.cpp/protocol.cpp built for the host with KIND's config."""
-    from app.hardware.build import BuildError, build_host_sim
+    """The firmware's controller.cpp/protocol.cpp built for the host with KIND's config.
+    Skipped only without a host C++ compiler: a compiler error (``-Werror``) fails the tests."""
+    from app.hardware.build import build_host_sim
 
-    try:
-        return build_host_sim(KIND, tmp_path_factory.mktemp("firmware-sim"))
-    except BuildError as exc:
-        pytest.skip(f"cannot build the host firmware simulator: {exc}")
+    if shutil.which("g++") is None and shutil.which("c++") is None:
+        pytest.skip("no host C++ compiler (Debian: g++)")
+    return build_host_sim(KIND, tmp_path_factory.mktemp("firmware-sim"))
 
 
 @pytest.fixture(scope="session")
@@ -243,19 +243,31 @@ def test_controller_safety_boot_limits_watchdog(controller, request):
         assert h.ask("TGT", *(["nan"] * n)).args == ("ARGS", "number")
         assert P.parse(h.raw(b"x" * 300 + b"\n")).args == ("LONG",)
         assert h.ask("PID", 0, 1, -2, 0).args == ("ARGS", "negative")
-        # watchdog: 200 ms of silence is tolerated, 330 ms stops and latches
-        assert h.ask("STATE").args[:2] == ("1", "NONE")
-        time.sleep(0.2)
-        assert h.ask("STATE").args[:2] == ("1", "NONE")
+        # watchdog: 200 ms of silence is tolerated. The silence the controller sees is at
+        # most the time from sending the first request to receiving the second reply; on a
+        # loaded machine that can exceed 300 ms, so try until one gap stayed below 280 ms.
+        impl = request.node.callspec.params["controller"]
+        for _ in range(20):
+            t0 = time.monotonic()
+            assert h.ask("STATE").args[:2] == ("1", "NONE")
+            time.sleep(0.2)
+            st = h.ask("STATE").args[:2]
+            if time.monotonic() - t0 < 0.28:
+                assert st == ("1", "NONE"), st
+                break
+            h.ask("ARM")  # too slow to count: re-arm and try again
+        else:
+            raise AssertionError("no 200 ms gap under 280 ms in 20 tries")
         # simavr keeps AVR time, which lags wall time when the machine is busy
-        time.sleep(5.0 if request.node.callspec.params["controller"] == "simavr" else 0.33)
+        time.sleep(5.0 if impl == "simavr" else 0.33)
         st = h.ask("STATE").args
         assert st[:2] == ("0", "WATCHDOG"), st
-        ev = [e for e in emu.lines if e.startswith("EVENT WATCHDOG")]
-        if ev:  # the emulator and the host build report the latency (the AVR cannot)
-            latency_ms = float(ev[-1].split()[2].removesuffix("ms"))
-            assert 300.0 <= latency_ms < 330.0, latency_ms
-            print(f"watchdog stop {latency_ms:.1f} ms after the last frame")
+        if impl != "simavr":  # the emulator and the host build report the latency (the AVR cannot)
+            ev = emu.out.wait_for(lambda line: line.startswith("EVENT WATCHDOG"), 10.0)
+            latency_ms = float(ev.split()[2].removesuffix("ms"))
+            # both stamp control ticks (2 ms) with their own simulated time: the stop comes on
+            # the first tick more than 300 ms after the last frame, however late it ran
+            assert 300.0 < latency_ms <= 303.0, latency_ms
         assert h.ask("TGT", *mid).args == ("STOPPED", "WATCHDOG")  # latched
         assert h.ask("ARM").verb == "OK"
         assert h.ask("TGT", *mid).verb == "OK"
@@ -275,6 +287,7 @@ def test_controller_motion_is_rate_limited_and_converges(impl, request, emulator
     try:
         vmax = [float(h.ask("LIM", i).args[4]) for i in range(n)]
         h.ask("ARM")
+        t_q0 = time.monotonic()
         q0 = [float(v) for v in h.ask("STATE").args[2 : 2 + n]]
         # move every joint towards its middle by 0.8 s worth of vmax (or less)
         goal = []
@@ -282,19 +295,36 @@ def test_controller_motion_is_rate_limited_and_converges(impl, request, emulator
             d = min(0.25 * (s.max - s.min), 0.8 * v)
             goal.append(q + d if q < 0.5 * (s.min + s.max) else q - d)
         assert h.ask("TGT", *goal).verb == "OK"
-        t0 = time.monotonic()
-        path = []
-        while time.monotonic() - t0 < 1.4:
-            path.append((time.monotonic(), [float(v) for v in h.ask("STATE").args[2 : 2 + n]]))
+        # each sample is bracketed by the time its request was sent and its reply read: the
+        # controller measured it somewhere in between, so a load spike only loosens the check
+        path = [(t_q0, t_q0, q0)]  # at rest until the target is sent
+
+        def sample() -> list[float]:
+            ts = time.monotonic()
+            q = [float(v) for v in h.ask("STATE").args[2 : 2 + n]]
+            path.append((ts, time.monotonic(), q))
+            return q
+
+        def arrived(q: list[float]) -> bool:
+            return all(
+                abs(qi - gi) <= 0.01 * (s.max - s.min) + 1e-3
+                for qi, gi, s in zip(q, goal, specs, strict=True)
+            )
+
+        deadline = time.monotonic() + 20.0
+        while not arrived(sample()):  # converges in about 0.9 s; 20 s bounds a stuck one
+            assert time.monotonic() < deadline, (goal, path[-1])
             time.sleep(0.02)
-        for i, s in enumerate(specs):
-            # velocity limit: over any window of >= 0.4 s the joint moves at most vmax * dt,
-            # plus the PID's tracking lag (vmax / kp = 0.05 vmax) changing at both ends
-            for a, (ta, qa) in enumerate(path):
-                for tb, qb in path[a + 1 :]:
-                    if tb - ta >= 0.4:
-                        assert abs(qb[i] - qa[i]) <= vmax[i] * (tb - ta) + 0.1 * vmax[i], (i, ta, tb)
-            assert path[-1][1][i] == pytest.approx(goal[i], abs=0.01 * (s.max - s.min) + 1e-3)
+        for _ in range(10):  # and stays there
+            assert arrived(sample()), (goal, path[-1])
+            time.sleep(0.02)
+        for i in range(n):
+            # velocity limit: between two samples the joint moves at most vmax times the
+            # longest time that can separate them, plus the PID's tracking lag (vmax / kp =
+            # 0.05 vmax) changing at both ends
+            for a, (ta, _, qa) in enumerate(path):
+                for _, tb, qb in path[a + 1 :]:
+                    assert abs(qb[i] - qa[i]) <= vmax[i] * (tb - ta) + 0.1 * vmax[i], (i, ta, tb)
         # a stop takes effect at once: the joints freeze
         assert h.ask("TGT", *q0).verb == "OK"
         time.sleep(0.1)
@@ -306,6 +336,76 @@ def test_controller_motion_is_rate_limited_and_converges(impl, request, emulator
             assert after[i] == pytest.approx(frozen[i], abs=1.5 * vmax[i] * 0.004 + 1e-4)
     finally:
         h.close()
+
+
+@pytest.mark.parametrize("impl", ["emulator", "firmware"])
+def test_range_fault_stops_and_latches(impl, request, emulator):
+    """A measured position more than 2 % of the range outside the limits stops the controller
+    (fault RANGE<i>) and stays latched when the joint comes back, until re-armed. The AVR
+    build's pots read 0..1023 over exactly the limits, so only these two can leave them."""
+    command = None if impl == "emulator" else [str(request.getfixturevalue("firmware_sim"))]
+    emu = emulator(command=command)
+    h = Raw(emu.pty)
+    specs = limits_of(KIND)
+    n = len(specs)
+    try:
+        assert h.ask("ARM").verb == "OK"
+        for j in (0, n - 1):
+            assert h.ask("PID", j, 0, 0, 0).verb == "OK"  # no feedback: a jolted joint stays put
+        span = [s.max - s.min for s in specs]
+
+        def measured_after_jolt(j: int, q: float) -> tuple[str, ...]:
+            emu.control(f"jolt {j} {q!r}")
+            deadline = time.monotonic() + 10.0
+            while True:
+                st = h.ask("STATE").args
+                if abs(float(st[2 + j]) - q) < 1e-3 * span[j]:
+                    return st
+                assert time.monotonic() < deadline, (j, q, st)
+                time.sleep(0.01)
+
+        # 1.5 % outside either limit is tolerated
+        assert measured_after_jolt(n - 1, specs[n - 1].max + 0.015 * span[n - 1])[:2] == ("1", "NONE")
+        assert measured_after_jolt(0, specs[0].min - 0.015 * span[0])[:2] == ("1", "NONE")
+        time.sleep(0.05)
+        assert h.ask("STATE").args[:2] == ("1", "NONE")
+        # 2.5 % below the minimum stops at once (the next 2 ms tick)
+        measured_after_jolt(0, specs[0].min - 0.025 * span[0])
+        time.sleep(0.01)
+        assert h.ask("STATE").args[:2] == ("0", "RANGE0")
+        # latched: back inside, still stopped and refusing targets until re-armed
+        mid = [0.5 * (s.min + s.max) for s in specs]
+        measured_after_jolt(0, mid[0])
+        measured_after_jolt(n - 1, mid[n - 1])
+        assert h.ask("STATE").args[:2] == ("0", "RANGE0")
+        assert h.ask("TGT", *mid).args == ("STOPPED", "RANGE0")
+        assert h.ask("ARM").verb == "OK"
+        assert h.ask("TGT", *mid).verb == "OK"
+        # and the last joint, above its maximum, reports its own index
+        measured_after_jolt(n - 1, specs[n - 1].max + 0.025 * span[n - 1])
+        time.sleep(0.01)
+        assert h.ask("STATE").args[:2] == ("0", f"RANGE{n - 1}")
+    finally:
+        h.close()
+
+
+def test_emulator_range_fault_in_process():
+    """The emulator's state machine alone: the stop comes on the first step outside the
+    margin, with the index of the joint."""
+    from app.hardware.emulator import RANGE_MARGIN, Controller
+
+    ctl = Controller.for_robot(KIND)
+    ctl.handle(P.frame(1, "ARM"), 0.0)
+    j = ctl.joints[-1]
+    for jj in ctl.joints:
+        jj.kp = jj.ki = jj.kd = 0.0
+    j.q = j.hi + 0.99 * RANGE_MARGIN * (j.hi - j.lo)
+    ctl.step(0.002, 0.002)
+    assert ctl.armed and ctl.fault == "NONE"
+    j.q = j.hi + 1.01 * RANGE_MARGIN * (j.hi - j.lo)
+    ctl.step(0.002, 0.004)
+    assert not ctl.armed and ctl.fault == f"RANGE{len(ctl.joints) - 1}"
+    assert ctl.events[-1] == f"STOPPED RANGE{len(ctl.joints) - 1}"
 
 
 # ----------------------------------------------------------------------------- API
@@ -352,6 +452,13 @@ def own_server(emulator):
 
 def lease(client: TestClient) -> dict[str, str]:
     r = client.post("/api/v1/hardware/arm/lease", headers=AUTH)
+    assert r.status_code == 200, r.text
+    return {**AUTH, "X-Parolab-Lease": r.json()["lease"]}
+
+
+def renew(client: TestClient, h: dict[str, str]) -> dict[str, str]:
+    """Take the lease again with the current one: renewed, or a new one if it ran out."""
+    r = client.post("/api/v1/hardware/arm/lease", headers=h)
     assert r.status_code == 200, r.text
     return {**AUTH, "X-Parolab-Lease": r.json()["lease"]}
 
@@ -445,21 +552,44 @@ def test_pid_gains(server):
 
 
 def test_lease_expiry_sends_stop(server):
+    """Over REST on the real pty: an unrenewed lease expires and stops the controller. The
+    exact expiry time is checked on a fake clock (test_hardware_link.py)."""
     base = "/api/v1/hardware/arm"
     h = lease(server)
-    server.post(f"{base}/arm", headers=h)
-    for _ in range(4):  # heartbeats keep it for longer than 1 s
-        time.sleep(0.4)
-        assert server.post(f"{base}/heartbeat", headers=h).status_code == 200
+    assert server.post(f"{base}/arm", headers=h).status_code == 200
     assert not server.get(f"{base}/state").json()["stopped"]
     t0 = time.monotonic()
-    wait_for(lambda: server.get(f"{base}/state").json()["stopped"], 2.0)
-    expiry = time.monotonic() - t0
-    assert 0.9 < expiry < 1.5, expiry  # 1 s lease, 50 ms poll; slack for a loaded box
-    print(f"lease expired and stopped {expiry:.2f} s after the last heartbeat")
+    wait_for(lambda: server.get(f"{base}/state").json()["stopped"], 10.0)
+    assert time.monotonic() - t0 >= 0.5  # not before the lease could have run out
     st = server.get(f"{base}/state").json()
     assert st["fault"] == "STOP" and not st["lease"]["held"]
     assert server.post(f"{base}/heartbeat", headers=h).status_code == 409
+
+
+def test_lease_renewal_and_release_over_rest(server):
+    base = "/api/v1/hardware/arm"
+    h = lease(server)
+    # taking the lease again with the current one renews it (same id); without it is refused
+    r = server.post(f"{base}/lease", headers=h)
+    assert r.status_code == 200 and r.json()["lease"] == h["X-Parolab-Lease"]
+    assert r.json()["expires_in"] == pytest.approx(1.0)
+    assert server.post(f"{base}/lease", headers=AUTH).status_code == 409
+    r = server.post(f"{base}/heartbeat", headers=h)
+    assert r.status_code == 200 and r.json()["expires_in"] == pytest.approx(1.0)
+    assert server.post(f"{base}/arm", headers=h).status_code == 200
+    assert not server.get(f"{base}/state").json()["stopped"]
+    # releasing needs the holder's lease, and stops the controller
+    other = {**AUTH, "X-Parolab-Lease": "someone-else"}
+    assert server.delete(f"{base}/lease", headers=other).status_code == 409
+    r = server.delete(f"{base}/lease", headers=h)
+    assert r.status_code == 200 and r.json()["ok"]
+    assert r.json()["state"]["stopped"] and r.json()["state"]["fault"] == "STOP"
+    assert not r.json()["state"]["lease"]["held"]
+    assert server.post(f"{base}/heartbeat", headers=h).status_code == 409
+    assert server.post(f"{base}/arm", headers=h).status_code == 409
+    # free for the next client at once
+    r = server.post(f"{base}/lease", headers=AUTH)
+    assert r.status_code == 200 and r.json()["lease"] != h["X-Parolab-Lease"]
 
 
 def test_two_clients_compete_for_the_lease(server):
@@ -483,21 +613,21 @@ def test_two_clients_compete_for_the_lease(server):
 
 
 def test_disconnect_detected_and_reconnected(own_server, emulator):
+    """The real-pty smoke test of a crash: detected, 503 while away, stopped when back. The
+    detection times are checked on a fake clock (test_hardware_link.py)."""
     server = own_server
     base = "/api/v1/hardware/arm"
     h = lease(server)
     server.post(f"{base}/arm", headers=h)
-    server.post(f"{base}/heartbeat", headers=h)
     server.emu.proc.kill()  # a crash: SIGKILL, the stale link stays behind
-    t_detect = wait_for(lambda: not server.get(f"{base}/state").json()["connected"], 2.0)
-    assert t_detect < 2.0
-    assert server.post(f"{base}/heartbeat", headers=h).status_code == 200, "lease outlived the wait"
+    t_detect = wait_for(lambda: not server.get(f"{base}/state").json()["connected"], 10.0)
+    h = renew(server, h)  # (a new one if it ran out while this machine was busy)
     assert server.post(f"{base}/target", headers=h, json={"joints": mid_joints()}).status_code == 503
     r = server.post(f"{base}/stop", headers=AUTH)
     assert r.status_code == 200 and r.json()["ok"] is False
     assert server.get("/api/v1/robots").status_code == 200  # the rest keeps serving
     emulator()  # same --link path
-    t_back = wait_for(lambda: server.get(f"{base}/state").json()["connected"], 3.0)
+    t_back = wait_for(lambda: server.get(f"{base}/state").json()["connected"], 10.0)
     st = server.get(f"{base}/state").json()
     assert st["stopped"] and st["fault"] == "STOP", st  # never left armed after reconnecting
     print(f"disconnect detected in {t_detect:.2f} s, reconnected in {t_back:.2f} s")
@@ -507,31 +637,35 @@ def test_silent_controller_is_a_disconnection(own_server):
     server = own_server
     base = "/api/v1/hardware/arm"
     server.emu.control("mute")
-    t = wait_for(lambda: not server.get(f"{base}/state").json()["connected"], 2.0)
-    assert t < 2.0
+    t = wait_for(lambda: not server.get(f"{base}/state").json()["connected"], 10.0)
     assert server.get("/api/v1/robots").status_code == 200
     server.emu.control("unmute")
-    t_back = wait_for(lambda: server.get(f"{base}/state").json()["connected"], 3.0)
+    t_back = wait_for(lambda: server.get(f"{base}/state").json()["connected"], 10.0)
     print(f"silent controller detected in {t:.2f} s, back in {t_back:.2f} s")
 
 
 def test_lossy_garbled_delayed_link_still_works(emulator):
+    """The emulator's fault injection over a real pty: requests still get through. Which ones
+    fail depends on how replies and polls interleave; the exact retry rule is checked on a
+    scripted port (test_hardware_link.py), so this only needs most of them to succeed."""
     emu = emulator("--drop", "0.2", "--garble", "0.2", "--delay", "0.01", "--seed", "3")
     app = create_app(Settings(hardware=[f"arm={emu.link}"], hardware_token=TOKEN))
     base = "/api/v1/hardware/arm"
     with TestClient(app) as client:
-        wait_for(lambda: client.get(f"{base}/state").json()["connected"], 5.0)
-        h = lease(client)
+        wait_for(lambda: client.get(f"{base}/state").json()["connected"], 10.0)
         ok = 0
+        h = lease(client)
         for _ in range(10):
-            client.post(f"{base}/heartbeat", headers=h)
+            h = renew(client, h)
             r1 = client.post(f"{base}/arm", headers=h)
-            client.post(f"{base}/heartbeat", headers=h)  # retries can take ~0.3 s per request
+            h = renew(client, h)  # retries can take ~0.3 s per request
             r2 = client.post(f"{base}/target", headers=h, json={"joints": mid_joints()})
             ok += r1.status_code == 200 and r2.status_code == 200
-            assert r1.status_code in (200, 503) and r2.status_code in (200, 503), r2.text
-        assert ok >= 8, ok
-        assert client.get(f"{base}/state").json()["connected"]
+            assert r1.status_code in (200, 409, 503) and r2.status_code in (200, 409, 503), r2.text
+        assert ok >= 3, ok  # each request fails with probability 0.4^3 = 6 %
+        wait_for(lambda: client.get(f"{base}/state").json()["connected"], 10.0)
+        seen = [line for line in emu.lines if line.startswith("EVENT")]
+        assert not any(line.startswith("EVENT ERROR") for line in seen), seen
     app.state.hardware.close()
 
 

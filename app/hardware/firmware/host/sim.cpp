@@ -5,7 +5,8 @@
 //   ./parolab-sim [--link PATH] [--tau SECONDS]
 //
 // Prints "PTY <path>" first, then "EVENT WATCHDOG <ms>ms" / "EVENT STOPPED <fault>" lines,
-// like the Python emulator, so the same tests run against both. "quit" on stdin ends it.
+// like the Python emulator, so the same tests run against both. On stdin, "quit" ends it and
+// "jolt I Q" moves joint I to Q (as after a slipping coupling: the RANGE stop's test input).
 #include <fcntl.h>
 #include <math.h>
 #include <poll.h>
@@ -26,17 +27,14 @@ using parolab::Writer;
 static volatile sig_atomic_t g_quit = 0;
 static void onSignal(int) { g_quit = 1; }
 
-static uint32_t nowMs() {
-  timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return (uint32_t)(t.tv_sec * 1000ull + t.tv_nsec / 1000000ull);
-}
-
 static double nowS() {
   timespec t;
   clock_gettime(CLOCK_MONOTONIC, &t);
   return t.tv_sec + 1e-9 * t.tv_nsec;
 }
+
+// millis() of the simulated board for a time in seconds on the same clock as nowS()
+static uint32_t msOf(double s) { return (uint32_t)(uint64_t)(s * 1000.0); }
 
 int main(int argc, char** argv) {
   const char* link = nullptr;
@@ -87,11 +85,13 @@ int main(int argc, char** argv) {
   while (!g_quit) {
     if (poll(fds, 2, 1) < 0) continue;  // EINTR: g_quit decides
     // control ticks first: input that arrived while this process was not scheduled must not
-    // feed a watchdog that should already have fired
+    // feed a watchdog that should already have fired. Each tick is stamped with its own
+    // simulated time (every 2 ms), not the time it happened to run at, so the watchdog stops
+    // on the first tick more than 300 ms after the last frame however late the catch-up runs.
     double t = nowS();
     while (t - last >= tick) {
       last += tick;
-      ctl.tick(nowMs(), (float)tick, q, duty);
+      ctl.tick(msOf(last), (float)tick, q, duty);
       for (uint8_t i = 0; i < n; ++i) {
         double u = ctl.armed() ? duty[i] * 1.5 * kJoints[i].vmax : 0.0;
         v[i] += (u - v[i]) * (1 - exp(-tick / tau));
@@ -111,6 +111,15 @@ int main(int argc, char** argv) {
       ssize_t k = read(0, cmd, sizeof cmd - 1);
       if (k <= 0) fds[1].fd = -1;  // stdin closed: keep serving, as the Python emulator
       else if (!strncmp(cmd, "quit", 4)) break;
+      else if (!strncmp(cmd, "jolt ", 5)) {  // "jolt I Q": joint I's position jumps to Q
+        cmd[k] = 0;
+        char* end = nullptr;
+        long i = strtol(cmd + 5, &end, 10);
+        if (end != cmd + 5 && i >= 0 && i < n) {
+          q[i] = (float)atof(end);
+          v[i] = 0;
+        }
+      }
     }
     if (fds[0].revents & POLLIN) {
       char buf[512];
@@ -123,7 +132,7 @@ int main(int argc, char** argv) {
             Controller::tooLong(out);
           } else {
             line[len] = 0;
-            ctl.handle(line, nowMs(), out);
+            ctl.handle(line, msOf(nowS()), out);
           }
           size_t m = out.finish();
           if (m && write(master, out.data(), m) < 0) return 1;

@@ -1,0 +1,45 @@
+"""Suite-wide hooks. With ``CI=true`` (set by ``.ci/run``) a skipped test is a failure: CI
+installs every tool the tests need, so a skip there means a check silently did not run."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+
+def _in_ci() -> bool:
+    return os.environ.get("CI", "").lower() == "true"
+
+
+def _as_failure(report: pytest.TestReport | pytest.CollectReport) -> None:
+    reason = report.longrepr[2] if isinstance(report.longrepr, tuple) else str(report.longrepr)
+    report.outcome = "failed"
+    report.longrepr = f"skipped in CI (CI=true), which counts as a failure: {reason}"
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_makereport(item, call):
+    report = yield
+    if _in_ci() and report.skipped and not hasattr(report, "wasxfail"):
+        _as_failure(report)
+    return report
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_make_collect_report(collector):
+    report = yield
+    if _in_ci() and report.skipped:
+        _as_failure(report)
+    return report
+
+
+#: a browser test drives Chromium through several page loads; on a loaded 2-core machine one
+#: may legitimately take longer than the default 120 s (pyproject ``timeout``)
+BROWSER_TIMEOUT_S = 300
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.get_closest_marker("browser") and not item.get_closest_marker("timeout"):
+            item.add_marker(pytest.mark.timeout(BROWSER_TIMEOUT_S))
