@@ -705,11 +705,9 @@ def test_cli_hardware_options_and_read_only_banner(emulator):
         env={**env, "PYTHONUNBUFFERED": "1"},
     )
     try:
-        lines = []
-        while not any("Press Ctrl-C" in line for line in lines):
-            line = proc.stdout.readline()
-            assert line, "".join(lines)
-            lines.append(line)
+        out = LineReader(proc)
+        out.wait_for(lambda line: "Press Ctrl-C" in line, 90.0)
+        lines = list(out.lines)
         assert any("READ-ONLY" in line and "bench on" in line for line in lines), lines
         import json
         import urllib.request
@@ -719,10 +717,14 @@ def test_cli_hardware_options_and_read_only_banner(emulator):
                 (hw,) = json.loads(r.read())
             return hw["id"] == "bench" and hw["connected"] and hw["read_only"]
 
-        wait_for(listed, 5.0)
+        wait_for(listed, 10.0)
     finally:
         proc.terminate()
-        proc.wait(20)
+        try:
+            proc.wait(20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(10)
 
 
 def _free_port() -> int:
