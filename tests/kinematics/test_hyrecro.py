@@ -280,35 +280,54 @@ def test_every_feasible_point_completes_to_a_valid_posture(T):
     assert n > 0
 
 
+def _grid_feasible(phi1B, yB, phi2B, ys):
+    """Per sample, whether the general IK (``K.inverse``, branch sigma = (-1, -1) of
+    example 5.4.6.1) gives a valid posture for some y_1A and some y_1B among ``ys``: side A
+    with all four lengths within [rho0, rho0 + drho] and both A modules in WS_pm, side B
+    likewise (each side's lengths depend only on its own y_1j)."""
+    rho0, drho = G[2], G[3]
+    pm = K.phi_limit(G)
+    m, k = len(phi1B), len(ys)
+    s = K.inverse(G, T_EX1, np.repeat(phi1B, k), np.repeat(yB, k), np.tile(ys, m), np.tile(ys, m), -1.0, -1.0)
+    q, it = np.real(s.joints), np.real(s.intermediate)
+    ok = s.real & np.repeat(np.abs(phi2B) <= pm, k) & (it[:, 8] > 0)
+    in_lim = (q[:, :8] >= rho0 - 1e-9) & (q[:, :8] <= rho0 + drho + 1e-9)
+    ws = np.stack([K.in_module_workspace(G, it[:, 2 * j], it[:, 2 * j + 1], pm) for j in range(4)], -1)
+    side_a = (ok & in_lim[:, :4].all(-1) & ws[:, :2].all(-1)).reshape(m, k).any(-1)
+    side_b = (ok & in_lim[:, 4:].all(-1) & ws[:, 2:].all(-1)).reshape(m, k).any(-1)
+    return side_a & side_b
+
+
 def test_feasible_region_rejects_only_infeasible_samples():
-    # a dense Algorithm-1-style check: every sample rejected by the vectorized version
-    # fails some constraint when solved by the general IK with y1 mid-range
+    """Algorithm 1 (vectorized, with early compaction) against the general IK: the samples it
+    draws are rebuilt from the same generator and each is solved by ``K.inverse`` over a grid
+    of y_1A = y_1B values covering the module workspace (:func:`_grid_feasible`). No rejected
+    sample may be solvable on a 0.05 grid; every accepted one must be, on a 0.05 grid or,
+    for the few whose valid y range is thinner, on a 0.002 grid."""
+    rho0, drho, h = G[2], G[3], G[5]
+    n = 2000
     rng = np.random.default_rng(2)
     pm = K.phi_limit(G)
-    phi1B = rng.uniform(-pm, pm, 4000)
-    u = rng.random(4000)
-    regs = K.feasible_region(G, T_EX1, 4000, np.random.default_rng(2))
+    phi1B = rng.uniform(-pm, pm, n)
+    u = rng.random(n)
+    regs = K.feasible_region(G, T_EX1, n, np.random.default_rng(2))
+    # lines 4 and 6-8 of Algorithm 1: phi_2B by (5.57) and y_B uniform on its interval
     sB, cB = K.phi_difference_B(T_EX1, -1.0)
     phi2B = K.wrap(phi1B - np.arctan2(sB, cB))
     lo1, hi1 = K.y_bounds(G, phi1B)
     lo2, hi2 = K.y_bounds(G, phi2B)
-    yB = lo1 + lo2 - 16 + u * (hi1 + hi2 - lo1 - lo2)
-    it = K.solve_intermediate(G, np.broadcast_to(T_EX1, (4000, 4, 4)), phi1B, yB, -1.0, -1.0)
-    la = K.y_bounds(G, np.real(it.phi1A))
-    lb = K.y_bounds(G, np.real(it.phi2A))
-    ya = np.real(it.yA)
-    ok = (
-        (np.abs(phi2B) <= pm)
-        & it.real
-        & (np.abs(np.real(it.phi1A)) <= pm)
-        & (np.abs(np.real(it.phi2A)) <= pm)
-    )
-    ok &= (ya >= la[0] + lb[0] - 16) & (ya <= la[1] + lb[1] - 16)
-    ref = np.stack([phi1B[ok], yB[ok]], axis=-1)
+    yB = lo1 + lo2 - h + u * (hi1 + hi2 - lo1 - lo2)
     got = regs[0].points
-    assert len(ref) > 100 and ref.shape == got.shape
-    ref, got = ref[np.argsort(ref[:, 0])], got[np.argsort(got[:, 0])]
-    assert np.array_equal(ref[:, 0], got[:, 0]) and np.allclose(ref[:, 1], got[:, 1], atol=1e-12)
+    accepted = np.isin(phi1B, got[:, 0])
+    assert accepted.sum() == len(got) > 100
+    mine, theirs = np.argsort(phi1B[accepted]), np.argsort(got[:, 0])  # the same draws
+    assert np.allclose(yB[accepted][mine], got[theirs, 1], rtol=0, atol=1e-12)
+    feasible = _grid_feasible(phi1B, yB, phi2B, np.arange(rho0 - 0.5, rho0 + drho + 0.5, 0.05))
+    assert not np.any(feasible & ~accepted), "Algorithm 1 rejected a sample the general IK solves"
+    thin = np.flatnonzero(accepted & ~feasible)
+    assert len(thin) < 0.1 * accepted.sum()
+    fine = np.arange(rho0 - 0.01, rho0 + drho + 0.01, 0.002)
+    assert _grid_feasible(phi1B[thin], yB[thin], phi2B[thin], fine).all(), "accepted but infeasible"
 
 
 # ----------------------------------------------------------------------------- collisions

@@ -60,10 +60,48 @@ def test_general_and_analytic_agree_on_flat_design():
     rho = K.inverse(THESIS, random_poses(rng, 200))
     fa = K.forward_analytic(THESIS, rho)
     fg = K.forward_general(THESIS, rho)
-    # each analytic solution is matched by a general one
-    d = np.abs(fa.pose[:, :, None, :] - fg.pose[:, None, :, :]).max(axis=-1).min(axis=-1)
-    assert np.median(d) < 1e-9
+    # every analytic solution, complex ones too, is matched by a general one (phi wrapped)
+    assert matched_distance(fa.pose, fg.pose).max() < 1e-9
     assert np.array_equal(fa.real.sum(-1), fg.real.sum(-1))
+
+
+def matched_distance(a, b):
+    """For each solution of ``a (n, 6, 3)``, the distance to the nearest of ``b``: the max
+    of |dx|, |dy| and the wrapped |dphi| (plus |Im dphi|)."""
+    diff = a[:, :, None, :] - b[:, None, :, :]
+    dphi = np.abs(np.angle(np.exp(1j * diff[..., 2].real))) + np.abs(diff[..., 2].imag)
+    return np.maximum(np.abs(diff[..., :2]).max(axis=-1), dphi).min(axis=-1)
+
+
+def leg_lengths_squared(g, pose):
+    """|AB|^2, |CD|^2, |FE|^2 written out from the frames of the module docstring (thesis
+    3.4): B = (x, y), D = B + l2 e(phi), E = B + l3 e(phi + beta); complex-safe."""
+    c2, c3, d3, l2, l3, beta = g
+    x, y, phi = pose[..., 0], pose[..., 1], pose[..., 2]
+    dx, dy = x + l2 * np.cos(phi), y + l2 * np.sin(phi)
+    ex, ey = x + l3 * np.cos(phi + beta), y + l3 * np.sin(phi + beta)
+    return np.stack([x**2 + y**2, (dx - c2) ** 2 + dy**2, (ex - c3) ** 2 + (ey - d3) ** 2], axis=-1)
+
+
+def test_analytic_solver_at_beta_pi():
+    """beta = pi (E on the far side of B from D) is analytic too: the six solutions satisfy
+    the leg equations, contain the pose, agree with the general sextic and with the beta = 0
+    robot whose l3 is negated."""
+    rng = np.random.default_rng(7)
+    g = (1.1, 0.3, 0.0, 0.7, 0.4, np.pi)
+    assert K.is_analytic(g)
+    pose = random_poses(rng, 300)
+    rho = K.inverse(g, pose)
+    assert np.abs(rho**2 - leg_lengths_squared(g, pose)).max() < 1e-12
+    fa = K.forward_analytic(g, rho)
+    res = leg_lengths_squared(g, fa.pose) - rho[:, None, :] ** 2
+    assert np.abs(res).max() < 1e-9
+    assert pose_distance(fa.pose, pose).min(axis=-1).max() < 1e-8
+    assert matched_distance(fa.pose, K.forward_general(g, rho).pose).max() < 1e-9
+    mirrored = K.forward_analytic((1.1, 0.3, 0.0, 0.7, -0.4, 0.0), rho)
+    assert matched_distance(fa.pose, mirrored.pose).max() < 1e-9
+    # and it is not the beta = 0 robot: those legs give other poses
+    assert matched_distance(fa.pose, K.forward_analytic(THESIS, rho).pose).max() > 1e-3
 
 
 @pytest.mark.parametrize("omega", [0.3, 0.7, 0.9, 1.4])

@@ -25,12 +25,39 @@ def random_poses(rng, n):
     )
 
 
+def residuals_7_17_to_7_19(g, alpha, pose):
+    """The left-hand sides of (7.17)-(7.19) written out from the thesis, one line per leg,
+    with theta_{2j-1}, theta_{2j} = cos alpha_j, sin alpha_j (7.13); complex-safe. Shares
+    nothing with the module (which builds the same equations from its frame helpers)."""
+    a, b, h, c2x, c3x, c3y = g
+    x, y, phi = pose[..., 0], pose[..., 1], pose[..., 2]
+    r = h / np.sqrt(3.0)
+    a1, a2, a3 = alpha[..., 0], alpha[..., 1], alpha[..., 2]
+    e1 = (x - a[0] * np.cos(a1) - r * np.cos(phi + np.pi / 6)) ** 2
+    e1 = e1 + (y - a[0] * np.sin(a1) - r * np.sin(phi + np.pi / 6)) ** 2 - b[0] ** 2
+    e2 = (x - c2x - a[1] * np.cos(a2) - r * np.cos(phi + 5 * np.pi / 6)) ** 2
+    e2 = e2 + (y - a[1] * np.sin(a2) - r * np.sin(phi + 5 * np.pi / 6)) ** 2 - b[1] ** 2
+    e3 = (x - c3x - a[2] * np.cos(a3) - r * np.cos(phi - np.pi / 2)) ** 2
+    e3 = e3 + (y - c3y - a[2] * np.sin(a3) - r * np.sin(phi - np.pi / 2)) ** 2 - b[2] ** 2
+    return np.stack([e1, e2, e3], axis=-1)
+
+
+def test_module_residuals_are_the_thesis_equations():
+    rng = np.random.default_rng(3)
+    g = random_design(rng)
+    alpha = rng.uniform(-np.pi, np.pi, (50, 3)) + 1j * rng.uniform(-0.1, 0.1, (50, 3))
+    pose = random_poses(rng, 50)
+    ref = residuals_7_17_to_7_19(g, alpha, pose)
+    assert np.abs(ref).min() > 1e-6  # random joints: the equations are far from zero
+    assert np.allclose(K.constraint_residuals(g, alpha, pose), ref, rtol=1e-12, atol=1e-12)
+
+
 def test_ik_eight_working_modes_residuals():
     rng = np.random.default_rng(0)
     pose = random_poses(rng, 500)
     q = K.inverse(THESIS, pose)
     assert q.shape == (500, 8, 3)
-    assert np.max(np.abs(K.constraint_residuals(THESIS, q, pose[:, None, :]))) < 1e-12
+    assert np.max(np.abs(residuals_7_17_to_7_19(THESIS, q, pose[:, None, :]))) < 1e-12
     real = np.all(np.abs(q.imag) <= 1e-12, axis=-1)
     # each leg reaches with both elbows or not at all: eight real modes or none
     assert set(np.unique(real.sum(axis=-1))) == {0, 8}
@@ -49,7 +76,7 @@ def test_fk_six_solutions_round_trip_on_random_designs():
         f = K.forward(g, alpha)
         assert np.array_equal(alpha, alpha0)
         assert f.pose.shape == (len(alpha), 6, 3)
-        assert np.max(np.abs(K.constraint_residuals(g, alpha[:, None, :], f.pose))) < 1e-9
+        assert np.max(np.abs(residuals_7_17_to_7_19(g, alpha[:, None, :], f.pose))) < 1e-9
         target = pose[rows]
         d = np.abs(f.pose[..., :2] - target[:, None, :2]).max(axis=-1)
         d = np.maximum(d, np.abs(np.angle(np.exp(1j * (f.pose[..., 2].real - target[:, None, 2])))))
@@ -64,7 +91,7 @@ def test_slice_curves_singular():
     assert kinds == {"parallel", "serial"}
     for kind, q, p in curves:
         assert np.allclose(q[:, 0], 0.5)
-        assert np.max(np.abs(K.constraint_residuals(THESIS, q, p))) < 1e-9
+        assert np.max(np.abs(residuals_7_17_to_7_19(THESIS, q, p))) < 1e-9
         if kind == "parallel":
             assert np.max(np.abs(K.det_parallel(THESIS, q, p))) < 1e-9
         else:
