@@ -179,6 +179,9 @@ def test_monte_carlo_with_impossible_constraint_terminates() -> None:
 # ----------------------------------------------------------------------------- Gaussian growth
 
 
+# the serial reference runs Algorithm 3 one sample at a time (about 60 s on the loaded 2-core
+# CI machine, the slowest test of the suite): more than the default 120 s timeout allows for
+@pytest.mark.timeout(400)
 def test_gg_batched_reaches_the_same_cells_as_the_serial_algorithm() -> None:
     truth = ground_truth(GRID)
     params = W.GGParams(seeds=100, seed_beta=0.1, Nc=4, nf_max=10, omega=1.01)
