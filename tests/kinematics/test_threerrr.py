@@ -148,3 +148,16 @@ def test_cusp_of_a_slice_is_a_triple_solution_and_encircling_it_changes_mode():
         if np.abs(pose[-1] - pose[0]).max() > 1e-2:
             moved.append(lab)
     assert len(moved) == 1
+
+
+def test_cusp_check_needs_three_coincident_solutions():
+    """The guard that keeps a converged Newton point only when it is a cusp: a double FK root
+    (an ordinary singular point) is refused, a triple one accepted."""
+    from kinematics._cusps import is_triple
+
+    pose = np.array([0.1, 0.2, 0.3])
+    far = pose + np.array([[0.5, 0.0, 0.0], [0.0, 0.4, 0.0], [0.0, 0.0, 1.0], [0.3, 0.3, 0.3]])
+    double = np.vstack([pose, pose + 1e-5, far])
+    triple = np.vstack([pose, pose + 1e-5, pose - 2e-4, far[:3]])
+    assert not is_triple(double, pose) and is_triple(triple, pose)
+    assert not is_triple(np.vstack([pose, pose, pose + 2e-3, far[:3]]), pose)
