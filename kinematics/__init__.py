@@ -14,8 +14,24 @@ once): it is selected here, before any kernel runs.
 
 import numba
 
-from kinematics._checks import FieldError, check_batch, check_finite, check_positive
+from kinematics._checks import (
+    FieldError,
+    check_batch,
+    check_finite,
+    check_int,
+    check_number,
+    check_positive,
+    check_range,
+)
 
 numba.config.THREADING_LAYER = "threadsafe"
 
-__all__ = ["FieldError", "check_batch", "check_finite", "check_positive"]
+__all__ = [
+    "FieldError",
+    "check_batch",
+    "check_finite",
+    "check_int",
+    "check_number",
+    "check_positive",
+    "check_range",
+]

@@ -145,9 +145,10 @@ def _largest_root(
     )
     Ur = np.take_along_axis(roots, best[..., None], axis=-1)[..., 0]
     Ur = np.where(has, np.maximum(Ur.real, 0.0) + 0j, Ur)
-    out = U.astype(complex if not np.all(has) else float)
+    # np.array (not astype/copy): a single configuration gives 0-d numpy scalars here
+    out = np.array(U, dtype=complex if not np.all(has) else float)
     out[rest] = Ur if np.iscomplexobj(out) else Ur.real
-    ok = ok.copy()
+    ok = np.array(ok, dtype=bool)
     ok[rest] = has
     return out, ok
 

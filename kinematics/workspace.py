@@ -71,7 +71,7 @@ from typing import Literal
 import numpy as np
 
 from kinematics import _workspace_kernels as _kernels
-from kinematics._checks import FieldError
+from kinematics._checks import FieldError, check_int, check_number
 
 #: ``q (N, n) -> (points (N, m, d), valid (N, m))``
 WorkspaceMap = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
@@ -920,19 +920,11 @@ def check_beta(value: object, field_name: str) -> float:
 
 
 def _check_int(value: object, field_name: str, lo: int, hi: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or not lo <= value <= hi:
-        raise FieldError(field_name, f"must be an integer in [{lo}, {hi}]")
-    return int(value)
+    return check_int(value, field_name, lo, hi)
 
 
 def _check_float(value: object, field_name: str, lo: float, hi: float, *, open_lo: bool) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise FieldError(field_name, "must be a number")
-    v = float(value)
-    bad = not np.isfinite(v) or v > hi or v < lo or (open_lo and v == lo)
-    if bad:
-        raise FieldError(field_name, f"must be in {'(' if open_lo else '['}{lo:g}, {hi:g}]")
-    return v
+    return check_number(value, field_name, lo, hi, open_lo=open_lo)
 
 
 def grid_from(lo: Sequence[float], hi: Sequence[float], cells: Sequence[int]) -> CellGrid:

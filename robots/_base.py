@@ -20,11 +20,20 @@ from typing import Any, ClassVar, Literal
 
 import numpy as np
 
-from kinematics import FieldError, check_batch, tracking
+from kinematics import FieldError, check_batch, check_int, check_range, tracking
 from robots import _workspace
 
 #: Largest batch the REST API and :meth:`Robot.parse_joints` accept (documented in README).
 MAX_BATCH = 100_000
+
+#: Declared range of every number given to a robot, relative to the scale ``s`` of its
+#: default design (the largest magnitude among its geometry values): a magnitude at most
+#: ``SCALE_CEILING * s`` and, when not zero, at least ``SCALE_FLOOR * s``. A ratio of 1e13
+#: between the largest and smallest value keeps even the 12th powers of the sextics finite.
+SCALE_CEILING = 1e4
+SCALE_FLOOR = 1e-9
+#: Declared range of an angle (rad), joint or pose coordinate: ``|angle| <= MAX_ANGLE``.
+MAX_ANGLE = 1e3
 
 
 # ----------------------------------------------------------------------------- specs
@@ -155,6 +164,9 @@ def geometry_from_mapping(cls: type, values: Mapping[str, Any] | None, base: Any
     unknown = sorted(set(values) - names)
     if unknown:
         raise FieldError(f"geometry.{unknown[0]}", f"unknown field; expected one of {sorted(names)}")
+    scale = design_scale(base)
+    for k, v in values.items():
+        _check_scaled(v, f"geometry.{k}", scale)
     merged = {**dataclasses.asdict(base), **values}
     try:
         return cls(**merged)
@@ -162,6 +174,46 @@ def geometry_from_mapping(cls: type, values: Mapping[str, Any] | None, base: Any
         raise
     except (TypeError, ValueError) as exc:
         raise FieldError("geometry", str(exc)) from None
+
+
+def _numbers(v: Any) -> list[float]:
+    """Every number in a geometry value (a number or nested tuples/lists of numbers)."""
+    if isinstance(v, bool):
+        return []
+    if isinstance(v, int | float | np.integer | np.floating):
+        return [v]
+    if isinstance(v, tuple | list):
+        return [x for item in v for x in _numbers(item)]
+    return []
+
+
+def design_scale(g: Any) -> float:
+    """Scale of design ``g``: the largest magnitude among its numeric geometry values."""
+    mags = [abs(float(x)) for f in dataclasses.fields(g) for x in _numbers(getattr(g, f.name))]
+    return max([m for m in mags if np.isfinite(m)], default=1.0) or 1.0
+
+
+def _check_scaled(v: Any, field: str, scale: float) -> None:
+    """FieldError unless every number in ``v`` is finite and at most ``SCALE_CEILING *
+    scale`` in magnitude; a single number (a length, an offset) must also be either 0 or at
+    least ``SCALE_FLOOR * scale`` (the ratio guard: it may divide). Coordinates inside
+    tuples may be tiny (rounding noise around 0 is harmless there)."""
+    hi, lo = SCALE_CEILING * scale, SCALE_FLOOR * scale
+    for x in _numbers(v):
+        try:
+            m = abs(float(x))
+        except OverflowError:
+            raise FieldError(field, "must be finite (too large for a float)") from None
+        if not np.isfinite(m):
+            raise FieldError(field, "must be finite (no NaN or infinity)")
+        if m > hi:
+            raise FieldError(
+                field, f"magnitude must be at most {hi:.6g} ({SCALE_CEILING:g} x the design scale)"
+            )
+        if 0 < m < lo and not isinstance(v, list | tuple):
+            raise FieldError(
+                field, f"must be 0 or of magnitude at least {lo:.6g} ({SCALE_FLOOR:g} x the design scale)"
+            )
 
 
 def scalar_fields(g: Any) -> tuple[str, ...]:
@@ -311,13 +363,41 @@ class Robot(ABC):
 
     # -- JSON mapping (no maths) ------------------------------------------------------
 
+    def joint_ranges(self) -> tuple[np.ndarray, np.ndarray]:
+        """Declared range of each joint value the API accepts (wider than the joint limits:
+        a value outside the limits is computed and flagged, one outside this range refused).
+        Angles: ``|q| <= MAX_ANGLE``; lengths: positive and at most ``SCALE_CEILING`` x the
+        design scale (or the upper limit, if larger)."""
+        g = self.default_geometry
+        s = design_scale(g)
+        rows = [
+            (-MAX_ANGLE, MAX_ANGLE)
+            if spec.unit == "rad"
+            else (SCALE_FLOOR * s, SCALE_CEILING * max(s, abs(spec.max)))
+            for spec in self.joint_specs(g)
+        ]
+        return np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
+
+    def pose_ranges(self) -> tuple[np.ndarray, np.ndarray]:
+        """Declared range of each pose coordinate: ``|angle| <= MAX_ANGLE``, other
+        coordinates at most ``SCALE_CEILING`` x the design scale in magnitude."""
+        c = SCALE_CEILING * design_scale(self.default_geometry)
+        hi = np.array([MAX_ANGLE if a else c for a in self.pose_angular])
+        return -hi, hi
+
     def parse_joints(self, values: Mapping[str, Any], field_name: str = "joints") -> np.ndarray:
-        """``{name: number | [numbers]}`` -> ``(n,)`` or ``(batch, n)`` float array."""
-        return _parse_named(values, self.joint_names, field_name)
+        """``{name: number | [numbers]}`` -> ``(n,)`` or ``(batch, n)`` float array, each
+        value inside :meth:`joint_ranges` (FieldError naming the joint)."""
+        q = _parse_named(values, self.joint_names, field_name)
+        check_range(q, *self.joint_ranges(), [f"{field_name}.{n}" for n in self.joint_names])
+        return q
 
     def parse_pose(self, values: Mapping[str, Any], field_name: str = "pose") -> np.ndarray:
-        """``{name: number | [numbers]}`` -> ``(k,)`` or ``(batch, k)`` float array."""
-        return _parse_named(values, self.pose_names, field_name)
+        """``{name: number | [numbers]}`` -> ``(k,)`` or ``(batch, k)`` float array, each
+        coordinate inside :meth:`pose_ranges`."""
+        x = _parse_named(values, self.pose_names, field_name)
+        check_range(x, *self.pose_ranges(), [f"{field_name}.{n}" for n in self.pose_names])
+        return x
 
     def joints_dict(self, q: np.ndarray) -> dict[str, float]:
         return {n: float(v) for n, v in zip(self.joint_names, np.real(q), strict=True)}
@@ -363,10 +443,7 @@ def int_option(
     unknown = sorted(set(options) - allowed)
     if unknown:
         raise FieldError(unknown[0], f"unknown option; expected one of {sorted(allowed)}")
-    v = options.get(name, default)
-    if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-        raise FieldError(name, f"must be an integer in [{lo}, {hi}]")
-    return v
+    return check_int(options.get(name, default), name, lo, hi)
 
 
 def _parse_named(values: Mapping[str, Any], names: Sequence[str], field_name: str) -> np.ndarray:

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from kinematics import FieldError, rotations
+from kinematics import FieldError, check_int, check_number, rotations
 
 
 class PlatformFrameXYPhi:
@@ -31,10 +31,7 @@ def check_options(options: Mapping[str, Any], allowed: set[str]) -> None:
 
 
 def int_value(options: Mapping[str, Any], name: str, default: int, lo: int, hi: int) -> int:
-    v = options.get(name, default)
-    if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-        raise FieldError(name, f"must be an integer in [{lo}, {hi}]")
-    return v
+    return check_int(options.get(name, default), name, lo, hi)
 
 
 def float_value(
@@ -45,11 +42,7 @@ def float_value(
     v = options.get(name, default)
     if v is None and default is None:
         return None
-    if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
-        raise FieldError(name, "must be a finite number")
-    if not lo <= v <= hi:
-        raise FieldError(name, f"must be in [{lo:g}, {hi:g}]")
-    return float(v)
+    return check_number(v, name, lo, hi)
 
 
 def choice(options: Mapping[str, Any], name: str, default: str, allowed: Sequence[str]) -> str:

@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from kinematics import FieldError
+from kinematics import FieldError, check_finite
 from kinematics import workspace as W
 
 if TYPE_CHECKING:
@@ -85,9 +85,7 @@ def _orientation_vector(robot: Robot, orientation: Mapping[str, Any] | None) -> 
     out = []
     for n in names:
         v = orientation[n]
-        if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
-            raise FieldError(f"orientation.{n}", "must be a finite number")
-        out.append(float(v))
+        out.append(check_finite(v, f"orientation.{n}"))
     return np.array(out)
 
 

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import least_squares
 
-from kinematics import FieldError, check_batch, check_positive, rprpr
+from kinematics import FieldError, check_batch, check_finite, check_positive, check_range, rprpr
 from kinematics import hyrecro as K
 from kinematics.rotations import matrix_to_wxyz as _wxyz
 from robots._base import (
@@ -151,9 +151,7 @@ def structure(name: str, width: float = 22.0, height: float = 22.0, reach: float
 
 
 def _number(v: Any, field: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
-        raise FieldError(field, "must be a finite number")
-    return float(v)
+    return check_finite(v, field)
 
 
 def _sigma(v: Any, field: str) -> int:
@@ -244,7 +242,9 @@ class HyReCRo(Robot):
         if "T" not in values:
             raise FieldError(f"{field_name}.T", "missing")
         T = check_transform(values["T"], f"{field_name}.T")
-        return T.reshape(*T.shape[:-2], 16)
+        x = T.reshape(*T.shape[:-2], 16)
+        check_range(x, *self.pose_ranges(), [f"{field_name}.T"] * 16)
+        return x
 
     def pose_dict(self, x: np.ndarray) -> dict[str, Any]:
         return {"T": np.asarray(x, dtype=float).reshape(4, 4).tolist()}

@@ -5,25 +5,17 @@ from __future__ import annotations
 from pathlib import Path
 
 from fastapi import FastAPI, Request
-from fastapi.exceptions import RequestValidationError
-from fastapi.responses import HTMLResponse, JSONResponse
+from fastapi.responses import HTMLResponse
 from fastapi.staticfiles import StaticFiles
 
 from app import jobs
+from app.api import errors
+from app.api.limits import BodyLimit
 from app.api.routers import hardware as hardware_router
 from app.api.routers import robots as robots_router
 from app.settings import Settings
-from kinematics import FieldError
 
 STATIC_DIR = Path(__file__).resolve().parents[2] / "static"
-
-
-def field_error_response(exc: FieldError) -> JSONResponse:
-    loc = ["body", *exc.field.split(".")]
-    return JSONResponse(
-        status_code=422,
-        content={"detail": [{"loc": loc, "msg": exc.message, "type": "value_error"}]},
-    )
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -35,17 +27,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     api.state.settings = settings
 
-    @api.exception_handler(FieldError)
-    async def _field_error(_: Request, exc: FieldError) -> JSONResponse:
-        return field_error_response(exc)
-
-    @api.exception_handler(RequestValidationError)
-    async def _validation_error(_: Request, exc: RequestValidationError) -> JSONResponse:
-        errors = [
-            {"loc": list(e.get("loc", ())), "msg": e.get("msg", ""), "type": e.get("type", "")}
-            for e in exc.errors()
-        ]
-        return JSONResponse(status_code=422, content={"detail": errors})
+    errors.install(api)
+    api.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
 
     # before the robots router: its catch-all POST /robots/{kind}/{verb} would shadow
     # /robots/{kind}/workspace
@@ -62,8 +45,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         host = request.url.hostname or settings.host
         lab = settings.lab_url or f"http://{host}:{settings.lab_port}"
         items = "\n".join(
-            f'<li><b>{r.name}</b> <code>{r.kind}</code> '
-            f"&middot; joints {', '.join(r.joint_names)}</li>"
+            f"<li><b>{r.name}</b> <code>{r.kind}</code> &middot; joints {', '.join(r.joint_names)}</li>"
             for r in REGISTRY.values()
         )
         html = (STATIC_DIR / "index.html").read_text()

@@ -1,5 +1,5 @@
 """A JSON response encoded with msgspec (several times faster than ``json.dumps`` for the
-large FK batches; NaN and infinity are refused, as with Starlette's JSONResponse)."""
+large FK batches; NaN and infinity raise :class:`~app.api.errors.NonFiniteResult`, answered with a 422)."""
 
 from __future__ import annotations
 
@@ -9,6 +9,8 @@ from typing import Any
 import msgspec
 from fastapi.responses import JSONResponse
 
+from app.api.errors import NonFiniteResult
+
 _encoder = msgspec.json.Encoder()
 
 
@@ -17,7 +19,7 @@ class FastJSONResponse(JSONResponse):
         data = _encoder.encode(content)
         # msgspec writes NaN/inf as null; a non-finite number in a response is a bug.
         if b"null" in data and _has_nan(content):
-            raise ValueError("response contains NaN or infinity")
+            raise NonFiniteResult("the result contains NaN or infinity")
         return data
 
 
