@@ -19,11 +19,13 @@ from typing import Any
 import numpy as np
 from scipy.optimize import least_squares
 
-from kinematics import FieldError, check_batch, check_finite, check_positive, check_range, rprpr
+from kinematics import FieldError, check_batch, check_number, check_positive, check_range, rprpr
 from kinematics import hyrecro as K
 from kinematics.rotations import matrix_to_wxyz as _wxyz
 from robots._base import (
+    MAX_ANGLE,
     MAX_BATCH,
+    SCALE_CEILING,
     Box,
     FKSolutions,
     IKSolutions,
@@ -33,6 +35,7 @@ from robots._base import (
     Segment,
     SingularityCurve,
     Sphere,
+    design_scale,
     int_option,
     vec3,
 )
@@ -150,8 +153,11 @@ def structure(name: str, width: float = 22.0, height: float = 22.0, reach: float
 # ----------------------------------------------------------------------------- helpers
 
 
-def _number(v: Any, field: str) -> float:
-    return check_finite(v, field)
+def _number(v: Any, field: str, *, angle: bool) -> float:
+    """A number inside its declared range: an angle within ``MAX_ANGLE``, a length or
+    coordinate within ``SCALE_CEILING`` x the default design's scale (robots/_base.py)."""
+    bound = MAX_ANGLE if angle else SCALE_CEILING * design_scale(HyReCRoGeometry())
+    return check_number(v, field, -bound, bound)
 
 
 def _sigma(v: Any, field: str) -> int:
@@ -347,7 +353,7 @@ class HyReCRo(Robot):
             if n not in decision:
                 why = " (R33^2 = 1: Case 2 adds phi2B)" if n == "phi2B" else ""
                 raise FieldError(f"decision.{n}", f"missing{why}")
-            out[n] = _number(decision[n], f"decision.{n}")
+            out[n] = _number(decision[n], f"decision.{n}", angle=n.startswith("phi"))
         return out
 
     def _pack(self, g: HyReCRoGeometry, sols: list[K.Inverse], brs: list[tuple[int, int]]) -> IKSolutions:
@@ -723,7 +729,7 @@ class HyReCRo(Robot):
         for n in ("mu", "omega", "y1", "y2"):
             if n not in body:
                 raise FieldError(n, "missing")
-            vals[n] = _number(body[n], n)
+            vals[n] = _number(body[n], n, angle=n == "omega")
         s = K.psik(g.g, foot, vals["mu"], vals["omega"], vals["y1"], vals["y2"])
         T_kj = K.psik_pose(g.g, vals["mu"], vals["omega"])
         T_B_A = T_kj if foot == "A" else K.invert_transform(T_kj)

@@ -47,6 +47,9 @@ class FKSolution(BaseModel):
 class FKResponse(BaseModel):
     solutions: list[FKSolution] | None = None
     batch: list[list[FKSolution]] | None = None
+    joints_within_limits: bool | list[bool] = Field(
+        ..., description="whether the given joints lie inside the joint limits (one per batch row)"
+    )
 
 
 class IKRequest(_Model):

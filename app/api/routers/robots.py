@@ -37,10 +37,15 @@ def forward_kinematics(robot: RobotDep, req: schemas.FKRequest) -> JSONResponse:
     g = robot.geometry(req.geometry)
     q = robot.parse_joints(req.joints)
     sols = robot.fk(g, q)
+    # joints outside the limits (but inside the declared ranges) are computed and flagged
+    inside = robot.within_limits(g, q).tolist()
     if q.ndim == 1:
-        return JSONResponse({"solutions": fk_solutions(robot, sols, [()], None)[0]})
+        return JSONResponse(
+            {"solutions": fk_solutions(robot, sols, [()], None)[0], "joints_within_limits": inside}
+        )
     order = robot.track(sols) if req.track else None
-    return JSONResponse({"batch": fk_solutions(robot, sols, [(b,) for b in range(q.shape[0])], order)})
+    batch = fk_solutions(robot, sols, [(b,) for b in range(q.shape[0])], order)
+    return JSONResponse({"batch": batch, "joints_within_limits": inside})
 
 
 @router.post("/{kind}/ik", response_model=schemas.IKResponse)
