@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 
 import robots
+from app.results import ResultStore
 from kinematics import FieldError
 from kinematics import workspace as W
 from robots._workspace import WorkspaceSpec
@@ -53,6 +54,8 @@ MAX_SWEEP_VALUES = 64
 MAX_JOBS = 200
 #: How often a worker reports progress / checks for cancellation (seconds).
 POLL_S = 0.2
+#: Runs of one job: a worker dying once restarts it (visibly); a second death fails it.
+MAX_ATTEMPTS = 2
 
 
 # ----------------------------------------------------------------------------- plans
@@ -316,6 +319,11 @@ def _task(plan: WorkspacePlan, job_id: str) -> W.WorkspaceResult:
     from distributed import get_client
 
     client = get_client()
+    key = ["parolab", job_id, "attempts"]
+    attempt = int(client.get_metadata(key, default=0)) + 1
+    client.set_metadata(key, attempt)
+    if attempt > MAX_ATTEMPTS:
+        raise WorkerDied(f"the worker running this job died {attempt - 1} times; not retried again")
     client.set_metadata(["parolab", job_id, "progress"], 0.0)
     last = {"p": 0.0, "c": 0.0, "cancelled": False}
 
@@ -353,6 +361,19 @@ class ClusterUnavailable(RuntimeError):
     pass
 
 
+class WorkerDied(RuntimeError):
+    """A job's worker died more often than :data:`MAX_ATTEMPTS` allows."""
+
+
+class QueueFull(RuntimeError):
+    """Too many queued or running jobs (per client or in total); retry after
+    ``retry_after`` seconds."""
+
+    def __init__(self, message: str, retry_after: int) -> None:
+        super().__init__(message)
+        self.retry_after = retry_after
+
+
 @dataclass
 class _Job:
     id: str
@@ -361,10 +382,21 @@ class _Job:
     created: float = field(default_factory=time.time)
     children: list[str] = field(default_factory=list)
     sweep: dict[str, Any] | None = None
-    result: W.WorkspaceResult | None = None
     error: str | None = None
     cancel_requested: bool = False
     finished: bool = False
+    #: client address that submitted the job (per-client queue cap)
+    owner: str = ""
+    #: result_json of the collected result and its stop reason (the arrays are in the store)
+    summary: dict[str, Any] | None = None
+    stopped: str | None = None
+    fraction: float = 0.0
+    attempts: int = 1
+
+    @property
+    def active(self) -> bool:
+        """Queued or running (a local check: no scheduler round trip)."""
+        return self.sweep is None and not self.finished and self.future is not None and not self.future.done()
 
 
 class JobManager:
@@ -377,6 +409,10 @@ class JobManager:
         n_workers: int = 2,
         processes: bool = True,
         threads_per_worker: int = 1,
+        max_per_client: int = MAX_SWEEP_VALUES,
+        max_total: int = 2 * MAX_SWEEP_VALUES,
+        results_budget_bytes: int = 512 * 1024 * 1024,
+        data_dir: str | None = None,
     ) -> None:
         self.scheduler = scheduler
         self.n_workers = n_workers
@@ -386,6 +422,9 @@ class JobManager:
         self._cluster: Any = None
         self.start_error: str | None = None
         self._jobs: dict[str, _Job] = {}
+        self.max_per_client = max_per_client
+        self.max_total = max_total
+        self.results = ResultStore(results_budget_bytes, data_dir)
         self._lock = threading.RLock()
         self._start_lock = threading.Lock()
 
@@ -445,6 +484,7 @@ class JobManager:
             if self._cluster is not None:
                 self._cluster.close()
             self.client = self._cluster = None
+            self.results.close()
 
     @property
     def started(self) -> bool:
@@ -452,36 +492,64 @@ class JobManager:
 
     # -- submission -------------------------------------------------------------------
 
-    def submit(self, plan: WorkspacePlan) -> str:
+    def check_capacity(self, owner: str, count: int = 1) -> None:
+        """QueueFull unless ``count`` more jobs of ``owner`` fit under the per-client and the
+        total caps of queued + running jobs."""
+        with self._lock:
+            active = [j for j in self._jobs.values() if j.active]
+        mine = sum(j.owner == owner for j in active)
+        retry = max(1, int(min((j.plan.time_budget_s for j in active if j.plan), default=1.0) // 10))
+        if mine + count > self.max_per_client:
+            raise QueueFull(
+                f"{mine} of your jobs are queued or running (at most {self.max_per_client} per client)",
+                retry,
+            )
+        if len(active) + count > self.max_total:
+            raise QueueFull(f"{len(active)} jobs are queued or running (at most {self.max_total})", retry)
+
+    def submit(self, plan: WorkspacePlan, owner: str = "") -> str:
+        self.check_capacity(owner)
+        return self._submit(plan, owner)
+
+    def _submit(self, plan: WorkspacePlan, owner: str) -> str:
         try:
             self.start()
         except Exception as exc:  # noqa: BLE001 - any connection/cluster failure
             raise ClusterUnavailable(f"Dask cluster unavailable: {type(exc).__name__}: {exc}") from exc
-        job = _Job(id=uuid.uuid4().hex[:12], plan=plan)
+        job = _Job(id=uuid.uuid4().hex[:12], plan=plan, owner=owner)
         job.future = self.client.submit(_task, plan, job.id, key=f"parolab-{job.id}", pure=False)
         self._add(job)
         return job.id
 
-    def submit_workspace(self, kind: str, body: Mapping[str, Any]) -> str:
-        return self.submit(plan_workspace(kind, body))
+    def submit_workspace(self, kind: str, body: Mapping[str, Any], owner: str = "") -> str:
+        return self.submit(plan_workspace(kind, body), owner)
 
     def submit_sweep(
-        self, kind: str, body: Mapping[str, Any], parameter: str, values: Sequence[float]
+        self, kind: str, body: Mapping[str, Any], parameter: str, values: Sequence[float], owner: str = ""
     ) -> tuple[str, list[str]]:
         plans = plan_sweep(kind, body, parameter, values)
-        children = [self.submit(p) for p in plans]
+        self.check_capacity(owner, len(plans))
+        children = [self._submit(p, owner) for p in plans]
         sweep = _Job(id=uuid.uuid4().hex[:12], plan=None, children=children)
         sweep.sweep = {"parameter": parameter, "values": [float(v) for v in values]}
         self._add(sweep)
         return sweep.id, children
 
     def _add(self, job: _Job) -> None:
+        """Register ``job``; past MAX_JOBS forget the oldest finished ones (a local check,
+        no scheduler round trip per job)."""
         with self._lock:
             self._jobs[job.id] = job
             if len(self._jobs) > MAX_JOBS:
-                done = [j for j in self._jobs.values() if self._refresh(j) in ("done", "failed", "cancelled")]
+                kids = {c for j in self._jobs.values() for c in j.children}
+                done = [
+                    j for j in self._jobs.values() if j.sweep is None and not j.active and j.id not in kids
+                ]
                 for old in sorted(done, key=lambda j: j.created)[: len(self._jobs) - MAX_JOBS]:
                     self._jobs.pop(old.id, None)
+                    self.results.drop(old.id)
+                    if old.future is not None:
+                        old.future.release()
 
     # -- queries ----------------------------------------------------------------------
 
@@ -499,7 +567,7 @@ class JobManager:
             st = job.future.status
             if st == "finished":
                 try:
-                    job.result = job.future.result()
+                    self._collect(job, job.future.result())
                 except Exception as exc:  # noqa: BLE001 - any job failure is reported, not raised
                     job.error = f"{type(exc).__name__}: {exc}"
                 job.finished = True
@@ -511,11 +579,26 @@ class JobManager:
                 job.finished = True
             else:
                 return "running" if self._progress(job) is not None else "queued"
+            self._release(job)
         if job.error is not None:
             return "failed"
-        if job.result is None or job.result.status == "cancelled":
+        if job.summary is None or job.stopped == "cancelled":
             return "cancelled"
         return "done"
+
+    def _collect(self, job: _Job, result: W.WorkspaceResult) -> None:
+        """Keep a finished result in the store and its JSON summary on the job."""
+        job.summary = result_json(result, job.plan)
+        job.stopped = result.status
+        job.fraction = round(min(1.0, result.cells_reached / max(1, result.grid.size)), 6)
+        self.results.put(job.id, result)
+
+    def _release(self, job: _Job) -> None:
+        """Drop the finished future (its result no longer pinned on a worker, and never
+        silently recomputed if that worker dies) and note how many runs the job took."""
+        if self.client is not None:
+            job.attempts = max(1, int(self.client.get_metadata(["parolab", job.id, "attempts"], default=1)))
+        job.future.release()
 
     def _progress(self, job: _Job) -> float | None:
         """Last progress reported by the worker; None while the job is queued."""
@@ -532,16 +615,18 @@ class JobManager:
             out: dict[str, Any] = {"job": job.id, "status": st, "progress": 0.0}
             if st == "running":
                 out["progress"] = min(1.0, max(0.0, self._progress(job) or 0.0))
-            elif st in ("done", "cancelled") and job.result is not None:
-                out["progress"] = 1.0 if st == "done" else self._last_fraction(job)
-                out["result"] = result_json(job.result, job.plan)
+            elif st in ("done", "cancelled") and job.summary is not None:
+                out["progress"] = 1.0 if st == "done" else job.fraction
+                out["result"] = {**job.summary, "stored": self.results.where(job.id)}
             elif st == "failed":
                 out["error"] = job.error
+            if job.finished and job.attempts > 1:
+                out["attempts"] = job.attempts
+                out["note"] = (
+                    "the worker running this job died; it was restarted from the beginning "
+                    f"(run {job.attempts})"
+                )
             return out
-
-    def _last_fraction(self, job: _Job) -> float:
-        r = job.result
-        return 0.0 if r is None else round(min(1.0, r.cells_reached / max(1, r.grid.size)), 6)
 
     def _sweep_status(self, job: _Job) -> tuple[JobStatus, list[JobStatus]]:
         kids = [self._refresh(self._get(c)) for c in job.children]
@@ -576,9 +661,10 @@ class JobManager:
             if job.sweep is not None:
                 raise JobNotReady("a sweep has no points of its own; fetch each job in 'jobs'")
             st = self._refresh(job)
-            if job.result is None or job.plan is None:
+            result = self.results.get(job.id)
+            if result is None or job.plan is None:
                 raise JobNotReady(f"job is {st}" + (f": {job.error}" if job.error else ""))
-            return job.result, job.plan
+            return result, job.plan
 
     def wait(self, job_id: str, timeout: float = 60.0) -> dict[str, Any]:
         """Poll until the job (or sweep) is finished; returns its status JSON."""
@@ -681,7 +767,13 @@ def install(api: FastAPI, settings: Settings, manager: JobManager | None = None)
 
     from app.api.routers import jobs as jobs_router
 
-    jobs = manager or JobManager(settings.dask_scheduler)
+    jobs = manager or JobManager(
+        settings.dask_scheduler,
+        max_per_client=settings.max_jobs_per_client,
+        max_total=settings.max_jobs_total,
+        results_budget_bytes=settings.results_memory_bytes,
+        data_dir=settings.data_dir,
+    )
     api.state.jobs = jobs
     api.include_router(jobs_router.router, prefix="/api/v1")
     api.include_router(jobs_router.robot_router, prefix="/api/v1")
@@ -704,6 +796,8 @@ __all__ = [
     "JobManager",
     "JobNotFound",
     "JobNotReady",
+    "QueueFull",
+    "WorkerDied",
     "WorkspacePlan",
     "export",
     "install",

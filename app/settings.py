@@ -24,9 +24,10 @@ class Settings(BaseSettings):
     lab_url: str | None = None
     #: request bodies over this many bytes get a 413
     max_body_bytes: int = 32 * 1024 * 1024
-    #: queued or running workspace jobs allowed per client address, and in total (429 beyond)
-    max_jobs_per_client: int = 8
-    max_jobs_total: int = 32
+    #: queued or running workspace jobs allowed per client address (one full design sweep),
+    #: and in total (429 beyond)
+    max_jobs_per_client: int = 64
+    max_jobs_total: int = 128
     #: bytes of finished workspace results kept in memory; older ones spill to ``data_dir``
     results_memory_bytes: int = 512 * 1024 * 1024
     #: where spilled workspace results go (npz); None = a temporary directory

@@ -28,7 +28,7 @@ class PlanOnlyJobs(JobManager):
     def start(self) -> None:
         return None
 
-    def submit(self, plan: WorkspacePlan, client: str = "") -> str:
+    def _submit(self, plan: WorkspacePlan, owner: str) -> str:
         self.plans.append(plan)
         return uuid.uuid4().hex[:12]
 

@@ -14,7 +14,7 @@ from fastapi.responses import Response
 from pydantic import BaseModel, ConfigDict, Field
 
 from app.api.deps import RobotDep
-from app.jobs import ClusterUnavailable, JobManager, JobNotFound, JobNotReady, export
+from app.jobs import ClusterUnavailable, JobManager, JobNotFound, JobNotReady, QueueFull, export
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 robot_router = APIRouter(prefix="/robots", tags=["robots", "jobs"])
@@ -102,23 +102,50 @@ def _body(req: WorkspaceRequest) -> dict[str, Any]:
     return body
 
 
-@robot_router.post("/{kind}/workspace", status_code=202, response_model=JobCreated)
-def start_workspace(robot: RobotDep, jobs: JobsDep, req: WorkspaceRequest) -> dict[str, Any]:
+def _owner(request: Request) -> str:
+    """The client address a job is counted against (per-client queue cap)."""
+    return request.client.host if request.client else ""
+
+
+def _queue_full(exc: QueueFull) -> HTTPException:
+    return HTTPException(429, str(exc), headers={"Retry-After": str(exc.retry_after)})
+
+
+@robot_router.post(
+    "/{kind}/workspace",
+    status_code=202,
+    response_model=JobCreated,
+    responses={429: {"description": "too many queued or running jobs (see Retry-After)"}},
+)
+def start_workspace(
+    robot: RobotDep, jobs: JobsDep, req: WorkspaceRequest, request: Request
+) -> dict[str, Any]:
     """Start a workspace job (thesis ch. 6); poll ``GET /jobs/{job}``."""
     try:
-        return {"job": jobs.submit_workspace(robot.kind, _body(req))}
+        return {"job": jobs.submit_workspace(robot.kind, _body(req), _owner(request))}
     except ClusterUnavailable as exc:
         raise HTTPException(503, str(exc)) from None
+    except QueueFull as exc:
+        raise _queue_full(exc) from None
 
 
-@robot_router.post("/{kind}/workspace-sweep", status_code=202, response_model=JobCreated)
-def start_sweep(robot: RobotDep, jobs: JobsDep, req: SweepRequest) -> dict[str, Any]:
+@robot_router.post(
+    "/{kind}/workspace-sweep",
+    status_code=202,
+    response_model=JobCreated,
+    responses={429: {"description": "too many queued or running jobs (see Retry-After)"}},
+)
+def start_sweep(robot: RobotDep, jobs: JobsDep, req: SweepRequest, request: Request) -> dict[str, Any]:
     """One workspace per value of a geometry parameter (5.3.2, 6.2.1.3), fanned out over the
     cluster; ``GET /jobs/{job}`` aggregates them, each entry of ``jobs`` is a normal job."""
     try:
-        sweep, children = jobs.submit_sweep(robot.kind, _body(req), req.parameter, req.values)
+        sweep, children = jobs.submit_sweep(
+            robot.kind, _body(req), req.parameter, req.values, _owner(request)
+        )
     except ClusterUnavailable as exc:
         raise HTTPException(503, str(exc)) from None
+    except QueueFull as exc:
+        raise _queue_full(exc) from None
     return {"job": sweep, "jobs": children}
 
 
