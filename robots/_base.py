@@ -261,6 +261,8 @@ class Robot(ABC):
     complex_coordinate: ClassVar[str | None] = None
     #: planar robots draw in z = 0 and the lab uses a top view
     planar: ClassVar[bool] = True
+    #: most rows of one FK batch the REST API computes synchronously (a slow FK caps it)
+    max_fk_batch: ClassVar[int] = MAX_BATCH
 
     # -- geometry ---------------------------------------------------------------------
 

@@ -114,6 +114,8 @@ WARM_DESIGNS = 8
 class Stewart(Robot):
     kind = "stewart"
     name = "Stewart platform (6-UPS)"
+    #: the 40-path homotopy costs ~0.3 s per row: a batch stays under ~5 s (fk-track is fast)
+    max_fk_batch = 16
     Geometry = StewartGeometry
     presets = {
         "double-ring (table 7.2)": StewartGeometry(),

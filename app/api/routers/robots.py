@@ -36,6 +36,12 @@ def describe_robot(robot: RobotDep) -> dict[str, Any]:
 def forward_kinematics(robot: RobotDep, req: schemas.FKRequest) -> JSONResponse:
     g = robot.geometry(req.geometry)
     q = robot.parse_joints(req.joints)
+    if q.ndim == 2 and q.shape[0] > robot.max_fk_batch:
+        raise FieldError(
+            "joints",
+            f"{robot.kind} FK batches hold at most {robot.max_fk_batch} rows (computed while you wait); "
+            "use fk-track to follow a path",
+        )
     sols = robot.fk(g, q)
     # joints outside the limits (but inside the declared ranges) are computed and flagged
     inside = robot.within_limits(g, q).tolist()
