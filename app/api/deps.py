@@ -12,7 +12,9 @@ from app.hardware.driver import HardwareLink
 from robots import Robot
 
 
-def get_robot(kind: Annotated[str, Path(description="robot kind, e.g. 2rpr-pr")]) -> Robot:
+async def get_robot(kind: Annotated[str, Path(description="robot kind, e.g. 2rpr-pr")]) -> Robot:
+    """The registered robot (``async``: a dict look-up, which FastAPI would otherwise hand to
+    its thread pool on every request)."""
     try:
         return robots.get(kind)
     except KeyError:

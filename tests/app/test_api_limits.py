@@ -191,6 +191,9 @@ def test_finished_job_releases_its_future_and_spills(cluster: JobManager) -> Non
     assert s["result"]["stored"] == "disk"
     result, _ = cluster.result(job)
     assert result.points.shape[0] == s["result"]["points"] > 1000
+    end = time.monotonic() + 10  # the client drops its reference on its own event loop
+    while cluster.client.refcount.get(f"parolab-{job}", 0) and time.monotonic() < end:
+        time.sleep(0.05)
     assert cluster.client.refcount.get(f"parolab-{job}", 0) == 0  # the future is released
     assert "attempts" not in s
 

@@ -1,7 +1,9 @@
 """``/robots``: the same verbs for every registered robot (fk, ik, singularities, extras).
 
-Routes are plain ``def`` so FastAPI runs them in its thread pool, off the event loop. They
-only translate JSON <-> arrays; the maths is in ``robots/`` and ``kinematics/``.
+Routes are plain ``def`` so FastAPI runs them in its thread pool, off the event loop, except
+FK and IK: their calls are often tiny, so :class:`app.api.offload.Offload` runs them inline
+when their measured cost is (the thread hand-off cost as much as a 2RPR-PR FK). Routes only
+translate JSON <-> arrays; the maths is in ``robots/`` and ``kinematics/``.
 """
 
 from __future__ import annotations
@@ -15,11 +17,14 @@ from fastapi import APIRouter, Body, HTTPException
 import robots
 from app.api import schemas
 from app.api.deps import RobotDep
+from app.api.offload import Offload, batch_rows
 from app.api.responses import FastJSONResponse as JSONResponse
 from kinematics import FieldError
 from robots import FKSolutions, IKSolutions, Robot
 
 router = APIRouter(prefix="/robots", tags=["robots"])
+#: per-(kind, verb) cost model deciding inline vs thread pool
+OFFLOAD = Offload()
 
 
 @router.get("", response_model=list[schemas.RobotInfo])
@@ -33,7 +38,16 @@ def describe_robot(robot: RobotDep) -> dict[str, Any]:
 
 
 @router.post("/{kind}/fk", response_model=schemas.FKResponse)
-def forward_kinematics(robot: RobotDep, req: schemas.FKRequest) -> JSONResponse:
+async def forward_kinematics(robot: RobotDep, req: schemas.FKRequest) -> JSONResponse:
+    return await OFFLOAD.run((robot.kind, "fk"), batch_rows(req.joints), _fk, robot, req)
+
+
+@router.post("/{kind}/ik", response_model=schemas.IKResponse)
+async def inverse_kinematics(robot: RobotDep, req: schemas.IKRequest) -> JSONResponse:
+    return await OFFLOAD.run((robot.kind, "ik"), batch_rows(req.pose), _ik, robot, req)
+
+
+def _fk(robot: Robot, req: schemas.FKRequest) -> JSONResponse:
     g = robot.geometry(req.geometry)
     q = robot.parse_joints(req.joints)
     if q.ndim == 2 and q.shape[0] > robot.max_fk_batch:
@@ -54,8 +68,7 @@ def forward_kinematics(robot: RobotDep, req: schemas.FKRequest) -> JSONResponse:
     return JSONResponse({"batch": batch, "joints_within_limits": inside})
 
 
-@router.post("/{kind}/ik", response_model=schemas.IKResponse)
-def inverse_kinematics(robot: RobotDep, req: schemas.IKRequest) -> JSONResponse:
+def _ik(robot: Robot, req: schemas.IKRequest) -> JSONResponse:
     g = robot.geometry(req.geometry)
     x = robot.parse_pose(req.pose)
     sols = robot.ik(g, x, **ik_options(robot, dict(req.model_extra or {})))
