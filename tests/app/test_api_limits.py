@@ -220,3 +220,38 @@ def test_a_job_whose_worker_died_is_restarted_once_visibly(cluster: JobManager) 
     s = cluster.wait(job, timeout=60)
     assert s["status"] == "cancelled", s
     assert s["attempts"] == 2 and "worker running this job died" in s["note"]
+
+
+# ----------------------------------------------------------------------------- inline vs pool
+
+
+def test_offload_runs_cheap_calls_inline_and_long_ones_in_the_pool() -> None:
+    import asyncio
+    import threading
+
+    from app.api.offload import Offload, batch_rows
+
+    off = Offload(inline_s=0.005)
+    main = threading.get_ident()
+
+    def cheap() -> int:
+        return threading.get_ident()
+
+    def busy(seconds: float) -> int:
+        end = time.thread_time() + seconds
+        while time.thread_time() < end:
+            pass
+        return threading.get_ident()
+
+    async def scenario() -> list[bool]:
+        first = await off.run("cheap", 1, cheap)  # unknown cost: the pool
+        second = await off.run("cheap", 1, cheap)  # measured cheap: inline
+        big = await off.run("cheap", 10**9, cheap)  # cheap per row, but a huge batch: the pool
+        await off.run("busy", 1, busy, 0.02)
+        slow = await off.run("busy", 1, busy, 0.02)  # measured 20 ms > 5 ms: the pool
+        return [first == main, second == main, big == main, slow == main]
+
+    assert asyncio.run(scenario()) == [False, True, False, False]
+    assert batch_rows({"l1": [1, 2, 3], "l2": [1, 2, 3]}) == 3
+    assert batch_rows({"l1": 1.0, "l2": 2.0}) == 1
+    assert batch_rows("junk") == 1
