@@ -31,7 +31,7 @@ import numpy as np
 
 import robots
 from app.results import ResultStore
-from kinematics import FieldError
+from kinematics import FieldError, check_int, check_number
 from kinematics import workspace as W
 from robots._workspace import WorkspaceSpec
 
@@ -126,9 +126,9 @@ def plan_workspace(kind: str, body: Mapping[str, Any]) -> WorkspacePlan:
     points = body.get("points")
     budget = body.get("time_budget_s")
     if points is not None:
-        W._check_int(points, "points", 1, MAX_POINTS)
+        check_int(points, "points", 1, MAX_POINTS)
     if budget is not None:
-        W._check_float(budget, "time_budget_s", 0.0, MAX_TIME_BUDGET_S, open_lo=True)
+        check_number(budget, "time_budget_s", 0.0, MAX_TIME_BUDGET_S, open_lo=True)
     if method != "gg" and points is None and budget is None:
         points = DEFAULT_POINTS
     if budget is None:
@@ -141,11 +141,11 @@ def plan_workspace(kind: str, body: Mapping[str, Any]) -> WorkspacePlan:
     except TypeError as exc:
         raise FieldError("gg", str(exc)) from None
     capacity = body.get("cell_capacity", gg.Nc if method == "gg" else 10)
-    W._check_int(capacity, "cell_capacity", 1, 1000)
+    check_int(capacity, "cell_capacity", 1, 1000)
     if grid.size * (gg.Nc if method == "gg" else capacity) > W.MAX_SLOTS:
         raise FieldError("box.cells", f"cells x points per cell must be <= {W.MAX_SLOTS}")
     seed = body.get("seed", 0)
-    W._check_int(seed, "seed", 0, 2**63 - 1)
+    check_int(seed, "seed", 0, 2**63 - 1)
     return WorkspacePlan(
         kind=kind,
         geometry=body.get("geometry"),

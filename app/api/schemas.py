@@ -3,9 +3,22 @@ by ``robots/`` once, which raises FieldError -> 422 naming the field)."""
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, WithJsonSchema
+
+#: ``{name: number | [numbers]}``: documented for schema-driven clients; the names and the
+#: declared ranges are checked by ``robots/`` (one FieldError naming the field)
+_NUMBERS = {"anyOf": [{"type": "number"}, {"type": "array", "items": {"type": "number"}, "minItems": 1}]}
+Named = Annotated[dict[str, Any], WithJsonSchema({"type": "object", "additionalProperties": _NUMBERS})]
+#: geometry overrides: numbers, or arrays of numbers / of number triples (Stewart a, b)
+_GEOMETRY_VALUE = {"anyOf": [{"type": "number"}, {"type": "array", "items": {}}]}
+Geometry = Annotated[
+    dict[str, Any] | None,
+    WithJsonSchema(
+        {"anyOf": [{"type": "object", "additionalProperties": _GEOMETRY_VALUE}, {"type": "null"}]}
+    ),
+]
 
 
 class _Model(BaseModel):
@@ -29,8 +42,8 @@ class RobotInfo(BaseModel):
 
 
 class FKRequest(_Model):
-    geometry: dict[str, Any] | None = Field(None, description="overrides of the default design")
-    joints: dict[str, Any] = Field(
+    geometry: Geometry = Field(None, description="overrides of the default design")
+    joints: Named = Field(
         ..., description="{name: number} or {name: [numbers]} (a batch, all of equal length)"
     )
     track: bool = Field(False, description="batch only: keep solution labels continuous along the batch")
@@ -58,8 +71,8 @@ class IKRequest(_Model):
     any other field is a 422 naming it."""
 
     model_config = ConfigDict(allow_inf_nan=False, extra="allow")
-    geometry: dict[str, Any] | None = None
-    pose: dict[str, Any]
+    geometry: Geometry = None
+    pose: dict[str, Any] = Field(..., description="{name: number | [numbers]} (HyReCRo: {T: 4x4})")
 
 
 class IKSolution(BaseModel):
