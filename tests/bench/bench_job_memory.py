@@ -58,7 +58,8 @@ def main() -> None:
         time.sleep(2)  # let the workers drop released keys
         after = rss_mb(os.getpid()), sum(rss_mb(p) for p in workers)
         points = sum(s.get("result", {}).get("points", 0) for s in states)
-        stored = [s.get("result", {}).get("stored", "memory (always)") for s in states]
+        final = [manager.status(j) for j in ids]  # where each result lives now
+        stored = [s.get("result", {}).get("stored", "memory (always)") for s in final]
         print(f"checkout: {Path(app.__file__).parents[1]}")
         print(f"{args.jobs} jobs, {points / 1e6:.1f} M points in all, {seconds:.0f} s")
         print(f"server RSS   {before[0]:7.0f} -> {after[0]:7.0f} MB")
