@@ -33,6 +33,7 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 import httpx  # noqa: E402
+import psutil  # noqa: E402
 
 BODIES = {
     "2rpr-pr": {"joints": {"l1": 0.9, "l2": 1.2}},
@@ -216,7 +217,11 @@ def main() -> None:
                     if args.py_spy and c == max(levels) and not runs.get((name, c)):
                         out = args.py_spy + ("" if name == "after" else f".{name}")
                         spy = py_spy(proc.pid, args.seconds, out)
-                    runs.setdefault((name, c), []).append(asyncio.run(run_level(url, body, c, args.seconds)))
+                    cpu0 = sum(psutil.Process(proc.pid).cpu_times()[:2])
+                    r = asyncio.run(run_level(url, body, c, args.seconds))
+                    # server CPU per request: far less sensitive to a loaded machine than latency
+                    r["cpu_ms"] = (sum(psutil.Process(proc.pid).cpu_times()[:2]) - cpu0) / r["n"] * 1e3
+                    runs.setdefault((name, c), []).append(r)
                     if spy is not None:
                         spy.wait(timeout=60)
     finally:
@@ -225,12 +230,15 @@ def main() -> None:
             proc.wait(timeout=20)
     for name, d in dirs.items():
         print(f"\n{name}: {d}")
-        print(f"{'conns':>5} {'req/s':>8} {'p50 ms':>8} {'p99 ms':>8} {'n':>7} {'errors':>6}")
+        print(
+            f"{'conns':>5} {'req/s':>8} {'p50 ms':>8} {'p99 ms':>8} {'cpu ms/req':>10} {'n':>7} {'errors':>6}"
+        )
         for c in levels:
             rs = sorted(runs[(name, c)], key=lambda x: x["p50"])
             r = rs[len(rs) // 2]
             ms = f"{r['p50'] * 1e3:>8.2f} {r['p99'] * 1e3:>8.2f}"
-            print(f"{c:>5} {r['rps']:>8.0f} {ms} {r['n']:>7} {r['errors']:>6}")
+            cpu = statistics.median(x["cpu_ms"] for x in rs)
+            print(f"{c:>5} {r['rps']:>8.0f} {ms} {cpu:>10.3f} {r['n']:>7} {r['errors']:>6}")
         out = (args.py_spy or "") + ("" if name == "after" else f".{name}")
         if args.py_spy and Path(out).is_file():
             print(f"  where the GIL goes at {max(levels)} connections (py-spy --gil):")
