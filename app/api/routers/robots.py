@@ -1,7 +1,9 @@
 """``/robots``: the same verbs for every registered robot (fk, ik, singularities, extras).
 
-Routes are plain ``def`` so FastAPI runs them in its thread pool, off the event loop. They
-only translate JSON <-> arrays; the maths is in ``robots/`` and ``kinematics/``.
+Routes are plain ``def`` so FastAPI runs them in its thread pool, off the event loop, except
+FK and IK: their calls are often tiny, so :class:`app.api.offload.Offload` runs them inline
+when their measured cost is (the thread hand-off cost as much as a 2RPR-PR FK). Routes only
+translate JSON <-> arrays; the maths is in ``robots/`` and ``kinematics/``.
 """
 
 from __future__ import annotations
@@ -15,11 +17,14 @@ from fastapi import APIRouter, Body, HTTPException
 import robots
 from app.api import schemas
 from app.api.deps import RobotDep
+from app.api.offload import Offload, batch_rows
 from app.api.responses import FastJSONResponse as JSONResponse
 from kinematics import FieldError
 from robots import FKSolutions, IKSolutions, Robot
 
 router = APIRouter(prefix="/robots", tags=["robots"])
+#: per-(kind, verb) cost model deciding inline vs thread pool
+OFFLOAD = Offload()
 
 
 @router.get("", response_model=list[schemas.RobotInfo])
@@ -33,18 +38,37 @@ def describe_robot(robot: RobotDep) -> dict[str, Any]:
 
 
 @router.post("/{kind}/fk", response_model=schemas.FKResponse)
-def forward_kinematics(robot: RobotDep, req: schemas.FKRequest) -> JSONResponse:
-    g = robot.geometry(req.geometry)
-    q = robot.parse_joints(req.joints)
-    sols = robot.fk(g, q)
-    if q.ndim == 1:
-        return JSONResponse({"solutions": fk_solutions(robot, sols, [()], None)[0]})
-    order = robot.track(sols) if req.track else None
-    return JSONResponse({"batch": fk_solutions(robot, sols, [(b,) for b in range(q.shape[0])], order)})
+async def forward_kinematics(robot: RobotDep, req: schemas.FKRequest) -> JSONResponse:
+    return await OFFLOAD.run((robot.kind, "fk"), batch_rows(req.joints), _fk, robot, req)
 
 
 @router.post("/{kind}/ik", response_model=schemas.IKResponse)
-def inverse_kinematics(robot: RobotDep, req: schemas.IKRequest) -> JSONResponse:
+async def inverse_kinematics(robot: RobotDep, req: schemas.IKRequest) -> JSONResponse:
+    return await OFFLOAD.run((robot.kind, "ik"), batch_rows(req.pose), _ik, robot, req)
+
+
+def _fk(robot: Robot, req: schemas.FKRequest) -> JSONResponse:
+    g = robot.geometry(req.geometry)
+    q = robot.parse_joints(req.joints)
+    if q.ndim == 2 and q.shape[0] > robot.max_fk_batch:
+        raise FieldError(
+            "joints",
+            f"{robot.kind} FK batches hold at most {robot.max_fk_batch} rows (computed while you wait); "
+            "use fk-track to follow a path",
+        )
+    sols = robot.fk(g, q)
+    # joints outside the limits (but inside the declared ranges) are computed and flagged
+    inside = robot.within_limits(g, q).tolist()
+    if q.ndim == 1:
+        return JSONResponse(
+            {"solutions": fk_solutions(robot, sols, [()], None)[0], "joints_within_limits": inside}
+        )
+    order = robot.track(sols) if req.track else None
+    batch = fk_solutions(robot, sols, [(b,) for b in range(q.shape[0])], order)
+    return JSONResponse({"batch": batch, "joints_within_limits": inside})
+
+
+def _ik(robot: Robot, req: schemas.IKRequest) -> JSONResponse:
     g = robot.geometry(req.geometry)
     x = robot.parse_pose(req.pose)
     sols = robot.ik(g, x, **ik_options(robot, dict(req.model_extra or {})))
