@@ -173,7 +173,10 @@ def test_2rprpr_determinant_vanishes_at_every_singular_point(client):
     for c in curves:
         q, x = points(c, "2rpr-pr")
         assert np.abs(det_jpose(g.g, x)).max() < 1e-9
-        # and FK at those joints has a double solution there
+        # and FK at those joints has a double solution there (where the legs have a length:
+        # the locus also reaches l1 = 0, which the API refuses as a leg length)
+        legs = q.min(axis=1) > 1e-6
+        q, x = q[legs], x[legs]
         z, _ = fk_batch(client, "2rpr-pr", q, track=False)
         close = (np.abs(z - x[:, None, :]).max(axis=-1) < 1e-4).sum(axis=-1)
         assert np.all(close >= 2)
