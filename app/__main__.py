@@ -2,7 +2,7 @@
 
     python -m app [--host 127.0.0.1] [--port 8000] [--lab-port 8080]
                   [--hardware NAME=SERIAL_PORT ...] [--camera URL]
-                  [--dask-scheduler tcp://HOST:PORT]
+                  [--dask-scheduler tls://HOST:PORT --dask-tls DIR] [--trusted-host NAME ...]
 
 Prints both URLs and stops cleanly on Ctrl-C (SIGINT) or SIGTERM.
 """
@@ -22,6 +22,7 @@ import sys
 import threading
 
 import uvicorn
+from pydantic import ValidationError
 
 from app.api import create_app
 from app.hardware.driver import parse_hardware_option, startup_banner
@@ -46,8 +47,23 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--dask-scheduler",
         default=None,
-        metavar="tcp://HOST:PORT",
-        help="run workspace jobs on an existing Dask cluster (default: a LocalCluster started here)",
+        metavar="tls://HOST:PORT",
+        help="run workspace jobs on an existing Dask cluster secured with TLS (default: a "
+        "LocalCluster started here with temporary certificates)",
+    )
+    p.add_argument(
+        "--dask-tls",
+        default=None,
+        metavar="DIR",
+        help="ca.pem, client.pem and client-key.pem for --dask-scheduler",
+    )
+    p.add_argument(
+        "--trusted-host",
+        action="append",
+        dest="trusted_hosts",
+        metavar="NAME",
+        help="a host name browsers may reach this server by, besides localhost and IP addresses "
+        "(repeatable; also PAROLAB_TRUSTED_HOSTS)",
     )
     return p.parse_args(argv)
 
@@ -67,7 +83,13 @@ def build_settings(args: argparse.Namespace) -> Settings:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    settings = build_settings(args)
+    try:
+        settings = build_settings(args)
+    except ValidationError as exc:  # e.g. a short PAROLAB_HARDWARE_TOKEN: refuse to start
+        for e in exc.errors():
+            field = ".".join(str(x) for x in e.get("loc", ()))
+            print(f"ParoLab: {field}: {e['msg'].removeprefix('Value error, ')}", file=sys.stderr, flush=True)
+        return 2
     lab = LabServer(settings.host, settings.lab_port, settings=settings)
     api = create_app(settings)
     lab.services["hardware"] = api.state.hardware

@@ -374,11 +374,15 @@ class JobManager:
         self,
         scheduler: str | None = None,
         *,
+        security: Any = None,
         n_workers: int = 2,
         processes: bool = True,
         threads_per_worker: int = 1,
     ) -> None:
         self.scheduler = scheduler
+        #: mutual-TLS credentials (``app.dask_tls``): given for ``scheduler``, made at start
+        #: for the LocalCluster
+        self.security = security
         self.n_workers = n_workers
         self.processes = processes
         self.threads_per_worker = threads_per_worker
@@ -398,9 +402,14 @@ class JobManager:
                 return
             from distributed import Client, LocalCluster
 
+            from app.dask_tls import local_security
+
             if self.scheduler:
-                self.client = Client(self.scheduler, timeout="10s")
+                if self.security is None:
+                    raise ValueError(f"--dask-scheduler {self.scheduler!r}: no TLS credentials")
+                self.client = Client(self.scheduler, timeout="10s", security=self.security)
             else:
+                self.security = local_security()
                 self._cluster = LocalCluster(
                     n_workers=self.n_workers,
                     threads_per_worker=self.threads_per_worker,
@@ -408,8 +417,9 @@ class JobManager:
                     dashboard_address=None,
                     scheduler_port=0,
                     silence_logs=40,
+                    security=self.security,
                 )
-                self.client = Client(self._cluster)
+                self.client = Client(self._cluster, security=self.security)
             self._warm_up_workers()
 
     def _warm_up_workers(self) -> None:
@@ -680,8 +690,12 @@ def install(api: FastAPI, settings: Settings, manager: JobManager | None = None)
     from starlette.concurrency import run_in_threadpool
 
     from app.api.routers import jobs as jobs_router
+    from app.dask_tls import remote_security
 
-    jobs = manager or JobManager(settings.dask_scheduler)
+    security = (
+        remote_security(settings.dask_scheduler, settings.dask_tls) if settings.dask_scheduler else None
+    )
+    jobs = manager or JobManager(settings.dask_scheduler, security=security)
     api.state.jobs = jobs
     api.include_router(jobs_router.router, prefix="/api/v1")
     api.include_router(jobs_router.robot_router, prefix="/api/v1")

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
-from pydantic import Field
+from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from app.hardware.auth import check_server_token
 
 
 class Settings(BaseSettings):
@@ -14,11 +16,24 @@ class Settings(BaseSettings):
     lab_port: int = 8080
     #: ``NAME=SERIAL_PORT`` entries from ``--hardware`` (issue 7)
     hardware: list[str] = Field(default_factory=list)
-    #: bearer token that unlocks hardware control; unset = read-only
+    #: bearer token that unlocks hardware control; unset = read-only; set = at least 16 characters
     hardware_token: str | None = None
-    #: ``tcp://host:port`` of an existing Dask scheduler; None starts a LocalCluster
+    #: ``tcp://host:port`` or ``tls://host:port`` of an existing Dask scheduler; None starts
+    #: a LocalCluster
     dask_scheduler: str | None = None
+    #: directory holding ``ca.pem``, ``client.pem`` and ``client-key.pem`` for a ``tls://``
+    #: scheduler (see README, "Workspace jobs")
+    dask_tls: str | None = None
     #: MJPEG camera URL shown in the real-robot panel
     camera: str | None = None
     #: public URL of the lab shown on the landing page (defaults to host:lab_port)
     lab_url: str | None = None
+    #: host names (besides localhost and IP addresses) that browsers may reach the server by;
+    #: a request with any other ``Host`` is refused (DNS rebinding), and the lab's websocket
+    #: refuses an ``Origin`` that is not the page's own trusted host
+    trusted_hosts: list[str] = Field(default_factory=list)
+
+    @field_validator("hardware_token")
+    @classmethod
+    def _token_long_enough(cls, token: str | None) -> str | None:
+        return check_server_token(token)

@@ -10,6 +10,7 @@ from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
 from app import jobs
+from app.api.hosts import TrustedHostMiddleware, trusted_names
 from app.api.routers import hardware as hardware_router
 from app.api.routers import robots as robots_router
 from app.settings import Settings
@@ -34,6 +35,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         description="Kinematics of parallel robots (Peidró 2018) for scripts and headless tests.",
     )
     api.state.settings = settings
+    api.add_middleware(TrustedHostMiddleware, trusted=trusted_names(settings))
 
     @api.exception_handler(FieldError)
     async def _field_error(_: Request, exc: FieldError) -> JSONResponse:

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import secrets
 from typing import Annotated
 
 from fastapi import Depends, Header, HTTPException, Path, Request
 
 import robots
+from app.hardware.auth import ReadOnly, Throttled, WrongToken
 from app.hardware.driver import HardwareLink
 from robots import Robot
 
@@ -34,16 +34,19 @@ def get_link(
 
 
 def require_control_token(request: Request, authorization: Annotated[str | None, Header()] = None) -> None:
-    """401 unless ``Authorization: Bearer <PAROLAB_HARDWARE_TOKEN>``; always 401 when the
-    server was started without a token (hardware read-only)."""
-    expected = request.app.state.settings.hardware_token
-    if expected is None:
-        raise HTTPException(
-            401, "hardware is read-only: the server was started without PAROLAB_HARDWARE_TOKEN"
-        )
+    """401 unless ``Authorization: Bearer <PAROLAB_HARDWARE_TOKEN>`` (always 401 when the
+    server was started without a token: hardware read-only); 429 once the client's address
+    has sent too many wrong tokens. The check is the lab's too (``HardwareSet.gate``)."""
     scheme, _, given = (authorization or "").partition(" ")
-    if scheme.lower() != "bearer" or not secrets.compare_digest(given.encode(), expected.encode()):
-        raise HTTPException(401, "missing or wrong token", headers={"WWW-Authenticate": "Bearer"})
+    address = request.client.host if request.client else "unknown"
+    try:
+        request.app.state.hardware.gate.authorize(given if scheme.lower() == "bearer" else None, address)
+    except ReadOnly as exc:
+        raise HTTPException(401, str(exc)) from None
+    except Throttled as exc:
+        raise HTTPException(429, str(exc), headers={"Retry-After": f"{exc.retry_after:.0f}"}) from None
+    except WrongToken as exc:
+        raise HTTPException(401, str(exc), headers={"WWW-Authenticate": "Bearer"}) from None
 
 
 LinkDep = Annotated[HardwareLink, Depends(get_link)]

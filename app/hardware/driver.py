@@ -8,7 +8,9 @@ marked disconnected, closed, and reopened every 0.5 s. Nothing here raises into 
 failures become ``connected = False`` and a ``fault`` message.
 
 The lease (one controlling client at a time, expiring 1 s after its last heartbeat) lives
-here too, because its expiry must send ``STOP`` from the same thread that polls.
+here too, because its expiry must send ``STOP`` from the same thread that polls; a controller
+found armed without a live lease is stopped on every poll until the stop is acknowledged, so
+the polling never keeps a robot armed (and its watchdog fed) for a client that has gone.
 """
 
 from __future__ import annotations
@@ -22,6 +24,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from app.hardware import protocol as P
+from app.hardware.auth import ControlGate
+from app.hardware.profile import check_gains
 
 LEASE_S = 1.0
 DISCONNECT_S = 1.0  #: no good reply for this long -> disconnected (detected < 2 s)
@@ -150,6 +154,7 @@ class HardwareLink:
                         continue
                 self._expire_lease()
                 self._poll()
+                self._stop_if_unleased()
             except Exception as exc:  # noqa: BLE001 - a failing device never kills the thread
                 self._note(f"link error: {exc!r}")
                 with self._io:
@@ -286,6 +291,17 @@ class HardwareLink:
             self._note("lease expired: stop")
             self.stop()
 
+    def _stop_if_unleased(self) -> None:
+        """A controller armed while nobody holds a live lease is stopped, on every poll until
+        the stop is acknowledged (a stop lost on a noisy line is sent again): the polling
+        feeds the firmware's watchdog only on behalf of a client that is still there."""
+        with self._mu:
+            live = self._lease is not None and self._clock() <= self._lease_expires
+            armed = self._state.connected and self._state.armed
+        if armed and not live:
+            self._note("armed without a live lease: stop")
+            self.stop()
+
     def take_lease(self, current: str | None = None) -> tuple[str, float]:
         """A new lease (or the caller's, renewed); LeaseError if another client holds one."""
         with self._mu:
@@ -347,6 +363,10 @@ class HardwareLink:
         self._set(target={j.name: float(v) for j, v in zip(self.limits, values, strict=True)})
 
     def pid(self, index: int, gains: tuple[float, float, float] | None = None) -> tuple[float, float, float]:
+        """Read joint ``index``'s gains, or set them (FieldError if outside the profile's
+        bounds, before anything is sent)."""
+        if gains is not None:
+            gains = check_gains(*gains)
         r = self.request("PID", index, *(gains or ()))
         return float(r[1]), float(r[2]), float(r[3])
 
@@ -398,7 +418,9 @@ def check_limits(robot: str, limits: list[JointLimit]) -> str:
 class HardwareSet:
     """Every configured link by name (``--hardware NAME=PORT``), started together."""
 
-    def __init__(self, entries: list[str], **link_options: Any) -> None:
+    def __init__(self, entries: list[str], *, token: str | None = None, **link_options: Any) -> None:
+        #: the token check of REST and lab alike (``token`` None: read-only)
+        self.gate = ControlGate(token)
         self.links: dict[str, HardwareLink] = {}
         for entry in entries:
             name, port = parse_hardware_option(entry)

@@ -37,6 +37,11 @@ ENCODER_COUNTS_PER_RAD = 2 * 16 * 590 / (2 * math.pi)
 PWM_PINS = (4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 44, 45, 46)
 INTERRUPT_PINS = (2, 3, 18, 19, 20, 21)
 MAX_JOINTS = 12  #: parolab::kMaxJoints
+#: protective bounds on the PID gains of every joint, (min, max): kp in 1/s, ki in 1/s^2, kd
+#: in s. The firmware's loop runs at 500 Hz (dt = 2 ms) on actuators with a ~20 ms time
+#: constant: kp above ~1/tau = 50/s already oscillates, kd/dt multiplies sensor noise. The
+#: bounds leave five times the shipped gains (kp 20) for tuning and refuse the rest.
+GAIN_BOUNDS = {"kp": (0.0, 100.0), "ki": (0.0, 500.0), "kd": (0.0, 0.05)}
 
 
 @dataclass(frozen=True)
@@ -58,6 +63,21 @@ class JointHardware:
 REAL_ROBOTS = ("hyrecro", "5r")
 #: the preset each real robot is built to (thesis 8.1 for HyReCRo); others use the default
 HARDWARE_PRESETS = {"hyrecro": "prototype-8.1"}
+
+
+def check_gains(kp: float, ki: float, kd: float) -> tuple[float, float, float]:
+    """The gains as floats, each finite and inside :data:`GAIN_BOUNDS`; FieldError naming
+    the first one outside."""
+    from kinematics import FieldError
+
+    out = []
+    for name, value in zip(("kp", "ki", "kd"), (kp, ki, kd), strict=True):
+        lo, hi = GAIN_BOUNDS[name]
+        v = float(value)
+        if not (math.isfinite(v) and lo <= v <= hi):
+            raise FieldError(name, f"{value} outside the protective bounds [{lo}, {hi}]")
+        out.append(v)
+    return out[0], out[1], out[2]
 
 
 def hardware_preset(kind: str, preset: str | None = None) -> str:

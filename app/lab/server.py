@@ -1,13 +1,31 @@
-"""The viser lab server: one :class:`Session` per browser tab."""
+"""The viser lab server: one :class:`Session` per browser tab.
+
+viser runs the connect and disconnect callbacks of a tab on its thread pool and GUI callbacks
+(the robot dropdown that calls :meth:`LabServer.switch_robot`) on other threads, so the three
+can overlap. Each tab therefore has a :class:`_Tab` whose lock serialises building, switching
+and closing its session: a disconnect waits for a build in progress and then closes what was
+built, and a build or switch that finds the tab closed builds nothing. The tab's record is
+dropped once both its connect and its disconnect have run, in either order.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 from typing import Any
 
 import viser
 
+from app.lab.origin import install_origin_check, trusted_names
 from app.lab.session import Session
+
+
+@dataclasses.dataclass
+class _Tab:
+    lock: threading.Lock = dataclasses.field(default_factory=threading.Lock)
+    session: Session | None = None
+    connected: bool = False  #: the connect callback has run (whether or not the build worked)
+    closed: bool = False  #: the disconnect callback has run
 
 
 class LabServer:
@@ -17,15 +35,17 @@ class LabServer:
         self.settings = settings
         self.services: dict[str, Any] = {}
         self.server = viser.ViserServer(host=host, port=port, label="ParoLab", verbose=False)
+        #: client_id -> the peer address of its websocket (for the hardware token log)
+        self.peers = install_origin_check(self.server, trusted_names(settings))
         self.server.gui.configure_theme(
             control_width="medium",
             show_share_button=False,
             brand_color=(47, 111, 214),
         )
         self.server.gui.main_panel.dock_right()  # docked on desktops, a bottom sheet on phones
-        self.sessions: dict[int, Session] = {}
+        self._tabs: dict[int, _Tab] = {}
         self._camera_set = False
-        self._lock = threading.Lock()
+        self._lock = threading.Lock()  # guards _tabs and _camera_set
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
 
@@ -33,13 +53,49 @@ class LabServer:
     def port(self) -> int:
         return self.server.get_port()
 
-    def _connect(self, client: viser.ClientHandle) -> None:
-        session = Session(client, app=self)
+    @property
+    def sessions(self) -> dict[int, Session]:
+        """The live sessions by client id (a snapshot)."""
         with self._lock:
-            first = not self.sessions and not self._camera_set
-            self.sessions[client.client_id] = session
-        if first:
-            self._set_initial_camera(session)
+            return {cid: t.session for cid, t in self._tabs.items() if t.session is not None}
+
+    def alive(self, client: viser.ClientHandle) -> bool:
+        """False once the tab's websocket has closed (panels stop drawing then)."""
+        with self._lock:
+            tab = self._tabs.get(client.client_id)
+        if tab is None or tab.closed:
+            return False
+        return not client._websock_connection.get_message_buffer().done
+
+    def peer(self, client: viser.ClientHandle) -> str:
+        """The tab's network address, ``host:port`` (``"unknown"`` if not recorded)."""
+        return self.peers.get(client.client_id, "unknown")
+
+    def _tab(self, client_id: int) -> _Tab:
+        with self._lock:
+            return self._tabs.setdefault(client_id, _Tab())
+
+    def _forget(self, client_id: int) -> None:
+        with self._lock:
+            self._tabs.pop(client_id, None)
+        self.peers.pop(client_id, None)
+
+    def _connect(self, client: viser.ClientHandle) -> None:
+        tab = self._tab(client.client_id)
+        with tab.lock:
+            try:
+                if tab.closed:
+                    return
+                tab.session = Session(client, app=self)
+                with self._lock:
+                    first = not self._camera_set
+                    self._camera_set = True
+                if first:
+                    self._set_initial_camera(tab.session)
+            finally:
+                tab.connected = True
+                if tab.closed:
+                    self._forget(client.client_id)
 
     def _set_initial_camera(self, session: Session) -> None:
         """New tabs open on the default robot's view (the client ignores camera messages sent
@@ -49,27 +105,45 @@ class LabServer:
         cam.up = up
         cam.look_at = tuple(look_at)
         cam.position = tuple(position)
-        self._camera_set = True
         session._apply_view()
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
-        with self._lock:
-            session = self.sessions.pop(client.client_id, None)
-        if session is not None:
-            for p in session.panels:
-                p.close()
+        tab = self._tab(client.client_id)
+        with tab.lock:
+            tab.closed = True
+            session, tab.session = tab.session, None
+            if session is not None:
+                _close_panels(session)
+            if tab.connected:
+                self._forget(client.client_id)
 
     def switch_robot(self, client: viser.ClientHandle, kind: str) -> None:
-        old = self.sessions.get(client.client_id)
-        if old is not None:
-            old.close()
-        session = Session(client, kind, app=self)
+        """Replace the tab's session by one of robot ``kind`` (nothing if the tab has gone)."""
         with self._lock:
-            self.sessions[client.client_id] = session
-        session._apply_view()
+            tab = self._tabs.get(client.client_id)
+        if tab is None:
+            return
+        with tab.lock:
+            if tab.closed or tab.session is None:
+                return
+            old, tab.session = tab.session, None
+            old.close()
+            tab.session = Session(client, kind, app=self)
+            tab.session._apply_view()
 
     def stop(self) -> None:
-        for s in list(self.sessions.values()):
-            for p in s.panels:
-                p.close()
+        with self._lock:
+            tabs = list(self._tabs.values())
+        for tab in tabs:
+            with tab.lock:
+                tab.closed = True
+                session, tab.session = tab.session, None
+            if session is not None:
+                _close_panels(session)
         self.server.stop()
+
+
+def _close_panels(session: Session) -> None:
+    """Stop a session's panels (their threads) without touching the gone client's GUI."""
+    for p in session.panels:
+        p.close()

@@ -64,7 +64,12 @@ class Session:
         self._ghosts: list[RobotDrawing] = []
         self._ghost_handles: list[viser.IcosphereHandle] = []
         self._listeners: list[Callable[[set[str]], None]] = []
-        self._build()
+        try:
+            self._build()
+        except BaseException:
+            for p in self.panels:  # a half-built session must not leave panel threads running
+                p.close()
+            raise
 
     # ------------------------------------------------------------------ public state
 

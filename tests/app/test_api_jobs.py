@@ -235,13 +235,13 @@ def test_sweep_helpers_of_the_lab() -> None:
 
 
 def test_existing_scheduler_runs_the_same_jobs(jobs: JobManager) -> None:
-    """``--dask-scheduler tcp://host:port`` connects to a running cluster instead."""
+    """``--dask-scheduler tls://host:port`` connects to a running cluster instead."""
     from app.__main__ import build_settings, parse_args
 
     address = jobs.client.scheduler.address
     settings = build_settings(parse_args(["--dask-scheduler", address]))
     assert settings.dask_scheduler == address
-    remote = JobManager(settings.dask_scheduler)
+    remote = JobManager(settings.dask_scheduler, security=jobs.security)  # the cluster's TLS
     try:
         job = remote.submit_workspace("2rpr-pr", {**GG, "gg": {"seeds": 50, "Nc": 2}})
         s = remote.wait(job, timeout=30)

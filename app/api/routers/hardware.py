@@ -1,8 +1,9 @@
 """``/hardware``: the real robots configured with ``--hardware NAME=PORT`` (issue 7).
 
-Reading (list, state, gains) needs nothing; controlling needs ``Authorization: Bearer
-<PAROLAB_HARDWARE_TOKEN>`` (401 otherwise) and, except for ``stop``, the lease
-(``X-Parolab-Lease`` header, 409 otherwise). A disconnected controller answers 503; a
+Reading (list, state, gains) and the protective ``stop`` need nothing (the lab's STOP button
+is open to every viewer too); controlling needs ``Authorization: Bearer
+<PAROLAB_HARDWARE_TOKEN>`` (401 otherwise, 429 after repeated wrong tokens from one address)
+and the lease (``X-Parolab-Lease`` header, 409 otherwise). A disconnected controller answers 503; a
 target outside the joint limits is 422 naming the joint and nothing moves. Routes are
 plain ``def``: serial requests block for up to ~0.3 s, off the event loop.
 """
@@ -10,6 +11,7 @@ plain ``def``: serial requests block for up to ~0.3 s, off the event loop.
 from __future__ import annotations
 
 import dataclasses
+import logging
 import time
 from typing import Annotated, Any
 
@@ -18,10 +20,12 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from app.api.deps import ControlDep, LinkDep
 from app.hardware.driver import HardwareLink, HardwareSet, LeaseError, LinkError, Refused
+from app.hardware.profile import GAIN_BOUNDS
 from app.settings import Settings
 from kinematics import FieldError
 
 router = APIRouter(prefix="/hardware", tags=["hardware"])
+log = logging.getLogger("parolab.hardware")
 
 LeaseHeader = Annotated[
     str | None, Header(alias="X-Parolab-Lease", description="the id returned by POST .../lease")
@@ -84,8 +88,16 @@ class Gains(_Model):
     kd: float = Field(..., ge=0)
 
 
-class PidRequest(Gains):
+def _bounded(name: str) -> Any:
+    lo, hi = GAIN_BOUNDS[name]
+    return Field(..., ge=lo, le=hi, description=f"protective bounds [{lo}, {hi}] (app/hardware/profile.py)")
+
+
+class PidRequest(_Model):
     joint: str
+    kp: float = _bounded("kp")
+    ki: float = _bounded("ki")
+    kd: float = _bounded("kd")
 
 
 class CommandResult(BaseModel):
@@ -96,7 +108,7 @@ class CommandResult(BaseModel):
 
 def install(api: FastAPI, settings: Settings) -> HardwareSet:
     """Create and start the configured links, mount the router, stop them on shutdown."""
-    hardware = HardwareSet(list(settings.hardware))
+    hardware = HardwareSet(list(settings.hardware), token=settings.hardware_token)
     api.state.hardware = hardware
     api.include_router(router, prefix="/api/v1")
     api.router.add_event_handler("shutdown", hardware.close)
@@ -155,7 +167,7 @@ def _lease(link: HardwareLink, lease: str | None) -> None:
 
 @router.get("", response_model=list[HardwareInfo])
 def list_hardware(request: Request) -> list[dict[str, Any]]:
-    read_only = request.app.state.settings.hardware_token is None
+    read_only = request.app.state.hardware.gate.read_only
     return [
         {
             "id": link.name,
@@ -202,9 +214,12 @@ def heartbeat(link: LinkDep, _: ControlDep, lease: LeaseHeader = None) -> dict[s
 
 
 @router.post("/{hw_id}/stop", response_model=CommandResult)
-def stop(link: LinkDep, _: ControlDep) -> dict[str, Any]:
-    """Protective stop: accepted without the lease and while disconnected (a reconnecting
-    controller is stopped anyway). ``ok`` says whether the controller acknowledged it."""
+def stop(link: LinkDep, request: Request) -> dict[str, Any]:
+    """Protective stop, open to every client like the lab's STOP button: no token, no lease,
+    accepted while disconnected (a reconnecting controller is stopped anyway). ``ok`` says
+    whether the controller acknowledged it."""
+    peer = request.client.host if request.client else "unknown"
+    log.info("protective stop of %s requested by %s", link.name, peer)
     ok = link.stop()
     detail = "controller stopped (latched until armed)" if ok else "controller unreachable"
     return {"ok": ok, "detail": detail, "state": _state(link)}

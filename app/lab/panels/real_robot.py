@@ -1,27 +1,34 @@
 """The "Real robot" panel (issue 7): shown when ``--hardware`` configured a controller for the
 tab's robot. Take or release the lease, arm, a large protective STOP (always visible, needs no
-token), the measured joints drawn as an orange ghost over the simulated robot, send the
-simulated configuration as target (once, or following the sliders), jog with hold-to-move,
-read and set PID gains, and an optional MJPEG camera view (``--camera URL``).
+token, like REST ``POST .../stop``), the measured joints drawn as an orange ghost over the
+simulated robot, send the simulated configuration as target (once, or following the
+sliders), jog with hold-to-move, read and set PID gains (bounded by the firmware profile), and
+an optional MJPEG camera view (``--camera URL``).
 
-Control needs the server's ``PAROLAB_HARDWARE_TOKEN`` typed into the panel. The panel talks
-to :class:`app.hardware.driver.HardwareLink` in-process (the same lease and limits as the REST
-API), and never does serial I/O in a GUI callback: a 10 Hz thread sends heartbeats and
-pending targets, and redraws the ghost. Closing the tab releases the lease, which stops the
-robot. This stop is a protective stop, not an emergency stop.
+Control needs the server's ``PAROLAB_HARDWARE_TOKEN`` typed into the panel, checked by the
+REST API's own :class:`app.hardware.auth.ControlGate` (same logging and throttling). The panel
+talks to :class:`app.hardware.driver.HardwareLink` in-process (the same lease and limits as the
+REST API), and never does serial I/O in a GUI callback: a 10 Hz thread sends pending targets
+and redraws the ghost. The lease follows the browser, not this thread: every
+:data:`PROBE_S` the thread asks the tab for a localStorage item (a round trip that the page's
+own JavaScript answers) and renews the lease only when the answer arrives within
+:data:`PROBE_TIMEOUT_S`; a frozen or closed tab stops answering, the lease lapses 1 s after
+the last answer and the driver stops the robot. Closing the tab releases the lease, which
+stops the robot at once. This stop is a protective stop, not an emergency stop.
 """
 
 from __future__ import annotations
 
 import html
-import secrets
 import threading
 import time
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from app.hardware.auth import ReadOnly, Throttled, WrongToken
 from app.hardware.driver import HardwareLink, LeaseError, LinkError, Refused
+from app.hardware.profile import GAIN_BOUNDS
 from app.lab.draw import RobotDrawing
 
 if TYPE_CHECKING:
@@ -30,7 +37,9 @@ if TYPE_CHECKING:
 GHOST_COLOR = (255, 140, 0)
 PERIOD_S = 0.1
 JOG_LOOKAHEAD_S = 0.25  #: a jog target is this far ahead of the measured joint: release = stop
-HEARTBEAT_S = 0.3
+PROBE_S = 0.2  #: how often the tab is asked to prove it is alive while holding the lease
+PROBE_TIMEOUT_S = 0.4  #: an answer later than this does not renew the lease
+PROBE_KEY = "parolab-alive"
 
 
 class RealRobotPanel:
@@ -44,12 +53,12 @@ class RealRobotPanel:
         hardware = getattr(app, "services", {}).get("hardware") if app is not None else None
         links = list(hardware.links.values()) if hardware is not None else []
         self.links = [k for k in links if k.robot in (None, session.robot.kind)]
-        self.token: str | None = getattr(getattr(app, "settings", None), "hardware_token", None)
+        self.gate = getattr(hardware, "gate", None)
         self.camera: str | None = getattr(getattr(app, "settings", None), "camera", None)
         self.lease: str | None = None
         self.following = False
         self._pending: np.ndarray | None = None
-        self._last_heartbeat = 0.0
+        self._last_probe = 0.0
         self._ghost: RobotDrawing | None = None
         self._ghost_q: np.ndarray | None = None
         self._stop = threading.Event()
@@ -73,7 +82,7 @@ class RealRobotPanel:
         with self.s.tabs.add_tab("Real robot"):
             self.link_dropdown = gui.add_dropdown("Controller", [k.name for k in self.links])
             self.status_md = gui.add_markdown("")
-            if self.token is None:
+            if self.gate is None or self.gate.read_only:
                 gui.add_markdown("**Read-only**: the server was started without PAROLAB_HARDWARE_TOKEN.")
             self.token_text = gui.add_text("Token", "", hint="PAROLAB_HARDWARE_TOKEN of the server")
             self.lease_button = gui.add_button("Take lease")
@@ -91,9 +100,9 @@ class RealRobotPanel:
             self.jog_plus = gui.add_button("Jog + (hold)")
             self.jog_minus.on_hold(lambda _e: self.jog(self._joint(), -1.0), callback_hz=10.0)
             self.jog_plus.on_hold(lambda _e: self.jog(self._joint(), +1.0), callback_hz=10.0)
-            self.kp = gui.add_number("kp", 0.0, min=0.0, step=0.1)
-            self.ki = gui.add_number("ki", 0.0, min=0.0, step=0.01)
-            self.kd = gui.add_number("kd", 0.0, min=0.0, step=0.001)
+            self.kp = gui.add_number("kp", 0.0, min=0.0, max=GAIN_BOUNDS["kp"][1], step=0.1)
+            self.ki = gui.add_number("ki", 0.0, min=0.0, max=GAIN_BOUNDS["ki"][1], step=0.01)
+            self.kd = gui.add_number("kd", 0.0, min=0.0, max=GAIN_BOUNDS["kd"][1], step=0.001)
             read = gui.add_button("Read gains")
             read.on_click(lambda _e: self.read_gains())
             apply = gui.add_button("Apply gains")
@@ -113,8 +122,20 @@ class RealRobotPanel:
         return list(self.s.robot.joint_names).index(self.joint_dropdown.value)
 
     def _authorized(self) -> bool:
-        given = str(self.token_text.value)
-        if self.token is None or not secrets.compare_digest(given.encode(), self.token.encode()):
+        """The token typed in the panel, checked by the REST API's gate (logged, throttled)."""
+        app = self.s.app
+        address = app.peer(self.s.client) if hasattr(app, "peer") else "lab"
+        try:
+            if self.gate is None:
+                raise ReadOnly("no hardware configured")
+            self.gate.authorize(str(self.token_text.value), f"lab {address}")
+        except ReadOnly:
+            self.s.notify("Read-only: the server was started without PAROLAB_HARDWARE_TOKEN.")
+            return False
+        except Throttled as exc:
+            self.s.notify(f"Control refused: {exc}.")
+            return False
+        except WrongToken:
             self.s.notify("Control needs the server's hardware token (type it in the Token field).")
             return False
         return True
@@ -146,7 +167,7 @@ class RealRobotPanel:
             except LeaseError as exc:
                 self._report(exc)
                 return
-            self._last_heartbeat = time.monotonic()
+            self._last_probe = time.monotonic()
             self.lease_button.label = "Release lease"
 
     def release(self) -> None:
@@ -220,10 +241,8 @@ class RealRobotPanel:
         self.kp.value, self.ki.value, self.kd.value = kp, ki, kd
 
     def apply_gains(self) -> bool:
+        """Bounded by the firmware profile (the driver refuses gains outside it)."""
         gains = (float(self.kp.value), float(self.ki.value), float(self.kd.value))
-        if any(not np.isfinite(g) or g < 0 for g in gains):
-            self.s.notify("PID gains must be finite and >= 0")
-            return False
         return self._control(self.link.pid, self._joint(), gains)
 
     # ------------------------------------------------------------------ periodic work
@@ -239,18 +258,37 @@ class RealRobotPanel:
             except Exception as exc:  # noqa: BLE001 - a failing device never kills the tab
                 self._report(exc)
 
+    def browser_answers(self) -> bool:
+        """One round trip answered by the tab's JavaScript (a localStorage read) within
+        PROBE_TIMEOUT_S; False if the tab is frozen, closed or too slow."""
+        try:
+            self.s.client.local_storage.get_item(PROBE_KEY, timeout=PROBE_TIMEOUT_S)
+        except (TimeoutError, RuntimeError):
+            return False
+        return True
+
+    def _client_alive(self) -> bool:
+        app = self.s.app
+        return app.alive(self.s.client) if hasattr(app, "alive") else True
+
     def _tick(self) -> None:
+        if not self._client_alive():
+            return  # the tab has gone: nothing to draw (the disconnect releases the lease)
         link = self.link
         now = time.monotonic()
-        if self.lease is not None and now - self._last_heartbeat > HEARTBEAT_S:
+        if self.lease is not None and now - self._last_probe >= PROBE_S:
+            self._last_probe = now
             try:
-                link.heartbeat(self.lease)
-                self._last_heartbeat = now
+                if self.browser_answers():
+                    link.heartbeat(self.lease)  # renewed only on the browser's own answer
+                else:
+                    link.check_lease(self.lease)
             except LeaseError:
                 self.lease = None
                 self._set_following(False)
                 self.lease_button.label = "Take lease"
-                self.s.notify("Lease lost (expired): the real robot was stopped")
+                self.s.notify("Lease lost (the tab did not answer): the real robot was stopped")
+                return
         pending, self._pending = self._pending, None
         if pending is not None and self.following and self.lease is not None:
             try:

@@ -1,0 +1,97 @@
+"""Trusted hosts and the lab websocket's ``Origin`` check.
+
+A browser reaching the server by a host name the operator did not configure is either
+misconfigured or the victim of DNS rebinding (a page of ``evil.example`` whose name now
+resolves to 127.0.0.1). :func:`host_trusted` accepts localhost, IP literals (a page loaded
+from an IP address cannot be rebound) and the configured names.
+
+viser 1.1.1 builds its websocket server inside its own thread and offers no hook into the
+opening handshake (``websockets``' ``origins=`` or ``process_request``). The nearest point is
+the websocket server's connect callbacks: they run for every new connection before viser
+creates the client or sends it a single message. :func:`install_origin_check` puts a check
+first in that list; a browser connection whose ``Origin`` is not the page's own trusted
+host:port is closed there with code 1008 (policy violation), so it never gets a session.
+Non-browser clients send no ``Origin`` and are let through (they can forge it anyway; the
+check protects browsers from other sites).
+"""
+
+from __future__ import annotations
+
+import ipaddress
+from collections.abc import Iterable
+from typing import TYPE_CHECKING, Any
+from urllib.parse import urlsplit
+
+if TYPE_CHECKING:
+    import viser
+
+LOCAL_NAMES = frozenset({"localhost", "localhost.localdomain"})
+
+
+def host_trusted(host: str, trusted: Iterable[str]) -> bool:
+    """Whether a browser may reach us by ``host`` (a bare name or address, no port)."""
+    host = host.strip().lower().rstrip(".")
+    if not host:
+        return False
+    if host in LOCAL_NAMES or host.endswith(".localhost"):
+        return True
+    try:
+        ipaddress.ip_address(host)
+        return True
+    except ValueError:
+        pass
+    return host in {t.strip().lower().rstrip(".") for t in trusted}
+
+
+def trusted_names(settings: object) -> list[str]:
+    """The configured names a browser may use: trusted_hosts, lab_url's host, the bind host."""
+    names = list(getattr(settings, "trusted_hosts", None) or [])
+    lab_url = getattr(settings, "lab_url", None)
+    if lab_url:
+        names.append(urlsplit(lab_url).hostname or "")
+    host = getattr(settings, "host", "")
+    if host and host not in ("0.0.0.0", "::"):
+        names.append(host)
+    return [n for n in names if n]
+
+
+def origin_allowed(origin: str | None, host_header: str | None, trusted: Iterable[str]) -> bool:
+    """A websocket may be opened by a page of the same host:port that it connects to, when
+    that host is trusted; a client without ``Origin`` is not a browser."""
+    if origin is None:
+        return True
+    if not host_header:
+        return False
+    o = urlsplit(origin.strip().lower())
+    h = urlsplit("//" + host_header.strip().lower())
+    if o.scheme not in ("http", "https") or not o.hostname or not h.hostname:
+        return False
+    try:
+        default = 443 if o.scheme == "https" else 80
+        same = (o.hostname, o.port or default) == (h.hostname, h.port or default)
+    except ValueError:  # a port that is not a number
+        return False
+    return same and host_trusted(h.hostname, trusted)
+
+
+def install_origin_check(server: viser.ViserServer, trusted: Iterable[str]) -> dict[int, str]:
+    """Refuse cross-origin websockets on ``server``; returns the live ``client_id -> peer
+    address`` table it maintains (the hardware token log names the peer)."""
+    trusted = list(trusted)
+    ws_server: Any = server._websock_server
+    live = ws_server._live_connections
+    peers: dict[int, str] = {}
+
+    async def check(conn: Any) -> None:
+        connection = live.get(conn.client_id)
+        if connection is None:
+            return
+        headers = connection.request.headers
+        address = connection.remote_address
+        peers[conn.client_id] = f"{address[0]}:{address[1]}" if address else "unknown"
+        if not origin_allowed(headers.get("Origin"), headers.get("Host"), trusted):
+            peers.pop(conn.client_id, None)
+            await connection.close(1008, "origin not allowed")
+
+    ws_server._client_connect_cb.insert(0, check)
+    return peers
