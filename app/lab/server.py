@@ -6,12 +6,18 @@ can overlap. Each tab therefore has a :class:`_Tab` whose lock serialises buildi
 and closing its session: a disconnect waits for a build in progress and then closes what was
 built, and a build or switch that finds the tab closed builds nothing. The tab's record is
 dropped once both its connect and its disconnect have run, in either order.
+
+A build cannot be interrupted halfway: one that was in flight when the websocket closed
+finishes writing into the dead connection (viser drops those messages with the connection),
+and :meth:`LabServer._in_flight` marks those writes as expected. Whatever draws after the build
+(panel threads) asks :meth:`LabServer.alive` first and stops drawing once the tab has gone.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import threading
+from contextlib import AbstractContextManager
 from typing import Any
 
 import viser
@@ -86,16 +92,23 @@ class LabServer:
             try:
                 if tab.closed:
                     return
-                tab.session = Session(client, app=self)
-                with self._lock:
-                    first = not self._camera_set
-                    self._camera_set = True
-                if first:
-                    self._set_initial_camera(tab.session)
+                with self._in_flight(client):
+                    tab.session = Session(client, app=self)
+                    with self._lock:
+                        first = not self._camera_set
+                        self._camera_set = True
+                    if first:
+                        self._set_initial_camera(tab.session)
             finally:
                 tab.connected = True
                 if tab.closed:
                     self._forget(client.client_id)
+
+    @staticmethod
+    def _in_flight(client: viser.ClientHandle) -> AbstractContextManager[None]:
+        """A build, switch or first view whose writes may land after the tab closed (the
+        disconnect, waiting on the tab's lock, closes the session right after)."""
+        return client._websock_connection.get_message_buffer().sanctioned_dead_writes()
 
     def _set_initial_camera(self, session: Session) -> None:
         """New tabs open on the default robot's view (the client ignores camera messages sent
@@ -127,9 +140,11 @@ class LabServer:
             if tab.closed or tab.session is None:
                 return
             old, tab.session = tab.session, None
-            old.close()
-            tab.session = Session(client, kind, app=self)
-            tab.session._apply_view()
+            with self._in_flight(client):
+                old.close()
+                if self.alive(client):
+                    tab.session = Session(client, kind, app=self)
+                    tab.session._apply_view()
 
     def stop(self) -> None:
         with self._lock:
