@@ -7,9 +7,9 @@ from __future__ import annotations
 import logging
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
+from _emulator import ROOT, TOKEN, start_emulator, stop_emulator
 from conftest import wait_for
 from fastapi.testclient import TestClient
 from pydantic import ValidationError
@@ -21,31 +21,7 @@ from app.hardware.profile import GAIN_BOUNDS, check_gains
 from app.settings import Settings
 from kinematics import FieldError
 
-ROOT = Path(__file__).resolve().parents[2]
-TOKEN = "correct-horse-battery-staple"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
-KIND = "5r"
-
-
-def start_emulator(link: Path, kind: str = KIND) -> subprocess.Popen:
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "app.hardware.emulator", "--robot", kind, "--link", str(link)],
-        cwd=ROOT,
-        stdin=subprocess.PIPE,
-        stdout=subprocess.PIPE,
-        text=True,
-    )
-    assert proc.stdout.readline().startswith("PTY ")
-    return proc
-
-
-def stop_emulator(proc: subprocess.Popen) -> None:
-    proc.terminate()
-    try:
-        proc.wait(5)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait(5)
 
 
 @pytest.fixture(scope="module")
