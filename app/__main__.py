@@ -90,8 +90,12 @@ def main(argv: list[str] | None = None) -> int:
             field = ".".join(str(x) for x in e.get("loc", ()))
             print(f"ParoLab: {field}: {e['msg'].removeprefix('Value error, ')}", file=sys.stderr, flush=True)
         return 2
+    try:
+        api = create_app(settings)
+    except ValueError as exc:  # e.g. an unauthenticated --dask-scheduler
+        print(f"ParoLab: {exc}", file=sys.stderr, flush=True)
+        return 2
     lab = LabServer(settings.host, settings.lab_port, settings=settings)
-    api = create_app(settings)
     lab.services["hardware"] = api.state.hardware
     lab.services["jobs"] = api.state.jobs
     api.state.jobs.start_in_background()  # the workspace cluster warms up while we serve
