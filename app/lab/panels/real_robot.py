@@ -9,11 +9,11 @@ Control needs the server's ``PAROLAB_HARDWARE_TOKEN`` typed into the panel, chec
 REST API's own :class:`app.hardware.auth.ControlGate` (same logging and throttling). The panel
 talks to :class:`app.hardware.driver.HardwareLink` in-process (the same lease and limits as the
 REST API), and never does serial I/O in a GUI callback: a 10 Hz thread sends pending targets
-and redraws the ghost. The lease follows the browser, not this thread: every
-:data:`PROBE_S` the thread asks the tab for a localStorage item (a round trip that the page's
-own JavaScript answers) and renews the lease only when the answer arrives within
-:data:`PROBE_TIMEOUT_S`; a frozen or closed tab stops answering, the lease lapses 1 s after
-the last answer and the driver stops the robot. Closing the tab releases the lease, which
+and redraws the ghost. The lease follows the browser, not a server thread's clock: while the
+panel holds it, a keeper thread asks the tab every :data:`PROBE_S` for a localStorage item (a
+round trip that the page's own JavaScript answers) and renews the lease only when the answer
+arrives within :data:`PROBE_TIMEOUT_S`; a frozen or closed tab stops answering, the lease
+lapses 1 s after the last answer and the driver stops the robot. Closing the tab releases the lease, which
 stops the robot at once. This stop is a protective stop, not an emergency stop.
 """
 
@@ -38,7 +38,7 @@ GHOST_COLOR = (255, 140, 0)
 PERIOD_S = 0.1
 JOG_LOOKAHEAD_S = 0.25  #: a jog target is this far ahead of the measured joint: release = stop
 PROBE_S = 0.2  #: how often the tab is asked to prove it is alive while holding the lease
-PROBE_TIMEOUT_S = 0.4  #: an answer later than this does not renew the lease
+PROBE_TIMEOUT_S = 0.5  #: an answer later than this does not renew the lease
 PROBE_KEY = "parolab-alive"
 
 
@@ -58,7 +58,8 @@ class RealRobotPanel:
         self.lease: str | None = None
         self.following = False
         self._pending: np.ndarray | None = None
-        self._last_probe = 0.0
+        self._keeper: threading.Thread | None = None
+        self._lease_lost = False  #: set by the keeper, reported by the panel thread
         self._ghost: RobotDrawing | None = None
         self._ghost_q: np.ndarray | None = None
         self._stop = threading.Event()
@@ -167,8 +168,11 @@ class RealRobotPanel:
             except LeaseError as exc:
                 self._report(exc)
                 return
-            self._last_probe = time.monotonic()
             self.lease_button.label = "Release lease"
+            self._keeper = threading.Thread(
+                target=self._keep_lease, args=(self.link, self.lease), name="real-robot-lease", daemon=True
+            )
+            self._keeper.start()
 
     def release(self) -> None:
         lease, self.lease = self.lease, None
@@ -271,24 +275,31 @@ class RealRobotPanel:
         app = self.s.app
         return app.alive(self.s.client) if hasattr(app, "alive") else True
 
+    def _keep_lease(self, link: HardwareLink, lease: str) -> None:
+        """Renew ``lease`` on each answer of the tab, until it is released or lapses."""
+        while not self._stop.is_set() and self.lease == lease:
+            t0 = time.monotonic()
+            try:
+                if self.browser_answers():
+                    link.heartbeat(lease)  # renewed only on the browser's own answer
+                else:
+                    link.check_lease(lease)
+            except LeaseError:
+                if self.lease == lease:
+                    self.lease = None
+                    self._lease_lost = True
+                return
+            self._stop.wait(max(0.0, PROBE_S - (time.monotonic() - t0)))
+
     def _tick(self) -> None:
         if not self._client_alive():
             return  # the tab has gone: nothing to draw (the disconnect releases the lease)
         link = self.link
-        now = time.monotonic()
-        if self.lease is not None and now - self._last_probe >= PROBE_S:
-            self._last_probe = now
-            try:
-                if self.browser_answers():
-                    link.heartbeat(self.lease)  # renewed only on the browser's own answer
-                else:
-                    link.check_lease(self.lease)
-            except LeaseError:
-                self.lease = None
-                self._set_following(False)
-                self.lease_button.label = "Take lease"
-                self.s.notify("Lease lost (the tab did not answer): the real robot was stopped")
-                return
+        if self._lease_lost:
+            self._lease_lost = False
+            self._set_following(False)
+            self.lease_button.label = "Take lease"
+            self.s.notify("Lease lost (the tab did not answer in time): the real robot was stopped")
         pending, self._pending = self._pending, None
         if pending is not None and self.following and self.lease is not None:
             try:
@@ -346,7 +357,8 @@ class RealRobotPanel:
 
     def close(self) -> None:
         self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=1.0)
+        for t in (self._thread, self._keeper):
+            if t is not None:
+                t.join(timeout=1.0)
         if self.links and self.lease is not None:
             self.release()
