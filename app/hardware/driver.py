@@ -332,7 +332,7 @@ class HardwareLink:
     def _check_lease_locked(self, lease: str | None) -> None:
         if self._lease is None or self._clock() > self._lease_expires:
             raise LeaseError("no lease held: POST .../lease first")
-        if lease is None or not secrets.compare_digest(lease, self._lease):
+        if lease is None or not secrets.compare_digest(lease.encode(), self._lease.encode()):
             raise LeaseError("the lease is held by another client")
 
     def lease_info(self) -> dict[str, Any]:

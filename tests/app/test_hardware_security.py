@@ -251,3 +251,10 @@ def test_remote_scheduler_must_be_tls_with_credentials(tmp_path):
         create_app(Settings(dask_scheduler="tls://127.0.0.1:8786"))
     with pytest.raises(ValueError, match="missing"):
         create_app(Settings(dask_scheduler="tls://127.0.0.1:8786", dask_tls=str(tmp_path)))
+
+
+def test_non_ascii_lease_header_is_a_409_not_a_500(server):
+    lease(server)
+    h = {**AUTH, "X-Parolab-Lease": "l\u00e9ase".encode("latin-1")}
+    assert server.post("/api/v1/hardware/arm/heartbeat", headers=h).status_code == 409
+    assert server.post("/api/v1/hardware/arm/arm", headers=h).status_code == 409
