@@ -260,7 +260,8 @@ class RealRobotPanel:
             try:
                 self._tick()
             except Exception as exc:  # noqa: BLE001 - a failing device never kills the tab
-                self._report(exc)
+                if self._client_alive():
+                    self._report(exc)
 
     def browser_answers(self) -> bool:
         """One round trip answered by the tab's JavaScript (a localStorage read) within
