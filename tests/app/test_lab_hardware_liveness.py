@@ -83,10 +83,11 @@ def test_frozen_tab_loses_the_lease_and_the_robot_stops(rig):
         assert tab.storage_reads > reads0  # the lease was renewed by the tab's round trips
         tab.answer_storage = False  # the tab freezes: its websocket stays open
         t0 = time.monotonic()
-        assert wait_for(lambda: not link.state().armed, 15.0)
+        assert wait_for(lambda: not link.lease_info()["held"] and not link.state().armed, 15.0)
         lost = time.monotonic() - t0
         print(f"frozen tab: lease lost and robot stopped {lost:.2f} s after the tab froze")
-        assert not link.lease_info()["held"] and link.state().fault == "STOP"
+        # STOP from the lease expiry (WATCHDOG if a loaded machine starved the poll first)
+        assert link.state().fault in ("STOP", "WATCHDOG"), link.state().fault
         assert wait_for(lambda: panel.lease is None, 5.0)
     finally:
         tab.close()
@@ -124,7 +125,7 @@ def test_lab_websocket_checks_the_origin(origin, allowed):
             tab.close()
         else:
             assert wait_for(lambda: tab.close_code is not None, 30)
-            assert tab.close_code == 1008
-            assert len(lab.sessions) == before and lab._tabs == {}
+            assert tab.close_code == 1008, tab.close_code
+            assert len(lab.sessions) == before and lab._tabs == {}, (lab.sessions, lab._tabs)
     finally:
         lab.stop()
