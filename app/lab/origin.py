@@ -75,8 +75,9 @@ def origin_allowed(origin: str | None, host_header: str | None, trusted: Iterabl
 
 
 def install_origin_check(server: viser.ViserServer, trusted: Iterable[str]) -> dict[int, str]:
-    """Refuse cross-origin websockets on ``server``; returns the live ``client_id -> peer
-    address`` table it maintains (the hardware token log names the peer)."""
+    """Refuse cross-origin websockets on ``server``; returns the ``client_id -> peer address``
+    table of the accepted connections (the hardware token log names the peer; a client
+    missing from it was refused, and the caller builds nothing for it)."""
     trusted = list(trusted)
     ws_server: Any = server._websock_server
     live = ws_server._live_connections

@@ -90,8 +90,9 @@ class LabServer:
         tab = self._tab(client.client_id)
         with tab.lock:
             try:
-                if tab.closed:
-                    return
+                if tab.closed or client.client_id not in self.peers:
+                    return  # gone already, or refused by the Origin check (its early messages
+                    # are still delivered after the close, the camera one included)
                 with self._in_flight(client):
                     tab.session = Session(client, app=self)
                     with self._lock:

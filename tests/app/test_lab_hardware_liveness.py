@@ -115,7 +115,17 @@ def test_closed_tab_releases_the_lease_and_stops(rig):
         ("null", False),
     ],
 )
-def test_lab_websocket_checks_the_origin(origin, allowed):
+def test_lab_websocket_checks_the_origin(origin, allowed, monkeypatch):
+    import app.lab.server as server_module
+
+    built: list[int] = []
+
+    class CountingSession(server_module.Session):
+        def __init__(self, client, *args, **kwargs):
+            built.append(client.client_id)
+            super().__init__(client, *args, **kwargs)
+
+    monkeypatch.setattr(server_module, "Session", CountingSession)
     lab = LabServer("127.0.0.1", free_port())
     try:
         before = len(lab.sessions)
@@ -126,6 +136,8 @@ def test_lab_websocket_checks_the_origin(origin, allowed):
         else:
             assert wait_for(lambda: tab.close_code is not None, 30)
             assert tab.close_code == 1008, tab.close_code
-            assert len(lab.sessions) == before and lab._tabs == {}, (lab.sessions, lab._tabs)
+            time.sleep(1.0)  # its camera message, delivered after the close, builds nothing
+            assert built == [] and lab.sessions == {} and lab._tabs == {}, (built, lab._tabs)
+        assert len(built) == (1 if allowed else 0)
     finally:
         lab.stop()
