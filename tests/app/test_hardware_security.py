@@ -258,3 +258,15 @@ def test_non_ascii_lease_header_is_a_409_not_a_500(server):
     h = {**AUTH, "X-Parolab-Lease": "l\u00e9ase".encode("latin-1")}
     assert server.post("/api/v1/hardware/arm/heartbeat", headers=h).status_code == 409
     assert server.post("/api/v1/hardware/arm/arm", headers=h).status_code == 409
+
+
+def test_cli_trusted_hosts_and_dask_tls_options():
+    from app.__main__ import build_settings, parse_args
+
+    st = build_settings(
+        parse_args(
+            ["--trusted-host", "lab.example.edu", "--dask-scheduler", "tls://h:8786", "--dask-tls", "/c"]
+        )
+    )
+    assert "lab.example.edu" in st.trusted_hosts
+    assert (st.dask_scheduler, st.dask_tls) == ("tls://h:8786", "/c")
