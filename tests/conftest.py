@@ -1,9 +1,14 @@
-"""Suite-wide hooks. With ``CI=true`` (set by ``.ci/run``) a skipped test is a failure: CI
-installs every tool the tests need, so a skip there means a check silently did not run."""
+"""Suite-wide hooks and settings. With ``CI=true`` (set by ``.ci/run``) a skipped test is a
+failure: CI installs every tool the tests need, so a skip there means a check silently did
+not run. Starlette's TestClient reaches the app as ``Host: testserver``, a name the
+trusted-hosts check refuses unless it is configured (as an operator would configure a lab's
+host name)."""
 
 from __future__ import annotations
 
 import os
+
+os.environ.setdefault("PAROLAB_TRUSTED_HOSTS", '["testserver"]')
 
 import pytest
 

@@ -10,6 +10,7 @@ from fastapi.staticfiles import StaticFiles
 
 from app import jobs
 from app.api import errors
+from app.api.hosts import TrustedHostMiddleware, trusted_names
 from app.api.limits import BodyLimit
 from app.api.routers import hardware as hardware_router
 from app.api.routers import robots as robots_router
@@ -26,6 +27,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         description="Kinematics of parallel robots (Peidró 2018) for scripts and headless tests.",
     )
     api.state.settings = settings
+    api.add_middleware(TrustedHostMiddleware, trusted=trusted_names(settings))
 
     errors.install(api)
     api.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
