@@ -29,7 +29,7 @@ from app.hardware.profile import hardware_preset
 from app.settings import Settings
 
 ROOT = Path(__file__).resolve().parents[2]
-TOKEN = "s3cret-token"
+TOKEN = "s3cret-token-0123456789"  # the server refuses tokens under 16 characters
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
 #: the richest registered robot drives the API tests (hyrecro once it lands, else any)
 KIND = next((k for k in ("hyrecro", "5r") if k in robots.REGISTRY), next(iter(robots.REGISTRY)))
@@ -482,13 +482,16 @@ def test_list_and_state_readable_without_token(server):
 
 
 def test_control_needs_the_token(server):
+    """Every control verb refuses a missing or wrong token (fewer than the 10 failures that
+    throttle an address); the protective stop is open to every viewer, as in the lab."""
     bad = [{}, {"Authorization": "Bearer wrong"}, {"Authorization": TOKEN}, {"Authorization": "Basic x"}]
-    for verb in ["lease", "heartbeat", "target", "stop", "arm", "pid"]:
-        for headers in bad:
-            r = server.post(f"/api/v1/hardware/arm/{verb}", headers=headers, json={})
-            assert r.status_code == 401, (verb, headers, r.text)
+    for i, verb in enumerate(["lease", "heartbeat", "target", "arm", "pid"]):
+        headers = bad[i % len(bad)]
+        r = server.post(f"/api/v1/hardware/arm/{verb}", headers=headers, json={})
+        assert r.status_code == 401, (verb, headers, r.text)
     r = server.delete("/api/v1/hardware/arm/lease")
     assert r.status_code == 401
+    assert server.post("/api/v1/hardware/arm/stop").status_code == 200
     assert server.post("/api/v1/hardware/arm/lease", headers=AUTH).status_code == 200
 
 

@@ -20,7 +20,7 @@ from app.settings import Settings
 
 pytestmark = pytest.mark.browser
 ROOT = Path(__file__).resolve().parents[2]
-TOKEN = "lab-token"
+TOKEN = "lab-token-0123456789abc"  # the server refuses tokens under 16 characters
 KIND = "5r" if "5r" in robots.REGISTRY else next(iter(robots.REGISTRY))
 
 
