@@ -81,6 +81,7 @@ class Session:
         self._ghosts: list[RobotDrawing] = []
         self._ghost_handles: list[viser.IcosphereHandle] = []
         self._listeners: list[Callable[[set[str]], None]] = []
+        self._slider_moves = 0  #: slider events not yet drawn (coalesced under the lock)
         try:
             self._build()
         except BaseException:
@@ -540,10 +541,18 @@ class Session:
     # -- callbacks ----------------------------------------------------------------
 
     def _on_joint_slider(self, _e: object) -> None:
+        """Slider events arrive on viser's thread pool, possibly out of order: the first to
+        get the lock reads the sliders' latest values, and events it has made stale return at
+        once (only the newest position matters; a burst costs one FK, not one per event)."""
         if self._syncing:
             return
-        self.mode = "FK"
-        self.set_joints(np.array([h.value for h in self.joint_sliders]))
+        self._slider_moves += 1
+        with self.lock:
+            if self._slider_moves == 0:
+                return  # a move that came after this event has already been drawn
+            self._slider_moves = 0
+            self.mode = "FK"
+            self.set_joints(np.array([h.value for h in self.joint_sliders]))
 
     def _on_pose_number(self, _e: object) -> None:
         if self._syncing:

@@ -25,6 +25,8 @@ if TYPE_CHECKING:
 RHO0 = tracking.RHO0
 #: above this many FK solutions only the real ones carry a σ tag on the plane
 MAX_TAGGED = 12
+#: the newest points of each solution's trail (each move resends the trails: keep it short)
+TRAIL_POINTS = 150
 
 
 class ComplexPlanePanel:
@@ -159,7 +161,7 @@ class ComplexPlanePanel:
                 tr = self.trails[lab]
                 if not tr or np.linalg.norm(tr[-1] - p) > 1e-3:
                     tr.append(p)
-                    del tr[:-600]
+                    del tr[:-TRAIL_POINTS]
             self.board.curves(
                 "trails",
                 [np.array(tr) for tr in self.trails],
