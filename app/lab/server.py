@@ -7,14 +7,23 @@ from typing import Any
 
 import viser
 
+import robots
 from app.lab.session import Session
 
 
 class LabServer:
-    """Owns the viser server and the per-client sessions (created in ``on_client_connect``)."""
+    """Owns the viser server and the per-client sessions (created in ``on_client_connect``).
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 8080, *, settings: Any = None) -> None:
+    ``kind`` is the robot a new tab opens on (default: the first of ``robots.REGISTRY``).
+    """
+
+    def __init__(
+        self, host: str = "127.0.0.1", port: int = 8080, *, settings: Any = None, kind: str | None = None
+    ) -> None:
+        if kind is not None and kind not in robots.REGISTRY:
+            raise ValueError(f"kind: unknown robot {kind!r}; one of {', '.join(robots.REGISTRY)}")
         self.settings = settings
+        self.kind = kind
         self.services: dict[str, Any] = {}
         self.server = viser.ViserServer(host=host, port=port, label="ParoLab", verbose=False)
         self.server.gui.configure_theme(
@@ -34,7 +43,7 @@ class LabServer:
         return self.server.get_port()
 
     def _connect(self, client: viser.ClientHandle) -> None:
-        session = Session(client, app=self)
+        session = Session(client, self.kind, app=self)
         with self._lock:
             first = not self.sessions and not self._camera_set
             self.sessions[client.client_id] = session

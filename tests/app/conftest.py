@@ -8,8 +8,11 @@ import shutil
 import socket
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Any
 
+import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
@@ -83,7 +86,7 @@ def browser() -> Iterator[object]:
             shutil.rmtree(user_dir, ignore_errors=True)
 
 
-def wait_for(predicate, timeout: float = 20.0, interval: float = 0.1) -> bool:
+def wait_for(predicate, timeout: float = 20.0, interval: float = 0.05) -> bool:
     """Poll ``predicate`` until it is true or ``timeout`` seconds pass."""
     end = time.monotonic() + timeout
     while time.monotonic() < end:
@@ -93,20 +96,170 @@ def wait_for(predicate, timeout: float = 20.0, interval: float = 0.1) -> bool:
     return bool(predicate())
 
 
-def open_workspace_tab(browser, lab, jobs) -> tuple[object, object, object]:
-    """A page on the lab (default robot) with the "MC workspace" tab open, the tab's jobs on
+# ---------------------------------------------------------------------------- the lab in a page
+
+#: a loaded 2-core machine renders software WebGL slowly: Playwright waits up to this (ms)
+PAGE_TIMEOUT_MS = 90_000
+
+
+@dataclass
+class LabTab:
+    """One browser tab on a lab server: the page, the server and the tab's client id."""
+
+    page: Any
+    server: Any
+    client_id: int
+
+    @property
+    def s(self) -> Any:
+        """The tab's current :class:`app.lab.session.Session` (a robot switch replaces it)."""
+        return self.server.sessions[self.client_id]
+
+
+@pytest.fixture()
+def open_lab(browser) -> Iterator[Callable[..., LabTab]]:
+    """``open_lab(kind, viewport=(w, h), server=None, settings=None, services=None)``: a new
+    page on a lab whose tabs open directly on robot ``kind`` (a new :class:`LabServer` unless
+    ``server`` is given, e.g. for a second tab), returned once the session is built and its
+    first joint slider is on the page. Pages and servers are closed after the test."""
+    from app.lab.server import LabServer
+
+    servers: list[Any] = []
+    pages: list[Any] = []
+
+    def _open(
+        kind: str = "2rpr-pr",
+        viewport: tuple[int, int] = (1280, 800),
+        *,
+        server: Any = None,
+        settings: Any = None,
+        services: dict[str, Any] | None = None,
+    ) -> LabTab:
+        if server is None:
+            server = LabServer("127.0.0.1", free_port(), settings=settings, kind=kind)
+            servers.append(server)
+        server.services.update(services or {})
+        page = browser.new_page(viewport={"width": viewport[0], "height": viewport[1]})
+        pages.append(page)
+        page.set_default_timeout(PAGE_TIMEOUT_MS)
+        before = set(server.sessions)
+        page.goto(f"http://127.0.0.1:{server.port}/")
+        page.bring_to_front()  # background pages throttle requestAnimationFrame
+        assert wait_for(lambda: set(server.sessions) - before, 90)
+        (cid,) = set(server.sessions) - before
+        tab = LabTab(page, server, cid)
+        assert tab.s.robot.kind == kind
+        page.get_by_role("slider").first.wait_for()
+        return tab
+
+    try:
+        yield _open
+    finally:
+        for page in pages:
+            if not page.is_closed():
+                page.close()
+        for server in servers:
+            server.stop()
+
+
+def choose(page, label: str, option: str) -> None:
+    """Pick ``option`` in the dropdown labelled ``label``, as a student does."""
+    page.get_by_label(label, exact=True).click()
+    page.get_by_role("option", name=option, exact=True).click()
+
+
+def type_number(page, label: str, value: float) -> None:
+    """Type ``value`` into the number box labelled ``label`` and press Enter."""
+    box = page.get_by_label(label, exact=True)
+    box.fill(f"{value:.10g}")
+    box.press("Enter")
+
+
+def slider_row(page, label: str) -> Any:
+    """The row of the joint slider labelled ``label`` (its label, track and number box)."""
+    return page.locator(
+        f"xpath=//label[normalize-space()='{label}']/ancestor::div[contains(@class, 'mantine-Flex-root')][1]"
+    )
+
+
+def set_slider(page, label: str, value: float) -> None:
+    """Type ``value`` into the number box beside the slider labelled ``label``."""
+    box = slider_row(page, label).locator("input.mantine-NumberInput-input")
+    box.fill(f"{value:.10g}")
+    box.press("Enter")
+
+
+def slider_value(page, label: str) -> float:
+    """The value the page shows on the slider labelled ``label``."""
+    return float(slider_row(page, label).get_by_role("slider").get_attribute("aria-valuenow"))
+
+
+def drawn_robot(s) -> np.ndarray:
+    """Every vertex of the selected robot as sent to the scene (what the browser draws): the
+    line nodes' end points role by role, the joint balls, the polygons' vertices and the
+    boxes' centres."""
+    d = s._drawing
+    pts = [np.asarray(h.points, dtype=float) for h in d._segments.values()]
+    pts += [np.asarray(d._joints.points, dtype=float)] if d._joints is not None else []
+    pts += [np.asarray(h.vertices, dtype=float) for h in d._polys.values()]
+    pts += [np.array([h.position], dtype=float) for h in d._boxes.values()]
+    return np.concatenate([p.reshape(-1, 3) for p in pts])
+
+
+def expected_robot(s, x: np.ndarray) -> np.ndarray:
+    """The same vertices, in the same order, from the robot model for pose ``x`` at the tab's
+    current joints and design."""
+    from robots import Box, Polygon, Segment, Sphere
+
+    prims = s.robot.scene(s.g, s.q, np.real(x))
+    by_role: dict[str, list] = {}
+    for p in prims:
+        if isinstance(p, Segment):
+            by_role.setdefault(p.role, []).append([p.start, p.end])
+    pts = [np.array(v, dtype=float) for v in by_role.values()]
+    pts.append(np.array([p.center for p in prims if isinstance(p, Sphere)], dtype=float))
+    pts += [np.asarray(p.points, dtype=float) for p in prims if isinstance(p, Polygon)]
+    pts += [np.array([p.center], dtype=float) for p in prims if isinstance(p, Box)]
+    return np.concatenate([p.reshape(-1, 3) for p in pts])
+
+
+def to_screen(tab: LabTab, world: np.ndarray) -> tuple[float, float]:
+    """Page pixel of world point ``world`` through the camera the browser reported (viser's
+    OpenCV convention: +z forward, +y down; ``fov`` is vertical) on the 3D canvas."""
+    cam = tab.s.client.camera
+    w, x, y, z = (float(v) for v in cam.wxyz)
+    R = np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+    p = R.T @ (np.asarray(world, dtype=float) - np.asarray(cam.position, dtype=float))
+    rect = tab.page.evaluate(
+        "() => { const c = [...document.querySelectorAll('canvas')].filter(c => c.width > 0)[0];"
+        " const r = c.getBoundingClientRect(); return [r.x, r.y, r.width, r.height]; }"
+    )
+    f = 0.5 * rect[3] / np.tan(0.5 * float(cam.fov))
+    return rect[0] + 0.5 * rect[2] + f * p[0] / p[2], rect[1] + 0.5 * rect[3] + f * p[1] / p[2]
+
+
+def click_world(tab: LabTab, world: np.ndarray, done: Callable[[], bool], tries: int = 20) -> bool:
+    """Click the 3D view at world point ``world`` until ``done()`` (the first clicks may land
+    before the node is on the GPU)."""
+    for _ in range(tries):
+        u, v = to_screen(tab, world)
+        tab.page.mouse.click(u, v)
+        if wait_for(done, 1.5):
+            return True
+    return False
+
+
+def open_workspace_tab(open_lab, jobs) -> tuple[object, object, object]:
+    """A page on the 2RPR-PR lab with the "MC workspace" tab open, the tab's jobs on
     ``jobs``; returns ``(page, session, WorkspacePanel)``."""
-    lab.services["jobs"] = jobs
-    page = browser.new_page(viewport={"width": 1280, "height": 800})
-    page.set_default_timeout(90000)  # a loaded 2-core machine renders slowly
-    before = set(lab.sessions)
-    page.goto(f"http://127.0.0.1:{lab.port}/")
-    assert wait_for(lambda: set(lab.sessions) - before)
-    (cid,) = set(lab.sessions) - before
-    s = lab.sessions[cid]
-    assert wait_for(lambda: bool(getattr(s, "panels", None)))
-    page.wait_for_selector("text=MC workspace", timeout=30000)
-    page.wait_for_timeout(2500)  # first frames rendered
-    page.get_by_role("tab", name="MC workspace").click(timeout=90000)
+    tab = open_lab("2rpr-pr", services={"jobs": jobs})
+    s = tab.s
+    tab.page.get_by_role("tab", name="MC workspace").click()
     panel = next(p for p in s.panels if type(p).__name__ == "WorkspacePanel")
-    return page, s, panel
+    return tab.page, s, panel

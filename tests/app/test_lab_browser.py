@@ -1,12 +1,25 @@
-"""The lab in a real headless Chromium (Debian's chromium driven by Playwright)."""
+"""The 2RPR-PR and 5R labs in a real headless Chromium, driven from the page: number boxes,
+dropdowns, tabs and clicks in the 3D view. Assertions read what the tab draws (the scene
+nodes sent to the browser) or what the page shows, never the callbacks' own bookkeeping."""
 
 from __future__ import annotations
 
 import io
+import re
 
 import numpy as np
 import pytest
-from conftest import wait_for
+from conftest import (
+    choose,
+    click_world,
+    drawn_robot,
+    expected_robot,
+    set_slider,
+    slider_value,
+    to_screen,
+    type_number,
+    wait_for,
+)
 
 pytestmark = pytest.mark.browser
 
@@ -18,133 +31,170 @@ def _shot(page) -> np.ndarray:
     return np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB")).astype(int)
 
 
-def _open(browser, lab, viewport=(1280, 800)):
-    page = browser.new_page(viewport={"width": viewport[0], "height": viewport[1]})
-    page.set_default_timeout(90_000)  # software WebGL on a loaded 2-core machine is slow
-    before = set(lab.sessions)
-    page.goto(f"http://127.0.0.1:{lab.port}/")
-    page.bring_to_front()  # background pages throttle requestAnimationFrame
-    page.wait_for_selector("text=l1 [u]")
-    assert wait_for(lambda: set(lab.sessions) - before)
-    (cid,) = set(lab.sessions) - before
-    session = lab.sessions[cid]
-    page.wait_for_timeout(2500)  # first frames rendered
-    return page, session
+def _left_changes(page, before: np.ndarray, width: int, pixels: int, timeout: float = 30) -> bool:
+    """Screenshots until more than ``pixels`` pixels left of ``width`` differ from ``before``
+    (software WebGL on a loaded machine draws late)."""
+    return wait_for(
+        lambda: (np.abs(_shot(page)[:, :width] - before[:, :width]).sum(axis=-1) > 30).sum() > pixels,
+        timeout,
+        0.3,
+    )
 
 
-def _nudge_slider(page, index: int, presses: int) -> None:
-    page.bring_to_front()
-    slider = page.get_by_role("slider").nth(index)
-    slider.focus()
-    for _ in range(presses):
-        slider.press("ArrowRight")
+def _solutions(s, name: str = "complex") -> np.ndarray:
+    """World positions of the FK-solution dots drawn on board ``name``."""
+    return np.asarray(s.boards[name]._nodes["pick/solutions"].points, dtype=float)
 
 
-def test_slider_moves_robot_and_complex_plane(browser, lab):
-    page, s = _open(browser, lab)
+def _canvas_width(page) -> int:
+    return int(page.evaluate("() => [...document.querySelectorAll('canvas')].find(c => c.width > 0).width"))
+
+
+def test_slider_moves_robot_and_complex_plane(open_lab):
+    tab = open_lab("2rpr-pr")
+    page, s = tab.page, tab.s
+    width = _canvas_width(page)
     q0 = s.q.copy()
-    phi0 = s.fk.pose[s.order, 0].copy()
+    plat0 = drawn_robot(s)
+    dots0 = _solutions(s)
     img0 = _shot(page)
-    _nudge_slider(page, 0, 40)
-    assert wait_for(lambda: s.q[0] > q0[0] + 0.02)
-    page.wait_for_timeout(1200)
-    img1 = _shot(page)
-    assert s.q[1] == pytest.approx(q0[1])
-    # every FK solution moved in the complex plane (tracked, same labels)
-    phi1 = s.fk.pose[s.order, 0]
-    assert np.abs(phi1 - phi0).min() > 1e-4
-    # the rendered scene changed in the 3D view (left of the control panel)
-    diff = np.abs(img1[:, :900] - img0[:, :900]).sum(axis=-1) > 30
-    assert diff.sum() > 200, diff.sum()
-    # the complex-plane board changes too when the slider moves
-    s.view_dropdown.value = "Complex plane of phi"
-    s._apply_view()
-    page.wait_for_timeout(1500)
-    c0 = _shot(page)
-    _nudge_slider(page, 0, 60)
-    assert wait_for(lambda: s.q[0] > q0[0] + 0.05)
-    page.wait_for_timeout(1200)
-    c1 = _shot(page)
-    assert (np.abs(c1[:, :900] - c0[:, :900]).sum(axis=-1) > 30).sum() > 100
-    page.close()
+    set_slider(page, "l1 [u]", q0[0] + 0.12)
+    assert wait_for(lambda: s.q[0] == pytest.approx(q0[0] + 0.12))
+    assert s.q[1] == q0[1]
+    assert slider_value(page, "l1 [u]") == pytest.approx(q0[0] + 0.12)
+    # the drawn platform is the model's platform of one FK solution at the new joints
+    fk = s.robot.fk(s.g, s.q)
+    plat1 = drawn_robot(s)
+    assert not np.allclose(plat1, plat0, atol=1e-4)
+    assert any(np.allclose(plat1, expected_robot(s, x), atol=1e-5) for x in fk.pose[fk.real])
+    # every FK solution's dot moved in the complex plane
+    assert np.linalg.norm(_solutions(s) - dots0, axis=-1).min() > 1e-4
+    assert _left_changes(page, img0, width, 200)
+    # the View menu frames the complex plane: its board is inside the 3D view
+    camera0 = np.array(s.client.camera.position)
+    choose(page, "View", "Complex plane of phi")
+    assert wait_for(lambda: not np.allclose(s.client.camera.position, camera0))
+    u, v = to_screen(tab, s.boards["complex"].center)
+    assert 0 < u < width and 0 < v < 800
+    dots1 = _solutions(s)
+    set_slider(page, "l1 [u]", q0[0] + 0.2)
+    assert wait_for(lambda: s.q[0] == pytest.approx(q0[0] + 0.2))
+    assert np.linalg.norm(_solutions(s) - dots1, axis=-1).min() > 1e-4
 
 
-def test_switch_assembly_mode_from_the_list(browser, lab):
-    page, s = _open(browser, lab)
+def test_switch_assembly_mode_from_the_list_and_a_ghost_click(open_lab):
+    tab = open_lab("2rpr-pr")
+    page, s = tab.page, tab.s
     real = s.real_labels
     assert len(real) == 4
     first = s.selected
     target = next(lab_ for lab_ in real if lab_ != first)
-    img0 = _shot(page)
-    page.get_by_role("textbox", name="Assembly mode").click() if page.get_by_role(
-        "textbox", name="Assembly mode"
-    ).count() else page.locator("input[value^='σ']").first.click()
-    page.get_by_role("option", name=s.solution_label(target)).click()
+    plat0 = drawn_robot(s)
+    choose(page, "Assembly mode", s.solution_label(target))
     assert wait_for(lambda: s.selected == target)
-    page.wait_for_timeout(1200)
-    img1 = _shot(page)
-    assert (np.abs(img1[:, :900] - img0[:, :900]).sum(axis=-1) > 30).sum() > 100
-    # the drawn platform is the selected solution's pose
-    assert np.allclose(np.real(s.x), np.real(s.fk.pose[s.order[target]]))
-    page.close()
+    fk = s.robot.fk(s.g, s.q)
+    want = fk.pose[s.order[target]]
+    assert np.allclose(drawn_robot(s), expected_robot(s, want), atol=1e-6)
+    assert not np.allclose(drawn_robot(s), plat0, atol=1e-4)
+    # the old mode is now a ghost: clicking its ball in the 3D view selects it again
+    handles = {h._label: h for h in s._ghost_handles if h.visible}
+    assert set(handles) == set(real) - {target}
+    ball = np.array(handles[first].position)
+    assert click_world(tab, ball, lambda: s.selected == first)
+    assert np.allclose(drawn_robot(s), plat0, atol=1e-6)
+    shown = page.get_by_label("Assembly mode", exact=True)
+    assert wait_for(lambda: shown.input_value() == s.solution_label(first))
 
 
-def test_two_tabs_are_independent(browser, lab):
-    page_a, a = _open(browser, lab)
-    page_b, b = _open(browser, lab)
-    assert a is not b
-    qa = a.q.copy()
-    _nudge_slider(page_b, 1, 30)
-    assert wait_for(lambda: b.q[1] > qa[1] + 0.02)
-    page_a.wait_for_timeout(500)
-    assert np.array_equal(a.q, qa)  # tab A did not move
-    page_a.close()
-    page_b.close()
+def test_two_tabs_are_independent(open_lab):
+    a = open_lab("2rpr-pr")
+    b = open_lab("2rpr-pr", server=a.server)
+    assert a.s is not b.s
+    qa, plat_a = a.s.q.copy(), drawn_robot(a.s)
+    set_slider(b.page, "l2 [u]", float(qa[1]) + 0.1)
+    assert wait_for(lambda: b.s.q[1] == pytest.approx(qa[1] + 0.1))
+    assert not np.allclose(drawn_robot(b.s), plat_a, atol=1e-4)
+    assert np.array_equal(a.s.q, qa)  # tab A did not move
+    assert np.array_equal(drawn_robot(a.s), plat_a)
+    assert slider_value(a.page, "l2 [u]") == pytest.approx(qa[1])
 
 
-def test_phone_viewport_loads_and_controls_work(browser, lab):
-    page, s = _open(browser, lab, viewport=(390, 844))
+def test_phone_viewport_controls_work(open_lab):
+    tab = open_lab("2rpr-pr", viewport=(390, 844))
+    page, s = tab.page, tab.s
+    # the 3D view fills the phone's width (no side panel beside it)
+    assert _canvas_width(page) == 390
     q0 = s.q.copy()
-    img = _shot(page)
-    assert img.shape[1] == 390
-    # the control panel is collapsible on phones; sliders are reachable
-    if not page.get_by_role("slider").first.is_visible():
-        page.locator("text=ParoLab").first.click()
-    _nudge_slider(page, 0, 10)
-    assert wait_for(lambda: s.q[0] != q0[0])
-    page.close()
+    box = page.get_by_label("Robot", exact=True)
+    box.scroll_into_view_if_needed()
+    top = box.bounding_box()
+    assert top is not None and 0 <= top["x"] and top["x"] + top["width"] <= 390
+    set_slider(page, "l1 [u]", float(q0[0]) - 0.1)
+    assert wait_for(lambda: s.q[0] == pytest.approx(q0[0] - 0.1))
 
 
-def test_ik_mode_typed_pose_moves_joints(browser, lab):
-    page, s = _open(browser, lab)
+def test_ik_mode_typed_pose_moves_joints(open_lab):
+    tab = open_lab("2rpr-pr")
+    page, s = tab.page, tab.s
     page.get_by_role("tab", name="IK").click()
-    box = page.get_by_label("y", exact=True)
-    box.fill("1.1")
-    box.press("Enter")
-    assert wait_for(lambda: s.mode == "IK" and abs(np.real(s.x)[1] - 1.1) < 1e-6)
-    # l1, l2 follow: the IK of the typed pose, and the FK of them contains that pose
+    type_number(page, "y", 1.1)
+    assert wait_for(lambda: s.mode == "IK" and s.q[1] != 0 and abs(np.real(s.x)[1] - 1.1) < 1e-6)
+    # the drawn slider of the passive prismatic joint stands at y = 1.1
+    assert s._drawing._boxes["slider"].position[1] == pytest.approx(1.1)
+    # l1, l2 are the IK of the typed pose, and the FK sliders on the page show them
     ik = s.robot.ik(s.g, np.real(s.x)).joints[0].real
     assert np.allclose(s.q, ik, atol=1e-9)
-    slider_values = [h.value for h in s.joint_sliders]
-    assert np.allclose(slider_values, s.q, atol=1e-6)
-    page.close()
+    page.get_by_role("tab", name="FK").click()
+    shown = [slider_value(page, label) for label in ("l1 [u]", "l2 [u]")]
+    assert np.allclose(shown, s.q, atol=1e-3)
 
 
-def test_ik_working_modes_are_selectable(browser, lab):
-    page, s = _open(browser, lab)
-    lab.switch_robot(s.client, "5r")
-    s = lab.sessions[s.client.client_id]
-    page.wait_for_selector("text=theta1 [rad]")
+def test_5r_working_modes_are_selectable(open_lab):
+    tab = open_lab("5r")
+    page, s = tab.page, tab.s
     page.get_by_role("tab", name="IK").click()
-    box = page.get_by_label("x", exact=True)
-    box.fill(str(round(float(np.real(s.x)[0]) + 0.01, 4)))
-    box.press("Enter")
-    assert wait_for(lambda: s.mode == "IK")
-    assert wait_for(lambda: len(s.wm_dropdown.options) == 4)  # the 4 working modes of the 5R
+    x_new = round(float(np.real(s.x)[0]) + 0.01, 4)
+    type_number(page, "x", x_new)
+    assert wait_for(lambda: s.mode == "IK" and np.real(s.x)[0] == pytest.approx(x_new, abs=1e-6))
+    box = page.get_by_label("Working mode", exact=True)
     ik = s.robot.ik(s.g, np.real(s.x))
-    target = next(i for i in range(4) if ik.real[i] and i != s.working_mode)
-    page.locator("input[value^='" + s.wm_dropdown.value + "']").first.click()
-    page.get_by_role("option", name=s.wm_dropdown.options[target]).click()
+    assert ik.joints.shape[-2] == 4  # the 4 working modes of the 5R
+    usable = [i for i in range(4) if ik.real[i] and ik.within_limits[i] and i != s.working_mode]
+    assert usable, ik
+    target = usable[0]
+    elbows0 = np.array(s._drawing._joints.points)
+    box.click()
+    page.get_by_role("option", name=re.compile(rf"^{target + 1}\b")).click()
     assert wait_for(lambda: s.working_mode == target)
-    assert np.allclose(s.q, np.real(ik.joints[target]), atol=1e-6) or not ik.within_limits[target]
-    page.close()
+    assert np.allclose(s.q, np.real(ik.joints[target]), atol=1e-6)
+    assert box.input_value().startswith(str(target + 1))
+    # the same end-effector point, other elbows: the drawn joints moved
+    assert np.real(s.x)[0] == pytest.approx(x_new, abs=1e-6)
+    assert not np.allclose(np.array(s._drawing._joints.points), elbows0, atol=1e-4)
+
+
+def test_robot_and_preset_switch_from_the_page(open_lab):
+    tab = open_lab("2rpr-pr")
+    page, old = tab.page, tab.s
+    choose(page, "Robot", "5r")
+    page.get_by_text("theta1 [rad]", exact=True).wait_for()
+    s = tab.s
+    assert s is not old and s.robot.kind == "5r"
+    assert page.get_by_text("l1 [u]", exact=True).count() == 0
+    # a design preset: the geometry, the joints at its home and the geometry boxes follow
+    preset = "short-proximal"
+    g = s.robot.presets[preset]
+    assert g != s.g
+    choose(page, "Preset", preset)
+    assert wait_for(lambda: s.g == g)
+    assert np.allclose(s.q, s.robot.home(g))
+    assert np.allclose(drawn_robot(s), expected_robot(s, s.x), atol=1e-6)
+    page.get_by_role("tab", name="Geometry").click()
+    l1 = page.get_by_label(re.compile(r"^l1( \[.*\])?$"))
+    assert float(l1.input_value()) == pytest.approx(g.l1)
+    # a refused design (a negative link) keeps the preset and puts its box back
+    l1.fill("-1")
+    l1.press("Enter")
+    page.get_by_text(re.compile("l1")).filter(has_text=re.compile("positive|invalid", re.I)).first.wait_for()
+    assert s.g == g
+    assert wait_for(lambda: float(l1.input_value()) == pytest.approx(g.l1))

@@ -1,17 +1,17 @@
-"""The 5r, 3rpr and 3rrr labs in a real headless Chromium: a joint slider moves the robot,
-switching the assembly mode redraws it, and the robot-specific boards are filled."""
+"""The 5r, 3rpr and 3rrr labs in a real headless Chromium, driven from the page: a joint
+slider moves the drawn robot, the assembly-mode list draws another real solution, a click in
+the joint-space slice runs the FK there, shifting joint F redraws the locus, and the 3RRR's
+cusps are found from the button."""
 
 from __future__ import annotations
 
-import io
-
 import numpy as np
 import pytest
-from conftest import wait_for
+from conftest import choose, click_world, drawn_robot, expected_robot, set_slider, wait_for
 
 pytestmark = pytest.mark.browser
 
-#: kind -> (slider label shown once the robot is loaded, boards its panels add)
+#: kind -> (first joint slider's label, boards its panels add)
 ROBOTS = {
     "5r": ("theta1 [rad]", {"joints", "real", "task", "complex"}),
     "3rpr": ("rho1 [u]", {"complex", "slice", "workspace"}),
@@ -19,36 +19,17 @@ ROBOTS = {
 }
 
 
-def _shot(page) -> np.ndarray:
-    from PIL import Image
-
-    return np.asarray(Image.open(io.BytesIO(page.screenshot(timeout=120000))).convert("RGB")).astype(int)
-
-
-def _open(browser, lab, kind):
-    page = browser.new_page(viewport={"width": 1280, "height": 800})
-    before = set(lab.sessions)
-    page.goto(f"http://127.0.0.1:{lab.port}/")
-    assert wait_for(lambda: set(lab.sessions) - before)
-    (cid,) = set(lab.sessions) - before
-    first = lab.sessions[cid]
-    assert wait_for(lambda: getattr(first, "panels", None) is not None)
-    lab.switch_robot(first.client, kind)
-    assert wait_for(lambda: lab.sessions[cid].robot.kind == kind and hasattr(lab.sessions[cid], "panels"))
-    page.wait_for_selector(f"text={ROBOTS[kind][0]}", timeout=30000)
-    page.wait_for_timeout(2500)
-    return page, lab.sessions[cid]
-
-
-def _changed(a: np.ndarray, b: np.ndarray) -> int:
-    return int((np.abs(a[:, :900] - b[:, :900]).sum(axis=-1) > 30).sum())
+def _panel(s, name):
+    return next(p for p in s.panels if type(p).__name__ == name)
 
 
 @pytest.mark.parametrize("kind", list(ROBOTS))
-def test_slider_and_assembly_mode(browser, lab, kind):
-    page, s = _open(browser, lab, kind)
-    assert ROBOTS[kind][1] <= set(s.boards)
-    cplx = next(p for p in s.panels if type(p).__name__ == "ComplexPlanePanel")
+def test_slider_and_assembly_mode(open_lab, kind):
+    tab = open_lab(kind)
+    page, s = tab.page, tab.s
+    label, boards = ROBOTS[kind]
+    assert boards <= set(s.boards)
+    cplx = _panel(s, "ComplexPlanePanel")
     if kind == "5r":  # y is not an angle: its plain complex plane holds every FK solution
         y = s.fk.pose[:, 1]
         b = s.boards["complex"]
@@ -57,62 +38,65 @@ def test_slider_and_assembly_mode(browser, lab, kind):
         assert b.yrange[0] < y.imag.min() <= y.imag.max() < b.yrange[1] and b.yrange[0] == -b.yrange[1]
     else:
         assert cplx.angular
-    # a joint slider moves the robot: only that joint changes, the pose and the picture do
+    # a joint slider moves the robot: only that joint changes, and the drawing follows
     q0 = s.q.copy()
-    x0 = np.real(s.x).copy()
-    img0 = _shot(page)
-    slider = page.get_by_role("slider").first
-    slider.focus()
-    for _ in range(25):
-        slider.press("ArrowRight")
-    assert wait_for(lambda: s.q[0] > q0[0] + 1e-3)
-    page.wait_for_timeout(1500)
+    drawn0 = drawn_robot(s)
+    lo, hi = s.robot.joint_limits(s.g)
+    q_new = float(q0[0] + 0.03 * (hi[0] - lo[0]))
+    set_slider(page, label, q_new)
+    assert wait_for(lambda: s.q[0] == pytest.approx(q_new))
     assert np.array_equal(s.q[1:], q0[1:])
-    assert not np.allclose(np.real(s.x), x0)
-    img1 = _shot(page)
-    assert _changed(img0, img1) > 200
-    # switching the assembly mode from the list draws another real solution
+    fk = s.robot.fk(s.g, s.q)
+    drawn1 = drawn_robot(s)
+    assert not np.allclose(drawn1, drawn0, atol=1e-5)
+    assert any(np.allclose(drawn1, expected_robot(s, x), atol=1e-5) for x in fk.pose[fk.real])
+    # another real assembly mode from the list: the robot is drawn in that posture
     real = s.real_labels
     assert len(real) >= 2
-    x_first = np.real(s.x).copy()
     target = next(lab_ for lab_ in real if lab_ != s.selected)
-    page.locator("input[value^='σ']").first.click()
-    page.get_by_role("option", name=s.solution_label(target)).click()
+    choose(page, "Assembly mode", s.solution_label(target))
     assert wait_for(lambda: s.selected == target)
-    page.wait_for_timeout(1500)
-    assert not np.allclose(np.real(s.x), x_first)
-    assert np.allclose(np.real(s.x), np.real(s.fk.pose[s.order[target]]))
-    assert _changed(img1, _shot(page)) > 40
-    page.close()
+    assert np.allclose(drawn_robot(s), expected_robot(s, fk.pose[s.order[target]]), atol=1e-5)
+    assert not np.allclose(drawn_robot(s), drawn1, atol=1e-5)
 
 
-def test_3rpr_slice_follows_the_fixed_joint_and_geometry(browser, lab):
-    page, s = _open(browser, lab, "3rpr")
-    panel = next(p for p in s.panels if type(p).__name__ == "ThreeRPRPanel")
-    sl = panel.slice
-    assert sl.worker.wait_idle(20)
+def test_3rpr_slice_click_runs_the_fk_and_joint_f_reshapes_the_locus(open_lab):
+    tab = open_lab("3rpr")
+    page, s = tab.page, tab.s
+    sl = _panel(s, "ThreeRPRPanel").slice
+    assert sl.worker.wait_idle(60)
     assert sl._drawn is not None and sl._drawn[0] == 1 and sl._drawn[1] == pytest.approx(s.q[1])
-    # dragging the current point in the slice plane runs the FK there (fig. 4.10d)
-    sl._goto(np.array([0.65, 0.45]))
-    assert np.allclose(s.q, [0.65, sl.value, 0.45])
-    # shifting F recomputes the locus for the new design (figs. 4.11c-g)
-    panel.d3.value = 0.05
+    locus0 = np.array(sl.board._nodes["curve/sing-parallel"].points)
+    # framed from the View menu, a click on the slice plane runs the FK there (fig. 4.10d)
+    choose(page, "View", sl.board.title)
+    page.get_by_role("tab", name="Slice").click()
+    uv = np.array([0.65, 0.45])
+    span = sl.board.xrange[1] - sl.board.xrange[0]
+    before = s.q.copy()
+    assert click_world(tab, sl.board.to_world(uv), lambda: not np.array_equal(s.q, before))
+    assert np.allclose(s.q[[0, 2]], uv, atol=0.02 * span) and s.q[1] == pytest.approx(sl.value)
+    # shifting F (the "F: d3" slider) makes the robot non-analytic and redraws the locus
+    set_slider(page, "F: d3", 0.05)
     assert wait_for(lambda: s.g.d3 == pytest.approx(0.05))
-    assert wait_for(lambda: sl._drawn is not None and sl._drawn[2] is s.g)
     assert not s.robot.is_analytic(s.g)
-    page.close()
+    assert wait_for(lambda: sl._drawn is not None and sl._drawn[2] is s.g, 60)
+    assert sl.worker.wait_idle(60)
+    locus1 = np.array(sl.board._nodes["curve/sing-parallel"].points)
+    assert locus1.shape != locus0.shape or not np.allclose(locus1, locus0)
 
 
-def test_3rrr_cusps_found_from_the_button(browser, lab):
-    page, s = _open(browser, lab, "3rrr")
-    panel = next(p for p in s.panels if type(p).__name__ == "ThreeRRRPanel")
-    panel.slice.value_slider.value = -1.5
+def test_3rrr_cusps_found_from_the_button(open_lab):
+    tab = open_lab("3rrr")
+    page, s = tab.page, tab.s
+    panel = _panel(s, "ThreeRRRPanel")
+    page.get_by_role("tab", name="Slice").click()
+    set_slider(page, "Fixed value", -1.5)
     assert wait_for(lambda: panel.slice.value == -1.5 and s.q[0] == -1.5)
-    page.get_by_role("tab", name="Cusps").click(timeout=90000)
-    page.get_by_role("button", name="Find cusps in this slice").click(timeout=90000)
+    page.get_by_role("tab", name="Cusps").click()
+    page.get_by_role("button", name="Find cusps in this slice").click()
     # The search runs in a worker: the cusps array is set first, then the dropdown is filled.
-    assert wait_for(lambda: len(panel.cusps) >= 1 and len(panel.pick.options) == len(panel.cusps),
-                    timeout=120)
+    assert wait_for(lambda: len(panel.cusps) >= 1 and len(panel.pick.options) == len(panel.cusps), 120)
     assert np.all(panel.cusps[:, 0] == -1.5)
-    assert panel.pick.options[0].startswith("1: -1.500")
-    page.close()
+    page.get_by_label("Cusp", exact=True).click()
+    first = page.get_by_role("option").first
+    assert first.inner_text().startswith("1: -1.500")
