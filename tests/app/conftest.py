@@ -197,21 +197,23 @@ def slider_value(page, label: str) -> float:
 def drawn_robot(s) -> np.ndarray:
     """Every vertex of the selected robot as sent to the scene (what the browser draws): the
     line nodes' end points role by role, the joint balls, the polygons' vertices and the
-    boxes' centres."""
-    d = s._drawing
-    pts = [np.asarray(h.points, dtype=float) for h in d._segments.values()]
-    pts += [np.asarray(d._joints.points, dtype=float)] if d._joints is not None else []
-    pts += [np.asarray(h.vertices, dtype=float) for h in d._polys.values()]
-    pts += [np.array([h.position], dtype=float) for h in d._boxes.values()]
+    boxes' centres. Read under the session's lock, so an update under way is finished."""
+    with s.lock:
+        d = s._drawing
+        pts = [np.asarray(h.points, dtype=float) for h in d._segments.values()]
+        pts += [np.asarray(d._joints.points, dtype=float)] if d._joints is not None else []
+        pts += [np.asarray(h.vertices, dtype=float) for h in d._polys.values()]
+        pts += [np.array([h.position], dtype=float) for h in d._boxes.values()]
     return np.concatenate([p.reshape(-1, 3) for p in pts])
 
 
-def expected_robot(s, x: np.ndarray) -> np.ndarray:
-    """The same vertices, in the same order, from the robot model for pose ``x`` at the tab's
-    current joints and design."""
+def expected_robot(s, x: np.ndarray | None = None) -> np.ndarray:
+    """The same vertices, in the same order, from the robot model for pose ``x`` (default:
+    the selected assembly mode's) at the tab's current joints and design."""
     from robots import Box, Polygon, Segment, Sphere
 
-    prims = s.robot.scene(s.g, s.q, np.real(x))
+    with s.lock:
+        prims = s.robot.scene(s.g, s.q, np.real(s.x if x is None else x))
     by_role: dict[str, list] = {}
     for p in prims:
         if isinstance(p, Segment):

@@ -188,7 +188,7 @@ def test_robot_and_preset_switch_from_the_page(open_lab):
     choose(page, "Preset", preset)
     assert wait_for(lambda: s.g == g)
     assert np.allclose(s.q, s.robot.home(g))
-    assert np.allclose(drawn_robot(s), expected_robot(s, s.x), atol=1e-6)
+    assert np.allclose(drawn_robot(s), expected_robot(s), atol=1e-6)
     page.get_by_role("tab", name="Geometry").click()
     l1 = page.get_by_label(re.compile(r"^l1( \[.*\])?$"))
     assert float(l1.input_value()) == pytest.approx(g.l1)

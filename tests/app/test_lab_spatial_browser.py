@@ -1,50 +1,29 @@
-"""The delta and stewart labs in a real headless Chromium: a joint slider moves the robot in
-3D, another assembly mode can be selected, the slice and workspace boards are filled, the
-slice point drives the FK (fig. 4.10d), and (Stewart) collisions turn links red and the
-joint table edits the design."""
+"""The delta and stewart labs in a real headless Chromium, driven from the page: a joint
+slider moves the drawn robot in 3D, another assembly mode is drawn from the list, a click in
+the joint-space slice runs the FK (fig. 4.10d), and (Stewart) a typed pose with interfering
+legs turns them red and the joint table edits the design."""
 
 from __future__ import annotations
 
-import io
-
 import numpy as np
 import pytest
-from conftest import wait_for
+from conftest import (
+    choose,
+    click_world,
+    drawn_robot,
+    expected_robot,
+    set_slider,
+    type_number,
+    wait_for,
+)
 
 pytestmark = pytest.mark.browser
 
-#: kind -> (slider label shown once the robot is loaded, boards its panels add)
+#: kind -> (first joint slider's label, boards its panels add)
 ROBOTS = {
     "delta": ("theta1 [rad]", {"complex", "slice", "workspace"}),
     "stewart": ("rho1 [m]", {"complex", "slice", "workspace"}),
 }
-
-
-def _shot(page) -> np.ndarray:
-    from PIL import Image
-
-    return np.asarray(Image.open(io.BytesIO(page.screenshot(timeout=120000))).convert("RGB")).astype(int)
-
-
-def _open(browser, lab, kind):
-    page = browser.new_page(viewport={"width": 1280, "height": 800})
-    before = set(lab.sessions)
-    page.goto(f"http://127.0.0.1:{lab.port}/")
-    assert wait_for(lambda: set(lab.sessions) - before, 90)
-    (cid,) = set(lab.sessions) - before
-    first = lab.sessions[cid]
-    assert wait_for(lambda: getattr(first, "panels", None) is not None, 90)
-    lab.switch_robot(first.client, kind)
-    assert wait_for(
-        lambda: lab.sessions[cid].robot.kind == kind and hasattr(lab.sessions[cid], "panels"), 180
-    )
-    page.wait_for_selector(f"text={ROBOTS[kind][0]}", timeout=180000)
-    page.wait_for_timeout(2500)
-    return page, lab.sessions[cid]
-
-
-def _changed(a: np.ndarray, b: np.ndarray) -> int:
-    return int((np.abs(a[:, :900] - b[:, :900]).sum(axis=-1) > 30).sum())
 
 
 def _panel(s, name):
@@ -52,80 +31,93 @@ def _panel(s, name):
 
 
 @pytest.mark.parametrize("kind", list(ROBOTS))
-def test_slider_and_assembly_mode(browser, lab, kind):
-    page, s = _open(browser, lab, kind)
-    assert ROBOTS[kind][1] <= set(s.boards)
+def test_slider_and_assembly_mode(open_lab, kind):
+    tab = open_lab(kind)
+    page, s = tab.page, tab.s
+    label, boards = ROBOTS[kind]
+    assert boards <= set(s.boards)
     assert not s.robot.planar
     q0 = s.q.copy()
-    x0 = np.real(s.x).copy()
-    img0 = _shot(page)
-    slider = page.get_by_role("slider").first
-    slider.focus()
-    for _ in range(15):
-        slider.press("ArrowRight")
-    assert wait_for(lambda: s.q[0] > q0[0] + 1e-3, 60)
-    assert wait_for(lambda: not np.allclose(np.real(s.x), x0), 60)
-    page.wait_for_timeout(2000)
+    drawn0 = drawn_robot(s)
+    lo, hi = s.robot.joint_limits(s.g)
+    q_new = float(q0[0] + 0.02 * (hi[0] - lo[0]))
+    set_slider(page, label, q_new)
+    assert wait_for(lambda: s.q[0] == pytest.approx(q_new), 60)
     assert np.array_equal(s.q[1:], q0[1:])
-    img1 = _shot(page)
-    assert _changed(img0, img1) > 200
-    # another real assembly mode from the list
+    fk = s.robot.fk(s.g, s.q)
+    drawn1 = drawn_robot(s)
+    assert not np.allclose(drawn1, drawn0, atol=1e-5)
+    assert any(np.allclose(drawn1, expected_robot(s, x), atol=1e-5) for x in fk.pose[fk.real])
+    # another real assembly mode from the list: drawn in that posture
     real = s.real_labels
     assert len(real) >= 2
-    x_first = np.real(s.x).copy()
     target = next(lab_ for lab_ in real if lab_ != s.selected)
-    page.locator("input[value^='σ']").first.click()
-    page.get_by_role("option", name=s.solution_label(target)).click()
+    choose(page, "Assembly mode", s.solution_label(target))
     assert wait_for(lambda: s.selected == target, 60)
-    page.wait_for_timeout(1500)
-    assert not np.allclose(np.real(s.x), x_first)
-    assert np.allclose(np.real(s.x), np.real(s.fk.pose[s.order[target]]))
-    page.close()
+    assert np.allclose(drawn_robot(s), expected_robot(s, fk.pose[s.order[target]]), atol=1e-5)
+    assert not np.allclose(drawn_robot(s), drawn1, atol=1e-5)
 
 
-def test_delta_slice_point_runs_the_fk(browser, lab):
-    page, s = _open(browser, lab, "delta")
-    sl = _panel(s, "DeltaPanel").slice
+def test_delta_slice_click_runs_the_fk(open_lab):
+    tab = open_lab("delta")
+    page, s = tab.page, tab.s
+    panel = _panel(s, "DeltaPanel")
+    sl = panel.slice
     assert sl.worker.wait_idle(60)
     assert sl._drawn is not None and sl._drawn[0] == 2 and sl._drawn[1] == pytest.approx(s.q[2])
-    sl._goto(np.array([0.3, 0.9]))
-    assert np.allclose(s.q, [0.3, 0.9, sl.value])
+    assert panel.ws_worker.wait_idle(60)
+    assert "reachable" in panel.ws_info.content
+    choose(page, "View", sl.board.title)
+    uv = np.array([0.3, 0.9])
+    span = sl.board.xrange[1] - sl.board.xrange[0]
+    before = s.q.copy()
+    assert click_world(tab, sl.board.to_world(uv), lambda: not np.array_equal(s.q, before))
+    assert np.allclose(s.q[:2], uv, atol=0.02 * span) and s.q[2] == pytest.approx(sl.value)
     assert s.fk.real.any()
-    ws = _panel(s, "DeltaPanel")
-    assert ws.ws_worker.wait_idle(60)
-    assert "reachable" in ws.ws_info.content
-    page.close()
+    fk = s.robot.fk(s.g, s.q)
+    assert any(np.allclose(drawn_robot(s), expected_robot(s, x), atol=1e-5) for x in fk.pose[fk.real])
 
 
-def test_stewart_collisions_red_table_and_slices(browser, lab):
-    page, s = _open(browser, lab, "stewart")
+def _vector_row(page, label: str):
+    return page.locator(
+        f"xpath=//label[normalize-space()='{label}']/ancestor::div[contains(@class, 'mantine-Flex-root')][1]"
+        "//input"
+    )
+
+
+def test_stewart_collisions_red_and_joint_table(open_lab):
+    tab = open_lab("stewart")
+    page, s = tab.page, tab.s
     panel = _panel(s, "StewartPanel")
     assert panel.slice_worker.wait_idle(120) and panel.ws_worker.wait_idle(120)
     assert "singular curve" in panel.slice_info.content
     assert "free" in panel.ws_info.content
     assert s.highlight == set() and "none" in panel.collision_md.content
-    img0 = _shot(page)
-    # IK to the example pose of 7.3.1 (x = 0.3, alpha = 0.63): inner legs interfere -> red
-    s.mode = "IK"
-    s.set_pose(np.array([0.3, -0.1, 0.6, 0.63, 0.0, 0.0]))
+    colors0 = {k: np.array(h.colors) for k, h in s._drawing._segments.items()}
+    # the example pose of 7.3.1 (x = 0.3, alpha = 0.63) typed in the IK tab (rho1 stops at its
+    # lower limit): the inner legs interfere and are drawn red
+    page.get_by_role("tab", name="IK").click()
+    pose = (0.3, -0.1, 0.6, 0.63, 0.0, 0.0)
+    for name, v in zip(s.robot.pose_names, pose, strict=True):
+        type_number(page, name, v)
     assert wait_for(lambda: s.highlight == {"leg2", "leg4", "leg6"}, 60)
     assert "leg2–leg4" in panel.collision_md.content
-    page.wait_for_timeout(2000)
-    assert _changed(img0, _shot(page)) > 100
-    # dragging the slice point runs the FK with the two legs of the slice plane
-    q = s.q.copy()
-    panel._goto(q[:2] + 0.01)
-    assert np.allclose(s.q[:2], q[:2] + 0.01) and np.allclose(s.q[2:], q[2:])
-    # platform pushed into the base: both discs get the red overlay, which goes away again
-    s.set_pose(np.array([0.0, 0.0, 0.02, 0.0, 0.0, 0.5]))
+    red = np.array((230, 20, 20))
+    changed = [k for k, h in s._drawing._segments.items() if not np.array_equal(h.colors, colors0[k])]
+    assert changed and any((np.asarray(s._drawing._segments[k].colors) == red).all(-1).any() for k in changed)
+    # the platform pushed into the base: both discs get the red overlay, which goes away again
+    for name, v in zip(("x", "y", "alpha", "gamma", "z"), (0.0, 0.0, 0.0, 0.5, 0.02), strict=True):
+        type_number(page, name, v)
     discs = {"base", "platform"}
     assert wait_for(lambda: discs <= s.highlight and set(panel._red) == discs, 60)
-    s.set_pose(np.array([0.0, 0.0, 0.74, 0.0, 0.0, 0.5]))
+    type_number(page, "z", 0.74)
     assert wait_for(lambda: s.highlight == set() and panel._red == {}, 60)
-    # the joint table edits the design: move a1 outward by 1 cm
-    ha, _ = panel.rows[0]
+    # the joint table edits the design: a1 moved outward by 1 cm, applied from its button
+    page.get_by_role("tab", name="Joints").click()
     a1 = np.array(s.g.a[0])
-    ha.value = tuple(a1 + [0.01, 0.0, 0.0])
-    panel._apply_table()
+    box = _vector_row(page, "a1").first
+    box.fill(f"{a1[0] + 0.01:.6g}")
+    box.press("Enter")
+    page.get_by_role("button", name="Apply joint positions").click()
     assert wait_for(lambda: np.allclose(s.g.a[0], a1 + [0.01, 0.0, 0.0]), 60)
-    page.close()
+    assert np.allclose(drawn_robot(s), expected_robot(s), atol=1e-6)
