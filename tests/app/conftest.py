@@ -176,7 +176,8 @@ def type_number(page, label: str, value: float) -> None:
 
 
 def slider_row(page, label: str) -> Any:
-    """The row of the joint slider labelled ``label`` (its label, track and number box)."""
+    """The GUI row whose label reads ``label`` (e.g. a slider's label, track and number box;
+    viser ties a slider's or a hinted field's label to no input, so rows are found by text)."""
     return page.locator(
         f"xpath=//label[normalize-space()='{label}']/ancestor::div[contains(@class, 'mantine-Flex-root')][1]"
     )
@@ -186,6 +187,13 @@ def set_slider(page, label: str, value: float) -> None:
     """Type ``value`` into the number box beside the slider labelled ``label``."""
     box = slider_row(page, label).locator("input.mantine-NumberInput-input")
     box.fill(f"{value:.10g}")
+    box.press("Enter")
+
+
+def type_text(page, label: str, text: str) -> None:
+    """Type ``text`` into the text field in the row labelled ``label`` and press Enter."""
+    box = slider_row(page, label).locator("input")
+    box.fill(text)
     box.press("Enter")
 
 

@@ -6,12 +6,11 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import free_port, wait_for
+from conftest import choose, free_port, set_slider, type_number, type_text, wait_for
 
 import robots
 from app.hardware.driver import HardwareSet
@@ -20,7 +19,7 @@ from app.settings import Settings
 
 pytestmark = pytest.mark.browser
 ROOT = Path(__file__).resolve().parents[2]
-TOKEN = "lab-token"
+TOKEN = "lab-token-of-16-chars-or-more"
 KIND = "5r" if "5r" in robots.REGISTRY else next(iter(robots.REGISTRY))
 
 
@@ -41,7 +40,7 @@ def rig(tmp_path):
     hw = HardwareSet([f"bench={link_path}"])
     hw.start()
     settings = Settings(hardware_token=TOKEN, camera="http://127.0.0.1:9/stream.mjpg")
-    lab = LabServer("127.0.0.1", free_port(), settings=settings)
+    lab = LabServer("127.0.0.1", free_port(), settings=settings, kind=KIND)
     lab.services["hardware"] = hw
     try:
         assert wait_for(lambda: hw.links["bench"].state().connected, 20)
@@ -53,69 +52,82 @@ def rig(tmp_path):
         emu.wait(5)
 
 
-def _open(browser, lab):
-    page = browser.new_page(viewport={"width": 1280, "height": 900})
-    before = set(lab.sessions)
-    page.goto(f"http://127.0.0.1:{lab.port}/")
-    assert wait_for(lambda: set(lab.sessions) - before)
-    (cid,) = set(lab.sessions) - before
-    first = lab.sessions[cid]
-    assert wait_for(lambda: getattr(first, "panels", None) is not None)
-    if first.robot.kind != KIND:
-        lab.switch_robot(first.client, KIND)
-    assert wait_for(lambda: lab.sessions[cid].robot.kind == KIND and lab.sessions[cid].panels)
-    s = lab.sessions[cid]
-    (panel,) = [p for p in s.panels if isinstance(p, RealRobotPanel)]
-    page.wait_for_selector("text=STOP real robot", timeout=120000)  # the CI box is loaded
-    return page, s, panel
+def _fresh_states(link, n: int = 3) -> bool:
+    """Wait until the controller has reported ``n`` new states (about 0.1 s apart)."""
+    seen = [link.state().updated]
+
+    def more() -> bool:
+        u = link.state().updated
+        if u != seen[-1]:
+            seen.append(u)
+        return len(seen) > n
+
+    return wait_for(more, 15, 0.02)
 
 
-def test_real_robot_panel(browser, rig):
+def test_real_robot_panel(open_lab, rig):
     lab, link = rig
-    page, s, panel = _open(browser, lab)
+    tab = open_lab(KIND, (1280, 900), server=lab)
+    page, s = tab.page, tab.s
+    (panel,) = [p for p in s.panels if isinstance(p, RealRobotPanel)]
+    page.get_by_role("button", name="STOP real robot").wait_for()
+    page.get_by_role("tab", name="Real robot").click()
+    assert page.locator('img[alt="camera"][src="http://127.0.0.1:9/stream.mjpg"]').count() == 1
     # without the token nothing is controlled
-    panel.toggle_lease()
+    page.get_by_role("button", name="Take lease").click()
+    page.get_by_text("Control needs the server's hardware token").first.wait_for()
     assert panel.lease is None and not link.lease_info()["held"]
-    panel.token_text.value = TOKEN
-    panel.toggle_lease()
+    type_text(page, "Token", TOKEN)
+    assert wait_for(lambda: panel.token_text.value == TOKEN)
+    page.get_by_role("button", name="Take lease").click()
+    page.get_by_role("button", name="Release lease").wait_for()
     assert panel.lease is not None and link.lease_info()["held"]
-    assert panel.arm()
+    page.get_by_role("button", name="Arm (clear the stop)").click()
     assert wait_for(lambda: link.state().armed, 15)
     # the measured robot is drawn as a ghost
     assert wait_for(lambda: panel._ghost is not None, 15)
-    # send the simulated configuration: move one slider's joint, then send
-    lo, hi = s.robot.joint_limits(s.g)
-    q = s.q.copy()
-    q[0] = q[0] + 0.05 * (hi[0] - lo[0]) * (1 if q[0] < 0.5 * (lo[0] + hi[0]) else -1)
-    s.set_joints(q)
-    assert panel.send_simulated()
+    # send the simulated configuration: move the first joint's slider, then send
     names = list(s.robot.joint_names)
-    assert wait_for(lambda: abs(link.state().joints[names[0]] - s.q[0]) < 1e-3, 20)
+    lo, hi = s.robot.joint_limits(s.g)
+    q0 = float(s.q[0])
+    q_new = q0 + 0.05 * (hi[0] - lo[0]) * (1 if q0 < 0.5 * (lo[0] + hi[0]) else -1)
+    page.get_by_role("tab", name="FK").click()
+    set_slider(page, s.joint_sliders[0].label, q_new)
+    assert wait_for(lambda: s.q[0] == pytest.approx(q_new))
+    page.get_by_role("tab", name="Real robot").click()
+    page.get_by_role("button", name="Send simulated configuration").click()
+    assert wait_for(lambda: abs(link.state().joints[names[0]] - q_new) < 1e-3, 20)
     # hold-to-move: pressing "Jog +" moves joint 0 up while held, and it stops after release
-    panel.joint_dropdown.value = names[0]
+    choose(page, "Joint (jog, PID)", names[0])
     before = link.state().joints[names[0]]
-    page.get_by_text("Real robot", exact=True).first.click(timeout=120000)
-    assert page.locator('img[alt="camera"][src="http://127.0.0.1:9/stream.mjpg"]').count() == 1
     button = page.get_by_role("button", name="Jog + (hold)")
-    button.scroll_into_view_if_needed(timeout=120000)
+    button.scroll_into_view_if_needed()
     box = button.bounding_box()
     page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
     page.mouse.down()
-    page.wait_for_timeout(800)
-    page.mouse.up()
     assert wait_for(lambda: link.state().joints[names[0]] > before + 1e-3, 15)
-    time.sleep(0.6)
-    settled = link.state().joints[names[0]]
-    time.sleep(0.5)
-    assert link.state().joints[names[0]] == pytest.approx(settled, abs=1e-3)  # released = stopped
-    # PID gains round-trip through the controller
-    panel.kp.value, panel.ki.value, panel.kd.value = 7.5, 0.25, 0.0
-    assert panel.apply_gains()
-    panel.kp.value = 0.0
-    panel.read_gains()
-    assert panel.kp.value == pytest.approx(7.5)
+    page.mouse.up()
+    # released = stopped: the joint reaches the last jog target, which then stays put
+    assert wait_for(lambda: abs(link.state().joints[names[0]] - link.state().target[names[0]]) < 1e-3, 15), (
+        link.state(),
+        before,
+    )
+    target = link.state().target[names[0]]
+    assert _fresh_states(link)
+    assert link.state().target[names[0]] == target
+    assert link.state().joints[names[0]] == pytest.approx(target, abs=1e-3)
+    # PID gains round-trip through the controller, typed and read back on the page
+    for label, v in (("kp", 7.5), ("ki", 0.25), ("kd", 0.0)):
+        type_number(page, label, v)
+    assert wait_for(lambda: (panel.kp.value, panel.ki.value, panel.kd.value) == (7.5, 0.25, 0.0))
+    page.get_by_role("button", name="Apply gains").click()
+    assert wait_for(lambda: link.pid(0) == pytest.approx((7.5, 0.25, 0.0)), 15)
+    type_number(page, "kp", 0.0)
+    assert wait_for(lambda: panel.kp.value == 0.0)
+    page.get_by_role("button", name="Read gains").click()
+    assert wait_for(lambda: page.get_by_label("kp", exact=True).input_value() == "7.5", 15)
     # the big STOP button works from the browser, for anyone
-    page.get_by_role("button", name="STOP real robot").click(timeout=120000)
+    page.get_by_role("button", name="STOP real robot").click()
     assert wait_for(lambda: not link.state().armed and link.state().fault == "STOP", 15)
     # closing the tab releases the lease
     page.close()
