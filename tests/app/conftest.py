@@ -233,6 +233,15 @@ def expected_robot(s, x: np.ndarray | None = None) -> np.ndarray:
     return np.concatenate([p.reshape(-1, 3) for p in pts])
 
 
+def board_world(board: Any, uv: np.ndarray) -> np.ndarray:
+    """World position of data point ``uv`` on ``board`` (boards placed by a frame map their
+    board-frame point through it)."""
+    p = board.to_world(np.asarray(uv, dtype=float))
+    if hasattr(board, "_R"):
+        p = board._t + board._R @ p
+    return p
+
+
 def to_screen(tab: LabTab, world: np.ndarray) -> tuple[float, float]:
     """Page pixel of world point ``world`` through the camera the browser reported (viser's
     OpenCV convention: +z forward, +y down; ``fov`` is vertical) on the 3D canvas."""

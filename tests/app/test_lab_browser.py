@@ -58,10 +58,11 @@ def test_slider_moves_robot_and_complex_plane(open_lab):
     plat0 = drawn_robot(s)
     dots0 = _solutions(s)
     img0 = _shot(page)
-    set_slider(page, "l1 [u]", q0[0] + 0.12)
-    assert wait_for(lambda: s.q[0] == pytest.approx(q0[0] + 0.12))
+    l1 = round(float(q0[0]) + 0.12, 3)  # on a 0.001 slider step
+    set_slider(page, "l1 [u]", l1)
+    assert wait_for(lambda: s.q[0] == pytest.approx(l1))
     assert s.q[1] == q0[1]
-    assert slider_value(page, "l1 [u]") == pytest.approx(q0[0] + 0.12)
+    assert slider_value(page, "l1 [u]") == pytest.approx(l1)
     # the drawn platform is the model's platform of one FK solution at the new joints
     fk = s.robot.fk(s.g, s.q)
     plat1 = drawn_robot(s)
@@ -77,8 +78,8 @@ def test_slider_moves_robot_and_complex_plane(open_lab):
     u, v = to_screen(tab, s.boards["complex"].center)
     assert 0 < u < width and 0 < v < 800
     dots1 = _solutions(s)
-    set_slider(page, "l1 [u]", q0[0] + 0.2)
-    assert wait_for(lambda: s.q[0] == pytest.approx(q0[0] + 0.2))
+    set_slider(page, "l1 [u]", l1 + 0.08)
+    assert wait_for(lambda: s.q[0] == pytest.approx(l1 + 0.08))
     assert np.linalg.norm(_solutions(s) - dots1, axis=-1).min() > 1e-4
 
 
@@ -111,8 +112,9 @@ def test_two_tabs_are_independent(open_lab):
     b = open_lab("2rpr-pr", server=a.server)
     assert a.s is not b.s
     qa, plat_a = a.s.q.copy(), drawn_robot(a.s)
-    set_slider(b.page, "l2 [u]", float(qa[1]) + 0.1)
-    assert wait_for(lambda: b.s.q[1] == pytest.approx(qa[1] + 0.1))
+    l2 = round(float(qa[1]) + 0.1, 3)
+    set_slider(b.page, "l2 [u]", l2)
+    assert wait_for(lambda: b.s.q[1] == pytest.approx(l2))
     assert not np.allclose(drawn_robot(b.s), plat_a, atol=1e-4)
     assert np.array_equal(a.s.q, qa)  # tab A did not move
     assert np.array_equal(drawn_robot(a.s), plat_a)
@@ -129,8 +131,9 @@ def test_phone_viewport_controls_work(open_lab):
     box.scroll_into_view_if_needed()
     top = box.bounding_box()
     assert top is not None and 0 <= top["x"] and top["x"] + top["width"] <= 390
-    set_slider(page, "l1 [u]", float(q0[0]) - 0.1)
-    assert wait_for(lambda: s.q[0] == pytest.approx(q0[0] - 0.1))
+    l1 = round(float(q0[0]) - 0.1, 3)
+    set_slider(page, "l1 [u]", l1)
+    assert wait_for(lambda: s.q[0] == pytest.approx(l1))
 
 
 def test_ik_mode_typed_pose_moves_joints(open_lab):

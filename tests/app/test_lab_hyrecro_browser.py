@@ -41,22 +41,11 @@ def _changes_from(page, before: np.ndarray, pixels: int = 200) -> bool:
     return False
 
 
-def _open_hyrecro(browser, lab):
-    page = browser.new_page(viewport={"width": 1280, "height": 800})
-    before = set(lab.sessions)
-    page.goto(f"http://127.0.0.1:{lab.port}/")
-    assert wait_for(lambda: set(lab.sessions) - before, timeout=120)
-    (cid,) = set(lab.sessions) - before
-    first = lab.sessions[cid]
-    first.robot_dropdown.value = "hyrecro"  # the robot list (same callback as the dropdown)
-    assert wait_for(
-        lambda: lab.sessions[cid] is not first and lab.sessions[cid].robot.kind == "hyrecro", timeout=120
-    )
-    s = lab.sessions[cid]
-    page.get_by_role("tab", name="Climb").wait_for(timeout=120000)
-    page.wait_for_timeout(2500)
-    panel = next(p for p in s.panels if type(p).__name__ == "HyReCRoPanel")
-    return page, s, panel
+def _open_hyrecro(open_lab):
+    tab = open_lab("hyrecro")
+    tab.page.get_by_role("tab", name="Climb").wait_for()
+    panel = next(p for p in tab.s.panels if type(p).__name__ == "HyReCRoPanel")
+    return tab.page, tab.s, panel
 
 
 def _look(s, position, look_at, up=(0.0, 0.0, 1.0)) -> None:
@@ -69,12 +58,11 @@ def _look(s, position, look_at, up=(0.0, 0.0, 1.0)) -> None:
 
 
 def _tab(page, name: str) -> None:
-    page.get_by_role("tab", name=name).click(timeout=60000)
-    page.wait_for_timeout(400)
+    page.get_by_role("tab", name=name).click()
 
 
-def test_hyrecro_lab_joint_switch_foot_and_ik(browser, lab):
-    page, s, panel = _open_hyrecro(browser, lab)
+def test_hyrecro_lab_joint_switch_foot_and_ik(open_lab):
+    page, s, panel = _open_hyrecro(open_lab)
     assert panel.fixed == "A"
     # at home both feet stand on beam b1: foot B may be attached
     _tab(page, "Climb")
@@ -101,13 +89,16 @@ def test_hyrecro_lab_joint_switch_foot_and_ik(browser, lab):
     # foot A is in the air now: switching is refused (no "walking on the air", 5.5.1)
     _tab(page, "Climb")
     page.get_by_role("button", name="Switch foot").click()
-    page.wait_for_timeout(1000)
+    page.get_by_text("Foot A is not on a beam face").first.wait_for()
     assert panel.fixed == "B"
 
     # IK: put foot A back on the beam 25 cm behind foot B, same orientation
     _tab(page, "R_f")
     page.get_by_role("button", name="Target = current free foot").click()
-    page.wait_for_timeout(500)
+    free_pos, _ = s.robot.euler_of(panel.T_world_A)
+    assert wait_for(
+        lambda: abs(panel.tx.value - free_pos[0]) < 1e-3 and abs(panel.tz.value - free_pos[2]) < 1e-3
+    )
     target = T_B.copy()
     target[:3, 3] += T_B[:3, :3] @ np.array([-25.0, 0.0, 0.0])
     pos, ang = s.robot.euler_of(target)

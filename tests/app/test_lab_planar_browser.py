@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import choose, click_world, drawn_robot, expected_robot, set_slider, wait_for
+from conftest import board_world, choose, click_world, drawn_robot, expected_robot, set_slider, wait_for
 
 pytestmark = pytest.mark.browser
 
@@ -42,7 +42,7 @@ def test_slider_and_assembly_mode(open_lab, kind):
     q0 = s.q.copy()
     drawn0 = drawn_robot(s)
     lo, hi = s.robot.joint_limits(s.g)
-    q_new = float(q0[0] + 0.03 * (hi[0] - lo[0]))
+    q_new = round(float(q0[0] + 0.03 * (hi[0] - lo[0])), 3)  # on a 0.001 slider step
     set_slider(page, label, q_new)
     assert wait_for(lambda: s.q[0] == pytest.approx(q_new))
     assert np.array_equal(s.q[1:], q0[1:])
@@ -73,7 +73,7 @@ def test_3rpr_slice_click_runs_the_fk_and_joint_f_reshapes_the_locus(open_lab):
     uv = np.array([0.65, 0.45])
     span = sl.board.xrange[1] - sl.board.xrange[0]
     before = s.q.copy()
-    assert click_world(tab, sl.board.to_world(uv), lambda: not np.array_equal(s.q, before))
+    assert click_world(tab, board_world(sl.board, uv), lambda: not np.array_equal(s.q, before))
     assert np.allclose(s.q[[0, 2]], uv, atol=0.02 * span) and s.q[1] == pytest.approx(sl.value)
     # shifting F (the "F: d3" slider) makes the robot non-analytic and redraws the locus
     set_slider(page, "F: d3", 0.05)

@@ -90,7 +90,7 @@ def test_real_robot_panel(open_lab, rig):
     names = list(s.robot.joint_names)
     lo, hi = s.robot.joint_limits(s.g)
     q0 = float(s.q[0])
-    q_new = q0 + 0.05 * (hi[0] - lo[0]) * (1 if q0 < 0.5 * (lo[0] + hi[0]) else -1)
+    q_new = round(q0 + 0.05 * (hi[0] - lo[0]) * (1 if q0 < 0.5 * (lo[0] + hi[0]) else -1), 3)
     page.get_by_role("tab", name="FK").click()
     set_slider(page, s.joint_sliders[0].label, q_new)
     assert wait_for(lambda: s.q[0] == pytest.approx(q_new))

@@ -9,7 +9,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from conftest import open_workspace_tab, wait_for
+from conftest import choose, open_workspace_tab, wait_for
 
 pytestmark = pytest.mark.browser
 
@@ -33,8 +33,8 @@ def _refused(page, sweep, text: str) -> None:
     assert sweep._thread is None or not sweep._thread.is_alive()
 
 
-def test_sweep_overlays_grow_with_the_stroke_and_cancel(browser, lab, lab_jobs, monkeypatch):
-    page, s, panel = open_workspace_tab(browser, lab, lab_jobs)
+def test_sweep_overlays_grow_with_the_stroke_and_cancel(open_lab, lab_jobs, monkeypatch):
+    page, s, panel = open_workspace_tab(open_lab, lab_jobs)
     sweep = panel.sweep
     panel.budget.value = 3.0
     panel.cells.value = 30
@@ -83,9 +83,9 @@ def test_sweep_overlays_grow_with_the_stroke_and_cancel(browser, lab, lab_jobs, 
     page.get_by_label("Show sweep").click()
     page.get_by_label("l_max = 2 (blue)").click()
     assert wait_for(lambda: all(n.visible for n in nodes))
-    s.view_dropdown.value = "Design sweep"
-    page.wait_for_timeout(3000)
-    page.screenshot(path="/tmp/sweep.png")
+    camera = np.array(s.client.camera.position)
+    choose(page, "View", "Design sweep")
+    assert wait_for(lambda: not np.allclose(s.client.camera.position, camera))
 
     # one job fails on its worker: it is listed as failed, the other two are drawn
     submit = lab_jobs.submit

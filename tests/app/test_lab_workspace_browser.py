@@ -11,8 +11,8 @@ from conftest import open_workspace_tab, wait_for
 pytestmark = pytest.mark.browser
 
 
-def test_run_export_compare_and_cancel(browser, lab, lab_jobs):
-    page, s, panel = open_workspace_tab(browser, lab, lab_jobs)
+def test_run_export_compare_and_cancel(open_lab, lab_jobs):
+    page, s, panel = open_workspace_tab(open_lab, lab_jobs)
     panel.budget.value = 5.0
     panel.cells.value = 30
     page.get_by_role("button", name="Run workspace").click()
