@@ -168,6 +168,23 @@ def choose(page, label: str, option: str) -> None:
     page.get_by_role("option", name=option, exact=True).click()
 
 
+def choose_view(tab: LabTab, view: str) -> None:
+    """Pick ``view`` in the View menu and wait until the camera the browser reports has moved
+    and come to rest (a click sent before would land on the previous view)."""
+    start = np.array(tab.s.client.camera.position)
+    choose(tab.page, "View", view)
+    assert wait_for(lambda: not np.allclose(tab.s.client.camera.position, start))
+    last = [np.array(tab.s.client.camera.position), 0]
+
+    def still() -> bool:
+        now = np.array(tab.s.client.camera.position)
+        last[1] = last[1] + 1 if np.allclose(now, last[0], atol=1e-9) else 0
+        last[0] = now
+        return last[1] >= 3
+
+    assert wait_for(still, 20, 0.1)
+
+
 def type_number(page, label: str, value: float) -> None:
     """Type ``value`` into the number box labelled ``label`` and press Enter."""
     box = page.get_by_label(label, exact=True)

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from conftest import (
     choose,
+    choose_view,
     click_world,
     drawn_robot,
     expected_robot,
@@ -72,9 +73,7 @@ def test_slider_moves_robot_and_complex_plane(open_lab):
     assert np.linalg.norm(_solutions(s) - dots0, axis=-1).min() > 1e-4
     assert _left_changes(page, img0, width, 200)
     # the View menu frames the complex plane: its board is inside the 3D view
-    camera0 = np.array(s.client.camera.position)
-    choose(page, "View", "Complex plane of phi")
-    assert wait_for(lambda: not np.allclose(s.client.camera.position, camera0))
+    choose_view(tab, "Complex plane of phi")
     u, v = to_screen(tab, s.boards["complex"].center)
     assert 0 < u < width and 0 < v < 800
     dots1 = _solutions(s)

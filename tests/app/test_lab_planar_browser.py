@@ -7,7 +7,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import board_world, choose, click_world, drawn_robot, expected_robot, set_slider, wait_for
+from conftest import (
+    board_world,
+    choose,
+    choose_view,
+    click_world,
+    drawn_robot,
+    expected_robot,
+    set_slider,
+    wait_for,
+)
 
 pytestmark = pytest.mark.browser
 
@@ -68,7 +77,7 @@ def test_3rpr_slice_click_runs_the_fk_and_joint_f_reshapes_the_locus(open_lab):
     assert sl._drawn is not None and sl._drawn[0] == 1 and sl._drawn[1] == pytest.approx(s.q[1])
     locus0 = np.array(sl.board._nodes["curve/sing-parallel"].points)
     # framed from the View menu, a click on the slice plane runs the FK there (fig. 4.10d)
-    choose(page, "View", sl.board.title)
+    choose_view(tab, sl.board.title)
     page.get_by_role("tab", name="Slice").click()
     uv = np.array([0.65, 0.45])
     span = sl.board.xrange[1] - sl.board.xrange[0]

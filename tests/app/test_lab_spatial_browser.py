@@ -10,6 +10,7 @@ import pytest
 from conftest import (
     board_world,
     choose,
+    choose_view,
     click_world,
     drawn_robot,
     expected_robot,
@@ -61,14 +62,14 @@ def test_slider_and_assembly_mode(open_lab, kind):
 
 def test_delta_slice_click_runs_the_fk(open_lab):
     tab = open_lab("delta")
-    page, s = tab.page, tab.s
+    s = tab.s
     panel = _panel(s, "DeltaPanel")
     sl = panel.slice
     assert sl.worker.wait_idle(60)
     assert sl._drawn is not None and sl._drawn[0] == 2 and sl._drawn[1] == pytest.approx(s.q[2])
     assert panel.ws_worker.wait_idle(60)
     assert "reachable" in panel.ws_info.content
-    choose(page, "View", sl.board.title)
+    choose_view(tab, sl.board.title)
     uv = np.array([0.3, 0.9])
     span = sl.board.xrange[1] - sl.board.xrange[0]
     before = s.q.copy()
