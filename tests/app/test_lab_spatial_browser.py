@@ -80,6 +80,21 @@ def test_delta_slice_click_runs_the_fk(open_lab):
     assert any(np.allclose(drawn_robot(s), expected_robot(s, x), atol=1e-5) for x in fk.pose[fk.real])
 
 
+def _type_pose(page, s, values: dict[str, float]) -> None:
+    """Type pose values one box at a time, each once the tab has redrawn for the previous one
+    (viser runs callbacks on a thread pool: typed back to back, an older callback can finish
+    last). A Stewart pose always has its IK, so every new value redraws."""
+    redraws = [0]
+    s.on_change(lambda _changed: redraws.__setitem__(0, redraws[0] + 1))
+    boxes = dict(zip(s.robot.pose_names, s.pose_numbers, strict=True))
+    for name, v in values.items():
+        if boxes[name].value == v:
+            continue  # the same value sends no update
+        count = redraws[0]
+        type_number(page, name, v)
+        assert wait_for(lambda count=count: redraws[0] > count, 30), name
+
+
 def _vector_row(page, label: str):
     return page.locator(
         f"xpath=//label[normalize-space()='{label}']/ancestor::div[contains(@class, 'mantine-Flex-root')][1]"
@@ -99,20 +114,17 @@ def test_stewart_collisions_red_and_joint_table(open_lab):
     # the example pose of 7.3.1 (x = 0.3, alpha = 0.63) typed in the IK tab (rho1 stops at its
     # lower limit): the inner legs interfere and are drawn red
     page.get_by_role("tab", name="IK").click()
-    pose = (0.3, -0.1, 0.6, 0.63, 0.0, 0.0)
-    for name, v in zip(s.robot.pose_names, pose, strict=True):
-        type_number(page, name, v)
+    _type_pose(page, s, {"x": 0.3, "y": -0.1, "z": 0.6, "alpha": 0.63, "beta": 0.0, "gamma": 0.0})
     assert wait_for(lambda: s.highlight == {"leg2", "leg4", "leg6"}, 60)
     assert "leg2–leg4" in panel.collision_md.content
     red = np.array((230, 20, 20))
     changed = [k for k, h in s._drawing._segments.items() if not np.array_equal(h.colors, colors0[k])]
     assert changed and any((np.asarray(s._drawing._segments[k].colors) == red).all(-1).any() for k in changed)
     # the platform pushed into the base: both discs get the red overlay, which goes away again
-    for name, v in zip(("x", "y", "alpha", "gamma", "z"), (0.0, 0.0, 0.0, 0.5, 0.02), strict=True):
-        type_number(page, name, v)
+    _type_pose(page, s, {"x": 0.0, "y": 0.0, "alpha": 0.0, "gamma": 0.5, "z": 0.02})
     discs = {"base", "platform"}
     assert wait_for(lambda: discs <= s.highlight and set(panel._red) == discs, 60)
-    type_number(page, "z", 0.74)
+    _type_pose(page, s, {"z": 0.74})
     assert wait_for(lambda: s.highlight == set() and panel._red == {}, 60)
     # the joint table edits the design: a1 moved outward by 1 cm, applied from its button
     page.get_by_role("tab", name="Joints").click()
