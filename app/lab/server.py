@@ -22,6 +22,7 @@ from typing import Any
 
 import viser
 
+import robots
 from app.lab.origin import install_origin_check, trusted_names
 from app.lab.session import Session
 
@@ -35,10 +36,18 @@ class _Tab:
 
 
 class LabServer:
-    """Owns the viser server and the per-client sessions (created in ``on_client_connect``)."""
+    """Owns the viser server and the per-client sessions (created in ``on_client_connect``).
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 8080, *, settings: Any = None) -> None:
+    ``kind`` is the robot a new tab opens on (default: the first of ``robots.REGISTRY``).
+    """
+
+    def __init__(
+        self, host: str = "127.0.0.1", port: int = 8080, *, settings: Any = None, kind: str | None = None
+    ) -> None:
+        if kind is not None and kind not in robots.REGISTRY:
+            raise ValueError(f"kind: unknown robot {kind!r}; one of {', '.join(robots.REGISTRY)}")
         self.settings = settings
+        self.kind = kind
         self.services: dict[str, Any] = {}
         self.server = viser.ViserServer(host=host, port=port, label="ParoLab", verbose=False)
         #: client_id -> the peer address of its websocket (for the hardware token log)
@@ -94,7 +103,7 @@ class LabServer:
                     return  # gone already, or refused by the Origin check (its early messages
                     # are still delivered after the close, the camera one included)
                 with self._in_flight(client):
-                    tab.session = Session(client, app=self)
+                    tab.session = Session(client, self.kind, app=self)
                     with self._lock:
                         first = not self._camera_set
                         self._camera_set = True
