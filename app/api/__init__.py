@@ -6,8 +6,9 @@ from pathlib import Path
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import HTMLResponse, JSONResponse
+from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
+from fastapi_offline import FastAPIOffline
 
 from app import jobs
 from app.api.routers import hardware as hardware_router
@@ -28,7 +29,11 @@ def field_error_response(exc: FieldError) -> JSONResponse:
 
 def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or Settings()
-    api = FastAPI(
+    # /docs and /redoc load Swagger UI and ReDoc from the fastapi-offline package (no CDN:
+    # a classroom network may have no internet)
+    api = FastAPIOffline(
+        favicon_url="/favicon.ico",
+        static_url="/static-docs",
         title="ParoLab API",
         version="1.0",
         description="Kinematics of parallel robots (Peidró 2018) for scripts and headless tests.",
@@ -68,6 +73,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         )
         html = (STATIC_DIR / "index.html").read_text()
         return HTMLResponse(html.replace("{{ROBOTS}}", items).replace("{{LAB_URL}}", lab))
+
+    @api.get("/favicon.ico", include_in_schema=False)
+    def favicon() -> FileResponse:
+        return FileResponse(STATIC_DIR / "favicon.svg", media_type="image/svg+xml")
 
     api.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
     return api
