@@ -21,6 +21,7 @@ from robots._base import (
     geometry_to_dict,
     scalar_fields,
 )
+from robots._params import GeometryEntry, field_message, geometry_entries
 from robots.delta import Delta, DeltaGeometry
 from robots.fivebar import FiveBar, FiveBarGeometry
 from robots.hyrecro import HyReCRo, HyReCRoGeometry
@@ -49,6 +50,7 @@ __all__ = [
     "FiveBar",
     "FiveBarGeometry",
     "FKSolutions",
+    "GeometryEntry",
     "HyReCRo",
     "HyReCRoGeometry",
     "IKSolutions",
@@ -67,6 +69,8 @@ __all__ = [
     "ThreeRPRGeometry",
     "ThreeRRR",
     "ThreeRRRGeometry",
+    "field_message",
+    "geometry_entries",
     "geometry_to_dict",
     "scalar_fields",
     "get",

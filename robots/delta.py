@@ -27,6 +27,7 @@ from robots._base import (
     Sphere,
     vec3,
 )
+from robots._params import param
 
 #: Joint limits (rad): the arm cannot rise more than 60 deg above horizontal nor fold past
 #: 110 deg below it (interference with the base), common for industrial Deltas.
@@ -43,10 +44,10 @@ class DeltaGeometry:
     All > 0; la + lb > |R - r| so that the platform can be assembled.
     """
 
-    R: float = 0.2
-    r: float = 0.05
-    la: float = 0.25
-    lb: float = 0.5
+    R: float = param(0.2, "m", "radius of the arm hinges on the base")
+    r: float = param(0.05, "m", "radius of the forearm joints on the platform")
+    la: float = param(0.25, "m", "arm length (hinge to elbow)")
+    lb: float = param(0.5, "m", "forearm (parallelogram) length")
 
     def __post_init__(self) -> None:
         R = check_positive(self.R, "geometry.R")

@@ -26,6 +26,7 @@ from robots._base import (
     Sphere,
     vec3,
 )
+from robots._params import param
 from robots._planar import check_options, int_value, polylines
 
 
@@ -37,11 +38,11 @@ class FiveBarGeometry:
     d: distance between the fixed joints. All > 0.
     """
 
-    l1: float = 1.0
-    l2: float = 1.0
-    l3: float = 1.0
-    l4: float = 1.0
-    d: float = 1.0
+    l1: float = param(1.0, "u", "proximal link A1-B1 (driven by theta1)")
+    l2: float = param(1.0, "u", "distal link B1-P")
+    l3: float = param(1.0, "u", "distal link B2-P")
+    l4: float = param(1.0, "u", "proximal link A2-B2 (driven by theta2)")
+    d: float = param(1.0, "u", "distance between the fixed joints A1 = (0, 0) and A2 = (d, 0)")
 
     def __post_init__(self) -> None:
         for name in ("l1", "l2", "l3", "l4", "d"):

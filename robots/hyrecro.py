@@ -36,6 +36,7 @@ from robots._base import (
     int_option,
     vec3,
 )
+from robots._params import param
 
 #: Largest ``samples`` of the feasible-region and PSIK-workspace verbs.
 MAX_SAMPLES = 200_000
@@ -54,12 +55,12 @@ class HyReCRoGeometry:
     for every c = p cos(phi) - b).
     """
 
-    b: float = 4.0
-    p: float = 4.0
-    rho0: float = 19.0
-    drho: float = 6.0
-    t: float = 15.6
-    h: float = 16.0
+    b: float = param(4.0, "cm", "half-distance between the base joints of a module (fig. 5.1b)")
+    p: float = param(4.0, "cm", "half-distance between the platform joints of a module (fig. 5.1b)")
+    rho0: float = param(19.0, "cm", "shortest actuator length rho0 (3.3)")
+    drho: float = param(6.0, "cm", "actuator stroke Δrho: lengths in [rho0, rho0 + Δrho]")
+    t: float = param(15.6, "cm", "distance between the hip axes (fig. 5.1a)")
+    h: float = param(16.0, "cm", "core-link length (fig. 5.2)")
 
     def __post_init__(self) -> None:
         b = check_positive(self.b, "geometry.b")

@@ -27,6 +27,7 @@ from robots._base import (
     int_option,
     vec3,
 )
+from robots._params import param
 
 
 @dataclass(frozen=True)
@@ -38,12 +39,12 @@ class RPRPRGeometry:
     l_min, l_max: actuator length limits (rho0 and rho0 + drho for HyReCRo, thesis 3.3).
     """
 
-    a1: float = 0.3
-    a2: float = -0.7
-    b1: float = 0.6
-    b2: float = 0.5
-    l_min: float = 0.05
-    l_max: float = 2.0
+    a1: float = param(0.3, "u", "x of the base joint A1 = (a1, 0)")
+    a2: float = param(-0.7, "u", "x of the base joint A2 = (a2, 0); must differ from a1")
+    b1: float = param(0.6, "u", "distance from the platform centre P to its joint B1")
+    b2: float = param(0.5, "u", "distance from the platform centre P to its joint B2")
+    l_min: float = param(0.05, "u", "shortest actuator length l_i (lower joint limit)")
+    l_max: float = param(2.0, "u", "longest actuator length l_i (upper joint limit)")
 
     def __post_init__(self) -> None:
         a1 = check_finite(self.a1, "geometry.a1")

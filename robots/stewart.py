@@ -35,6 +35,7 @@ from robots._base import (
     Sphere,
     vec3,
 )
+from robots._params import param
 
 Points = tuple[tuple[float, float, float], ...]
 
@@ -73,10 +74,10 @@ class StewartGeometry:
     Default: the double-ring design of table 7.2.
     """
 
-    a: Points = _DOUBLE_RING_A
-    b: Points = _DOUBLE_RING_B
-    rho_min: float = 0.55
-    rho_max: float = 1.0
+    a: Points = param(_DOUBLE_RING_A, "m", "universal-joint centre A{j}, base frame W [x, y, z]")
+    b: Points = param(_DOUBLE_RING_B, "m", "spherical-joint centre B{j}, platform frame Σ [x, y, z]")
+    rho_min: float = param(0.55, "m", "shortest leg length rho_j (lower joint limit)")
+    rho_max: float = param(1.0, "m", "longest leg length rho_j (upper joint limit)")
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "a", _points(self.a, "a"))

@@ -32,6 +32,7 @@ from robots._base import (
     Sphere,
     vec3,
 )
+from robots._params import param
 from robots._planar import PlatformFrameXYPhi, check_options, choice, float_value, int_value, polylines
 
 GAMMA_NAMES = ("0-", "0+", "pi+", "pi-")
@@ -46,12 +47,12 @@ class ThreeRPRGeometry:
     needs c3 l2 != c2 l3 cos(beta) (platform not similar to the base, thesis 3.4).
     """
 
-    c2: float = 1.1
-    c3: float = 0.3
-    d3: float = 0.0
-    l2: float = 0.7
-    l3: float = 0.4
-    beta: float = 0.0
+    c2: float = param(1.1, "u", "x of the base joint C = (c2, 0)")
+    c3: float = param(0.3, "u", "x of the base joint F = (c3, d3)")
+    d3: float = param(0.0, "u", "y of the base joint F = (c3, d3); 0 with beta = 0 or pi: analytic robot")
+    l2: float = param(0.7, "u", "platform side |BD|")
+    l3: float = param(0.4, "u", "platform side |BE|")
+    beta: float = param(0.0, "rad", "platform angle DBE")
 
     def __post_init__(self) -> None:
         c2 = check_finite(self.c2, "geometry.c2")

@@ -26,6 +26,7 @@ from robots._base import (
     Sphere,
     vec3,
 )
+from robots._params import param
 from robots._planar import PlatformFrameXYPhi, check_options, choice, float_value, int_value, polylines
 
 
@@ -41,12 +42,12 @@ class ThreeRRRGeometry:
     legs; h: side of the platform triangle; O2 = (c2x, 0), O3 = (c3x, c3y) (O1 = (0, 0)).
     Thesis values a_j = 0.18, b_j = 0.22, h = 0.15, c2x = 0.5, c3x = c3y = 0.3."""
 
-    a: tuple[float, float, float] = (0.18, 0.18, 0.18)
-    b: tuple[float, float, float] = (0.22, 0.22, 0.22)
-    h: float = 0.15
-    c2x: float = 0.5
-    c3x: float = 0.3
-    c3y: float = 0.3
+    a: tuple[float, float, float] = param((0.18, 0.18, 0.18), "m", "proximal link length a{j} of leg {j}")
+    b: tuple[float, float, float] = param((0.22, 0.22, 0.22), "m", "distal link length b{j} of leg {j}")
+    h: float = param(0.15, "m", "side of the platform triangle")
+    c2x: float = param(0.5, "m", "x of the base joint O2 = (c2x, 0)")
+    c3x: float = param(0.3, "m", "x of the base joint O3 = (c3x, c3y)")
+    c3y: float = param(0.3, "m", "y of the base joint O3 = (c3x, c3y)")
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "a", _triple(self.a, "a"))

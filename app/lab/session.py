@@ -20,6 +20,7 @@ import viser
 import robots
 from app.lab.boards import Board
 from app.lab.draw import RobotDrawing, label_color
+from app.lab.geometry_tab import GeometryTab
 from kinematics import FieldError, tracking
 from robots import Box, FKSolutions, Polygon, Primitive, Robot, Segment
 
@@ -158,7 +159,8 @@ class Session:
             self._redraw({"selection"})
 
     def set_geometry(self, values: dict[str, Any] | Any) -> bool:
-        """Apply a new design; returns False (and tells the student why) if invalid."""
+        """Apply a new design; returns False (and tells the student why, in words kept in
+        :attr:`geometry_error`) if invalid."""
         with self.lock:
             try:
                 g = (
@@ -167,8 +169,10 @@ class Session:
                     else self.robot.geometry({**dataclasses.asdict(self.g), **values})
                 )
             except FieldError as exc:
-                self.notify(f"Invalid geometry: {exc}")
+                self.geometry_error = robots.field_message(exc)
+                self.notify(f"Invalid geometry: {self.geometry_error}")
                 return False
+            self.geometry_error = ""
             self.g = g
             self._prev_features = None
             self._first_solve = True
@@ -362,13 +366,10 @@ class Session:
                 self.pose_numbers.append(h)
             self.wm_dropdown = gui.add_dropdown("Working mode", ["1"])
             self.drag_checkbox = gui.add_checkbox("Drag the platform", False)
-        geo_tab = self.tabs.add_tab("Geometry")
-        with geo_tab:
-            self.geometry_numbers: dict[str, viser.GuiNumberHandle] = {}
-            for name in robots.scalar_fields(self.g):
-                h = gui.add_number(name, float(getattr(self.g, name)), step=0.01)
-                h.on_update(self._on_geometry_number)
-                self.geometry_numbers[name] = h
+        self.geometry_error = ""  #: why the last design was refused, in words
+        with self.tabs.add_tab("Geometry"):
+            self.geometry_tab = GeometryTab(self)
+            self.geometry_numbers = self.geometry_tab.scalar_handles
 
         self.robot_dropdown.on_update(self._on_robot)
         self.preset_dropdown.on_update(self._on_preset)
@@ -499,16 +500,6 @@ class Session:
         elif self._drag_handle is not None:
             self._drag_handle.remove()
             self._drag_handle = None
-
-    def _on_geometry_number(self, _e: object) -> None:
-        if self._syncing:
-            return
-        values = {k: h.value for k, h in self.geometry_numbers.items()}
-        if not self.set_geometry(values):
-            self._syncing = True
-            for k, h in self.geometry_numbers.items():
-                h.value = float(getattr(self.g, k))
-            self._syncing = False
 
     def _on_preset(self, _e: object) -> None:
         g = self.robot.presets[self.preset_dropdown.value]

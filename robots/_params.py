@@ -1,0 +1,88 @@
+"""Design parameters documented on the geometry dataclasses: unit and one-line meaning.
+
+Each field of a robot's frozen geometry dataclass is declared with :func:`param`, which keeps
+the unit and the meaning (thesis notation) in the field's metadata. The lab's Geometry tab,
+the REST robot listing and error messages read them from there, so a new robot documents
+its design in one place.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+from kinematics import FieldError
+
+
+def param(default: Any, unit: str, doc: str) -> Any:
+    """A geometry field with default ``default``, its ``unit`` ("m", "cm", "rad", "u" for
+    the arbitrary length unit of the thesis examples) and ``doc``, one line in thesis
+    notation (e.g. "distance from the platform centre P to B1"); in a tuple field "{j}"
+    stands for the element number (1-based)."""
+    return dataclasses.field(default=default, metadata={"unit": unit, "doc": doc})
+
+
+@dataclass(frozen=True)
+class GeometryEntry:
+    """One editable number (or 3-vector) of a design.
+
+    ``field``: the dataclass field; ``index``: ``None`` for a scalar field, else the position
+    in a tuple field (the 3RRR's a_j, the Stewart's A_j rows); ``label``: the name shown to a
+    student, numbered from 1 as in the thesis (``a1``, ``A3``); ``vector``: the entry is an
+    [x, y, z] point."""
+
+    field: str
+    index: int | None
+    label: str
+    unit: str
+    doc: str
+    vector: bool = False
+
+    def value(self, g: Any) -> float | tuple[float, float, float]:
+        v = getattr(g, self.field)
+        return v if self.index is None else v[self.index]
+
+    def replaced(self, g: Any, value: Any) -> dict[str, Any]:
+        """``{field: new value}`` for ``g`` with this entry set to ``value``."""
+        if self.index is None:
+            return {self.field: value}
+        items = list(getattr(g, self.field))
+        items[self.index] = value
+        return {self.field: items}
+
+
+def field_info(g: Any, name: str) -> tuple[str, str]:
+    """``(unit, doc)`` of geometry field ``name`` (empty strings when undocumented)."""
+    f = {f.name: f for f in dataclasses.fields(g)}[name]
+    return str(f.metadata.get("unit", "")), str(f.metadata.get("doc", ""))
+
+
+def geometry_entries(g: Any) -> tuple[GeometryEntry, ...]:
+    """Every editable entry of geometry ``g``, in field order: scalar fields as they are,
+    tuples of numbers one entry per element (``a1, a2, a3``), tuples of points one
+    [x, y, z] entry per point."""
+    out: list[GeometryEntry] = []
+    for f in dataclasses.fields(g):
+        unit, doc = field_info(g, f.name)
+        v = getattr(g, f.name)
+        if isinstance(v, bool):
+            continue
+        if not isinstance(v, tuple):
+            out.append(GeometryEntry(f.name, None, f.name, unit, doc))
+            continue
+        vector = bool(v) and isinstance(v[0], tuple)
+        for i in range(len(v)):
+            label = f"{f.name.upper() if vector else f.name}{i + 1}"
+            out.append(GeometryEntry(f.name, i, label, unit, doc.replace("{j}", str(i + 1)), vector))
+    return tuple(out)
+
+
+def field_message(exc: FieldError) -> str:
+    """A design error in words for a student: ``"geometry.l1" / "must be positive"`` becomes
+    "l1 must be positive"."""
+    name = exc.field.removeprefix("geometry").lstrip(".")
+    if not name:
+        return exc.message[:1].upper() + exc.message[1:]
+    joiner = " " if exc.message.startswith(("must", "is ", "cannot")) else ": "
+    return f"{name}{joiner}{exc.message}"
