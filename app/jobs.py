@@ -32,7 +32,7 @@ import numpy as np
 import robots
 from kinematics import FieldError
 from kinematics import workspace as W
-from robots._workspace import WorkspaceSpec
+from robots._workspace import WorkspaceSpec, orientation_names
 
 if TYPE_CHECKING:
     from fastapi import FastAPI
@@ -53,6 +53,8 @@ MAX_SWEEP_VALUES = 64
 MAX_JOBS = 200
 #: How often a worker reports progress / checks for cancellation (seconds).
 POLL_S = 0.2
+#: Shortest run of a job whose deadline passed while it was queued or set up (seconds).
+MIN_RUN_S = 0.3
 
 
 # ----------------------------------------------------------------------------- plans
@@ -77,6 +79,9 @@ class WorkspacePlan:
     cell_capacity: int
     axes: tuple[str, ...] = ()
     joint_names: tuple[str, ...] = ()
+    #: wall-clock time (``time.time()``) by which the run must end: the time budget counts
+    #: from the request (the click in the lab), queueing and set-up included
+    deadline: float | None = None
 
     def build(self) -> tuple[W.Problem, W.CellGrid]:
         robot = robots.get(self.kind)
@@ -162,9 +167,22 @@ def plan_workspace(kind: str, body: Mapping[str, Any]) -> WorkspacePlan:
     )
 
 
-def suggest_box(kind: str, body: Mapping[str, Any], samples: int = 20_000) -> dict[str, list]:
+def suggest_box(
+    kind: str,
+    body: Mapping[str, Any],
+    samples: int = 20_000,
+    *,
+    around: tuple[Sequence[float], float] | None = None,
+    time_limit_s: float | None = None,
+) -> dict[str, list]:
     """A box B around a quick classical sample of the workspace described by ``body`` (its
-    ``box`` is ignored), for callers that do not know the extent (the lab)."""
+    ``box`` is ignored), for callers that do not know the extent (the lab).
+
+    ``constraint="solve"`` samples the task-space axes: their box comes from the reachable
+    workspace sampled through the FK, or, for a robot whose FK is too slow to sample (the
+    Stewart), from IK samples in the cube ``around = (centre, half-width)`` (e.g. the current
+    position and the robot's size). ``time_limit_s`` stops the sampling early (after at least
+    one batch with a valid point)."""
     robot = robots.get(kind)
     g = robot.geometry(body.get("geometry"))
     probe = dict(body)
@@ -177,15 +195,76 @@ def suggest_box(kind: str, body: Mapping[str, Any], samples: int = 20_000) -> di
         coordinates=probe.get("coordinates", "actuated"),
     )
     if spec.type == "constant-orientation" and spec.constraint == "solve":
-        # the independent coordinates may be the position itself: bound the reachable one
-        reach = robot.workspace_problem(g, WorkspaceSpec(collisions=spec.collisions))
-        lo, hi = W.bounding_box(reach, samples)
+        axes = robot.workspace_axes()
+        try:  # the independent coordinates may be the position itself: bound the reachable one
+            reach = robot.workspace_problem(g, WorkspaceSpec(collisions=spec.collisions))
+            lo, hi = _sampled_box(reach, samples, time_limit_s)
+        except FieldError as exc:
+            if exc.field != "constraint" or around is None:
+                raise
+            centre, half = np.asarray(around[0], dtype=float)[: len(axes)], float(around[1])
+            lo, hi = centre - half, centre + half
         spec = replace(spec, box_lo=tuple(lo), box_hi=tuple(hi))
-        d = len(robot.workspace_problem(g, spec).axes)
+        lo, hi = _sampled_box(robot.workspace_problem(g, spec), samples, time_limit_s, beta=None)
+        d = len(axes)
         lo, hi = lo[:d], hi[:d]
     else:
-        lo, hi = W.bounding_box(robot.workspace_problem(g, spec), samples)
+        lo, hi = _sampled_box(robot.workspace_problem(g, spec), samples, time_limit_s)
     return {"min": [float(v) for v in lo], "max": [float(v) for v in hi]}
+
+
+def workspace_modes(kind: str, geometry: Mapping[str, Any] | None = None) -> list[tuple[str, str]]:
+    """The ``(type, constraint)`` pairs the robot can compute (a robot may refuse one, e.g.
+    the Stewart refuses sampling its joints through the 40-path FK), each probed on two
+    samples; a reachable workspace has no constraint (``""``)."""
+    robot = robots.get(kind)
+    g = robot.geometry(geometry)
+    axes = robot.workspace_axes()
+    x0 = np.zeros(len(robot.pose_names))
+    orientation = {n: float(x0[robot.pose_names.index(n)]) for n in orientation_names(robot)}
+    candidates = [("reachable", "", WorkspaceSpec())]
+    if orientation:
+        for constraint in ("inequalities", "solve"):
+            spec = WorkspaceSpec(
+                type="constant-orientation",
+                orientation=orientation,
+                constraint=constraint,  # type: ignore[arg-type]
+                box_lo=(0.0,) * len(axes),
+                box_hi=(1.0,) * len(axes),
+            )
+            candidates.append(("constant-orientation", constraint, spec))
+    out = []
+    for type_, constraint, spec in candidates:
+        try:
+            problem = robot.workspace_problem(g, spec)
+            problem.map(problem.space.sample(np.random.default_rng(0), 2))
+        except FieldError:
+            continue
+        out.append((type_, constraint))
+    return out
+
+
+def _sampled_box(
+    problem: W.Problem, samples: int, time_limit_s: float | None, beta: float | None = 0.1
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`kinematics.workspace.bounding_box` of up to ``samples`` samples, drawn in
+    batches of 2,000 until ``time_limit_s`` (the union of the batches' boxes)."""
+    if time_limit_s is None:
+        return W.bounding_box(problem, samples, beta=beta)
+    end = time.monotonic() + time_limit_s
+    boxes: list[tuple[np.ndarray, np.ndarray]] = []
+    done = 0
+    while done < samples and (not boxes or time.monotonic() < end):
+        n = min(2000, samples - done)
+        try:
+            boxes.append(W.bounding_box(problem, n, seed=len(boxes) + done, beta=beta))
+        except FieldError as exc:
+            if exc.field != "box":  # not just "no valid point in this batch"
+                raise
+        done += n
+    if not boxes:
+        raise FieldError("box", f"no valid point among {done} samples: give the box explicitly")
+    return np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)
 
 
 def _sweep_bodies(
@@ -231,11 +310,18 @@ def plan_sweep(
 
 
 def suggest_sweep_box(
-    kind: str, body: Mapping[str, Any], parameter: str, values: Sequence[float], samples: int = 20_000
+    kind: str,
+    body: Mapping[str, Any],
+    parameter: str,
+    values: Sequence[float],
+    samples: int = 20_000,
+    **options: Any,
 ) -> dict[str, list]:
-    """One box B holding every design of a sweep (the union of :func:`suggest_box` over the
-    values), so that all of them share one grid and their boundaries can be overlaid."""
-    boxes = [suggest_box(kind, b, samples) for b in _sweep_bodies(kind, body, parameter, values)]
+    """One box B holding every design of a sweep (the union of :func:`suggest_box`, with
+    its keyword ``options``, over the values), so that all of them share one grid and their
+    boundaries can be overlaid."""
+    bodies = _sweep_bodies(kind, body, parameter, values)
+    boxes = [suggest_box(kind, b, samples, **options) for b in bodies]
     return {
         "min": [float(v) for v in np.min([b["min"] for b in boxes], axis=0)],
         "max": [float(v) for v in np.max([b["max"] for b in boxes], axis=0)],
@@ -316,6 +402,7 @@ def _task(plan: WorkspacePlan, job_id: str) -> W.WorkspaceResult:
     from distributed import get_client
 
     client = get_client()
+    client.set_metadata(["parolab", job_id, "started"], time.time())
     client.set_metadata(["parolab", job_id, "progress"], 0.0)
     last = {"p": 0.0, "c": 0.0, "cancelled": False}
 
@@ -333,6 +420,9 @@ def _task(plan: WorkspacePlan, job_id: str) -> W.WorkspaceResult:
             last["cancelled"] = bool(flag)
         return bool(last["cancelled"])
 
+    if plan.deadline is not None:
+        left = max(MIN_RUN_S, plan.deadline - time.time())
+        plan = replace(plan, time_budget_s=min(plan.time_budget_s, left))
     result = run_plan(plan, progress, cancel)
     client.set_metadata(["parolab", job_id, "progress"], 1.0)
     return result
@@ -453,6 +543,8 @@ class JobManager:
     # -- submission -------------------------------------------------------------------
 
     def submit(self, plan: WorkspacePlan) -> str:
+        if plan.deadline is None:  # the budget counts from now, a cluster start included
+            plan = replace(plan, deadline=time.time() + plan.time_budget_s)
         try:
             self.start()
         except Exception as exc:  # noqa: BLE001 - any connection/cluster failure
@@ -530,6 +622,9 @@ class JobManager:
                 return self._sweep_json(job)
             st = self._refresh(job)
             out: dict[str, Any] = {"job": job.id, "status": st, "progress": 0.0}
+            started = self.client.get_metadata(["parolab", job.id, "started"], default=None)
+            if started is not None:  # queueing and worker set-up before the run
+                out["setup_s"] = round(max(0.0, float(started) - job.created), 3)
             if st == "running":
                 out["progress"] = min(1.0, max(0.0, self._progress(job) or 0.0))
             elif st in ("done", "cancelled") and job.result is not None:
@@ -712,6 +807,7 @@ __all__ = [
     "result_json",
     "run_plan",
     "suggest_box",
+    "workspace_modes",
     "suggest_sweep_box",
     "sweep_range",
     "sweep_values",

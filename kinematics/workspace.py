@@ -492,6 +492,32 @@ def _evaluate(
     return s[inb], cells[inb], p[inb], q[s[inb]], valid.sum(axis=1)
 
 
+class _Pace:
+    """Batch sizes from the measured cost of the map: one batch takes about ``slice_s``
+    seconds and never more than the time left before ``deadline`` (so a run with a time
+    budget ends within one small batch of it, however slow the map is: the Stewart IK with
+    collision checks costs milliseconds per sample). The first batch is ``first`` samples."""
+
+    def __init__(self, deadline: float | None, slice_s: float = CHUNK_S, first: int = 256) -> None:
+        self.deadline = deadline
+        self.slice_s = slice_s
+        self.first = first
+        self.per_sample: float | None = None  # seconds, the slowest batch seen recently
+
+    def limit(self, wanted: int) -> int:
+        """How many of ``wanted`` samples to evaluate now (at least 16)."""
+        if self.per_sample is None:
+            return max(1, min(wanted, self.first))
+        n = self.slice_s / self.per_sample
+        if self.deadline is not None:
+            n = min(n, (self.deadline - time.perf_counter()) / self.per_sample)
+        return max(1, min(wanted, max(16, int(n))))
+
+    def record(self, samples: int, seconds: float) -> None:
+        rate = max(seconds, 1e-9) / max(samples, 1)
+        self.per_sample = rate if self.per_sample is None else max(rate, 0.5 * self.per_sample)
+
+
 # ----------------------------------------------------------------------------- classical MC
 
 
@@ -533,6 +559,7 @@ def monte_carlo(
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     db = _CellDatabase(grid, capacity, problem.space.n)
     t0 = time.perf_counter()
+    pace = _Pace(None if time_budget_s is None else t0 + time_budget_s, first=min(chunk, 4096))
     samples = generated = 0
     size = min(chunk, 4096)
     status: Status = "done"
@@ -555,11 +582,13 @@ def monte_carlo(
             k = int(min(size, max(1024, 1.1 * (points - generated) / rate)))
         if max_samples is not None:
             k = min(k, max_samples - samples)
+        k = pace.limit(k)
         tc = time.perf_counter()
         q = problem.space.sample(rng, k, beta)
         s, cells, p, qs, per = _evaluate(problem, q, grid)
         # adapt the chunk so one takes ~CHUNK_S (progress and cancellation stay responsive)
         dt = max(time.perf_counter() - tc, 1e-6)
+        pace.record(k, dt)
         size = int(min(chunk, max(1024, min(4 * k, k * CHUNK_S / dt))))
         nvalid = int(per.sum())
         if points is not None and generated + nvalid > points:
@@ -609,12 +638,16 @@ def seed_stage(
     deadline: float | None,
     cancel: CancelFn | None,
     progress: ProgressFn | None = None,
+    pace: _Pace | None = None,
 ) -> tuple[_CellDatabase, int, int, bool]:
-    """Stage 1 (6.4.1): classical MC until N_s valid points, stored in the database.
+    """Stage 1 (6.4.1): classical MC until N_s valid points, stored in the database; batches
+    sized by ``pace`` (a new one for ``deadline`` by default).
 
     Returns (database, samples, generated, cancelled)."""
     db = _CellDatabase(grid, params.Nc, problem.space.n)
     max_samples = params.max_seed_samples or 1000 * params.seeds
+    pace = pace or _Pace(deadline)
+    t0 = time.perf_counter()
     samples = generated = 0
     while generated < params.seeds and samples < max_samples:
         if cancel is not None and cancel():
@@ -622,8 +655,11 @@ def seed_stage(
         if deadline is not None and time.perf_counter() >= deadline:
             break
         k = min(max_samples - samples, max(4096, min(params.max_batch, 4 * params.seeds)))
+        k = pace.limit(k)
+        tc = time.perf_counter()
         q = problem.space.sample(rng, k, params.seed_beta)
         s, cells, p, qs, per = _evaluate(problem, q, grid)
+        pace.record(k, time.perf_counter() - tc)
         nvalid = int(per.sum())
         if generated + nvalid > params.seeds:
             cut = _cut(per, params.seeds - generated)
@@ -635,7 +671,10 @@ def seed_stage(
         generated += nvalid
         db.insert(cells, p, qs)
         if progress is not None:
-            progress(0.05 * min(1.0, generated / params.seeds))
+            frac = 0.05 * min(1.0, generated / params.seeds)
+            if deadline is not None:  # the share of the budget used so far
+                frac = max(frac, (time.perf_counter() - t0) / max(deadline - t0, 1e-9))
+            progress(min(frac, 0.999))
     return db, samples, generated, False
 
 
@@ -715,8 +754,9 @@ def gaussian_growth(
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     t0 = time.perf_counter()
     deadline = None if time_budget_s is None else t0 + time_budget_s
+    pace = _Pace(deadline)
     db, samples, generated, cancelled = seed_stage(
-        problem, grid, params, rng, deadline=deadline, cancel=cancel, progress=progress
+        problem, grid, params, rng, deadline=deadline, cancel=cancel, progress=progress, pace=pace
     )
     t_seed = time.perf_counter() - t0
     stats: dict[str, float] = {
@@ -762,14 +802,16 @@ def gaussian_growth(
             break
         need = (Nc - db.count[pend]) * np.minimum(np.left_shift(1, streak[pend]), params.max_boost)
         csum = np.cumsum(need)
-        take = int(np.searchsorted(csum, params.max_batch, side="right")) or 1
+        take = int(np.searchsorted(csum, pace.limit(params.max_batch), side="right")) or 1
         cur, rest = pend[:take], pend[take:]
         k = need[:take]
         # Lines 12-15 (limit rejection drawn by its law, see _gaussian_steps).
         sigma = sigma_init * np.exp(-log_omega * shrinks[cur])[:, None]
         qi, pos, row = _gaussian_steps(db, rng, cur, k, sigma, space)
         samples += int(k.sum())
+        tc = time.perf_counter()
         pts, valid = _map(problem, qi, grid)  # lines 16-19
+        pace.record(int(k.sum()), time.perf_counter() - tc)
         # Lines 20-23 in sample order; cells receiving their first point join PC (21-22);
         # last[r]: the last attempt of row r that stored a point in its own cell (26-27).
         gen, newc, last = db.settle(pts, valid, qi, pos, row, cur, offsets, filled)

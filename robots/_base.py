@@ -244,6 +244,11 @@ class Robot(ABC):
     def ik(self, g: Any, x: np.ndarray) -> IKSolutions:
         """All IK solutions (working modes) for poses ``(*batch, k)``."""
 
+    def workspace_ik(self, g: Any, x: np.ndarray) -> IKSolutions:
+        """:meth:`ik` for the IK-based workspace maps, which read only joints, ``real`` and
+        ``within_limits``; a robot whose ``ik`` adds costly extras overrides it."""
+        return self.ik(g, x)
+
     def ik_solutions(self, g: Any, q: np.ndarray, tol: float = 1e-12) -> IKSolutions:
         """IKSolutions from complex working-mode joints ``(*batch, w, n)``: a mode is real
         when every joint's imaginary part is below ``tol``."""

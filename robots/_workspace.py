@@ -132,11 +132,13 @@ def ik_map(
         x[:, names.index(a)] = p[:, j]
     for j, n in enumerate(orientation_names(robot)):
         x[:, names.index(n)] = target[j]
-    sols = robot.ik(g, x)
+    sols = robot.workspace_ik(g, x)
     ok = np.asarray(sols.real, bool) & np.asarray(sols.within_limits, bool)
-    if collisions:
-        xb = np.broadcast_to(x[:, None, :], (*ok.shape, x.shape[-1]))
-        ok &= ~np.asarray(robot.collides(g, np.real(sols.joints), xb), dtype=bool)
+    if collisions:  # only where a working mode is otherwise valid (collision checks are costly)
+        s, m = np.nonzero(ok)
+        if s.size:
+            hit = np.asarray(robot.collides(g, np.real(sols.joints[s, m]), x[s]), dtype=bool)
+            ok[s[hit], m[hit]] = False
     return p[:, None, :].copy(), np.any(ok, axis=-1)[:, None]
 
 

@@ -229,6 +229,16 @@ class Stewart(Robot):
             extra={"collision": C.collides(g.A, g.B, x)[..., None]},
         )
 
+    def workspace_ik(self, g: StewartGeometry, x: np.ndarray) -> IKSolutions:
+        """:meth:`ik` without the collision extra (the maps check collisions only where the
+        legs are within their limits)."""
+        q = K.inverse(g.A, g.B, np.asarray(x, dtype=float))[..., None, :]
+        return IKSolutions(
+            joints=q.astype(complex),
+            real=np.ones(q.shape[:-1], dtype=bool),
+            within_limits=self.within_limits(g, q),
+        )
+
     def collides(self, g: StewartGeometry, q: np.ndarray, x: np.ndarray) -> np.ndarray:
         return C.collides(g.A, g.B, np.real(x))
 
