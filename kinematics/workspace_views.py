@@ -39,7 +39,9 @@ def boundary_surface(res: WorkspaceResult, smooth: float = 0.6) -> tuple[np.ndar
     return verts.astype(np.float32), faces.astype(np.uint32)
 
 
-def slice_cells(res: WorkspaceResult, axis: int, value: float) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
+def slice_cells(
+    res: WorkspaceResult, axis: int, value: float
+) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
     """Fig. 6.9: the reached cells and the boundary cells of the layer cut by the plane
     ``x_axis = value``, as centres ``(k, 2)`` in the two other coordinates, and which two
     axes those are."""

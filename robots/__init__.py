@@ -21,7 +21,7 @@ from robots._base import (
     geometry_to_dict,
     scalar_fields,
 )
-from robots._params import GeometryEntry, field_message, geometry_entries
+from robots._params import GeometryEntry, field_message, geometry_entries, length_unit
 from robots.delta import Delta, DeltaGeometry
 from robots.fivebar import FiveBar, FiveBarGeometry
 from robots.hyrecro import HyReCRo, HyReCRoGeometry
@@ -72,6 +72,7 @@ __all__ = [
     "field_message",
     "geometry_entries",
     "geometry_to_dict",
+    "length_unit",
     "scalar_fields",
     "get",
 ]

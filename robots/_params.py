@@ -86,3 +86,9 @@ def field_message(exc: FieldError) -> str:
         return exc.message[:1].upper() + exc.message[1:]
     joiner = " " if exc.message.startswith(("must", "is ", "cannot")) else ": "
     return f"{name}{joiner}{exc.message}"
+
+
+def length_unit(g: Any) -> str:
+    """The length unit of a design: the most common non-angle unit of its fields."""
+    units = [u for f in dataclasses.fields(g) if (u := f.metadata.get("unit")) and u != "rad"]
+    return max(set(units), key=units.count) if units else ""

@@ -117,7 +117,9 @@ class DesignSweep:
         self.legend.content = "Finding one box for all designs and starting the jobs..."
         try:
             body = panel.body(panel.method.value, float(panel.beta.value))
-            box = panel.grid(J.suggest_sweep_box(s.robot.kind, body, parameter, values))
+            box = panel.grid(
+                J.suggest_sweep_box(s.robot.kind, body, parameter, values, around=panel.around())
+            )
             self.sweep_id, self.children = manager.submit_sweep(
                 s.robot.kind, {**body, "box": box}, parameter, values
             )
