@@ -1,10 +1,10 @@
 """Drawable views of a computed workspace (thesis ch. 6): the boundary of a 3D workspace as
 a triangle surface, and the cells cut by a plane (fig. 6.9).
 
-The surface is marching cubes (scikit-image) over the grid of reached cells, after filling
-interior holes (cells that no sample happened to reach but that are enclosed by reached
-ones) and a light Gaussian blur of the 0/1 volume, so that a student sees the hull of the
-workspace rather than a wall of cubes. Vertices are in the task-space coordinates of the
+The surface is marching cubes (scikit-image) over the grid of reached cells, after closing
+one-cell gaps and filling interior holes (cells that no sample happened to reach but that
+are enclosed by reached ones) and a light Gaussian blur of the 0/1 volume, so that a student
+sees the hull of the workspace rather than a wall of cubes. Vertices are in the task-space coordinates of the
 result's grid.
 """
 
@@ -26,8 +26,15 @@ def boundary_surface(res: WorkspaceResult, smooth: float = 0.6) -> tuple[np.ndar
 
     if res.grid.d != 3:
         raise ValueError(f"boundary_surface needs a 3D workspace, got {res.grid.d} axes")
-    occ = ndimage.binary_fill_holes(res.occupied)
-    vol = np.pad(occ.astype(np.float64), 1)  # closed surface where cells touch the box
+    # close one-cell gaps between reached cells (two-cell ones when nearly every reached cell
+    # is a boundary cell: a sparse sample, e.g. a short budget), then fill
+    # the enclosed holes; the padding closes the surface where cells touch the box
+    sparse = res.boundary_cells > 0.6 * max(res.cells_reached, 1)  # few samples per region
+    gap = 2 if sparse else 1
+    occ = ndimage.binary_closing(np.pad(res.occupied, 2 * gap), iterations=gap)
+    occ = occ[(slice(2 * gap, -2 * gap),) * 3]
+    occ = ndimage.binary_fill_holes(occ | res.occupied)
+    vol = np.pad(occ.astype(np.float64), 1)
     if smooth > 0:
         vol = ndimage.gaussian_filter(vol, smooth)
     if not occ.any() or vol.max() <= 0.5:
@@ -63,3 +70,11 @@ def square_ranges(
     c = 0.5 * (lo_a + hi_a)
     half = 0.5 * float(np.max(hi_a - lo_a)) * (1 + 2 * pad) or 1.0
     return (float(c[0] - half), float(c[0] + half)), (float(c[1] - half), float(c[1] + half))
+
+
+def fullest_layer(res: WorkspaceResult, axis: int) -> float:
+    """The coordinate ``x_axis`` of the centre of the layer with the most reached cells (where
+    a slice of fig. 6.9 shows most of the workspace)."""
+    counts = np.moveaxis(res.occupied, axis, 0).reshape(res.grid.cells[axis], -1).sum(axis=1)
+    k = int(np.argmax(counts))
+    return float(res.grid.lo[axis] + (k + 0.5) * res.grid.cell_size[axis])

@@ -22,6 +22,7 @@ if TYPE_CHECKING:
 
     from app.lab.session import Session
 
+VECTOR_STEP = 1e-3
 UNIT_NAMES = {
     "u": "arbitrary length units (u)",
     "m": "metres (m)",
@@ -57,8 +58,9 @@ class GeometryTab:
             hint = f"{e.label}: {e.doc}" if e.doc else None
             v = e.value(g)
             if e.vector:
-                step = min(step_for(c) for c in v if c) if any(v) else 1e-3
-                h = gui.add_vector3(label, tuple(float(c) for c in v), step=step, hint=hint)
+                # three narrow boxes: millimetre steps (three decimals) keep them readable
+                h = gui.add_vector3(label, tuple(float(c) for c in v), step=VECTOR_STEP, hint=hint)
+                h.precision = 3
             else:
                 h = gui.add_number(label, float(v), step=step_for(float(v)), hint=hint)
             h.on_update(lambda event, e=e: self._edited(e, event))
@@ -79,13 +81,14 @@ class GeometryTab:
             return
         h = self.handles[entry.label]
         value = tuple(float(c) for c in h.value) if entry.vector else float(h.value)
-        if self.s.set_geometry(entry.replaced(self.s.g, value)):
+        if self.s.set_geometry(entry.replaced(self.s.g, value), notify=False):
             self.error.content = ""
             return
         reason = self.s.geometry_error
         if entry.index is not None and reason.startswith(f"{entry.field} "):
             reason = entry.label + reason.removeprefix(entry.field)  # "b must be" -> "b1 must be"
         self.error.content = f"**Refused:** {reason}"
+        self.s.notify(f"Invalid geometry: {reason}")
         self._write(entry)  # back to the design in force
 
     def _write(self, entry: GeometryEntry) -> None:

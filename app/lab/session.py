@@ -158,9 +158,9 @@ class Session:
             self.selected = int(label)
             self._redraw({"selection"})
 
-    def set_geometry(self, values: dict[str, Any] | Any) -> bool:
-        """Apply a new design; returns False (and tells the student why, in words kept in
-        :attr:`geometry_error`) if invalid."""
+    def set_geometry(self, values: dict[str, Any] | Any, *, notify: bool = True) -> bool:
+        """Apply a new design; returns False if invalid, the reason in words kept in
+        :attr:`geometry_error` (and shown in a notice unless ``notify`` is False)."""
         with self.lock:
             try:
                 g = (
@@ -170,7 +170,8 @@ class Session:
                 )
             except FieldError as exc:
                 self.geometry_error = robots.field_message(exc)
-                self.notify(f"Invalid geometry: {self.geometry_error}")
+                if notify:
+                    self.notify(f"Invalid geometry: {self.geometry_error}")
                 return False
             self.geometry_error = ""
             self.g = g

@@ -60,7 +60,7 @@ def test_3rrr_link_edit_redraws_and_a_negative_length_is_refused(browser, lab):
     assert not np.allclose(np.array(s._drawing._joints.points), joints_before)
 
     _type(page, "b1 [m]", -0.1)
-    page.wait_for_selector("text=b1 must be positive", timeout=30000)
+    page.wait_for_selector("text=Invalid geometry: b1 must be positive", timeout=30000)
     assert s.g.b == (0.25, 0.22, 0.22)  # the design in force is unchanged
     assert tab.message() == "b1 must be positive"
     assert "geometry." not in page.inner_text("body")

@@ -35,7 +35,7 @@ from app.lab.panels._workspace_view import (
     workspace_board,
 )
 from app.lab.panels.sweep import DesignSweep
-from kinematics.workspace_views import slice_cells, square_ranges
+from kinematics.workspace_views import fullest_layer, slice_cells, square_ranges
 from robots import geometry_to_dict, length_unit
 from robots._workspace import orientation_names
 
@@ -113,7 +113,9 @@ class WorkspacePanel:
         self._closed = False
         self.completed = 0  #: finished runs (results drawn or error shown)
         self.setup_s = 0.0  #: last run: seconds from the click to the start of its job
-        self._nodes: dict[int, Any] = {}  # 3D surface / cloud per result slot
+        self._nodes: dict[int, Any] = {}  # 3D surface / cloud / slice plane per result slot
+        self._quiet = False  # set while the panel moves its own slice slider
+        self._plane: dict[int, Any] = {}  # the slice's plane in 3D per result slot
         self._drawn = 0
         self.run.on_click(lambda _e: self._start([("run", self.method.value, float(self.beta.value))]))
         self.compare.on_click(lambda _e: self._start(list(_compare_list())))
@@ -156,6 +158,10 @@ class WorkspacePanel:
             body["gg"] = {"seeds": int(self.seeds.value), "Nc": int(self.nc.value)}
         if self.type.value == "constant-orientation":
             body["constraint"] = self.constraint.value
+            if method == "gg" and self.constraint.value == "solve":
+                # task-space seeds: the box is the workspace's own, so uniform seeds hit it
+                # (U-shaped ones pile up on its faces, where it has least)
+                body["gg"]["seed_beta"] = None
             x = np.real(s.x)
             names = list(s.robot.pose_names)
             body["orientation"] = {n: float(x[names.index(n)]) for n in self._orient}
@@ -231,6 +237,8 @@ class WorkspacePanel:
                 f"{self.setup_s:.1f} s (box {t_box:.1f} s, queue and worker {queue:.1f} s)."
             )
             self.state.content = ""
+            if self.d == 3 and self.results:
+                self._slice_at_fullest()
             self._draw_all()
             where = self.where()
             self.info.content = "\n".join([f"**Drawn:** {where}", "", *lines])
@@ -265,7 +273,18 @@ class WorkspacePanel:
         self.slice_axis.value = str(names.index(self.slice_axis_name.value))
         if getattr(self, "_box", None) is not None:
             self._set_slider(self._box)
+        if self.results:
+            self._slice_at_fullest()
         self._draw_all()
+
+    def _slice_at_fullest(self) -> None:
+        """Put the slice where the first result has most cells (without redrawing twice)."""
+        res, _ = next(iter(self.results.values()))
+        self._quiet = True
+        try:
+            self.slice_value.value = fullest_layer(res, int(self.slice_axis.value))
+        finally:
+            self._quiet = False
 
     def _set_slider(self, box: dict[str, list]) -> None:
         if len(box["min"]) == 3:
@@ -310,7 +329,9 @@ class WorkspacePanel:
             if self.show.value == "surface"
             else "around the robot"
         )
-        plane = f"; plane slices in {titles} (View menu)" if self.slice_on.value else ""
+        k = int(self.slice_axis.value)
+        at = f"{self.slice_axis_name.value} = {float(self.slice_value.value):.3g} {self.units()[k]}"
+        plane = f"; the slice {at} in {titles} (View menu)" if self.slice_on.value else ""
         return around + plane
 
     def _show_view(self, title: str) -> None:
@@ -326,11 +347,24 @@ class WorkspacePanel:
         self.download.disabled = self.clear.disabled = True
 
     def _remove_nodes(self) -> None:
-        for node in self._nodes.values():
+        for node in (*self._nodes.values(), *self._plane.values()):
             node.remove()
-        self._nodes = {}
+        self._nodes, self._plane = {}, {}
+
+    def _slice_plane(self, path: str, res: Any, offset: tuple[float, float, float]) -> Any:
+        """The plane of the slice plot, drawn faintly across the 3D workspace's box."""
+        axis, lo, hi = int(self.slice_axis.value), res.grid.lo, res.grid.hi
+        size = np.array(hi - lo, dtype=float)
+        centre = 0.5 * (lo + hi) + np.asarray(offset)
+        size[axis] = 0.004 * float(size.max())
+        centre[axis] = float(self.slice_value.value) + offset[axis]
+        return self.s.client.scene.add_box(
+            path, color=SLICE_BOUNDARY, dimensions=tuple(size), position=tuple(centre), opacity=0.18
+        )
 
     def _draw_all(self) -> None:
+        if self._quiet:
+            return
         scene = self.s.client.scene
         self._remove_nodes()
         for i in range(len(self.results), self._drawn):  # views of an earlier run
@@ -358,6 +392,7 @@ class WorkspacePanel:
                 self._nodes[i] = node
             if self.slice_on.value:
                 self._draw_slice(name, title, res, plan, units)
+                self._plane[i] = self._slice_plane(f"{path}/plane", res, offset)
         self._apply_visibility()
 
     def _draw_slice(self, name: str, title: str, res: Any, plan: Any, units: list[str]) -> None:
@@ -377,7 +412,7 @@ class WorkspacePanel:
 
     def _apply_visibility(self) -> None:
         on = bool(self.visible.value)
-        for node in self._nodes.values():
+        for node in (*self._nodes.values(), *self._plane.values()):
             node.visible = on
         for i in range(self._drawn):
             board = self.s.boards.get(self._slot(i)[0])
