@@ -6,6 +6,7 @@ from pathlib import Path
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
+from fastapi.openapi.docs import get_redoc_html
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 from fastapi_offline import FastAPIOffline
@@ -17,6 +18,8 @@ from app.settings import Settings
 from kinematics import FieldError
 
 STATIC_DIR = Path(__file__).resolve().parents[2] / "static"
+#: where fastapi-offline's Swagger UI and ReDoc files are mounted
+DOCS_STATIC = "/static-docs"
 
 
 def field_error_response(exc: FieldError) -> JSONResponse:
@@ -33,7 +36,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     # a classroom network may have no internet)
     api = FastAPIOffline(
         favicon_url="/favicon.ico",
-        static_url="/static-docs",
+        static_url=DOCS_STATIC,
+        redoc_url=None,  # ours below: the same page without ReDoc's logo from its CDN
         title="ParoLab API",
         version="1.0",
         description="Kinematics of parallel robots (Peidró 2018) for scripts and headless tests.",
@@ -67,12 +71,24 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         host = request.url.hostname or settings.host
         lab = settings.lab_url or f"http://{host}:{settings.lab_port}"
         items = "\n".join(
-            f'<li><b>{r.name}</b> <code>{r.kind}</code> '
-            f"&middot; joints {', '.join(r.joint_names)}</li>"
+            f"<li><b>{r.name}</b> <code>{r.kind}</code> &middot; joints {', '.join(r.joint_names)}</li>"
             for r in REGISTRY.values()
         )
         html = (STATIC_DIR / "index.html").read_text()
         return HTMLResponse(html.replace("{{ROBOTS}}", items).replace("{{LAB_URL}}", lab))
+
+    @api.get("/redoc", include_in_schema=False)
+    def redoc() -> HTMLResponse:
+        page = get_redoc_html(
+            openapi_url=api.openapi_url or "/openapi.json",
+            title=f"{api.title} - ReDoc",
+            redoc_js_url=f"{DOCS_STATIC}/redoc.standalone.js",
+            redoc_favicon_url="/favicon.ico",
+            with_google_fonts=False,
+        )
+        # ReDoc's footer shows a logo from cdn.redoc.ly: images from this server only
+        page.headers["Content-Security-Policy"] = "img-src 'self' data:"
+        return page
 
     @api.get("/favicon.ico", include_in_schema=False)
     def favicon() -> FileResponse:

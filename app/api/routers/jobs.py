@@ -86,6 +86,9 @@ class JobStatusOut(BaseModel):
     progress: float
     result: dict[str, Any] | None = None
     error: str | None = None
+    #: seconds from the request to the start of the run (queueing, worker set-up); the time
+    #: budget counts from the request, so the run gets what is left of it
+    setup_s: float | None = None
 
 
 def get_jobs(request: Request) -> JobManager:
