@@ -217,6 +217,8 @@ def _split_runs(points: np.ndarray, valid: np.ndarray, max_jump: float) -> list[
     # a run starts at a valid row whose predecessor is invalid or separated by a jump
     prev_valid = np.concatenate([[False], valid[:-1]])
     starts = np.flatnonzero(valid & (~prev_valid | jump))
+    if starts.size == 0:  # no valid row (e.g. joints where both curves are empty)
+        return []
     ends = np.concatenate([starts[1:], [len(points)]])
     runs = []
     for a, b in zip(starts, ends, strict=True):

@@ -264,6 +264,11 @@ class Board:
         cols = np.asarray(colors, dtype=np.uint8).reshape(-1, 3)
         key = f"pick/{name}"
         node = self._nodes.get(key)
+        self._pick[name] = (uv, size, on_pick)
+        if len(uv) == 0:  # e.g. no real FK solution: hide (the client refuses empty clouds)
+            if node is not None:
+                node.visible = False  # type: ignore[attr-defined]
+            return
         if node is not None and len(node.points) == len(w):  # type: ignore[attr-defined]
             node.points = w  # type: ignore[attr-defined]
             if not np.array_equal(node.colors, cols):  # type: ignore[attr-defined]
@@ -279,7 +284,8 @@ class Board:
                 point_shape="circle",
                 precision="float32",
             )
-        self._pick[name] = (uv, size, on_pick)
+        if not self._nodes[key].visible:  # type: ignore[attr-defined]
+            self._nodes[key].visible = True  # type: ignore[attr-defined]
 
     def hide(self, prefix: str) -> None:
         self.set_visible(prefix, False)

@@ -112,3 +112,15 @@ def test_nonsingular_transition_around_lambda_pi():
     # at least one real solution changes assembly mode while staying real all the way
     stays_real = [lab for lab in moved if f.real[np.arange(len(theta)), order[:, lab]].all()]
     assert stays_real
+
+
+def test_constraint_curves_empty_where_no_posture_exists():
+    """Both actuators at 0.05 (design of 3.1.2): curve (4.2) needs l2 >= |b2 cos phi + a2|
+    >= 0.2, which never holds, so it has no branch (and no error); curve (4.1) keeps two short
+    arcs around cos phi = a1 / b1."""
+    g = (0.3, -0.7, 0.6, 0.5)
+    c41, c42 = K.constraint_curves(g, np.array([0.05, 0.05]))
+    assert c42 == []
+    assert len(c41) == 2
+    for arc in c41:
+        assert np.all(np.abs(0.6 * np.cos(arc[:, 0]) - 0.3) <= 0.05 + 1e-12)

@@ -89,8 +89,11 @@ def add_cloud(
     color: tuple[int, int, int],
     offset: Sequence[float] = (0.0, 0.0, 0.0),
     size: float = 1.0,
-) -> viser.PointCloudHandle:
-    """A 3D workspace's points as one cloud node, dots ``size`` x 0.6 cells wide."""
+) -> viser.PointCloudHandle | None:
+    """A 3D workspace's points as one cloud node, dots ``size`` x 0.6 cells wide; None for
+    no points (the client refuses an empty cloud)."""
+    if len(pts) == 0:
+        return None
     return scene.add_point_cloud(
         path,
         (pts + np.asarray(offset, dtype=np.float32)).astype(np.float32),

@@ -203,7 +203,9 @@ class DesignSweep:
                 board = workspace_board(self.s, BOARD, "Design sweep", e.result, e.plan)
                 board.points(f"sweep-{i}", pts, LABEL_COLORS[i], size=0.012)
             else:
-                self._nodes[i] = add_cloud(scene, f"/panels/sweep/{i}", e.result, pts, LABEL_COLORS[i])
+                node = add_cloud(scene, f"/panels/sweep/{i}", e.result, pts, LABEL_COLORS[i])
+                if node is not None:
+                    self._nodes[i] = node
         self._apply_visibility()
 
     def visible(self, i: int) -> bool:

@@ -1,0 +1,36 @@
+"""The lab's browser console stays clean: a 2RPR-PR whose six FK solutions are all complex
+draws no empty point cloud (the client logs "Invalid color buffer length, got 0"), also while
+the views are switched."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import wait_for
+
+pytestmark = pytest.mark.browser
+
+
+def test_all_complex_solutions_and_view_switches_log_no_buffer_error(browser, lab):
+    page = browser.new_page(viewport={"width": 1400, "height": 900})
+    page.set_default_timeout(90000)
+    console: list[str] = []
+    page.on("console", lambda m: console.append(f"{m.type}: {m.text}"))
+    before = set(lab.sessions)
+    page.goto(f"http://127.0.0.1:{lab.port}/")
+    assert wait_for(lambda: set(lab.sessions) - before, timeout=60)
+    (cid,) = set(lab.sessions) - before
+    s = lab.sessions[cid]
+    assert wait_for(lambda: bool(getattr(s, "panels", None)), timeout=60)
+    assert s.robot.kind == "2rpr-pr"
+    s.set_joints(np.array([0.05, 0.05]))  # both actuators at their shortest: no real posture
+    assert s.fk.count == 6 and not s.fk.real.any()
+    for view in [*s.view_dropdown.options, "Robot"]:
+        s.view_dropdown.value = view
+        page.wait_for_timeout(400)
+    s.set_joints(s.robot.home(s.g))  # back to real postures: the solution markers return
+    assert s.fk.real.any()
+    page.wait_for_timeout(1500)
+    bad = [m for m in console if "Invalid color buffer" in m or "buffer length" in m]
+    assert not bad, bad
+    page.close()
