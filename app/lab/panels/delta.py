@@ -34,7 +34,7 @@ class DeltaPanel:
         ext = g.la + g.lb
         self.xr = (-0.9 * ext, 0.9 * ext)
         self.zr = (-1.1 * ext, 0.1 * ext)
-        with session.tabs.add_tab("Workspace"):
+        with session.tabs.add_tab("Workspace slice"):
             gui.add_markdown(
                 "Vertical slice y = y_P of the workspace (green: some working mode within the "
                 "joint limits), parallel singularities (black) and the serial boundary (magenta)."

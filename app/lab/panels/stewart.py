@@ -43,7 +43,7 @@ class StewartPanel:
             self.ax_u = gui.add_dropdown("Horizontal", names, initial_value=names[0])
             self.ax_v = gui.add_dropdown("Vertical", names, initial_value=names[1])
             self.slice_info = gui.add_markdown("")
-        with session.tabs.add_tab("Workspace"):
+        with session.tabs.add_tab("Workspace slice"):
             gui.add_markdown(
                 "Constant-orientation workspace slice in (y, z) at the current x, α, β, γ "
                 "(thesis 7.3.1): green within the leg limits and collision-free, red in "

@@ -35,7 +35,7 @@ class ThreeRPRPanel:
             gui.add_markdown("**Shift joint F** (figs. 4.11c-g): the locus deforms live.")
             self.c3 = gui.add_slider("F: c3", -1.5 * span, 1.5 * span, 0.005, float(g.c3))
             self.d3 = gui.add_slider("F: d3", -span, span, 0.005, float(g.d3))
-        with session.tabs.add_tab("Workspace"):
+        with session.tabs.add_tab("Live workspace"):
             self.ws = WorkspaceBoard(session, (-1.5 * span, 1.5 * span), (-1.5 * span, 1.5 * span))
         self.span = span
         self.space = session.board(

@@ -24,7 +24,7 @@ class ThreeRRRPanel:
                 "Drag the red point or click to run the FK there (fig. 4.10d)."
             )
             self.slice = SliceBoard(session, [(-np.pi, np.pi)] * 3, 81, 0, None)
-        with session.tabs.add_tab("Workspace"):
+        with session.tabs.add_tab("Live workspace"):
             o = np.array([[0.0, 0.0], [session.g.c2x, 0.0], [session.g.c3x, session.g.c3y]])
             reach = float(max(np.add(session.g.a, session.g.b)))
             lo, hi = o.min(axis=0) - reach, o.max(axis=0) + reach

@@ -315,7 +315,7 @@ class WorkspacePanel:
         """Board name and title of result slot ``i`` (2D: the workspace; 3D: its slice)."""
         if self.d == 2:
             return f"mc-workspace-{i}", f"Sampled workspace {i + 1}"
-        return f"mc-slice-{i}", f"Workspace slice {i + 1} (fig. 6.9)"
+        return f"mc-slice-{i}", f"Sampled slice {i + 1} (fig. 6.9)"
 
     def where(self) -> str:
         """Where the results are drawn, in words for the notice."""
