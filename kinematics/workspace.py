@@ -84,6 +84,8 @@ MAX_SLOTS = 100_000_000
 MAX_CELLS = 8_000_000
 #: Target duration of one classical Monte Carlo chunk (seconds).
 CHUNK_S = 0.25
+#: Longest GG round (seconds) when no deadline is nearer (rounds have a fixed overhead).
+GG_ROUND_S = 1.0
 
 Status = Literal["done", "budget", "cancelled"]
 
@@ -754,7 +756,7 @@ def gaussian_growth(
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     t0 = time.perf_counter()
     deadline = None if time_budget_s is None else t0 + time_budget_s
-    pace = _Pace(deadline)
+    pace = _Pace(deadline, slice_s=GG_ROUND_S)
     db, samples, generated, cancelled = seed_stage(
         problem, grid, params, rng, deadline=deadline, cancel=cancel, progress=progress, pace=pace
     )
@@ -806,15 +808,15 @@ def gaussian_growth(
         cur, rest = pend[:take], pend[take:]
         k = need[:take]
         # Lines 12-15 (limit rejection drawn by its law, see _gaussian_steps).
+        tc = time.perf_counter()
         sigma = sigma_init * np.exp(-log_omega * shrinks[cur])[:, None]
         qi, pos, row = _gaussian_steps(db, rng, cur, k, sigma, space)
         samples += int(k.sum())
-        tc = time.perf_counter()
         pts, valid = _map(problem, qi, grid)  # lines 16-19
-        pace.record(int(k.sum()), time.perf_counter() - tc)
         # Lines 20-23 in sample order; cells receiving their first point join PC (21-22);
         # last[r]: the last attempt of row r that stored a point in its own cell (26-27).
         gen, newc, last = db.settle(pts, valid, qi, pos, row, cur, offsets, filled)
+        pace.record(int(k.sum()), time.perf_counter() - tc)  # the whole round, per sample
         generated += gen
         # Replay n_f (lines 8-11, 26-27) from the ordered outcomes of each cell's attempts.
         fails = np.where(last >= 0, k - 1 - last, nf[cur] + k)
