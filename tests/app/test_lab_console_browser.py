@@ -6,22 +6,18 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import wait_for
+from lab_pages import open_session
 
 pytestmark = pytest.mark.browser
 
 
 def test_all_complex_solutions_and_view_switches_log_no_buffer_error(browser, lab):
-    page = browser.new_page(viewport={"width": 1400, "height": 900})
-    page.set_default_timeout(90000)
     console: list[str] = []
-    page.on("console", lambda m: console.append(f"{m.type}: {m.text}"))
-    before = set(lab.sessions)
-    page.goto(f"http://127.0.0.1:{lab.port}/")
-    assert wait_for(lambda: set(lab.sessions) - before, timeout=60)
-    (cid,) = set(lab.sessions) - before
-    s = lab.sessions[cid]
-    assert wait_for(lambda: bool(getattr(s, "panels", None)), timeout=60)
+
+    def listen(page) -> None:
+        page.on("console", lambda m: console.append(f"{m.type}: {m.text}"))
+
+    page, s = open_session(browser, lab, "2rpr-pr", on_page=listen)
     assert s.robot.kind == "2rpr-pr"
     s.set_joints(np.array([0.05, 0.05]))  # both actuators at their shortest: no real posture
     assert s.fk.count == 6 and not s.fk.real.any()

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import wait_for
+from lab_pages import open_session
 
 from robots import geometry_entries
 
@@ -14,17 +15,7 @@ pytestmark = pytest.mark.browser
 
 
 def _open_robot(browser, lab, kind: str):
-    page = browser.new_page(viewport={"width": 1400, "height": 900})
-    page.set_default_timeout(90000)
-    before = set(lab.sessions)
-    page.goto(f"http://127.0.0.1:{lab.port}/")
-    assert wait_for(lambda: set(lab.sessions) - before, timeout=60)
-    (cid,) = set(lab.sessions) - before
-    first = lab.sessions[cid]
-    assert wait_for(lambda: bool(getattr(first, "panels", None)), timeout=60)
-    lab.switch_robot(first.client, kind)
-    s = lab.sessions[cid]
-    assert s.robot.kind == kind
+    page, s = open_session(browser, lab, kind)
     page.get_by_role("tab", name="Geometry").click()
     return page, s
 

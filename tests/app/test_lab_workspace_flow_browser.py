@@ -10,6 +10,7 @@ import re
 import numpy as np
 import pytest
 from conftest import wait_for
+from lab_pages import open_session
 
 pytestmark = pytest.mark.browser
 
@@ -18,17 +19,7 @@ TAB = "MC workspace (sampling)"
 
 def _open(browser, lab, jobs, kind: str | None = None):
     lab.services["jobs"] = jobs
-    page = browser.new_page(viewport={"width": 1400, "height": 900})
-    page.set_default_timeout(90000)
-    before = set(lab.sessions)
-    page.goto(f"http://127.0.0.1:{lab.port}/")
-    assert wait_for(lambda: set(lab.sessions) - before, timeout=60)
-    (cid,) = set(lab.sessions) - before
-    s = lab.sessions[cid]
-    assert wait_for(lambda: bool(getattr(s, "panels", None)), timeout=60)
-    if kind is not None and kind != s.robot.kind:
-        lab.switch_robot(s.client, kind)
-        s = lab.sessions[cid]
+    page, s = open_session(browser, lab, kind)
     page.get_by_role("tab", name=TAB).click()
     panel = next(p for p in s.panels if type(p).__name__ == "WorkspacePanel")
     return page, s, panel

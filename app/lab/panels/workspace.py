@@ -64,9 +64,8 @@ class WorkspacePanel:
         gui = session.client.gui
         with session.tabs.add_tab(TAB):
             gui.add_markdown(
-                "Workspace by sampling (thesis ch. 6): Monte Carlo (uniform or U-shaped β) or "
-                "**Gaussian Growth**, in the background; the box is found automatically and the "
-                "time budget counts from the click."
+                "Sampled workspace (thesis ch. 6): Monte Carlo or **Gaussian Growth** in the "
+                "background; the budget counts from the click."
             )
             self.run = gui.add_button("Run workspace", icon="player-play")
             self.cancel = gui.add_button("Cancel", icon="player-stop", visible=False)
