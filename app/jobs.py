@@ -204,6 +204,13 @@ def suggest_box(
                 raise
             centre, half = np.asarray(around[0], dtype=float)[: len(axes)], float(around[1])
             lo, hi = centre - half, centre + half
+            # few samples of a large cube hit the workspace: search again in the box they
+            # give, grown by half its size on every side
+            limit = None if time_limit_s is None else time_limit_s / 2
+            spec = replace(spec, box_lo=tuple(lo), box_hi=tuple(hi))
+            lo, hi = _sampled_box(robot.workspace_problem(g, spec), samples, limit, beta=None)
+            lo, hi = lo - 0.5 * (hi - lo), hi + 0.5 * (hi - lo)
+            time_limit_s = limit
         spec = replace(spec, box_lo=tuple(lo), box_hi=tuple(hi))
         lo, hi = _sampled_box(robot.workspace_problem(g, spec), samples, time_limit_s, beta=None)
         d = len(axes)

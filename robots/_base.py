@@ -21,7 +21,7 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 
 from kinematics import FieldError, check_batch, tracking
-from robots import _workspace
+from robots import _params, _workspace
 
 #: Largest batch the REST API and :meth:`Robot.parse_joints` accept (documented in README).
 MAX_BATCH = 100_000
@@ -357,6 +357,10 @@ class Robot(ABC):
             "joints": [dataclasses.asdict(s) for s in self.joint_specs(g)],
             "pose": list(self.pose_fields or self.pose_names),
             "geometry": geometry_to_dict(g),
+            "geometry_fields": {
+                f.name: dict(zip(("unit", "doc"), _params.field_info(g, f.name), strict=True))
+                for f in dataclasses.fields(g)
+            },
             "presets": {k: geometry_to_dict(v) for k, v in self.presets.items()},
         }
 

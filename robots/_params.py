@@ -9,6 +9,7 @@ its design in one place.
 from __future__ import annotations
 
 import dataclasses
+import re
 from dataclasses import dataclass
 from typing import Any
 
@@ -18,8 +19,8 @@ from kinematics import FieldError
 def param(default: Any, unit: str, doc: str) -> Any:
     """A geometry field with default ``default``, its ``unit`` ("m", "cm", "rad", "u" for
     the arbitrary length unit of the thesis examples) and ``doc``, one line in thesis
-    notation (e.g. "distance from the platform centre P to B1"); in a tuple field "{j}"
-    stands for the element number (1-based)."""
+    notation (e.g. "distance from the platform centre P to B1"); in a tuple field the
+    element number is ``j`` (``"proximal link length a_j of leg j"``)."""
     return dataclasses.field(default=default, metadata={"unit": unit, "doc": doc})
 
 
@@ -74,8 +75,13 @@ def geometry_entries(g: Any) -> tuple[GeometryEntry, ...]:
         vector = bool(v) and isinstance(v[0], tuple)
         for i in range(len(v)):
             label = f"{f.name.upper() if vector else f.name}{i + 1}"
-            out.append(GeometryEntry(f.name, i, label, unit, doc.replace("{j}", str(i + 1)), vector))
+            out.append(GeometryEntry(f.name, i, label, unit, _element_doc(doc, i + 1), vector))
     return tuple(out)
+
+
+def _element_doc(doc: str, j: int) -> str:
+    """``doc`` of a tuple field for element ``j``: "a_j of leg j" becomes "a2 of leg 2"."""
+    return re.sub(r"\bj\b", str(j), re.sub(r"_j\b", str(j), doc))
 
 
 def field_message(exc: FieldError) -> str:

@@ -74,8 +74,8 @@ class StewartGeometry:
     Default: the double-ring design of table 7.2.
     """
 
-    a: Points = param(_DOUBLE_RING_A, "m", "universal-joint centre A{j}, base frame W [x, y, z]")
-    b: Points = param(_DOUBLE_RING_B, "m", "spherical-joint centre B{j}, platform frame Σ [x, y, z]")
+    a: Points = param(_DOUBLE_RING_A, "m", "universal-joint centre A_j, base frame W [x, y, z]")
+    b: Points = param(_DOUBLE_RING_B, "m", "spherical-joint centre B_j, platform frame Σ [x, y, z]")
     rho_min: float = param(0.55, "m", "shortest leg length rho_j (lower joint limit)")
     rho_max: float = param(1.0, "m", "longest leg length rho_j (upper joint limit)")
 

@@ -42,8 +42,8 @@ class ThreeRRRGeometry:
     legs; h: side of the platform triangle; O2 = (c2x, 0), O3 = (c3x, c3y) (O1 = (0, 0)).
     Thesis values a_j = 0.18, b_j = 0.22, h = 0.15, c2x = 0.5, c3x = c3y = 0.3."""
 
-    a: tuple[float, float, float] = param((0.18, 0.18, 0.18), "m", "proximal link length a{j} of leg {j}")
-    b: tuple[float, float, float] = param((0.22, 0.22, 0.22), "m", "distal link length b{j} of leg {j}")
+    a: tuple[float, float, float] = param((0.18, 0.18, 0.18), "m", "proximal link length a_j of leg j")
+    b: tuple[float, float, float] = param((0.22, 0.22, 0.22), "m", "distal link length b_j of leg j")
     h: float = param(0.15, "m", "side of the platform triangle")
     c2x: float = param(0.5, "m", "x of the base joint O2 = (c2x, 0)")
     c3x: float = param(0.3, "m", "x of the base joint O3 = (c3x, c3y)")

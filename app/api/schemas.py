@@ -25,6 +25,8 @@ class RobotInfo(BaseModel):
     joints: list[JointInfo]
     pose: list[str]
     geometry: dict[str, Any]
+    #: unit and one-line meaning (thesis notation) of each geometry field
+    geometry_fields: dict[str, dict[str, str]] = {}
     presets: dict[str, dict[str, Any]]
 
 

@@ -40,3 +40,9 @@ def test_field_message_names_the_parameter_not_the_path():
         == "lb: la + lb must exceed |R - r|"
     )
     assert field_message(FieldError("geometry", "must be an object")) == "Must be an object"
+
+
+def test_robot_listing_documents_each_geometry_field():
+    info = robots.get("3rrr").describe()
+    assert info["geometry_fields"]["a"] == {"unit": "m", "doc": "proximal link length a_j of leg j"}
+    assert set(info["geometry_fields"]) == set(info["geometry"])
