@@ -61,11 +61,19 @@ def test_3rrr_link_edit_redraws_and_a_negative_length_is_refused(browser, lab):
 
 
 @pytest.mark.parametrize("kind", ["stewart", "hyrecro"])
-def test_every_design_entry_has_a_box(browser, lab, kind):
+def test_every_design_entry_has_a_box_that_follows_presets(browser, lab, kind):
     page, s = _open_robot(browser, lab, kind)
     entries = geometry_entries(s.g)
     assert [e.label for e in s.geometry_tab.entries] == [e.label for e in entries]
     for e in entries:
         assert e.unit and e.doc, e
         assert page.get_by_label(f"{e.label} [{e.unit}]", exact=True).count() >= 1, e.label
+    # another preset: every box (the Stewart's point rows included) shows the new design
+    name = list(s.robot.presets)[-1]
+    s.preset_dropdown.value = name
+    g = s.robot.presets[name]
+    assert wait_for(lambda: s.g == g, timeout=30)
+    for e in entries:
+        shown = np.asarray(s.geometry_tab.handles[e.label].value, dtype=float)
+        assert np.allclose(shown, np.asarray(e.value(g), dtype=float)), e.label
     page.close()
