@@ -85,6 +85,13 @@ def test_stewart_workspace_is_a_surface_with_a_slice_plot(browser, lab, lab_jobs
     assert board.xlabel == "x [m]" and board.ylabel == "y [m]"
     assert len(board._nodes["points/boundary"].points) > 0
     assert np.isclose(board.xrange[1] - board.xrange[0], board.yrange[1] - board.yrange[0])
+    # a slice across x: the plot shows (y, z), at the layer with most cells
+    page.get_by_label("Slice across").click()
+    page.get_by_role("option", name="x", exact=True).click()
+    assert wait_for(lambda: board.xlabel == "y [m]" and board.ylabel == "z [m]", timeout=30)
+    counts = res.occupied.reshape(res.grid.cells[0], -1).sum(axis=1)
+    k = int((panel.slice_value.value - res.grid.lo[0]) / res.grid.cell_size[0])
+    assert counts[k] == counts.max()
     page.get_by_role("button", name="Clear workspace").click()
     assert wait_for(lambda: not panel._nodes, timeout=30)
     page.close()

@@ -81,12 +81,6 @@ class WorkspacePanel:
                 self.slice_on = gui.add_checkbox("Slice plot (fig. 6.9)", self.d == 3, visible=self.d == 3)
                 names = list(robot.workspace_axes())
                 self.slice_axis = gui.add_dropdown(
-                    "Slice normal",
-                    [str(i) for i in range(self.d)],
-                    initial_value=str(self.d - 1),
-                    visible=False,
-                )
-                self.slice_axis_name = gui.add_dropdown(
                     "Slice across", names, initial_value=names[-1], visible=self.d == 3
                 )
                 self.slice_value = gui.add_slider("Slice at", -1.0, 1.0, 0.001, 0.0, visible=self.d == 3)
@@ -114,6 +108,7 @@ class WorkspacePanel:
         self.setup_s = 0.0  #: last run: seconds from the click to the start of its job
         self._nodes: dict[int, Any] = {}  # 3D surface / cloud / slice plane per result slot
         self._quiet = False  # set while the panel moves its own slice slider
+        self._box: dict[str, list] | None = None  # the last run's box
         self._plane: dict[int, Any] = {}  # the slice's plane in 3D per result slot
         self._drawn = 0
         self.run.on_click(lambda _e: self._start([("run", self.method.value, float(self.beta.value))]))
@@ -122,7 +117,7 @@ class WorkspacePanel:
         self.clear.on_click(lambda _e: self.clear_results())
         self.download.on_click(lambda e: self._download(e.client))
         self.type.on_update(lambda _e: self._constraints())
-        self.slice_axis_name.on_update(lambda _e: self._on_slice_axis())
+        self.slice_axis.on_update(lambda _e: self._on_slice_axis())
         for h in (self.show, self.slice_on, self.slice_value, self.point_size):
             h.on_update(lambda _e: self._draw_all())
         self.visible.on_update(lambda _e: self._apply_visibility())
@@ -267,11 +262,18 @@ class WorkspacePanel:
         self._set_slider(box)
         return box
 
+    @property
+    def slice_index(self) -> int:
+        """Index of the workspace axis normal to the slice plane."""
+        return list(self.s.robot.workspace_axes()).index(self.slice_axis.value)
+
     def _on_slice_axis(self) -> None:
-        names = list(self.s.robot.workspace_axes())
-        self.slice_axis.value = str(names.index(self.slice_axis_name.value))
-        if getattr(self, "_box", None) is not None:
-            self._set_slider(self._box)
+        self._quiet = True  # one redraw at the end
+        try:
+            if self._box is not None:
+                self._set_slider(self._box)
+        finally:
+            self._quiet = False
         if self.results:
             self._slice_at_fullest()
         self._draw_all()
@@ -281,13 +283,13 @@ class WorkspacePanel:
         res, _ = next(iter(self.results.values()))
         self._quiet = True
         try:
-            self.slice_value.value = fullest_layer(res, int(self.slice_axis.value))
+            self.slice_value.value = fullest_layer(res, self.slice_index)
         finally:
             self._quiet = False
 
     def _set_slider(self, box: dict[str, list]) -> None:
         if len(box["min"]) == 3:
-            k = int(self.slice_axis.value)
+            k = self.slice_index
             lo, hi = box["min"][k], box["max"][k]
             self.slice_value.min, self.slice_value.max = lo, hi
             self.slice_value.step = (hi - lo) / 1000
@@ -305,7 +307,7 @@ class WorkspacePanel:
         """Points of ``res`` drawn as dots (and by the design sweep): the slice, the
         (capped) cloud or the boundary cells."""
         if self.slice_on.value and res.grid.d == 3 and self.show.value != "surface":
-            return res.slice(int(self.slice_axis.value), float(self.slice_value.value))
+            return res.slice(self.slice_index, float(self.slice_value.value))
         if self.show.value == "cloud":
             return res.sample_points(MAX_CLOUD)
         return res.boundary_points()
@@ -328,8 +330,8 @@ class WorkspacePanel:
             if self.show.value == "surface"
             else "around the robot"
         )
-        k = int(self.slice_axis.value)
-        at = f"{self.slice_axis_name.value} = {float(self.slice_value.value):.3g} {self.units()[k]}"
+        k = self.slice_index
+        at = f"{self.slice_axis.value} = {float(self.slice_value.value):.3g} {self.units()[k]}"
         plane = f"; the slice {at} in {titles} (View menu)" if self.slice_on.value else ""
         return around + plane
 
@@ -352,7 +354,7 @@ class WorkspacePanel:
 
     def _slice_plane(self, path: str, res: Any, offset: tuple[float, float, float]) -> Any:
         """The plane of the slice plot, drawn faintly across the 3D workspace's box."""
-        axis, lo, hi = int(self.slice_axis.value), res.grid.lo, res.grid.hi
+        axis, lo, hi = self.slice_index, res.grid.lo, res.grid.hi
         size = np.array(hi - lo, dtype=float)
         centre = 0.5 * (lo + hi) + np.asarray(offset)
         size[axis] = 0.004 * float(size.max())
@@ -397,14 +399,15 @@ class WorkspacePanel:
     def _draw_slice(self, name: str, title: str, res: Any, plan: Any, units: list[str]) -> None:
         """Fig. 6.9 face-on: reached cells of the layer light, boundary cells dark, equal
         scales on both axes."""
-        axis = int(self.slice_axis.value)
+        axis = self.slice_index
         inside, boundary, (a, b) = slice_cells(res, axis, float(self.slice_value.value))
         xr, yr = square_ranges(res.grid.lo[[a, b]], res.grid.hi[[a, b]])
         board = self.s.board(
             name, xrange=xr, yrange=yr, title=title, xlabel=f"{plan.axes[a]} [{units[a]}]",
             ylabel=f"{plan.axes[b]} [{units[b]}]",
         )  # fmt: skip
-        board.set_ranges(xr, yr)
+        board.xlabel, board.ylabel = f"{plan.axes[a]} [{units[a]}]", f"{plan.axes[b]} [{units[b]}]"
+        board.set_ranges(xr, yr)  # redraws the frame, with the labels of this slice's axes
         size = 0.9 * float(res.grid.cell_size[[a, b]].min()) / (xr[1] - xr[0])
         board.points("workspace", inside, SLICE_INSIDE, size=size, shape="square", below=True)
         board.points("boundary", boundary, SLICE_BOUNDARY, size=size, shape="square")
