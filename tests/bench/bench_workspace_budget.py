@@ -30,7 +30,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 from app import jobs as J  # noqa: E402
-from app.lab.panels.workspace import BOX_SHARE  # noqa: E402
+from app.lab.panels.workspace import BOX_SHARE, HANDOVER_S  # noqa: E402
 
 STEWART_BODY = {
     "type": "constant-orientation",
@@ -51,7 +51,9 @@ def lab_run(manager: J.JobManager, kind: str, body: dict, budget: float, around=
     body = {**body, "time_budget_s": budget}
     box = J.suggest_box(kind, body, around=around, time_limit_s=BOX_SHARE * budget)
     box = {**box, "cells": [cells] * len(box["min"])}
-    plan = dataclasses.replace(J.plan_workspace(kind, {**body, "box": box}), deadline=wall + budget)
+    plan = dataclasses.replace(
+        J.plan_workspace(kind, {**body, "box": box}), deadline=wall + budget - HANDOVER_S
+    )
     t_box = time.monotonic() - t0
     job = manager.submit(plan)
     st = manager.wait(job, timeout=10 * budget + 60)

@@ -50,6 +50,9 @@ FORMATS = ("csv", "npz", "ply")
 TAB = "MC workspace (sampling)"
 #: Share of the time budget the box search may use (the rest is the job's).
 BOX_SHARE = 0.2
+#: Seconds kept from the job's deadline for handing a large result back (transfer from the
+#: worker, status and pickup: ~1 s for 1.7 M HyReCRo points on the in-process cluster).
+HANDOVER_S = 0.5
 SLICE_INSIDE, SLICE_BOUNDARY = (150, 200, 160), (20, 90, 40)
 
 
@@ -195,7 +198,7 @@ class WorkspacePanel:
             plans = [
                 dataclasses.replace(
                     J.plan_workspace(s.robot.kind, {**self.body(m, b), "box": box}),
-                    deadline=wall_click + budget,
+                    deadline=wall_click + budget - HANDOVER_S,
                 )
                 for _, m, b in runs
             ]
