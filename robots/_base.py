@@ -21,7 +21,7 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 
 from kinematics import FieldError, check_batch, check_int, check_range, tracking
-from robots import _workspace
+from robots import _params, _workspace
 
 #: Largest batch the REST API and :meth:`Robot.parse_joints` accept (documented in README).
 MAX_BATCH = 100_000
@@ -300,6 +300,11 @@ class Robot(ABC):
     def ik(self, g: Any, x: np.ndarray) -> IKSolutions:
         """All IK solutions (working modes) for poses ``(*batch, k)``."""
 
+    def workspace_ik(self, g: Any, x: np.ndarray) -> IKSolutions:
+        """:meth:`ik` for the IK-based workspace maps, which read only joints, ``real`` and
+        ``within_limits``; a robot whose ``ik`` adds costly extras overrides it."""
+        return self.ik(g, x)
+
     def ik_solutions(self, g: Any, q: np.ndarray, tol: float = 1e-12) -> IKSolutions:
         """IKSolutions from complex working-mode joints ``(*batch, w, n)``: a mode is real
         when every joint's imaginary part is below ``tol``."""
@@ -436,6 +441,10 @@ class Robot(ABC):
             "joints": [dataclasses.asdict(s) for s in self.joint_specs(g)],
             "pose": list(self.pose_fields or self.pose_names),
             "geometry": geometry_to_dict(g),
+            "geometry_fields": {
+                f.name: dict(zip(("unit", "doc"), _params.field_info(g, f.name), strict=True))
+                for f in dataclasses.fields(g)
+            },
             "presets": {k: geometry_to_dict(v) for k, v in self.presets.items()},
         }
 

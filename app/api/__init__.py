@@ -5,8 +5,11 @@ from __future__ import annotations
 from pathlib import Path
 
 from fastapi import FastAPI, Request
-from fastapi.responses import HTMLResponse
+from fastapi.exceptions import RequestValidationError
+from fastapi.openapi.docs import get_redoc_html
+from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
+from fastapi_offline import FastAPIOffline
 
 from app import jobs
 from app.api import errors
@@ -17,11 +20,18 @@ from app.api.routers import robots as robots_router
 from app.settings import Settings
 
 STATIC_DIR = Path(__file__).resolve().parents[2] / "static"
+#: where fastapi-offline's Swagger UI and ReDoc files are mounted
+DOCS_STATIC = "/static-docs"
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or Settings()
-    api = FastAPI(
+    # /docs and /redoc load Swagger UI and ReDoc from the fastapi-offline package (no CDN:
+    # a classroom network may have no internet)
+    api = FastAPIOffline(
+        favicon_url="/favicon.ico",
+        static_url=DOCS_STATIC,
+        redoc_url=None,  # ours below: the same page without ReDoc's logo from its CDN
         title="ParoLab API",
         version="1.0",
         description="Kinematics of parallel robots (Peidró 2018) for scripts and headless tests.",
@@ -52,6 +62,23 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         )
         html = (STATIC_DIR / "index.html").read_text()
         return HTMLResponse(html.replace("{{ROBOTS}}", items).replace("{{LAB_URL}}", lab))
+
+    @api.get("/redoc", include_in_schema=False)
+    def redoc() -> HTMLResponse:
+        page = get_redoc_html(
+            openapi_url=api.openapi_url or "/openapi.json",
+            title=f"{api.title} - ReDoc",
+            redoc_js_url=f"{DOCS_STATIC}/redoc.standalone.js",
+            redoc_favicon_url="/favicon.ico",
+            with_google_fonts=False,
+        )
+        # ReDoc's footer shows a logo from cdn.redoc.ly: images from this server only
+        page.headers["Content-Security-Policy"] = "img-src 'self' data:"
+        return page
+
+    @api.get("/favicon.ico", include_in_schema=False)
+    def favicon() -> FileResponse:
+        return FileResponse(STATIC_DIR / "favicon.svg", media_type="image/svg+xml")
 
     api.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
     return api

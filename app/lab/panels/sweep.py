@@ -117,7 +117,9 @@ class DesignSweep:
         self.legend.content = "Finding one box for all designs and starting the jobs..."
         try:
             body = panel.body(panel.method.value, float(panel.beta.value))
-            box = panel.grid(J.suggest_sweep_box(s.robot.kind, body, parameter, values))
+            box = panel.grid(
+                J.suggest_sweep_box(s.robot.kind, body, parameter, values, around=panel.around())
+            )
             self.sweep_id, self.children = manager.submit_sweep(
                 s.robot.kind, {**body, "box": box}, parameter, values
             )
@@ -201,7 +203,9 @@ class DesignSweep:
                 board = workspace_board(self.s, BOARD, "Design sweep", e.result, e.plan)
                 board.points(f"sweep-{i}", pts, LABEL_COLORS[i], size=0.012)
             else:
-                self._nodes[i] = add_cloud(scene, f"/panels/sweep/{i}", e.result, pts, LABEL_COLORS[i])
+                node = add_cloud(scene, f"/panels/sweep/{i}", e.result, pts, LABEL_COLORS[i])
+                if node is not None:
+                    self._nodes[i] = node
         self._apply_visibility()
 
     def visible(self, i: int) -> bool:
