@@ -507,7 +507,10 @@ class _Pace:
         self.per_sample: float | None = None  # seconds, the slowest batch seen recently
 
     def limit(self, wanted: int) -> int:
-        """How many of ``wanted`` samples to evaluate now (at least 16)."""
+        """How many of ``wanted`` samples to evaluate now (at least 16). Without a deadline
+        nothing is cut: the batches, and so the samples a seed draws, do not depend on timing."""
+        if self.deadline is None:
+            return wanted
         if self.per_sample is None:
             return max(1, min(wanted, self.first))
         n = self.slice_s / self.per_sample

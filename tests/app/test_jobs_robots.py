@@ -219,11 +219,17 @@ def test_intermediate_coordinates_reach_the_same_workspace(api):
     assert np.all((di["joints"][:, 4:6] >= 0) & (di["joints"][:, 4:6] <= 1))
 
 
-def test_unreachable_cluster_is_503_and_the_rest_keeps_serving():
+def test_unreachable_cluster_is_503_and_the_rest_keeps_serving(tmp_path):
+    from distributed.security import Security
+
     with socket.socket() as s:  # a port nobody listens on
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    app = create_app(Settings(dask_scheduler=f"tcp://127.0.0.1:{port}"))
+    sec = Security.temporary()  # valid client credentials (a remote scheduler must be TLS)
+    (tmp_path / "ca.pem").write_text(sec.tls_ca_file)
+    (tmp_path / "client.pem").write_text(sec.tls_client_cert)
+    (tmp_path / "client-key.pem").write_text(sec.tls_client_key)
+    app = create_app(Settings(dask_scheduler=f"tls://127.0.0.1:{port}", dask_tls=str(tmp_path)))
     body = {"method": "gg", "box": {"min": [-3, -2], "max": [3, 2], "cells": [8, 8]}}
     with TestClient(app) as c:
         r = c.post("/api/v1/robots/2rpr-pr/workspace", json=body)

@@ -234,7 +234,8 @@ def test_gg_progress_cancel_budget_and_periodic_joints() -> None:
     res = W.gaussian_growth(arm_problem(), GRID, W.GGParams(seeds=50, Nc=4), cancel=lambda: next(k) > 4)
     assert res.status == "cancelled" and res.cells_reached > 0
     fine = W.grid_from([-2.0, -2.0], [2.0, 2.0], [400, 400])
-    res = W.gaussian_growth(arm_problem(), fine, W.GGParams(seeds=50, Nc=10), time_budget_s=0.3)
+    # 10 ms cannot fill 160,000 cells ten deep, however fast the compiled rounds run
+    res = W.gaussian_growth(arm_problem(), fine, W.GGParams(seeds=50, Nc=10), time_budget_s=0.01)
     assert res.status == "budget" and res.seconds < 3.0
     # a full circle of the first joint (unbounded revolute): the annulus, wrapped samples
     ring = W.Problem(W.SamplingSpace([0.0, -2.5], [2 * np.pi, 2.5], [True, False]), arm_map, ("x", "y"))
