@@ -3,8 +3,9 @@
 :class:`JobManager` owns a ``distributed.Client``: by default on a ``LocalCluster`` started
 with the server (2 worker processes, 1 thread each, no dashboard), or on an existing cluster
 given by ``--dask-scheduler tcp://host:port`` (its workers must have this package installed).
-It is created by :func:`install` (no cluster at import) and started in the app's lifespan, or
-lazily on the first job.
+It is created by :func:`install` (no cluster at import), started at launch by ``python -m app``
+(:meth:`JobManager.start_in_background`) or lazily on the first job, and closed by the app's
+lifespan.
 
 A job is a :class:`WorkspacePlan` (plain data, validated once on submission, so bad input is
 a 422 and never a failed job) run by :func:`run_plan` on a worker. The worker reports progress
@@ -23,7 +24,6 @@ import threading
 import time
 import uuid
 from collections.abc import Mapping, Sequence
-from contextlib import asynccontextmanager
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -771,10 +771,8 @@ def export(r: W.WorkspaceResult, plan: WorkspacePlan, fmt: str, subset: str = "a
 
 def install(api: FastAPI, settings: Settings, manager: JobManager | None = None) -> JobManager:
     """Create the manager (no cluster yet: it starts on the first job, or at launch when
-    ``python -m app`` calls :meth:`JobManager.start_in_background`), mount the routers and
-    close the cluster when the app shuts down."""
-    from starlette.concurrency import run_in_threadpool
-
+    ``python -m app`` calls :meth:`JobManager.start_in_background`) and mount the routers;
+    the app's lifespan closes ``api.state.jobs`` on shutdown."""
     from app.api.routers import jobs as jobs_router
     from app.dask_tls import remote_security
 
@@ -792,17 +790,6 @@ def install(api: FastAPI, settings: Settings, manager: JobManager | None = None)
     api.state.jobs = jobs
     api.include_router(jobs_router.router, prefix="/api/v1")
     api.include_router(jobs_router.robot_router, prefix="/api/v1")
-    previous = api.router.lifespan_context
-
-    @asynccontextmanager
-    async def lifespan(app: Any) -> Any:
-        try:
-            async with previous(app) as state:
-                yield state
-        finally:
-            await run_in_threadpool(app.state.jobs.close)  # tests may swap the manager
-
-    api.router.lifespan_context = lifespan
     return jobs
 
 

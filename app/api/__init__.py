@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import AsyncIterator
+from contextlib import AsyncExitStack, asynccontextmanager
+from importlib.resources import files
 from pathlib import Path
 
 from fastapi import FastAPI, Request
@@ -16,7 +19,20 @@ from app.api.routers import hardware as hardware_router
 from app.api.routers import robots as robots_router
 from app.settings import Settings
 
-STATIC_DIR = Path(__file__).resolve().parents[2] / "static"
+#: the landing page's files: the checkout's static/, installed as the package ``app.static``
+STATIC_DIR = Path(str(files("app.static")))
+
+
+@asynccontextmanager
+async def _lifespan(api: FastAPI) -> AsyncIterator[None]:
+    """On shutdown stop the hardware links, then the workspace jobs' cluster (the manager is
+    looked up at shutdown: tests may swap it)."""
+    from starlette.concurrency import run_in_threadpool
+
+    async with AsyncExitStack() as stack:
+        stack.push_async_callback(lambda: run_in_threadpool(api.state.jobs.close))
+        stack.callback(api.state.hardware.close)
+        yield
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -25,6 +41,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         title="ParoLab API",
         version="1.0",
         description="Kinematics of parallel robots (Peidró 2018) for scripts and headless tests.",
+        lifespan=_lifespan,
     )
     api.state.settings = settings
     api.add_middleware(TrustedHostMiddleware, trusted=trusted_names(settings))

@@ -107,11 +107,11 @@ class CommandResult(BaseModel):
 
 
 def install(api: FastAPI, settings: Settings) -> HardwareSet:
-    """Create and start the configured links, mount the router, stop them on shutdown."""
+    """Create and start the configured links and mount the router; the app's lifespan stops
+    ``api.state.hardware`` on shutdown."""
     hardware = HardwareSet(list(settings.hardware), token=settings.hardware_token)
     api.state.hardware = hardware
     api.include_router(router, prefix="/api/v1")
-    api.router.add_event_handler("shutdown", hardware.close)
     hardware.start()
     return hardware
 

@@ -1,0 +1,1 @@
+"""The landing page's HTML and CSS, installed as the data-only package ``app.static``."""
