@@ -120,3 +120,19 @@ def test_the_installed_server_serves_the_landing_page_and_the_api(installed: Pat
             out, _ = proc.communicate()
     assert proc.returncode == 0, out
     assert "ParoLab stopped." in out
+
+
+def test_the_dockerfile_builds_the_wheel_from_the_same_sources() -> None:
+    """The image's build stage copies exactly the sources this test builds the wheel from,
+    and .dockerignore lets all of them (and nothing else) into the build context."""
+    dockerfile = (ROOT / "Dockerfile").read_text()
+    build = dockerfile.split("AS build", 1)[1].split("\nFROM ", 1)[0]
+    copied = {w for line in build.splitlines() if line.startswith("COPY ") for w in line.split()[1:-1]}
+    assert copied | {"pyproject.toml", "constraints.txt"} == set(SOURCES) | {"constraints.txt"}
+    assert "pip wheel --no-deps --no-build-isolation" in build
+    allowed = {
+        line[1:].rstrip("/")
+        for line in (ROOT / ".dockerignore").read_text().splitlines()
+        if line.startswith("!")
+    }
+    assert allowed == set(SOURCES) | {"constraints.txt"}
