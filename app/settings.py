@@ -14,7 +14,7 @@ class Settings(BaseSettings):
     host: str = "127.0.0.1"
     port: int = 8000
     lab_port: int = 8080
-    #: ``NAME=SERIAL_PORT`` entries from ``--hardware`` (issue 7)
+    #: ``NAME=SERIAL_PORT`` entries from ``--hardware``
     hardware: list[str] = Field(default_factory=list)
     #: bearer token that unlocks hardware control; unset = read-only; set = at least 16 characters
     hardware_token: str | None = None

@@ -1,4 +1,4 @@
-"""REST API for HyReCRo (issue 3): fk, ik with decision/branch, psik, feasible-region."""
+"""REST API for HyReCRo: fk, ik with decision/branch, psik, feasible-region."""
 
 import json
 

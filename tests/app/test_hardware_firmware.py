@@ -1,4 +1,4 @@
-"""Issue 7: the Arduino Mega 2560 firmware compiles with avr-gcc for every registered robot,
+"""The Arduino Mega 2560 firmware compiles with avr-gcc for every registered robot,
 fits the board, and the committed ``robot_config.h`` is the one ``robots/`` generates."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Issue 7: the lab's "Real robot" panel in a real headless Chromium, against the emulator on a
+"""The lab's "Real robot" panel in a real headless Chromium, against the emulator on a
 pty: lease, arm, the measured ghost, send the simulated configuration, hold-to-move jog,
 PID gains, and the always-visible STOP button."""
 

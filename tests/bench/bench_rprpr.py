@@ -1,4 +1,4 @@
-"""2RPR-PR speed figures (issue 2 section 6). A script, not a test: prints medians.
+"""2RPR-PR speed figures. A script, not a test: prints medians.
 
     .venv/bin/python tests/bench/bench_rprpr.py
 

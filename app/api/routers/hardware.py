@@ -1,4 +1,4 @@
-"""``/hardware``: the real robots configured with ``--hardware NAME=PORT`` (issue 7).
+"""``/hardware``: the real robots configured with ``--hardware NAME=PORT``.
 
 Reading (list, state, gains) and the protective ``stop`` need nothing (the lab's STOP button
 is open to every viewer too); controlling needs ``Authorization: Bearer

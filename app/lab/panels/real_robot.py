@@ -1,4 +1,4 @@
-"""The "Real robot" panel (issue 7): shown when ``--hardware`` configured a controller for the
+"""The "Real robot" panel: shown when ``--hardware`` configured a controller for the
 tab's robot. Take or release the lease, arm, a large protective STOP (always visible, needs no
 token, like REST ``POST .../stop``), the measured joints drawn as an orange ghost over the
 simulated robot, send the simulated configuration as target (once, or following the
