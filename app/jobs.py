@@ -721,7 +721,8 @@ def result_json(r: W.WorkspaceResult, plan: WorkspacePlan | None = None) -> dict
 
 
 def export(r: W.WorkspaceResult, plan: WorkspacePlan, fmt: str, subset: str = "all") -> tuple[bytes, str]:
-    """The points (or the boundary-cell centres) as ``npz``, ``csv`` or ``ply`` bytes."""
+    """The points (or the boundary-cell centres) as ``npz``, ``csv`` or ``ply`` bytes (binary
+    little-endian float32 x, y, z by trimesh; planar points get z = 0)."""
     if subset not in ("all", "boundary"):
         raise FieldError("subset", "must be 'all' or 'boundary'")
     axes = list(plan.axes)
@@ -751,18 +752,13 @@ def export(r: W.WorkspaceResult, plan: WorkspacePlan, fmt: str, subset: str = "a
         np.savetxt(buf, data, delimiter=",", header=",".join(header), comments="", fmt="%.9g")
         return buf.getvalue().encode(), "text/csv"
     if fmt == "ply":
+        import trimesh
+
         p3 = np.zeros((pts.shape[0], 3))
         p3[:, : pts.shape[1]] = pts
-        head = (
-            "ply\nformat ascii 1.0\n"
-            f"comment ParoLab workspace ({r.method}); axes {' '.join(axes)}\n"
-            f"element vertex {p3.shape[0]}\nproperty float x\nproperty float y\nproperty float z\n"
-            "end_header\n"
-        )
-        buf = io.StringIO()
-        buf.write(head)
-        np.savetxt(buf, p3, fmt="%.7g")
-        return buf.getvalue().encode(), "application/octet-stream"
+        ply = trimesh.PointCloud(p3).export(file_type="ply", encoding="binary")
+        comment = f"comment ParoLab workspace ({r.method}); axes {' '.join(axes)}\nend_header\n"
+        return ply.replace(b"end_header\n", comment.encode(), 1), "application/octet-stream"
     raise FieldError("format", "must be 'npz', 'csv' or 'ply'")
 
 

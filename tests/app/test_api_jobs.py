@@ -92,10 +92,11 @@ def test_gg_job_runs_and_exports(api: TestClient) -> None:
     assert npz["counts"].shape == (48, 40) and int(npz["boundary"].sum()) == res["boundary_cells"]
     assert list(npz["joint_names"]) == ["l1", "l2"]
     # ply of the boundary cells: a vertex per boundary cell
-    ply = api.get(f"/api/v1/jobs/{job}/points?format=ply&subset=boundary").text
-    head, body = ply.split("end_header\n")
-    assert f"element vertex {res['boundary_cells']}" in head
-    verts = np.loadtxt(io.StringIO(body))
+    ply = api.get(f"/api/v1/jobs/{job}/points?format=ply&subset=boundary").content
+    head, body = ply.split(b"end_header\n", 1)
+    assert b"format binary_little_endian 1.0" in head
+    assert f"element vertex {res['boundary_cells']}".encode() in head
+    verts = np.frombuffer(body, "<f4").reshape(-1, 3)
     assert verts.shape == (res["boundary_cells"], 3) and np.all(verts[:, 2] == 0)
     bad = api.get(f"/api/v1/jobs/{job}/points?format=xyz")
     assert bad.status_code == 422 and bad.json()["detail"][0]["loc"][-1] == "format"

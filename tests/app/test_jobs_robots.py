@@ -90,10 +90,10 @@ def test_readme_hyrecro_example_scaled_down_with_3d_exports(api):
     sample = np.linspace(0, len(q) - 1, 40).astype(int)
     assert not any(hy.collides(hy.geometry(README_GEOMETRY), q[i], None) for i in sample)
     # 3D PLY: one vertex per point with all three coordinates; boundary subset = boundary cells
-    ply = api.get(f"/api/v1/jobs/{job}/points", params={"format": "ply"}).text
-    head, rows = ply.split("end_header\n")
-    assert f"element vertex {len(pts)}" in head and "axes T14 T24 T34" in head
-    np.testing.assert_allclose(np.loadtxt(io.StringIO(rows)).reshape(-1, 3), pts, rtol=1e-6, atol=1e-4)
+    ply = api.get(f"/api/v1/jobs/{job}/points", params={"format": "ply"}).content
+    head, rows = ply.split(b"end_header\n", 1)
+    assert f"element vertex {len(pts)}".encode() in head and b"axes T14 T24 T34" in head
+    np.testing.assert_allclose(np.frombuffer(rows, "<f4").reshape(-1, 3), pts, rtol=1e-6, atol=1e-4)
     edge = npz(api, job, "boundary")
     assert edge["points"].shape == (res["boundary_cells"], 3)
     assert int(data["boundary"].sum()) == res["boundary_cells"]
