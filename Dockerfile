@@ -37,9 +37,11 @@ RUN python -c "import tomllib; print('\n'.join(tomllib.load(open('pyproject.toml
 RUN --mount=type=bind,from=build,source=/dist,target=/dist pip install --no-deps /dist/*.whl
 # 3. numba's on-disk cache, compiled now instead of at every container start (~19 s cold,
 #    ~1 s cached, measured on the dev machine). The cache lives outside site-packages so the
-#    non-root user can read and extend it; "generic" code runs on any x86-64 host (a cache
-#    compiled for the build machine's CPU would be recompiled on a different one).
-ENV NUMBA_CACHE_DIR=/opt/numba-cache NUMBA_CPU_NAME=generic
+#    non-root user can read it (numba ignores a cache directory it cannot write to). It is
+#    compiled for the build machine's CPU; a container on another CPU model compiles once
+#    more into the same cache. (NUMBA_CPU_NAME=generic would make it portable, but the
+#    HyReCRo kernel then ran 1.6-4x slower: 39-75 ms instead of 19-24 ms per 2e5 samples.)
+ENV NUMBA_CACHE_DIR=/opt/numba-cache
 RUN python - <<'PY' && chown -R parolab:parolab /opt/numba-cache
 import numpy as np
 
