@@ -26,7 +26,8 @@ STATIC_DIR = Path(str(files("app.static")))
 @asynccontextmanager
 async def _lifespan(api: FastAPI) -> AsyncIterator[None]:
     """On shutdown stop the hardware links, then the workspace jobs' cluster (the manager is
-    looked up at shutdown: tests may swap it)."""
+    looked up at shutdown: tests may swap it). The app's only start/stop hook: Starlette runs
+    no ``add_event_handler`` handlers once a lifespan is given, so new ones join the stack."""
     from starlette.concurrency import run_in_threadpool
 
     async with AsyncExitStack() as stack:
