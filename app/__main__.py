@@ -3,6 +3,7 @@
     python -m app [--host 127.0.0.1] [--port 8000] [--lab-port 8080]
                   [--hardware NAME=SERIAL_PORT ...] [--camera URL]
                   [--dask-scheduler tls://HOST:PORT --dask-tls DIR] [--trusted-host NAME ...]
+                  [--data-dir DIR] [--database-url URL]
 
 Prints both URLs and stops cleanly on Ctrl-C (SIGINT) or SIGTERM.
 """
@@ -23,6 +24,7 @@ import threading
 
 import uvicorn
 from pydantic import ValidationError
+from sqlalchemy.exc import SQLAlchemyError
 
 from app.api import create_app
 from app.hardware.driver import parse_hardware_option, startup_banner
@@ -65,6 +67,19 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="a host name browsers may reach this server by, besides localhost and IP addresses "
         "(repeatable; also PAROLAB_TRUSTED_HOSTS)",
     )
+    p.add_argument(
+        "--data-dir",
+        default=None,
+        metavar="DIR",
+        help="saved designs (designs.sqlite3) and spilled workspace results (default: the per-user "
+        "data directory, e.g. ~/.local/share/parolab; also PAROLAB_DATA_DIR)",
+    )
+    p.add_argument(
+        "--database-url",
+        default=None,
+        metavar="URL",
+        help="design database instead of SQLite, e.g. postgresql://USER@HOST/DB (also PAROLAB_DATABASE_URL)",
+    )
     return p.parse_args(argv)
 
 
@@ -92,8 +107,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         api = create_app(settings)
-    except ValueError as exc:  # e.g. an unauthenticated --dask-scheduler
+        api.state.designs.open()  # migrate now: a bad database stops the start, not a save
+    except ValueError as exc:  # e.g. an unauthenticated --dask-scheduler, a newer database
         print(f"ParoLab: {exc}", file=sys.stderr, flush=True)
+        return 2
+    except SQLAlchemyError as exc:
+        print(f"ParoLab: the design database cannot be opened: {exc}", file=sys.stderr, flush=True)
         return 2
     lab = LabServer(settings.host, settings.lab_port, settings=settings)
     lab.services["hardware"] = api.state.hardware

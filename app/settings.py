@@ -36,8 +36,12 @@ class Settings(BaseSettings):
     max_jobs_total: int = 128
     #: bytes of finished workspace results kept in memory; older ones spill to ``data_dir``
     results_memory_bytes: int = 512 * 1024 * 1024
-    #: where spilled workspace results go (npz); None = a temporary directory
+    #: where saved designs (``designs.sqlite3``) and spilled workspace results (npz) go;
+    #: None = designs in the per-user data directory, results in a temporary directory
     data_dir: str | None = None
+    #: SQLAlchemy URL of the design database (``postgresql://user@host/db`` for a department
+    #: server); None = SQLite in ``data_dir``
+    database_url: str | None = None
     #: host names (besides localhost and IP addresses) that browsers may reach the server by;
     #: a request with any other ``Host`` is refused (DNS rebinding), and the lab's websocket
     #: refuses an ``Origin`` that is not the page's own trusted host

@@ -12,8 +12,10 @@ from app import jobs
 from app.api import errors
 from app.api.hosts import TrustedHostMiddleware, trusted_names
 from app.api.limits import BodyLimit
+from app.api.routers import designs as designs_router
 from app.api.routers import hardware as hardware_router
 from app.api.routers import robots as robots_router
+from app.designs import DesignStore, database_url
 from app.settings import Settings
 
 STATIC_DIR = Path(__file__).resolve().parents[2] / "static"
@@ -37,6 +39,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     jobs.install(api, settings)
     api.include_router(robots_router.router, prefix="/api/v1")
     hardware_router.install(api, settings)
+    designs_router.install(api, DesignStore(database_url(settings.database_url, settings.data_dir)))
 
     @api.get("/", response_class=HTMLResponse, include_in_schema=False)
     def landing(request: Request) -> HTMLResponse:
