@@ -30,6 +30,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+from urllib.parse import quote
 
 import numpy as np
 import sqlalchemy as sa
@@ -154,6 +155,34 @@ def _check_workspace(kind: str, workspace: dict[str, Any], geometry: dict[str, A
         loc = ".".join(str(p) for p in first["loc"])
         raise FieldError(f"workspace.{loc}" if loc else "workspace", first["msg"]) from None
     return req.model_dump(mode="json", exclude_none=True, exclude={"geometry"})
+
+
+# ----------------------------------------------------------------------------- share links
+
+#: websocket path of a lab tab opened from a share link: ``/design/<id>``
+SHARE_WS_PREFIX = "/design/"
+
+
+def lab_share_url(lab_url: str, design_id: str) -> str:
+    """The lab page that opens design ``design_id``: viser's client connects to the
+    websocket URL in its ``?websocket=`` parameter, so the lab server reads the design id
+    from the websocket request path (:func:`design_id_from_ws_path`)."""
+    base = lab_url.rstrip("/")
+    ws = (
+        "wss://" + base[len("https://") :]
+        if base.startswith("https://")
+        else "ws://" + base.split("://", 1)[-1]
+    )
+    return f"{base}/?websocket={quote(ws + SHARE_WS_PREFIX + design_id, safe='')}"
+
+
+def design_id_from_ws_path(path: str) -> str | None:
+    """The design id of a lab websocket opened from a share link (None for a plain tab)."""
+    path = path.partition("?")[0]
+    if not path.startswith(SHARE_WS_PREFIX):
+        return None
+    design_id = path[len(SHARE_WS_PREFIX) :].strip("/")
+    return design_id if design_id and all(c.isalnum() or c in "-_" for c in design_id) else None
 
 
 # ----------------------------------------------------------------------------- the store

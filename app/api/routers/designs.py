@@ -13,11 +13,20 @@ from datetime import UTC, datetime
 from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Depends, FastAPI, Header, HTTPException, Query, Request, Response
-from fastapi.responses import JSONResponse
+from fastapi.responses import JSONResponse, RedirectResponse
 from pydantic import BaseModel, ConfigDict, Field
 from sqlalchemy.exc import SQLAlchemyError
 
-from app.designs import DesignBody, DesignNotFound, DesignRecord, DesignStore, View, WrongKey, validate_design
+from app.designs import (
+    DesignBody,
+    DesignNotFound,
+    DesignRecord,
+    DesignStore,
+    View,
+    WrongKey,
+    lab_share_url,
+    validate_design,
+)
 
 log = logging.getLogger("parolab.designs")
 router = APIRouter(prefix="/designs", tags=["designs"])
@@ -39,6 +48,7 @@ class DesignOut(BaseModel):
     public: bool
     created: datetime
     updated: datetime
+    share: str = Field(..., description="path of the share link on this server: opens the lab in this state")
 
 
 class DesignCreated(DesignOut):
@@ -72,7 +82,8 @@ KeyHeader = Annotated[str, Header(alias="X-Design-Key", description="the edit ke
 
 
 def _out(rec: DesignRecord) -> dict[str, Any]:
-    return {**rec.design, "id": rec.id, "created": _time(rec.created), "updated": _time(rec.updated)}
+    times = {"created": _time(rec.created), "updated": _time(rec.updated)}
+    return {**rec.design, "id": rec.id, **times, "share": f"/d/{rec.id}"}
 
 
 def _time(t: float) -> datetime:
@@ -152,9 +163,27 @@ def delete_design(store: StoreDep, design_id: str, key: KeyHeader) -> Response:
     return Response(status_code=204)
 
 
+def lab_url(request: Request) -> str:
+    """The lab's URL as the visitor reaches this server (``--lab-url`` when configured)."""
+    settings = request.app.state.settings
+    host = request.url.hostname or settings.host
+    return settings.lab_url or f"http://{host}:{settings.lab_port}"
+
+
+share_router = APIRouter(tags=["designs"])
+
+
+@share_router.get("/d/{design_id}", status_code=307, response_class=RedirectResponse)
+def open_shared_design(store: StoreDep, request: Request, design_id: str) -> RedirectResponse:
+    """The share link: a redirect to the lab, which opens the design in the new tab."""
+    rec = _found(store, design_id)
+    return RedirectResponse(lab_share_url(lab_url(request), rec.id), status_code=307)
+
+
 def install(api: FastAPI, store: DesignStore) -> None:
     api.state.designs = store
     api.include_router(router, prefix="/api/v1")
+    api.include_router(share_router)
 
     @api.exception_handler(SQLAlchemyError)
     async def _database_down(_request: Request, exc: SQLAlchemyError) -> JSONResponse:
