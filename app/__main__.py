@@ -114,6 +114,9 @@ def main(argv: list[str] | None = None) -> int:
     except SQLAlchemyError as exc:
         print(f"ParoLab: the design database cannot be opened: {exc}", file=sys.stderr, flush=True)
         return 2
+    except OSError as exc:  # e.g. a --data-dir that is a file (the results spill there too)
+        print(f"ParoLab: cannot use the data directory: {exc}", file=sys.stderr, flush=True)
+        return 2
     lab = LabServer(settings.host, settings.lab_port, settings=settings)
     lab.services["hardware"] = api.state.hardware
     lab.services["jobs"] = api.state.jobs

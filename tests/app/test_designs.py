@@ -360,6 +360,29 @@ def test_landing_page_lists_designs_and_the_share_link_reaches_the_lab(browser, 
         thread.join(10)
 
 
+def test_cli_refuses_a_database_it_cannot_use(tmp_path):
+    """``python -m app`` opens and migrates the design database before serving: a data dir
+    that cannot be created, or a database of a newer ParoLab, stops the start (exit 2)."""
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    newer = tmp_path / "newer"
+    store = D.DesignStore(D.database_url(None, str(newer)))
+    with store.engine.begin() as conn:
+        conn.execute(D.schema_table.update().values(version=D.SCHEMA_VERSION + 1))
+    store.close()
+    for data, message in ((blocker / "data", "data directory"), (newer, "newer than")):
+        done = subprocess.run(
+            [sys.executable, "-m", "app", "--port", str(free_port()), "--lab-port", str(free_port())]
+            + ["--data-dir", str(data)],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=90,
+        )
+        assert done.returncode == 2, done.stdout + done.stderr
+        assert message in done.stderr and "Press Ctrl-C" not in done.stdout
+
+
 # ----------------------------------------------------------------------------- nothing lost
 
 
