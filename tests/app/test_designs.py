@@ -5,6 +5,7 @@ acknowledged."""
 
 from __future__ import annotations
 
+import http.client
 import json
 import os
 import signal
@@ -440,7 +441,7 @@ def test_sigkill_during_a_burst_of_saves_loses_nothing_acknowledged(tmp_path):
             kind = ("2rpr-pr", "5r", "3rpr")[i % 3]
             try:
                 d = _post(port, body(kind, title=f"save {worker}.{i}", assembly_mode=i % 2))
-            except OSError as exc:  # URLError, a reset connection: sent, never acknowledged
+            except (OSError, http.client.HTTPException) as exc:  # sent, never acknowledged
                 with lock:
                     failed.append(repr(exc))
                 return
