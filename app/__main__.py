@@ -120,6 +120,7 @@ def main(argv: list[str] | None = None) -> int:
     lab = LabServer(settings.host, settings.lab_port, settings=settings)
     lab.services["hardware"] = api.state.hardware
     lab.services["jobs"] = api.state.jobs
+    lab.services["designs"] = api.state.designs  # share links: /design/<id> websocket paths
     api.state.jobs.start_in_background()  # the workspace cluster warms up while we serve
     banner = startup_banner(settings.hardware, settings.hardware_token)
     if banner:
