@@ -286,6 +286,23 @@ def test_rest_list_filters_and_pages(api):
     assert api.get("/api/v1/designs", params={"limit": 0}).status_code == 422
 
 
+def test_rest_on_postgresql(postgres, tmp_path):
+    """``--database-url postgresql://...``: the same routes on a real PostgreSQL."""
+    settings = Settings(data_dir=str(tmp_path), database_url=postgres.new_database())
+    with TestClient(create_app(settings)) as c:
+        d = c.post("/api/v1/designs", json=body("3rpr", title="on postgres", assembly_mode=1)).json()
+        assert c.get(f"/api/v1/designs/{d['id']}").json() == {k: v for k, v in d.items() if k != "edit_key"}
+        assert [x["id"] for x in c.get("/api/v1/designs").json()] == [d["id"]]
+        doc = c.get(f"/api/v1/designs/{d['id']}/export").json()
+        copy = c.post("/api/v1/designs/import", json=doc).json()
+        assert copy["joints"] == d["joints"] and copy["id"] != d["id"]
+        assert (
+            c.delete(f"/api/v1/designs/{d['id']}", headers={"X-Design-Key": d["edit_key"]}).status_code == 204
+        )
+        assert c.get(f"/api/v1/designs/{d['id']}").status_code == 404
+    assert not (tmp_path / "designs.sqlite3").exists()
+
+
 def test_database_down_is_a_503(api):
     store = api.app.state.designs
     store.open()
