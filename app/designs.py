@@ -15,6 +15,10 @@ disk, so a killed server loses nothing it acknowledged), or PostgreSQL given a
 opening a database applies the missing :data:`MIGRATIONS` in one transaction (under a lock,
 so two servers starting at once migrate once) and refuses a database written by a newer
 ParoLab.
+
+A share link opens the lab with viser's ``?websocket=`` parameter pointing at
+``/design/<id>`` on the lab port (:func:`lab_share_url`); the lab server reads the id back
+from the websocket request path (:func:`design_id_from_ws_path`).
 """
 
 from __future__ import annotations
