@@ -133,6 +133,32 @@ def test_migration_applies_missing_steps_once(store_url, monkeypatch):
     store.close()
 
 
+def test_servers_opening_a_fresh_database_at_once_migrate_it_once(store_url):
+    """Eight stores open the same new database at the same moment: every open succeeds and
+    the version table holds one row (the migration ran under the lock, once)."""
+    stores = [D.DesignStore(store_url) for _ in range(8)]
+    errors: list[BaseException] = []
+    gate = threading.Barrier(len(stores))
+
+    def open_one(store: D.DesignStore) -> None:
+        gate.wait()
+        try:
+            store.open()
+        except BaseException as exc:
+            errors.append(exc)
+
+    threads = [threading.Thread(target=open_one, args=(s,)) for s in stores]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(60)
+    assert errors == []
+    with stores[0].engine.connect() as conn:
+        assert conn.execute(sa.select(D.schema_table.c.version)).scalars().all() == [1]
+    for s in stores:
+        s.close()
+
+
 def test_sqlite_file_is_under_the_data_dir_in_wal_mode(tmp_path):
     data = tmp_path / "nested" / "data"
     store = D.DesignStore(D.database_url(None, str(data)))
