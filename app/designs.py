@@ -200,6 +200,10 @@ class WrongKey(PermissionError):
     """The edit key does not match the design's."""
 
 
+class StoreFull(RuntimeError):
+    """The store holds its maximum number of designs."""
+
+
 @dataclass(frozen=True)
 class DesignRecord:
     id: str
@@ -262,8 +266,9 @@ class DesignStore:
     """Designs in SQL. Thread-safe; the database is opened (and migrated) on first use or by
     :meth:`open`, so servers that never touch designs create no file."""
 
-    def __init__(self, url: str) -> None:
+    def __init__(self, url: str, max_designs: int = 100_000) -> None:
         self.url = url
+        self.max_designs = max_designs
         self._engine: sa.Engine | None = None
         self._lock = threading.Lock()
 
@@ -333,6 +338,11 @@ class DesignStore:
             design_id = secrets.token_urlsafe(ID_BYTES)
             try:
                 with self.engine.begin() as conn:
+                    # exact on SQLite (the write lock is held); on PostgreSQL concurrent
+                    # saves may pass the cap by a few
+                    count = conn.execute(sa.select(sa.func.count()).select_from(designs_table)).scalar()
+                    if count >= self.max_designs:
+                        raise StoreFull(f"the server holds its maximum of {self.max_designs} designs")
                     conn.execute(
                         designs_table.insert().values(
                             id=design_id, **_columns(design), key_hash=_hash(key), created=now, updated=now

@@ -42,6 +42,8 @@ class Settings(BaseSettings):
     #: SQLAlchemy URL of the design database (``postgresql://user@host/db`` for a department
     #: server); None = SQLite in ``data_dir``
     database_url: str | None = None
+    #: saved designs kept at most (a save beyond gets a 507)
+    max_designs: int = 100_000
     #: host names (besides localhost and IP addresses) that browsers may reach the server by;
     #: a request with any other ``Host`` is refused (DNS rebinding), and the lab's websocket
     #: refuses an ``Origin`` that is not the page's own trusted host

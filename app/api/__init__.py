@@ -39,7 +39,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     jobs.install(api, settings)
     api.include_router(robots_router.router, prefix="/api/v1")
     hardware_router.install(api, settings)
-    designs_router.install(api, DesignStore(database_url(settings.database_url, settings.data_dir)))
+    store = DesignStore(database_url(settings.database_url, settings.data_dir), settings.max_designs)
+    designs_router.install(api, store)
 
     @api.get("/", response_class=HTMLResponse, include_in_schema=False)
     def landing(request: Request) -> HTMLResponse:

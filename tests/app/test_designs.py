@@ -329,6 +329,22 @@ def test_rest_on_postgresql(postgres, tmp_path):
     assert not (tmp_path / "designs.sqlite3").exists()
 
 
+def test_rest_full_store_is_a_507(tmp_path):
+    with TestClient(create_app(Settings(data_dir=str(tmp_path), max_designs=2))) as c:
+        first = c.post("/api/v1/designs", json=body()).json()
+        assert c.post("/api/v1/designs", json=body()).status_code == 201
+        r = c.post("/api/v1/designs", json=body())
+        assert r.status_code == 507 and "maximum of 2 designs" in r.json()["detail"]
+        assert (
+            c.delete(
+                f"/api/v1/designs/{first['id']}", headers={"X-Design-Key": first["edit_key"]}
+            ).status_code
+            == 204
+        )
+        assert c.post("/api/v1/designs", json=body()).status_code == 201
+        assert len(c.get("/api/v1/designs").json()) == 2
+
+
 def test_database_down_is_a_503(api):
     store = api.app.state.designs
     store.open()

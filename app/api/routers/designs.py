@@ -22,6 +22,7 @@ from app.designs import (
     DesignNotFound,
     DesignRecord,
     DesignStore,
+    StoreFull,
     View,
     WrongKey,
     lab_share_url,
@@ -98,7 +99,10 @@ def _found(store: DesignStore, design_id: str) -> DesignRecord:
 
 
 def _create(store: DesignStore, body: DesignBody) -> dict[str, Any]:
-    rec, key = store.create(validate_design(body))
+    try:
+        rec, key = store.create(validate_design(body))
+    except StoreFull as exc:
+        raise HTTPException(507, f"{exc}; delete some first") from None
     return {**_out(rec), "edit_key": key}
 
 
