@@ -22,6 +22,7 @@ from app.lab import layout
 from app.lab.boards import Board
 from app.lab.draw import RobotDrawing, label_color
 from app.lab.geometry_tab import GeometryTab
+from app.lab.guard import SyncGuard
 from kinematics import FieldError, tracking
 from robots import Box, FKSolutions, Polygon, Primitive, Robot, Segment
 
@@ -177,13 +178,10 @@ class Session:
             if ik.real[i] and not ik.within_limits[i]:
                 tag = " (outside limits)"
             labels.append(f"{i + 1}{tag}")
-        self._syncing = True
-        try:
+        with self._syncing:
             if tuple(self.wm_dropdown.options) != tuple(labels):
                 self.wm_dropdown.options = labels
             self.wm_dropdown.value = labels[self.working_mode]
-        finally:
-            self._syncing = False
 
     def select(self, label: int) -> None:
         """Choose the displayed assembly mode (a real solution; complex ones are shown
@@ -338,8 +336,7 @@ class Session:
 
     def _update_gui(self) -> None:
         assert self.fk is not None
-        self._syncing = True
-        try:
+        with self._syncing:
             for h, v in zip(self.joint_sliders, self.q, strict=True):
                 if abs(h.value - v) > 1e-12:
                     h.value = float(v)
@@ -357,8 +354,6 @@ class Session:
                 f"{n_real} real assembly mode(s) of {self.fk.count}; showing "
                 f"{self.solution_label(self.selected)}{warn}"
             )
-        finally:
-            self._syncing = False
 
     # ------------------------------------------------------------------ GUI
 
@@ -366,7 +361,7 @@ class Session:
         from app.lab.panels import panels_for
 
         gui = self.client.gui
-        self._syncing = False
+        self._syncing = SyncGuard()  # true while the server itself writes widget values
         self.extent = self._measure_extent()
         # On a phone (viser's bottom sheet below 576 CSS px) the controls go into a standalone
         # panel, which the sheet shows as one collapsed row: the sheet opens as a bar with the
@@ -613,10 +608,9 @@ class Session:
 
     def _on_preset(self, _e: object) -> None:
         g = self.robot.presets[self.preset_dropdown.value]
-        self._syncing = True
-        for k, h in self.geometry_numbers.items():
-            h.value = float(getattr(g, k))
-        self._syncing = False
+        with self._syncing:
+            for k, h in self.geometry_numbers.items():
+                h.value = float(getattr(g, k))
         self.q = self.robot.home(g)
         self.set_geometry(g)
         self.set_joints(self.robot.home(g))

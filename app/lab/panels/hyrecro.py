@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from app.lab.draw import label_color
+from app.lab.guard import SyncGuard
 from robots.hyrecro import STRUCTURES, structure
 
 if TYPE_CHECKING:
@@ -47,7 +48,7 @@ class HyReCRoPanel:
         self.regions: dict[tuple[int, int], np.ndarray] = {}
         self.branch: tuple[int, int] | None = None
         self._rf3d: dict[int, object] = {}
-        self._syncing = False
+        self._syncing = SyncGuard()  # true while the panel itself writes widget values
         self._resolving = False
         self.case2 = False
         gui = session.client.gui
@@ -253,9 +254,8 @@ class HyReCRoPanel:
         sizes = ", ".join(f"{_branch_name(br)}: {len(p)}" for br, p in self.regions.items())
         self.rf_md.content = f"Case {2 if self.case2 else 1}; points per branch — {sizes}"
         nonempty = [br for br, p in self.regions.items() if len(p)]
-        self._syncing = True
-        self.branch_dd.options = [_branch_name(br) for br in self.regions]
-        self._syncing = False
+        with self._syncing:
+            self.branch_dd.options = [_branch_name(br) for br in self.regions]
         self._draw_rf()
         if not nonempty:
             self.branch = None
@@ -299,7 +299,7 @@ class HyReCRoPanel:
                 )
 
     def _on_branch(self) -> None:
-        if getattr(self, "_syncing", False):
+        if self._syncing:
             return
         names = {_branch_name(br): br for br in self.regions}
         br = names.get(self.branch_dd.value)
@@ -324,19 +324,18 @@ class HyReCRoPanel:
         assert self.target_T is not None and self.branch is not None
         inv = self.robot.posture_at(self.s.g, self.target_T, point, self.branch)
         it = np.real(inv.intermediate[0])
-        self._syncing = True
-        self.d_phi1B.value = float(it[4])
-        self.d_phi2B.value = float(it[6])
-        self.d_yB.value = float(np.clip(it[9], self.d_yB.min, self.d_yB.max))
-        self.d_y1A.value = float(np.clip(it[1], self.d_y1A.min, self.d_y1A.max))
-        self.d_y1B.value = float(np.clip(it[5], self.d_y1B.min, self.d_y1B.max))
-        self._syncing = False
+        with self._syncing:
+            self.d_phi1B.value = float(it[4])
+            self.d_phi2B.value = float(it[6])
+            self.d_yB.value = float(np.clip(it[9], self.d_yB.min, self.d_yB.max))
+            self.d_y1A.value = float(np.clip(it[1], self.d_y1A.min, self.d_y1A.max))
+            self.d_y1B.value = float(np.clip(it[5], self.d_y1B.min, self.d_y1B.max))
         self.s.mode = "IK"
         self.s.set_joints(np.real(inv.joints[0]))
         self.rf_board.marker("current", [float(it[4]), float(it[9])], (20, 20, 20), radius=0.015)
 
     def _self_motion(self) -> None:
-        if getattr(self, "_syncing", False) or self.target_T is None or self.branch is None:
+        if self._syncing or self.target_T is None or self.branch is None:
             return
         dec = {
             "phi1B": float(self.d_phi1B.value),
