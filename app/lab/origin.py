@@ -74,10 +74,13 @@ def origin_allowed(origin: str | None, host_header: str | None, trusted: Iterabl
     return same and host_trusted(h.hostname, trusted)
 
 
-def install_origin_check(server: viser.ViserServer, trusted: Iterable[str]) -> dict[int, str]:
+def install_origin_check(
+    server: viser.ViserServer, trusted: Iterable[str], paths: dict[int, str] | None = None
+) -> dict[int, str]:
     """Refuse cross-origin websockets on ``server``; returns the ``client_id -> peer address``
     table of the accepted connections (the hardware token log names the peer; a client
-    missing from it was refused, and the caller builds nothing for it)."""
+    missing from it was refused, and the caller builds nothing for it). ``paths``, when
+    given, receives each accepted connection's request path (a share link's ``/design/<id>``)."""
     trusted = list(trusted)
     ws_server: Any = server._websock_server
     live = ws_server._live_connections
@@ -90,6 +93,8 @@ def install_origin_check(server: viser.ViserServer, trusted: Iterable[str]) -> d
         headers = connection.request.headers
         address = connection.remote_address
         peers[conn.client_id] = f"{address[0]}:{address[1]}" if address else "unknown"
+        if paths is not None:
+            paths[conn.client_id] = str(connection.request.path)
         if not origin_allowed(headers.get("Origin"), headers.get("Host"), trusted):
             peers.pop(conn.client_id, None)
             await connection.close(1008, "origin not allowed")

@@ -51,7 +51,9 @@ class LabServer:
         self.services: dict[str, Any] = {}
         self.server = viser.ViserServer(host=host, port=port, label="ParoLab", verbose=False)
         #: client_id -> the peer address of its websocket (for the hardware token log)
-        self.peers = install_origin_check(self.server, trusted_names(settings))
+        #: client_id -> the websocket's request path (``/design/<id>`` for a share link)
+        self.paths: dict[int, str] = {}
+        self.peers = install_origin_check(self.server, trusted_names(settings), self.paths)
         self.server.gui.configure_theme(
             control_width="medium",
             show_share_button=False,
@@ -103,16 +105,35 @@ class LabServer:
                     return  # gone already, or refused by the Origin check (its early messages
                     # are still delivered after the close, the camera one included)
                 with self._in_flight(client):
-                    tab.session = Session(client, self.kind, app=self)
+                    design = self._shared_design(client)
+                    kind = design["kind"] if design else self.kind
+                    tab.session = Session(client, kind, app=self)
                     with self._lock:
                         first = not self._camera_set
                         self._camera_set = True
                     if first:
                         self._set_initial_camera(tab.session)
+                    if design:
+                        tab.session.load_design(design)
             finally:
                 tab.connected = True
                 if tab.closed:
                     self._forget(client.client_id)
+
+    def _shared_design(self, client: viser.ClientHandle) -> dict[str, Any] | None:
+        """The saved design a share link opened this tab with (None for a plain tab, or when
+        the design is gone or no store is configured: the tab then opens as usual)."""
+        from app.designs import DesignNotFound, design_id_from_ws_path
+
+        design_id = design_id_from_ws_path(self.paths.pop(client.client_id, ""))
+        store = self.services.get("designs")
+        if design_id is None or store is None:
+            return None
+        try:
+            return dict(store.get(design_id).design)
+        except DesignNotFound:
+            client.add_notification("ParoLab", f"No saved design {design_id!r}.", auto_close_seconds=8.0)
+            return None
 
     @staticmethod
     def _in_flight(client: viser.ClientHandle) -> AbstractContextManager[None]:

@@ -213,10 +213,36 @@ class Session:
             self.q = np.clip(self.q, lo, hi)
             for h, spec in zip(self.joint_sliders, self.robot.joint_specs(g), strict=True):
                 h.min, h.max = spec.min, spec.max
-                h.step = (spec.max - spec.min) / 1000
+                h.step = _display_step(spec.min, spec.max)
             self._solve_fk(None)
             self._redraw({"geometry", "q"})
             return True
+
+    def load_design(self, design: dict[str, Any]) -> None:
+        """Open a saved design (:mod:`app.designs`, a share link): its geometry, joints, the
+        assembly mode nearest the saved pose, the working mode and the saved camera."""
+        with self.lock:
+            if not self.set_geometry(design["geometry"]):
+                return
+            q = self.robot.parse_joints(design["joints"])
+            try:
+                hint: np.ndarray | None = np.asarray(self.robot.parse_pose(design["pose"]), dtype=float)
+            except (FieldError, KeyError, TypeError, ValueError):
+                hint = None
+            if hint is not None and self.fk is not None and hint.shape != self.fk.pose.shape[-1:]:
+                hint = None  # a pose that is not a coordinate vector (HyReCRo's T): by index
+            self.mode = "FK"
+            self.set_joints(q, pose_hint=hint)
+            if hint is None and self.fk is not None:
+                self.select(min(int(design.get("assembly_mode", 0)), self.fk.count - 1))
+            self.working_mode = int(design.get("working_mode", 0))
+        view = design.get("view")
+        if view:
+            cam = self.client.camera
+            with self.client.atomic():
+                cam.up_direction = tuple(view["up"])
+                cam.position = tuple(view["position"])
+                cam.look_at = tuple(view["look_at"])
 
     def set_highlight(self, names: set[str]) -> None:
         """Draw the named primitives in collision red (panels call this after a collision

@@ -5,12 +5,14 @@ from __future__ import annotations
 
 import threading
 
+import numpy as np
 import pytest
 import uvicorn
 from conftest import free_port, wait_for
 from test_designs import _post, body
 
 import app.designs as D
+import robots
 from app.api import create_app
 from app.settings import Settings
 
@@ -62,3 +64,45 @@ def test_landing_page_lists_designs_and_the_share_link_reaches_the_lab(browser, 
             context.close()
         rest.should_exit = True
         thread.join(10)
+
+
+@pytest.mark.browser
+def test_share_link_opens_the_saved_robot_geometry_joints_and_mode(browser, lab, tmp_path):
+    """A fresh browser context opens a share link: the tab comes up on the saved robot (not
+    the lab's default), with the saved geometry, joints and assembly mode, and the page's
+    widgets show them."""
+    store = D.DesignStore(D.database_url(None, str(tmp_path / "data")))
+    lab.services["designs"] = store
+    r = robots.get("5r")
+    g = {"l1": 1.1, "l2": 1.9, "l3": 1.9, "l4": 1.1, "d": 1.2}
+    q = np.array([1.7, 1.05])
+    modes = r.fk(r.geometry(g), q)
+    mode = int(np.flatnonzero(modes.real)[-1])  # the last real mode, not the default first
+    rec, _key = store.create(
+        D.validate_design(
+            D.DesignBody(title="shared", kind="5r", geometry=g, joints=r.joints_dict(q), assembly_mode=mode)
+        )
+    )
+    before = set(lab.sessions)
+    context = browser.new_context(viewport={"width": 1400, "height": 900})
+    try:
+        page = context.new_page()
+        page.goto(D.lab_share_url(f"http://127.0.0.1:{lab.port}", rec.id))
+        assert wait_for(lambda: set(lab.sessions) - before, 60)
+        (cid,) = set(lab.sessions) - before
+        s = lab.sessions[cid]
+        # the design is applied right after the session is built: wait for the joints, then
+        # read the state under the session's lock
+        assert wait_for(lambda: s.robot.kind == "5r" and np.allclose(s.q, q, atol=1e-12), 60)
+        with s.lock:
+            assert {k: getattr(s.g, k) for k in g} == g
+            np.testing.assert_allclose(np.real(s.x), np.real(modes.pose[mode]), atol=1e-9)
+        # what the student sees: the robot menu and the joint number boxes
+        robot_box = page.get_by_role("combobox", name="Robot").first
+        assert wait_for(lambda: robot_box.input_value() == "5r", 60)
+        boxes = page.locator("input.mantine-NumberInput-input")
+        assert wait_for(lambda: boxes.count() >= 2 and float(boxes.nth(0).input_value()) == 1.7, 60)
+        assert float(boxes.nth(1).input_value()) == 1.05
+    finally:
+        context.close()
+        store.close()
