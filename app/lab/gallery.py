@@ -220,7 +220,9 @@ def main(argv: list[str] | None = None) -> int:
                         page.screenshot(path=str(out / name))
                         problems = check_view(s, *dom_rects(page))
                         failures += bool(problems)
-                        print(f"{name}: {'ok' if not problems else '; '.join(problems)}")
+                        sides = [side for _r, side in plot_rects(s, s.viewport()).values()]
+                        size = f" (plots {min(sides):.0f}-{max(sides):.0f} px)" if sides else ""
+                        print(f"{name}: {'ok' if not problems else '; '.join(problems)}{size}")
                     page.close()
             browser.close()
     finally:
