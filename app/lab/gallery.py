@@ -146,13 +146,18 @@ def show(page: Any, session: Any, view: str) -> None:
     _pick(page, view)
     if session.mobile:  # close the controls again, as a student would, to see the plot
         page.get_by_role("button", name="Collapse panel").first.click()
+        page.get_by_role("combobox", name="View").first.wait_for(state="hidden")
+        time.sleep(0.5)  # the sheet's collapse animation
     assert wait_for(lambda: session.view_dropdown.value == view), f"View {view!r} not applied"
     tol = 1e-3 * session.extent
 
     def framed() -> bool:  # the layout is recomputed: the canvas may change meanwhile
         return bool(np.allclose(session.client.camera.look_at, session.view_layout(view).look_at, atol=tol))
 
-    assert wait_for(framed), f"camera of {view!r} not reported ({session.viewport()})"
+    assert wait_for(framed), (
+        f"camera of {view!r} not reported ({session.viewport()}): {session.client.camera.look_at} vs"
+        f" {session.view_layout(view).look_at}"
+    )
 
 
 def _pick(page: Any, view: str) -> None:

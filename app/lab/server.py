@@ -113,6 +113,8 @@ class LabServer:
                         self._camera_set = True
                     if first:
                         self._set_initial_camera(tab.session)
+                    else:  # the server's initial camera framed another tab's robot
+                        tab.session._apply_view()
                     if design:
                         tab.session.load_design(design)
             finally:

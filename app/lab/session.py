@@ -541,22 +541,43 @@ class Session:
             return
         lay = self.view_layout(view)
         shown = self.view_boards(view)
-        cam = self.client.camera
         with self.client.atomic():
             for b in self.boards.values():
                 if b not in shown:
                     b.visible = False
             for b, origin in zip(shown, lay.board_origins, strict=True):
                 b.place(origin, lay.rotation, lay.world_per_px, lay.key_columns)
-            # viser keeps look_at - position when the position is set: position first.
-            cam.up_direction = tuple(float(v) for v in lay.up)
-            cam.position = tuple(float(v) for v in lay.position)
-            cam.look_at = tuple(float(v) for v in lay.look_at)
+            self._send_camera(lay)
         self._laid_out_for = self.viewport()
+        self._last_layout = lay
+
+    def _send_camera(self, lay: layout.ViewLayout) -> None:
+        cam = self.client.camera
+        # viser keeps look_at - position when the position is set: position first.
+        cam.up_direction = tuple(float(v) for v in lay.up)
+        cam.position = tuple(float(v) for v in lay.position)
+        cam.look_at = tuple(float(v) for v in lay.look_at)
+
+    def _reverted_to_initial_camera(self) -> bool:
+        """A tab still starting up applies the server's initial camera (which framed the first
+        tab's robot) after the camera this session sent: it then reports that camera."""
+        lay = getattr(self, "_last_layout", None)
+        server = getattr(self.app, "server", None)
+        if lay is None or server is None:
+            return False
+        initial = np.asarray(server.initial_camera.look_at, dtype=float)
+        reported = np.asarray(self.client.camera.look_at, dtype=float)
+        tol = 1e-6 * max(self.extent, 1e-9)
+        elsewhere = not np.allclose(initial, lay.look_at, atol=tol)
+        return bool(elsewhere and np.allclose(reported, initial, atol=tol))
 
     def _on_camera(self, _cam: object) -> None:
         """Re-lay the view out when the canvas changes size (window resized, phone turned)."""
         if self._closed:
+            return
+        if self._reverted_to_initial_camera():
+            with self.client.atomic():
+                self._send_camera(self._last_layout)  # type: ignore[arg-type]
             return
         if self.viewport() != getattr(self, "_laid_out_for", None):
             self._apply_view()

@@ -149,7 +149,10 @@ def open_lab(browser) -> Iterator[Callable[..., LabTab]]:
         (cid,) = set(server.sessions) - before
         tab = LabTab(page, server, cid)
         assert tab.s.robot.kind == kind
-        page.get_by_role("slider").first.wait_for()
+        if viewport[0] < 576:  # a phone: the controls start collapsed in the sheet's bar
+            page.get_by_text("Robot ·").first.wait_for()
+        else:
+            page.get_by_role("slider").first.wait_for()
         return tab
 
     try:

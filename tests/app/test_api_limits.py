@@ -227,12 +227,12 @@ def test_a_job_whose_worker_died_is_restarted_once_visibly(cluster: JobManager) 
 
 def test_offload_runs_cheap_calls_inline_and_long_ones_in_the_pool() -> None:
     import asyncio
+    import concurrent.futures
     import threading
 
     from app.api.offload import Offload, batch_rows
 
     off = Offload(inline_s=0.005)
-    main = threading.get_ident()
 
     def cheap() -> int:
         return threading.get_ident()
@@ -244,6 +244,7 @@ def test_offload_runs_cheap_calls_inline_and_long_ones_in_the_pool() -> None:
         return threading.get_ident()
 
     async def scenario() -> list[bool]:
+        main = threading.get_ident()  # the event loop's thread: "inline" means here
         first = await off.run("cheap", 1, cheap)  # unknown cost: the pool
         second = await off.run("cheap", 1, cheap)  # measured cheap: inline
         big = await off.run("cheap", 10**9, cheap)  # cheap per row, but a huge batch: the pool
@@ -251,7 +252,9 @@ def test_offload_runs_cheap_calls_inline_and_long_ones_in_the_pool() -> None:
         slow = await off.run("busy", 1, busy, 0.02)  # measured 20 ms > 5 ms: the pool
         return [first == main, second == main, big == main, slow == main]
 
-    assert asyncio.run(scenario()) == [False, True, False, False]
+    # in a thread of its own: the session's Playwright (sync API) may own this thread's loop
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        assert pool.submit(asyncio.run, scenario()).result() == [False, True, False, False]
     assert batch_rows({"l1": [1, 2, 3], "l2": [1, 2, 3]}) == 3
     assert batch_rows({"l1": 1.0, "l2": 2.0}) == 1
     assert batch_rows("junk") == 1

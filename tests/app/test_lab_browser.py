@@ -22,6 +22,8 @@ from conftest import (
     wait_for,
 )
 
+from app.lab import gallery, layout
+
 pytestmark = pytest.mark.browser
 
 
@@ -120,16 +122,24 @@ def test_two_tabs_are_independent(open_lab):
     assert slider_value(a.page, "l2 [u]") == pytest.approx(qa[1])
 
 
-def test_phone_viewport_controls_work(open_lab):
+def test_phone_sheet_opens_as_a_bar_and_its_controls_work(open_lab):
     tab = open_lab("2rpr-pr", viewport=(390, 844))
     page, s = tab.page, tab.s
     # the 3D view fills the phone's width (no side panel beside it)
-    assert _canvas_width(page) == 390
+    assert _canvas_width(page) == 390 and s.mobile
+    # at first load the control sheet is a bar: status line and one collapsed controls row,
+    # no taller than the strip the layout keeps free for it
+    robot_box = page.get_by_role("combobox", name="Robot").first
+    assert not robot_box.is_visible()
+    _canvas, sheet = gallery.dom_rects(page)
+    assert sheet is not None and sheet["y"] >= 844 - layout.PHONE_SHEET_PX - 1
+    # one tap opens the controls, all within the screen's width
     q0 = s.q.copy()
-    box = page.get_by_label("Robot", exact=True)
-    box.scroll_into_view_if_needed()
-    top = box.bounding_box()
+    page.get_by_text("Robot ·").first.click()
+    robot_box.wait_for()
+    top = robot_box.bounding_box()
     assert top is not None and 0 <= top["x"] and top["x"] + top["width"] <= 390
+    page.get_by_role("tab", name="FK").first.click()
     l1 = round(float(q0[0]) - 0.1, 3)
     set_slider(page, "l1 [u]", l1)
     assert wait_for(lambda: s.q[0] == pytest.approx(l1))

@@ -88,14 +88,14 @@ def test_sweep_overlays_grow_with_the_stroke_and_cancel(open_lab, lab_jobs, monk
     assert wait_for(lambda: not np.allclose(s.client.camera.position, camera))
 
     # one job fails on its worker: it is listed as failed, the other two are drawn
-    submit = lab_jobs.submit
+    submit = lab_jobs._submit  # each value of a sweep goes through it (after the caps' check)
     plans: list = []
 
-    def broken_second(plan):
+    def broken_second(plan, owner):
         plans.append(plan)
-        return submit(dataclasses.replace(plan, kind="no-such-robot") if len(plans) == 2 else plan)
+        return submit(dataclasses.replace(plan, kind="no-such-robot") if len(plans) == 2 else plan, owner)
 
-    monkeypatch.setattr(lab_jobs, "submit", broken_second)
+    monkeypatch.setattr(lab_jobs, "_submit", broken_second)
     page.get_by_role("button", name="Run sweep").click()
     assert wait_for(lambda: sweep.completed == 3, timeout=120)
     monkeypatch.undo()

@@ -88,7 +88,10 @@ def test_square_ranges_have_equal_spans():
 
 
 def test_pace_keeps_batches_inside_the_time_left():
-    pace = W._Pace(deadline=None, slice_s=0.25, first=256)
+    free = W._Pace(deadline=None, slice_s=0.25, first=256)
+    free.record(1000, 1.0)
+    assert free.limit(10_000) == 10_000  # no deadline: batches do not depend on timing
+    pace = W._Pace(deadline=time.perf_counter() + 60.0, slice_s=0.25, first=256)
     assert pace.limit(10_000) == 256  # nothing measured yet
     pace.record(1000, 1.0)  # 1 ms per sample
     assert pace.limit(10_000) == 250  # one slice
