@@ -174,9 +174,18 @@ def choose(page, label: str, option: str) -> None:
 def choose_view(tab: LabTab, view: str) -> None:
     """Pick ``view`` in the View menu and wait until the camera the browser reports has moved
     and come to rest (a click sent before would land on the previous view)."""
-    start = np.array(tab.s.client.camera.position)
+    s = tab.s
     choose(tab.page, "View", view)
-    assert wait_for(lambda: not np.allclose(tab.s.client.camera.position, start))
+    # two views can share a camera (the robot beside one plot or beside another): wait for the
+    # view's own layout -- its boards shown, the reported camera on its look-at point
+    tol = 1e-3 * s.extent
+
+    def laid_out() -> bool:
+        if s.view_dropdown.value != view or not all(b.visible for b in s.view_boards(view)):
+            return False
+        return bool(np.allclose(s.client.camera.look_at, s.view_layout(view).look_at, atol=tol))
+
+    assert wait_for(laid_out)
     last = [np.array(tab.s.client.camera.position), 0]
 
     def still() -> bool:
