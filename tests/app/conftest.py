@@ -17,21 +17,11 @@ import pytest
 from fastapi.testclient import TestClient
 
 from app.api import create_app
+from app.lab import gallery
 from app.settings import Settings
 
 CHROMIUM = os.environ.get("PAROLAB_CHROMIUM", "/usr/bin/chromium")
-CHROMIUM_ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-    "--disable-quic",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-]
+CHROMIUM_ARGS = gallery.CHROMIUM_ARGS  # one list: the gallery script launches the same browser
 
 
 def free_port() -> int:
