@@ -212,8 +212,7 @@ class Session:
             lo, hi = self.robot.joint_limits(g)
             self.q = np.clip(self.q, lo, hi)
             for h, spec in zip(self.joint_sliders, self.robot.joint_specs(g), strict=True):
-                h.min, h.max = spec.min, spec.max
-                h.step = _display_step(spec.min, spec.max)
+                h.min, h.max, h.step, _digits = _slider_scale(spec.min, spec.max)
             self._solve_fk(None)
             self._redraw({"geometry", "q"})
             return True
@@ -413,14 +412,14 @@ class Session:
         with fk_tab:
             self.joint_sliders = []
             for spec, v in zip(self.robot.joint_specs(self.g), self.q, strict=True):
-                step = _display_step(spec.min, spec.max)
+                lo, hi, step, digits = _slider_scale(spec.min, spec.max)
                 h = gui.add_slider(
                     f"{spec.name} [{spec.unit}]",
-                    spec.min,
-                    spec.max,
+                    lo,
+                    hi,
                     step,
-                    float(np.clip(round(float(v) / step) * step, spec.min, spec.max)),
-                    marks=((spec.min, f"{spec.min:.4g}"), (spec.max, f"{spec.max:.4g}")),
+                    float(np.clip(round(float(v), digits), lo, hi)),
+                    marks=((lo, f"{spec.min:.4g}"), (hi, f"{spec.max:.4g}")),
                 )
                 h.on_update(self._on_joint_slider)
                 self.joint_sliders.append(h)
@@ -693,10 +692,16 @@ def _extent(prims: list[Primitive]) -> float:
     return float(max(a.max(), 1e-3)) * 1.15
 
 
-def _display_step(lo: float, hi: float) -> float:
-    """Slider step showing four significant digits of the largest value (0.001 for lengths
-    up to 10 and for angles in radians): the number box then shows the value whole."""
-    return float(10.0 ** (np.floor(np.log10(max(abs(lo), abs(hi), 1e-12))) - 3))
+def _slider_scale(lo: float, hi: float) -> tuple[float, float, float, int]:
+    """A joint slider's (min, max, step, decimals): the step shows four significant digits of
+    the largest value (0.001 for lengths up to 10 and for angles in radians), and the ends are
+    rounded inward to it, because viser shows as many decimals as the finest of the value,
+    the ends and the step (0.022000000000000002 would show seven)."""
+    digits = max(0, 3 - int(np.floor(np.log10(max(abs(lo), abs(hi), 1e-12)))))
+    scale = 10.0**digits
+    lo_r = round(float(np.ceil(lo * scale - 1e-6)) / scale, digits)
+    hi_r = round(float(np.floor(hi * scale + 1e-6)) / scale, digits)
+    return lo_r, hi_r, round(1.0 / scale, digits), digits
 
 
 def _bbox(prims: list[Primitive]) -> tuple[np.ndarray, np.ndarray]:
