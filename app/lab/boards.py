@@ -40,7 +40,6 @@ class Board:
     ) -> None:
         self.scene = scene
         self.root = f"/boards/{name}"
-        self.origin = np.zeros(3)  # local frame: the square is [0, size]^2 at z = 0
         self.size = float(size)
         self.title, self.xlabel, self.ylabel = title, xlabel, ylabel
         self.equal = equal

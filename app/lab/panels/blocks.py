@@ -17,6 +17,9 @@ PATH_COLOR = (150, 150, 150)
 BOUNDARY_COLOR = (40, 60, 90)
 CONIC_COLOR = (40, 80, 220)
 CUSP_COLOR = (230, 120, 20)
+#: key entries every plot with FK-solution balls or a draggable joint point shares
+SOLUTIONS_ENTRY = ("real FK solutions (click)", (40, 110, 200), "dot")
+CURRENT_JOINTS_ENTRY = ("current joints (drag)", (230, 30, 30), "dot")
 SING_KEY = [
     ("parallel singularity", SING_COLORS["parallel"], "line"),
     ("serial singularity", SING_COLORS["serial"], "line"),

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from app.lab.panels.blocks import SING_COLORS, Worker
+from app.lab.panels.blocks import SING_COLORS, SOLUTIONS_ENTRY, Worker
 from app.lab.panels.slice_board import SliceBoard
 
 if TYPE_CHECKING:
@@ -54,7 +54,7 @@ class DeltaPanel:
                 ("reachable (some working mode)", INSIDE_COLOR, "area"),
                 ("parallel singularity", SING_COLORS["parallel"], "line"),
                 ("serial: workspace boundary", SING_COLORS["serial"], "line"),
-                ("real FK solutions (click)", (40, 110, 200), "dot"),
+                SOLUTIONS_ENTRY,
             ]
         )
         self._ws_y: float | None = None

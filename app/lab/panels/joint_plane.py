@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from app.lab.panels.blocks import SING_COLORS, SING_KEY
+from app.lab.panels.blocks import CURRENT_JOINTS_ENTRY, SING_COLORS, SING_KEY
 
 if TYPE_CHECKING:
     from app.lab.session import Session
@@ -35,7 +35,7 @@ class JointPlanePanel:
             xlabel=f"{specs[0].name} [{specs[0].unit}]",
             ylabel=f"{specs[1].name} [{specs[1].unit}]",
         )
-        self.board.key(SING_KEY + [("current joints (drag)", (230, 30, 30), "dot")])
+        self.board.key(SING_KEY + [CURRENT_JOINTS_ENTRY])
         self.board.on_click(self._goto)
         self.board.draggable("current", session.q, self._goto)
         self._draw_singularities()

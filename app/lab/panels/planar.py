@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from app.lab.panels.blocks import BOUNDARY_COLOR, CONIC_COLOR, Worker
+from app.lab.panels.blocks import BOUNDARY_COLOR, CONIC_COLOR, SOLUTIONS_ENTRY, Worker
 
 if TYPE_CHECKING:
     from app.lab.session import Session
@@ -33,7 +33,7 @@ class WorkspaceBoard:
             [
                 ("workspace boundary", BOUNDARY_COLOR, "line"),
                 ("parallel-singularity conic", CONIC_COLOR, "line"),
-                ("real FK solutions (click)", (40, 110, 200), "dot"),
+                SOLUTIONS_ENTRY,
             ]
         )
         gui = session.client.gui

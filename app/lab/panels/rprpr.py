@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from app.lab.draw import label_color
-from app.lab.panels.blocks import Playback
+from app.lab.panels.blocks import CURRENT_JOINTS_ENTRY, Playback
 
 if TYPE_CHECKING:
     from app.lab.session import Session
@@ -47,7 +47,7 @@ class RPRPRPanel:
                 ("π-hyperbola, λπ", PI_COLOR, "line"),
                 ("0-hyperbola, λ0", ZERO_COLOR, "line"),
                 ("circle (3.28)", PATH_GRAY, "line"),
-                ("current joints (drag)", (230, 30, 30), "dot"),
+                CURRENT_JOINTS_ENTRY,
             ]
         )
         gui = session.client.gui

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from app.lab.panels.blocks import CUSP_COLOR, SING_COLORS, SING_KEY, Worker
+from app.lab.panels.blocks import CURRENT_JOINTS_ENTRY, CUSP_COLOR, SING_COLORS, SING_KEY, Worker
 
 if TYPE_CHECKING:
     from app.lab.session import Session
@@ -48,7 +48,7 @@ class SliceBoard:
             xlabel=f"{specs[free[0]].name} [{specs[free[0]].unit}]",
             ylabel=f"{specs[free[1]].name} [{specs[free[1]].unit}]",
         )
-        self.board.key(SING_KEY + [("current joints (drag)", (230, 30, 30), "dot")])
+        self.board.key(SING_KEY + [CURRENT_JOINTS_ENTRY])
         gui = session.client.gui
         self.fixed_dropdown = gui.add_dropdown("Fixed joint", list(names), initial_value=names[self.fixed])
         spec = specs[self.fixed]

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from app.lab.draw import COLLISION_RED
-from app.lab.panels.blocks import SING_COLORS, Worker
+from app.lab.panels.blocks import CURRENT_JOINTS_ENTRY, SING_COLORS, SOLUTIONS_ENTRY, Worker
 from kinematics import FieldError
 from robots import Polygon
 
@@ -72,7 +72,7 @@ class StewartPanel:
         self.slice_board.key(
             [
                 ("parallel singularity", SING_COLORS["parallel"], "line"),
-                ("current joints (drag)", (230, 30, 30), "dot"),
+                CURRENT_JOINTS_ENTRY,
             ]
         )
         self.ws_board = session.board(
@@ -90,7 +90,7 @@ class StewartPanel:
                 ("pose in collision", COLLIDING_COLOR, "area"),
                 ("leg-length limits", BOUNDARY_COLOR, "line"),
                 ("parallel singularity", SING_COLORS["parallel"], "line"),
-                ("real FK solutions (click)", (40, 110, 200), "dot"),
+                SOLUTIONS_ENTRY,
             ]
         )
         self.slice_board.on_click(self._goto)

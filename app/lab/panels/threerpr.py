@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from app.lab.panels.blocks import PATH_COLOR, SING_KEY, Playback, Worker
+from app.lab.panels.blocks import CURRENT_JOINTS_ENTRY, PATH_COLOR, SING_KEY, Playback, Worker
 from app.lab.panels.planar import WorkspaceBoard
 from app.lab.panels.slice_board import SliceBoard
 
@@ -42,7 +42,7 @@ class ThreeRPRPanel:
                     *SING_KEY,
                     ("π- and 0-hyperboloids", PI_COLOR, "line"),
                     ("γ points, cusps", GAMMA_COLOR, "dot"),
-                    ("current joints (drag)", (230, 30, 30), "dot"),
+                    CURRENT_JOINTS_ENTRY,
                 ]
             )
             gui.add_markdown("**Shift joint F** (figs. 4.11c-g): the locus deforms live.")
