@@ -30,7 +30,7 @@ gallery: $(VENV)/.installed
 	$(PY) -m app.lab.gallery --out docs/gallery
 
 lint: $(VENV)/.installed
-	$(PY) -m ruff check .
+	$(PY) -m ruff check . && $(PY) -m ruff format --check .
 
 clean:
 	rm -rf $(VENV)

@@ -94,8 +94,6 @@ class Board:
     def key_rows(self, columns: int) -> int:
         return -(-len(self.key_entries) // columns)
 
-
-
     # -- coordinates ----------------------------------------------------------------
 
     def set_ranges(self, xrange: tuple[float, float], yrange: tuple[float, float]) -> None:
@@ -148,7 +146,11 @@ class Board:
         if node is not None:
             node.remove()  # type: ignore[attr-defined]
         h = self.scene.add_label(
-            f"{self.root}/label/{key}", text, position=pos, anchor=anchor, font_screen_scale=scale  # type: ignore[arg-type]
+            f"{self.root}/label/{key}",
+            text,
+            position=pos,
+            anchor=anchor,
+            font_screen_scale=scale,  # type: ignore[arg-type]
         )
         h._text = (text, anchor, scale)  # type: ignore[attr-defined]
         self._nodes[f"label/{key}"] = h

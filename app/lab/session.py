@@ -32,7 +32,6 @@ if TYPE_CHECKING:
 GHOST_TINT = (255, 255, 255)
 
 
-
 @dataclasses.dataclass(frozen=True)
 class Solved:
     """The session's FK state at one instant: geometry, joints, every FK solution and the

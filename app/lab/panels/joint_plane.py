@@ -17,8 +17,6 @@ if TYPE_CHECKING:
     from app.lab.session import Session
 
 
-
-
 class JointPlanePanel:
     @staticmethod
     def applies(robot: object) -> bool:
