@@ -26,17 +26,7 @@ and leg quadrics), ``_forward`` (the complete FK), ``_tracking`` (the local solv
 """
 
 from kinematics.stewart._euler import euler_from_matrix, euler_matrix, wrap_angles
-from kinematics.stewart._forward import (
-    GENERIC_COUNT,
-    MERGE_TOL,
-    REAL_TOL,
-    START_SEED,
-    StartSystem,
-    StewartForward,
-    WarmStart,
-    forward,
-    start_system,
-)
+from kinematics.stewart._forward import MERGE_TOL, REAL_TOL, StewartForward, WarmStart, forward
 from kinematics.stewart._legs import (
     det_jpose,
     inverse,
@@ -51,6 +41,7 @@ from kinematics.stewart._slices import (
 )
 from kinematics.stewart._soma import _leg_quadrics as _leg_quadrics
 from kinematics.stewart._soma import pose_from_soma, soma_from_pose
+from kinematics.stewart._start import GENERIC_COUNT, START_SEED, StartSystem, start_system
 from kinematics.stewart._tracking import TrackedPose, forward_tracking, track_trajectory
 from kinematics.stewart._tracking import _newton as _newton
 

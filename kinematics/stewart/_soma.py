@@ -130,3 +130,51 @@ def pose_from_soma(z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     p = 2 * _qmul(g, econj)[..., 1:] / ee[..., None]
     pose = np.concatenate([p, euler_from_matrix(R)], axis=-1)
     return pose, R, finite
+
+
+def leg_blocks(Q0: np.ndarray, Q1: np.ndarray, Q2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The blocks of :func:`_leg_quadrics` that vary along the path, for the compiled tracker
+    (:mod:`kinematics._homotopy_kernels`): ``E (B, 3, 6, 4, 4)`` (e-e block of the six legs,
+    coefficients of 1, s, s^2) and ``G (B, 2, 6, 4, 4)`` (g-e block, coefficients of 1, s).
+    The g-g block (4 I) and the Study quadric are the same for every design."""
+    E = np.stack([Q0[..., :6, :4, :4], Q1[..., :6, :4, :4], Q2[..., :6, :4, :4]], axis=-4)
+    G = np.stack([Q0[..., :6, 4:, :4], Q1[..., :6, 4:, :4]], axis=-4)
+    return np.ascontiguousarray(E, dtype=complex), np.ascontiguousarray(G, dtype=complex)
+
+
+def on_patch(z: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """Soma points ``z (..., 8)`` scaled onto the affine patch ``h . z = 1``."""
+    return z / (z @ h)[..., None]
+
+
+def plane_of(points: np.ndarray, tol: float = 1e-9) -> tuple[np.ndarray, float] | None:
+    """``(n, d)`` with unit normal n and ``n . x = d`` for all ``points (k, 3)`` when they are
+    coplanar (relative tolerance ``tol``), else None."""
+    c = points.mean(axis=0)
+    _, s, vt = np.linalg.svd(points - c)
+    if s[-1] > tol * max(s[0], 1e-300):
+        return None
+    n = vt[-1]
+    return n, float(n @ c)
+
+
+def mirror_soma(
+    z: np.ndarray, base_plane: tuple[np.ndarray, float], platform_plane: tuple[np.ndarray, float]
+) -> np.ndarray:
+    """Soma coordinates ``(..., 8)`` of the mirror assembly modes of a planar-base,
+    planar-platform design: every platform joint reflected in the base plane ``n . x = d``
+    (W). A reflected planar platform is the platform moved rigidly: R' = S R F, with S and F
+    the reflections in the base plane and in the platform plane ``m . y = d'`` (Sigma), whose
+    quaternion is ``e' = (0, n) e (0, m)``; ``p' = S p + 2 d n - 2 d' R' m``. Complex poses
+    map to complex poses (polynomial maps); the result is projective (not on a patch)."""
+    (n, d), (m, dm) = base_plane, platform_plane
+    e, g = z[..., :4], z[..., 4:]
+    ee = np.sum(e * e, axis=-1)[..., None]
+    p = 2 * _qmul(g, e * np.array([1, -1, -1, -1]))[..., 1:] / ee
+    nq = np.concatenate([[0.0], n]).astype(complex)
+    mq = np.concatenate([[0.0], m]).astype(complex)
+    e2 = _qmul(_qmul(np.broadcast_to(nq, e.shape), e), np.broadcast_to(mq, e.shape))
+    R2m = _qmul(_qmul(e2, np.broadcast_to(mq, e.shape)), e2 * np.array([1, -1, -1, -1]))[..., 1:] / ee
+    p2 = p - 2 * (p @ n)[..., None] * n + 2 * d * n - 2 * dm * R2m
+    p2q = np.concatenate([np.zeros((*p2.shape[:-1], 1)), p2], axis=-1)
+    return np.concatenate([e2, 0.5 * _qmul(p2q, e2)], axis=-1)

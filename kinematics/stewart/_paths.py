@@ -1,0 +1,296 @@
+"""Every end point of the Stewart FK homotopy, checked and repaired.
+
+The 40 paths from the start system (:mod:`kinematics.stewart._start`) to a target design are
+tracked by the compiled tracker (:mod:`kinematics._homotopy_kernels`). Then:
+
+1. **Finite or at infinity, by a projective test.** ``mu = |e.e| / |z|^2`` is the
+   homogenising coordinate of a pose in soma coordinates (R and p divide by e.e), so a pose
+   at infinity, or a point of the excess set e = 0, has mu = 0 exactly. An arrived path with
+   mu >= :data:`MU_PLAIN` is finite beyond doubt. Every other path (small mu, stalled,
+   singular end) is tracked again with the end game: checkpoints at 1 - t = 10^-k, where a
+   path to infinity shows mu ~ (1 - t)^w (mu falling by :data:`INF_DECAY` or more per decade
+   over the last decades) and a finite end point, however large, shows mu settling.
+2. **Failed paths re-tracked by other routes:** two random complex "gamma trick" arcs
+   (different intermediate systems, :data:`RETRY_GAMMAS`), then through a random complex
+   intermediate design.
+3. **Symmetry as check and repair.** A real design has a solution set closed under complex
+   conjugation; a planar base with a planar platform also under the mirror map
+   (:func:`kinematics.stewart._soma.mirror_soma`). A missing image is polished by Newton
+   and put in a slot whose path gave no finite solution; two paths on one solution (a path
+   jump) are tracked again by another arc.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from kinematics import _homotopy_kernels as HK
+from kinematics.stewart._soma import _leg_quadrics, leg_blocks, mirror_soma, on_patch, plane_of
+
+#: Arrived end points with mu = |e.e| / |z|^2 at least this are finite without the end game
+#: (a pose within ~1e3 design sizes).
+MU_PLAIN = 1e-6
+#: mu falling by at least this factor per decade of 1 - t, over the last two checkpoints of
+#: the end game: the path goes to infinity (w >= log10(3) ~ 0.5; finite end points give ~1).
+INF_DECAY = 3.0
+#: Random gamma arcs tried on a failed path before the route through a random design.
+RETRY_GAMMAS = 2
+#: Two end points closer than this (relative, on the patch) are the same solution.
+SAME_TOL = 1e-8
+#: Tracker settings: first step, largest step, smallest step, predictor and corrector
+#: tolerances (relative to |z|), step budget per path.
+DT0, DT_MAX, DT_MIN, PRED_TOL, CORR_TOL, MAX_STEPS = 0.05, 0.3, 1e-7, 3e-3, 1e-9, 600
+#: Seed of the retry routes (reproducible results).
+RETRY_SEED = 1993
+
+
+@dataclass(frozen=True)
+class Endpoints:
+    """End points of B x m paths: ``z (B, m, 8)`` on the patch; ``finite``, ``at_infinity``
+    bool ``(B, m)`` (neither: the path failed by every route); ``steps`` int ``(B, m)``
+    (accepted steps over all routes); ``residual`` ``(B, m)`` (max |H| at the end);
+    ``condition`` ``(B, m)`` (2-norm condition number of H_z at finite end points, inf
+    elsewhere); ``repaired`` int ``(B,)``: solutions added by the symmetry checks."""
+
+    z: np.ndarray
+    finite: np.ndarray
+    at_infinity: np.ndarray
+    steps: np.ndarray
+    residual: np.ndarray
+    condition: np.ndarray
+    repaired: np.ndarray
+
+
+def _track(
+    E: np.ndarray,
+    G: np.ndarray,
+    h: np.ndarray,
+    group: np.ndarray,
+    z0: np.ndarray,
+    gamma: np.ndarray,
+    endgame: bool,
+) -> tuple[np.ndarray, ...]:
+    return HK.track_paths(
+        E, G, h, group, z0, gamma, DT0, DT_MAX, DT_MIN, PRED_TOL, CORR_TOL, MAX_STEPS, endgame
+    )
+
+
+def _verdict(status: np.ndarray, mu: np.ndarray, endgame: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(finite, at_infinity) per path from the tracker's status and mu record."""
+    arrived = status == HK.ARRIVED
+    if not endgame:
+        return arrived & (mu[:, -1] >= MU_PLAIN), np.zeros(len(status), dtype=bool)
+    chk = mu[:, :-1]
+    seen = np.isfinite(chk)
+    count = seen.sum(axis=1)
+    # The last three recorded checkpoints (the end game records them in order).
+    last = np.clip(count - 1, 0, None)
+    rows = np.arange(len(mu))
+    m3 = chk[rows, last]
+    m2 = chk[rows, np.clip(last - 1, 0, None)]
+    m1 = chk[rows, np.clip(last - 2, 0, None)]
+    with np.errstate(all="ignore"):
+        decaying = (count >= 4) & (m2 >= INF_DECAY * m3) & (m1 >= INF_DECAY * m2)
+    at_inf = decaying | (mu[:, -1] <= 1e-28)
+    return arrived & ~at_inf, at_inf
+
+
+def _random_gamma(rng: np.random.Generator, n: int) -> np.ndarray:
+    """Unit complex constants away from 1 (angles 0.6-2.5 rad, either sign)."""
+    ang = rng.uniform(0.6, 2.5, n) * rng.choice([-1.0, 1.0], n)
+    return np.exp(1j * ang)
+
+
+def _route(
+    E: np.ndarray,
+    G: np.ndarray,
+    h: np.ndarray,
+    group: np.ndarray,
+    zs: np.ndarray,
+    gamma: np.ndarray,
+) -> tuple[np.ndarray, ...]:
+    """One route for the paths ``zs``: tracked without the end game, then the paths that did
+    not plainly arrive tracked again along the same arc with it. Returns z, steps,
+    residual, finite, at_infinity."""
+    z, _, steps, status, residual, mu = _track(E, G, h, group, zs, gamma, False)
+    finite, at_inf = _verdict(status, mu, False)
+    todo = np.flatnonzero(~finite)
+    if len(todo):
+        zr, _, sr, str_, rr, mur = _track(E, G, h, group[todo], zs[todo], gamma[todo], True)
+        fr, ir = _verdict(str_, mur, True)
+        steps[todo] += sr
+        z[todo], residual[todo], finite[todo], at_inf[todo] = zr, rr, fr, ir
+    return z, steps, residual, finite, at_inf
+
+
+def solve_paths(
+    a0: np.ndarray,
+    b0: np.ndarray,
+    c0: np.ndarray,
+    h: np.ndarray,
+    z0: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    c: np.ndarray,
+    detour: np.ndarray | None = None,
+) -> Endpoints:
+    """Track the solutions ``z0 (m, 8)`` of the design (a0, b0, c0) (complex, shared) to the
+    real designs (a, b ``(6, 3)``, c ``(B, 6)``) and check and repair the end points.
+
+    ``detour (6,)``: optional complex bump of c along the path (``c(s) + s (1 - s) detour``,
+    for short warm-start paths between real designs)."""
+    B, m = len(c), len(z0)
+    Q0, Q1, Q2 = _leg_quadrics(a0, b0, c0, a, b, c)
+    if detour is not None:
+        Q1[..., :6, :4, :4] += detour[:, None, None] * np.eye(4)
+        Q2[..., :6, :4, :4] -= detour[:, None, None] * np.eye(4)
+    E, G = leg_blocks(Q0, Q1, Q2)
+    h = np.asarray(h, dtype=complex)
+    group = np.repeat(np.arange(B), m)
+    zs = np.tile(z0, (B, 1))
+    z, steps, residual, finite, at_inf = (
+        x.reshape(B, m, *x.shape[1:]) for x in _route(E, G, h, group, zs, np.ones(B * m, complex))
+    )
+    repaired = np.zeros(B, dtype=int)
+    planes = (plane_of(np.asarray(a, dtype=float)), plane_of(np.asarray(b, dtype=float)))
+    rng = np.random.default_rng(RETRY_SEED)
+    for k in range(B):
+        _drop_duplicates(z[k], finite[k])
+        repaired[k] = _repair_symmetry(E, G, h, k, z[k], finite[k], at_inf[k], residual[k], planes)
+        for attempt in range(RETRY_GAMMAS + 1):
+            if np.all(finite[k] | at_inf[k]):
+                break
+            # Another route for every path (the end points permute between routes): the
+            # union of the finite end points of all routes.
+            gk = np.full(m, k)
+            if attempt < RETRY_GAMMAS:
+                out = _route(E, G, h, gk, z0, _random_gamma(rng, m))
+            else:
+                out = _via_random_design(a0, b0, c0, h, z0, a, b, c, gk, rng)
+            zr, sr, rr, fr, ir = out
+            steps[k] += sr
+            complete = np.all(fr | ir) and not _has_duplicates(zr[fr])
+            for i in np.flatnonzero(fr):
+                if not np.any(_same(zr[i : i + 1], z[k][finite[k]])):
+                    _fill(zr[i], rr[i], z[k], residual[k], finite[k], at_inf[k])
+            if complete:
+                # This route accounts for every path: the others are at infinity.
+                n_inf = int(ir.sum())
+                rest = np.flatnonzero(~finite[k])
+                at_inf[k][rest[:n_inf]] = True
+            repaired[k] += _repair_symmetry(E, G, h, k, z[k], finite[k], at_inf[k], residual[k], planes)
+    zr, conv, res, J = HK.refine(E, G, h, group, z.reshape(B * m, 8), 2)
+    ok = finite.ravel() & conv
+    z = np.where(ok[:, None], zr, z.reshape(B * m, 8)).reshape(B, m, 8)
+    residual = np.where(finite, res.reshape(B, m), residual)
+    with np.errstate(all="ignore"):
+        cond = np.linalg.cond(J).reshape(B, m)
+    cond = np.where(finite & np.isfinite(cond), cond, np.inf)
+    at_inf &= ~finite
+    return Endpoints(z, finite, at_inf, steps, residual, cond, repaired)
+
+
+def _has_duplicates(z: np.ndarray) -> bool:
+    same = _same(z, z)
+    np.fill_diagonal(same, False)
+    return bool(same.any())
+
+
+def _drop_duplicates(z: np.ndarray, finite: np.ndarray) -> None:
+    """Two paths on one end point (a path jump): the later one no longer counts as finite."""
+    idx = np.flatnonzero(finite)
+    same = np.triu(_same(z[idx], z[idx]), 1)
+    finite[idx[np.any(same, axis=0)]] = False
+
+
+def _fill(
+    zi: np.ndarray, ri: float, z: np.ndarray, residual: np.ndarray, finite: np.ndarray, at_inf: np.ndarray
+) -> bool:
+    """Put a new solution in a slot without one (a failed path first, else one judged at
+    infinity); False when every slot holds a solution."""
+    free = np.flatnonzero(~finite)
+    if len(free) == 0:
+        return False
+    slot = free[np.argsort(at_inf[free], kind="stable")[0]]
+    z[slot], residual[slot], finite[slot], at_inf[slot] = zi, ri, True, False
+    return True
+
+
+def _via_random_design(
+    a0: np.ndarray,
+    b0: np.ndarray,
+    c0: np.ndarray,
+    h: np.ndarray,
+    zs: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    c: np.ndarray,
+    group: np.ndarray,
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, ...]:
+    """A route through a random complex design: ``zs`` tracked to it, then to the targets
+    ``group`` (:func:`_route`); returns what :func:`_route` does, with the steps of both legs."""
+    ar = rng.normal(size=(6, 3)) + 1j * rng.normal(size=(6, 3))
+    br = rng.normal(size=(6, 3)) + 1j * rng.normal(size=(6, 3))
+    cr = rng.normal(size=6) + 1j * rng.normal(size=6)
+    E1, G1 = leg_blocks(*_leg_quadrics(a0, b0, c0, ar, br, cr))
+    P = len(zs)
+    zm, _, sm, stm, _, _ = _track(
+        E1[None], G1[None], h, np.zeros(P, dtype=np.int64), zs, np.ones(P, complex), False
+    )
+    E2, G2 = leg_blocks(*_leg_quadrics(ar, br, cr[None], a, b, c))
+    z, steps, residual, finite, at_inf = _route(E2, G2, h, group, zm, np.ones(P, complex))
+    arrived = stm == HK.ARRIVED
+    return z, steps + sm, residual, finite & arrived, at_inf & arrived
+
+
+def _same(z: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Pairwise: ``z (p, 8)`` and ``w (q, 8)`` the same point (relative SAME_TOL); (p, q)."""
+    d = np.linalg.norm(z[:, None] - w[None], axis=-1)
+    return d <= SAME_TOL * (1 + np.linalg.norm(z, axis=-1))[:, None]
+
+
+def _repair_symmetry(
+    E: np.ndarray,
+    G: np.ndarray,
+    h: np.ndarray,
+    k: int,
+    z: np.ndarray,
+    finite: np.ndarray,
+    at_inf: np.ndarray,
+    residual: np.ndarray,
+    planes: tuple,
+) -> int:
+    """Missing conjugates (and, for a planar base and platform, mirror images) of the
+    solutions of design ``k`` polished by Newton and added (arrays of that design, changed
+    in place); returns the number of solutions added."""
+    added = 0
+    images = [np.conj]
+    if planes[0] is not None and planes[1] is not None:
+        images.append(lambda w: mirror_soma(w, planes[0], planes[1]))
+    for _ in range(3):
+        new = 0
+        for image in images:
+            idx = np.flatnonzero(finite)
+            if len(idx) == 0 or len(idx) == len(z):
+                break
+            with np.errstate(all="ignore"):
+                w = on_patch(image(z[idx]), h)
+            w = w[np.all(np.isfinite(w), axis=-1)]
+            missing = w[~np.any(_same(w, z[idx]), axis=1)]
+            if len(missing) == 0:
+                continue
+            zr, conv, res, _ = HK.refine(E, G, h, np.full(len(missing), k), missing, 4)
+            for zi, ci, ri in zip(zr, conv, res, strict=True):
+                if (
+                    ci
+                    and not np.any(_same(zi[None], z[finite]))
+                    and _fill(zi, ri, z, residual, finite, at_inf)
+                ):
+                    new += 1
+        added += new
+        if new == 0:
+            break
+    return added
