@@ -188,6 +188,18 @@ def _newton_at(E, G, h, z, t, gamma, iters, tol, first_max, H, J, Ht, dz, W):
     return True, first, last
 
 
+@njit(cache=True)
+def _work(n):
+    """Work arrays: H, H_t, dz (n,) and J, W (n, n), complex."""
+    return (
+        np.empty(n, dtype=np.complex128),
+        np.empty(n, dtype=np.complex128),
+        np.empty(n, dtype=np.complex128),
+        np.empty((n, n), dtype=np.complex128),
+        np.empty((n, n), dtype=np.complex128),
+    )
+
+
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
 def track_paths(
     E,
@@ -221,11 +233,7 @@ def track_paths(
     status = np.zeros(P, dtype=np.int64)
     residual = np.zeros(P)
     mu = np.full((P, CHECKPOINTS + 1), np.nan)
-    H = np.empty(n, dtype=np.complex128)
-    Ht = np.empty(n, dtype=np.complex128)
-    J = np.empty((n, n), dtype=np.complex128)
-    W = np.empty((n, n), dtype=np.complex128)
-    dz = np.empty(n, dtype=np.complex128)
+    H, Ht, dz, J, W = _work(n)
     k1 = np.empty(n, dtype=np.complex128)
     k2 = np.empty(n, dtype=np.complex128)
     k3 = np.empty(n, dtype=np.complex128)
@@ -333,17 +341,16 @@ def track_paths(
 def refine(E, G, h, group, z0, iters):
     """Newton on the target systems (tau = 1) from ``z0 (P, 8)`` in the systems ``group[p]``:
     returns ``z (P, 8)``, ``converged (P,)`` (last step below 1e-11 |z|), ``residual (P,)``
-    (max |H|) and ``J (P, 8, 8)`` (H_z at the end point)."""
+    (max |H|) and ``condition (P,)``: the 1-norm condition number of H_z at the end point
+    (inf when singular)."""
     P, n = z0.shape
     z_out = np.empty((P, n), dtype=np.complex128)
-    J_out = np.empty((P, n, n), dtype=np.complex128)
+    cond = np.full(P, np.inf)
+    e = np.empty(n, dtype=np.complex128)
+    col = np.empty(n, dtype=np.complex128)
     conv = np.zeros(P, dtype=np.bool_)
     residual = np.zeros(P)
-    H = np.empty(n, dtype=np.complex128)
-    Ht = np.empty(n, dtype=np.complex128)
-    J = np.empty((n, n), dtype=np.complex128)
-    W = np.empty((n, n), dtype=np.complex128)
-    dz = np.empty(n, dtype=np.complex128)
+    H, Ht, dz, J, W = _work(n)
     z = np.empty(n, dtype=np.complex128)
     for p in range(P):
         for i in range(n):
@@ -356,8 +363,25 @@ def refine(E, G, h, group, z0, iters):
         for i in range(n):
             r = max(r, abs(H[i]))
         residual[p] = r if np.isfinite(r) else 1e300
+        # ||J||_1 ||J^-1||_1, the inverse column by column.
+        nJ = 0.0
+        nI = 0.0
+        ok = True
+        for j in range(n):
+            sJ = 0.0
+            for i in range(n):
+                sJ += abs(J[i, j])
+                e[i] = 1.0 if i == j else 0.0
+            nJ = max(nJ, sJ)
+            if ok and _solve(J, e, col, W):
+                sI = 0.0
+                for i in range(n):
+                    sI += abs(col[i])
+                nI = max(nI, sI)
+            else:
+                ok = False
+        if ok and np.isfinite(nI):
+            cond[p] = nJ * nI
         for i in range(n):
             z_out[p, i] = z[i]
-            for j in range(n):
-                J_out[p, i, j] = J[i, j]
-    return z_out, conv, residual, J_out
+    return z_out, conv, residual, cond

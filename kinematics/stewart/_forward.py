@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from kinematics.stewart._euler import wrap_angles
-from kinematics.stewart._paths import Endpoints, solve_paths
+from kinematics.stewart._paths import SHORT_STEPS, Endpoints, design_planes, missing_images, solve_paths
 from kinematics.stewart._soma import pose_from_soma
 from kinematics.stewart._start import GENERIC_COUNT, START_SEED, StartSystem, start_system
 from kinematics.stewart._tracking import _newton
@@ -78,15 +78,18 @@ def _warm_paths(
     c with a complex detour, c(s) = (1 - s) c_prev + s c + s (1 - s) delta (a random complex
     delta keeps the path off the real discriminant, so no two solutions meet on the way).
     None (use the full solve) unless every continued path arrives at a finite end point,
-    none coincide and none went missing in the conjugate check."""
+    none coincide and the set is closed under the design's symmetries (conjugation, mirror)."""
     idx = np.flatnonzero(warm.success)
     m = len(st.z)
     if len(idx) == 0 or warm.soma.shape != (m, 8):
         return None
     c0, c1 = _leg_c(a, b, np.asarray(warm.rho, dtype=float)), _leg_c(a, b, rho)
     delta = _detour_direction() * (np.max(np.abs(c1 - c0)) + 1e-3)
-    e = solve_paths(a, b, c0, st.h, warm.soma[idx], a, b, c1[None], detour=delta)
-    if not e.finite.all() or e.repaired[0] or _has_duplicates(e.z[0]):
+    planes = design_planes(a, b)
+    e = solve_paths(
+        a, b, c0, st.h, warm.soma[idx], a, b, c1[None], planes=planes, detour=delta, first=SHORT_STEPS
+    )
+    if not e.finite.all() or e.repaired[0] or missing_images(e.z[0], st.h, planes):
         return None
 
     def spread(x: np.ndarray, fill: object) -> np.ndarray:
@@ -105,11 +108,6 @@ def _warm_paths(
         condition=spread(e.condition, np.inf),
         repaired=e.repaired,
     )
-
-
-def _has_duplicates(z: np.ndarray) -> bool:
-    d = np.linalg.norm(z[:, None] - z[None], axis=-1) + np.eye(len(z))
-    return bool(np.any(d <= 1e-8 * (1 + np.linalg.norm(z, axis=-1))[:, None]))
 
 
 def forward(a: np.ndarray, b: np.ndarray, rho: np.ndarray, warm: WarmStart | None = None) -> StewartForward:

@@ -42,6 +42,8 @@ SAME_TOL = 1e-8
 #: Tracker settings: first step, largest step, smallest step, predictor and corrector
 #: tolerances (relative to |z|), step budget per path.
 DT0, DT_MAX, DT_MIN, PRED_TOL, CORR_TOL, MAX_STEPS = 0.05, 0.3, 1e-7, 3e-3, 1e-9, 600
+#: First and largest step of short (warm-start) paths.
+SHORT_STEPS = (0.2, 0.5)
 #: Seed of the retry routes (reproducible results).
 RETRY_SEED = 1993
 
@@ -51,7 +53,7 @@ class Endpoints:
     """End points of B x m paths: ``z (B, m, 8)`` on the patch; ``finite``, ``at_infinity``
     bool ``(B, m)`` (neither: the path failed by every route); ``steps`` int ``(B, m)``
     (accepted steps over all routes); ``residual`` ``(B, m)`` (max |H| at the end);
-    ``condition`` ``(B, m)`` (2-norm condition number of H_z at finite end points, inf
+    ``condition`` ``(B, m)`` (1-norm condition number of H_z at finite end points, inf
     elsewhere); ``repaired`` int ``(B,)``: solutions added by the symmetry checks."""
 
     z: np.ndarray
@@ -71,9 +73,10 @@ def _track(
     z0: np.ndarray,
     gamma: np.ndarray,
     endgame: bool,
+    steps: tuple[float, float] = (DT0, DT_MAX),
 ) -> tuple[np.ndarray, ...]:
     return HK.track_paths(
-        E, G, h, group, z0, gamma, DT0, DT_MAX, DT_MIN, PRED_TOL, CORR_TOL, MAX_STEPS, endgame
+        E, G, h, group, z0, gamma, steps[0], steps[1], DT_MIN, PRED_TOL, CORR_TOL, MAX_STEPS, endgame
     )
 
 
@@ -110,11 +113,12 @@ def _route(
     group: np.ndarray,
     zs: np.ndarray,
     gamma: np.ndarray,
+    first: tuple[float, float] = (DT0, DT_MAX),
 ) -> tuple[np.ndarray, ...]:
-    """One route for the paths ``zs``: tracked without the end game, then the paths that did
-    not plainly arrive tracked again along the same arc with it. Returns z, steps,
-    residual, finite, at_infinity."""
-    z, _, steps, status, residual, mu = _track(E, G, h, group, zs, gamma, False)
+    """One route for the paths ``zs``: tracked without the end game (first and largest step
+    ``first``), then the paths that did not plainly arrive tracked again along the same arc
+    with it. Returns z, steps, residual, finite, at_infinity."""
+    z, _, steps, status, residual, mu = _track(E, G, h, group, zs, gamma, False, first)
     finite, at_inf = _verdict(status, mu, False)
     todo = np.flatnonzero(~finite)
     if len(todo):
@@ -134,13 +138,17 @@ def solve_paths(
     a: np.ndarray,
     b: np.ndarray,
     c: np.ndarray,
+    planes: tuple | None = None,
     detour: np.ndarray | None = None,
+    first: tuple[float, float] = (DT0, DT_MAX),
 ) -> Endpoints:
     """Track the solutions ``z0 (m, 8)`` of the design (a0, b0, c0) (complex, shared) to the
     real designs (a, b ``(6, 3)``, c ``(B, 6)``) and check and repair the end points.
 
-    ``detour (6,)``: optional complex bump of c along the path (``c(s) + s (1 - s) detour``,
-    for short warm-start paths between real designs)."""
+    ``planes``: :func:`design_planes` of (a, b), when known. ``detour (6,)``: optional
+    complex bump of c along the path (``c(s) + s (1 - s) detour``, for short warm-start
+    paths between real designs). ``first``: first and largest step of the first route
+    (longer for short paths)."""
     B, m = len(c), len(z0)
     Q0, Q1, Q2 = _leg_quadrics(a0, b0, c0, a, b, c)
     if detour is not None:
@@ -151,10 +159,10 @@ def solve_paths(
     group = np.repeat(np.arange(B), m)
     zs = np.tile(z0, (B, 1))
     z, steps, residual, finite, at_inf = (
-        x.reshape(B, m, *x.shape[1:]) for x in _route(E, G, h, group, zs, np.ones(B * m, complex))
+        x.reshape(B, m, *x.shape[1:]) for x in _route(E, G, h, group, zs, np.ones(B * m, complex), first)
     )
     repaired = np.zeros(B, dtype=int)
-    planes = (plane_of(np.asarray(a, dtype=float)), plane_of(np.asarray(b, dtype=float)))
+    planes = design_planes(a, b) if planes is None else planes
     rng = np.random.default_rng(RETRY_SEED)
     for k in range(B):
         _drop_duplicates(z[k], finite[k])
@@ -181,13 +189,11 @@ def solve_paths(
                 rest = np.flatnonzero(~finite[k])
                 at_inf[k][rest[:n_inf]] = True
             repaired[k] += _repair_symmetry(E, G, h, k, z[k], finite[k], at_inf[k], residual[k], planes)
-    zr, conv, res, J = HK.refine(E, G, h, group, z.reshape(B * m, 8), 2)
+    zr, conv, res, cond = HK.refine(E, G, h, group, z.reshape(B * m, 8), 2)
     ok = finite.ravel() & conv
     z = np.where(ok[:, None], zr, z.reshape(B * m, 8)).reshape(B, m, 8)
     residual = np.where(finite, res.reshape(B, m), residual)
-    with np.errstate(all="ignore"):
-        cond = np.linalg.cond(J).reshape(B, m)
-    cond = np.where(finite & np.isfinite(cond), cond, np.inf)
+    cond = np.where(finite, cond.reshape(B, m), np.inf)
     at_inf &= ~finite
     return Endpoints(z, finite, at_inf, steps, residual, cond, repaired)
 
@@ -235,10 +241,10 @@ def _via_random_design(
     ar = rng.normal(size=(6, 3)) + 1j * rng.normal(size=(6, 3))
     br = rng.normal(size=(6, 3)) + 1j * rng.normal(size=(6, 3))
     cr = rng.normal(size=6) + 1j * rng.normal(size=6)
-    E1, G1 = leg_blocks(*_leg_quadrics(a0, b0, c0, ar, br, cr))
+    E1, G1 = (x.reshape(1, *x.shape[-4:]) for x in leg_blocks(*_leg_quadrics(a0, b0, c0, ar, br, cr)))
     P = len(zs)
     zm, _, sm, stm, _, _ = _track(
-        E1[None], G1[None], h, np.zeros(P, dtype=np.int64), zs, np.ones(P, complex), False
+        E1, G1, h, np.zeros(P, dtype=np.int64), zs, np.ones(P, complex), False
     )
     E2, G2 = leg_blocks(*_leg_quadrics(ar, br, cr[None], a, b, c))
     z, steps, residual, finite, at_inf = _route(E2, G2, h, group, zm, np.ones(P, complex))
@@ -250,6 +256,31 @@ def _same(z: np.ndarray, w: np.ndarray) -> np.ndarray:
     """Pairwise: ``z (p, 8)`` and ``w (q, 8)`` the same point (relative SAME_TOL); (p, q)."""
     d = np.linalg.norm(z[:, None] - w[None], axis=-1)
     return d <= SAME_TOL * (1 + np.linalg.norm(z, axis=-1))[:, None]
+
+
+def _images(planes: tuple) -> list:
+    """The symmetries of a real design's solution set: conjugation, and the mirror map when
+    base and platform are planar (``planes``: the two planes or None)."""
+    images = [np.conj]
+    if planes[0] is not None and planes[1] is not None:
+        images.append(lambda w: mirror_soma(w, planes[0], planes[1]))
+    return images
+
+
+def design_planes(a: np.ndarray, b: np.ndarray) -> tuple:
+    """The planes of the base and platform joints (:func:`plane_of`; None where not planar)."""
+    return plane_of(np.asarray(a, dtype=float)), plane_of(np.asarray(b, dtype=float))
+
+
+def missing_images(z: np.ndarray, h: np.ndarray, planes: tuple) -> int:
+    """How many images of the solutions ``z (k, 8)`` of a real design under its symmetries
+    (``planes``: :func:`design_planes`) are not among them (0 for a complete set)."""
+    n = 0
+    for image in _images(planes):
+        with np.errstate(all="ignore"):
+            w = on_patch(image(z), h)
+        n += int(np.sum(~np.any(_same(w, z), axis=1)))
+    return n
 
 
 def _repair_symmetry(
@@ -267,12 +298,9 @@ def _repair_symmetry(
     solutions of design ``k`` polished by Newton and added (arrays of that design, changed
     in place); returns the number of solutions added."""
     added = 0
-    images = [np.conj]
-    if planes[0] is not None and planes[1] is not None:
-        images.append(lambda w: mirror_soma(w, planes[0], planes[1]))
     for _ in range(3):
         new = 0
-        for image in images:
+        for image in _images(planes):
             idx = np.flatnonzero(finite)
             if len(idx) == 0 or len(idx) == len(z):
                 break

@@ -1,14 +1,17 @@
 """Spatial-robot timings and FK completeness (a script, not a test):
 ``PYTHONPATH=. .venv/bin/python tests/bench/bench_spatial.py [--designs N] [--seed S]``.
 
-Prints, for the Stewart platform:
+Prints the machine load and, for the Stewart platform:
 
 * the one-off cost of the start system (128-path total-degree homotopy -> 40 solutions);
-* the complete FK (40-path parameter homotopy) time per solve, median, single and batched;
-* completeness on random general 6-6 designs: how often all 40 complex solutions come out
-  (the known count for a general design), how often the pose the leg lengths came from is
-  among the real ones, duplicates (path jumping) and the worst residual;
-* the same for the double ring of table 7.2 and the 6-3 preset (16 solutions);
+* completeness over ``--designs`` (default 500) seeded random designs of each family
+  (general 6-6, 6-5, 6-4, planar base and platform, planar base only): how often the
+  family's count of finite solutions (40; 32 for the 6-4) comes out, how often the pose the
+  leg lengths came from is among the real ones, solutions restored by the symmetry checks,
+  and the cold-solve medians (wall and CPU);
+* the complete FK's cold, warm (|d rho| <= 0.02) and batched (20) medians against the
+  targets (25 ms and 5 ms on one core);
+* the thesis presets (double ring of table 7.2, symmetric 6-6, 6-3: 16 solutions);
 * a vectorised multi-start Newton baseline (random starts, no hint) measured against the
   homotopy: the fraction of the real assembly modes it recovers;
 * the tracking solver (continuing one mode from the previous pose) per step, median.
@@ -19,30 +22,20 @@ And the Delta's closed-form FK and IK throughput.
 from __future__ import annotations
 
 import argparse
+import os
 import time
+from collections.abc import Callable
 
 import numpy as np
 
 from kinematics import delta as D
 from kinematics import stewart as K
+from kinematics.stewart._families import FAMILY_COUNTS, random_design
 from robots.stewart import Stewart
 
-
-def ring(radius: float, degrees: np.ndarray, z: float) -> np.ndarray:
-    t = np.deg2rad(degrees)
-    return np.stack([radius * np.cos(t), radius * np.sin(t), np.full(len(t), z)], axis=-1)
-
-
-def random_design(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    a = ring(0.6, rng.uniform(0, 360, 6), 0.0)
-    b = ring(0.35, rng.uniform(0, 360, 6), 0.0)
-    a[:, 2] = rng.uniform(-0.1, 0.1, 6)
-    b[:, 2] = rng.uniform(-0.1, 0.1, 6)
-    return a, b
-
-
-def random_pose(rng: np.random.Generator) -> np.ndarray:
-    return np.array([*rng.uniform(-0.1, 0.1, 2), rng.uniform(0.5, 0.8), *rng.uniform(-0.3, 0.3, 3)])
+#: Speed targets (ms, one core): complete cold solve and warm start (|d rho| <= 0.02).
+COLD_TARGET_MS = 25
+WARM_TARGET_MS = 5
 
 
 def multistart(
@@ -72,69 +65,112 @@ def covered(found: np.ndarray, reference: np.ndarray) -> int:
     return int(sum(np.min(np.linalg.norm(found - r, axis=-1)) < 1e-6 for r in reference))
 
 
+def _cpu_ms(fn: Callable[[], object], repeat: int) -> tuple[float, float, list[float]]:
+    """Median wall and CPU milliseconds of ``fn`` over ``repeat`` calls, and the CPU times."""
+    wall, cpu = [], []
+    for _ in range(repeat):
+        t, c = time.perf_counter(), time.process_time()
+        fn()
+        wall.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
+    return 1e3 * float(np.median(wall)), 1e3 * float(np.median(cpu)), cpu
+
+
+def completeness(family: str, designs: int, seed: int) -> None:
+    """Random designs of one family (:func:`kinematics.stewart._families.random_design`):
+    how often the family's count of finite solutions comes out, the pose the legs came from
+    is among the real ones, every conjugate is present; cold-solve medians."""
+    rng = np.random.default_rng(seed)
+    want = FAMILY_COUNTS[family]
+    full = found = repaired = 0
+    wall, cpu, counts = [], [], []
+    for _ in range(designs):
+        a, b, rho, x = random_design(rng, family)
+        t, c = time.perf_counter(), time.process_time()
+        f = K.forward(a, b, rho)
+        wall.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
+        n = int(f.success.sum())
+        counts.append(n)
+        full += int(n == want)
+        repaired += int(f.repaired > 0)
+        d = f.pose[f.real].real - x
+        d[:, 3:] = (d[:, 3:] + np.pi) % (2 * np.pi) - np.pi
+        found += int(len(d) > 0 and np.min(np.linalg.norm(d, axis=-1)) < 1e-7)
+    short = sorted({n for n in counts if n != want})
+    print(
+        f"  {family:12s} {designs} designs: {want} finite in {full}/{designs} ({100 * full / designs:.1f} %)"
+        f"{'; short: ' + str(short) if short else ''}; legs' pose among the real ones {found}/{designs}; "
+        f"restored by symmetry in {repaired}; cold solve median {1e3 * np.median(wall):.1f} ms wall, "
+        f"{1e3 * np.median(cpu):.1f} ms CPU (p90 {1e3 * np.percentile(cpu, 90):.1f})"
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--designs", type=int, default=20, help="random designs for completeness")
+    ap.add_argument("--designs", type=int, default=500, help="random designs per family for completeness")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--starts", type=int, default=500, help="multi-start baseline starts")
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
+    print(f"load average (1, 5, 15 min): {os.getloadavg()}; {os.cpu_count()} CPUs; one thread")
 
     t0 = time.perf_counter()
     st = K.start_system()
     print(
         f"start system: {len(st.z)} solutions from {st.total_degree_paths} paths "
-        f"in {time.perf_counter() - t0:.2f} s"
+        f"in {time.perf_counter() - t0:.2f} s (once per process)"
+    )
+    K.forward(*random_design(rng, "general")[:3])  # numba's cached kernels loaded
+
+    print(f"completeness (targets: the family's count in 100 %; cold median <= {COLD_TARGET_MS} ms):")
+    for family in FAMILY_COUNTS:
+        completeness(family, args.designs, args.seed)
+
+    # Cold, warm and batched medians on one general design.
+    a, b, rho, x = random_design(rng, "general")
+    w, c, _ = _cpu_ms(lambda: K.forward(a, b, rho), 30)
+    print(f"cold complete FK: median {w:.1f} ms wall, {c:.1f} ms CPU (target {COLD_TARGET_MS} ms)")
+    f0 = K.forward(a, b, rho)
+    start = K.WarmStart(rho, f0.soma, f0.success)
+    steps = [rho + rng.uniform(-0.02, 0.02, 6) for _ in range(30)]
+    it = iter(steps)
+    w, c, _ = _cpu_ms(lambda: K.forward(a, b, next(it), start), len(steps))
+    same = sum(
+        int(np.array_equal(K.forward(a, b, r, start).real, K.forward(a, b, r).real)) for r in steps[:10]
+    )
+    print(
+        f"warm complete FK (|d rho| <= 0.02): median {w:.1f} ms wall, {c:.1f} ms CPU "
+        f"(target {WARM_TARGET_MS} ms); same real modes as the cold solve in {same}/10"
+    )
+    X = np.stack([random_design(rng, "general")[3] for _ in range(20)])
+    R = K.inverse(a, b, X)
+    t, cpu0 = time.perf_counter(), time.process_time()
+    fb = K.forward(a, b, R)
+    dt, dc = time.perf_counter() - t, time.process_time() - cpu0
+    singles = [_cpu_ms(lambda r=r: K.forward(a, b, r), 1)[1] for r in R]
+    print(
+        f"batch of 20: {1e3 * dt / 20:.1f} ms wall, {1e3 * dc / 20:.1f} ms CPU per solve "
+        f"(20 single solves: {np.mean(singles):.1f} ms CPU each); "
+        f"all 40 in {int(np.sum(fb.success.sum(-1) == 40))}/20"
     )
 
-    full = found = dup = 0
-    worst = 0.0
-    times = []
+    # Multi-start Newton baseline: the share of the homotopy's real modes it recovers.
     ms_cover = ms_total = 0
     ms_times = []
-    for _ in range(args.designs):
-        a, b = random_design(rng)
-        x = random_pose(rng)
-        rho = K.inverse(a, b, x)
-        t = time.perf_counter()
-        f = K.forward(a, b, rho)
-        times.append(time.perf_counter() - t)
-        full += int(f.success.sum() == 40)
-        real = f.pose[f.real].real
-        found += int(np.min(np.linalg.norm(real - x, axis=-1)) < 1e-8)
-        dup += int(np.any(f.multiplicity[f.success] > 1))
-        worst = max(worst, float(np.max(f.residual[f.real])))
+    for _ in range(10):
+        a, b, rho, x = random_design(rng, "general")
+        real = K.forward(a, b, rho)
+        real = real.pose[real.real].real
         t = time.perf_counter()
         ms = multistart(a, b, rho, args.starts, rng)
         ms_times.append(time.perf_counter() - t)
         ms_cover += covered(ms, real)
         ms_total += len(real)
-    n = args.designs
     print(
-        f"random general 6-6 designs: {n}; all 40 solutions found in {full}/{n} ({100 * full / n:.0f} %); "
-        f"IK pose recovered without hint in {found}/{n} ({100 * found / n:.0f} %); "
-        f"solves with duplicates: {dup}; "
-        f"worst real residual {worst:.1e}"
-    )
-    print(
-        f"  complete FK: median {1e3 * np.median(times):.0f} ms per solve "
-        f"(min {1e3 * min(times):.0f}, max {1e3 * max(times):.0f})"
-    )
-    print(
-        f"  multi-start Newton ({args.starts} random starts, median {1e3 * np.median(ms_times):.0f} ms): "
-        f"recovers {ms_cover}/{ms_total} real modes "
-        f"({100 * ms_cover / max(ms_total, 1):.0f} %) of the homotopy's"
-    )
-
-    # Batched complete FK.
-    a, b = random_design(rng)
-    X = np.stack([random_pose(rng) for _ in range(20)])
-    t = time.perf_counter()
-    fb = K.forward(a, b, K.inverse(a, b, X))
-    dt = time.perf_counter() - t
-    print(
-        f"  batch of 20: {1e3 * dt / 20:.0f} ms per solve; "
-        f"all 40 in {int(np.sum(fb.success.sum(-1) == 40))}/20"
+        f"multi-start Newton ({args.starts} random starts, median {1e3 * np.median(ms_times):.0f} ms): "
+        f"recovers {ms_cover}/{ms_total} real modes ({100 * ms_cover / max(ms_total, 1):.0f} %) "
+        "of the homotopy's"
     )
 
     robot = Stewart()
@@ -148,24 +184,6 @@ def main() -> None:
             reals.append(int(f.real.sum()))
             ok += int(np.min(np.linalg.norm(f.pose[f.real].real - x, axis=-1)) < 1e-8)
         print(f"{name}: finite solutions {counts}, real {reals}, IK pose recovered {ok}/5")
-
-    # Warm start: continuing a complete solution set to nearby leg lengths (the lab's sliders).
-    g = robot.default_geometry
-    x0 = robot.home_pose(g)
-    rho0 = K.inverse(g.A, g.B, x0)
-    f0 = K.forward(g.A, g.B, rho0)
-    warm_times, same = [], 0
-    for _ in range(10):
-        rho1 = rho0 + rng.uniform(-0.02, 0.02, 6)
-        t = time.perf_counter()
-        fw = K.forward(g.A, g.B, rho1, K.WarmStart(rho0, f0.soma, f0.success))
-        warm_times.append(time.perf_counter() - t)
-        fc = K.forward(g.A, g.B, rho1)
-        same += int(np.array_equal(fw.real, fc.real) and fw.success.sum() == fc.success.sum())
-    print(
-        f"warm-started complete FK (|d rho| <= 0.02): median {1e3 * np.median(warm_times):.0f} ms per solve, "
-        f"same solution set as the full solve in {same}/10"
-    )
 
     # Tracking along a smooth path (one assembly mode, previous pose as the start).
     g = robot.default_geometry

@@ -1,10 +1,16 @@
 """Stewart 6-UPS kinematics (thesis 7.3.1, eq. 7.9): IK, complete FK by homotopy, tracking,
 Jacobians and singularity slices."""
 
+import warnings
+
 import numpy as np
+import pytest
 
 from kinematics import stewart as K
 from kinematics.rotations import rot_x, rot_y, rot_z
+from kinematics.stewart import _paths
+from kinematics.stewart._families import FAMILY_COUNTS
+from kinematics.stewart._families import random_design as family_design
 
 
 def ring(radius, degrees, z):
@@ -135,8 +141,10 @@ def test_fk_double_ring_has_mirror_pairs_and_special_designs_fewer_modes():
     x = np.array([0.02, -0.03, 0.6, 0.1, -0.05, 0.2])
     f = K.forward(a, b, K.inverse(a, b, x))
     assert f.success.sum() == 16
+    assert f.at_infinity.sum() == 24  # the other 24 paths end at poses at infinity (e.e = 0)
     assert np.min(np.linalg.norm(f.pose[f.real].real - x, axis=-1)) < 1e-9
     assert np.all(f.pose[~f.success] == 0)
+    assert np.all(np.isinf(f.condition[~f.success])) and np.all(f.condition[f.success] < 1e6)
 
 
 def test_batch_fk_equals_single_solves():
@@ -272,3 +280,86 @@ def test_warm_start_continues_the_complete_set():
     w = K.forward(a, b, rho + 0.01, K.WarmStart(rho, f.soma, f.success))
     assert w.success.sum() == 16
     assert _same_solution_sets(w, K.forward(a, b, rho + 0.01)) < 1e-7
+
+
+def _conjugates_present(f):
+    """Every finite solution's complex conjugate is in the set (angles modulo 2 pi)."""
+    p = f.pose[f.success]
+    feat = np.concatenate([p[:, :3], np.exp(1j * p[:, 3:].real) * np.exp(-p[:, 3:].imag)], axis=-1)
+    conj = np.concatenate([np.conj(p[:, :3]), np.exp(1j * p[:, 3:].real) * np.exp(p[:, 3:].imag)], axis=-1)
+    d = np.linalg.norm(conj[:, None] - feat[None], axis=-1)
+    return bool(np.all(d.min(axis=1) < 1e-6 * (1 + np.abs(feat).max())))
+
+
+@pytest.mark.parametrize("family", sorted(FAMILY_COUNTS))
+def test_fk_is_complete_on_random_designs_of_every_family(family):
+    """Seeded random designs (points in [-2, 2]^3, random pose): the family's count of
+    finite solutions every time, the pose the legs came from among the real ones, every
+    conjugate present, residual and condition number per solution, and no numpy warning
+    (a[0] = b[0] = 0 here, the case that used to divide by a zero leg length)."""
+    rng = np.random.default_rng(2025)
+    for _ in range(12):
+        a, b, rho, x = family_design(rng, family)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            f = K.forward(a, b, rho)
+        assert f.success.sum() == FAMILY_COUNTS[family]
+        assert f.at_infinity.sum() == 40 - FAMILY_COUNTS[family]
+        assert np.all(f.multiplicity[f.success] == 1)
+        d = f.pose[f.real].real - x
+        d[:, 3:] = (d[:, 3:] + np.pi) % (2 * np.pi) - np.pi
+        assert np.min(np.linalg.norm(d, axis=-1)) < 1e-7
+        assert _conjugates_present(f)
+        assert np.all(f.residual[f.success] < 1e-8) and np.all(f.residual[f.real] < 1e-10)
+        assert np.all(np.isfinite(f.condition[f.success])) and np.all(f.condition[f.success] >= 1)
+
+
+def test_family_designs_have_the_family_structure():
+    rng = np.random.default_rng(0)
+    a, b, rho, x = family_design(rng, "6-4")
+    assert np.array_equal(b[0], b[1]) and np.array_equal(b[2], b[3]) and not np.array_equal(b[1], b[2])
+    assert np.allclose(K.inverse(a, b, x), rho)
+    a, b, _, _ = family_design(rng, "planar")
+    assert np.all(a[:, 2] == 0) and np.all(b[:, 2] == 0)
+    with pytest.raises(ValueError, match="family"):
+        family_design(rng, "7-7")
+
+
+@pytest.mark.parametrize("symmetry", ["conjugate", "mirror"])
+def test_symmetry_restores_a_lost_solution(symmetry):
+    """Drop one solution of a complete set: the conjugate check (complex solution) or the
+    mirror check (planar base and platform, real solution) puts it back in a free slot."""
+    rng = np.random.default_rng(7)
+    a, b, rho, _ = family_design(rng, "planar")
+    st = K.start_system()
+    c = np.sum(a * a, -1) + np.sum(b * b, -1) - rho**2
+    e = _paths.solve_paths(st.a, st.b, st.c[None], st.h, st.z, a, b, c[None])
+    assert e.finite.sum() == 40 and e.repaired[0] == 0
+    z, finite, at_inf, res = e.z[0].copy(), e.finite[0].copy(), e.at_infinity[0].copy(), e.residual[0].copy()
+    e_ = z[:, :4]
+    realish = np.max(np.abs(np.imag(z / z[:, :1])), axis=-1) < 1e-9
+    lost = np.flatnonzero(~realish)[0] if symmetry == "conjugate" else np.flatnonzero(realish)[0]
+    planes = (_paths.plane_of(a), _paths.plane_of(b)) if symmetry == "mirror" else (None, None)
+    if symmetry == "mirror":
+        assert planes[0] is not None and planes[1] is not None
+    before = z[lost].copy()
+    z[lost] = 0
+    finite[lost] = False
+    Q = K._leg_quadrics(st.a, st.b, st.c[None], a, b, c[None])
+    E, G = _paths.leg_blocks(*Q)
+    added = _paths._repair_symmetry(E, G, st.h.astype(complex), 0, z, finite, at_inf, res, planes)
+    assert added == 1 and finite.all()
+    assert np.min(np.linalg.norm(z - before, axis=-1)) < 1e-9
+    assert e_.shape == (40, 4)
+
+
+def test_warm_start_of_a_different_count_falls_back_to_the_full_solve():
+    """A warm start whose set is incomplete (a solution removed) is refused: the cold solve's
+    count comes back."""
+    x = np.array([0.3, -0.1, 0.65, 0.63, 0.0, 0.3])
+    rho = K.inverse(A72, B72, x)
+    f = K.forward(A72, B72, rho)
+    success = f.success.copy()
+    success[np.flatnonzero(~f.real)[0]] = False
+    w = K.forward(A72, B72, rho + 0.01, K.WarmStart(rho, f.soma, success))
+    assert w.success.sum() == 40
