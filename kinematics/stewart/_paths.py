@@ -243,9 +243,7 @@ def _via_random_design(
     cr = rng.normal(size=6) + 1j * rng.normal(size=6)
     E1, G1 = (x.reshape(1, *x.shape[-4:]) for x in leg_blocks(*_leg_quadrics(a0, b0, c0, ar, br, cr)))
     P = len(zs)
-    zm, _, sm, stm, _, _ = _track(
-        E1, G1, h, np.zeros(P, dtype=np.int64), zs, np.ones(P, complex), False
-    )
+    zm, _, sm, stm, _, _ = _track(E1, G1, h, np.zeros(P, dtype=np.int64), zs, np.ones(P, complex), False)
     E2, G2 = leg_blocks(*_leg_quadrics(ar, br, cr[None], a, b, c))
     z, steps, residual, finite, at_inf = _route(E2, G2, h, group, zm, np.ones(P, complex))
     arrived = stm == HK.ARRIVED
