@@ -222,7 +222,8 @@ def track_paths(
     Returns ``z (P, n)`` (end points, refined by Newton at t = 1 when arrived), ``t (P,)``
     (where each path stopped), ``steps (P,)`` (accepted steps), ``status (P,)``
     (:data:`ARRIVED`, :data:`STALLED`, :data:`MAX_STEPS`, :data:`SINGULAR_END`: Newton at
-    t = 1 does not converge), ``residual (P,)`` (max |H| at the end) and ``mu (P,
+    t = 1 neither converges nor reaches a residual at rounding level, as at a singular or
+    infinite end point), ``residual (P,)`` (max |H| at the end) and ``mu (P,
     CHECKPOINTS + 1)`` (the finiteness measure at the checkpoints, NaN where not reached,
     and at the end point).
     """
@@ -317,8 +318,14 @@ def track_paths(
         if st == ARRIVED:
             for i in range(n):
                 zs[i] = z[i]
-            ok, first, last = _newton_at(Eg, Gg, h, z, 1.0, gm, 2, 0.0, np.inf, H, J, Ht, dz, W)
-            if not ok or last > 1e-11 * (1.0 + _norm(z)):
+            ok, first, last = _newton_at(Eg, Gg, h, z, 1.0, gm, 4, 1e-13, np.inf, H, J, Ht, dz, W)
+            nz = 1.0 + _norm(z)
+            r = 0.0
+            for i in range(n):
+                r = max(r, abs(H[i]))
+            # Converged, or an ill-conditioned end point (a large finite pose) that already
+            # satisfies the equations to rounding.
+            if not ok or (last > 1e-11 * nz and r > 1e-13 * nz * nz):
                 st = SINGULAR_END
                 for i in range(n):
                     z[i] = zs[i]

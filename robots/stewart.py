@@ -105,9 +105,12 @@ POSE_NAMES = ("x", "y", "z", "alpha", "beta", "gamma")
 #: Warm starts: joints within this (max |d rho|, m) of a recent solve of the same design;
 #: recent solves kept per design, and designs kept.
 WARM_RADIUS = 0.1
-#: Largest FK batch: the complete FK tracks 40 paths per joint vector (~0.1-0.4 s each), so
-#: bigger requests are refused (422) instead of running for minutes.
+#: Largest FK batch: the complete FK tracks 40 paths per joint vector (~15-30 ms each), so
+#: bigger requests are refused (422) instead of running for long.
 FK_MAX_BATCH = 256
+#: The joint-space singularity slice is seeded from the real assembly modes at a
+#: SLICE_SEED_GRID x SLICE_SEED_GRID grid of the slice plane (and at its given point).
+SLICE_SEED_GRID = 3
 WARM_KEEP = 4
 WARM_DESIGNS = 8
 
@@ -115,14 +118,16 @@ WARM_DESIGNS = 8
 class Stewart(Robot):
     kind = "stewart"
     name = "Stewart platform (6-UPS)"
-    #: the 40-path homotopy costs ~0.3 s per row: a batch stays under ~5 s (fk-track is fast)
-    max_fk_batch = 16
+    #: the 40-path homotopy costs ~15-30 ms per row: a batch stays under ~5 s (fk-track is faster)
+    max_fk_batch = 128
     Geometry = StewartGeometry
     presets = {
         "double-ring (table 7.2)": StewartGeometry(),
         # Semi-regular hexagons: base pairs at 0/120/240 +- 10 deg, platform pairs at
-        # 60/180/300 -+ 50 deg, legs pairing them (a general 6-6, not architecturally
-        # singular: the two hexagons are not projectively equivalent).
+        # 60/180/300 -+ 50 deg, legs pairing them. Not architecturally singular (the two
+        # hexagons are not projectively equivalent), but not general either: planar and
+        # symmetric, it has 28 finite assembly modes (the other 12 of the 40 paths go to
+        # infinity; tests/robots/test_spatial.py checks the count).
         "symmetric 6-6": StewartGeometry(
             a=_ring(0.5, [-10, 10, 110, 130, 230, 250], 0.05),
             b=_ring(0.3, [-50, 50, 70, 170, 190, 290], -0.05),
@@ -177,11 +182,13 @@ class Stewart(Robot):
 
     def fk(self, g: StewartGeometry, q: np.ndarray) -> FKSolutions:
         """Every assembly mode (40 complex for a general design) by parameter homotopy,
-        without a starting guess; ``extra``: success, iterations, residual per solution.
+        without a starting guess; ``extra``: success, iterations, residual, condition
+        number and at_infinity per solution (:class:`kinematics.stewart.StewartForward`).
 
         A single joint vector within ``WARM_RADIUS`` of a recent solve of the same design
-        continues that solve's complete solution set (~80 ms instead of ~400 ms, checked:
-        every path arrives, none coincide, same count) -- the lab's sliders."""
+        continues that solve's complete solution set (~3-5 ms instead of ~15-30 ms, checked:
+        every path arrives, none coincide, the set is closed under conjugation) -- the lab's
+        sliders."""
         q = np.asarray(q, dtype=float)
         if q.ndim > 1 and int(np.prod(q.shape[:-1])) > FK_MAX_BATCH:
             raise FieldError("joints", f"batch larger than {FK_MAX_BATCH} (the complete FK is a homotopy)")
@@ -196,7 +203,13 @@ class Stewart(Robot):
             pose=f.pose,
             real=f.real,
             multiplicity=f.multiplicity,
-            extra={"success": f.success, "iterations": f.iterations, "residual": f.residual},
+            extra={
+                "success": f.success,
+                "iterations": f.iterations,
+                "residual": f.residual,
+                "condition": f.condition,
+                "at_infinity": f.at_infinity,
+            },
         )
 
     def _nearest_solve(self, g: StewartGeometry, q: np.ndarray) -> K.WarmStart | None:
@@ -253,12 +266,12 @@ class Stewart(Robot):
         tolerance: float = 0.01,
         collisions: bool = True,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Joint sampling through the complete FK costs ~0.3 s per sample here, so the
+        """Joint sampling through the complete FK costs ~20 ms per sample here, so the
         Stewart workspaces are computed from poses: use ``constraint="solve"`` (IK) or
         :meth:`workspace_slice`."""
         raise FieldError(
             "constraint",
-            'the Stewart FK is a 40-path homotopy (~0.3 s per sample): use "solve" (IK-based)',
+            'the Stewart FK is a 40-path homotopy (~20 ms per sample): use "solve" (IK-based)',
         )
 
     def colliding_links(self, g: StewartGeometry, x: np.ndarray) -> list[tuple[str, str]]:
@@ -274,6 +287,9 @@ class Stewart(Robot):
             out["success"] = bool(extra["success"][index])
             out["iterations"] = int(extra["iterations"][index])
             out["residual"] = float(min(extra["residual"][index], 1e300))
+        if "condition" in extra:
+            out["condition"] = float(min(extra["condition"][index], 1e300))
+            out["at_infinity"] = bool(extra["at_infinity"][index])
         if "collision" in extra:
             out["collision"] = bool(extra["collision"][index])
         return out
@@ -288,8 +304,9 @@ class Stewart(Robot):
         the ranges of the two axes (default y in [-1, 1], z in [0.05, 1.2], which contains
         the task box T of 7.3.1 -- itself free of singularities for the double ring -- or
         [rho_min, rho_max]); ``samples`` (pose slice grid, 16..400,
-        default 100). The joint slice traces the curves reachable from the real assembly
-        modes at ``at`` (pseudo-arclength continuation, see
+        default 100). The joint slice traces the curves reachable from every real assembly
+        mode at ``at`` and at a :data:`SLICE_SEED_GRID` x :data:`SLICE_SEED_GRID` grid of
+        the slice plane (one batched complete FK; pseudo-arclength continuation, see
         :func:`kinematics.stewart.singularity_slice_joints`).
         """
         allowed = {"slice", "axes", "at", "lo", "hi", "samples"}
@@ -315,13 +332,29 @@ class Stewart(Robot):
             q0 = self.home(g) if at is None else self._full(at, self.joint_names)
             lo = self._pair(options.get("lo", [g.rho_min, g.rho_min]), "lo")
             hi = self._pair(options.get("hi", [g.rho_max, g.rho_max]), "hi")
-            f = K.forward(g.A, g.B, q0)
-            seeds = f.pose[f.real].real
+            seeds = self._slice_seeds(g, q0, axes, lo, hi)
             lines = K.singularity_slice_joints(g.A, g.B, q0, axes, seeds, min(lo), max(hi))
         return [
             SingularityCurve("parallel", K.inverse(g.A, g.B, ln), ln, label=f"det J_pose = 0 ({kind} slice)")
             for ln in lines
         ]
+
+    @staticmethod
+    def _slice_seeds(
+        g: StewartGeometry,
+        q0: np.ndarray,
+        axes: tuple[int, int],
+        lo: tuple[float, float],
+        hi: tuple[float, float],
+    ) -> np.ndarray:
+        """Real assembly modes ``(k, 6)`` at ``q0`` and at a grid of the joint slice plane (the
+        legs ``axes`` over ``[lo, hi]``): every real mode of those points, ``q0``'s first."""
+        t = (np.arange(SLICE_SEED_GRID) + 0.5) / SLICE_SEED_GRID
+        U, V = np.meshgrid(lo[0] + t * (hi[0] - lo[0]), lo[1] + t * (hi[1] - lo[1]), indexing="ij")
+        Q = np.repeat(q0[None], U.size + 1, axis=0)
+        Q[1:, axes[0]], Q[1:, axes[1]] = U.ravel(), V.ravel()
+        f = K.forward(g.A, g.B, Q)
+        return f.pose[f.real].real
 
     @staticmethod
     def _axes(value: Any, names: tuple[str, ...]) -> tuple[int, int]:

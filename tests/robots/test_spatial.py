@@ -241,3 +241,37 @@ def test_batched_collision_check_matches_the_per_pose_fcl_check():
     per_pose = np.array([bool(C.colliding_pairs(g.A, g.B, x)) for x in X])
     assert np.array_equal(batched, per_pose)
     assert 0.1 < batched.mean() < 0.95  # both outcomes occur
+
+
+@pytest.mark.parametrize(
+    ("preset", "finite"), [("double-ring (table 7.2)", 40), ("symmetric 6-6", 28), ("6-3", 16)]
+)
+def test_stewart_preset_solution_counts(preset, finite):
+    """The presets' counts (README, preset comments): the others go to infinity, and the
+    extras carry a condition number per solution."""
+    g = STEWART.presets[preset]
+    fk = STEWART.fk(g, STEWART.home(g))
+    assert int(fk.extra["success"].sum()) == finite
+    assert int(fk.extra["at_infinity"].sum()) == 40 - finite
+    i = int(np.flatnonzero(fk.extra["success"])[0])
+    e = STEWART.solution_extra(fk.extra, (i,))
+    assert 1 <= e["condition"] < 1e8 and e["at_infinity"] is False
+
+
+def test_stewart_joint_slice_is_seeded_from_the_whole_plane():
+    """Seeds from the real modes at a grid of the slice plane: at least the curves the
+    modes at the given point reach, each on the plane (four legs fixed) and singular."""
+    from kinematics import stewart as K
+
+    g = STEWART.default_geometry
+    q0 = STEWART.home(g)
+    curves = STEWART.singularities(g, slice="joints", axes=["rho1", "rho2"])
+    f = K.forward(g.A, g.B, q0)
+    lo, hi = g.rho_min, g.rho_max
+    only_here = K.singularity_slice_joints(g.A, g.B, q0, (0, 1), f.pose[f.real].real, lo, hi)
+    assert len(curves) >= len(only_here) >= 1
+    seeds = STEWART._slice_seeds(g, q0, (0, 1), (lo, lo), (hi, hi))
+    assert len(seeds) > int(f.real.sum())  # modes from other points of the plane
+    for c in curves:
+        assert np.allclose(c.joints[:, 2:], q0[2:], atol=1e-8)
+        assert np.max(np.abs(STEWART.det_jpose(g, c.pose))) < 1e-8
