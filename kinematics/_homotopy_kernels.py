@@ -38,6 +38,9 @@ _FAST = {"nsz", "arcp", "contract", "afn", "reassoc"}
 ARRIVED, STALLED, MAX_STEPS, SINGULAR_END = 0, 1, 2, 3
 #: End-game checkpoints t = 1 - 10^-k, k = 1..CHECKPOINTS (plus mu at t = 1 in the last column).
 CHECKPOINTS = 7
+#: The first checkpoint, 1 - 10^-1: every path lands on it and returns its point there, so
+#: the end game of a path can resume from it.
+T_RESUME = 0.9
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
@@ -207,6 +210,7 @@ def track_paths(
     h,
     group,
     z0,
+    t0,
     gamma,
     dt0: float,
     dt_max: float,
@@ -215,20 +219,26 @@ def track_paths(
     corr_tol: float,
     max_steps: int,
     endgame: bool,
+    mu_stop: float,
 ):
-    """Track paths ``p`` from ``z0[p]`` at t = 0 to t = 1 in the system ``group[p]`` of
-    ``E (B, 3, 6, 4, 4)``, ``G (B, 2, 6, 4, 4)`` with arc constant ``gamma[p]``.
+    """Track paths ``p`` from ``z0[p]`` at ``t0[p]`` (0, or :data:`T_RESUME` to resume a
+    path) to t = 1 in the system ``group[p]`` of ``E (B, 3, 6, 4, 4)``, ``G (B, 2, 6, 4,
+    4)`` with arc constant ``gamma[p]``.
 
-    Returns ``z (P, n)`` (end points, refined by Newton at t = 1 when arrived), ``t (P,)``
+    Returns ``z_resume (P, n)`` (each path's point at t = :data:`T_RESUME`, where the
+    tracker lands on its way), ``z (P, n)`` (end points, refined by Newton at t = 1 when arrived), ``t (P,)``
     (where each path stopped), ``steps (P,)`` (accepted steps), ``status (P,)``
     (:data:`ARRIVED`, :data:`STALLED`, :data:`MAX_STEPS`, :data:`SINGULAR_END`: Newton at
     t = 1 neither converges nor reaches a residual at rounding level, as at a singular or
     infinite end point), ``residual (P,)`` (max |H| at the end) and ``mu (P,
     CHECKPOINTS + 1)`` (the finiteness measure at the checkpoints, NaN where not reached,
-    and at the end point).
+    and at the end point). Without the end game, a path beyond :data:`T_RESUME` whose mu
+    falls below ``mu_stop`` stops there (:data:`STALLED`: heading to infinity, left to the
+    end game, which resumes at T_RESUME).
     """
     P, n = z0.shape
     z_out = np.empty((P, n), dtype=np.complex128)
+    z_resume = np.zeros((P, n), dtype=np.complex128)
     t_out = np.zeros(P)
     steps = np.zeros(P, dtype=np.int64)
     status = np.zeros(P, dtype=np.int64)
@@ -248,10 +258,16 @@ def track_paths(
         gm = gamma[p]
         for i in range(n):
             z[i] = z0[p, i]
-        t = 0.0
+        t = t0[p]
         dt = dt0
         nsteps = 0
         chk = 0
+        saved = t >= T_RESUME
+        if saved:
+            for i in range(n):
+                z_resume[p, i] = z[i]
+            mu[p, 0] = _mu(z)
+            chk = 1
         have_k1 = False
         st = ARRIVED
         while t < 1.0:
@@ -265,6 +281,9 @@ def track_paths(
             target = 1.0
             if endgame and chk < CHECKPOINTS:
                 target = 1.0 - 10.0 ** (-(chk + 1))
+                hh = min(hh, target - t)
+            elif t < T_RESUME:
+                target = T_RESUME
                 hh = min(hh, target - t)
             if have_k1:
                 ok = True
@@ -307,6 +326,13 @@ def track_paths(
                 have_k1 = _solve(J, Ht, k1, W)
                 t = tn
                 nsteps += 1
+                if not saved and t >= T_RESUME - 1e-15:
+                    for i in range(n):
+                        z_resume[p, i] = z[i]
+                    saved = True
+                if saved and not endgame and t < 1.0 and _mu(z) < mu_stop:
+                    st = STALLED
+                    break
                 if endgame and chk < CHECKPOINTS and t >= target - 1e-15:
                     mu[p, chk] = _mu(z)
                     chk += 1
@@ -341,7 +367,7 @@ def track_paths(
         t_out[p] = t
         steps[p] = nsteps
         status[p] = st
-    return z_out, t_out, steps, status, residual, mu
+    return z_resume, z_out, t_out, steps, status, residual, mu
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")

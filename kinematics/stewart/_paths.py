@@ -32,6 +32,8 @@ from kinematics.stewart._soma import _leg_quadrics, leg_blocks, mirror_soma, on_
 #: Arrived end points with mu = |e.e| / |z|^2 at least this are finite without the end game
 #: (a pose within ~1e3 design sizes).
 MU_PLAIN = 1e-6
+#: Beyond t = 0.9 a path whose mu falls below this is left to the end game.
+MU_STOP = 1e-8
 #: mu falling by at least this factor per decade of 1 - t, over the last two checkpoints of
 #: the end game: the path goes to infinity (w >= log10(3) ~ 0.5; finite end points give ~1).
 INF_DECAY = 3.0
@@ -74,9 +76,27 @@ def _track(
     gamma: np.ndarray,
     endgame: bool,
     steps: tuple[float, float] = (DT0, DT_MAX),
+    t0: np.ndarray | None = None,
 ) -> tuple[np.ndarray, ...]:
+    """The compiled tracker's outputs (``z_resume`` first) for paths from ``z0`` at ``t0``
+    (default 0)."""
+    t0 = np.zeros(len(z0)) if t0 is None else t0
     return HK.track_paths(
-        E, G, h, group, z0, gamma, steps[0], steps[1], DT_MIN, PRED_TOL, CORR_TOL, MAX_STEPS, endgame
+        E,
+        G,
+        h,
+        group,
+        z0,
+        t0,
+        gamma,
+        steps[0],
+        steps[1],
+        DT_MIN,
+        PRED_TOL,
+        CORR_TOL,
+        MAX_STEPS,
+        endgame,
+        MU_STOP,
     )
 
 
@@ -118,11 +138,15 @@ def _route(
     """One route for the paths ``zs``: tracked without the end game (first and largest step
     ``first``), then the paths that did not plainly arrive tracked again along the same arc
     with it. Returns z, steps, residual, finite, at_infinity."""
-    z, _, steps, status, residual, mu = _track(E, G, h, group, zs, gamma, False, first)
+    zres, z, t, steps, status, residual, mu = _track(E, G, h, group, zs, gamma, False, first)
     finite, at_inf = _verdict(status, mu, False)
     todo = np.flatnonzero(~finite)
     if len(todo):
-        zr, _, sr, str_, rr, mur = _track(E, G, h, group[todo], zs[todo], gamma[todo], True)
+        # The end game resumes at t = T_RESUME where the path got there, else from the start.
+        resume = t[todo] >= HK.T_RESUME
+        z0 = np.where(resume[:, None], zres[todo], zs[todo])
+        t0 = np.where(resume, HK.T_RESUME, 0.0)
+        _, zr, _, sr, str_, rr, mur = _track(E, G, h, group[todo], z0, gamma[todo], True, t0=t0)
         fr, ir = _verdict(str_, mur, True)
         steps[todo] += sr
         z[todo], residual[todo], finite[todo], at_inf[todo] = zr, rr, fr, ir
@@ -243,7 +267,7 @@ def _via_random_design(
     cr = rng.normal(size=6) + 1j * rng.normal(size=6)
     E1, G1 = (x.reshape(1, *x.shape[-4:]) for x in leg_blocks(*_leg_quadrics(a0, b0, c0, ar, br, cr)))
     P = len(zs)
-    zm, _, sm, stm, _, _ = _track(E1, G1, h, np.zeros(P, dtype=np.int64), zs, np.ones(P, complex), False)
+    _, zm, _, sm, stm, _, _ = _track(E1, G1, h, np.zeros(P, dtype=np.int64), zs, np.ones(P, complex), False)
     E2, G2 = leg_blocks(*_leg_quadrics(ar, br, cr[None], a, b, c))
     z, steps, residual, finite, at_inf = _route(E2, G2, h, group, zm, np.ones(P, complex))
     arrived = stm == HK.ARRIVED

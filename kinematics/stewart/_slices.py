@@ -84,7 +84,8 @@ def singularity_slice_joints(
     reaches it and pseudo-arclength continuation (step ``step`` in pose space) traces it in
     both directions until it closes, leaves the joint box ``[lo, hi]^2`` (with a margin) or
     uses ``max_points``. Returns pose polylines ``(k, 6)`` (map them to joints with
-    :func:`inverse`). Components not reachable from a seed are not found.
+    :func:`inverse`). Seeds whose walk lands outside the joint box are skipped; components
+    not reachable from a seed are not found.
     """
     fixed = np.array([m for m in range(6) if m not in axes])
     curves: list[np.ndarray] = []
@@ -104,6 +105,9 @@ def singularity_slice_joints(
             x = x - dx
         if not ok or not np.all(np.isfinite(x)):
             continue
+        r = inverse(a, b, x)[list(axes)]
+        if np.any(r < lo) or np.any(r > hi):
+            continue  # landed outside the joint box: a curve there is not drawn
         if any(np.min(np.linalg.norm(c - x, axis=-1)) < 3 * step for c in curves):
             continue
         curves.append(_trace(a, b, rho0, fixed, axes, x, lo - margin, hi + margin, step, max_points))

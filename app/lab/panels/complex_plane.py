@@ -23,8 +23,9 @@ if TYPE_CHECKING:
     from app.lab.session import Session
 
 RHO0 = tracking.RHO0
-#: above this many FK solutions only the real ones carry a σ tag on the plane
-MAX_TAGGED = 12
+#: above this many FK solutions only the real ones carry a σ tag on the plane (the
+#: Stewart's 40 are all tagged)
+MAX_TAGGED = 40
 #: the newest points of each solution's trail (each move resends the trails: keep it short)
 TRAIL_POINTS = 150
 
@@ -145,7 +146,9 @@ class ComplexPlanePanel:
         self.board.pickable_points("solutions", uv, colors, self._pick)
         self.board.marker("selected", uv[s.selected], (20, 20, 20), radius=0.012)
         # every point carries its label; with many solutions (Stewart: 40) only the real ones
-        tagged = [lab for lab in range(len(uv)) if real[lab] or len(uv) <= MAX_TAGGED]
+        # solutions a robot reports as not found (the Stewart's paths to infinity) get no tag
+        found = np.asarray(s.fk.extra.get("success", np.ones(s.fk.count, dtype=bool)))[s.order]
+        tagged = [lab for lab in range(len(uv)) if found[lab] and (real[lab] or len(uv) <= MAX_TAGGED)]
         self.board.point_labels("sigma", uv[tagged], [f"σ{lab + 1}" for lab in tagged])
         rows = ["| | σ | Re | Im | |", "|---|---|---|---|---|"]
         for lab in range(len(uv)):
