@@ -52,6 +52,11 @@ print(f"numba: workspace engine kernels {warm_up():.1f} s", flush=True)
 q = np.tile([20.0, 0.0, 20.0, 0.0, 20.0, 0.0, 20.0, 0.0, 0.1, 0.2], (8, 1))
 H.actuated_map((4.0, 4.0, 19.0, 6.0, 15.6, 16.0), q)  # HyReCRo of thesis 6.5.1
 print("numba: HyReCRo actuated kernel compiled", flush=True)
+from robots.stewart import Stewart
+
+stewart = Stewart()
+stewart.fk(stewart.default_geometry, stewart.home(stewart.default_geometry))  # FK path tracker
+print("numba: Stewart FK tracker compiled", flush=True)
 PY
 USER parolab
 WORKDIR /home/parolab

@@ -205,13 +205,13 @@ def _work(n):
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
 def track_paths(
-    E,
-    G,
-    h,
-    group,
-    z0,
-    t0,
-    gamma,
+    E: np.ndarray,
+    G: np.ndarray,
+    h: np.ndarray,
+    group: np.ndarray,
+    z0: np.ndarray,
+    t0: np.ndarray,
+    gamma: np.ndarray,
     dt0: float,
     dt_max: float,
     dt_min: float,
@@ -220,7 +220,7 @@ def track_paths(
     max_steps: int,
     endgame: bool,
     mu_stop: float,
-):
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Track paths ``p`` from ``z0[p]`` at ``t0[p]`` (0, or :data:`T_RESUME` to resume a
     path) to t = 1 in the system ``group[p]`` of ``E (B, 3, 6, 4, 4)``, ``G (B, 2, 6, 4,
     4)`` with arc constant ``gamma[p]``.
@@ -371,7 +371,9 @@ def track_paths(
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
-def refine(E, G, h, group, z0, iters):
+def refine(
+    E: np.ndarray, G: np.ndarray, h: np.ndarray, group: np.ndarray, z0: np.ndarray, iters: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Newton on the target systems (tau = 1) from ``z0 (P, 8)`` in the systems ``group[p]``:
     returns ``z (P, 8)``, ``converged (P,)`` (last step below 1e-11 |z|), ``residual (P,)``
     (max |H|) and ``condition (P,)``: the 1-norm condition number of H_z at the end point

@@ -22,6 +22,7 @@ tracked by the compiled tracker (:mod:`kinematics._homotopy_kernels`). Then:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,6 +49,12 @@ DT0, DT_MAX, DT_MIN, PRED_TOL, CORR_TOL, MAX_STEPS = 0.05, 0.3, 1e-7, 3e-3, 1e-9
 SHORT_STEPS = (0.2, 0.5)
 #: Seed of the retry routes (reproducible results).
 RETRY_SEED = 1993
+
+
+#: A plane ``(n, d)``: unit normal n, ``n . x = d``; None where the points are not coplanar.
+Plane = tuple[np.ndarray, float] | None
+#: The planes of the base and of the platform joints.
+Planes = tuple[Plane, Plane]
 
 
 @dataclass(frozen=True)
@@ -162,7 +169,7 @@ def solve_paths(
     a: np.ndarray,
     b: np.ndarray,
     c: np.ndarray,
-    planes: tuple | None = None,
+    planes: Planes | None = None,
     detour: np.ndarray | None = None,
     first: tuple[float, float] = (DT0, DT_MAX),
 ) -> Endpoints:
@@ -280,21 +287,22 @@ def _same(z: np.ndarray, w: np.ndarray) -> np.ndarray:
     return d <= SAME_TOL * (1 + np.linalg.norm(z, axis=-1))[:, None]
 
 
-def _images(planes: tuple) -> list:
+def _images(planes: Planes) -> list[Callable[[np.ndarray], np.ndarray]]:
     """The symmetries of a real design's solution set: conjugation, and the mirror map when
     base and platform are planar (``planes``: the two planes or None)."""
-    images = [np.conj]
-    if planes[0] is not None and planes[1] is not None:
-        images.append(lambda w: mirror_soma(w, planes[0], planes[1]))
+    images: list[Callable[[np.ndarray], np.ndarray]] = [np.conj]
+    base, platform = planes
+    if base is not None and platform is not None:
+        images.append(lambda w: mirror_soma(w, base, platform))
     return images
 
 
-def design_planes(a: np.ndarray, b: np.ndarray) -> tuple:
+def design_planes(a: np.ndarray, b: np.ndarray) -> Planes:
     """The planes of the base and platform joints (:func:`plane_of`; None where not planar)."""
     return plane_of(np.asarray(a, dtype=float)), plane_of(np.asarray(b, dtype=float))
 
 
-def missing_images(z: np.ndarray, h: np.ndarray, planes: tuple) -> int:
+def missing_images(z: np.ndarray, h: np.ndarray, planes: Planes) -> int:
     """How many images of the solutions ``z (k, 8)`` of a real design under its symmetries
     (``planes``: :func:`design_planes`) are not among them (0 for a complete set)."""
     n = 0
@@ -314,7 +322,7 @@ def _repair_symmetry(
     finite: np.ndarray,
     at_inf: np.ndarray,
     residual: np.ndarray,
-    planes: tuple,
+    planes: Planes,
 ) -> int:
     """Missing conjugates (and, for a planar base and platform, mirror images) of the
     solutions of design ``k`` polished by Newton and added (arrays of that design, changed
