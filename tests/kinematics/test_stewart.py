@@ -363,3 +363,18 @@ def test_warm_start_of_a_different_count_falls_back_to_the_full_solve():
     success[np.flatnonzero(~f.real)[0]] = False
     w = K.forward(A72, B72, rho + 0.01, K.WarmStart(rho, f.soma, success))
     assert w.success.sum() == 40
+
+
+def test_a_large_finite_solution_is_not_taken_for_one_at_infinity():
+    """A base-planar design with a complex solution ~1e4 design sizes away (|p| ~ 1e4,
+    condition ~1e7): the projective end game keeps it (a fixed |p| cut lost it), so all 40."""
+    rng = np.random.default_rng(1)
+    for _ in range(93):
+        a, b, rho, _ = family_design(rng, "base-planar")
+    f = K.forward(a, b, rho)
+    assert f.success.sum() == 40 and not f.at_infinity.any()
+    far = np.max(np.abs(f.pose[f.success, :3]), axis=-1)
+    assert far.max() > 5e3
+    big = np.argmax(np.where(f.success, np.max(np.abs(f.pose[..., :3]), axis=-1), 0))
+    assert f.condition[big] > 1e5 and f.residual[big] < 1e-8
+    assert _conjugates_present(f)
