@@ -128,9 +128,11 @@ def _verdict(status: np.ndarray, mu: np.ndarray, endgame: bool) -> tuple[np.ndar
 
 
 def _random_gamma(rng: np.random.Generator, n: int) -> np.ndarray:
-    """Unit complex constants away from 1 (angles 0.6-2.5 rad, either sign)."""
-    ang = rng.uniform(0.6, 2.5, n) * rng.choice([-1.0, 1.0], n)
-    return np.exp(1j * ang)
+    """One random unit complex constant away from 1 (angle 0.6-2.5 rad, either sign), for
+    all ``n`` paths of a route: paths on different arcs would be different homotopies, whose
+    end points permute differently (two of them could meet on one solution)."""
+    ang = rng.uniform(0.6, 2.5) * rng.choice([-1.0, 1.0])
+    return np.full(n, np.exp(1j * ang))
 
 
 def _route(

@@ -378,3 +378,24 @@ def test_a_large_finite_solution_is_not_taken_for_one_at_infinity():
     big = np.argmax(np.where(f.success, np.max(np.abs(f.pose[..., :3]), axis=-1), 0))
     assert f.condition[big] > 1e5 and f.residual[big] < 1e-8
     assert _conjugates_present(f)
+
+
+def test_every_retry_route_reaches_the_same_solution_set():
+    """The routes a failed path is re-tracked along (a random gamma arc, a random
+    intermediate design) permute the end points but reach the same 40 solutions."""
+    rng = np.random.default_rng(11)
+    a, b, rho, _ = family_design(rng, "general")
+    st = K.start_system()
+    c = (np.sum(a * a, -1) + np.sum(b * b, -1) - rho**2)[None]
+    E, G = _paths.leg_blocks(*K._leg_quadrics(st.a, st.b, st.c[None], a, b, c))
+    h = st.h.astype(complex)
+    group = np.zeros(40, dtype=np.int64)
+    straight = _paths._route(E, G, h, group, st.z, np.ones(40, complex))
+    arc = _paths._route(E, G, h, group, st.z, _paths._random_gamma(np.random.default_rng(1), 40))
+    via = _paths._via_random_design(st.a, st.b, st.c[None], h, st.z, a, b, c, group, np.random.default_rng(2))
+    for z, steps, _, finite, at_inf in (straight, arc, via):
+        assert finite.all() and not at_inf.any() and np.all(steps > 0)
+        assert not _paths._has_duplicates(z)
+        assert np.all(np.any(_paths._same(z, straight[0]), axis=1))
+    # The arcs differ: the start points do not all end at the same solutions.
+    assert not np.allclose(arc[0], straight[0])
