@@ -1,8 +1,9 @@
 """Vectorised path tracking for polynomial homotopies (predictor-corrector continuation).
 
-Used by :mod:`kinematics.stewart` to follow every complex solution of the forward kinematics
-from a generic start system to the target one (Sommese & Wampler, *The Numerical Solution of
-Systems of Polynomials*, ch. 2 and 7: total-degree and parameter homotopies).
+Used by :mod:`kinematics.stewart` once per process, for the total-degree homotopy that solves
+its generic start system (Sommese & Wampler, *The Numerical Solution of Systems of
+Polynomials*, ch. 2 and 7: total-degree and parameter homotopies); every FK solve then runs
+the compiled parameter-homotopy tracker of :mod:`kinematics._homotopy_kernels`.
 
 The systems handled here are square systems of homogeneous quadrics on an affine patch:
 

@@ -17,12 +17,18 @@ quaternion ``e`` and ``g = p e / 2``, constrained by the Study quadric ``e . g =
     c_j (e.e) + 4 g.g + 4 g.(e b_j) - 2 a_j.vec(e b_j e*) - 4 a_j.vec(g e*) = 0,
     c_j = a_j.a_j + b_j.b_j - rho_j^2,
 
-so the system is seven quadrics on a random affine patch. :func:`forward_tracking` is the
-fast local solver that continues one assembly mode from the previous pose (Newton).
+so the system is seven quadrics on a random affine patch. The paths run in compiled code
+(:mod:`kinematics._homotopy_kernels`); failed ones are tracked again along other routes,
+poses at infinity are told apart by a projective end game, and the conjugate (and mirror)
+images of every solution are checked (:mod:`kinematics.stewart._paths`).
+:func:`forward_tracking` is the fast local solver that continues one assembly mode from the
+previous pose (Newton).
 
 Modules: ``_euler`` (rotations), ``_legs`` (IK and Jacobians), ``_soma`` (soma coordinates
-and leg quadrics), ``_forward`` (the complete FK), ``_tracking`` (the local solver),
-``_slices`` (singularity slices); everything public is re-exported here.
+and leg quadrics), ``_start`` (the start system), ``_paths`` (tracking, checks and repairs),
+``_forward`` (the complete FK), ``_tracking`` (the local solver), ``_slices`` (singularity
+slices), ``_families`` (random designs by family, with their solution counts); everything
+public is re-exported here.
 """
 
 from kinematics.stewart._euler import euler_from_matrix, euler_matrix, wrap_angles
