@@ -145,6 +145,11 @@ class Controller:
                 gains = [_num(a) for a in args[1:]]
                 if any(g < 0 for g in gains):
                     raise _Refused("ARGS", "negative")
+                from app.hardware.profile import GAIN_BOUNDS
+
+                # as the firmware: refused on the controller even when the host's check is skipped
+                if not all(g <= GAIN_BOUNDS[k][1] for g, k in zip(gains, ("kp", "ki", "kd"), strict=True)):
+                    raise _Refused("ARGS", "bounds")
                 j.kp, j.ki, j.kd = gains
                 j.integral = 0.0
             return (i, j.kp, j.ki, j.kd)

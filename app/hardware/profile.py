@@ -154,6 +154,11 @@ def render_header(kind: str, preset: str | None = None) -> str:
             f"#define PAROLAB_JOINTS {len(joints)}",
             f"#define PAROLAB_ENCODERS {len(encs)}",
             "",
+            "// upper bounds on the PID gains (GAIN_BOUNDS): the board refuses gains above them",
+            "static const parolab::GainBounds kGainBounds = {"
+            + ", ".join(cf(GAIN_BOUNDS[name][1]) for name in ("kp", "ki", "kd"))
+            + "};",
+            "",
             "// name, min, max, vmax, kp, ki, kd",
             "static const parolab::JointConfig kJoints[PAROLAB_JOINTS] = {",
             *rows,

@@ -243,6 +243,15 @@ def test_controller_safety_boot_limits_watchdog(controller, request):
         assert h.ask("TGT", *(["nan"] * n)).args == ("ARGS", "number")
         assert P.parse(h.raw(b"x" * 300 + b"\n")).args == ("LONG",)
         assert h.ask("PID", 0, 1, -2, 0).args == ("ARGS", "negative")
+        # gains above the protective bounds are refused by the controller itself (the host's
+        # check may be bypassed); the gains in force stay as they were
+        gains = h.ask("PID", 0).args
+        for kp, ki, kd in ((100.5, 0, 0), (1000000, 0, 0), (1, 500.5, 0), (1, 0, 0.06)):
+            assert h.ask("PID", 0, kp, ki, kd).args == ("ARGS", "bounds"), (kp, ki, kd)
+        assert h.ask("PID", 0).args == gains
+        at_bounds = h.ask("PID", 0, 100, 500, 0.05).args
+        assert [float(v) for v in at_bounds[1:]] == pytest.approx([100, 500, 0.05])
+        assert h.ask("PID", 0, *gains[1:]).verb == "OK"
         # watchdog: 200 ms of silence is tolerated. The silence the controller sees is at
         # most the time from sending the first request to receiving the second reply; on a
         # loaded machine that can exceed 300 ms, so try until one gap stayed below 280 ms.

@@ -67,7 +67,7 @@ int main(int argc, char** argv) {
   fflush(stdout);
 
   const uint8_t n = PAROLAB_JOINTS;
-  Controller ctl(PAROLAB_ROBOT, kJoints, n);
+  Controller ctl(PAROLAB_ROBOT, kJoints, n, kGainBounds);
   float q[n], v[n], duty[n];
   for (uint8_t i = 0; i < n; ++i) {
     q[i] = kHome[i];

@@ -4,7 +4,8 @@
 
 namespace parolab {
 
-Controller::Controller(const char* robot, const JointConfig* config, uint8_t n)
+Controller::Controller(const char* robot, const JointConfig* config, uint8_t n,
+                       const GainBounds& bounds)
     : robot_(robot),
       config_(config),
       n_(n > kMaxJoints ? kMaxJoints : n),
@@ -12,7 +13,8 @@ Controller::Controller(const char* robot, const JointConfig* config, uint8_t n)
       fault_(FAULT_BOOT),
       fault_index_(0),
       last_frame_ms_(0),
-      watchdog_latency_ms_(0) {
+      watchdog_latency_ms_(0),
+      bounds_(bounds) {
   for (uint8_t i = 0; i < n_; ++i) {
     q_[i] = target_[i] = setpoint_[i] = 0.5f * (config[i].lo + config[i].hi);
     integral_[i] = last_error_[i] = 0;
@@ -198,6 +200,13 @@ bool Controller::dispatch(const Request& r, Writer& out) {
           out.word("negative");
           return false;
         }
+      }
+      // NaN fails every comparison, so the test is "not <="
+      if (!(g[0] <= bounds_.kp && g[1] <= bounds_.ki && g[2] <= bounds_.kd)) {
+        out.word("ERR");
+        out.word("ARGS");
+        out.word("bounds");
+        return false;
       }
       kp_[i] = g[0];
       ki_[i] = g[1];

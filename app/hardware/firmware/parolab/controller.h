@@ -22,11 +22,18 @@ struct JointConfig {
   float kp, ki, kd;  // default gains: PID output in units/s per unit of error
 };
 
+// Protective upper bounds on the PID gains (robot_config.h kGainBounds, generated from
+// app/hardware/profile.py GAIN_BOUNDS): PID requests outside them are refused on the board
+// itself, so a host that skips its own check cannot apply kp = 1e308.
+struct GainBounds {
+  float kp, ki, kd;
+};
+
 enum Fault : uint8_t { FAULT_NONE, FAULT_BOOT, FAULT_STOP, FAULT_WATCHDOG, FAULT_RANGE };
 
 class Controller {
  public:
-  Controller(const char* robot, const JointConfig* config, uint8_t n);
+  Controller(const char* robot, const JointConfig* config, uint8_t n, const GainBounds& bounds);
 
   // Answers one request line (NUL-terminated, no newline; modified in place) into `out`;
   // the caller sends out.finish() bytes.
@@ -64,6 +71,7 @@ class Controller {
   float integral_[kMaxJoints];
   float last_error_[kMaxJoints];
   float kp_[kMaxJoints], ki_[kMaxJoints], kd_[kMaxJoints];
+  GainBounds bounds_;
 };
 
 }  // namespace parolab

@@ -16,7 +16,7 @@
 using parolab::Controller;
 using parolab::Writer;
 
-static Controller controller(PAROLAB_ROBOT, kJoints, PAROLAB_JOINTS);
+static Controller controller(PAROLAB_ROBOT, kJoints, PAROLAB_JOINTS, kGainBounds);
 static char line[parolab::kMaxLine + 1];
 static size_t line_len = 0;
 static bool line_too_long = false;

@@ -8,6 +8,9 @@
 #define PAROLAB_JOINTS 10
 #define PAROLAB_ENCODERS 2
 
+// upper bounds on the PID gains (GAIN_BOUNDS): the board refuses gains above them
+static const parolab::GainBounds kGainBounds = {100.0f, 500.0f, 0.05f};
+
 // name, min, max, vmax, kp, ki, kd
 static const parolab::JointConfig kJoints[PAROLAB_JOINTS] = {
     {"l1A", 10.0f, 15.0f, 0.4f, 20.0f, 0.0f, 0.0f},  // cm
