@@ -641,10 +641,17 @@ class Session:
             )
 
             @h.on_update
-            def _(_e: object) -> None:
+            def _(e: object) -> None:
                 x = self.robot.pose_from_frame(self.g, np.array(h.position), np.array(h.wxyz))
                 self.mode = "IK"
                 self.set_pose(x)
+                if getattr(e, "phase", "end") == "end":
+                    # the gizmo's free axes turn with the platform (2RPR-PR: y turned by phi)
+                    # while the pose keeps only its free coordinates: put the gizmo back on
+                    # the platform the IK solved for
+                    frame = self.robot.ee_frame(self.g, np.real(self.x))
+                    if frame is not None:
+                        h.position, h.wxyz = (tuple(float(v) for v in a) for a in frame)
 
             self._drag_handle = h
         elif self._drag_handle is not None:

@@ -113,3 +113,46 @@ def test_transition_playback_and_drag_gizmo(open_lab):
     assert tuple(s._drag_handle.active_axes) == (False, True, False)
     page.get_by_label("Drag the platform", exact=True).uncheck()
     assert wait_for(lambda: s._drag_handle is None)
+
+
+def test_mouse_drag_of_the_gizmo_moves_the_platform(open_lab):
+    """The student drags the gizmo's arrow with the mouse: the page sends the new handle
+    position, the IK runs at it and the robot is drawn there (a mis-wired handle leaves the
+    platform where it was)."""
+    from conftest import to_screen
+    from scipy.spatial.transform import Rotation
+
+    tab = open_lab("2rpr-pr", viewport=(1400, 900))
+    page, s = tab.page, tab.s
+    page.get_by_role("tab", name="IK").click()
+    page.get_by_label("Drag the platform", exact=True).check()
+    assert wait_for(lambda: s._drag_handle is not None)
+    h = s._drag_handle
+    origin = np.array(h.position, dtype=float)
+    w, x, y, z = (float(v) for v in h.wxyz)
+    axis = Rotation.from_quat([x, y, z, w]).apply([0.0, 1.0, 0.0])  # the free axis (y)
+    scale = 0.5 * s.extent
+    x0 = np.real(s.x).copy()
+    page.wait_for_timeout(500)  # the gizmo's first frame on the GPU
+
+    def drag(along: float, by: float) -> bool:
+        u0, v0 = to_screen(tab, origin + along * scale * axis)
+        u1, v1 = to_screen(tab, origin + (along + by) * scale * axis)
+        page.mouse.move(u0, v0)
+        page.mouse.down()
+        for k in range(1, 11):
+            page.mouse.move(u0 + (u1 - u0) * k / 10, v0 + (v1 - v0) * k / 10)
+        page.mouse.up()
+        return wait_for(lambda: np.abs(np.real(s.x) - x0).max() > 1e-3, 2.0)
+
+    # the arrow's shaft runs along the axis from the centre; try points on it, both directions
+    assert any(drag(f, d) for f in (0.6, 0.45, 0.75) for d in (0.2, -0.2)), "the drag moved nothing"
+
+    def on_platform() -> bool:  # at release the gizmo is put back on the solved platform
+        pos, _ = s.robot.ee_frame(s.g, np.real(s.x))
+        return np.allclose(pos, s._drag_handle.position, atol=1e-6)
+
+    assert wait_for(on_platform)
+    moved = np.array(s._drag_handle.position, dtype=float) - origin
+    assert abs(moved[1]) > 0.02 * scale and abs(moved[0]) < 1e-9  # the platform slides on y
+    assert wait_for(lambda: np.allclose(drawn_robot(s), expected_robot(s), atol=1e-6))
