@@ -1,9 +1,10 @@
-"""Finished workspace results under a memory budget.
+"""Finished job results under a memory budget.
 
 :class:`ResultStore` keeps the newest results in memory up to ``budget_bytes``; older ones
 spill to ``<data_dir>/<job>.npz`` (uncompressed: a 2 M point workspace writes in well under
-a second) and are read back when fetched. A job's status says where its result lives
-(``"stored": "memory" | "disk"``).
+a second) and are read back when fetched. Each result is put with the codec of its job
+kind (:class:`app.jobs.kinds.ResultCodec`); :data:`WORKSPACE_CODEC` is the workspaces' one.
+A job's status says where its result lives (``"stored": "memory" | "disk"``).
 """
 
 from __future__ import annotations
@@ -12,11 +13,14 @@ import tempfile
 import threading
 from collections import OrderedDict
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
 from kinematics import workspace as W
+
+if TYPE_CHECKING:
+    from app.jobs.kinds import ResultCodec
 
 Where = Literal["memory", "disk"]
 
@@ -68,6 +72,22 @@ def load_result(path: Path) -> W.WorkspaceResult:
         )
 
 
+class _WorkspaceCodec:
+    """:class:`app.jobs.kinds.ResultCodec` of a :class:`kinematics.workspace.WorkspaceResult`."""
+
+    def nbytes(self, result: W.WorkspaceResult) -> int:
+        return result_nbytes(result)
+
+    def save(self, result: W.WorkspaceResult, path: Path) -> None:
+        save_result(result, path)
+
+    def load(self, path: Path) -> W.WorkspaceResult:
+        return load_result(path)
+
+
+WORKSPACE_CODEC = _WorkspaceCodec()
+
+
 class ResultStore:
     """Results by job id: in memory up to ``budget_bytes`` (newest kept), the rest on disk."""
 
@@ -79,34 +99,34 @@ class ResultStore:
             data_dir = self._tmp.name
         self.dir = Path(data_dir)
         self.dir.mkdir(parents=True, exist_ok=True)
-        self._memory: OrderedDict[str, W.WorkspaceResult] = OrderedDict()
-        self._disk: dict[str, Path] = {}
+        self._memory: OrderedDict[str, tuple[Any, ResultCodec]] = OrderedDict()
+        self._disk: dict[str, tuple[Path, ResultCodec]] = {}
         self._lock = threading.Lock()
 
     @property
     def memory_bytes(self) -> int:
         with self._lock:
-            return sum(result_nbytes(r) for r in self._memory.values())
+            return sum(codec.nbytes(r) for r, codec in self._memory.values())
 
-    def put(self, job_id: str, result: W.WorkspaceResult) -> None:
+    def put(self, job_id: str, result: Any, codec: ResultCodec = WORKSPACE_CODEC) -> None:
         """Keep ``result``; spill the oldest in-memory results while over the budget."""
         with self._lock:
-            self._memory[job_id] = result
-            total = sum(result_nbytes(r) for r in self._memory.values())
+            self._memory[job_id] = (result, codec)
+            total = sum(c.nbytes(r) for r, c in self._memory.values())
             while total > self.budget_bytes and self._memory:
-                old_id, old = self._memory.popitem(last=False)
+                old_id, (old, old_codec) = self._memory.popitem(last=False)
                 path = self.dir / f"{old_id}.npz"
-                save_result(old, path)
-                self._disk[old_id] = path
-                total -= result_nbytes(old)
+                old_codec.save(old, path)
+                self._disk[old_id] = (path, old_codec)
+                total -= old_codec.nbytes(old)
 
-    def get(self, job_id: str) -> W.WorkspaceResult | None:
+    def get(self, job_id: str) -> Any:
         """The result (read from disk if it was spilled), or None if there is none."""
         with self._lock:
             if job_id in self._memory:
-                return self._memory[job_id]
-            path = self._disk.get(job_id)
-        return load_result(path) if path is not None else None
+                return self._memory[job_id][0]
+            spilled = self._disk.get(job_id)
+        return spilled[1].load(spilled[0]) if spilled is not None else None
 
     def where(self, job_id: str) -> Where | None:
         with self._lock:
@@ -118,14 +138,14 @@ class ResultStore:
         """Forget a result (and delete its file)."""
         with self._lock:
             self._memory.pop(job_id, None)
-            path = self._disk.pop(job_id, None)
-        if path is not None:
-            path.unlink(missing_ok=True)
+            spilled = self._disk.pop(job_id, None)
+        if spilled is not None:
+            spilled[0].unlink(missing_ok=True)
 
     def close(self) -> None:
         with self._lock:
             self._memory.clear()
-            for path in self._disk.values():
+            for path, _ in self._disk.values():
                 path.unlink(missing_ok=True)
             self._disk.clear()
         if self._tmp is not None:
