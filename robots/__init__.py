@@ -22,6 +22,7 @@ from robots._base import (
     scalar_fields,
 )
 from robots._params import GeometryEntry, field_message, geometry_entries, length_unit
+from robots._workspace import WorkspaceSpec, orientation_names
 from robots.delta import Delta, DeltaGeometry
 from robots.fivebar import FiveBar, FiveBarGeometry
 from robots.hyrecro import HyReCRo, HyReCRoGeometry
@@ -69,10 +70,12 @@ __all__ = [
     "ThreeRPRGeometry",
     "ThreeRRR",
     "ThreeRRRGeometry",
+    "WorkspaceSpec",
     "field_message",
     "geometry_entries",
     "geometry_to_dict",
     "length_unit",
+    "orientation_names",
     "scalar_fields",
     "get",
 ]

@@ -16,7 +16,7 @@ from app.jobs.kinds import CancelFn, ProgressFn, ResultCodec, register_plan
 from app.results import WORKSPACE_CODEC
 from kinematics import FieldError, check_int, check_number
 from kinematics import workspace as W
-from robots._workspace import WorkspaceSpec, orientation_names
+from robots import WorkspaceSpec, orientation_names
 
 Method = Literal["uniform", "beta", "gg"]
 

@@ -34,7 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 import robots  # noqa: E402
 from kinematics import workspace as W  # noqa: E402
-from robots._workspace import WorkspaceSpec  # noqa: E402
+from robots import WorkspaceSpec  # noqa: E402
 
 THESIS = {"b": 4.0, "p": 4.0, "h": 16.0, "t": 15.6, "rho0": 19.0, "drho": 6.0}
 JAVA_S, JAVA_POINTS = 17.76 * 60, 3_527_664

@@ -11,8 +11,7 @@ import pytest
 import robots
 from kinematics import FieldError
 from kinematics import workspace as W
-from robots import FKSolutions, IKSolutions, JointSpec, Robot
-from robots._workspace import WorkspaceSpec
+from robots import FKSolutions, IKSolutions, JointSpec, Robot, WorkspaceSpec
 
 L = (1.0, 0.8, 0.3)
 

@@ -36,8 +36,7 @@ from app.lab.panels._workspace_view import (
 )
 from app.lab.panels.sweep import DesignSweep
 from kinematics.workspace_views import fullest_layer, slice_cells, square_ranges
-from robots import geometry_to_dict, length_unit
-from robots._workspace import orientation_names
+from robots import geometry_to_dict, length_unit, orientation_names
 
 if TYPE_CHECKING:
     from app.lab.session import Session
