@@ -6,7 +6,7 @@ inverse CDF, stable sorts to insert in order, fancy-indexed gathers), ~0.1 us ea
 alone took longer than the 20 s target. Here the same steps are plain loops:
 
 * :func:`gaussian_steps`: lines 12-15 of Algorithm 3 for a round of pending cells, drawn by
-  their law (see ``kinematics.workspace._gaussian_steps``), in parallel over cells. Every
+  their law (see ``kinematics.workspace.growth._gaussian_steps``), in parallel over cells. Every
   cell draws from its own counter-based stream (splitmix64 of (round seed, cell row, stream)),
   so the result does not depend on the number of threads or on how prange splits the rows.
 * :func:`settle`: lines 16-27 for a round's mapped samples, serial in sample order (the order

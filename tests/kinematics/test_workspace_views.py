@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from kinematics import workspace as W
+from kinematics.workspace.database import _Pace
 from kinematics.workspace_views import boundary_surface, fullest_layer, slice_cells, square_ranges
 
 R = 0.6
@@ -88,13 +89,13 @@ def test_square_ranges_have_equal_spans():
 
 
 def test_pace_keeps_batches_inside_the_time_left():
-    free = W._Pace(deadline=None, slice_s=0.25, first=256)
+    free = _Pace(deadline=None, slice_s=0.25, first=256)
     free.record(1000, 1.0)
     assert free.limit(10_000) == 10_000  # no deadline: batches do not depend on timing
-    pace = W._Pace(deadline=time.perf_counter() + 60.0, slice_s=0.25, first=256)
+    pace = _Pace(deadline=time.perf_counter() + 60.0, slice_s=0.25, first=256)
     assert pace.limit(10_000) == 256  # nothing measured yet
     pace.record(1000, 1.0)  # 1 ms per sample
     assert pace.limit(10_000) == 250  # one slice
-    soon = W._Pace(deadline=time.perf_counter() + 0.05, slice_s=0.25)
+    soon = _Pace(deadline=time.perf_counter() + 0.05, slice_s=0.25)
     soon.record(1000, 1.0)
     assert 16 <= soon.limit(10_000) <= 50  # what 50 ms allow, at least 16
