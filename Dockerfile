@@ -45,7 +45,7 @@ ENV NUMBA_CACHE_DIR=/opt/numba-cache
 RUN python - <<'PY' && chown -R parolab:parolab /opt/numba-cache
 import numpy as np
 
-from kinematics import hyrecro_workspace as H
+from kinematics.hyrecro import workspace as H
 from kinematics.workspace import warm_up
 
 print(f"numba: workspace engine kernels {warm_up():.1f} s", flush=True)

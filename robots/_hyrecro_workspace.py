@@ -1,6 +1,6 @@
 """HyReCRo workspace problems (thesis 6.2 and 6.5) for :meth:`HyReCRo.workspace_problem`.
 
-The maps are in :mod:`kinematics.hyrecro_workspace`. Choices (``WorkspaceSpec``):
+The maps are in :mod:`kinematics.hyrecro.workspace`. Choices (``WorkspaceSpec``):
 
 * ``reachable`` with ``coordinates="actuated"`` (6.5.1, the benchmark): q = the 10 joints,
   lengths in [rho0, rho0 + drho], thetaA/thetaB unbounded; points = foot B in foot A, the
@@ -24,8 +24,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from kinematics import FieldError
-from kinematics import hyrecro_workspace as H
 from kinematics import workspace as W
+from kinematics.hyrecro import workspace as H
 from robots._workspace import WorkspaceSpec
 
 if TYPE_CHECKING:

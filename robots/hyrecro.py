@@ -1,7 +1,7 @@
 """HyReCRo biped climbing robot (thesis ch. 5, fig. 5.1), kind ``hyrecro``.
 
 Maths in :mod:`kinematics.hyrecro` (FK, PSIK, general IK, R_f) and
-:mod:`kinematics.hyrecro_collision` (python-fcl cuboids); this module holds the geometry,
+:mod:`kinematics.hyrecro.collision` (python-fcl cuboids); this module holds the geometry,
 presets, limits, JSON mapping, the beam structures and the scene.
 
 Joints ``(l1A, r1A, l2A, r2A, l1B, r1B, l2B, r2B, thetaA, thetaB)`` (cm, cm, ..., rad); the
@@ -382,7 +382,7 @@ class HyReCRo(Robot):
     def _collision_flags(
         self, g: HyReCRoGeometry, inter: np.ndarray, joints: np.ndarray, real: np.ndarray
     ) -> np.ndarray:
-        from kinematics import hyrecro_collision as C
+        from kinematics.hyrecro import collision as C
 
         flat_i = np.real(inter).reshape(-1, 10)
         flat_t = np.real(joints).reshape(-1, 10)[:, 8:]
@@ -497,7 +497,7 @@ class HyReCRo(Robot):
 
     def collides(self, g: HyReCRoGeometry, q: np.ndarray, x: np.ndarray) -> np.ndarray:
         """bool ``(*batch,)``: legs interfering (cuboids of 6.5/7.4.2.1, python-fcl)."""
-        from kinematics import hyrecro_collision as C
+        from kinematics.hyrecro import collision as C
 
         q = np.real(np.asarray(q))
         f = K.forward(g.g, q.reshape(-1, 10))
@@ -507,7 +507,7 @@ class HyReCRo(Robot):
             out[ok] = C.postures_collide(g.g, np.real(f.intermediate[ok]), q.reshape(-1, 10)[ok, 8:])
         return out.reshape(q.shape[:-1])
 
-    # -- workspaces (thesis 6.2, 6.5; maps in kinematics.hyrecro_workspace) ---------------
+    # -- workspaces (thesis 6.2, 6.5; maps in kinematics.hyrecro.workspace) ---------------
 
     def workspace_problem(self, g: HyReCRoGeometry, spec: Any) -> Any:
         """Actuated (6.5) or intermediate (6.2) coordinates; constant orientation Rz(pi/2)
@@ -532,7 +532,7 @@ class HyReCRo(Robot):
         (+-b, -h) on F_j to (+-p, 0) on G_j (r, l). Module 1 is drawn at z = +0.3 p and
         module 2 at z = -0.3 p (they lie on opposite sides of Pi_j, fig. 5.1a).
         """
-        from kinematics import hyrecro_collision as C
+        from kinematics.hyrecro import collision as C
 
         fr = self.frames(g, q)
         b, p, h, t = g.b, g.p, g.h, g.t
@@ -587,7 +587,7 @@ class HyReCRo(Robot):
 
     def collision_boxes(self, g: HyReCRoGeometry, q: np.ndarray) -> list[Box]:
         """The collision cuboids of posture ``q`` in frame A, as scene boxes."""
-        from kinematics import hyrecro_collision as C
+        from kinematics.hyrecro import collision as C
 
         f = K.forward(g.g, q)
         cub = C.robot_cuboids(g.g, self.frames(g, q), np.real(f.intermediate))
@@ -599,7 +599,7 @@ class HyReCRo(Robot):
     # -- data for the lab (no maths there) ----------------------------------------------
 
     def self_collisions(self, g: HyReCRoGeometry, q: np.ndarray) -> list[tuple[str, str]]:
-        from kinematics import hyrecro_collision as C
+        from kinematics.hyrecro import collision as C
 
         f = K.forward(g.g, q)
         return C.self_collisions(C.robot_cuboids(g.g, self.frames(g, q), np.real(f.intermediate)))
@@ -607,7 +607,7 @@ class HyReCRo(Robot):
     def structure_collisions(
         self, g: HyReCRoGeometry, q: np.ndarray, s: Structure, T_world_A: np.ndarray
     ) -> list[tuple[str, str]]:
-        from kinematics import hyrecro_collision as C
+        from kinematics.hyrecro import collision as C
 
         f = K.forward(g.g, q)
         cub = C.transformed(T_world_A, C.robot_cuboids(g.g, self.frames(g, q), np.real(f.intermediate)))
@@ -637,7 +637,7 @@ class HyReCRo(Robot):
     ) -> str | None:
         """Name of the beam face the foot's sole lies on within ``tol`` (and its +Y within
         ``angle_tol`` rad of the face normal), else None: feet attach only there (5.5.1)."""
-        from kinematics import hyrecro_collision as C
+        from kinematics.hyrecro import collision as C
 
         return C.support_face(beam_cuboids(s), T_world_foot, tol, angle_tol)
 
@@ -658,7 +658,7 @@ class HyReCRo(Robot):
         """R_f keeping only postures (y_1A, y_1B at the bottom of their ranges, as the
         simulator of 5.5.2) whose legs do not interfere and, with ``s``, that stay out of the
         beams (7.4.1-7.4.2)."""
-        from kinematics import hyrecro_collision as C
+        from kinematics.hyrecro import collision as C
 
         beams = beam_cuboids(s) if s is not None else ()
         out = []
@@ -803,7 +803,7 @@ class HyReCRo(Robot):
 
 def beam_cuboids(s: Structure | None) -> list[Any]:
     """The beams of ``s`` as collision cuboids (world frame)."""
-    from kinematics import hyrecro_collision as C
+    from kinematics.hyrecro import collision as C
 
     if s is None:
         return []

@@ -14,7 +14,7 @@ from collections.abc import Callable
 import numpy as np
 
 from kinematics import hyrecro as K
-from kinematics import hyrecro_collision as C
+from kinematics.hyrecro import collision as C
 
 G = (4.0, 4.0, 19.0, 6.0, 15.6, 16.0)
 T_EX1 = np.array(

@@ -2,7 +2,7 @@
 
     .venv/bin/python tests/bench/bench_hyrecro_map.py [--samples 1000000] [--repeats 7]
 
-Prints the median wall time of :func:`kinematics.hyrecro_workspace.actuated_map` (with and
+Prints the median wall time of :func:`kinematics.hyrecro.workspace.actuated_map` (with and
 without leg collisions) on samples drawn uniformly in the joint limits of the thesis design
 6.5.1 (b = p = 4, h = 16, t = 15.6, rho0 = 19, drho = 6; hip angles in [-pi, pi]), warm
 (after the first JIT compile), with 1 and with all numba threads, then the first-call time of
@@ -26,14 +26,14 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
-from kinematics import hyrecro_workspace as H  # noqa: E402
+from kinematics.hyrecro import workspace as H  # noqa: E402
 
 G = (4.0, 4.0, 19.0, 6.0, 15.6, 16.0)
 FIRST_CALL = """
 import time
 t0 = time.perf_counter()
 import numpy as np
-from kinematics import hyrecro_workspace as H
+from kinematics.hyrecro import workspace as H
 t1 = time.perf_counter()
 q = np.concatenate([19 + 6 * np.random.default_rng(0).random((1000, 8)), np.zeros((1000, 2))], 1)
 H.actuated_map({g}, q, True)

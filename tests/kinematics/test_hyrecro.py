@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from kinematics import hyrecro as K
-from kinematics import hyrecro_collision as C
 from kinematics import rprpr
+from kinematics.hyrecro import collision as C
 
 G = (4.0, 4.0, 19.0, 6.0, 15.6, 16.0)  # b, p, rho0, drho, t, h of 5.3.1.1 / 5.4.6
 G742 = (4.0, 4.0, 19.0, 7.5, 15.6, 16.0)  # 7.4.2

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from kinematics import hyrecro as K
-from kinematics import hyrecro_collision as C
-from kinematics import hyrecro_workspace as H
+from kinematics.hyrecro import collision as C
+from kinematics.hyrecro import workspace as H
 
 G = (4.0, 4.0, 19.0, 6.0, 15.6, 16.0)  # b, p, rho0, drho, t, h of the benchmark 6.5.1
 

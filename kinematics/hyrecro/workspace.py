@@ -10,7 +10,7 @@ of millions of samples:
   (5.18);
 * leg interference (6.5: each leg = a foot cuboid + a body cuboid, the separating axis
   theorem on the four A-B pairs), with the cuboids of
-  :func:`kinematics.hyrecro_collision.robot_cuboids`. The body cuboid of leg j, seen from its
+  :func:`kinematics.hyrecro.collision.robot_cuboids`. The body cuboid of leg j, seen from its
   foot, spans [c, y_j] along the core link, so interference depends on the intermediate
   coordinates (phi_1j, phi_2j, y_j) only.
 
@@ -54,7 +54,7 @@ import numba
 import numpy as np
 
 from kinematics import hyrecro as K
-from kinematics.hyrecro_collision import box_dimensions
+from kinematics.hyrecro.collision import box_dimensions
 
 Geometry = K.Geometry
 
@@ -410,8 +410,8 @@ def _leg_boxes(sA, cA, yA, sB, cB, yB, pos, R, fc, hx, hz, cl):
 @_scalar
 def _legs_collide(sA, cA, yA, sB, cB, yB, pos, R, fc, f0, f1, f2, hx, hz, cl) -> bool:
     """A cuboid of leg A intersects one of leg B (6.5; the pairs of
-    :data:`kinematics.hyrecro_collision.SELF_PAIRS`, cuboids of
-    :func:`kinematics.hyrecro_collision.robot_cuboids`), all in the frame of foot A; ``sj``,
+    :data:`kinematics.hyrecro.collision.SELF_PAIRS`, cuboids of
+    :func:`kinematics.hyrecro.collision.robot_cuboids`), all in the frame of foot A; ``sj``,
     ``cj``: sin, cos of phi_1j; foot B at ``pos`` with rotation ``R``; box dimensions of
     :func:`_box_args`. Leg body j is rotated by F_j (5.14) in foot j, the feet are boxes
     along their frames, so the products of :func:`_obb_overlap` reduce to rotations about z
