@@ -8,7 +8,8 @@ import pytest
 import robots
 from kinematics import FieldError
 from kinematics import hyrecro as K
-from robots.hyrecro import STRUCTURES, HyReCRo, structure
+from robots.hyrecro import HyReCRo
+from robots.structures import STRUCTURES, structure
 
 R = HyReCRo()
 G = R.default_geometry

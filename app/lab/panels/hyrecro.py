@@ -15,7 +15,7 @@ import numpy as np
 
 from app.lab.draw import label_color
 from app.lab.guard import SyncGuard
-from robots.hyrecro import STRUCTURES, structure
+from robots.structures import STRUCTURES, structure
 
 if TYPE_CHECKING:
     from app.lab.session import Session
