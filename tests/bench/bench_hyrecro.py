@@ -30,7 +30,7 @@ T_EX2 = np.array([[0, 1, 0, 11], [-1, 0, 0, -11], [0, 0, 1, 0], [0, 0, 0, 1.0]])
 
 def median_ms(fn: Callable[[], object], repeats: int) -> tuple[float, float]:
     """(median wall ms, median CPU ms of this process): on a shared machine the CPU time is
-    the compute the issue budgets; the wall time includes waiting for a core."""
+    what the timing targets bound; the wall time includes waiting for a core."""
     fn()  # warm-up
     wall, cpu = [], []
     for _ in range(repeats):

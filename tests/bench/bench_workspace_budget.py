@@ -8,9 +8,9 @@ with the deadline click + budget, watch), and the REST path (plan with an explic
 submit, wait). Prints, per case, the median seconds from "click" to done, the median set-up
 (box search + queue) and the points, against the target budget + 2 s.
 
-1. HyReCRo reachable GG in the lab, budget 8 s (issue: 17.8 s before), with the lab's
+1. HyReCRo reachable GG in the lab, budget 8 s (it once took 17.8 s), with the lab's
    default settings and with those of example 6.5.1 (100^3 cells, N_s = 1e4, Nc = 10).
-2. Stewart constant-orientation "solve" GG over REST, budget 5 s (issue: 42.6 s, 0 points).
+2. Stewart constant-orientation "solve" GG over REST, budget 5 s (it once took 42.6 s for 0 points).
 3. Stewart constant-orientation "solve" GG in the lab (the box found by IK sampling), 5 s.
 
 Not collected by pytest (``norecursedirs``).
