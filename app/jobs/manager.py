@@ -385,6 +385,8 @@ class JobManager:
 
     def _request_cancel(self, job: _Job) -> None:
         job.cancel_requested = True
+        if self.client is None:  # closed, or its scheduler went away: nothing left to tell
+            return
         self.client.set_metadata(["parolab", job.id, "cancel"], True)
         if job.future.status == "pending" and self._progress(job) is None:
             job.future.cancel()  # still queued: never starts
