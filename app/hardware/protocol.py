@@ -1,4 +1,4 @@
-"""Framing of the ParoLab controller line protocol v1 (see ``PROTOCOL.md``).
+"""Framing of the ParoLab controller line protocol v2 (see ``PROTOCOL.md``).
 
 Pure functions shared by the host driver and the emulator: no serial port, no threads.
 """
@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-VERSION = 1
+VERSION = 2
 BAUD = 115200
 MAX_LINE = 256  #: bytes per line, checksum and newline included
 REPLY_TIMEOUT_S = 0.100
@@ -26,12 +26,36 @@ class ProtocolError(Exception):
         self.message = message
 
 
-def checksum(body: str) -> str:
-    """Two upper-case hex digits: XOR of the bytes of ``body``."""
+#: CRC-8 generator x^8 + x^2 + x + 1 (CRC-8/SMBUS: initial value 0, not reflected, no final
+#: XOR; the CRC of ``b"123456789"`` is 0xF4). Unlike an XOR of the bytes it changes when two
+#: different bytes of an ASCII line are swapped, unless they are a multiple of 127 apart.
+CRC8_POLY = 0x07
+
+
+def _crc8_table() -> tuple[int, ...]:
+    table = []
+    for byte in range(256):
+        c = byte
+        for _ in range(8):
+            c = ((c << 1) ^ CRC8_POLY) & 0xFF if c & 0x80 else (c << 1) & 0xFF
+        table.append(c)
+    return tuple(table)
+
+
+_CRC8 = _crc8_table()
+
+
+def crc8(data: bytes) -> int:
+    """CRC-8 (:data:`CRC8_POLY`, MSB first, initial value 0) of ``data``."""
     c = 0
-    for b in body.encode("ascii"):
-        c ^= b
-    return f"{c:02X}"
+    for b in data:
+        c = _CRC8[c ^ b]
+    return c
+
+
+def checksum(body: str) -> str:
+    """Two upper-case hex digits: the CRC-8 of the bytes of ``body``."""
+    return f"{crc8(body.encode('ascii')):02X}"
 
 
 def frame(seq: int | str, verb: str, *args: object) -> bytes:

@@ -178,6 +178,40 @@ def test_frame_roundtrip_and_checksum():
         P.parse(b"1 PING " + b"x" * P.MAX_LINE)
 
 
+def _xor(data: bytes) -> int:
+    """The checksum of protocol v1 (XOR of the bytes), to show what it missed."""
+    c = 0
+    for b in data:
+        c ^= b
+    return c
+
+
+def _swapped(line: bytes, i: int, j: int) -> bytes:
+    b = bytearray(line)
+    b[i], b[j] = b[j], b[i]
+    return bytes(b)
+
+
+def test_checksum_is_crc8_and_catches_swapped_bytes():
+    assert P.crc8(b"123456789") == 0xF4  # the check value of CRC-8/SMBUS
+    assert P.checksum("") == "00" and P.checksum("7 HELLO") == f"{P.crc8(b'7 HELLO'):02X}"
+    line = P.frame(12, "TGT", 0.5, -1.25, 7)
+    body = line[: line.rindex(b"*")]
+    swaps = [(i, j) for i in range(len(body)) for j in range(i + 1, len(body)) if body[i] != body[j]]
+    assert len(swaps) > 100
+    for i, j in swaps:
+        bad = _swapped(line, i, j)
+        assert _xor(bad[: len(body)]) == _xor(body)  # v1 would have accepted it
+        with pytest.raises(P.ProtocolError, match="CSUM"):
+            P.parse(bad)
+    # every swap of two different ASCII bytes up to 126 positions apart changes the CRC: it
+    # is linear, so a swap is missed only if the CRC of its error pattern d 0..0 d is 0
+    for k in range(1, 127):
+        gap = bytes(k - 1)
+        assert all(P.crc8(bytes([d]) + gap + bytes([d])) != 0 for d in range(1, 128)), k
+    assert P.crc8(bytes([1]) + bytes(126) + bytes([1])) == 0  # 127 apart: the documented blind spot
+
+
 def test_protocol_document_examples_have_right_checksums():
     doc = (ROOT / "app/hardware/PROTOCOL.md").read_text()
     examples = re.findall(r"^(?:host|controller):\s+(.+)$", doc, flags=re.M)
@@ -204,7 +238,7 @@ def test_emulator_reports_the_registry_joints(kind):
         return f
 
     specs = limits_of(kind)
-    assert ask("HELLO").args == ("PAROLAB", "1", kind, str(len(specs)))
+    assert ask("HELLO").args == ("PAROLAB", "2", kind, str(len(specs)))
     for i, s in enumerate(specs):
         r = ask("LIM", i).args
         assert r[1] == s.name
@@ -237,6 +271,8 @@ def test_controller_safety_boot_limits_watchdog(controller, request):
         assert targets == pytest.approx(q0, abs=1e-6)
         # protocol errors: each answered, none moves anything
         assert P.parse(h.raw(b"5 STATE*00\n")).args == ("CSUM",)
+        swapped = _swapped(P.frame(6, "STATE"), 2, 3)  # "6 TSATE*CK": the XOR is unchanged
+        assert P.parse(h.raw(swapped)).args == ("CSUM",)
         assert P.parse(h.raw(b"no checksum at all\n")).args == ("CSUM",)
         assert h.ask("FLY").args == ("VERB",)
         assert h.ask("TGT", "1").args == ("ARGS", "count")

@@ -200,10 +200,12 @@ def _other_kind(ctl: Controller) -> Controller:
     return ctl
 
 
-class _Version2(Controller):
+class _Version1(Controller):
+    """A controller still on protocol v1 (XOR checksums)."""
+
     def _dispatch(self, verb: str, args: tuple[str, ...]) -> tuple[object, ...]:
         out = super()._dispatch(verb, args)
-        return ("PAROLAB", 2, *out[2:]) if verb == "HELLO" else out
+        return ("PAROLAB", 1, *out[2:]) if verb == "HELLO" else out
 
 
 @pytest.mark.parametrize(
@@ -214,7 +216,7 @@ class _Version2(Controller):
         (_renamed, "controller joints"),
         (_shifted, "match no preset"),
         (_no_speed, "vmax of"),
-        (lambda c: _Version2(c.robot, c.joints), "not a ParoLab v1 controller"),
+        (lambda c: _Version1(c.robot, c.joints), "not a ParoLab v2 controller"),
     ],
     ids=["unknown-robot", "other-robot", "joint-name", "limits", "vmax", "version"],
 )

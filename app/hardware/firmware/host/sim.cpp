@@ -1,5 +1,5 @@
 // The firmware's controller (../parolab/controller.cpp, unchanged) on the host, with a
-// simulated first-order actuator per joint, speaking protocol v1 on a pseudo-terminal:
+// simulated first-order actuator per joint, speaking protocol v2 on a pseudo-terminal:
 //
 //   g++ -O2 -I<dir with robot_config.h> -I../parolab sim.cpp ../parolab/*.cpp -o parolab-sim
 //   ./parolab-sim [--link PATH] [--tau SECONDS]

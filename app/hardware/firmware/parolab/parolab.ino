@@ -1,4 +1,4 @@
-// ParoLab controller firmware for the Arduino Mega 2560: line protocol v1
+// ParoLab controller firmware for the Arduino Mega 2560: line protocol v2
 // (app/hardware/PROTOCOL.md) at 115200 8N1, PID per joint at 500 Hz, joint limits, a 300 ms
 // host watchdog and a latched stop. The logic is in controller.cpp (also built for the host
 // by ../host/sim.cpp and tested there); this file only wires it to the board.

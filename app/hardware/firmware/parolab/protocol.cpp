@@ -9,7 +9,12 @@ namespace parolab {
 
 uint8_t checksum(const char* s, size_t n) {
   uint8_t c = 0;
-  for (size_t i = 0; i < n; ++i) c ^= (uint8_t)s[i];
+  for (size_t i = 0; i < n; ++i) {
+    c ^= (uint8_t)s[i];
+    for (uint8_t bit = 0; bit < 8; ++bit) {
+      c = (c & 0x80) ? (uint8_t)((c << 1) ^ kCrc8Poly) : (uint8_t)(c << 1);
+    }
+  }
   return c;
 }
 

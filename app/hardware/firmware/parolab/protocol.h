@@ -1,4 +1,4 @@
-// ParoLab controller line protocol v1 (app/hardware/PROTOCOL.md): framing only.
+// ParoLab controller line protocol v2 (app/hardware/PROTOCOL.md): framing only.
 // Plain C++ (no Arduino headers) so the same code builds for the AVR and for the host test.
 #pragma once
 
@@ -7,11 +7,14 @@
 
 namespace parolab {
 
-const uint8_t kProtocolVersion = 1;
+const uint8_t kProtocolVersion = 2;
 const size_t kMaxLine = 256;  // bytes per line, checksum and newline included
 const uint8_t kMaxArgs = 24;
 
-// XOR of the n bytes at s.
+// CRC-8 generator x^8 + x^2 + x + 1 (CRC-8/SMBUS: initial value 0, MSB first, no final XOR).
+const uint8_t kCrc8Poly = 0x07;
+
+// CRC-8 of the n bytes at s (a swap of two bytes changes it; an XOR of the bytes would not).
 uint8_t checksum(const char* s, size_t n);
 
 struct Request {
