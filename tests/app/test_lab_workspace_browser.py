@@ -70,5 +70,10 @@ def test_run_export_compare_and_cancel(open_lab, lab_jobs):
     assert wait_for(lambda: panel.completed == 5, timeout=60)
     assert "**Error**" not in panel.info.content
     rows = [ln for ln in panel.info.content.splitlines() if ln.startswith("| ") and "method" not in ln]
-    assert len(rows) == 3 and all("cancelled" in r for r in rows), rows
+    assert len(rows) == 3, rows
+    # the two classical samplers run for their 60 s budget, so the click cancelled them; GG
+    # stops by itself once the workspace stops growing (0.2 s here) and may be done first
+    assert all("(cancelled)" in r for r in rows[:2]) and ("(cancelled)" in rows[2] or "(done)" in rows[2]), (
+        rows
+    )
     page.close()
