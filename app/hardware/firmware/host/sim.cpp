@@ -1,5 +1,5 @@
 // The firmware's controller (../parolab/controller.cpp, unchanged) on the host, with a
-// simulated first-order actuator per joint, speaking protocol v1 on a pseudo-terminal:
+// simulated first-order actuator per joint, speaking protocol v2 on a pseudo-terminal:
 //
 //   g++ -O2 -I<dir with robot_config.h> -I../parolab sim.cpp ../parolab/*.cpp -o parolab-sim
 //   ./parolab-sim [--link PATH] [--tau SECONDS]
@@ -67,7 +67,7 @@ int main(int argc, char** argv) {
   fflush(stdout);
 
   const uint8_t n = PAROLAB_JOINTS;
-  Controller ctl(PAROLAB_ROBOT, kJoints, n);
+  Controller ctl(PAROLAB_ROBOT, kJoints, n, kGainBounds);
   float q[n], v[n], duty[n];
   for (uint8_t i = 0; i < n; ++i) {
     q[i] = kHome[i];
