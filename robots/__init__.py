@@ -24,6 +24,7 @@ from robots._base import (
 from robots._params import GeometryEntry, field_message, geometry_entries, length_unit
 from robots.delta import Delta, DeltaGeometry
 from robots.fivebar import FiveBar, FiveBarGeometry
+from robots.fourbar import FourBar, FourBarGeometry
 from robots.hyrecro import HyReCRo, HyReCRoGeometry
 from robots.rprpr import RPRPR, RPRPRGeometry
 from robots.stewart import Stewart, StewartGeometry
@@ -32,7 +33,7 @@ from robots.threerrr import ThreeRRR, ThreeRRRGeometry
 
 #: kind -> robot instance, in the order the lab lists them.
 REGISTRY: dict[str, Robot] = {
-    r.kind: r for r in (RPRPR(), HyReCRo(), FiveBar(), ThreeRPR(), ThreeRRR(), Delta(), Stewart())
+    r.kind: r for r in (RPRPR(), HyReCRo(), FiveBar(), ThreeRPR(), ThreeRRR(), Delta(), Stewart(), FourBar())
 }
 
 
@@ -49,6 +50,8 @@ __all__ = [
     "DeltaGeometry",
     "FiveBar",
     "FiveBarGeometry",
+    "FourBar",
+    "FourBarGeometry",
     "FKSolutions",
     "GeometryEntry",
     "HyReCRo",

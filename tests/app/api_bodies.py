@@ -98,6 +98,7 @@ EXTRA_BODIES: dict[tuple[str, str], dict[str, Any]] = {
     ("3rrr", "planar-workspace"): {"phi": 0.0, "samples": 41},
     ("stewart", "collisions"): {},
     ("stewart", "fk-track"): {},
+    ("4bar", "configuration-space"): {"samples": 181},
 }
 
 

@@ -15,7 +15,10 @@ from robots import field_message, geometry_entries
 def test_every_geometry_field_has_unit_and_meaning(kind):
     g = robots.get(kind).default_geometry
     for f in dataclasses.fields(g):
-        assert f.metadata.get("unit") in ("u", "m", "cm", "rad"), (kind, f.name)
+        unit = f.metadata.get("unit")
+        # an integer choice (the four-bar's driven angle) is dimensionless: no unit
+        choice = unit == "" and type(getattr(g, f.name)) is int
+        assert unit in ("u", "m", "cm", "rad") or choice, (kind, f.name)
         assert len(f.metadata.get("doc", "")) > 8, (kind, f.name)
     labels = [e.label for e in geometry_entries(g)]
     assert len(labels) == len(set(labels))

@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING, Protocol
 from app.lab.panels.complex_plane import ComplexPlanePanel
 from app.lab.panels.delta import DeltaPanel
 from app.lab.panels.fivebar import FiveBarPanel
+from app.lab.panels.fourbar import FourBarPanel
 from app.lab.panels.hyrecro import HyReCRoPanel
 from app.lab.panels.joint_plane import JointPlanePanel
 from app.lab.panels.real_robot import RealRobotPanel
@@ -62,6 +63,7 @@ ROBOT_PANELS: dict[str, list[type]] = {
     "hyrecro": [HyReCRoPanel],
     "delta": [DeltaPanel],
     "stewart": [StewartPanel],
+    "4bar": [FourBarPanel],
 }
 
 
