@@ -30,10 +30,12 @@ from robots.rprpr import RPRPR, RPRPRGeometry
 from robots.stewart import Stewart, StewartGeometry
 from robots.threerpr import ThreeRPR, ThreeRPRGeometry
 from robots.threerrr import ThreeRRR, ThreeRRRGeometry
+from robots.upsu import UPSU, UPSUGeometry
 
 #: kind -> robot instance, in the order the lab lists them.
 REGISTRY: dict[str, Robot] = {
-    r.kind: r for r in (RPRPR(), HyReCRo(), FiveBar(), ThreeRPR(), ThreeRRR(), Delta(), Stewart(), FourBar())
+    r.kind: r
+    for r in (RPRPR(), HyReCRo(), FiveBar(), ThreeRPR(), ThreeRRR(), Delta(), Stewart(), FourBar(), UPSU())
 }
 
 
@@ -72,6 +74,8 @@ __all__ = [
     "ThreeRPRGeometry",
     "ThreeRRR",
     "ThreeRRRGeometry",
+    "UPSU",
+    "UPSUGeometry",
     "field_message",
     "geometry_entries",
     "geometry_to_dict",

@@ -99,6 +99,7 @@ EXTRA_BODIES: dict[tuple[str, str], dict[str, Any]] = {
     ("stewart", "collisions"): {},
     ("stewart", "fk-track"): {},
     ("4bar", "configuration-space"): {"samples": 181},
+    ("2ups-u", "real-plane"): {"samples": 61},
 }
 
 
@@ -119,7 +120,7 @@ def route_bodies() -> list[tuple[str, str, dict[str, Any]]]:
         out.append((f"{kind}/workspace-sweep", f"/api/v1/robots/{kind}/workspace-sweep", sweep))
         for verb in r.extra_verbs():
             body = dict(EXTRA_BODIES[(kind, verb)])
-            if (kind, verb) == ("5r", "real-plane"):
+            if (kind, verb) in (("5r", "real-plane"), ("2ups-u", "real-plane")):
                 body["joints"] = _home(kind)
             if (kind, verb) == ("stewart", "collisions"):
                 body["pose"] = _real_pose(kind)

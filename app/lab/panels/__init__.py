@@ -36,6 +36,7 @@ from app.lab.panels.rprpr import RPRPRPanel
 from app.lab.panels.stewart import StewartPanel
 from app.lab.panels.threerpr import ThreeRPRPanel
 from app.lab.panels.threerrr import ThreeRRRPanel
+from app.lab.panels.upsu import UPSUPanel
 from app.lab.panels.workspace import WorkspacePanel
 
 if TYPE_CHECKING:
@@ -64,6 +65,7 @@ ROBOT_PANELS: dict[str, list[type]] = {
     "delta": [DeltaPanel],
     "stewart": [StewartPanel],
     "4bar": [FourBarPanel],
+    "2ups-u": [UPSUPanel],
 }
 
 
