@@ -289,3 +289,42 @@ def transition_trajectory(theta: np.ndarray) -> np.ndarray:
     l2 = 1.075 + 0.3 sin(theta). Returns ``(*theta.shape, 2)``."""
     theta = np.asarray(theta, dtype=float)
     return np.stack([1.025 + 0.3 * np.cos(theta), 1.075 + 0.3 * np.sin(theta)], axis=-1)
+
+
+#: the parameters g of the general 2RPR-PR (fig. 3.1a) in the Taylor analysis of 3.6.1: the
+#: analytic mechanism of fig. 3.1b is alpha = pi/2 (slider perpendicular to the base) and
+#: beta = pi (B, B1, B2 aligned)
+TAYLOR_G_NAMES = ("a1", "a2", "b1", "b2", "alpha", "beta")
+
+
+def taylor_points(y: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """B1 - A1 and B2 - A2 ``(..., 2)`` of the general 2RPR-PR (fig. 3.1a) for y = (phi, y)
+    and g = (a1, a2, b1, b2, alpha, beta): B = y (cos alpha, sin alpha) on the slider,
+    B1 = B + b1 e(phi), B2 = B + b2 e(phi + beta); complex-safe. With alpha = pi/2 and
+    beta = pi these are the vectors of (3.1)-(3.2)."""
+    phi, yy = y[..., 0], y[..., 1]
+    a1, a2, b1, b2, al, be = (g[..., i] for i in range(6))
+    bx, by = yy * np.cos(al), yy * np.sin(al)
+    v1 = np.stack([bx + b1 * np.cos(phi) - a1, by + b1 * np.sin(phi)], -1)
+    v2 = np.stack([bx + b2 * np.cos(phi + be) - a2, by + b2 * np.sin(phi + be)], -1)
+    return v1, v2
+
+
+def taylor_jacobian(y: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """df/dy of f_i = |B_i - A_i|^2 - l_i^2 (3.1)-(3.2) for the general mechanism,
+    ``(..., 2, 2)``: rows (f1, f2), columns (phi, y)."""
+    phi = y[..., 0]
+    b1, b2, al, be = g[..., 2], g[..., 3], g[..., 4], g[..., 5]
+    v1, v2 = taylor_points(y, g)
+    u = np.stack([np.cos(al), np.sin(al)], -1)
+    d1 = b1[..., None] * np.stack([-np.sin(phi), np.cos(phi)], -1)
+    d2 = b2[..., None] * np.stack([-np.sin(phi + be), np.cos(phi + be)], -1)
+    row1 = np.stack([2 * np.sum(v1 * d1, -1), 2 * np.sum(v1 * u, -1)], -1)
+    row2 = np.stack([2 * np.sum(v2 * d2, -1), 2 * np.sum(v2 * u, -1)], -1)
+    return np.stack([row1, row2], -2)
+
+
+def taylor_inverse(y: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """(l1, l2) of the general mechanism for outputs ``y (..., 2)``."""
+    v1, v2 = taylor_points(np.asarray(y, float), np.asarray(g, float))
+    return np.stack([np.linalg.norm(v1, axis=-1), np.linalg.norm(v2, axis=-1)], -1)

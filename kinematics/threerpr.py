@@ -654,3 +654,50 @@ def trajectory_rho2(theta: np.ndarray, rho2: float = 1.0) -> np.ndarray:
     rho3 = 0.5 + 0.1 sin theta. ``(*theta, 3)``."""
     th = np.asarray(theta, dtype=float)
     return np.stack([0.6 + 0.1 * np.cos(th), np.full_like(th, rho2), 0.5 + 0.1 * np.sin(th)], axis=-1)
+
+
+# ----------------------------------------------------------------------------- 3.6: rho3 fixed
+
+#: the parameters g of the 2-DOF 3RPR of thesis 3.6.2 (rho3 kept constant), in its order
+TAYLOR_G_NAMES = ("c2", "c3", "d3", "l1", "l3", "beta", "rho3")
+
+
+def taylor_vectors(y: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The leg vectors AB (3.64) and CD (3.65) ``(..., 2)`` of the 2-DOF 3RPR of 3.6.2 for
+    y = (theta3, phi) (polar angle of E about F, direction of EB reversed) and g =
+    (c2, c3, d3, l1, l3, beta, rho3); complex-safe."""
+    t3, phi = y[..., 0], y[..., 1]
+    c2, c3, d3, l1, l3, beta, rho3 = (g[..., i] for i in range(7))
+    ex, ey = c3 + rho3 * np.cos(t3), d3 + rho3 * np.sin(t3)
+    ab = np.stack([ex - l3 * np.cos(phi), ey - l3 * np.sin(phi)], -1)
+    cd = np.stack([ex - c2 + l1 * np.cos(phi + np.pi - beta), ey + l1 * np.sin(phi + np.pi - beta)], -1)
+    return ab, cd
+
+
+def taylor_jacobian(y: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """df/dy of (3.66)-(3.67), ``(..., 2, 2)``: rows (f1, f2), columns (theta3, phi)."""
+    t3, phi = y[..., 0], y[..., 1]
+    l1, l3, beta, rho3 = g[..., 3], g[..., 4], g[..., 5], g[..., 6]
+    ab, cd = taylor_vectors(y, g)
+    de = np.stack([-rho3 * np.sin(t3), rho3 * np.cos(t3)], -1)  # dE/dtheta3
+    dab_phi = np.stack([l3 * np.sin(phi), -l3 * np.cos(phi)], -1)
+    dcd_phi = np.stack([-l1 * np.sin(phi + np.pi - beta), l1 * np.cos(phi + np.pi - beta)], -1)
+    row1 = np.stack([2 * np.sum(ab * de, -1), 2 * np.sum(ab * dab_phi, -1)], -1)
+    row2 = np.stack([2 * np.sum(cd * de, -1), 2 * np.sum(cd * dcd_phi, -1)], -1)
+    return np.stack([row1, row2], -2)
+
+
+def taylor_inverse(y: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """(rho1, rho2) = (|AB|, |CD|) of (3.66)-(3.67) for outputs ``y (..., 2)``."""
+    ab, cd = taylor_vectors(np.asarray(y, float), np.asarray(g, float))
+    return np.stack([np.linalg.norm(ab, axis=-1), np.linalg.norm(cd, axis=-1)], -1)
+
+
+def taylor_parameters(g: Geometry, rho3: float) -> np.ndarray:
+    """The 3.6.2 parameters (c2, c3, d3, l1, l3, beta, rho3) of design ``g`` (this module's
+    frame: D = B + l2 e(phi), E = B + l3 e(phi + beta)): the 3.6.2 frame measures phi along
+    BE, with ED = l1 e(phi + pi - beta36), so l1 = |l2 - l3 e^{i beta}| and beta36 = beta +
+    pi - arg(l2 - l3 e^{i beta})."""
+    c2, c3, d3, l2, l3, beta = g
+    w = l2 - l3 * np.exp(1j * beta)
+    return np.array([c2, c3, d3, abs(w), l3, beta + np.pi - np.angle(w), rho3])

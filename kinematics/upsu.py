@@ -220,3 +220,34 @@ def constraint_values(g: Geometry, pose: np.ndarray) -> np.ndarray:
 def scale_of(g: Geometry) -> float:
     A, B = g
     return float(max(np.abs(A).max(), np.abs(B).max(), 1e-12))
+
+
+#: the parameters g of the Taylor analysis (3.6.1): A1, A2, B1, B2 coordinates in order
+TAYLOR_G_NAMES = ("a1x", "a1y", "a1z", "a2x", "a2y", "a2z", "b1x", "b1y", "b1z", "b2x", "b2y", "b2z")
+
+
+def taylor_jacobian(y: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """df/dy ``(..., 2, 2)`` of f_i = |R B_i - A_i|^2 - d_i^2 = const - 2 e_i for y = (alpha,
+    beta) and g = (A1, A2, B1, B2) flattened ``(..., 12)``; complex-safe. With p = Rz(alpha)
+    B_i: e_i = cos(beta) (ax px + az bz) + sin(beta) (ax bz - az px) + ay py."""
+    al, be = y[..., 0], y[..., 1]
+    ca, sa, cb, sb = np.cos(al), np.sin(al), np.cos(be), np.sin(be)
+    rows = []
+    for i in range(2):
+        ax, ay, az = g[..., 3 * i], g[..., 3 * i + 1], g[..., 3 * i + 2]
+        bx, by, bz = g[..., 6 + 3 * i], g[..., 7 + 3 * i], g[..., 8 + 3 * i]
+        px, py = bx * ca - by * sa, bx * sa + by * ca
+        e_alpha = -py * (cb * ax - sb * az) + ay * px
+        e_beta = -sb * (ax * px + az * bz) + cb * (ax * bz - az * px)
+        rows.append(np.stack([-2 * e_alpha, -2 * e_beta], -1))
+    return np.stack(rows, -2)
+
+
+def taylor_inverse(y: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """(d1, d2) for outputs ``y (..., 2)`` and parameters ``g (..., 12)``."""
+    y, g = np.asarray(y, dtype=float), np.asarray(g, dtype=float)
+    R = rotation(y[..., 0], y[..., 1])
+    a = g[..., :6].reshape(*g.shape[:-1], 2, 3)
+    b = g[..., 6:12].reshape(*g.shape[:-1], 2, 3)
+    u = np.einsum("...jk,...ik->...ij", R, b) - a
+    return np.linalg.norm(u, axis=-1)

@@ -7,6 +7,7 @@ prismatic guide along +y.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -14,6 +15,8 @@ import numpy as np
 
 from kinematics import FieldError, check_finite, check_positive, rotations
 from kinematics import rprpr as K
+from kinematics import taylor as T
+from robots import _taylor
 from robots._base import (
     Box,
     FKSolutions,
@@ -176,3 +179,21 @@ class RPRPR(Robot):
     def transition_path(self, steps: int = 240) -> np.ndarray:
         """Joints ``(steps, 2)`` of the circular trajectory (3.28) around lambda_pi."""
         return K.transition_trajectory(np.linspace(0.0, 2 * np.pi, steps))
+
+    # -- second-order Taylor stability of isolated singularities (3.6.1) ------------------
+
+    def taylor_model(self) -> T.Model:
+        """The general 2RPR-PR of fig. 3.1a (slider angle alpha, platform angle beta) as the
+        2-DOF model of 3.6.1: outputs (phi, y), inputs (l1, l2)."""
+        return T.Model(("phi", "y"), K.TAYLOR_G_NAMES, ("l1", "l2"), K.taylor_jacobian, K.taylor_inverse)
+
+    def taylor_defaults(self, g: RPRPRGeometry) -> dict[str, float]:
+        """g0 of the design: (a1, a2, b1, b2) and the analytic alpha = pi/2, beta = pi."""
+        return {"a1": g.a1, "a2": g.a2, "b1": g.b1, "b2": g.b2, "alpha": np.pi / 2, "beta": np.pi}
+
+    def extra_verbs(self) -> Mapping[str, Callable[[Any, Mapping[str, Any]], dict[str, Any]]]:
+        return {"taylor-stability": self._verb_taylor}
+
+    def _verb_taylor(self, g: RPRPRGeometry, body: Mapping[str, Any]) -> dict[str, Any]:
+        """Taylor analysis of an isolated singularity, e.g. lambda_pi = (phi, y) = (pi, 0)."""
+        return _taylor.run(self.taylor_model(), self.taylor_defaults(g), body)

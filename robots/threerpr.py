@@ -19,7 +19,9 @@ from typing import Any
 import numpy as np
 
 from kinematics import FieldError, check_finite, check_positive
+from kinematics import taylor as T
 from kinematics import threerpr as K
+from robots import _taylor
 from robots._base import (
     FKSolutions,
     IKSolutions,
@@ -263,7 +265,27 @@ class ThreeRPR(PlatformFrameXYPhi, Robot):
             "analytic": self._verb_analytic,
             "transition": self._verb_transition,
             "cusps": self._verb_cusps,
+            "taylor-stability": self._verb_taylor,
         }
+
+    # -- second-order Taylor stability of isolated singularities (3.6.1-3.6.3) ------------
+
+    def taylor_model(self) -> T.Model:
+        """The 2-DOF 3RPR of 3.6.2 (rho3 kept constant): outputs (theta3, phi) with E at
+        polar angle theta3 about F and phi the direction of BE, inputs (rho1, rho2),
+        constraints (3.66)-(3.67), parameters g = (c2, c3, d3, l1, l3, beta, rho3) with
+        l1 = |ED| and ED at phi + pi - beta (3.65)."""
+        return T.Model(
+            ("theta3", "phi"), K.TAYLOR_G_NAMES, ("rho1", "rho2"), K.taylor_jacobian, K.taylor_inverse
+        )
+
+    def taylor_defaults(self, g: ThreeRPRGeometry) -> dict[str, float]:
+        """g0 of the design in the 3.6.2 parametrisation, rho3 at its home value."""
+        v = K.taylor_parameters(g.g, float(self.home(g)[2]))
+        return dict(zip(K.TAYLOR_G_NAMES, v.tolist(), strict=True))
+
+    def _verb_taylor(self, g: ThreeRPRGeometry, body: Mapping[str, Any]) -> dict[str, Any]:
+        return _taylor.run(self.taylor_model(), self.taylor_defaults(g), body)
 
     def _verb_cusps(self, g: ThreeRPRGeometry, body: Mapping[str, Any]) -> dict[str, Any]:
         fixed, value, n = self.slice_options(g, body)

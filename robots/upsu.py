@@ -17,8 +17,10 @@ from typing import Any
 import numpy as np
 
 from kinematics import FieldError, check_finite, check_positive
+from kinematics import taylor as T
 from kinematics import upsu as K
 from kinematics._contour import refine_lines, zero_contours
+from robots import _taylor
 from robots._base import (
     FKSolutions,
     IKSolutions,
@@ -206,7 +208,20 @@ class UPSU(Robot):
         return prims
 
     def extra_verbs(self) -> Mapping[str, Callable[[Any, Mapping[str, Any]], dict[str, Any]]]:
-        return {"real-plane": self._verb_real_plane}
+        return {"real-plane": self._verb_real_plane, "taylor-stability": self._verb_taylor}
+
+    def taylor_model(self) -> T.Model:
+        """The 2-DOF model of 3.6.1: outputs (alpha, beta), inputs (d1, d2), parameters the
+        coordinates of A1, A2, B1, B2."""
+        return T.Model(("alpha", "beta"), K.TAYLOR_G_NAMES, ("d1", "d2"), K.taylor_jacobian, K.taylor_inverse)
+
+    def taylor_defaults(self, g: UPSUGeometry) -> dict[str, float]:
+        return {n: float(getattr(g, n)) for n in COORDS}
+
+    def _verb_taylor(self, g: UPSUGeometry, body: Mapping[str, Any]) -> dict[str, Any]:
+        """On the line beta = -pi/2 of the aligned design this reports the exception of
+        3.6.4 (status "not-critical")."""
+        return _taylor.run(self.taylor_model(), self.taylor_defaults(g), body)
 
     def _verb_real_plane(self, g: UPSUGeometry, body: Mapping[str, Any]) -> dict[str, Any]:
         check_options(body, {"joints", "samples"})

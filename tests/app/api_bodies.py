@@ -100,6 +100,32 @@ EXTRA_BODIES: dict[tuple[str, str], dict[str, Any]] = {
     ("stewart", "fk-track"): {},
     ("4bar", "configuration-space"): {"samples": 181},
     ("2ups-u", "real-plane"): {"samples": 61},
+    ("2ups-u", "taylor-stability"): {
+        "point": {"alpha": 0.4, "beta": -1.5707963267948966},
+        "perturb": ["a1y", "a2z"],
+    },
+    ("2rpr-pr", "taylor-stability"): {
+        "point": {"phi": 3.141592653589793, "y": 0.0},
+        "perturb": ["alpha", "beta"],
+        "samples": 11,
+        "check": 3,
+        "perturbation": [0.01, -0.01],
+    },
+    ("3rpr", "taylor-stability"): {
+        "parameters": {
+            "c2": 1.4,
+            "c3": 2,
+            "d3": -1.5,
+            "l1": 1.06,
+            "l3": 1.1,
+            "beta": 5.65,
+            "rho3": 2.800304375,
+        },
+        "point": {"theta3": 1.953791747, "phi": 1.571336043},
+        "perturb": ["rho3", "c2"],
+        "span": [0.001, 0.001],
+        "samples": 11,
+    },
 }
 
 
