@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -191,9 +191,19 @@ class RPRPR(Robot):
         """g0 of the design: (a1, a2, b1, b2) and the analytic alpha = pi/2, beta = pi."""
         return {"a1": g.a1, "a2": g.a2, "b1": g.b1, "b2": g.b2, "alpha": np.pi / 2, "beta": np.pi}
 
-    def extra_verbs(self) -> Mapping[str, Callable[[Any, Mapping[str, Any]], dict[str, Any]]]:
-        return {"taylor-stability": self._verb_taylor}
+    #: isolated singularities to analyse (bodies of the taylor-stability verb)
+    taylor_examples: ClassVar[dict[str, dict[str, Any]]] = {
+        "λπ (φ = π, y = 0), slider and platform angles": {
+            "point": {"phi": np.pi, "y": 0.0},
+            "perturb": ["alpha", "beta"],
+            "span": [0.02, 0.02],
+        },
+    }
 
-    def _verb_taylor(self, g: RPRPRGeometry, body: Mapping[str, Any]) -> dict[str, Any]:
-        """Taylor analysis of an isolated singularity, e.g. lambda_pi = (phi, y) = (pi, 0)."""
+    def taylor_stability(self, g: RPRPRGeometry, body: Mapping[str, Any]) -> dict[str, Any]:
+        """Taylor analysis of an isolated singularity, e.g. lambda_pi = (phi, y) = (pi, 0)
+        (robots._taylor documents the body)."""
         return _taylor.run(self.taylor_model(), self.taylor_defaults(g), body)
+
+    def extra_verbs(self) -> Mapping[str, Callable[[Any, Mapping[str, Any]], dict[str, Any]]]:
+        return {"taylor-stability": self.taylor_stability}

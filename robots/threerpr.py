@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -265,7 +265,7 @@ class ThreeRPR(PlatformFrameXYPhi, Robot):
             "analytic": self._verb_analytic,
             "transition": self._verb_transition,
             "cusps": self._verb_cusps,
-            "taylor-stability": self._verb_taylor,
+            "taylor-stability": self.taylor_stability,
         }
 
     # -- second-order Taylor stability of isolated singularities (3.6.1-3.6.3) ------------
@@ -284,7 +284,32 @@ class ThreeRPR(PlatformFrameXYPhi, Robot):
         v = K.taylor_parameters(g.g, float(self.home(g)[2]))
         return dict(zip(K.TAYLOR_G_NAMES, v.tolist(), strict=True))
 
-    def _verb_taylor(self, g: ThreeRPRGeometry, body: Mapping[str, Any]) -> dict[str, Any]:
+    #: the isolated singularities of 3.6.2 (lips) and 3.6.3 (f4), bodies of the verb
+    taylor_examples: ClassVar[dict[str, dict[str, Any]]] = {
+        "lips (3.6.2), ρ3 and c2": {
+            "parameters": {
+                "c2": 1.4,
+                "c3": 2.0,
+                "d3": -1.5,
+                "l1": 1.06,
+                "l3": 1.1,
+                "beta": 5.65,
+                "rho3": 2.800304375,
+            },
+            "point": {"theta3": 1.953791747, "phi": 1.571336043},
+            "perturb": ["rho3", "c2"],
+            "span": [1e-3, 1e-3],
+        },
+        "isolated quadruple f4 (3.6.3), d3 and β": {
+            "parameters": {"c2": 1.5, "c3": 0.5, "d3": 0.0, "l1": 0.5, "l3": 0.5, "beta": np.pi, "rho3": 1.0},
+            "point": {"theta3": np.pi, "phi": 0.0},
+            "perturb": ["d3", "beta"],
+            "span": [0.01, 0.01],
+        },
+    }
+
+    def taylor_stability(self, g: ThreeRPRGeometry, body: Mapping[str, Any]) -> dict[str, Any]:
+        """Taylor analysis of an isolated singularity (robots._taylor documents the body)."""
         return _taylor.run(self.taylor_model(), self.taylor_defaults(g), body)
 
     def _verb_cusps(self, g: ThreeRPRGeometry, body: Mapping[str, Any]) -> dict[str, Any]:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -208,7 +208,7 @@ class UPSU(Robot):
         return prims
 
     def extra_verbs(self) -> Mapping[str, Callable[[Any, Mapping[str, Any]], dict[str, Any]]]:
-        return {"real-plane": self._verb_real_plane, "taylor-stability": self._verb_taylor}
+        return {"real-plane": self._verb_real_plane, "taylor-stability": self.taylor_stability}
 
     def taylor_model(self) -> T.Model:
         """The 2-DOF model of 3.6.1: outputs (alpha, beta), inputs (d1, d2), parameters the
@@ -218,9 +218,18 @@ class UPSU(Robot):
     def taylor_defaults(self, g: UPSUGeometry) -> dict[str, float]:
         return {n: float(getattr(g, n)) for n in COORDS}
 
-    def _verb_taylor(self, g: UPSUGeometry, body: Mapping[str, Any]) -> dict[str, Any]:
-        """On the line beta = -pi/2 of the aligned design this reports the exception of
-        3.6.4 (status "not-critical")."""
+    #: the point diamond of 3.6.4 (any alpha on the line beta = -pi/2), body of the verb
+    taylor_examples: ClassVar[dict[str, dict[str, Any]]] = {
+        "point diamond (3.6.4), A1 and A2 off the X axis": {
+            "point": {"alpha": 0.4, "beta": -np.pi / 2},
+            "perturb": ["a1y", "a2z"],
+            "span": [0.05, 0.05],
+        },
+    }
+
+    def taylor_stability(self, g: UPSUGeometry, body: Mapping[str, Any]) -> dict[str, Any]:
+        """Taylor analysis (robots._taylor documents the body); on the line beta = -pi/2 of
+        the aligned design it reports the exception of 3.6.4 (status "not-critical")."""
         return _taylor.run(self.taylor_model(), self.taylor_defaults(g), body)
 
     def _verb_real_plane(self, g: UPSUGeometry, body: Mapping[str, Any]) -> dict[str, Any]:

@@ -34,6 +34,7 @@ from app.lab.panels.joint_plane import JointPlanePanel
 from app.lab.panels.real_robot import RealRobotPanel
 from app.lab.panels.rprpr import RPRPRPanel
 from app.lab.panels.stewart import StewartPanel
+from app.lab.panels.taylor import TaylorPanel
 from app.lab.panels.threerpr import ThreeRPRPanel
 from app.lab.panels.threerrr import ThreeRRRPanel
 from app.lab.panels.upsu import UPSUPanel
@@ -53,7 +54,7 @@ class Panel(Protocol):
 PanelFactory = Callable[["Session"], Panel]
 
 #: panels offered for every robot whose ``applies(robot)`` is true, in this order
-GENERIC_PANELS: list[type] = [ComplexPlanePanel, JointPlanePanel, WorkspacePanel, RealRobotPanel]
+GENERIC_PANELS: list[type] = [ComplexPlanePanel, JointPlanePanel, WorkspacePanel, RealRobotPanel, TaylorPanel]
 
 #: robot kind -> extra panels
 ROBOT_PANELS: dict[str, list[type]] = {
