@@ -20,7 +20,7 @@ from app.lab.panels.blocks import SING_COLORS
 if TYPE_CHECKING:
     from app.lab.session import Session
 
-BRANCH_COLORS = [(40, 110, 200), (220, 120, 30), (40, 160, 90), (160, 60, 170)]
+BRANCH_COLORS = [(20, 70, 170), (210, 100, 10), (30, 140, 70), (140, 40, 150)]
 CUBE_COLOR = (185, 185, 195)
 CURRENT = (230, 30, 30)
 INPUTS = ["θ1 (crank)", "θ2 (coupler)", "θ3 (rocker)"]
@@ -122,7 +122,7 @@ class FourBarPanel:
                 runs.append(self._project(r))
                 colors.append(BRANCH_COLORS[i % len(BRANCH_COLORS)])
         if runs:
-            self.board.curves("branches", runs, colors, thickness=0.005)
+            self.board.curves("branches", runs, colors, thickness=0.009)
         else:
             self.board.hide("curve/branches")
         dead = [c.pose[0] for c in s.robot.singularities(s.g)]
@@ -180,7 +180,7 @@ class FourBarPanel:
         uv = self._project(np.real(s.fk.pose[s.order]))
         real = s.fk.real[s.order]
         colors = np.array([label_color(lab) for lab in range(len(uv))])
-        self.board.pickable_points("solutions", uv[real], colors[real], self._pick, size=0.025)
+        self.board.pickable_points("solutions", uv[real], colors[real], self._pick, size=0.02)
         here = self._project(self._current())[0]
         self.board.marker("current", here, CURRENT, radius=0.014)
         self.board.move_draggable("current", here)

@@ -61,7 +61,10 @@ class TaylorPanel:
         self.dp = np.zeros(2)
         self.data: dict[str, Any] | None = None
         self._want_map = True
-        self.worker = Worker(self._compute, lambda e: session.notify(f"Taylor: {e}"))
+        self._closed = False  # a job finishing after the tab closed must not write to it
+        self.worker = Worker(
+            self._compute, lambda e: None if self._closed else session.notify(f"Taylor: {e}")
+        )
         self.example.on_update(lambda _e: self._choose_example())
         self.p1.on_update(lambda _e: self._redo())
         self.p2.on_update(lambda _e: self._redo())
@@ -155,6 +158,8 @@ class TaylorPanel:
         return body
 
     def _compute(self) -> None:
+        if self._closed:
+            return
         with self._lock:
             dp, want_map = self.dp.copy(), self._want_map
             self._want_map = False
@@ -266,4 +271,5 @@ class TaylorPanel:
             self._redo()
 
     def close(self) -> None:
+        self._closed = True
         self.worker.close()
