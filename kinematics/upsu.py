@@ -40,8 +40,8 @@ DEGENERATE_TOL = 1e-10
 
 @dataclass(frozen=True)
 class UPSUForward:
-    """All eight FK solutions of a batch: ``pose`` complex ``(*batch, 8, 2)`` = (alpha,
-    beta); ``real``, ``multiplicity`` ``(*batch, 8)``; ``degenerate`` ``(*batch,)`` where
+    """All eight FK solutions of a batch, real ones first (the most upright leading):
+    ``pose`` complex ``(*batch, 8, 2)`` = (alpha, beta); ``real``, ``multiplicity`` ``(*batch, 8)``; ``degenerate`` ``(*batch,)`` where
     F vanishes identically (a positive-dimensional solution set, 4.4.3.2)."""
 
     pose: np.ndarray
@@ -193,6 +193,11 @@ def forward(g: Geometry, d: np.ndarray) -> UPSUForward:
     real = np.all(np.abs(pose.imag) <= REAL_TOL, axis=-1) & ~degenerate[..., None]
     pose = np.where(real[..., None], pose.real + 0j, pose)
     pose = np.where(real[..., None], np.angle(np.exp(1j * pose)) + 0j, pose)
+    # real solutions first, the most upright (largest cos beta: mobile z axis up) leading
+    key = np.where(real, -np.cos(pose[..., 1].real), 2.0 + np.abs(pose.imag).sum(axis=-1))
+    order = np.argsort(key, axis=-1, kind="stable")
+    pose = np.take_along_axis(pose, order[..., None], axis=-2)
+    real = np.take_along_axis(real, order, axis=-1)
     return UPSUForward(pose=pose, real=real, multiplicity=_multiplicity(pose), degenerate=degenerate)
 
 

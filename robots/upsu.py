@@ -164,6 +164,14 @@ class UPSU(Robot):
             if len(p) > 1
         ]
 
+    def point_singularities(self, g: UPSUGeometry, curves: list[SingularityCurve]) -> np.ndarray:
+        """Joints ``(m, 2)`` of the singular curves whose image in the joint plane is a
+        single point (the "point diamonds" of fig. 3.36a: a whole line beta = +-pi/2 of the
+        output plane maps to one joint pair when A1, A2 lie on the X axis)."""
+        tol = 1e-6 * K.scale_of(g.g)
+        pts = [c.joints.mean(axis=0) for c in curves if np.ptp(c.joints, axis=0).max() <= tol]
+        return np.array(pts).reshape(-1, 2)
+
     def real_plane(
         self, g: UPSUGeometry, q: np.ndarray, n: int = 181
     ) -> tuple[list[np.ndarray], list[np.ndarray]]:

@@ -83,6 +83,12 @@ def test_joint_plane_locus_contains_the_isolated_points():
     g = r.presets["aligned-3.6.4"]
     curves = r.singularities(g)
     pts = np.concatenate([c.joints for c in curves])
+    diamonds = r.point_singularities(g, curves)
+    assert len(diamonds) == 2
     for beta in (-np.pi / 2, np.pi / 2):
         d0 = K.inverse(g.g, np.array([0.0, beta]))
         assert np.linalg.norm(pts - d0, axis=-1).min() < 1e-6
+        assert np.linalg.norm(diamonds - d0, axis=-1).min() < 1e-9
+    # off the X axis the points open into closed curves (the diamonds of fig. 3.36b)
+    perturbed = r.presets["perturbed"]
+    assert len(r.point_singularities(perturbed, r.singularities(perturbed))) == 0

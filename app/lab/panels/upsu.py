@@ -18,6 +18,7 @@ if TYPE_CHECKING:
 CURVE1 = (220, 40, 40)  # leg 1, red as in fig. 4.9f
 CURVE2 = (40, 80, 220)  # leg 2, blue
 LOCUS = (150, 150, 160)
+DIAMOND = (200, 30, 160)
 
 
 class UPSUPanel:
@@ -40,12 +41,21 @@ class UPSUPanel:
                 SOLUTIONS_ENTRY,
             ]
         )
+        self.joints = session.boards.get("joints")
+        if self.joints is not None:
+            self.joints.key([*self.joints.key_entries, ("point diamond (fig. 3.36a)", DIAMOND, "dot")])
         self._locus()
         session.on_change(self.update)
 
     def _locus(self) -> None:
         s = self.s
         self.real.curves("locus", s.robot.output_singularities(s.g, 121), LOCUS, thickness=0.003)
+        if self.joints is None:
+            return
+        points = s.robot.point_singularities(s.g, s.robot.singularities(s.g))
+        self.joints.hide("marker/diamond")
+        for i, p in enumerate(points):
+            self.joints.marker(f"diamond{i}", p, DIAMOND, radius=0.014)
 
     def update(self, changed: set[str]) -> None:
         s = self.s
