@@ -41,8 +41,9 @@ DEGENERATE_TOL = 1e-10
 @dataclass(frozen=True)
 class UPSUForward:
     """All eight FK solutions of a batch, real ones first (the most upright leading):
-    ``pose`` complex ``(*batch, 8, 2)`` = (alpha, beta); ``real``, ``multiplicity`` ``(*batch, 8)``; ``degenerate`` ``(*batch,)`` where
-    F vanishes identically (a positive-dimensional solution set, 4.4.3.2)."""
+    ``pose`` complex ``(*batch, 8, 2)`` = (alpha, beta); ``real``, ``multiplicity``
+    ``(*batch, 8)``; ``degenerate`` ``(*batch,)`` where F vanishes identically (a
+    positive-dimensional solution set, 4.4.3.2)."""
 
     pose: np.ndarray
     real: np.ndarray
@@ -106,44 +107,20 @@ def inverse(g: Geometry, pose: np.ndarray) -> np.ndarray:
 
 
 def _jac(g: Geometry, pose: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Residuals e_i - k_i and their derivatives d/d(alpha, beta), complex, for Newton."""
+    """Residuals e_i - k_i ``(..., 2)`` and their derivatives d/d(alpha, beta) ``(..., 2, 2)``
+    (complex-safe, for Newton): with p = Rz(alpha) B_i, e_i = cos(beta) (ax px + az bz) +
+    sin(beta) (ax bz - az px) + ay py."""
     A, B = g
-    a, b = pose[..., 0], pose[..., 1]
-    e = np.einsum("ij,...ijk,ik->...i", A, _rot_b(a, b, 0), B)
-    ea = np.einsum("ij,...ijk,ik->...i", A, _rot_b(a, b, 1), B)
-    eb = np.einsum("ij,...ijk,ik->...i", A, _rot_b(a, b, 2), B)
-    return e - k, np.stack([ea, eb], axis=-1)
-
-
-def _rot_b(alpha: np.ndarray, beta: np.ndarray, which: int) -> np.ndarray:
-    """R (which=0), dR/dalpha (1) or dR/dbeta (2), broadcast to ``(*batch, 2, 3, 3)``."""
-    if which == 0:
-        R = rotation(alpha, beta)
-    elif which == 1:
-        R = rotation(alpha + np.pi / 2, beta) - _fixed_axis_part(alpha, beta)
-    else:
-        R = rotation(alpha, beta + np.pi / 2) - _mobile_axis_part(alpha, beta)
-    return np.broadcast_to(R[..., None, :, :], (*R.shape[:-2], 2, 3, 3))
-
-
-def _fixed_axis_part(alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
-    """Ry(beta) (Rz(alpha + pi/2) - dRz/dalpha): the constant part of Rz's z row."""
-    cb, sb = np.cos(beta), np.sin(beta)
-    z = np.zeros_like(cb)
-    ry = np.stack([np.stack([cb, z, sb], -1), np.stack([z, z + 1, z], -1), np.stack([-sb, z, cb], -1)], -2)
-    e = np.zeros((*np.shape(cb), 3, 3), dtype=complex)
-    e[..., 2, 2] = 1.0
-    return ry @ e
-
-
-def _mobile_axis_part(alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
-    """(Ry(beta + pi/2) - dRy/dbeta) Rz(alpha): the constant part of Ry's y row."""
-    ca, sa = np.cos(alpha), np.sin(alpha)
-    z = np.zeros_like(ca)
-    rz = np.stack([np.stack([ca, -sa, z], -1), np.stack([sa, ca, z], -1), np.stack([z, z, z + 1], -1)], -2)
-    e = np.zeros((*np.shape(ca), 3, 3), dtype=complex)
-    e[..., 1, 1] = 1.0
-    return e @ rz
+    al, be = pose[..., 0, None], pose[..., 1, None]
+    ca, sa, cb, sb = np.cos(al), np.sin(al), np.cos(be), np.sin(be)
+    ax, ay, az = A[:, 0], A[:, 1], A[:, 2]
+    bx, by, bz = B[:, 0], B[:, 1], B[:, 2]
+    px, py = bx * ca - by * sa, bx * sa + by * ca
+    u, v = ax * px + az * bz, ax * bz - az * px
+    e = cb * u + sb * v + ay * py
+    e_alpha = -py * (cb * ax - sb * az) + ay * px
+    e_beta = -sb * u + cb * v
+    return e - k, np.stack([e_alpha, e_beta], axis=-1)
 
 
 def forward(g: Geometry, d: np.ndarray) -> UPSUForward:

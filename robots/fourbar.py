@@ -85,6 +85,8 @@ class FourBar(Robot):
     joint_names = ("theta_in",)
     pose_names = ("theta1", "theta2", "theta3")
     pose_angular = (True, True, True)
+    #: the rocker angle in the complex plane (with input theta3 both solutions share it: the
+    #: plane then shows one real point, the two modes differ in theta1 and theta2)
     complex_coordinate = "theta3"
     planar = True
     ee_dofs = ((False, False, False), False)

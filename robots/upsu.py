@@ -109,6 +109,8 @@ class UPSU(Robot):
     pose_angular = (True, True)
     complex_coordinate = "beta"
     planar = False
+    #: ~0.25 ms per row (eight companion eigenvalues and Newton): a REST batch stays ~5 s
+    max_fk_batch = 20_000
 
     def joint_specs(self, g: UPSUGeometry) -> tuple[JointSpec, ...]:
         return tuple(JointSpec(n, g.d_min, g.d_max, "u") for n in self.joint_names)
