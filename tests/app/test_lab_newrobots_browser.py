@@ -95,6 +95,7 @@ def test_taylor_panel_on_the_thesis_examples(open_lab):
     assert wait_for(lambda: "**3** cusps" in str(tp.live.content), 60)
     # drag the perturbation: the exact locus and the prediction follow
     assert wait_for(lambda: "curve/exact" in tp.image._nodes and "points/map" in tp.sign._nodes, 60)
+    assert tp.worker.wait_idle(60)
     before = np.array(tp.image._nodes["curve/exact"].points)
     tp._dragged(np.array([0.004, 0.002]))
     assert wait_for(lambda: "Δd3 = +0.004" in str(tp.live.content), 60)

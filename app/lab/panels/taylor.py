@@ -168,11 +168,12 @@ class TaylorPanel:
             self.data = data
             self._draw_map(data)
             if not np.any(dp) and "shape" in data:  # start at three times the probe, omega < 0
-                dp = np.zeros(2)
                 probe = 3 * np.asarray(data["shape"]["perturbation"])
-                dp[: len(probe)] = probe
                 with self._lock:
-                    self.dp = dp.copy()
+                    start = not np.any(self.dp)  # unless the student dragged meanwhile
+                    if start:
+                        self.dp[: len(probe)] = probe
+                    dp = self.dp.copy()
                 data = self.s.robot.taylor_stability(self.s.g, self._body(dp, False))
             self._place_handle()
         self._draw_perturbation(data, dp)
