@@ -25,15 +25,18 @@ from robots._params import GeometryEntry, field_message, geometry_entries, lengt
 from robots._workspace import WorkspaceSpec, orientation_names
 from robots.delta import Delta, DeltaGeometry
 from robots.fivebar import FiveBar, FiveBarGeometry
+from robots.fourbar import FourBar, FourBarGeometry
 from robots.hyrecro import HyReCRo, HyReCRoGeometry
 from robots.rprpr import RPRPR, RPRPRGeometry
 from robots.stewart import Stewart, StewartGeometry
 from robots.threerpr import ThreeRPR, ThreeRPRGeometry
 from robots.threerrr import ThreeRRR, ThreeRRRGeometry
+from robots.upsu import UPSU, UPSUGeometry
 
 #: kind -> robot instance, in the order the lab lists them.
 REGISTRY: dict[str, Robot] = {
-    r.kind: r for r in (RPRPR(), HyReCRo(), FiveBar(), ThreeRPR(), ThreeRRR(), Delta(), Stewart())
+    r.kind: r
+    for r in (RPRPR(), HyReCRo(), FiveBar(), ThreeRPR(), ThreeRRR(), Delta(), Stewart(), FourBar(), UPSU())
 }
 
 
@@ -50,6 +53,8 @@ __all__ = [
     "DeltaGeometry",
     "FiveBar",
     "FiveBarGeometry",
+    "FourBar",
+    "FourBarGeometry",
     "FKSolutions",
     "GeometryEntry",
     "HyReCRo",
@@ -70,6 +75,8 @@ __all__ = [
     "ThreeRPRGeometry",
     "ThreeRRR",
     "ThreeRRRGeometry",
+    "UPSU",
+    "UPSUGeometry",
     "WorkspaceSpec",
     "field_message",
     "geometry_entries",

@@ -14,12 +14,14 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from kinematics import FieldError, check_finite, check_positive
+from kinematics import taylor as T
 from kinematics import threerpr as K
+from robots import _taylor
 from robots._base import (
     FKSolutions,
     IKSolutions,
@@ -263,7 +265,52 @@ class ThreeRPR(PlatformFrameXYPhi, Robot):
             "analytic": self._verb_analytic,
             "transition": self._verb_transition,
             "cusps": self._verb_cusps,
+            "taylor-stability": self.taylor_stability,
         }
+
+    # -- second-order Taylor stability of isolated singularities (3.6.1-3.6.3) ------------
+
+    def taylor_model(self) -> T.Model:
+        """The 2-DOF 3RPR of 3.6.2 (rho3 kept constant): outputs (theta3, phi) with E at
+        polar angle theta3 about F and phi the direction of BE, inputs (rho1, rho2),
+        constraints (3.66)-(3.67), parameters g = (c2, c3, d3, l1, l3, beta, rho3) with
+        l1 = |ED| and ED at phi + pi - beta (3.65)."""
+        return T.Model(
+            ("theta3", "phi"), K.TAYLOR_G_NAMES, ("rho1", "rho2"), K.taylor_jacobian, K.taylor_inverse
+        )
+
+    def taylor_defaults(self, g: ThreeRPRGeometry) -> dict[str, float]:
+        """g0 of the design in the 3.6.2 parametrisation, rho3 at its home value."""
+        v = K.taylor_parameters(g.g, float(self.home(g)[2]))
+        return dict(zip(K.TAYLOR_G_NAMES, v.tolist(), strict=True))
+
+    #: the isolated singularities of 3.6.2 (lips) and 3.6.3 (f4), bodies of the verb
+    taylor_examples: ClassVar[dict[str, dict[str, Any]]] = {
+        "lips (3.6.2), ρ3 and c2": {
+            "parameters": {
+                "c2": 1.4,
+                "c3": 2.0,
+                "d3": -1.5,
+                "l1": 1.06,
+                "l3": 1.1,
+                "beta": 5.65,
+                "rho3": 2.800304375,
+            },
+            "point": {"theta3": 1.953791747, "phi": 1.571336043},
+            "perturb": ["rho3", "c2"],
+            "span": [1e-3, 1e-3],
+        },
+        "isolated quadruple f4 (3.6.3), d3 and β": {
+            "parameters": {"c2": 1.5, "c3": 0.5, "d3": 0.0, "l1": 0.5, "l3": 0.5, "beta": np.pi, "rho3": 1.0},
+            "point": {"theta3": np.pi, "phi": 0.0},
+            "perturb": ["d3", "beta"],
+            "span": [0.01, 0.01],
+        },
+    }
+
+    def taylor_stability(self, g: ThreeRPRGeometry, body: Mapping[str, Any]) -> dict[str, Any]:
+        """Taylor analysis of an isolated singularity (robots._taylor documents the body)."""
+        return _taylor.run(self.taylor_model(), self.taylor_defaults(g), body)
 
     def _verb_cusps(self, g: ThreeRPRGeometry, body: Mapping[str, Any]) -> dict[str, Any]:
         fixed, value, n = self.slice_options(g, body)

@@ -98,6 +98,34 @@ EXTRA_BODIES: dict[tuple[str, str], dict[str, Any]] = {
     ("3rrr", "planar-workspace"): {"phi": 0.0, "samples": 41},
     ("stewart", "collisions"): {},
     ("stewart", "fk-track"): {},
+    ("4bar", "configuration-space"): {"samples": 181},
+    ("2ups-u", "real-plane"): {"samples": 61},
+    ("2ups-u", "taylor-stability"): {
+        "point": {"alpha": 0.4, "beta": -1.5707963267948966},
+        "perturb": ["a1y", "a2z"],
+    },
+    ("2rpr-pr", "taylor-stability"): {
+        "point": {"phi": 3.141592653589793, "y": 0.0},
+        "perturb": ["alpha", "beta"],
+        "samples": 11,
+        "check": 3,
+        "perturbation": [0.01, -0.01],
+    },
+    ("3rpr", "taylor-stability"): {
+        "parameters": {
+            "c2": 1.4,
+            "c3": 2,
+            "d3": -1.5,
+            "l1": 1.06,
+            "l3": 1.1,
+            "beta": 5.65,
+            "rho3": 2.800304375,
+        },
+        "point": {"theta3": 1.953791747, "phi": 1.571336043},
+        "perturb": ["rho3", "c2"],
+        "span": [0.001, 0.001],
+        "samples": 11,
+    },
 }
 
 
@@ -118,7 +146,7 @@ def route_bodies() -> list[tuple[str, str, dict[str, Any]]]:
         out.append((f"{kind}/workspace-sweep", f"/api/v1/robots/{kind}/workspace-sweep", sweep))
         for verb in r.extra_verbs():
             body = dict(EXTRA_BODIES[(kind, verb)])
-            if (kind, verb) == ("5r", "real-plane"):
+            if (kind, verb) in (("5r", "real-plane"), ("2ups-u", "real-plane")):
                 body["joints"] = _home(kind)
             if (kind, verb) == ("stewart", "collisions"):
                 body["pose"] = _real_pose(kind)

@@ -28,13 +28,16 @@ from typing import TYPE_CHECKING, Protocol
 from app.lab.panels.complex_plane import ComplexPlanePanel
 from app.lab.panels.delta import DeltaPanel
 from app.lab.panels.fivebar import FiveBarPanel
+from app.lab.panels.fourbar import FourBarPanel
 from app.lab.panels.hyrecro import HyReCRoPanel
 from app.lab.panels.joint_plane import JointPlanePanel
 from app.lab.panels.real_robot import RealRobotPanel
 from app.lab.panels.rprpr import RPRPRPanel
 from app.lab.panels.stewart import StewartPanel
+from app.lab.panels.taylor import TaylorPanel
 from app.lab.panels.threerpr import ThreeRPRPanel
 from app.lab.panels.threerrr import ThreeRRRPanel
+from app.lab.panels.upsu import UPSUPanel
 from app.lab.panels.workspace import WorkspacePanel
 
 if TYPE_CHECKING:
@@ -51,7 +54,7 @@ class Panel(Protocol):
 PanelFactory = Callable[["Session"], Panel]
 
 #: panels offered for every robot whose ``applies(robot)`` is true, in this order
-GENERIC_PANELS: list[type] = [ComplexPlanePanel, JointPlanePanel, WorkspacePanel, RealRobotPanel]
+GENERIC_PANELS: list[type] = [ComplexPlanePanel, JointPlanePanel, WorkspacePanel, RealRobotPanel, TaylorPanel]
 
 #: robot kind -> extra panels
 ROBOT_PANELS: dict[str, list[type]] = {
@@ -62,6 +65,8 @@ ROBOT_PANELS: dict[str, list[type]] = {
     "hyrecro": [HyReCRoPanel],
     "delta": [DeltaPanel],
     "stewart": [StewartPanel],
+    "4bar": [FourBarPanel],
+    "2ups-u": [UPSUPanel],
 }
 
 
