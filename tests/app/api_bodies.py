@@ -101,6 +101,26 @@ EXTRA_BODIES: dict[tuple[str, str], dict[str, Any]] = {
 }
 
 
+#: a dynamic simulation of the 5R (fig. 4.14's start, a reference outside the locus)
+SIMULATE_5R: dict[str, Any] = {
+    "inertia": {"m1": 1.0, "mP": 0.1, "J2": 0.1, "g": 9.81, "b": 0.1, "b_passive": 0.02},
+    "start": {
+        "joints": {"theta1": 0.0, "theta2": 3.14159},
+        "assembly_mode": 0,
+        "velocities": {"theta1": 0.1, "theta2": 0.0},
+    },
+    "references": [
+        {"t": 0.0, "joints": {"theta1": 2.0, "theta2": -1.14}},
+        {"t": 0.2, "joints": {"theta1": 0.9, "theta2": -2.24}},
+    ],
+    "gains": {"kp": 20.0, "ki": {"theta1": 1.0, "theta2": 1.0}, "kd": 5.0, "tau_max": 20.0},
+    "law": "pid",
+    "duration": 0.4,
+    "dt": 0.002,
+    "samples": 50,
+}
+
+
 def route_bodies() -> list[tuple[str, str, dict[str, Any]]]:
     """(id, path, valid body) for every POST route of every robot."""
     out = []
@@ -127,4 +147,6 @@ def route_bodies() -> list[tuple[str, str, dict[str, Any]]]:
             if (kind, verb) == ("hyrecro", "feasible-region"):
                 body["pose"] = _real_pose(kind)
             out.append((f"{kind}/{verb}", f"/api/v1/robots/{kind}/{verb}", {"geometry": geo, **body}))
+        if kind == "5r":
+            out.append(("5r/simulate", "/api/v1/robots/5r/simulate", {"geometry": geo, **SIMULATE_5R}))
     return out

@@ -1,0 +1,171 @@
+"""Dynamic simulation of the robots that have a rigid-body model (thesis 4.4.7): the
+model's parameters (masses, inertias, gravity, friction) as a frozen dataclass per kind, and
+the construction of a :class:`kinematics.dynamics.Simulation` from names and JSON-like
+values (FieldError naming the field on bad input). The maths is in
+:mod:`kinematics.dynamics`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from kinematics import FieldError
+from kinematics.dynamics import (
+    LAWS,
+    ConstrainedModel,
+    FiveBarInertia,
+    FiveBarModel,
+    Gains,
+    Law,
+    Reference,
+    Simulation,
+    Trajectory,
+)
+from robots._base import Robot
+
+#: kinds with a dynamic model -> the dataclass of its inertial parameters
+INERTIA: dict[str, type[FiveBarInertia]] = {"5r": FiveBarInertia}
+#: longest synchronous run (integration steps)
+MAX_STEPS = 20_000
+#: most samples returned by one run
+MAX_SAMPLES = 10_000
+
+
+def has_dynamics(robot: Robot) -> bool:
+    return robot.kind in INERTIA
+
+
+def inertia(robot: Robot, values: Mapping[str, Any] | None = None) -> FiveBarInertia:
+    """The robot's default inertial parameters updated with ``values`` (FieldError
+    ``inertia.<name>`` on an unknown name or a bad value)."""
+    cls = _inertia_class(robot)
+    values = dict(values or {})
+    known = {f.name for f in dataclasses.fields(cls)}
+    for name in values:
+        if name not in known:
+            raise FieldError(f"inertia.{name}", f"unknown field; {robot.kind} has {sorted(known)}")
+    return cls(**values)
+
+
+def model(robot: Robot, g: Any, inertia_: FiveBarInertia) -> ConstrainedModel:
+    """The constrained rigid-body model of ``robot`` with geometry ``g``."""
+    _inertia_class(robot)
+    return FiveBarModel(g.g, inertia_)
+
+
+def _inertia_class(robot: Robot) -> type[FiveBarInertia]:
+    if robot.kind not in INERTIA:
+        raise FieldError("kind", f"no dynamic model for {robot.kind}; available for {sorted(INERTIA)}")
+    return INERTIA[robot.kind]
+
+
+def per_joint(robot: Robot, value: float | Mapping[str, float], field: str) -> tuple[float, ...]:
+    """A gain given as one number (every joint) or ``{joint: number}`` (all joints)."""
+    if isinstance(value, Mapping):
+        missing = [n for n in robot.joint_names if n not in value]
+        unknown = [n for n in value if n not in robot.joint_names]
+        if unknown:
+            raise FieldError(
+                f"{field}.{unknown[0]}", f"unknown joint; {robot.kind} has {list(robot.joint_names)}"
+            )
+        if missing:
+            raise FieldError(f"{field}.{missing[0]}", "missing")
+        return tuple(value[n] for n in robot.joint_names)
+    return (value,) * len(robot.joint_names)
+
+
+def joint_vector(robot: Robot, values: Mapping[str, Any], field: str) -> tuple[float, ...]:
+    """One joint vector from ``{name: number}``, inside the declared ranges (FieldError
+    naming the joint)."""
+    q = robot.parse_joints(values, field)
+    if q.ndim != 1:
+        raise FieldError(field, "must be one joint vector, not a batch")
+    return tuple(float(v) for v in q)
+
+
+#: largest actuated joint rate accepted at the start (rad/s)
+MAX_RATE = 100.0
+
+
+def joint_rates(robot: Robot, values: Mapping[str, Any], field: str) -> tuple[float, ...]:
+    """Actuated joint rates from ``{name: number}``, each within +-:data:`MAX_RATE`."""
+    for name in values:
+        if name not in robot.joint_names:
+            raise FieldError(f"{field}.{name}", f"unknown joint; {robot.kind} has {list(robot.joint_names)}")
+    out = []
+    for name in robot.joint_names:
+        if name not in values:
+            raise FieldError(f"{field}.{name}", "missing")
+        v = values[name]
+        if not isinstance(v, int | float) or isinstance(v, bool) or not abs(v) <= MAX_RATE:
+            raise FieldError(f"{field}.{name}", f"must be a number in [-{MAX_RATE}, {MAX_RATE}] rad/s")
+        out.append(float(v))
+    return tuple(out)
+
+
+def start(
+    robot: Robot,
+    g: Any,
+    inertia_: FiveBarInertia,
+    joints: Sequence[float],
+    assembly_mode: int,
+    gains: Gains,
+    law: Law,
+    dt: float = 1e-3,
+    velocities: Sequence[float] | None = None,
+) -> Simulation:
+    """A simulation at rest (or with actuated ``velocities``) at ``joints`` in
+    ``assembly_mode``."""
+    if law not in LAWS:
+        raise FieldError("law", f"must be one of {list(LAWS)}")
+    m = model(robot, g, inertia_)
+    if assembly_mode not in (0, 1):
+        raise FieldError("start.assembly_mode", "must be 0 or 1 (the 5R has two assembly modes)")
+    rates = tuple(velocities) if velocities is not None else (0.0, 0.0)
+    s = m.assemble((float(joints[0]), float(joints[1])), assembly_mode, (rates[0], rates[1]))  # type: ignore[attr-defined]
+    return Simulation(m, gains, law, s.q, s.qd, dt=dt)
+
+
+@dataclass(frozen=True)
+class SimulationRun:
+    """A finished run: its trajectory and the wall time it took (s)."""
+
+    trajectory: Trajectory
+    seconds: float
+
+
+def run(sim: Simulation, duration: float, references: Sequence[Reference], samples: int) -> SimulationRun:
+    """Run ``sim`` for ``duration`` seconds with the step ``references`` (the first at
+    t = 0), returning at most ``samples`` + 1 samples. Bounded by :data:`MAX_STEPS`;
+    a diverging or degenerate integration is a FieldError, never NaN."""
+    steps = int(math.ceil(duration / sim.dt - 1e-9))
+    if steps > MAX_STEPS:
+        raise FieldError(
+            "duration",
+            f"duration / dt = {steps} steps; at most {MAX_STEPS} per request (raise dt or split the run)",
+        )
+    if not 2 <= samples <= MAX_SAMPLES:
+        raise FieldError("samples", f"must lie in [2, {MAX_SAMPLES}]")
+    if references and references[0].t != 0.0:
+        raise FieldError("references.0.t", "the first reference must start at t = 0")
+    for i in range(1, len(references)):
+        if references[i].t < references[i - 1].t:
+            raise FieldError(f"references.{i}.t", "references must be sorted by time")
+    every = max(1, math.ceil(steps / samples))
+    t0 = time.perf_counter()
+    try:
+        traj = sim.run(steps, references, every=every)
+    except (FloatingPointError, ZeroDivisionError, OverflowError):
+        raise FieldError(
+            "gains", "the integration diverged: lower the gains or tau_max, or reduce dt"
+        ) from None
+    if not np.all(np.isfinite(traj.tau)):
+        raise FieldError("gains", "the integration diverged: lower the gains or tau_max, or reduce dt")
+    return SimulationRun(traj, time.perf_counter() - t0)

@@ -1,0 +1,109 @@
+"""POST /robots/{kind}/simulate: the dynamic simulation over REST (thesis 4.4.7)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+from api_bodies import SIMULATE_5R, client
+
+URL = "/api/v1/robots/5r/simulate"
+F = {"theta1": 2.0, "theta2": math.pi + 2.0 - 2 * math.pi}
+
+
+def _body(**over: Any) -> dict[str, Any]:
+    body = {
+        "start": {"joints": {"theta1": 0.0, "theta2": math.pi}, "assembly_mode": 0},
+        "references": [{"t": 0.0, "joints": F}],
+        "gains": {"kp": 20.0, "kd": 5.0},
+        "inertia": {"b": 0.1, "b_passive": 0.02},
+        "duration": 6.0,
+        "samples": 600,
+    }
+    body.update(over)
+    return body
+
+
+def test_outside_reference_reflects_repeatedly_fig_4_14c() -> None:
+    r = client().post(URL, json=_body())
+    assert r.status_code == 200, r.text
+    d = r.json()
+    n = len(d["t"])
+    assert n == 601 and d["steps"] == 6000
+    for key in ("theta1", "theta2"):
+        assert len(d["joints"][key]) == n and len(d["effort"][key]) == n
+    assert len(d["pose"]["x"]) == n and len(d["det_j"]) == n
+    mode = np.array(d["assembly_mode"])
+    # reflections counted from the sampled labels agree with the per-step events
+    label_changes = int(np.count_nonzero(np.diff(mode)))
+    assert 6 <= label_changes <= len(d["mode_changes"])
+    assert np.all(np.sign(np.array(d["det_j"])[mode == 0]) >= 0)
+    assert abs(d["det_j"][-1]) < 1e-2
+    assert max(abs(v) for v in d["effort"]["theta1"]) == pytest.approx(20.0)
+
+
+def test_controller_off_reports_a_small_energy_drift() -> None:
+    body = _body(law="off", inertia={"g": 9.81}, references=[], duration=3.0)
+    body["start"]["velocities"] = {"theta1": 0.0, "theta2": 3.0}
+    d = client().post(URL, json=body).json()
+    assert d["mode_changes"] and d["energy_drift"] < 1e-6
+
+
+def test_the_fuzz_seed_runs() -> None:
+    r = client().post(URL, json=SIMULATE_5R)
+    assert r.status_code == 200, r.text
+    assert r.json()["t"][-1] == pytest.approx(0.4)
+
+
+@pytest.mark.parametrize(
+    ("over", "loc"),
+    [
+        ({"law": "magic"}, ["body", "law"]),
+        ({"duration": 100.0}, ["body", "duration"]),
+        ({"dt": 0.5}, ["body", "dt"]),
+        ({"start": {"joints": F}}, ["body", "start", "joints"]),
+        (
+            {"start": {"joints": {"theta1": 0.0, "theta2": 3.1}, "assembly_mode": 2}},
+            ["body", "start", "assembly_mode"],
+        ),
+        ({"inertia": {"m9": 1.0}}, ["body", "inertia", "m9"]),
+        ({"inertia": {"m2": -1.0}}, ["body", "inertia", "m2"]),
+        ({"gains": {"kp": {"theta1": 1.0}}}, ["body", "gains", "kp", "theta2"]),
+        ({"gains": {"tau_max": 0.0}}, ["body", "gains", "tau_max"]),
+        ({"references": [{"t": 1.0, "joints": F}]}, ["body", "references", "0", "t"]),
+        (
+            {"references": [{"t": 0.0, "joints": F}, {"t": 2.0, "joints": F}, {"t": 1.0, "joints": F}]},
+            ["body", "references", "2", "t"],
+        ),
+        (
+            {"references": [{"t": 0.0, "joints": {"theta1": 0.0}}]},
+            ["body", "references", "0", "joints", "theta2"],
+        ),
+    ],
+    ids=[
+        "law",
+        "too-many-steps",
+        "dt",
+        "not-assemblable",
+        "mode",
+        "unknown-inertia",
+        "negative-mass",
+        "gain-missing-joint",
+        "tau-max",
+        "first-reference-late",
+        "unsorted",
+        "reference-missing-joint",
+    ],
+)
+def test_bad_input_is_a_422_naming_the_field(over: dict[str, Any], loc: list[str]) -> None:
+    r = client().post(URL, json=_body(**over))
+    assert r.status_code == 422, r.text
+    got = r.json()["detail"][0]["loc"]
+    assert [str(x) for x in got[: len(loc)]] == loc, got
+
+
+def test_a_robot_without_a_model_is_a_404() -> None:
+    r = client().post("/api/v1/robots/3rpr/simulate", json=_body())
+    assert r.status_code == 404 and "5r" in r.json()["detail"]
