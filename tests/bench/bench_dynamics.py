@@ -1,0 +1,90 @@
+"""Dynamic simulation speed and energy drift (thesis 4.4.7). A script, not a test: prints
+medians.
+
+    .venv/bin/python tests/bench/bench_dynamics.py
+
+1. Simulated seconds per wall second of the 5R under PID (fig. 4.14c: a reference outside
+   the singularity locus, repeated reflections), dt = 1 ms and 2 ms, one thread (CPU time
+   and wall time). The lab animates in real time at 30 fps when this is > 1 (each frame
+   integrates 1/30 s).
+2. Energy drift with the controller off and no friction (gravity on, two swings through
+   parallel singularities, 5 s): max |E - E0| / |E0| for dt = 0.5, 1, 2 ms.
+3. REST: one 5 s simulate request, median wall seconds.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+
+from kinematics.dynamics import FiveBarInertia, FiveBarModel, Gains, Reference, Simulation  # noqa: E402
+
+G5 = (1.0, 1.0, 1.0, 1.0, 1.0)
+START = (0.0, math.pi)
+F = (2.0, 2.0 - math.pi)
+
+
+def bench_speed(dt: float, seconds: float = 5.0, repeats: int = 5) -> None:
+    model = FiveBarModel(G5, FiveBarInertia(b=0.1, b_passive=0.02))
+    s = model.assemble(START, 0)
+    cpu, wall = [], []
+    for _ in range(repeats):
+        sim = Simulation(model, Gains.uniform(2, 20, 0, 5, 20), "pid", s.q, s.qd, dt=dt)
+        t, w = time.thread_time(), time.perf_counter()
+        sim.run(round(seconds / dt), [Reference(0.0, F)], every=10)
+        cpu.append(time.thread_time() - t)
+        wall.append(time.perf_counter() - w)
+    c, w = statistics.median(cpu), statistics.median(wall)
+    print(
+        f"5R PID, dt {dt * 1e3:g} ms: {seconds / c:.1f} simulated s per CPU s, "
+        f"{seconds / w:.1f} per wall s ({c / round(seconds / dt) * 1e6:.0f} us per step)"
+    )
+
+
+def bench_drift() -> None:
+    model = FiveBarModel(G5, FiveBarInertia(g=9.81, mP=0.5))
+    s = model.assemble(START, 0, (2.0, -1.0))
+    for dt in (5e-4, 1e-3, 2e-3):
+        sim = Simulation(model, Gains.uniform(2, 0, 0, 0, 1), "off", s.q, s.qd, dt=dt)
+        tr = sim.run(round(5.0 / dt), every=1)
+        print(
+            f"energy drift, controller off, no friction, 5 s, dt {dt * 1e3:g} ms: "
+            f"{tr.energy_drift:.2e} ({len(tr.mode_changes)} singularity crossings)"
+        )
+
+
+def bench_rest(repeats: int = 5) -> None:
+    from fastapi.testclient import TestClient
+
+    from app.api import create_app
+
+    c = TestClient(create_app(), base_url="http://127.0.0.1")
+    body = {
+        "start": {"joints": {"theta1": 0.0, "theta2": math.pi}},
+        "references": [{"t": 0.0, "joints": {"theta1": F[0], "theta2": F[1]}}],
+        "inertia": {"b": 0.1, "b_passive": 0.02},
+        "duration": 5.0,
+    }
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        r = c.post("/api/v1/robots/5r/simulate", json=body)
+        times.append(time.perf_counter() - t)
+        assert r.status_code == 200, r.text
+    print(f"REST simulate 5 s (5000 steps): median {statistics.median(times):.3f} s wall")
+
+
+if __name__ == "__main__":
+    print("load:", os.getloadavg())
+    bench_speed(1e-3)
+    bench_speed(2e-3)
+    bench_drift()
+    bench_rest()
