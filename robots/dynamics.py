@@ -54,6 +54,11 @@ def inertia(robot: Robot, values: Mapping[str, Any] | None = None) -> FiveBarIne
     return cls(**values)
 
 
+def inertia_fields(robot: Robot) -> dict[str, dict[str, str]]:
+    """Unit and meaning of each inertial parameter of ``robot`` (the lab's labels)."""
+    return _inertia_class(robot).field_info()
+
+
 def model(robot: Robot, g: Any, inertia_: FiveBarInertia) -> ConstrainedModel:
     """The constrained rigid-body model of ``robot`` with geometry ``g``."""
     _inertia_class(robot)

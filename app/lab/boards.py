@@ -440,9 +440,11 @@ class Board:
             if key.startswith(prefix):
                 node.visible = visible  # type: ignore[attr-defined]
 
-    def on_click(self, callback: Callable[[np.ndarray], None]) -> None:
-        """Call ``callback(uv)`` when the board background is clicked."""
-        self._click = callback
+    def on_click(self, callback: Callable[[np.ndarray], None] | None) -> Callable[[np.ndarray], None] | None:
+        """Call ``callback(uv)`` when the board background is clicked; returns the callback
+        it replaces (a panel that takes the clicks over hands them back with it)."""
+        previous, self._click = self._click, callback
+        return previous
 
     def draggable(
         self, name: str, uv: Sequence[float], callback: Callable[[np.ndarray], None]

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Protocol
 
 from app.lab.panels.complex_plane import ComplexPlanePanel
 from app.lab.panels.delta import DeltaPanel
+from app.lab.panels.dynamics import DynamicsPanel
 from app.lab.panels.fivebar import FiveBarPanel
 from app.lab.panels.hyrecro import HyReCRoPanel
 from app.lab.panels.joint_plane import JointPlanePanel
@@ -52,6 +53,8 @@ PanelFactory = Callable[["Session"], Panel]
 
 #: panels offered for every robot whose ``applies(robot)`` is true, in this order
 GENERIC_PANELS: list[type] = [ComplexPlanePanel, JointPlanePanel, WorkspacePanel, RealRobotPanel]
+#: the dynamic simulation, for robots with a rigid-body model (after the joint plane it draws on)
+GENERIC_PANELS.append(DynamicsPanel)
 
 #: robot kind -> extra panels
 ROBOT_PANELS: dict[str, list[type]] = {

@@ -1,0 +1,287 @@
+"""Dynamics tab (PaRoLa 4.4.7, fig. 4.14): the robot under PID (or computed-torque) control
+with its rigid-body dynamics, animated in real time.
+
+**Start** runs the simulation from the FK tab's joints and assembly mode; clicks in the joint
+space then set step references (the joint plane's own click-to-FK is handed back on
+**Pause**). The joint trajectory is drawn over the singularity locus in the colour of its
+assembly mode (the sign of det J), so every reflection at the locus changes the colour; the
+mode button shows the current one, and a uPlot chart shows the actuator effort. A thread
+integrates 1/30 s per frame (:mod:`kinematics.dynamics` runs several times faster than
+real time) and moves the robot through ``session.set_joints`` with the simulated pose as the
+hint, so the drawn assembly mode is the one the dynamics chose.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import deque
+from typing import TYPE_CHECKING
+
+import numpy as np
+import viser.uplot as uplot
+
+from kinematics import FieldError
+from kinematics.dynamics import Gains, Simulation, Trajectory
+from robots import dynamics, field_message
+
+if TYPE_CHECKING:
+    from app.lab.session import Session
+
+#: trajectory colour per assembly-mode label (0: det J > 0) and the mode button's colour
+MODE_COLORS = ((40, 110, 200), (230, 120, 20))
+MODE_BUTTON = ("blue", "orange")
+MODE_NAMES = ("det J > 0", "det J < 0")
+REFERENCE_COLOR = (20, 150, 60)
+LAWS = {"PID": "pid", "computed torque": "computed_torque", "motors off": "off"}
+FPS = 30.0
+#: integration steps per trajectory sample (10 ms at the default step)
+SAMPLE_EVERY = 10
+#: trajectory samples kept for the joint-plane trail and the effort chart
+TRAIL = 1500
+#: the inertial parameters offered as number boxes (the others keep their defaults)
+EDITABLE = ("m1", "m2", "m3", "m4", "mP", "b", "b_passive")
+GRAVITY = 9.81
+
+
+class DynamicsPanel:
+    @staticmethod
+    def applies(robot: object) -> bool:
+        return dynamics.has_dynamics(robot)  # type: ignore[arg-type]
+
+    def __init__(self, session: Session) -> None:
+        self.s = session
+        self.board = session.boards["joints"]
+        self.sim: Simulation | None = None
+        self.reflections = 0
+        self._lock = threading.Lock()
+        self._running = threading.Event()
+        self._closed = threading.Event()
+        self._driving = False  #: True while this panel moves the session's joints
+        self._saved_click = None
+        self._trail: deque[tuple[float, float, float, int, float, float]] = deque(maxlen=TRAIL)
+        self._frame_times: deque[float] = deque(maxlen=31)
+        self._frames = 0
+        defaults = dynamics.inertia(session.robot)
+        fields = dynamics.inertia_fields(session.robot)
+        gui = session.client.gui
+        with session.tabs.add_tab("Dynamics"):
+            gui.add_markdown(
+                "The robot under joint control with its dynamics (fig. 4.14). **Start**, then "
+                "click the joint space: a step reference. Outside the singularity locus the "
+                "robot reflects at it and changes assembly mode (colour)."
+            )
+            self.run_button = gui.add_button("Start", icon="player-play")
+            self.reset_button = gui.add_button("Reset to the FK joints", icon="refresh")
+            self.mode_button = gui.add_button(
+                f"Assembly mode: {MODE_NAMES[0]}", color=MODE_BUTTON[0], disabled=True
+            )
+            self.info = gui.add_markdown("")
+            self.law = gui.add_dropdown("Control law", tuple(LAWS), initial_value="PID")
+            self.kp = gui.add_slider("kp", 0.0, 200.0, 0.5, 20.0, hint="proportional gain (torque per rad)")
+            self.ki = gui.add_slider("ki", 0.0, 50.0, 0.5, 0.0, hint="integral gain (torque per rad s)")
+            self.kd = gui.add_slider("kd", 0.0, 50.0, 0.1, 5.0, hint="derivative gain (torque per rad/s)")
+            self.tau_max = gui.add_slider("tau_max", 0.5, 100.0, 0.5, 20.0, hint="actuator saturation")
+            with gui.add_folder("Masses, friction, gravity", expand_by_default=False):
+                self.gravity = gui.add_checkbox(f"Gravity (-y, {GRAVITY} u/s^2)", False)
+                self.numbers = {
+                    name: gui.add_number(
+                        f"{name} [{fields[name]['unit']}]",
+                        float(getattr(defaults, name)),
+                        min=0.0,
+                        step=0.01,
+                        hint=fields[name]["doc"],
+                    )
+                    for name in EDITABLE
+                }
+            names = session.robot.joint_names
+            self.plot = gui.add_uplot(
+                (np.zeros(2), np.zeros(2), np.zeros(2)),
+                (
+                    uplot.Series(label="t [s]"),
+                    uplot.Series(label=f"tau {names[0]}", stroke="#2860c8", width=2),
+                    uplot.Series(label=f"tau {names[1]}", stroke="#e07814", width=2),
+                ),
+                title="Actuator effort [kg u^2/s^2]",
+                aspect=1.6,
+            )
+        self.run_button.on_click(lambda _e: self.pause() if self._running.is_set() else self.start())
+        self.reset_button.on_click(lambda _e: self.reset())
+        for h in (self.law, self.kp, self.ki, self.kd, self.tau_max, self.gravity, *self.numbers.values()):
+            h.on_update(lambda _e: self._configure())
+        self.board.key(
+            [
+                *self.board.key_entries,
+                (f"trajectory, {MODE_NAMES[0]}", MODE_COLORS[0], "line"),
+                (f"trajectory, {MODE_NAMES[1]}", MODE_COLORS[1], "line"),
+                ("reference (click while running)", REFERENCE_COLOR, "dot"),
+            ]
+        )
+        self._thread: threading.Thread | None = None  #: the animation, started by Start
+        session.on_change(self.update)
+
+    # ------------------------------------------------------------------ controls
+
+    def _gains(self) -> Gains:
+        n = len(self.s.robot.joint_names)
+        return Gains.uniform(
+            n, float(self.kp.value), float(self.ki.value), float(self.kd.value), float(self.tau_max.value)
+        )
+
+    def _inertia(self) -> dynamics.FiveBarInertia:
+        values: dict[str, float] = {name: float(h.value) for name, h in self.numbers.items()}
+        values["g"] = GRAVITY if self.gravity.value else 0.0
+        return dynamics.inertia(self.s.robot, values)
+
+    def _configure(self) -> None:
+        """Apply the widgets to the running simulation (its state is kept)."""
+        try:
+            gains, inertia = self._gains(), self._inertia()
+        except FieldError as exc:
+            self.s.notify(f"Invalid value: {field_message(exc)}")
+            return
+        with self._lock:
+            if self.sim is not None:
+                self.sim.gains = gains
+                self.sim.law = LAWS[self.law.value]  # type: ignore[assignment]
+                self.sim.model = dynamics.model(self.s.robot, self.s.g, inertia)
+
+    def _build(self) -> Simulation | None:
+        """A simulation at rest at the FK tab's joints and selected assembly mode."""
+        s = self.s
+        try:
+            mode = int(s.order[s.selected])
+            return dynamics.start(
+                s.robot,
+                s.g,
+                self._inertia(),
+                s.q,
+                mode,
+                self._gains(),
+                LAWS[self.law.value],  # type: ignore[arg-type]
+            )
+        except FieldError as exc:
+            s.notify(f"Cannot simulate from here: {field_message(exc)}")
+            return None
+
+    def start(self) -> None:
+        with self._lock:
+            if self.sim is None:
+                self.sim = self._build()
+                self.reflections = 0
+                self._trail.clear()
+            if self.sim is None:
+                return
+            self.board.marker("dyn-ref", self.sim.reference, REFERENCE_COLOR, radius=0.018)
+        self._saved_click = self.board.on_click(self.set_reference)
+        self.run_button.label, self.run_button.icon = "Pause", "player-pause"
+        self._running.set()
+        if self._thread is None and not self._closed.is_set():
+            self._thread = threading.Thread(target=self._loop, name="dynamics-animation", daemon=True)
+            self._thread.start()
+
+    def pause(self) -> None:
+        self._running.clear()
+        self.board.on_click(self._saved_click)
+        self.run_button.label, self.run_button.icon = "Start", "player-play"
+
+    def reset(self) -> None:
+        """Forget the simulation: the next Start begins at the FK tab's joints, at rest."""
+        if self._running.is_set():
+            self.pause()
+        with self._lock:
+            self.sim = None
+            self.reflections = 0
+            self._trail.clear()
+        self.board.hide("curve/dyn-trail")
+        self.board.hide("marker/dyn-ref")
+        self.info.content = ""
+
+    def set_reference(self, uv: np.ndarray) -> None:
+        """A step reference for the actuated joints (a click in the joint space)."""
+        with self._lock:
+            if self.sim is None:
+                return
+            self.sim.set_reference(np.asarray(uv, dtype=float))
+        self.board.marker("dyn-ref", uv, REFERENCE_COLOR, radius=0.018)
+
+    # ------------------------------------------------------------------ animation
+
+    def _loop(self) -> None:
+        period = 1.0 / FPS
+        due = time.perf_counter()
+        while not self._closed.is_set():
+            if not self._running.wait(0.2):
+                due = time.perf_counter()
+                continue
+            try:
+                self.frame(period)
+            except (FieldError, ArithmeticError, ValueError) as exc:
+                self.pause()
+                self.s.notify(f"Simulation stopped: {exc}")
+            due += period
+            now = time.perf_counter()
+            if due < now - period:  # behind (a loaded machine): do not try to catch up
+                due = now
+            self._closed.wait(max(0.0, due - now))
+
+    def frame(self, seconds: float) -> Trajectory | None:
+        """Integrate ``seconds`` of simulated time and show the result."""
+        with self._lock:
+            sim = self.sim
+            if sim is None:
+                return None
+            tr = sim.run(max(1, round(seconds / sim.dt)), every=SAMPLE_EVERY)
+            self.reflections += len(tr.mode_changes)
+            t_now = sim.time
+        self._frame_times.append(time.perf_counter())
+        self._frames += 1
+        for k in range(1, len(tr.t)):
+            self._trail.append(
+                (tr.t[k], tr.theta[k, 0], tr.theta[k, 1], int(tr.mode[k]), tr.tau[k, 0], tr.tau[k, 1])
+            )
+        self._driving = True
+        try:
+            self.s.set_joints(tr.theta[-1], pose_hint=tr.pose[-1])
+        finally:
+            self._driving = False
+        self._draw(int(tr.mode[-1]), float(tr.det_j[-1]), t_now)
+        return tr
+
+    def _draw(self, mode: int, det_j: float, t_now: float) -> None:
+        trail = np.array(self._trail, dtype=float).reshape(-1, 6)
+        if len(trail) >= 2:
+            theta, modes = trail[:, 1:3], trail[:, 3].astype(int)
+            jump = np.abs(np.diff(theta, axis=0)).max(axis=1) > np.pi  # wrapped around the torus
+            change = np.diff(modes) != 0
+            lines, colors = [], []
+            for piece in np.split(np.arange(len(theta)), np.flatnonzero(jump | change) + 1):
+                start = piece[0] - 1 if piece[0] > 0 and change[piece[0] - 1] else piece[0]
+                lines.append(theta[start : piece[-1] + 1])
+                colors.append(MODE_COLORS[modes[piece[-1]]])
+            self.board.curves("dyn-trail", lines, colors, thickness=0.005)
+        label = f"Assembly mode: {MODE_NAMES[mode]}"
+        if self.mode_button.label != label:
+            self.mode_button.label, self.mode_button.color = label, MODE_BUTTON[mode]
+        if self._frames % 3 == 0 and len(trail) >= 2:
+            self.plot.data = (trail[:, 0], trail[:, 4], trail[:, 5])
+            times = self._frame_times
+            fps = (
+                (len(times) - 1) / (times[-1] - times[0]) if len(times) > 1 and times[-1] > times[0] else 0.0
+            )
+            self.info.content = (
+                f"t = {t_now:.2f} s · reflections: **{self.reflections}** · "
+                f"det J = {det_j:+.4f} · {fps:.0f} fps"
+            )
+
+    # ------------------------------------------------------------------ session events
+
+    def update(self, changed: set[str]) -> None:
+        if self._driving:
+            return
+        if "geometry" in changed or "q" in changed or "selection" in changed:
+            self.reset()  # the student moved the robot: the next Start begins there
+
+    def close(self) -> None:
+        self._closed.set()
+        self._running.clear()

@@ -1,0 +1,76 @@
+"""The 5R's Dynamics tab in a real headless Chromium (thesis 4.4.7, fig. 4.14): from the
+page, start the simulation at (theta1, theta2) = (0, pi), click a reference outside the
+singularity locus, and watch the robot reflect at the locus: the trajectory is drawn in
+both modes' colours, the mode button changes colour, the effort chart saturates, the drawn
+robot is the simulated assembly mode; Pause hands the joint-space click back to the FK."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from conftest import (
+    board_world,
+    choose,
+    choose_view,
+    click_world,
+    drawn_robot,
+    expected_robot,
+    set_slider,
+    wait_for,
+)
+
+from app.lab.panels.dynamics import MODE_BUTTON, MODE_COLORS
+
+pytestmark = pytest.mark.browser
+
+F = np.array([2.0, 2.0 - math.pi])  # outside the region enclosed by the locus (fig. 4.14b)
+
+
+def _panel(s):
+    return next(p for p in s.panels if type(p).__name__ == "DynamicsPanel")
+
+
+@pytest.mark.parametrize("viewport", [(1400, 900)], ids=["desktop"])
+def test_outside_reference_reflects_at_the_locus(open_lab, viewport):
+    tab = open_lab("5r", viewport=viewport)
+    page, s = tab.page, tab.s
+    set_slider(page, "theta1 [rad]", 0.0)
+    set_slider(page, "theta2 [rad]", 3.141)
+    assert wait_for(lambda: np.allclose(s.q, [0.0, 3.141]))
+    below = next(lab for lab in s.real_labels if s.fk.pose[s.order[lab], 1].real < 0)
+    choose(page, "Assembly mode", s.solution_label(below))
+    assert wait_for(lambda: s.selected == below)
+    joints = s.boards["joints"]
+    choose_view(tab, joints.title)
+    page.get_by_role("tab", name="Dynamics").click()
+    panel = _panel(s)
+    page.get_by_role("button", name="Start").click()
+    assert wait_for(lambda: panel.sim is not None and panel._running.is_set(), 30)
+    start_mode = panel.sim.model.mode(panel.sim.q)
+    assert start_mode == 0  # P below B1 -> B2 (left of it): det J > 0
+    assert click_world(tab, board_world(joints, F), lambda: np.allclose(panel.sim.reference, F, atol=0.05))
+    assert wait_for(lambda: panel.reflections >= 2, 120)
+    page.get_by_role("button", name="Pause").click()
+    assert wait_for(lambda: not panel._running.is_set(), 10)
+    # the trail shows both assembly modes, each in its colour
+    trail = joints._nodes["curve/dyn-trail"]
+    colors = {tuple(int(c) for c in rgb) for rgb in np.asarray(trail.colors).reshape(-1, 3)}
+    assert set(MODE_COLORS) <= colors
+    # the trajectory never leaves the region the robot can be assembled in
+    theta = np.array(panel._trail)[:, 1:3]
+    assert s.robot.fk(s.g, theta).real.all()
+    # the mode button wears the current mode's colour; the effort chart saturated
+    mode = panel.sim.model.mode(panel.sim.q)
+    assert panel.mode_button.color == MODE_BUTTON[mode]
+    tau = np.concatenate([np.asarray(panel.plot.data[1]), np.asarray(panel.plot.data[2])])
+    assert np.abs(tau).max() == pytest.approx(20.0)
+    # the drawn robot is the simulated configuration (its P, its assembly mode)
+    assert np.allclose(np.real(s.x), panel.sim.model.pose(panel.sim.q), atol=1e-6)
+    assert np.allclose(drawn_robot(s), expected_robot(s), atol=1e-6)
+    assert "reflections" in panel.info.content and "fps" in panel.info.content
+    # paused: a click in the joint space runs the FK there again
+    inside = np.array([0.6, -2.4])
+    assert click_world(tab, board_world(joints, inside), lambda: np.allclose(s.q, inside, atol=0.05))
+    assert wait_for(lambda: panel.sim is None)  # moving the robot resets the simulation
