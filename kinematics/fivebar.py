@@ -189,9 +189,15 @@ def parallel_curves(g: Geometry, n: int = 181) -> list[tuple[np.ndarray, np.ndar
             return np.sum((b2 - b1) ** 2, axis=-1) - r**2
 
         for line in refine_lines(zero_contours(f(q), t, t, (True, True)), f, 2 * np.pi / n):
-            b1, b2 = elbows(g, line)
-            p, _, _ = circle_intersections(b1, l2, b2, l3)
-            out.append((line, p[..., 0, :].real))
+            # contours on the torus come unwrapped: back to [-pi, pi)^2, split where they wrap
+            line = _wrap(line)
+            jumps = np.flatnonzero(np.abs(np.diff(line, axis=0)).max(axis=-1) > np.pi) + 1
+            for piece in np.split(line, jumps):
+                if len(piece) < 2:
+                    continue
+                b1, b2 = elbows(g, piece)
+                p, _, _ = circle_intersections(b1, l2, b2, l3)
+                out.append((piece, p[..., 0, :].real))
     return out
 
 

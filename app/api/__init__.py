@@ -62,10 +62,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     errors.install(api)
     api.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
 
+    api.include_router(dynamics_router.router, prefix="/api/v1")  # before the catch-all, too
     # before the robots router: its catch-all POST /robots/{kind}/{verb} would shadow
     # /robots/{kind}/workspace
     jobs.install(api, settings)
-    api.include_router(dynamics_router.router, prefix="/api/v1")
     api.include_router(robots_router.router, prefix="/api/v1")
     hardware_router.install(api, settings)
     store = DesignStore(database_url(settings.database_url, settings.data_dir), settings.max_designs)

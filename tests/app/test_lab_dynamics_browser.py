@@ -54,6 +54,9 @@ def test_outside_reference_reflects_at_the_locus(open_lab, viewport):
     assert wait_for(lambda: panel.reflections >= 2, 120)
     page.get_by_role("button", name="Pause").click()
     assert wait_for(lambda: not panel._running.is_set(), 10)
+    # a frame under way when Pause arrived still lands: then the drawing is the simulation's
+    sim = panel.sim
+    assert wait_for(lambda: np.allclose(np.real(s.x), sim.model.pose(sim.q), atol=1e-6), 10)
     # the trail shows both assembly modes, each in its colour
     trail = joints._nodes["curve/dyn-trail"]
     colors = {tuple(int(c) for c in rgb) for rgb in np.asarray(trail.colors).reshape(-1, 3)}
@@ -67,7 +70,6 @@ def test_outside_reference_reflects_at_the_locus(open_lab, viewport):
     tau = np.concatenate([np.asarray(panel.plot.data[1]), np.asarray(panel.plot.data[2])])
     assert np.abs(tau).max() == pytest.approx(20.0)
     # the drawn robot is the simulated configuration (its P, its assembly mode)
-    assert np.allclose(np.real(s.x), panel.sim.model.pose(panel.sim.q), atol=1e-6)
     assert np.allclose(drawn_robot(s), expected_robot(s), atol=1e-6)
     assert "reflections" in panel.info.content and "fps" in panel.info.content
     # paused: a click in the joint space runs the FK there again

@@ -73,9 +73,8 @@ class DynamicsPanel:
             )
             self.run_button = gui.add_button("Start", icon="player-play")
             self.reset_button = gui.add_button("Reset to the FK joints", icon="refresh")
-            self.mode_button = gui.add_button(
-                f"Assembly mode: {MODE_NAMES[0]}", color=MODE_BUTTON[0], disabled=True
-            )
+            # a button for its colour (a disabled one would be grey); a click explains it
+            self.mode_button = gui.add_button(f"Assembly mode: {MODE_NAMES[0]}", color=MODE_BUTTON[0])
             self.info = gui.add_markdown("")
             self.law = gui.add_dropdown("Control law", tuple(LAWS), initial_value="PID")
             self.kp = gui.add_slider("kp", 0.0, 200.0, 0.5, 20.0, hint="proportional gain (torque per rad)")
@@ -107,6 +106,12 @@ class DynamicsPanel:
             )
         self.run_button.on_click(lambda _e: self.pause() if self._running.is_set() else self.start())
         self.reset_button.on_click(lambda _e: self.reset())
+        self.mode_button.on_click(
+            lambda _e: session.notify(
+                "The assembly mode the dynamics chose (the sign of det J); it changes at every "
+                "reflection at the singularity locus."
+            )
+        )
         for h in (self.law, self.kp, self.ki, self.kd, self.tau_max, self.gravity, *self.numbers.values()):
             h.on_update(lambda _e: self._configure())
         self.board.key(
@@ -259,7 +264,7 @@ class DynamicsPanel:
                 start = piece[0] - 1 if piece[0] > 0 and change[piece[0] - 1] else piece[0]
                 lines.append(theta[start : piece[-1] + 1])
                 colors.append(MODE_COLORS[modes[piece[-1]]])
-            self.board.curves("dyn-trail", lines, colors, thickness=0.005)
+            self.board.curves("dyn-trail", lines, colors, thickness=0.008)
         label = f"Assembly mode: {MODE_NAMES[mode]}"
         if self.mode_button.label != label:
             self.mode_button.label, self.mode_button.color = label, MODE_BUTTON[mode]
