@@ -107,3 +107,14 @@ def test_degenerate_b1_equals_b2_is_flagged():
     q = np.array([np.pi / 3, 2 * np.pi / 3])
     assert K.forward(EQUAL, q).degenerate
     assert not K.forward(EQUAL, q + 0.1).degenerate
+
+
+def test_parallel_curves_lie_in_the_joint_square_and_bound_both_forbidden_parts():
+    """The joint-plane locus is drawn in [-pi, pi)^2: its contour on the torus is wrapped back
+    and split, so both borders of the non-assemblable region (theta1 < 0 and > 0) survive."""
+    curves = K.parallel_curves(EQUAL, 181)
+    q = np.concatenate([c for c, _ in curves])
+    assert np.all((q >= -np.pi) & (q < np.pi))
+    b1, b2 = K.elbows(EQUAL, q)
+    assert np.allclose(np.hypot(*(b2 - b1).T), 2.0, atol=1e-6)
+    assert (q[:, 0] > 1.5).sum() > 50 and (q[:, 0] < -1.5).sum() > 50
