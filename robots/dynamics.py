@@ -26,12 +26,29 @@ from kinematics.dynamics import (
     Law,
     Reference,
     Simulation,
+    ThreeRRRInertia,
+    ThreeRRRModel,
     Trajectory,
 )
 from robots._base import Robot
 
-#: kinds with a dynamic model -> the dataclass of its inertial parameters
-INERTIA: dict[str, type[FiveBarInertia]] = {"5r": FiveBarInertia}
+Inertia = FiveBarInertia | ThreeRRRInertia
+
+
+@dataclass(frozen=True)
+class DynamicsSpec:
+    """A kind's inertial-parameter dataclass and its model (built from ``g.g`` of the
+    robot's geometry and the inertia)."""
+
+    inertia: type[FiveBarInertia] | type[ThreeRRRInertia]
+    model: type[FiveBarModel] | type[ThreeRRRModel]
+
+
+#: kinds with a dynamic model
+SPECS: dict[str, DynamicsSpec] = {
+    "5r": DynamicsSpec(FiveBarInertia, FiveBarModel),
+    "3rrr": DynamicsSpec(ThreeRRRInertia, ThreeRRRModel),
+}
 #: longest synchronous run (integration steps)
 MAX_STEPS = 20_000
 #: most samples returned by one run
@@ -39,36 +56,38 @@ MAX_SAMPLES = 10_000
 
 
 def has_dynamics(robot: Robot) -> bool:
-    return robot.kind in INERTIA
+    return robot.kind in SPECS
 
 
-def inertia(robot: Robot, values: Mapping[str, Any] | None = None) -> FiveBarInertia:
+def inertia(robot: Robot, values: Mapping[str, Any] | None = None) -> Inertia:
     """The robot's default inertial parameters updated with ``values`` (FieldError
     ``inertia.<name>`` on an unknown name or a bad value)."""
-    cls = _inertia_class(robot)
+    cls = _spec(robot).inertia
     values = dict(values or {})
     known = {f.name for f in dataclasses.fields(cls)}
     for name in values:
         if name not in known:
             raise FieldError(f"inertia.{name}", f"unknown field; {robot.kind} has {sorted(known)}")
-    return cls(**values)
+    return cls(**values)  # type: ignore[arg-type]
 
 
 def inertia_fields(robot: Robot) -> dict[str, dict[str, str]]:
     """Unit and meaning of each inertial parameter of ``robot`` (the lab's labels)."""
-    return _inertia_class(robot).field_info()
+    return _spec(robot).inertia.field_info()
 
 
-def model(robot: Robot, g: Any, inertia_: FiveBarInertia) -> ConstrainedModel:
+def model(robot: Robot, g: Any, inertia_: Inertia) -> ConstrainedModel:
     """The constrained rigid-body model of ``robot`` with geometry ``g``."""
-    _inertia_class(robot)
-    return FiveBarModel(g.g, inertia_)
+    spec = _spec(robot)
+    if not isinstance(inertia_, spec.inertia):
+        raise FieldError("inertia", f"{robot.kind} takes {spec.inertia.__name__}")
+    return spec.model(g.g, inertia_)  # type: ignore[arg-type]
 
 
-def _inertia_class(robot: Robot) -> type[FiveBarInertia]:
-    if robot.kind not in INERTIA:
-        raise FieldError("kind", f"no dynamic model for {robot.kind}; available for {sorted(INERTIA)}")
-    return INERTIA[robot.kind]
+def _spec(robot: Robot) -> DynamicsSpec:
+    if robot.kind not in SPECS:
+        raise FieldError("kind", f"no dynamic model for {robot.kind}; available for {sorted(SPECS)}")
+    return SPECS[robot.kind]
 
 
 def per_joint(robot: Robot, value: float | Mapping[str, float], field: str) -> tuple[float, ...]:
@@ -118,7 +137,7 @@ def joint_rates(robot: Robot, values: Mapping[str, Any], field: str) -> tuple[fl
 def start(
     robot: Robot,
     g: Any,
-    inertia_: FiveBarInertia,
+    inertia_: Inertia,
     joints: Sequence[float],
     assembly_mode: int,
     gains: Gains,
@@ -131,10 +150,9 @@ def start(
     if law not in LAWS:
         raise FieldError("law", f"must be one of {list(LAWS)}")
     m = model(robot, g, inertia_)
-    if assembly_mode not in (0, 1):
-        raise FieldError("start.assembly_mode", "must be 0 or 1 (the 5R has two assembly modes)")
-    rates = tuple(velocities) if velocities is not None else (0.0, 0.0)
-    s = m.assemble((float(joints[0]), float(joints[1])), assembly_mode, (rates[0], rates[1]))  # type: ignore[attr-defined]
+    n = len(robot.joint_names)
+    rates = tuple(float(v) for v in velocities) if velocities is not None else (0.0,) * n
+    s = m.assemble(tuple(float(v) for v in joints), assembly_mode, rates)  # type: ignore[attr-defined]
     return Simulation(m, gains, law, s.q, s.qd, dt=dt)
 
 

@@ -1,13 +1,14 @@
 """Rigid-body dynamics and joint-space control of parallel robots (thesis 4.4.7).
 
-:mod:`kinematics.dynamics.fivebar`: the constrained model of the 5R;
+:mod:`kinematics.dynamics.fivebar`, :mod:`kinematics.dynamics.threerrr`: the constrained
+models of the 5R and the 3RRR;
 :mod:`kinematics.dynamics.control`: PID, computed torque, saturation;
 :mod:`kinematics.dynamics.simulate`: the integrator (RK4 + coordinate projection) and the
 run/trajectory data.
 """
 
 from kinematics.dynamics.control import LAWS, Gains, Law
-from kinematics.dynamics.fivebar import FiveBarInertia, FiveBarModel, FiveBarState
+from kinematics.dynamics.fivebar import FiveBarInertia, FiveBarModel, ModelState
 from kinematics.dynamics.simulate import (
     ConstrainedModel,
     ModeChange,
@@ -16,18 +17,21 @@ from kinematics.dynamics.simulate import (
     Trajectory,
     count_reflections,
 )
+from kinematics.dynamics.threerrr import ThreeRRRInertia, ThreeRRRModel
 
 __all__ = [
     "LAWS",
     "ConstrainedModel",
     "FiveBarInertia",
     "FiveBarModel",
-    "FiveBarState",
+    "ModelState",
     "Gains",
     "Law",
     "ModeChange",
     "Reference",
     "Simulation",
+    "ThreeRRRInertia",
+    "ThreeRRRModel",
     "Trajectory",
     "count_reflections",
 ]

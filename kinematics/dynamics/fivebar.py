@@ -84,11 +84,12 @@ class FiveBarInertia:
 
 
 @dataclass(frozen=True)
-class FiveBarState:
-    """A state of the model: ``q = (theta1, theta2, phi1, phi2)`` and its time derivative."""
+class ModelState:
+    """A state of a model: its coordinates ``q`` (5R: theta1, theta2, phi1, phi2) and their
+    time derivatives."""
 
-    q: tuple[float, float, float, float]
-    qd: tuple[float, float, float, float]
+    q: tuple[float, ...]
+    qd: tuple[float, ...]
 
 
 class FiveBarModel:
@@ -317,11 +318,16 @@ class FiveBarModel:
         nr = tuple(sum(a * b for a, b in zip(s_cols[i], w, strict=True)) for i in range(2))
         return (mr[0][0], mr[0][1], mr[1][1]), (nr[0], nr[1])
 
+    def computed_torque(self, q: Vec, qd: Vec, v: Vec) -> Vec:
+        """``M_r v + n_r``: the torque giving the actuated joints the acceleration ``v``."""
+        (m11, m12, m22), nr = self.reduced(q, qd)
+        return [m11 * v[0] + m12 * v[1] + nr[0], m12 * v[0] + m22 * v[1] + nr[1]]
+
     # -- initial states ----------------------------------------------------------------
 
     def assemble(
-        self, theta: tuple[float, float], mode: int, theta_dot: tuple[float, float] = (0.0, 0.0)
-    ) -> FiveBarState:
+        self, theta: tuple[float, ...], mode: int, theta_dot: tuple[float, ...] = (0.0, 0.0)
+    ) -> ModelState:
         """The state at actuated joints ``theta`` in assembly mode ``mode`` (0 or 1, as in
         :func:`kinematics.fivebar.forward`) with actuated rates ``theta_dot``.
 
@@ -329,6 +335,8 @@ class FiveBarModel:
         a parallel singularity, where the passive rates are undetermined."""
         import numpy as np
 
+        if mode not in (0, 1):
+            raise FieldError("start.assembly_mode", "must be 0 or 1 (the 5R has two assembly modes)")
         q = np.array(theta, dtype=float)
         f = K.forward(self.geometry, q)
         if bool(f.degenerate) or not bool(f.real[mode]):
@@ -348,4 +356,4 @@ class FiveBarModel:
         v2 = (-gy[2] * bx + gx[2] * by) / dg
         qd = [float(theta_dot[0]), float(theta_dot[1]), v1, v2]
         qq, qd = self.project(qq, qd)
-        return FiveBarState(q=(qq[0], qq[1], qq[2], qq[3]), qd=(qd[0], qd[1], qd[2], qd[3]))
+        return ModelState(q=(qq[0], qq[1], qq[2], qq[3]), qd=(qd[0], qd[1], qd[2], qd[3]))

@@ -44,9 +44,7 @@ class ConstrainedModel(Protocol):
     def det_j(self, q: Vec) -> float: ...
     def mode(self, q: Vec) -> int: ...
     def pose(self, q: Vec) -> tuple[float, ...]: ...
-    def reduced(
-        self, q: Vec, qd: Vec, damping: float = ...
-    ) -> tuple[tuple[float, float, float], tuple[float, float]]: ...
+    def computed_torque(self, q: Vec, qd: Vec, v: Vec) -> Vec: ...
 
 
 @dataclass(frozen=True)
@@ -145,8 +143,7 @@ class Simulation:
         e = [wrap(self.reference[i] - self.q[i]) for i in range(n)]
         v = [g.kp[i] * e[i] + g.ki[i] * self.integral[i] - g.kd[i] * self.qd[i] for i in range(n)]
         if self.law == "computed_torque":
-            (m11, m12, m22), nr = self.model.reduced(self.q, self.qd)
-            v = [m11 * v[0] + m12 * v[1] + nr[0], m12 * v[0] + m22 * v[1] + nr[1]]
+            v = self.model.computed_torque(self.q, self.qd, v)
         return v, saturate(v, g.tau_max)
 
     def _step(self, tau: Vec) -> None:

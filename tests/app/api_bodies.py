@@ -121,6 +121,36 @@ SIMULATE_5R: dict[str, Any] = {
 }
 
 
+def _simulate(kind: str) -> dict[str, Any] | None:
+    """A simulate body for the robots with a dynamic model (the 3RRR from its home joints in
+    its first real assembly mode, towards a nearby reference)."""
+    if kind == "5r":
+        return SIMULATE_5R
+    if kind != "3rrr":
+        return None
+    r = robots.get(kind)
+    home = r.home(r.default_geometry)
+    mode = next(i for i, real in enumerate(r.fk(r.default_geometry, home).real) if real)
+    ref = {n: float(v) + 0.2 for n, v in zip(r.joint_names, home, strict=True)}
+    return {
+        "inertia": {
+            "m_prox": 0.2,
+            "m_dist": 0.2,
+            "m_platform": 0.5,
+            "g": 9.81,
+            "b": 0.01,
+            "b_passive": 0.002,
+        },
+        "start": {"joints": r.joints_dict(home), "assembly_mode": mode},
+        "references": [{"t": 0.0, "joints": ref}],
+        "gains": {"kp": 5.0, "ki": 0.5, "kd": 0.5, "tau_max": 2.0},
+        "law": "pid",
+        "duration": 0.3,
+        "dt": 0.002,
+        "samples": 50,
+    }
+
+
 def route_bodies() -> list[tuple[str, str, dict[str, Any]]]:
     """(id, path, valid body) for every POST route of every robot."""
     out = []
@@ -147,6 +177,7 @@ def route_bodies() -> list[tuple[str, str, dict[str, Any]]]:
             if (kind, verb) == ("hyrecro", "feasible-region"):
                 body["pose"] = _real_pose(kind)
             out.append((f"{kind}/{verb}", f"/api/v1/robots/{kind}/{verb}", {"geometry": geo, **body}))
-        if kind == "5r":
-            out.append(("5r/simulate", "/api/v1/robots/5r/simulate", {"geometry": geo, **SIMULATE_5R}))
+        simulate = _simulate(kind)
+        if simulate is not None:
+            out.append((f"{kind}/simulate", f"/api/v1/robots/{kind}/simulate", {"geometry": geo, **simulate}))
     return out

@@ -57,6 +57,31 @@ def test_the_fuzz_seed_runs() -> None:
     assert r.json()["t"][-1] == pytest.approx(0.4)
 
 
+def test_the_3rrr_tracks_a_reference_and_rejects_a_complex_mode() -> None:
+    import robots
+
+    r3 = robots.get("3rrr")
+    home = r3.home(r3.default_geometry)
+    real = r3.fk(r3.default_geometry, home).real
+    step = (0.3, -0.3, 0.2)
+    ref = {n: float(v) + dv for n, v, dv in zip(r3.joint_names, home, step, strict=True)}
+    body = {
+        "start": {"joints": r3.joints_dict(home), "assembly_mode": int(np.flatnonzero(real)[0])},
+        "references": [{"t": 0.0, "joints": ref}],
+        "gains": {"kp": 5.0, "kd": 1.0, "tau_max": 2.0},
+        "inertia": {"b": 0.01, "b_passive": 0.002},
+        "duration": 8.0,
+        "samples": 100,
+    }
+    d = client().post("/api/v1/robots/3rrr/simulate", json=body).json()
+    assert set(d["joints"]) == {"alpha1", "alpha2", "alpha3"} and set(d["pose"]) == {"x", "y", "phi"}
+    assert max(abs(d["joints"][n][-1] - ref[n]) for n in ref) < 1e-3
+    assert d["mode_changes"] == []
+    body["start"]["assembly_mode"] = int(np.flatnonzero(~real)[0])
+    r = client().post("/api/v1/robots/3rrr/simulate", json=body)
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "start", "assembly_mode"]
+
+
 @pytest.mark.parametrize(
     ("over", "loc"),
     [

@@ -9,7 +9,8 @@ medians.
    integrates 1/30 s).
 2. Energy drift with the controller off and no friction (gravity on, two swings through
    parallel singularities, 5 s): max |E - E0| / |E0| for dt = 0.5, 1, 2 ms.
-3. REST: one 5 s simulate request, median wall seconds.
+3. The same for the 3RRR (numba kernels).
+4. REST: one 5 s simulate request, median wall seconds.
 """
 
 from __future__ import annotations
@@ -61,6 +62,37 @@ def bench_drift() -> None:
         )
 
 
+def bench_threerrr(seconds: float = 3.0, repeats: int = 3) -> None:
+    """The 3RRR (thesis 7.3.3 design): PID speed, and drift with the motors off."""
+    import numpy as np
+
+    import robots
+    from kinematics.dynamics import ThreeRRRInertia, ThreeRRRModel
+
+    r = robots.get("3rrr")
+    home = r.home(r.default_geometry)
+    mode = int(np.flatnonzero(r.fk(r.default_geometry, home).real)[0])
+    m = ThreeRRRModel(r.default_geometry.g, ThreeRRRInertia(b=0.01, b_passive=0.002))
+    s = m.assemble(tuple(home), mode)
+    ref = tuple(home + np.array([0.3, -0.3, 0.2]))
+    Simulation(m, Gains.uniform(3, 5, 0, 0.5, 2), "pid", s.q, s.qd).run(10)  # compile the kernels
+    cpu = []
+    for _ in range(repeats):
+        sim = Simulation(m, Gains.uniform(3, 5, 0, 0.5, 2), "pid", s.q, s.qd)
+        t = time.thread_time()
+        sim.run(round(seconds / 1e-3), [Reference(0.0, ref)], every=10)
+        cpu.append(time.thread_time() - t)
+    print(f"3RRR PID, dt 1 ms: {seconds / statistics.median(cpu):.1f} simulated s per CPU s")
+    m = ThreeRRRModel(r.default_geometry.g, ThreeRRRInertia(g=9.81))
+    s = m.assemble(tuple(home), mode, (1.0, -0.5, 0.3))
+    for dt in (5e-4, 1e-3):
+        tr = Simulation(m, Gains.uniform(3, 0, 0, 0, 1), "off", s.q, s.qd, dt=dt).run(round(1.0 / dt))
+        print(
+            f"3RRR energy drift, motors off, no friction, 1 s, dt {dt * 1e3:g} ms: {tr.energy_drift:.2e} "
+            f"({len(tr.mode_changes)} singularity crossings)"
+        )
+
+
 def bench_rest(repeats: int = 5) -> None:
     from fastapi.testclient import TestClient
 
@@ -87,4 +119,5 @@ if __name__ == "__main__":
     bench_speed(1e-3)
     bench_speed(2e-3)
     bench_drift()
+    bench_threerrr()
     bench_rest()

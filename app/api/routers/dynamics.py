@@ -25,7 +25,7 @@ PerJoint = Annotated[float | dict[str, float], Field(description="one number, or
 
 class SimStart(_Model):
     joints: dict[str, float] = Field(..., description="actuated joints (rad)")
-    assembly_mode: int = Field(0, description="FK solution index (5R: 0 = P left of B1 -> B2)")
+    assembly_mode: int = Field(0, ge=0, le=63, description="FK solution index (5R: 0 = P left of B1 -> B2)")
     velocities: dict[str, float] | None = Field(None, description="actuated joint rates (rad/s); default 0")
 
 
@@ -44,7 +44,9 @@ class SimGains(_Model):
 class SimulateRequest(_Model):
     geometry: Geometry = Field(None, description="overrides of the default design")
     inertia: dict[str, float | None] | None = Field(
-        None, description="overrides of masses m1..m4, mP, inertias J1..J4, gravity g, friction b, b_passive"
+        None,
+        description="overrides of the model's masses, inertias, gravity g and friction b, b_passive "
+        "(5R: m1..m4, mP, J1..J4; 3RRR: m_prox, m_dist, m_platform)",
     )
     start: SimStart
     references: list[SimReference] = Field(default_factory=list, max_length=1000)
@@ -83,7 +85,7 @@ class SimulateResponse(_Model):
 def simulate(robot: RobotDep, req: SimulateRequest) -> JSONResponse:
     if not dynamics.has_dynamics(robot):
         raise HTTPException(
-            404, f"{robot.kind} has no dynamic model yet; simulate serves {sorted(dynamics.INERTIA)}"
+            404, f"{robot.kind} has no dynamic model yet; simulate serves {sorted(dynamics.SPECS)}"
         )
     g = robot.geometry(req.geometry)
     inertia = dynamics.inertia(robot, req.inertia)

@@ -47,7 +47,8 @@ GRAVITY = 9.81
 class DynamicsPanel:
     @staticmethod
     def applies(robot: object) -> bool:
-        return dynamics.has_dynamics(robot)  # type: ignore[arg-type]
+        # the references are clicked in the joint plane of a 2-DOF robot
+        return dynamics.has_dynamics(robot) and len(getattr(robot, "joint_names", ())) == 2  # type: ignore[arg-type]
 
     def __init__(self, session: Session) -> None:
         self.s = session
@@ -133,7 +134,7 @@ class DynamicsPanel:
             n, float(self.kp.value), float(self.ki.value), float(self.kd.value), float(self.tau_max.value)
         )
 
-    def _inertia(self) -> dynamics.FiveBarInertia:
+    def _inertia(self) -> dynamics.Inertia:
         values: dict[str, float] = {name: float(h.value) for name, h in self.numbers.items()}
         values["g"] = GRAVITY if self.gravity.value else 0.0
         return dynamics.inertia(self.s.robot, values)
