@@ -30,9 +30,10 @@ from kinematics.dynamics import (
     ThreeRRRModel,
     Trajectory,
 )
+from kinematics.dynamics.delta import DeltaInertia, DeltaModel
 from robots._base import Robot
 
-Inertia = FiveBarInertia | ThreeRRRInertia
+Inertia = FiveBarInertia | ThreeRRRInertia | DeltaInertia
 
 
 @dataclass(frozen=True)
@@ -40,14 +41,15 @@ class DynamicsSpec:
     """A kind's inertial-parameter dataclass and its model (built from ``g.g`` of the
     robot's geometry and the inertia)."""
 
-    inertia: type[FiveBarInertia] | type[ThreeRRRInertia]
-    model: type[FiveBarModel] | type[ThreeRRRModel]
+    inertia: type[FiveBarInertia] | type[ThreeRRRInertia] | type[DeltaInertia]
+    model: type[FiveBarModel] | type[ThreeRRRModel] | type[DeltaModel]
 
 
 #: kinds with a dynamic model
 SPECS: dict[str, DynamicsSpec] = {
     "5r": DynamicsSpec(FiveBarInertia, FiveBarModel),
     "3rrr": DynamicsSpec(ThreeRRRInertia, ThreeRRRModel),
+    "delta": DynamicsSpec(DeltaInertia, DeltaModel),
 }
 #: longest synchronous run (integration steps)
 MAX_STEPS = 20_000

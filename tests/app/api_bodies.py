@@ -122,25 +122,23 @@ SIMULATE_5R: dict[str, Any] = {
 
 
 def _simulate(kind: str) -> dict[str, Any] | None:
-    """A simulate body for the robots with a dynamic model (the 3RRR from its home joints in
-    its first real assembly mode, towards a nearby reference)."""
+    """A simulate body for the robots with a dynamic model (the 3RRR and the Delta from their
+    home joints in their first real assembly mode, towards a nearby reference)."""
     if kind == "5r":
         return SIMULATE_5R
-    if kind != "3rrr":
+    if kind not in ("3rrr", "delta"):
         return None
     r = robots.get(kind)
     home = r.home(r.default_geometry)
     mode = next(i for i, real in enumerate(r.fk(r.default_geometry, home).real) if real)
     ref = {n: float(v) + 0.2 for n, v in zip(r.joint_names, home, strict=True)}
+    inertia = (
+        {"m_prox": 0.2, "m_dist": 0.2, "m_platform": 0.5, "g": 9.81, "b": 0.01, "b_passive": 0.002}
+        if kind == "3rrr"
+        else {"m_arm": 0.2, "m_forearm": 0.1, "m_platform": 0.3, "g": 9.81, "b": 0.01}
+    )
     return {
-        "inertia": {
-            "m_prox": 0.2,
-            "m_dist": 0.2,
-            "m_platform": 0.5,
-            "g": 9.81,
-            "b": 0.01,
-            "b_passive": 0.002,
-        },
+        "inertia": inertia,
         "start": {"joints": r.joints_dict(home), "assembly_mode": mode},
         "references": [{"t": 0.0, "joints": ref}],
         "gains": {"kp": 5.0, "ki": 0.5, "kd": 0.5, "tau_max": 2.0},

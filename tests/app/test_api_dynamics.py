@@ -132,3 +132,25 @@ def test_bad_input_is_a_422_naming_the_field(over: dict[str, Any], loc: list[str
 def test_a_robot_without_a_model_is_a_404() -> None:
     r = client().post("/api/v1/robots/3rpr/simulate", json=_body())
     assert r.status_code == 404 and "5r" in r.json()["detail"]
+
+
+def test_the_delta_swings_through_its_singularity_with_the_motors_off() -> None:
+    import robots
+
+    rd = robots.get("delta")
+    home = rd.joints_dict(rd.home(rd.default_geometry))
+    body = {
+        "start": {
+            "joints": home,
+            "assembly_mode": 0,
+            "velocities": {"theta1": 3.0, "theta2": -2.0, "theta3": 1.0},
+        },
+        "law": "off",
+        "inertia": {"g": 9.81},
+        "duration": 1.0,
+        "dt": 0.0005,
+    }
+    d = client().post("/api/v1/robots/delta/simulate", json=body).json()
+    assert set(d["pose"]) == {"x", "y", "z"}
+    assert len(d["mode_changes"]) >= 2 and d["energy_drift"] < 1e-5
+    assert sorted(set(d["assembly_mode"])) == [0, 1]

@@ -9,7 +9,7 @@ medians.
    integrates 1/30 s).
 2. Energy drift with the controller off and no friction (gravity on, two swings through
    parallel singularities, 5 s): max |E - E0| / |E0| for dt = 0.5, 1, 2 ms.
-3. The same for the 3RRR (numba kernels).
+3. The same for the 3RRR (numba kernels) and the Delta (lumped forearm masses).
 4. REST: one 5 s simulate request, median wall seconds.
 """
 
@@ -93,6 +93,35 @@ def bench_threerrr(seconds: float = 3.0, repeats: int = 3) -> None:
         )
 
 
+def bench_delta(seconds: float = 3.0, repeats: int = 3) -> None:
+    """The Delta (default design): PID speed, and drift with the motors off."""
+    import numpy as np
+
+    import robots
+    from kinematics.dynamics.delta import DeltaInertia, DeltaModel
+
+    r = robots.get("delta")
+    home = r.home(r.default_geometry)
+    m = DeltaModel(r.default_geometry.g, DeltaInertia(b=0.01))
+    s = m.assemble(tuple(home), 0)
+    ref = tuple(home + np.array([0.2, -0.1, 0.15]))
+    cpu = []
+    for _ in range(repeats):
+        sim = Simulation(m, Gains.uniform(3, 20, 0, 1, 5), "pid", s.q, s.qd)
+        t = time.thread_time()
+        sim.run(round(seconds / 1e-3), [Reference(0.0, ref)], every=10)
+        cpu.append(time.thread_time() - t)
+    print(f"Delta PID, dt 1 ms: {seconds / statistics.median(cpu):.1f} simulated s per CPU s")
+    m = DeltaModel(r.default_geometry.g, DeltaInertia(g=9.81))
+    s = m.assemble(tuple(home), 0, (3.0, -2.0, 1.0))
+    for dt in (5e-4, 1e-3):
+        tr = Simulation(m, Gains.uniform(3, 0, 0, 0, 1), "off", s.q, s.qd, dt=dt).run(round(1.0 / dt))
+        print(
+            f"Delta energy drift, motors off, no friction, 1 s, dt {dt * 1e3:g} ms: {tr.energy_drift:.2e} "
+            f"({len(tr.mode_changes)} singularity crossings)"
+        )
+
+
 def bench_rest(repeats: int = 5) -> None:
     from fastapi.testclient import TestClient
 
@@ -120,4 +149,5 @@ if __name__ == "__main__":
     bench_speed(2e-3)
     bench_drift()
     bench_threerrr()
+    bench_delta()
     bench_rest()
