@@ -200,21 +200,27 @@ class FiveBarModel:
             -a * math.sin(t1) + b * math.sin(t2) - c * math.sin(p1) + e * math.sin(p2),
         )
 
+    def _metric(self, q: Vec) -> tuple[Vec, Vec, Vec, Vec, float, float, float]:
+        """G's rows gx, gy, the columns yx, yy of M^-1 G^T and G M^-1 G^T = [[axx, axy],
+        [axy, ayy]] (dot products unrolled: this runs four times per step)."""
+        minv = self._mass_inverse(q)
+        gx, gy = self._jacobian(q)
+        yx, yy = self._apply(minv, gx), self._apply(minv, gy)
+        axx = gx[0] * yx[0] + gx[1] * yx[1] + gx[2] * yx[2] + gx[3] * yx[3]
+        axy = gx[0] * yy[0] + gx[1] * yy[1] + gx[2] * yy[2] + gx[3] * yy[3]
+        ayy = gy[0] * yy[0] + gy[1] * yy[1] + gy[2] * yy[2] + gy[3] * yy[3]
+        return gx, gy, yx, yy, axx, axy, ayy
+
     def accelerations(self, q: Vec, qd: Vec, tau: Vec) -> Vec:
         """q'' of the index-1 DAE for actuator torques ``tau = (tau1, tau2)``."""
         f = self.forces(q, qd)
         f[0] += tau[0]
         f[1] += tau[1]
-        minv = self._mass_inverse(q)
-        gx, gy = self._jacobian(q)
-        yx, yy = self._apply(minv, gx), self._apply(minv, gy)  # M^-1 G^T columns
-        axx = sum(g * y for g, y in zip(gx, yx, strict=True))
-        axy = sum(g * y for g, y in zip(gx, yy, strict=True))
-        ayy = sum(g * y for g, y in zip(gy, yy, strict=True))
-        u = self._apply(minv, f)
+        gx, gy, yx, yy, axx, axy, ayy = self._metric(q)
+        u = self._apply(self._mass_inverse(q), f)
         cx, cy = self._gamma(q, qd)
-        rx = sum(g * v for g, v in zip(gx, u, strict=True)) + cx
-        ry = sum(g * v for g, v in zip(gy, u, strict=True)) + cy
+        rx = gx[0] * u[0] + gx[1] * u[1] + gx[2] * u[2] + gx[3] * u[3] + cx
+        ry = gy[0] * u[0] + gy[1] * u[1] + gy[2] * u[2] + gy[3] * u[3] + cy
         det = axx * ayy - axy * axy
         lx = (ayy * rx - axy * ry) / det
         ly = (axx * ry - axy * rx) / det
@@ -222,12 +228,7 @@ class FiveBarModel:
 
     def _correction(self, q: Vec, r: tuple[float, float]) -> Vec:
         """M^-1 G^T (G M^-1 G^T)^-1 r: the M-orthogonal correction removing residual ``r``."""
-        minv = self._mass_inverse(q)
-        gx, gy = self._jacobian(q)
-        yx, yy = self._apply(minv, gx), self._apply(minv, gy)
-        axx = sum(g * y for g, y in zip(gx, yx, strict=True))
-        axy = sum(g * y for g, y in zip(gx, yy, strict=True))
-        ayy = sum(g * y for g, y in zip(gy, yy, strict=True))
+        _, _, yx, yy, axx, axy, ayy = self._metric(q)
         det = axx * ayy - axy * axy
         lx = (ayy * r[0] - axy * r[1]) / det
         ly = (axx * r[1] - axy * r[0]) / det
@@ -245,8 +246,8 @@ class FiveBarModel:
             q = [q[k] - c[k] for k in range(4)]
         gx, gy = self._jacobian(q)
         rv = (
-            sum(g * v for g, v in zip(gx, qd, strict=True)),
-            sum(g * v for g, v in zip(gy, qd, strict=True)),
+            gx[0] * qd[0] + gx[1] * qd[1] + gx[2] * qd[2] + gx[3] * qd[3],
+            gy[0] * qd[0] + gy[1] * qd[1] + gy[2] * qd[2] + gy[3] * qd[3],
         )
         c = self._correction(q, rv)
         return q, [qd[k] - c[k] for k in range(4)]
