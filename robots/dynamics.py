@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -31,6 +31,7 @@ from kinematics.dynamics import (
     Trajectory,
 )
 from kinematics.dynamics.delta import DeltaInertia, DeltaModel
+from kinematics.dynamics.simulate import DT_MAX, DT_MIN
 from robots._base import Robot
 
 Inertia = FiveBarInertia | ThreeRRRInertia | DeltaInertia
@@ -51,7 +52,7 @@ SPECS: dict[str, DynamicsSpec] = {
     "3rrr": DynamicsSpec(ThreeRRRInertia, ThreeRRRModel),
     "delta": DynamicsSpec(DeltaInertia, DeltaModel),
 }
-#: longest synchronous run (integration steps)
+#: longest synchronous run (integration steps); longer ones are jobs
 MAX_STEPS = 20_000
 #: most samples returned by one run
 MAX_SAMPLES = 10_000
@@ -160,22 +161,29 @@ def start(
 
 @dataclass(frozen=True)
 class SimulationRun:
-    """A finished run: its trajectory and the wall time it took (s)."""
+    """A finished (or stopped) run: its trajectory, the wall time it took (s) and why it
+    stopped early (``""``: it ran to the end)."""
 
     trajectory: Trajectory
     seconds: float
+    stopped: str = ""
+    steps_planned: int = 0
 
 
-def run(sim: Simulation, duration: float, references: Sequence[Reference], samples: int) -> SimulationRun:
-    """Run ``sim`` for ``duration`` seconds with the step ``references`` (the first at
-    t = 0), returning at most ``samples`` + 1 samples. Bounded by :data:`MAX_STEPS`;
-    a diverging or degenerate integration is a FieldError, never NaN."""
-    steps = int(math.ceil(duration / sim.dt - 1e-9))
-    if steps > MAX_STEPS:
-        raise FieldError(
-            "duration",
-            f"duration / dt = {steps} steps; at most {MAX_STEPS} per request (raise dt or split the run)",
-        )
+#: longest run as a job (integration steps: 10 simulated minutes at the default step)
+MAX_JOB_STEPS = 600_000
+#: integration steps between progress reports and cancellation checks of a run
+CHUNK_STEPS = 2_000
+
+
+def plan_steps(duration: float, dt: float, references: Sequence[Reference], samples: int) -> int:
+    """Integration steps of a run; FieldError naming the field for an over-long run,
+    bad ``samples`` or unsorted references (the first must start at t = 0)."""
+    if not DT_MIN <= dt <= DT_MAX:
+        raise FieldError("dt", f"must lie in [{DT_MIN}, {DT_MAX}] s")
+    steps = int(math.ceil(duration / dt - 1e-9))
+    if steps > MAX_JOB_STEPS:
+        raise FieldError("duration", f"duration / dt = {steps} steps; at most {MAX_JOB_STEPS} (raise dt)")
     if not 2 <= samples <= MAX_SAMPLES:
         raise FieldError("samples", f"must lie in [2, {MAX_SAMPLES}]")
     if references and references[0].t != 0.0:
@@ -183,14 +191,66 @@ def run(sim: Simulation, duration: float, references: Sequence[Reference], sampl
     for i in range(1, len(references)):
         if references[i].t < references[i - 1].t:
             raise FieldError(f"references.{i}.t", "references must be sorted by time")
+    return steps
+
+
+def run(
+    sim: Simulation,
+    duration: float,
+    references: Sequence[Reference],
+    samples: int,
+    *,
+    progress: Callable[[float], None] | None = None,
+    cancel: Callable[[], bool] | None = None,
+    deadline: float | None = None,
+) -> SimulationRun:
+    """Run ``sim`` for ``duration`` seconds with the step ``references``, returning at most
+    ``samples`` + 1 samples, in chunks of :data:`CHUNK_STEPS` steps between which it reports
+    ``progress(fraction)`` and stops early once ``cancel()`` is true or ``time.time()``
+    passes ``deadline``. A diverging or degenerate integration is a FieldError, never NaN."""
+    steps = plan_steps(duration, sim.dt, references, samples)
     every = max(1, math.ceil(steps / samples))
+    chunk = every * max(1, CHUNK_STEPS // every)
     t0 = time.perf_counter()
+    parts: list[Trajectory] = []
+    done, stopped = 0, ""
     try:
-        traj = sim.run(steps, references, every=every)
+        while done < steps:
+            n = min(chunk, steps - done)
+            parts.append(sim.run(n, references, every=every))
+            done += n
+            if progress is not None:
+                progress(done / steps)
+            if done < steps and cancel is not None and cancel():
+                stopped = "cancelled"
+                break
+            if done < steps and deadline is not None and time.time() > deadline:
+                stopped = "time budget"
+                break
     except (FloatingPointError, ZeroDivisionError, OverflowError):
         raise FieldError(
             "gains", "the integration diverged: lower the gains or tau_max, or reduce dt"
         ) from None
+    traj = join(parts)
     if not np.all(np.isfinite(traj.tau)):
         raise FieldError("gains", "the integration diverged: lower the gains or tau_max, or reduce dt")
-    return SimulationRun(traj, time.perf_counter() - t0)
+    return SimulationRun(traj, time.perf_counter() - t0, stopped, steps)
+
+
+def join(parts: Sequence[Trajectory]) -> Trajectory:
+    """One trajectory from consecutive runs (each run's last sample is the next one's first)."""
+    if len(parts) == 1:
+        return parts[0]
+
+    def cat(name: str) -> np.ndarray:
+        arrays = [getattr(p, name)[:-1] for p in parts[:-1]] + [getattr(parts[-1], name)]
+        return np.concatenate(arrays)
+
+    steps = sum(p.steps for p in parts)
+    return dataclasses.replace(
+        parts[0],
+        **{n: cat(n) for n in ("t", "theta", "q", "pose", "mode", "det_j", "tau", "energy")},
+        mode_changes=tuple(c for p in parts for c in p.mode_changes),
+        steps=steps,
+        saturated=sum(p.saturated * p.steps for p in parts) / max(steps, 1),
+    )

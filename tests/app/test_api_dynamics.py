@@ -86,7 +86,7 @@ def test_the_3rrr_tracks_a_reference_and_rejects_a_complex_mode() -> None:
     ("over", "loc"),
     [
         ({"law": "magic"}, ["body", "law"]),
-        ({"duration": 100.0}, ["body", "duration"]),
+        ({"duration": 1000.0}, ["body", "duration"]),
         ({"dt": 0.5}, ["body", "dt"]),
         ({"start": {"joints": F}}, ["body", "start", "joints"]),
         (
@@ -154,3 +154,61 @@ def test_the_delta_swings_through_its_singularity_with_the_motors_off() -> None:
     assert set(d["pose"]) == {"x", "y", "z"}
     assert len(d["mode_changes"]) >= 2 and d["energy_drift"] < 1e-5
     assert sorted(set(d["assembly_mode"])) == [0, 1]
+
+
+def test_a_long_run_is_a_job_whose_plan_runs_cancels_and_round_trips(tmp_path) -> None:
+    from app.jobs.simulation import SimulationPlan
+
+    c = client()
+    before = len(c.app.state.jobs.plans)
+    r = c.post(URL, json=_body(duration=30.0, samples=300))
+    assert r.status_code == 202, r.text
+    assert r.json()["steps"] == 30000 and len(r.json()["job"]) == 12
+    plan = c.app.state.jobs.plans[before]
+    assert isinstance(plan, SimulationPlan) and plan.references[0].theta == pytest.approx(
+        (F["theta1"], F["theta2"])
+    )
+    # what the worker does: run with progress reports, stopping when cancelled
+    seen: list[float] = []
+    out = plan.run(seen.append, lambda: len(seen) >= 3)
+    assert out.stopped == "cancelled" and seen == sorted(seen) and len(seen) == 3
+    assert plan.fraction(out) == pytest.approx(out.trajectory.steps / 30000) and plan.fraction(out) < 0.5
+    summary = plan.result_json(out)
+    assert summary["stopped"] == "cancelled" and len(summary["t"]) == len(out.trajectory.t)
+    assert np.allclose(np.diff(summary["t"]), 0.1)  # uniform samples across the chunks
+    # the result store spills and reloads it; the CSV export has one row per sample
+    path = tmp_path / "run.npz"
+    plan.codec.save(out, path)
+    back = plan.codec.load(path)
+    assert np.array_equal(back.trajectory.det_j, out.trajectory.det_j)
+    assert back.trajectory.mode_changes == out.trajectory.mode_changes and back.stopped == "cancelled"
+    data, media = plan.export(out, "csv", "all")
+    lines = data.decode().splitlines()
+    assert media == "text/csv" and lines[0].startswith("t,theta1,theta2,x,y,assembly_mode,det_j")
+    assert len(lines) == len(out.trajectory.t) + 1
+
+
+def test_the_chunked_run_equals_one_run() -> None:
+    """Splitting a run in chunks (progress, cancellation) changes no sample."""
+    import robots
+    from kinematics.dynamics import Gains, Reference
+    from robots import dynamics as D
+
+    r5 = robots.get("5r")
+
+    def sim():
+        return D.start(
+            r5,
+            r5.default_geometry,
+            D.inertia(r5, {"b": 0.1}),
+            (0.0, math.pi),
+            0,
+            Gains.uniform(2, 20, 0, 5, 20),
+            "pid",
+        )
+
+    refs = [Reference(0.0, (F["theta1"], F["theta2"]))]
+    whole = sim().run(5000, refs, every=10)
+    chunked = D.run(sim(), 5.0, refs, 500).trajectory
+    assert np.allclose(chunked.t, whole.t) and np.array_equal(chunked.q, whole.q)
+    assert chunked.mode_changes == whole.mode_changes

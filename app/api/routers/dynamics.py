@@ -9,14 +9,16 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter, HTTPException, Request
 from pydantic import Field
 
 from app.api.deps import RobotDep
 from app.api.responses import FastJSONResponse as JSONResponse
 from app.api.schemas import Geometry, _Model
+from app.jobs import ClusterUnavailable, QueueFull
+from app.jobs.simulation import SimulationPlan, trajectory_json
 from kinematics.dynamics import Gains, Reference
-from robots import dynamics
+from robots import Robot, dynamics
 
 router = APIRouter(prefix="/robots", tags=["dynamics"])
 
@@ -52,7 +54,7 @@ class SimulateRequest(_Model):
     references: list[SimReference] = Field(default_factory=list, max_length=1000)
     gains: SimGains = SimGains()
     law: Literal["pid", "computed_torque", "off"] = "pid"
-    duration: float = Field(..., gt=0.0, le=1e4, description="simulated seconds")
+    duration: float = Field(..., gt=0.0, le=1e4, description="simulated seconds (over 20 000 steps: a job)")
     dt: float = Field(1e-3, ge=1e-4, le=1e-2, description="integration step (s)")
     samples: int = Field(1000, ge=2, le=dynamics.MAX_SAMPLES, description="most samples returned")
 
@@ -81,14 +83,39 @@ class SimulateResponse(_Model):
     seconds: float = Field(..., description="wall time of the integration")
 
 
-@router.post("/{kind}/simulate", response_model=SimulateResponse)
-def simulate(robot: RobotDep, req: SimulateRequest) -> JSONResponse:
+@router.post(
+    "/{kind}/simulate",
+    response_model=SimulateResponse,
+    responses={202: {"description": "a run longer than 20 000 steps: a job, poll GET /jobs/{job}"}},
+)
+def simulate(robot: RobotDep, req: SimulateRequest, request: Request) -> JSONResponse:
+    """Run the dynamic simulation; at most :data:`robots.dynamics.MAX_STEPS` steps while you
+    wait, longer runs (up to :data:`robots.dynamics.MAX_JOB_STEPS`) as a job (202)."""
     if not dynamics.has_dynamics(robot):
         raise HTTPException(
             404, f"{robot.kind} has no dynamic model yet; simulate serves {sorted(dynamics.SPECS)}"
         )
+    plan = _plan(robot, req)
+    steps = dynamics.plan_steps(plan.duration, plan.dt, plan.references, plan.samples)
+    # the start is checked now (a bad start is a 422, never a failed job)
+    dynamics.start(
+        robot, plan.geometry, plan.inertia, plan.joints, plan.assembly_mode, plan.gains, req.law, plan.dt
+    )
+    if steps <= dynamics.MAX_STEPS:
+        return JSONResponse(trajectory_json(robot, plan.run(None, None)))
+    jobs = request.app.state.jobs
+    try:
+        job = jobs.submit(plan, request.client.host if request.client else "")
+    except ClusterUnavailable as exc:
+        raise HTTPException(503, str(exc)) from None
+    except QueueFull as exc:
+        raise HTTPException(429, str(exc), headers={"Retry-After": str(exc.retry_after)}) from None
+    return JSONResponse({"job": job, "steps": steps}, status_code=202)
+
+
+def _plan(robot: Robot, req: SimulateRequest) -> SimulationPlan:
+    """The request validated into a job plan (FieldError naming the field)."""
     g = robot.geometry(req.geometry)
-    inertia = dynamics.inertia(robot, req.inertia)
     q0 = dynamics.joint_vector(robot, req.start.joints, "start.joints")
     rates = (
         dynamics.joint_rates(robot, req.start.velocities, "start.velocities")
@@ -101,28 +128,21 @@ def simulate(robot: RobotDep, req: SimulateRequest) -> JSONResponse:
             for k in ("kp", "ki", "kd", "tau_max")
         )
     )
-    refs = [
+    refs = tuple(
         Reference(r.t, dynamics.joint_vector(robot, r.joints, f"references.{i}.joints"))
         for i, r in enumerate(req.references)
-    ]
-    sim = dynamics.start(robot, g, inertia, q0, req.start.assembly_mode, gains, req.law, req.dt, rates)
-    out = dynamics.run(sim, req.duration, refs, req.samples)
-    tr = out.trajectory
-    names = robot.joint_names
-    return JSONResponse(
-        {
-            "t": tr.t.tolist(),
-            "joints": {n: tr.theta[:, i].tolist() for i, n in enumerate(names)},
-            "pose": {n: tr.pose[:, i].tolist() for i, n in enumerate(robot.pose_names)},
-            "assembly_mode": tr.mode.tolist(),
-            "det_j": tr.det_j.tolist(),
-            "effort": {n: tr.tau[:, i].tolist() for i, n in enumerate(names)},
-            "energy": tr.energy.tolist(),
-            "mode_changes": [{"t": c.t, "before": c.before, "after": c.after} for c in tr.mode_changes],
-            "steps": tr.steps,
-            "dt": tr.dt,
-            "saturated": tr.saturated,
-            "energy_drift": tr.energy_drift,
-            "seconds": out.seconds,
-        }
+    )
+    return SimulationPlan(
+        kind=robot.kind,
+        geometry=g,
+        inertia=dynamics.inertia(robot, req.inertia),
+        joints=q0,
+        assembly_mode=req.start.assembly_mode,
+        velocities=rates,
+        references=refs,
+        gains=gains,
+        law=req.law,
+        duration=req.duration,
+        dt=req.dt,
+        samples=req.samples,
     )
