@@ -3,9 +3,12 @@ with its rigid-body dynamics, animated in real time.
 
 **Start** runs the simulation from the FK tab's joints and assembly mode; clicks in the joint
 space then set step references (the joint plane's own click-to-FK is handed back on
-**Pause**). The joint trajectory is drawn over the singularity locus in the colour of its
-assembly mode (the sign of det J), so every reflection at the locus changes the colour; the
-mode button shows the current one, and a uPlot chart shows the actuator effort. A thread
+**Pause**). With a controller of the robot connected (``--hardware``) and the lease taken
+in the Real robot tab, the references can also be sent to the real robot, whose measured
+joints are drawn over the simulated trajectory. The joint trajectory is drawn over the
+singularity locus in the colour of its assembly mode (the sign of det J), so every
+reflection at the locus changes the colour; the mode button shows the current one, and a
+uPlot chart shows the actuator effort. A thread
 integrates 1/30 s per frame (:mod:`kinematics.dynamics` runs several times faster than
 real time) and moves the robot through ``session.set_joints`` with the simulated pose as the
 hint, so the drawn assembly mode is the one the dynamics chose.
@@ -33,6 +36,7 @@ MODE_COLORS = ((40, 110, 200), (230, 120, 20))
 MODE_BUTTON = ("blue", "orange")
 MODE_NAMES = ("det J > 0", "det J < 0")
 REFERENCE_COLOR = (20, 150, 60)
+MEASURED_COLOR = (130, 60, 190)
 LAWS = {"PID": "pid", "computed torque": "computed_torque", "motors off": "off"}
 FPS = 30.0
 #: integration steps per trajectory sample (10 ms at the default step)
@@ -61,6 +65,7 @@ class DynamicsPanel:
         self._driving = False  #: True while this panel moves the session's joints
         self._saved_click = None
         self._trail: deque[tuple[float, float, float, int, float, float]] = deque(maxlen=TRAIL)
+        self._measured: deque[np.ndarray] = deque(maxlen=TRAIL)
         self._frame_times: deque[float] = deque(maxlen=31)
         self._frames = 0
         defaults = dynamics.inertia(session.robot)
@@ -77,6 +82,14 @@ class DynamicsPanel:
             # a button for its colour (a disabled one would be grey); a click explains it
             self.mode_button = gui.add_button(f"Assembly mode: {MODE_NAMES[0]}", color=MODE_BUTTON[0])
             self.info = gui.add_markdown("")
+            self.real: object | None = None  #: the Real robot panel, found once the tab is built
+            self._looked_for_real = False
+            self.to_robot = gui.add_checkbox(
+                "Send the references to the real robot",
+                False,
+                visible=False,
+                hint="needs the lease and arming in the Real robot tab; measured joints in purple",
+            )
             self.law = gui.add_dropdown("Control law", tuple(LAWS), initial_value="PID")
             self.kp = gui.add_slider("kp", 0.0, 200.0, 0.5, 20.0, hint="proportional gain (torque per rad)")
             self.ki = gui.add_slider("ki", 0.0, 50.0, 0.5, 0.0, hint="integral gain (torque per rad s)")
@@ -127,6 +140,12 @@ class DynamicsPanel:
         session.on_change(self.update)
 
     # ------------------------------------------------------------------ controls
+
+    def _real_robot_panel(self) -> object | None:
+        """The tab's Real robot panel when a controller of this robot is configured."""
+        from app.lab.panels.real_robot import RealRobotPanel
+
+        return next((p for p in self.s.panels if isinstance(p, RealRobotPanel) and p.links), None)
 
     def _gains(self) -> Gains:
         n = len(self.s.robot.joint_names)
@@ -199,7 +218,9 @@ class DynamicsPanel:
             self.sim = None
             self.reflections = 0
             self._trail.clear()
+        self._measured.clear()
         self.board.hide("curve/dyn-trail")
+        self.board.hide("curve/dyn-measured")
         self.board.hide("marker/dyn-ref")
         self.info.content = ""
 
@@ -210,6 +231,8 @@ class DynamicsPanel:
                 return
             self.sim.set_reference(np.asarray(uv, dtype=float))
         self.board.marker("dyn-ref", uv, REFERENCE_COLOR, radius=0.018)
+        if self.real is not None and self.to_robot.value:
+            self.real.send_joints(np.asarray(uv, dtype=float))  # type: ignore[attr-defined]
 
     # ------------------------------------------------------------------ animation
 
@@ -251,6 +274,10 @@ class DynamicsPanel:
             self.s.set_joints(tr.theta[-1], pose_hint=tr.pose[-1])
         finally:
             self._driving = False
+        if self.real is not None and self.to_robot.value:
+            m = self.real.measured()  # type: ignore[attr-defined]
+            if m is not None:
+                self._measured.append((m + np.pi) % (2 * np.pi) - np.pi)
         self._draw(int(tr.mode[-1]), float(tr.det_j[-1]), t_now)
         return tr
 
@@ -266,6 +293,10 @@ class DynamicsPanel:
                 lines.append(theta[start : piece[-1] + 1])
                 colors.append(MODE_COLORS[modes[piece[-1]]])
             self.board.curves("dyn-trail", lines, colors, thickness=0.008)
+        if len(self._measured) >= 2:
+            meas = np.array(self._measured)
+            jumps = np.flatnonzero(np.abs(np.diff(meas, axis=0)).max(axis=1) > np.pi) + 1
+            self.board.curves("dyn-measured", np.split(meas, jumps), MEASURED_COLOR, thickness=0.005)
         label = f"Assembly mode: {MODE_NAMES[mode]}"
         if self.mode_button.label != label:
             self.mode_button.label, self.mode_button.color = label, MODE_BUTTON[mode]
@@ -283,6 +314,12 @@ class DynamicsPanel:
     # ------------------------------------------------------------------ session events
 
     def update(self, changed: set[str]) -> None:
+        if not self._looked_for_real and self.s.panels:  # the tab's panels are all built
+            self._looked_for_real = True
+            self.real = self._real_robot_panel()
+            if self.real is not None:
+                self.to_robot.visible = True
+                self.board.key([*self.board.key_entries, ("real robot, measured", MEASURED_COLOR, "line")])
         if self._driving:
             return
         if "geometry" in changed or "q" in changed or "selection" in changed:

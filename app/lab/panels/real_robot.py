@@ -209,6 +209,20 @@ class RealRobotPanel:
             out.append(float(v))
         return out
 
+    def send_joints(self, q: np.ndarray) -> bool:
+        """Send joints ``q`` as the real robot's target (token, lease and limits checked;
+        failures are reported in the tab). The Dynamics tab sends its step references."""
+        return self._control(lambda: self.link.send_target(self._checked(np.asarray(q, dtype=float))))
+
+    def measured(self) -> np.ndarray | None:
+        """The measured joints of the connected robot (in the tab's joint order), or None."""
+        if not self.links:
+            return None
+        st = self.link.state()
+        if not st.connected or not all(n in st.joints for n in self.s.robot.joint_names):
+            return None
+        return np.array([st.joints[n] for n in self.s.robot.joint_names], dtype=float)
+
     def send_simulated(self) -> bool:
         with self.s.lock:
             q = np.array(self.s.q, dtype=float)
