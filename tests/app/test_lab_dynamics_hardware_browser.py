@@ -52,5 +52,5 @@ def test_references_go_to_the_real_robot(open_lab, rig):  # noqa: F811
     assert wait_for(lambda: "curve/dyn-measured" in s.boards["joints"]._nodes, 15)
     node = s.boards["joints"]._nodes["curve/dyn-measured"]
     assert tuple(int(c) for c in np.asarray(node.colors).reshape(-1, 3)[0]) == MEASURED_COLOR
-    assert np.abs(np.array(dyn._measured)[-1] - ref).max() < 2e-3
+    assert wait_for(lambda: np.abs(np.array(dyn._measured)[-1] - ref).max() < 2e-3, 15)
     page.get_by_role("button", name="Pause").click()

@@ -39,6 +39,9 @@ REFERENCE_COLOR = (20, 150, 60)
 MEASURED_COLOR = (130, 60, 190)
 LAWS = {"PID": "pid", "computed torque": "computed_torque", "motors off": "off"}
 FPS = 30.0
+#: frame rate while the references also go to a real robot: the tab must keep answering the
+#: lease probes of the Real robot panel (a slow software-rendered tab lost the lease at 30 fps)
+FPS_WITH_ROBOT = 10.0
 #: integration steps per trajectory sample (10 ms at the default step)
 SAMPLE_EVERY = 10
 #: trajectory samples kept for the joint-plane trail and the effort chart
@@ -237,12 +240,12 @@ class DynamicsPanel:
     # ------------------------------------------------------------------ animation
 
     def _loop(self) -> None:
-        period = 1.0 / FPS
         due = time.perf_counter()
         while not self._closed.is_set():
             if not self._running.wait(0.2):
                 due = time.perf_counter()
                 continue
+            period = 1.0 / (FPS_WITH_ROBOT if self.real is not None and self.to_robot.value else FPS)
             try:
                 self.frame(period)
             except (FieldError, ArithmeticError, ValueError) as exc:
