@@ -40,8 +40,9 @@ MEASURED_COLOR = (130, 60, 190)
 LAWS = {"PID": "pid", "computed torque": "computed_torque", "motors off": "off"}
 FPS = 30.0
 #: frame rate while the references also go to a real robot: the tab must keep answering the
-#: lease probes of the Real robot panel (a slow software-rendered tab lost the lease at 30 fps)
-FPS_WITH_ROBOT = 10.0
+#: Real robot panel's lease probes (a software-rendered tab on a loaded machine lost the
+#: lease at 10 fps and more)
+FPS_WITH_ROBOT = 5.0
 #: integration steps per trajectory sample (10 ms at the default step)
 SAMPLE_EVERY = 10
 #: trajectory samples kept for the joint-plane trail and the effort chart
