@@ -63,7 +63,10 @@ def test_outside_reference_reflects_at_the_locus(open_lab, viewport):
     assert set(MODE_COLORS) <= colors
     # the trajectory never leaves the region the robot can be assembled in
     theta = np.array(panel._trail)[:, 1:3]
-    assert s.robot.fk(s.g, theta).real.all()
+    from kinematics import fivebar as K
+
+    b1, b2 = K.elbows(s.g.g, theta)
+    assert np.hypot(*(b2 - b1).T).max() <= s.g.l2 + s.g.l3 + 1e-9  # at most on the locus
     # the mode button wears the current mode's colour; the effort chart saturated
     mode = panel.sim.model.mode(panel.sim.q)
     assert panel.mode_button.color == MODE_BUTTON[mode]
