@@ -57,6 +57,9 @@ from robots.stewart import Stewart
 stewart = Stewart()
 stewart.fk(stewart.default_geometry, stewart.home(stewart.default_geometry))  # FK path tracker
 print("numba: Stewart FK tracker compiled", flush=True)
+from kinematics.dynamics.threerrr import warm_up as warm_up_3rrr
+
+print(f"numba: 3RRR dynamics kernels {warm_up_3rrr():.1f} s", flush=True)
 PY
 USER parolab
 WORKDIR /home/parolab

@@ -269,3 +269,18 @@ class ThreeRRRModel:
         passive = np.linalg.solve(G[:, 3:], -G[:, :3] @ rates)
         qq, vv = self.project(q.tolist(), np.concatenate([rates, passive]).tolist())
         return ModelState(q=tuple(qq), qd=tuple(vv))  # type: ignore[arg-type]
+
+
+def warm_up() -> float:
+    """Compile (or load from numba's cache) the model's kernels; returns the seconds taken
+    (the Docker build calls it, so the first 3RRR simulation does not wait for numba)."""
+    import time
+
+    t0 = time.perf_counter()
+    g = (np.full(3, 0.2), np.full(3, 0.2), 0.1, 0.4, 0.2, 0.35)
+    m = ThreeRRRModel(g, ThreeRRRInertia())
+    q = np.random.default_rng(0).uniform(-1.0, 1.0, 9).tolist()
+    m.accelerations(q, [0.1] * 9, [0.0, 0.0, 0.0])
+    m.project(q, [0.1] * 9)
+    m.det_j(q)
+    return time.perf_counter() - t0
