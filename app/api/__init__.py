@@ -18,6 +18,7 @@ from app.api import errors
 from app.api.hosts import TrustedHostMiddleware, trusted_names
 from app.api.limits import BodyLimit
 from app.api.routers import designs as designs_router
+from app.api.routers import dynamics as dynamics_router
 from app.api.routers import hardware as hardware_router
 from app.api.routers import robots as robots_router
 from app.designs import DesignStore, database_url
@@ -61,6 +62,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     errors.install(api)
     api.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
 
+    api.include_router(dynamics_router.router, prefix="/api/v1")  # before the catch-all, too
     # before the robots router: its catch-all POST /robots/{kind}/{verb} would shadow
     # /robots/{kind}/workspace
     jobs.install(api, settings)
