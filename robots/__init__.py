@@ -22,6 +22,7 @@ from robots._base import (
     scalar_fields,
 )
 from robots._params import GeometryEntry, field_message, geometry_entries, length_unit
+from robots._planning import EndpointSpec, PlanningRobot, PlanResult
 from robots.delta import Delta, DeltaGeometry
 from robots.fivebar import FiveBar, FiveBarGeometry
 from robots.hyrecro import HyReCRo, HyReCRoGeometry
@@ -47,6 +48,7 @@ __all__ = [
     "Box",
     "Delta",
     "DeltaGeometry",
+    "EndpointSpec",
     "FiveBar",
     "FiveBarGeometry",
     "FKSolutions",
@@ -55,6 +57,8 @@ __all__ = [
     "HyReCRoGeometry",
     "IKSolutions",
     "JointSpec",
+    "PlanResult",
+    "PlanningRobot",
     "Polygon",
     "Primitive",
     "RPRPR",

@@ -21,13 +21,13 @@ from robots._base import (
     JointSpec,
     Polygon,
     Primitive,
-    Robot,
     Segment,
     SingularityCurve,
     Sphere,
     vec3,
 )
 from robots._params import param
+from robots._planning import PlanningRobot
 
 #: Joint limits (rad): the arm cannot rise more than 60 deg above horizontal nor fold past
 #: 110 deg below it (interference with the base), common for industrial Deltas.
@@ -63,7 +63,7 @@ class DeltaGeometry:
         return float(self.R), float(self.r), float(self.la), float(self.lb)
 
 
-class Delta(Robot):
+class Delta(PlanningRobot):
     kind = "delta"
     name = "Delta robot"
     Geometry = DeltaGeometry
@@ -80,6 +80,13 @@ class Delta(Robot):
     planar = False
     length_unit = "m"
     ee_dofs = ((True, True, True), False)
+
+    planning_grid_3d = 48
+
+    def parallel_det(self, g: DeltaGeometry, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """det[P - C_i] / lb^3 (rows: the three forearms as unit vectors): dimensionless,
+        |det| <= 1, zero when the forearms are coplanar (parallel singularity)."""
+        return K.det_jpose(g.g, q, x) / (8 * g.lb**3)
 
     def joint_specs(self, g: DeltaGeometry) -> tuple[JointSpec, ...]:
         return tuple(JointSpec(n, THETA_MIN, THETA_MAX, "rad") for n in self.joint_names)

@@ -20,7 +20,6 @@ from robots._base import (
     IKSolutions,
     JointSpec,
     Primitive,
-    Robot,
     Segment,
     SingularityCurve,
     Sphere,
@@ -28,6 +27,7 @@ from robots._base import (
 )
 from robots._params import param
 from robots._planar import check_options, int_value, polylines
+from robots._planning import PlanningRobot
 
 
 @dataclass(frozen=True)
@@ -53,7 +53,7 @@ class FiveBarGeometry:
         return float(self.l1), float(self.l2), float(self.l3), float(self.l4), float(self.d)
 
 
-class FiveBar(Robot):
+class FiveBar(PlanningRobot):
     kind = "5r"
     name = "5R planar robot (five-bar)"
     Geometry = FiveBarGeometry
@@ -110,6 +110,12 @@ class FiveBar(Robot):
     def ik(self, g: FiveBarGeometry, x: np.ndarray) -> IKSolutions:
         """The four working modes ``working_modes``; complex where a leg cannot reach."""
         return self.ik_solutions(g, K.inverse(g.g, x))
+
+    def parallel_det(self, g: FiveBarGeometry, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """cross(P - B1, P - B2) / (l2 l3): the sine of the angle between the distal links,
+        zero when P, B1, B2 align (the parallel singularity); its sign is the assembly mode
+        (positive for mode 0, P to the left of B1 -> B2)."""
+        return K.det_parallel(g.g, q, x) / (g.l2 * g.l3)
 
     def singularities(self, g: FiveBarGeometry, **options: Any) -> list[SingularityCurve]:
         """Parallel singularities in the joint plane (|B1 B2| = l2 + l3 or |l2 - l3|, the

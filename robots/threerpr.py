@@ -26,7 +26,6 @@ from robots._base import (
     JointSpec,
     Polygon,
     Primitive,
-    Robot,
     Segment,
     SingularityCurve,
     Sphere,
@@ -34,6 +33,7 @@ from robots._base import (
 )
 from robots._params import param
 from robots._planar import PlatformFrameXYPhi, check_options, choice, float_value, int_value, polylines
+from robots._planning import PlanningRobot
 
 GAMMA_NAMES = ("0-", "0+", "pi+", "pi-")
 
@@ -92,7 +92,7 @@ class ThreeRPRGeometry:
         )
 
 
-class ThreeRPR(PlatformFrameXYPhi, Robot):
+class ThreeRPR(PlatformFrameXYPhi, PlanningRobot):
     kind = "3rpr"
     name = "3RPR planar robot (general and analytic)"
     Geometry = ThreeRPRGeometry
@@ -110,6 +110,15 @@ class ThreeRPR(PlatformFrameXYPhi, Robot):
     pose_angular = (False, False, True)
     complex_coordinate = "phi"
     planar = True
+
+    #: the sextic costs ~40 us per cell: 160^2 cells per slice
+    planning_grid = 160
+    planning_grid_3d = 28
+
+    def parallel_det(self, g: ThreeRPRGeometry, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """det J_pose (rows (u_j, cross(R q_j, u_j)), lengths L, L, L^2) divided by the
+        design scale to the 4th: dimensionless, zero at parallel singularities."""
+        return K.det_parallel(g.g, x) / K.scale_of(g.g) ** 4
 
     def joint_specs(self, g: ThreeRPRGeometry) -> tuple[JointSpec, ...]:
         s = K.scale_of(g.g)

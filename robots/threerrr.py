@@ -20,7 +20,6 @@ from robots._base import (
     JointSpec,
     Polygon,
     Primitive,
-    Robot,
     Segment,
     SingularityCurve,
     Sphere,
@@ -28,6 +27,7 @@ from robots._base import (
 )
 from robots._params import param
 from robots._planar import PlatformFrameXYPhi, check_options, choice, float_value, int_value, polylines
+from robots._planning import PlanningRobot
 
 
 def _triple(value: Any, name: str) -> tuple[float, float, float]:
@@ -73,7 +73,7 @@ class ThreeRRRGeometry:
         )
 
 
-class ThreeRRR(PlatformFrameXYPhi, Robot):
+class ThreeRRR(PlatformFrameXYPhi, PlanningRobot):
     kind = "3rrr"
     name = "3RRR planar robot"
     Geometry = ThreeRRRGeometry
@@ -116,6 +116,15 @@ class ThreeRRR(PlatformFrameXYPhi, Robot):
     def ik(self, g: ThreeRRRGeometry, x: np.ndarray) -> IKSolutions:
         """The eight working modes ``working_modes``; complex where a leg cannot reach."""
         return self.ik_solutions(g, K.inverse(g.g, x))
+
+    #: a slice of the 3-circle sextic costs ~80 us per cell: 128^2 cells per slice
+    planning_grid = 128
+    planning_grid_3d = 24
+
+    def parallel_det(self, g: ThreeRRRGeometry, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """det J_pose of (7.17)-(7.19) divided by (sum of a_j + b_j)^4 / 81 (rows (u_j,
+        cross(R q_j, u_j)), lengths L, L, L^2): dimensionless, zero at parallel singularities."""
+        return K.det_parallel(g.g, q, x) / (np.mean(np.add(g.a, g.b)) ** 4)
 
     def slice_options(self, g: ThreeRRRGeometry, options: Mapping[str, Any]) -> tuple[int, float, int]:
         """Parse ``fixed`` (default alpha1), ``value`` (rad, default: home) and ``samples``

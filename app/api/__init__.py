@@ -19,6 +19,7 @@ from app.api.hosts import TrustedHostMiddleware, trusted_names
 from app.api.limits import BodyLimit
 from app.api.routers import designs as designs_router
 from app.api.routers import hardware as hardware_router
+from app.api.routers import planning as planning_router
 from app.api.routers import robots as robots_router
 from app.designs import DesignStore, database_url
 from app.settings import Settings
@@ -64,6 +65,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     # before the robots router: its catch-all POST /robots/{kind}/{verb} would shadow
     # /robots/{kind}/workspace
     jobs.install(api, settings)
+    api.include_router(planning_router.router, prefix="/api/v1")
     api.include_router(robots_router.router, prefix="/api/v1")
     hardware_router.install(api, settings)
     store = DesignStore(database_url(settings.database_url, settings.data_dir), settings.max_designs)

@@ -1,0 +1,547 @@
+"""Path planning for the robots that declare it (thesis 4.4.6, figs. 4.12-4.13; 3.2, 3.4.2).
+
+A robot supports planning by subclassing :class:`PlanningRobot` and giving
+:meth:`PlanningRobot.parallel_det`, its det J_pose made dimensionless; the planner itself is
+shared. ``planner="naive"`` is the straight line between the preimages of start and goal in
+the joint space (fig. 4.13-left); ``planner="astar"`` searches the actuated-joint lattice of
+:mod:`kinematics.planning` (fig. 4.13-right): every cell's FK solutions come from one batched
+FK call, a path never enters a cell where the robot cannot be assembled, keeps
+|det J_pose| above ``clearance`` (so it never crosses a parallel singularity), stays inside
+the joint limits and avoids collisions (:meth:`Robot.collides`).
+
+Assembly modes. An endpoint is a configuration: joints and one of their FK solutions (a pose
+picks it; joints take ``assembly_mode``, the index in the robot's FK list). A path that keeps
+det J_pose away from zero keeps its sign, so an endpoint whose det J_pose has the other sign
+is in another mode's region, reachable only through a singularity. Robots with cusps (3RPR,
+3RRR) can reach another solution of the *same* joints without a singularity by encircling a
+cusp (thesis 3.2, 3.4.2): ``allow_mode_change="nonsingular"`` asks for it. That search runs
+in a slice of the joint space (one joint ``fixed``, where the cusps are points) and reports
+the cusps the closed path winds around.
+
+Every returned path is checked densely: the FK is tracked along it (thesis 3.2.1) from the
+start's solution, and ``min_det``, ``real`` and ``feasible`` come from that tracking, not
+from the lattice. If the lattice path dips below the clearance between two cells, the search
+is repeated with a larger margin.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from abc import abstractmethod
+from collections import OrderedDict
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, ClassVar, Literal, Protocol, runtime_checkable
+
+import numpy as np
+
+from kinematics import FieldError, check_int, check_number, tracking
+from kinematics import planning as P
+from robots._base import Robot
+
+Planner = Literal["naive", "astar"]
+ModeChange = Literal["none", "nonsingular"]
+PLANNERS: tuple[str, ...] = ("naive", "astar")
+MODE_CHANGES: tuple[str, ...] = ("none", "nonsingular")
+
+#: default clearance: the least |det J_pose| (dimensionless, see ``parallel_det``) a path keeps
+DEFAULT_CLEARANCE = 0.02
+#: cells per axis accepted for a 2-axis and a 3-axis lattice
+GRID_RANGE_2D = (8, 512)
+GRID_RANGE_3D = (8, 64)
+#: searches with margins clearance * (1, 1.5, 2.25, 3.375) before giving up on a dense check
+MARGINS = (1.0, 1.5, 2.25, 3.375)
+#: lattices (FK of every cell) kept per process, newest last
+CACHE_SIZE = 6
+
+
+@runtime_checkable
+class CuspRobot(Protocol):
+    """A robot whose joint-space slices have cusps (3RPR, 3RRR)."""
+
+    def cusps(self, g: Any, fixed: int, value: float) -> np.ndarray: ...
+
+
+@dataclass(frozen=True)
+class Endpoint:
+    """A configuration: ``joints (n,)``, the index ``solution`` of its FK solution, its real
+    ``pose (k,)`` and ``det`` (dimensionless det J_pose)."""
+
+    joints: np.ndarray
+    solution: int
+    pose: np.ndarray
+    det: float
+
+
+@dataclass(frozen=True)
+class EndpointSpec:
+    """A requested endpoint: ``joints (n,)`` with an optional ``assembly_mode``, or ``pose
+    (k,)`` with an optional ``working_mode`` (index in the robot's IK list)."""
+
+    joints: np.ndarray | None = None
+    pose: np.ndarray | None = None
+    assembly_mode: int | None = None
+    working_mode: int | None = None
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """A planned path, checked by FK tracking. ``joints (k, n)`` and ``pose (k, p)`` (real
+    parts) of the densely sampled path; ``real (k,)``: the tracked solution is real;
+    ``det (k,)``: its dimensionless det J_pose (0 where complex); ``feasible``: real,
+    within limits, collision-free, |det| >= clearance everywhere and ending at the goal;
+    ``unassemblable_fraction``: share of points where no FK solution is real (the robot is
+    "broken", fig. 4.12c-d); ``cusps (c, n)``: cusps the path winds around (a slice search
+    with ``allow_mode_change``); ``mode_changed``: the goal's solution is not the one the
+    start's solution becomes along the straight segment. ``reason`` says why there is no
+    path (``joints`` is then empty) or why a naive path is infeasible."""
+
+    planner: str
+    joints: np.ndarray
+    pose: np.ndarray
+    real: np.ndarray
+    det: np.ndarray
+    feasible: bool
+    length: float
+    min_det: float
+    nodes_expanded: int
+    seconds: float
+    clearance: float
+    unassemblable_fraction: float
+    mode_changed: bool
+    cusps: np.ndarray
+    fixed: str | None
+    start: Endpoint | None
+    goal: Endpoint | None
+    reason: str | None = None
+
+
+@dataclass(frozen=True)
+class ConfigurationGrid:
+    """Every FK solution of every lattice cell: ``joints (N, n)``, ``pose (N, m, p)``
+    complex, ``real (N, m)``, ``det (N, m)`` (0 where complex), ``allowed (N, m)`` (real,
+    inside the limits, collision-free), ``feat (N, m, f)`` tracking features; cells of the
+    ``lattice`` over the free joints ``free``."""
+
+    lattice: P.Lattice
+    free: tuple[int, ...]
+    joints: np.ndarray
+    pose: np.ndarray
+    real: np.ndarray
+    det: np.ndarray
+    allowed: np.ndarray
+    feat: np.ndarray
+
+
+_CACHE: OrderedDict[tuple, ConfigurationGrid] = OrderedDict()
+_CACHE_LOCK = threading.Lock()
+
+
+class PlanningRobot(Robot):
+    """A robot that supports path planning (the REST ``plan`` verb and the lab's Planning
+    tab). Subclasses give :meth:`parallel_det`; the lattice sizes may be tuned."""
+
+    #: default cells per axis of a 2-axis lattice (a 2-joint robot, or a slice)
+    planning_grid: ClassVar[int] = 256
+    #: default cells per axis of a 3-axis lattice
+    planning_grid_3d: ClassVar[int] = 32
+
+    @abstractmethod
+    def parallel_det(self, g: Any, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Dimensionless det J_pose ``(*batch,)`` at real joints ``(*batch, n)`` and poses
+        ``(*batch, k)``: zero at parallel singularities, its sign constant within an
+        assembly mode's region. Each robot documents its normalisation."""
+
+    # -- requests ---------------------------------------------------------------------
+
+    def parse_endpoint(self, value: Any, field: str) -> EndpointSpec:
+        """``{"joints": {...}, "assembly_mode"?: int}`` or ``{"pose": {...},
+        "working_mode"?: int}`` -> :class:`EndpointSpec` (FieldError naming the field)."""
+        if not isinstance(value, Mapping):
+            raise FieldError(field, "must be an object with 'joints' or 'pose'")
+        unknown = sorted(set(value) - {"joints", "pose", "assembly_mode", "working_mode"})
+        if unknown:
+            raise FieldError(f"{field}.{unknown[0]}", "unknown; expected joints or pose")
+        if ("joints" in value) == ("pose" in value):
+            raise FieldError(field, "give exactly one of 'joints' and 'pose'")
+        if "joints" in value:
+            if "working_mode" in value:
+                raise FieldError(f"{field}.working_mode", "only with a pose")
+            q = self.parse_joints(value["joints"], f"{field}.joints")
+            if q.ndim != 1:
+                raise FieldError(f"{field}.joints", "must be one joint vector, not a batch")
+            mode = value.get("assembly_mode")
+            if mode is not None:
+                mode = check_int(mode, f"{field}.assembly_mode", 0, 63)
+            return EndpointSpec(joints=q, assembly_mode=mode)
+        if "assembly_mode" in value:
+            raise FieldError(f"{field}.assembly_mode", "only with joints (a pose is one mode)")
+        x = self.parse_pose(value["pose"], f"{field}.pose")
+        if x.ndim != 1:
+            raise FieldError(f"{field}.pose", "must be one pose, not a batch")
+        wm = value.get("working_mode")
+        if wm is not None:
+            wm = check_int(wm, f"{field}.working_mode", 0, 63)
+        return EndpointSpec(pose=x, working_mode=wm)
+
+    # -- planning ---------------------------------------------------------------------
+
+    def plan(
+        self,
+        g: Any,
+        start: EndpointSpec,
+        goal: EndpointSpec,
+        planner: str = "astar",
+        clearance: float | None = None,
+        grid: int | None = None,
+        allow_mode_change: str = "none",
+        fixed: str | None = None,
+    ) -> PlanResult:
+        """Plan from ``start`` to ``goal`` (see the module docstring). FieldError on bad
+        options; a missing path is a result with ``reason``, not an error."""
+        t0 = time.perf_counter()
+        if planner not in PLANNERS:
+            raise FieldError("planner", f"must be one of {list(PLANNERS)}")
+        if allow_mode_change not in MODE_CHANGES:
+            raise FieldError("allow_mode_change", f"must be one of {list(MODE_CHANGES)}")
+        nonsingular = allow_mode_change == "nonsingular"
+        if nonsingular and not isinstance(self, CuspRobot):
+            raise FieldError("allow_mode_change", f"{self.kind} has no cusps: no nonsingular mode change")
+        if nonsingular and planner != "astar":
+            raise FieldError("allow_mode_change", "needs planner 'astar'")
+        c = DEFAULT_CLEARANCE if clearance is None else check_number(clearance, "clearance", 0.0, 0.5)
+        s, reason_s = self._endpoint(g, start, None, "start")
+        e, reason_e = self._endpoint(g, goal, (start, s), "goal")
+        fixed_i = self._fixed(fixed, s, e, nonsingular)
+        empty = self._empty(planner, c, fixed_i, s, e, t0)
+        if s is None or e is None:
+            return _replace(empty, reason=reason_s or reason_e)
+        if abs(s.det) < c or abs(e.det) < c:
+            which = "start" if abs(s.det) < c else "goal"
+            return _replace(empty, reason=f"the {which} is within the clearance of a parallel singularity")
+        naive = self._follow(g, s, e, self._straight(g, s, e, fixed_i), c)
+        changed = not _same_solution(self, naive, e)
+        if planner == "naive":
+            return _replace(naive, seconds=time.perf_counter() - t0, mode_changed=changed, fixed=empty.fixed)
+        if np.sign(s.det) != np.sign(e.det):
+            return _replace(
+                empty,
+                mode_changed=True,
+                reason="the goal lies in another assembly mode's region (det J has the other sign there): "
+                "only a singular transition reaches it",
+            )
+        if changed and not nonsingular and np.allclose(s.joints, e.joints):
+            return _replace(
+                empty,
+                mode_changed=True,
+                reason="the goal is another assembly mode at the same joints; "
+                "allow_mode_change='nonsingular' looks for a path around a cusp",
+            )
+        cg = self.configuration_grid(g, self._lattice(g, fixed_i, grid), fixed_i, s.joints)
+        result = self._search(g, cg, s, e, c)
+        if result.reason is None and nonsingular and isinstance(self, CuspRobot) and fixed_i is not None:
+            result = _replace(result, cusps=self._encircled(g, result.joints, fixed_i, s))
+        return _replace(result, seconds=time.perf_counter() - t0, mode_changed=changed, fixed=empty.fixed)
+
+    def _empty(
+        self, planner: str, c: float, fixed: int | None, s: Endpoint | None, e: Endpoint | None, t0: float
+    ) -> PlanResult:
+        n, k = len(self.joint_names), len(self.pose_names)
+        return PlanResult(
+            planner=planner,
+            joints=np.zeros((0, n)),
+            pose=np.zeros((0, k)),
+            real=np.zeros(0, dtype=bool),
+            det=np.zeros(0),
+            feasible=False,
+            length=0.0,
+            min_det=0.0,
+            nodes_expanded=0,
+            seconds=time.perf_counter() - t0,
+            clearance=c,
+            unassemblable_fraction=0.0,
+            mode_changed=False,
+            cusps=np.zeros((0, n)),
+            fixed=None if fixed is None else self.joint_names[fixed],
+            start=s,
+            goal=e,
+        )
+
+    def _endpoint(
+        self, g: Any, spec: EndpointSpec, start: tuple[EndpointSpec, Endpoint | None] | None, field: str
+    ) -> tuple[Endpoint | None, str | None]:
+        """Resolve a requested endpoint to a configuration, or say why there is none. The
+        goal defaults to the start's working mode / assembly-mode index when it has one."""
+        if spec.pose is not None:
+            ik = self.ik(g, spec.pose)
+            ok = np.nonzero(ik.within_limits)[0]
+            if ok.size == 0:
+                return None, f"the {field} pose is outside the workspace (no real IK inside the joint limits)"
+            wm = spec.working_mode
+            if wm is None and start is not None and start[0].working_mode is not None:
+                wm = start[0].working_mode
+            if wm is None:
+                wm = int(ok[0])
+            if wm >= ik.joints.shape[0]:
+                raise FieldError(f"{field}.working_mode", f"must be below {ik.joints.shape[0]}")
+            if not ik.within_limits[wm]:
+                if spec.working_mode is not None:
+                    return None, f"the {field} pose has no real working mode {wm} inside the joint limits"
+                wm = int(ok[0])
+            q = np.real(ik.joints[wm]).astype(float)
+            fk = self.fk(g, q)
+            feat = tracking.features(fk.pose, np.array(self.pose_angular))
+            x_feat = tracking.features(spec.pose.astype(complex)[None, :], np.array(self.pose_angular))[0]
+            dist = np.where(fk.real, np.linalg.norm(feat - x_feat, axis=-1), np.inf)
+            sol = int(np.argmin(dist))
+            pose = np.real(fk.pose[sol]).astype(float)
+            return Endpoint(q, sol, pose, float(self.parallel_det(g, q, pose))), None
+        q = np.asarray(spec.joints, dtype=float)
+        if not self.within_limits(g, q):
+            return None, f"the {field} joints are outside the joint limits"
+        fk = self.fk(g, q)
+        real = np.nonzero(fk.real)[0]
+        if real.size == 0:
+            return None, f"the robot cannot be assembled at the {field} joints (no real FK solution)"
+        mode = spec.assembly_mode
+        if mode is None and start is not None:
+            mode = start[0].assembly_mode if start[0].assembly_mode is not None else None
+            if mode is None and start[1] is not None:
+                mode = start[1].solution
+            if mode is not None and (mode >= fk.count or not fk.real[mode]):
+                mode = None
+        if mode is None:
+            mode = int(real[0])
+        if mode >= fk.count or not fk.real[mode]:
+            raise FieldError(
+                f"{field}.assembly_mode", f"must be one of the real solutions {real.tolist()} at these joints"
+            )
+        pose = np.real(fk.pose[mode]).astype(float)
+        if bool(np.any(self.collides(g, q, pose))):
+            return None, f"the robot collides at the {field}"
+        return Endpoint(q, int(mode), pose, float(self.parallel_det(g, q, pose))), None
+
+    def _fixed(
+        self, fixed: str | None, s: Endpoint | None, e: Endpoint | None, nonsingular: bool
+    ) -> int | None:
+        """The joint held constant (a slice search), checked against the endpoints."""
+        n = len(self.joint_names)
+        if fixed is not None:
+            if fixed not in self.joint_names:
+                raise FieldError("fixed", f"must be one of {list(self.joint_names)}")
+            if n != 3:
+                raise FieldError("fixed", f"{self.kind} plans in its whole joint plane (2 joints)")
+            i = self.joint_names.index(fixed)
+        elif nonsingular and n == 3 and s is not None and e is not None:
+            same = np.nonzero(np.abs(s.joints - e.joints) <= 1e-9)[0]
+            if same.size == 0:
+                raise FieldError(
+                    "fixed",
+                    "a nonsingular mode change is planned in a slice (one joint fixed, where the cusps "
+                    "are points): start and goal must share one joint value",
+                )
+            i = int(same[0])
+        else:
+            return None
+        if s is not None and e is not None and abs(s.joints[i] - e.joints[i]) > 1e-9:
+            raise FieldError("goal", f"{self.joint_names[i]} must equal the start's in the slice search")
+        return i
+
+    def _lattice(self, g: Any, fixed: int | None, grid: int | None) -> P.Lattice:
+        lo, hi = self.joint_limits(g)
+        periodic = self.unbounded_joints(g).astype(bool)
+        free = [i for i in range(len(lo)) if i != fixed]
+        d = len(free)
+        rng = GRID_RANGE_2D if d == 2 else GRID_RANGE_3D
+        default = self.planning_grid if d == 2 else self.planning_grid_3d
+        n = default if grid is None else check_int(grid, "grid", *rng)
+        return P.Lattice(lo=lo[free], hi=hi[free], shape=(n,) * d, periodic=periodic[free])
+
+    def configuration_grid(
+        self, g: Any, lattice: P.Lattice, fixed: int | None, q_ref: np.ndarray
+    ) -> ConfigurationGrid:
+        """The FK of every cell of ``lattice`` (joint ``fixed`` at ``q_ref[fixed]``), from one
+        batched FK call; cached per robot, design and lattice."""
+        value = None if fixed is None else float(q_ref[fixed])
+        key = (self.kind, g, lattice.lo.tobytes(), lattice.hi.tobytes(), lattice.shape, fixed, value)
+        with _CACHE_LOCK:
+            if key in _CACHE:
+                _CACHE.move_to_end(key)
+                return _CACHE[key]
+        free = tuple(i for i in range(len(self.joint_names)) if i != fixed)
+        cells = lattice.points()
+        q = np.empty((cells.shape[0], len(self.joint_names)))
+        q[:, list(free)] = cells
+        if fixed is not None:
+            q[:, fixed] = value
+        fk = self.fk(g, q)
+        pose_r = np.real(fk.pose)
+        m = fk.count
+        qq = np.broadcast_to(q[:, None, :], (q.shape[0], m, q.shape[1]))
+        with np.errstate(all="ignore"):
+            det = np.where(fk.real, self.parallel_det(g, qq, pose_r), 0.0)
+        det = np.nan_to_num(det)
+        allowed = fk.real & self.within_limits(g, qq) & ~self.collides(g, qq, pose_r)
+        feat = np.nan_to_num(tracking.features(fk.pose, np.array(self.pose_angular)))
+        cg = ConfigurationGrid(lattice, free, q, fk.pose, fk.real, det, allowed, feat)
+        with _CACHE_LOCK:
+            _CACHE[key] = cg
+            while len(_CACHE) > CACHE_SIZE:
+                _CACHE.popitem(last=False)
+        return cg
+
+    def _straight(self, g: Any, s: Endpoint, e: Endpoint, fixed: int | None) -> np.ndarray:
+        step = self._check_step(g, fixed)
+        return P.straight_line(s.joints, e.joints, step)
+
+    def _check_step(self, g: Any, fixed: int | None) -> float:
+        """Spacing of the dense FK checks along a path: a quarter of the default cell."""
+        lo, hi = self.joint_limits(g)
+        free = [i for i in range(len(lo)) if i != fixed]
+        n = self.planning_grid if len(free) == 2 else self.planning_grid_3d
+        return float(np.min((hi - lo)[free]) / n / 2)
+
+    def _search(self, g: Any, cg: ConfigurationGrid, s: Endpoint, e: Endpoint, c: float) -> PlanResult:
+        lat = cg.lattice
+        free = list(cg.free)
+        m = cg.real.shape[1]
+        angular = np.array(self.pose_angular)
+        period = lat.hi - lat.lo
+
+        def node(ep: Endpoint) -> int:
+            cell = lat.nearest(ep.joints[free])
+            x_feat = tracking.features(ep.pose.astype(complex)[None, :], angular)[0]
+            d = np.where(cg.real[cell], np.linalg.norm(cg.feat[cell] - x_feat, axis=-1), np.inf)
+            return cell * m + int(np.argmin(d))
+
+        start, goal = node(s), node(e)
+        if start == goal and not _close(self, s.pose, e.pose):
+            return _replace(
+                self._empty("astar", c, None, s, e, time.perf_counter()),
+                reason="start and goal fall on one lattice node: try a finer grid",
+            )
+        sign = np.sign(cg.det).astype(np.int8)
+        expanded = 0
+        last: PlanResult | None = None
+        for margin in MARGINS:
+            valid = cg.allowed & (np.abs(cg.det) > c * margin)
+            if not valid[start // m, start % m] or not valid[goal // m, goal % m]:
+                break
+            found = P.astar(lat, cg.feat, cg.real, valid, sign, np.array([start]), np.array([goal]))
+            expanded += found.expanded
+            if not found.found:
+                break
+            path = [s.joints[free]]
+            for nd in found.nodes:
+                q = cg.joints[nd // m, free]
+                path.append(P.wrap_near(q, path[-1], lat.periodic, period))
+            path.append(P.wrap_near(e.joints[free], path[-1], lat.periodic, period))
+            full = np.repeat(s.joints[None, :], len(path), axis=0)
+            full[:, free] = np.array(path)
+            res = self._follow(g, s, e, P.densify(full, float(lat.step.min()) / 3), c)
+            last = _replace(res, planner="astar", nodes_expanded=expanded)
+            if res.feasible:
+                return last
+        if last is not None:
+            return _replace(
+                last, reason="the lattice path could not be kept above the clearance; try a finer grid"
+            )
+        return _replace(
+            self._empty("astar", c, None, s, e, time.perf_counter()),
+            nodes_expanded=expanded,
+            reason="the goal lies in another assembly mode's region: no path from the start keeps "
+            "|det J| above the clearance inside the joint limits",
+        )
+
+    def _follow(self, g: Any, s: Endpoint, e: Endpoint, q: np.ndarray, c: float) -> PlanResult:
+        """Track the start's FK solution along joints ``q (k, n)`` and judge the path."""
+        fk = self.fk(g, q)
+        order = self.track(fk)
+        steps = np.arange(len(q))
+        idx = order[:, s.solution]  # labels are the solution order at the start
+        pose = fk.pose[steps, idx]
+        real = fk.real[steps, idx]
+        pose_r = np.real(pose).astype(float)
+        with np.errstate(all="ignore"):
+            det = np.where(real, np.nan_to_num(self.parallel_det(g, q, pose_r)), 0.0)
+        ok = real & self.within_limits(g, self._wrapped(g, q)) & ~self.collides(g, q, pose_r)
+        unassemblable = float(np.mean(~fk.real.any(axis=-1)))
+        at_goal = bool(idx[-1] == e.solution) and _close(self, pose_r[-1], e.pose)
+        min_det = float(np.min(np.abs(det)))
+        feasible = bool(ok.all() and min_det >= c and at_goal)
+        reason = None
+        if not feasible:
+            if unassemblable > 0:
+                reason = f"the robot cannot be assembled on {100 * unassemblable:.1f} % of the path"
+            elif not ok.all():
+                reason = "the path leaves the joint limits or collides"
+            elif min_det < c:
+                reason = "the path crosses (or comes within the clearance of) a parallel singularity"
+            else:
+                reason = "the path ends in another assembly mode than the goal's"
+        return PlanResult(
+            planner="naive",
+            joints=q,
+            pose=pose_r,
+            real=real,
+            det=det,
+            feasible=feasible,
+            length=P.path_length(q),
+            min_det=min_det,
+            nodes_expanded=0,
+            seconds=0.0,
+            clearance=c,
+            unassemblable_fraction=unassemblable,
+            mode_changed=False,
+            cusps=np.zeros((0, q.shape[1])),
+            fixed=None,
+            start=s,
+            goal=e,
+            reason=reason,
+        )
+
+    def _wrapped(self, g: Any, q: np.ndarray) -> np.ndarray:
+        """Joints ``(*batch, n)`` with the unbounded revolute ones brought into their one-turn
+        limits (a planned path is continuous, so it may cross the +-pi seam)."""
+        lo, hi = self.joint_limits(g)
+        per = self.unbounded_joints(g).astype(bool)
+        return np.where(per, lo + np.mod(q - lo, np.where(per, hi - lo, 1.0)), q)
+
+    def _encircled(self, g: Any, q: np.ndarray, fixed: int, s: Endpoint) -> np.ndarray:
+        """Cusps of the slice joint ``fixed`` = start's value around which the path, closed
+        by the straight segment back to the start, winds."""
+        assert isinstance(self, CuspRobot)
+        cusps = np.asarray(self.cusps(g, fixed, float(s.joints[fixed])), dtype=float)
+        free = [i for i in range(q.shape[1]) if i != fixed]
+        loop = q[:, free]
+        keep = []
+        for cusp in cusps:
+            # the cusp's copy nearest to the path on the periodic axes
+            lo, hi = self.joint_limits(g)
+            per = self.unbounded_joints(g)[free]
+            point = P.wrap_near(cusp[free], loop.mean(axis=0), per, (hi - lo)[free])
+            if P.winding_number(loop, point) != 0:
+                keep.append(cusp)
+        return np.array(keep).reshape(-1, q.shape[1])
+
+
+def _close(robot: Robot, a: np.ndarray, b: np.ndarray) -> bool:
+    """Two real poses coincide (angles modulo 2 pi), relative to the design scale."""
+    from robots._base import design_scale
+
+    d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
+    ang = np.array(robot.pose_angular)
+    d = np.where(ang, (d + np.pi) % (2 * np.pi) - np.pi, d)
+    return bool(np.max(np.abs(d)) <= 1e-6 * max(1.0, design_scale(robot.default_geometry)))
+
+
+def _same_solution(robot: Robot, naive: PlanResult, e: Endpoint) -> bool:
+    """The start's solution, tracked along the straight segment, is the goal's."""
+    return _close(robot, naive.pose[-1], e.pose)
+
+
+def _replace(r: PlanResult, **changes: Any) -> PlanResult:
+    import dataclasses
+
+    return dataclasses.replace(r, **changes)
