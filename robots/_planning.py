@@ -47,6 +47,7 @@ MODE_CHANGES: tuple[str, ...] = ("none", "nonsingular")
 
 #: default clearance: the least |det J_pose| (dimensionless, see ``parallel_det``) a path keeps
 DEFAULT_CLEARANCE = 0.02
+MAX_CLEARANCE = 2.0
 #: cells per axis accepted for a 2-axis and a 3-axis lattice
 GRID_RANGE_2D = (8, 512)
 GRID_RANGE_3D = (8, 64)
@@ -135,6 +136,7 @@ class ConfigurationGrid:
 
 
 _CACHE: OrderedDict[tuple, ConfigurationGrid] = OrderedDict()
+_CUSP_CACHE: OrderedDict[tuple, np.ndarray] = OrderedDict()
 _CACHE_LOCK = threading.Lock()
 
 
@@ -210,7 +212,11 @@ class PlanningRobot(Robot):
             raise FieldError("allow_mode_change", f"{self.kind} has no cusps: no nonsingular mode change")
         if nonsingular and planner != "astar":
             raise FieldError("allow_mode_change", "needs planner 'astar'")
-        c = DEFAULT_CLEARANCE if clearance is None else check_number(clearance, "clearance", 0.0, 0.5)
+        c = (
+            DEFAULT_CLEARANCE
+            if clearance is None
+            else check_number(clearance, "clearance", 0.0, MAX_CLEARANCE)
+        )
         s, reason_s = self._endpoint(g, start, None, "start")
         e, reason_e = self._endpoint(g, goal, (start, s), "goal")
         fixed_i = self._fixed(fixed, s, e, nonsingular)
@@ -474,6 +480,11 @@ class PlanningRobot(Robot):
         if not feasible:
             if unassemblable > 0:
                 reason = f"the robot cannot be assembled on {100 * unassemblable:.1f} % of the path"
+            elif not real.all():
+                reason = (
+                    f"the start's assembly mode turns complex on {100 * np.mean(~real):.1f} % of the path "
+                    "(a parallel singularity is crossed)"
+                )
             elif not ok.all():
                 reason = "the path leaves the joint limits or collides"
             elif min_det < c:
@@ -508,11 +519,24 @@ class PlanningRobot(Robot):
         per = self.unbounded_joints(g).astype(bool)
         return np.where(per, lo + np.mod(q - lo, np.where(per, hi - lo, 1.0)), q)
 
+    def _slice_cusps(self, g: Any, fixed: int, value: float) -> np.ndarray:
+        """The robot's cusps of the slice ``fixed = value``, cached like the lattices."""
+        assert isinstance(self, CuspRobot)
+        key = ("cusps", self.kind, g, fixed, value)
+        with _CACHE_LOCK:
+            if key in _CUSP_CACHE:
+                return _CUSP_CACHE[key]
+        cusps = np.asarray(self.cusps(g, fixed, value), dtype=float).reshape(-1, len(self.joint_names))
+        with _CACHE_LOCK:
+            _CUSP_CACHE[key] = cusps
+            while len(_CUSP_CACHE) > CACHE_SIZE:
+                _CUSP_CACHE.popitem(last=False)
+        return cusps
+
     def _encircled(self, g: Any, q: np.ndarray, fixed: int, s: Endpoint) -> np.ndarray:
         """Cusps of the slice joint ``fixed`` = start's value around which the path, closed
         by the straight segment back to the start, winds."""
-        assert isinstance(self, CuspRobot)
-        cusps = np.asarray(self.cusps(g, fixed, float(s.joints[fixed])), dtype=float)
+        cusps = self._slice_cusps(g, fixed, float(s.joints[fixed]))
         free = [i for i in range(q.shape[1]) if i != fixed]
         loop = q[:, free]
         keep = []

@@ -122,9 +122,10 @@ class ThreeRRR(PlatformFrameXYPhi, PlanningRobot):
     planning_grid_3d = 24
 
     def parallel_det(self, g: ThreeRRRGeometry, q: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """det J_pose of (7.17)-(7.19) divided by (sum of a_j + b_j)^4 / 81 (rows (u_j,
-        cross(R q_j, u_j)), lengths L, L, L^2): dimensionless, zero at parallel singularities."""
-        return K.det_parallel(g.g, q, x) / (np.mean(np.add(g.a, g.b)) ** 4)
+        """det J_pose of (7.17)-(7.19) (rows (u_j, cross(R q_j, u_j)), |u_j| = b_j, the
+        cross product at most b_j h) divided by mean(b)^3 h: dimensionless, zero at
+        parallel singularities."""
+        return K.det_parallel(g.g, q, x) / (np.mean(g.b) ** 3 * g.h)
 
     def slice_options(self, g: ThreeRRRGeometry, options: Mapping[str, Any]) -> tuple[int, float, int]:
         """Parse ``fixed`` (default alpha1), ``value`` (rad, default: home) and ``samples``

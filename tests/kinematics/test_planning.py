@@ -1,0 +1,114 @@
+"""The lattice A* of kinematics.planning: optimal against a plain Dijkstra, respects validity,
+det sign and solution continuity, wraps periodic axes; helpers (segments, winding numbers)."""
+
+import numpy as np
+import pytest
+
+from kinematics import planning as P
+
+
+def _toy(n: int = 24, periodic: bool = False):
+    """One solution per cell whose features are the joints (always a continuation), with a
+    wall of invalid cells at x = 0 except a gap near y = 0.8."""
+    lat = P.Lattice(np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (n, n), np.array([periodic, False]))
+    q = lat.points()
+    feat = np.concatenate([q, np.zeros((len(q), 1))], axis=-1)[:, None, :]
+    real = np.ones((len(q), 1), dtype=bool)
+    wall = (np.abs(q[:, 0]) < 0.05) & (q[:, 1] < 0.7)
+    valid = ~wall[:, None]
+    sign = np.ones((len(q), 1), dtype=np.int8)
+    return lat, q, feat, real, valid, sign
+
+
+def test_astar_matches_dijkstra_and_goes_through_the_gap():
+    lat, q, feat, real, valid, sign = _toy()
+    start = lat.nearest(np.array([-0.9, -0.9]))
+    goal = lat.nearest(np.array([0.9, -0.9]))
+    res = P.astar(lat, feat, real, valid, sign, np.array([start]), np.array([goal]))
+    assert res.found and res.nodes[0] == start and res.nodes[-1] == goal
+    path = q[res.nodes]
+    assert valid[res.nodes, 0].all()
+    assert path[:, 1].max() >= 0.7  # it had to climb to the gap
+    steps = np.abs(np.diff(np.array(np.unravel_index(res.nodes, lat.shape)).T, axis=0))
+    assert steps.max() == 1  # 8-connected moves only
+    assert P.path_length(path) == pytest.approx(
+        P.astar_reference(lat, feat, real, valid, sign, np.array([start]), np.array([goal]))
+    )
+
+
+def test_astar_refuses_a_sign_change_and_a_closed_wall():
+    lat, q, feat, real, valid, sign = _toy()
+    start, goal = lat.nearest(np.array([-0.9, 0.0])), lat.nearest(np.array([0.9, 0.0]))
+    flipped = np.where(q[:, :1] > 0, -1, 1).astype(np.int8)
+    assert not P.astar(lat, feat, real, valid, flipped, np.array([start]), np.array([goal])).found
+    closed = valid & ~(np.abs(q[:, :1]) < 0.05)
+    res = P.astar(lat, feat, real, closed, sign, np.array([start]), np.array([goal]))
+    assert not res.found and res.expanded > 0.4 * lat.size  # it searched the left half
+
+
+def test_astar_blocks_a_handover_to_another_solution():
+    """Two solutions per cell. For x > 0 solution 0 turns complex (its continuation is no
+    longer valid); the nearest *real* solution there is solution 1, but taking it would be a
+    jump between branches: the edge must not exist. Two equally near solutions (ambiguous
+    continuation) give no edge either."""
+    lat, q, _, _, _, _ = _toy(16)
+    n = len(q)
+    right = q[:, 0] > 0
+    feat = np.zeros((n, 2, 3))
+    feat[:, 0, :2], feat[:, 1, :2] = q, q
+    feat[:, 1, 2] = np.where(right, 0.6, 6.0)
+    feat[:, 0, 2] = np.where(right, 0.1, 0.0)
+    real = np.ones((n, 2), dtype=bool)
+    real[right, 0] = False
+    sign = np.ones((n, 2), dtype=np.int8)
+    start = lat.nearest(np.array([-0.9, 0.0])) * 2
+    goal_cell = lat.nearest(np.array([0.9, 0.0]))
+    res = P.astar(lat, feat, real, real.copy(), sign, np.array([start]), np.array([goal_cell * 2 + 1]))
+    assert not res.found and res.expanded > 0
+    real[:] = True
+    feat[right, 0, 2], feat[right, 1, 2] = 1.0, 1.0001
+    res = P.astar(lat, feat, real, real.copy(), sign, np.array([start]), np.array([goal_cell * 2]))
+    assert not res.found
+    feat[right, 1, 2] = 3.0  # unambiguous again: the continuation exists
+    res = P.astar(lat, feat, real, real.copy(), sign, np.array([start]), np.array([goal_cell * 2]))
+    assert res.found
+
+
+def test_periodic_axis_wraps():
+    lat, q, feat, real, valid, sign = _toy(24, periodic=True)
+    # features must wrap too on the periodic axis: use (cos, sin) of the angle pi x
+    ang = np.pi * q[:, 0]
+    feat = np.stack([np.cos(ang), np.sin(ang), q[:, 1]], axis=-1)[:, None, :]
+    wall = (np.abs(q[:, 0]) < 0.05)[:, None]  # a full wall at x = 0: only the seam is open
+    start, goal = lat.nearest(np.array([-0.5, 0.0])), lat.nearest(np.array([0.5, 0.0]))
+    res = P.astar(lat, feat, real, valid & ~wall, sign, np.array([start]), np.array([goal]))
+    assert res.found
+    xs = q[res.nodes, 0]
+    assert xs.min() == pytest.approx(-1.0)  # crossed the seam at x = -1 = +1
+
+
+def test_lattice_nearest_and_points():
+    lat = P.Lattice(np.array([0.0, -np.pi]), np.array([1.0, np.pi]), (11, 8), np.array([False, True]))
+    pts = lat.points()
+    assert pts.shape == (88, 2) and np.allclose(lat.step, [0.1, np.pi / 4])
+    assert np.allclose(pts[lat.nearest(np.array([0.31, np.pi - 0.1]))], [0.3, -np.pi])
+    with pytest.raises(ValueError):
+        P.Lattice(np.array([0.0]), np.array([1.0]), (4,), np.array([False]))
+
+
+def test_segments_lengths_and_winding():
+    seg = P.straight_line(np.array([0.0, 0.0]), np.array([1.0, 0.0]), 0.1)
+    assert len(seg) == 11 and np.allclose(np.diff(seg[:, 0]), 0.1)
+    dense = P.densify(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]), 0.3)
+    assert np.max(np.linalg.norm(np.diff(dense, axis=0), axis=-1)) <= 0.3 + 1e-12
+    assert P.path_length(dense) == pytest.approx(2.0)
+    t = np.linspace(0, 2 * np.pi, 50)
+    circle = np.stack([np.cos(t), np.sin(t)], axis=-1)
+    assert P.winding_number(circle, np.zeros(2)) == 1
+    assert P.winding_number(circle[::-1], np.zeros(2)) == -1
+    assert P.winding_number(circle, np.array([2.0, 0.0])) == 0
+    q = np.array([3.0, 0.0])
+    assert np.allclose(
+        P.wrap_near(q, np.array([-3.0, 0.0]), np.array([True, False]), np.array([2 * np.pi, 1.0])),
+        [3.0 - 2 * np.pi, 0.0],
+    )

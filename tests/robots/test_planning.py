@@ -1,0 +1,232 @@
+"""Path planning of the robots that declare it (thesis 4.4.6, figs. 4.12-4.13; 3.2, 3.4.2).
+
+Every A* path is checked here independently of the planner: the FK is tracked along the
+returned joints (thesis 3.2.1) from the start's solution, and the tracked solution must stay
+real, keep one sign of det J_pose with |det J_pose| >= clearance, and end at the goal.
+"""
+
+import numpy as np
+import pytest
+
+import robots
+from kinematics import FieldError
+from kinematics import planning as P
+from robots import EndpointSpec, PlanningRobot
+
+#: (kind, preset, start joints, start mode, goal joints, goal mode): pairs whose straight
+#: joint-space segment leaves the assemblable region (fig. 4.12a-g on the 5R)
+CASES = [
+    ("5r", "equal-links", [0.27410391, 2.73364066], 0, [1.98456641, -3.12438615], 0),
+    (
+        "3rrr",
+        "thesis-7.3.3",
+        [-0.374621385, 2.85627631, -6.54621907e-04],
+        2,
+        [-0.46980241, 0.7553234, 3.11078309],
+        2,
+    ),
+    (
+        "delta",
+        "short-forearm",
+        [-1.01766177, 0.0359162, -0.81389753],
+        0,
+        [0.88914888, -0.23467092, 1.03761311],
+        0,
+    ),
+]
+IDS = [c[0] for c in CASES]
+
+
+def _ends(kind, start, ms, goal, mg):
+    return (
+        EndpointSpec(joints=np.array(start), assembly_mode=ms),
+        EndpointSpec(joints=np.array(goal), assembly_mode=mg),
+    )
+
+
+def track(robot, g, q, solution):
+    """Pose, realness and det J_pose of FK solution ``solution`` of ``q[0]`` tracked along
+    the joints ``q (k, n)``."""
+    fk = robot.fk(g, q)
+    idx = robot.track(fk)[:, solution]
+    steps = np.arange(len(q))
+    pose = fk.pose[steps, idx]
+    real = fk.real[steps, idx]
+    det = robot.parallel_det(g, q, np.real(pose))
+    return pose, real, det, fk
+
+
+def test_the_planning_robots_declare_it():
+    kinds = {k for k, r in robots.REGISTRY.items() if isinstance(r, PlanningRobot)}
+    assert kinds == {"5r", "3rpr", "3rrr", "delta"}
+
+
+@pytest.mark.parametrize("case", CASES, ids=IDS)
+def test_naive_path_breaks_and_astar_stays_feasible(case):
+    kind, preset, start, ms, goal, mg = case
+    r = robots.get(kind)
+    g = r.presets[preset]
+    s, e = _ends(kind, start, ms, goal, mg)
+    naive = r.plan(g, s, e, planner="naive")
+    # fig. 4.13-left: the straight segment crosses the region where no FK solution is real
+    fk = r.fk(g, naive.joints)
+    broken = ~fk.real.any(axis=-1)
+    assert broken.mean() > 0.05 and naive.unassemblable_fraction == pytest.approx(broken.mean())
+    assert not naive.feasible and "cannot be assembled" in naive.reason
+    assert np.allclose(naive.joints[0], start) and np.allclose(naive.joints[-1], goal)
+
+    res = r.plan(g, s, e, planner="astar")
+    assert res.feasible and res.reason is None and res.nodes_expanded > 0
+    q = res.joints
+    assert np.allclose(q[0], start)
+    wrapped = r._wrapped(g, q)
+    assert np.allclose(r._wrapped(g, q[-1]), r._wrapped(g, np.array(goal)))
+    assert r.within_limits(g, wrapped).all()
+    # fig. 4.13-right: independently tracked FK stays real, in one mode, above the clearance
+    step = np.max(np.linalg.norm(np.diff(q, axis=0), axis=-1))
+    lo, hi = r.joint_limits(g)
+    assert step < 0.02 * np.max(hi - lo)
+    pose, real, det, fk = track(r, g, q, ms)
+    assert real.all() and fk.real.any(axis=-1).all()
+    assert np.all(np.sign(det) == np.sign(det[0]))
+    assert np.min(np.abs(det)) >= res.clearance
+    assert res.min_det == pytest.approx(np.min(np.abs(det)), rel=1e-6)
+    assert np.allclose(np.real(pose[-1]), res.goal.pose, atol=1e-6)
+    assert res.length == pytest.approx(P.path_length(q))
+
+
+def test_5r_mode_is_the_sign_of_det_and_the_other_mode_is_refused():
+    r = robots.get("5r")
+    g = r.default_geometry
+    start, goal = np.array([0.27410391, 2.73364066]), np.array([1.98456641, -3.12438615])
+    res = r.plan(g, EndpointSpec(joints=start, assembly_mode=0), EndpointSpec(joints=goal, assembly_mode=1))
+    assert not res.feasible and res.joints.shape == (0, 2)
+    assert "another assembly mode's region" in res.reason
+    assert res.start.det > 0 > res.goal.det
+    # a pose outside the workspace
+    out = r.plan(g, EndpointSpec(joints=start, assembly_mode=0), EndpointSpec(pose=np.array([5.0, 0.0])))
+    assert not out.feasible and "outside the workspace" in out.reason
+
+
+def test_5r_poses_as_endpoints_and_joint_limits_of_the_torus():
+    r = robots.get("5r")
+    g = r.default_geometry
+    qs, qg = np.array([0.27410391, 2.73364066]), np.array([1.98456641, -3.12438615])
+    xs, xg = r.fk(g, qs).pose[0].real, r.fk(g, qg).pose[0].real
+
+    def working_mode(x, q):
+        d = np.abs(np.angle(np.exp(1j * (r.ik(g, x).joints.real - q)))).max(axis=-1)
+        return int(np.argmin(d))
+
+    ws, wg = working_mode(xs, qs), working_mode(xg, qg)
+    res = r.plan(g, EndpointSpec(pose=xs, working_mode=ws), EndpointSpec(pose=xg, working_mode=wg))
+    assert res.feasible and res.start.solution == res.goal.solution == 0
+    assert np.allclose(res.pose[0], xs) and np.allclose(res.pose[-1], xg, atol=1e-9)
+    # the working mode the goal inherits from the start is another preimage: the FK mode of
+    # that preimage has the other det sign, so the planner says why it cannot go there
+    other = r.plan(g, EndpointSpec(pose=xs, working_mode=ws), EndpointSpec(pose=xg))
+    assert other.goal.solution == 1 and "another assembly mode's region" in other.reason
+
+
+def test_clearance_is_kept():
+    r = robots.get("5r")
+    g = r.default_geometry
+    s, e = _ends("5r", [0.27410391, 2.73364066], 0, [1.98456641, -3.12438615], 0)
+    small = r.plan(g, s, e, clearance=0.05)
+    large = r.plan(g, s, e, clearance=0.7)
+    assert small.feasible and large.feasible
+    assert large.min_det >= 0.7 > small.min_det
+    assert large.length >= small.length - 1e-9
+    too_large = r.plan(g, s, e, clearance=0.99)
+    assert abs(too_large.start.det) < 0.99 and not too_large.feasible
+    assert "within the clearance" in too_large.reason
+
+
+@pytest.mark.parametrize(
+    ("kind", "geometry", "q0", "a", "b", "cusp"),
+    [
+        # general 3RPR of fig. 3.14a, slice rho1 = 0.4 (the cusps of test_threerpr)
+        (
+            "3rpr",
+            {"c2": 1.0, "c3": 0.4, "d3": 0.8, "l2": 0.7, "l3": 0.6, "beta": 0.9},
+            [0.4, 1.32524712, 1.46391035],
+            3,
+            2,
+            [0.4, 1.37287783, 1.52818566],
+        ),
+        # thesis 3RRR, slice alpha1 = 0
+        ("3rrr", {}, [0.0, 2.77950245, -0.78917059], 0, 4, [0.0, 2.5769026, -1.01042453]),
+    ],
+    ids=["3rpr", "3rrr"],
+)
+def test_nonsingular_mode_change_around_a_cusp(kind, geometry, q0, a, b, cusp):
+    r = robots.get(kind)
+    g = r.geometry(geometry)
+    q0 = np.array(q0)
+    s, e = EndpointSpec(joints=q0, assembly_mode=a), EndpointSpec(joints=q0, assembly_mode=b)
+    refused = r.plan(g, s, e)
+    assert not refused.feasible and "nonsingular" in refused.reason
+    res = r.plan(g, s, e, allow_mode_change="nonsingular")
+    assert res.feasible and res.mode_changed and res.fixed == r.joint_names[0]
+    q = res.joints
+    assert np.allclose(q[:, 0], q0[0])  # planned in the slice
+    pose, real, det, fk = track(r, g, q, a)
+    # the tracked solution never meets a singularity ...
+    assert real.all() and np.min(np.abs(det)) >= res.clearance
+    assert np.all(np.sign(det) == np.sign(det[0]))
+    # ... and comes back to the same joints as the goal's solution, not the start's
+    end = np.real(pose[-1])
+    assert np.allclose(end, np.real(fk.pose[-1, b]), atol=1e-6)
+    assert not np.allclose(end, np.real(fk.pose[-1, a]), atol=1e-3)
+    # the encircled cusp is reported, and the closed path winds around it
+    assert res.cusps.shape == (1, 3) and np.allclose(res.cusps[0], cusp, atol=1e-6)
+    assert P.winding_number(q[:, 1:], np.array(cusp)[1:]) != 0
+
+
+def test_bad_options_name_the_field():
+    r = robots.get("5r")
+    g = r.default_geometry
+    s, e = _ends("5r", [0.3, 2.7], 0, [2.0, -3.1], 0)
+    for kwargs, field in [
+        ({"planner": "dijkstra"}, "planner"),
+        ({"grid": 4}, "grid"),
+        ({"grid": 1.5}, "grid"),
+        ({"clearance": -0.1}, "clearance"),
+        ({"clearance": float("nan")}, "clearance"),
+        ({"allow_mode_change": "nonsingular"}, "allow_mode_change"),
+        ({"fixed": "theta1"}, "fixed"),
+    ]:
+        with pytest.raises(FieldError) as info:
+            r.plan(g, s, e, **kwargs)
+        assert info.value.field == field, kwargs
+    with pytest.raises(FieldError) as info:
+        r.parse_endpoint({"joints": {"theta1": 0.1, "theta2": 0.2}, "pose": {"x": 0, "y": 1}}, "goal")
+    assert info.value.field == "goal"
+    with pytest.raises(FieldError) as info:
+        r.parse_endpoint({"joints": {"theta1": 0.1}}, "start")
+    assert info.value.field == "start.joints.theta2"
+    with pytest.raises(FieldError) as info:
+        r.plan(g, EndpointSpec(joints=np.array([0.0, np.pi]), assembly_mode=5), e)
+    assert info.value.field == "start.assembly_mode"
+
+
+def test_3_joint_slice_needs_a_shared_value():
+    r = robots.get("3rrr")
+    g = r.default_geometry
+    s = EndpointSpec(joints=np.array([0.0, 2.7795, -0.7892]))
+    e = EndpointSpec(joints=np.array([0.1, 2.7, -0.8]))
+    with pytest.raises(FieldError) as info:
+        r.plan(g, s, e, allow_mode_change="nonsingular")
+    assert info.value.field == "fixed"
+    with pytest.raises(FieldError) as info:
+        r.plan(g, s, e, fixed="alpha1")
+    assert info.value.field == "goal"
+
+
+def test_inputs_are_not_mutated():
+    r = robots.get("5r")
+    g = r.default_geometry
+    qs, qg = np.array([0.27410391, 2.73364066]), np.array([1.98456641, -3.12438615])
+    keep = qs.copy(), qg.copy()
+    r.plan(g, EndpointSpec(joints=qs, assembly_mode=0), EndpointSpec(joints=qg, assembly_mode=0))
+    assert np.array_equal(qs, keep[0]) and np.array_equal(qg, keep[1])
