@@ -127,4 +127,22 @@ def route_bodies() -> list[tuple[str, str, dict[str, Any]]]:
             if (kind, verb) == ("hyrecro", "feasible-region"):
                 body["pose"] = _real_pose(kind)
             out.append((f"{kind}/{verb}", f"/api/v1/robots/{kind}/{verb}", {"geometry": geo, **body}))
+        if isinstance(r, robots.PlanningRobot):
+            out.append((f"{kind}/plan", f"/api/v1/robots/{kind}/plan", _plan_body(kind, geo)))
     return out
+
+
+def _plan_body(kind: str, geo: dict[str, Any]) -> dict[str, Any]:
+    """A small plan from the home joints to a nearby goal (coarse lattice: the fuzzer
+    mutates ``grid`` and ``clearance`` too)."""
+    r = robots.get(kind)
+    home = r.home(r.default_geometry)
+    goal = r.joints_dict(home + 0.05)
+    return {
+        "geometry": geo,
+        "start": {"joints": _home(kind)},
+        "goal": {"joints": goal},
+        "planner": "astar",
+        "grid": 16,
+        "clearance": 0.01,
+    }
