@@ -135,6 +135,16 @@ class ConfigurationGrid:
     feat: np.ndarray
 
 
+@dataclass(frozen=True)
+class PlanningMap:
+    """The lattice axes over the ``free`` joints and ``assemblable`` (bool, lattice shape):
+    at least one FK solution is real there (fig. 4.13: the rest is the forbidden region)."""
+
+    axes: tuple[np.ndarray, ...]
+    free: tuple[int, ...]
+    assemblable: np.ndarray
+
+
 _CACHE: OrderedDict[tuple, ConfigurationGrid] = OrderedDict()
 _CUSP_CACHE: OrderedDict[tuple, np.ndarray] = OrderedDict()
 _CACHE_LOCK = threading.Lock()
@@ -364,6 +374,22 @@ class PlanningRobot(Robot):
         n = default if grid is None else check_int(grid, "grid", *rng)
         return P.Lattice(lo=lo[free], hi=hi[free], shape=(n,) * d, periodic=periodic[free])
 
+    def planning_map(
+        self, g: Any, fixed: int | None, q_ref: np.ndarray, grid: int | None = None
+    ) -> PlanningMap:
+        """What the lab draws under the paths: the lattice of a plan (the whole joint plane,
+        or the slice ``fixed = q_ref[fixed]``) and where the robot can be assembled."""
+        fixed_i = None if fixed is None else int(fixed)
+        cg = self.configuration_grid(
+            g, self._lattice(g, fixed_i, grid), fixed_i, np.asarray(q_ref, dtype=float)
+        )
+        lat = cg.lattice
+        return PlanningMap(
+            axes=tuple(lat.axes()),
+            free=cg.free,
+            assemblable=cg.real.any(axis=-1).reshape(lat.shape),
+        )
+
     def configuration_grid(
         self, g: Any, lattice: P.Lattice, fixed: int | None, q_ref: np.ndarray
     ) -> ConfigurationGrid:
@@ -471,7 +497,7 @@ class PlanningRobot(Robot):
         pose_r = np.real(pose).astype(float)
         with np.errstate(all="ignore"):
             det = np.where(real, np.nan_to_num(self.parallel_det(g, q, pose_r)), 0.0)
-        ok = real & self.within_limits(g, self._wrapped(g, q)) & ~self.collides(g, q, pose_r)
+        ok = real & self.within_limits(g, self.wrap_joints(g, q)) & ~self.collides(g, q, pose_r)
         unassemblable = float(np.mean(~fk.real.any(axis=-1)))
         at_goal = bool(idx[-1] == e.solution) and _close(self, pose_r[-1], e.pose)
         min_det = float(np.min(np.abs(det)))
@@ -512,9 +538,10 @@ class PlanningRobot(Robot):
             reason=reason,
         )
 
-    def _wrapped(self, g: Any, q: np.ndarray) -> np.ndarray:
+    def wrap_joints(self, g: Any, q: np.ndarray) -> np.ndarray:
         """Joints ``(*batch, n)`` with the unbounded revolute ones brought into their one-turn
-        limits (a planned path is continuous, so it may cross the +-pi seam)."""
+        limits (a planned path is continuous, so it may cross the +-pi seam; the lab plays
+        and draws it wrapped)."""
         lo, hi = self.joint_limits(g)
         per = self.unbounded_joints(g).astype(bool)
         return np.where(per, lo + np.mod(q - lo, np.where(per, hi - lo, 1.0)), q)

@@ -79,8 +79,8 @@ def test_naive_path_breaks_and_astar_stays_feasible(case):
     assert res.feasible and res.reason is None and res.nodes_expanded > 0
     q = res.joints
     assert np.allclose(q[0], start)
-    wrapped = r._wrapped(g, q)
-    assert np.allclose(r._wrapped(g, q[-1]), r._wrapped(g, np.array(goal)))
+    wrapped = r.wrap_joints(g, q)
+    assert np.allclose(r.wrap_joints(g, q[-1]), r.wrap_joints(g, np.array(goal)))
     assert r.within_limits(g, wrapped).all()
     # fig. 4.13-right: independently tracked FK stays real, in one mode, above the clearance
     step = np.max(np.linalg.norm(np.diff(q, axis=0), axis=-1))

@@ -30,6 +30,7 @@ from app.lab.panels.delta import DeltaPanel
 from app.lab.panels.fivebar import FiveBarPanel
 from app.lab.panels.hyrecro import HyReCRoPanel
 from app.lab.panels.joint_plane import JointPlanePanel
+from app.lab.panels.planning import PlanningPanel
 from app.lab.panels.real_robot import RealRobotPanel
 from app.lab.panels.rprpr import RPRPRPanel
 from app.lab.panels.stewart import StewartPanel
@@ -51,7 +52,13 @@ class Panel(Protocol):
 PanelFactory = Callable[["Session"], Panel]
 
 #: panels offered for every robot whose ``applies(robot)`` is true, in this order
-GENERIC_PANELS: list[type] = [ComplexPlanePanel, JointPlanePanel, WorkspacePanel, RealRobotPanel]
+GENERIC_PANELS: list[type] = [
+    ComplexPlanePanel,
+    JointPlanePanel,
+    WorkspacePanel,
+    RealRobotPanel,
+    PlanningPanel,
+]
 
 #: robot kind -> extra panels
 ROBOT_PANELS: dict[str, list[type]] = {

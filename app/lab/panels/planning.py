@@ -1,0 +1,403 @@
+"""The Planning tab (thesis 4.4.6, figs. 4.12-4.13; nonsingular mode changes, 3.2, 3.4.2) for
+every robot that declares planning (:class:`robots.PlanningRobot`).
+
+A board shows the joint plane (a 2-joint robot) or a slice of the joint space (one joint
+fixed at the start's value) with the region where the robot cannot be assembled, the
+parallel singularities, and the two planned paths: the naive straight line (green where the
+robot can follow it, red where it is broken) and the A* path (blue). The same paths are drawn
+in the task space over the robot (the end effector's trace). Click the board, or drag the
+start and goal points, to move them; on a 2-joint robot the goal can also be dragged in the
+task plane. Play animates the robot along either path: on the naive one it breaks (red)
+where it cannot be assembled. Robots with cusps offer the nonsingular mode change: the goal
+is another assembly mode at the start's joints, the path winds around the cusp (marked).
+No maths here: every path and map comes from ``session.robot``.
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from app.lab.panels.blocks import CUSP_COLOR, SING_COLORS, Worker
+from robots import EndpointSpec, PlanningRobot, PlanResult
+from robots._planning import CuspRobot
+
+if TYPE_CHECKING:
+    from app.lab.session import Session
+
+FORBIDDEN = (250, 205, 205)
+NAIVE_OK = (40, 160, 60)
+BROKEN = (225, 30, 30)
+ASTAR = (40, 90, 220)
+START = (20, 140, 60)
+GOAL = (150, 40, 170)
+#: cells per axis of the drawn forbidden region (the planner's lattice may be finer)
+DRAWN_CELLS = 96
+
+
+class PlanningPanel:
+    @staticmethod
+    def applies(robot: object) -> bool:
+        return isinstance(robot, PlanningRobot)
+
+    def __init__(self, session: Session) -> None:
+        self.s = session
+        robot = session.robot
+        assert isinstance(robot, PlanningRobot)
+        self.robot = robot
+        n = len(robot.joint_names)
+        self.fixed: int | None = None if n == 2 else 0
+        self.start = session.q.copy()
+        self.start_mode = int(session.order[session.selected])
+        self.goal = self._default_goal()
+        self.goal_mode: int | None = None
+        self.naive: PlanResult | None = None
+        self.astar: PlanResult | None = None
+        self._lock = threading.Lock()
+        free = self.free
+        specs = robot.joint_specs(session.g)
+        self.board = session.board(
+            "planning",
+            xrange=(specs[free[0]].min, specs[free[0]].max),
+            yrange=(specs[free[1]].min, specs[free[1]].max),
+            title="Path planning (fig. 4.13)",
+            xlabel=f"{specs[free[0]].name} [{specs[free[0]].unit}]",
+            ylabel=f"{specs[free[1]].name} [{specs[free[1]].unit}]",
+        )
+        key = [
+            ("cannot be assembled", FORBIDDEN, "area"),
+            ("parallel singularity", SING_COLORS["parallel"], "line"),
+            ("naive path", NAIVE_OK, "line"),
+            ("naive, robot broken", BROKEN, "line"),
+            ("A* path", ASTAR, "line"),
+            ("start / goal (drag)", START, "dot"),
+        ]
+        if isinstance(robot, CuspRobot):
+            key.append(("encircled cusp", CUSP_COLOR, "dot"))
+        self.board.key(key)
+        self.board.on_click(self._on_click)
+        self.board.draggable("start", self.start[free], lambda uv: self._moved("start", uv))
+        self.board.draggable("goal", self.goal[free], lambda uv: self._moved("goal", uv))
+        gui = session.client.gui
+        with session.tabs.add_tab("Planning"):
+            gui.add_markdown(
+                "Naive: the straight line between the preimages in the joint space (fig. 4.13, "
+                "left). A*: a search of the joint lattice that never enters the pink region and "
+                "never crosses a parallel singularity (right). Click the plot or drag the points."
+            )
+            self.click_sets = gui.add_dropdown("Click sets", ["goal", "start"], initial_value="goal")
+            self.here = gui.add_button("Start = current robot")
+            if self.fixed is not None:
+                names = list(robot.joint_names)
+                self.fixed_dropdown = gui.add_dropdown("Slice: fixed joint", names, initial_value=names[0])
+                self.fixed_dropdown.on_update(lambda _e: self._on_fixed())
+            self.mode_change = None
+            if isinstance(robot, CuspRobot):
+                self.mode_change = gui.add_checkbox("Nonsingular mode change (around a cusp)", False)
+                self.mode_change.on_update(lambda _e: self._on_mode_change())
+            self.clearance = gui.add_number("Clearance |det J|", 0.02, min=0.0, max=2.0, step=0.005)
+            self.result = gui.add_markdown("")
+            self.play_astar = gui.add_button("Play A* path", icon="player-play")
+            self.play_naive = gui.add_button("Play naive path", icon="player-play")
+            self.stop = gui.add_button("Stop", icon="player-stop", visible=False)
+            self.progress = gui.add_progress_bar(0.0, visible=False)
+        self.here.on_click(lambda _e: self._start_here())
+        self.clearance.on_update(lambda _e: self.worker.request())
+        self.play_astar.on_click(lambda _e: self._play("astar"))
+        self.play_naive.on_click(lambda _e: self._play("naive"))
+        self._stop = threading.Event()
+        self.stop.on_click(lambda _e: self._stop.set())
+        self._player: threading.Thread | None = None
+        self._goal_handle = None
+        self._traces: dict[str, object] = {}
+        if n == 2 and robot.ee_frame(session.g, np.real(session.x)) is not None:
+            self._add_goal_handle()
+        self.worker = Worker(self._plan, lambda e: session.notify(f"Planning: {e}"))
+        self.worker.request()
+        session.on_change(self.update)
+
+    # -- state --------------------------------------------------------------------------
+
+    @property
+    def free(self) -> list[int]:
+        return [j for j in range(len(self.robot.joint_names)) if j != self.fixed]
+
+    def _default_goal(self) -> np.ndarray:
+        lo, hi = self.robot.joint_limits(self.s.g)
+        goal = self.start.copy()
+        free = self.free
+        goal[free] = lo[free] + 0.75 * (hi[free] - lo[free]) - 0.5 * (goal[free] - lo[free])
+        return goal
+
+    def _moved(self, which: str, uv: np.ndarray) -> None:
+        q = (self.start if which == "start" else self.goal).copy()
+        lo, hi = self.robot.joint_limits(self.s.g)
+        q[self.free] = np.clip(np.asarray(uv, dtype=float), lo[self.free], hi[self.free])
+        if self.fixed is not None:
+            q[self.fixed] = self.start[self.fixed]
+        if which == "start":
+            self.start = q
+            fk = self.robot.fk(self.s.g, q)
+            real = np.flatnonzero(fk.real)
+            if real.size and not fk.real[self.start_mode]:
+                self.start_mode = int(real[0])
+        else:
+            self.goal = q
+        self.worker.request()
+
+    def _on_click(self, uv: np.ndarray) -> None:
+        self._moved(str(self.click_sets.value), uv)
+
+    def _start_here(self) -> None:
+        s = self.s
+        self.start = s.q.copy()
+        self.start_mode = int(s.order[s.selected])
+        if self.fixed is not None:
+            self.goal[self.fixed] = self.start[self.fixed]
+        self.worker.request()
+
+    def _on_fixed(self) -> None:
+        self.fixed = list(self.robot.joint_names).index(self.fixed_dropdown.value)
+        self.goal[self.fixed] = self.start[self.fixed]
+        specs = self.robot.joint_specs(self.s.g)
+        free = self.free
+        self.board.set_ranges(
+            (specs[free[0]].min, specs[free[0]].max), (specs[free[1]].min, specs[free[1]].max)
+        )
+        self.worker.request()
+
+    def _on_mode_change(self) -> None:
+        """Nonsingular mode change: the goal is the start's joints in the next real assembly
+        mode whose det J has the start's sign."""
+        if self.mode_change is not None and self.mode_change.value:
+            self.goal = self.start.copy()
+            self.goal_mode = self._other_mode()
+        else:
+            self.goal_mode = None
+            self.goal = self._default_goal()
+        self.worker.request()
+
+    def _other_mode(self) -> int | None:
+        s = self.s
+        fk = self.robot.fk(s.g, self.start)
+        pose = np.real(fk.pose)
+        det = self.robot.parallel_det(s.g, np.broadcast_to(self.start, (fk.count, len(self.start))), pose)
+        same = [
+            i
+            for i in range(fk.count)
+            if fk.real[i] and i != self.start_mode and np.sign(det[i]) == np.sign(det[self.start_mode])
+        ]
+        return same[0] if same else None
+
+    def _add_goal_handle(self) -> None:
+        """A gizmo in the task plane: drag it to move the goal's end effector."""
+        axes, _ = self.robot.ee_dofs
+        h = self.s.client.scene.add_transform_controls(
+            "/planning/goal_handle",
+            scale=0.35 * self.s.extent,
+            active_axes=axes,
+            disable_rotations=True,
+            depth_test=False,
+        )
+
+        @h.on_update
+        def _(_e: object) -> None:
+            s = self.s
+            x = self.robot.pose_from_frame(s.g, np.array(h.position), np.array(h.wxyz))
+            ik = self.robot.ik(s.g, x)
+            ok = np.flatnonzero(ik.within_limits)
+            if ok.size == 0:
+                s.status("goal outside the workspace")
+                return
+            q = np.real(ik.joints[ok]).astype(float)
+            near = np.abs(np.angle(np.exp(1j * (q - self.goal)))).max(axis=-1)
+            self.goal = q[int(np.argmin(near))]
+            self.goal_mode = None
+            self.worker.request()
+
+        self._goal_handle = h
+
+    # -- planning (worker thread) -------------------------------------------------------
+
+    def _plan(self) -> None:
+        s = self.s
+        g = s.g
+        start = EndpointSpec(joints=self.start.copy(), assembly_mode=self.start_mode)
+        goal = EndpointSpec(joints=self.goal.copy(), assembly_mode=self.goal_mode)
+        fixed = None if self.fixed is None else self.robot.joint_names[self.fixed]
+        change = "nonsingular" if self.mode_change is not None and self.mode_change.value else "none"
+        c = float(self.clearance.value)
+        s.status("planning…")
+        naive = self.robot.plan(g, start, goal, planner="naive", clearance=c, fixed=fixed)
+        astar = self.robot.plan(
+            g, start, goal, planner="astar", clearance=c, allow_mode_change=change, fixed=fixed
+        )
+        pmap = self.robot.planning_map(g, self.fixed, self.start)
+        with self._lock:
+            self.naive, self.astar = naive, astar
+        self._draw(pmap)
+        s.status(f"A* {'found a path' if astar.feasible else 'found no path'} in {astar.seconds:.2f} s")
+
+    def _draw(self, pmap: object) -> None:
+        from robots._planning import PlanningMap
+
+        assert isinstance(pmap, PlanningMap)
+        s, b, free = self.s, self.board, self.free
+        axes, bad = pmap.axes, ~pmap.assemblable
+        step = max(1, len(axes[0]) // DRAWN_CELLS)
+        U, V = np.meshgrid(axes[0][::step], axes[1][::step], indexing="ij")
+        sub = bad[::step, ::step]
+        cell = step / len(axes[0])
+        b.points(
+            "forbidden", np.stack([U[sub], V[sub]], axis=-1), FORBIDDEN, size=cell, shape="square", below=True
+        )
+        if self.fixed is None:
+            curves = self.robot.singularities(s.g)
+        else:
+            name = self.robot.joint_names[self.fixed]
+            curves = self.robot.singularities(s.g, fixed=name, value=float(self.start[self.fixed]))
+        b.curves(
+            "sing",
+            [c.joints[:, free] for c in curves if c.type == "parallel"],
+            SING_COLORS["parallel"],
+            thickness=0.004,
+        )
+        naive, astar = self.naive, self.astar
+        assert naive is not None and astar is not None
+        runs = _runs(naive.real & (np.abs(naive.det) >= naive.clearance))
+        lines, colors = [], []
+        for r, ok in runs:
+            for piece in self._split(naive.joints[r]):
+                lines.append(piece)
+                colors.append(NAIVE_OK if ok else BROKEN)
+        b.curves("naive", lines, colors, thickness=0.005)
+        if astar.joints.size:
+            b.curves("astar", self._split(astar.joints), ASTAR, thickness=0.006)
+        else:
+            b.hide("curve/astar")
+        b.marker("start", self.start[free], START, radius=0.02)
+        b.marker("goal", self.goal[free], GOAL, radius=0.02)
+        b.move_draggable("start", self.start[free])
+        b.move_draggable("goal", self.goal[free])
+        b.hide("marker/cusp")
+        for i, c in enumerate(astar.cusps):
+            b.marker(f"cusp{i}", c[free], CUSP_COLOR, radius=0.016)
+        self._draw_task(naive, astar)
+        self.result.content = _summary(naive, astar)
+
+    def _split(self, q: np.ndarray) -> list[np.ndarray]:
+        """The free joints of a continuous path ``q (k, n)``, wrapped into the plot and cut
+        where they cross the +-pi seam."""
+        lo, hi = self.robot.joint_limits(self.s.g)
+        w = self.robot.wrap_joints(self.s.g, q)[:, self.free]
+        jump = np.any(np.abs(np.diff(w, axis=0)) > 0.5 * (hi - lo)[self.free], axis=-1)
+        return [p for p in np.split(w, np.flatnonzero(jump) + 1) if len(p) > 1]
+
+    def _draw_task(self, naive: PlanResult, astar: PlanResult) -> None:
+        """End-effector traces of both paths over the robot (the task plane or space)."""
+        scene, g = self.s.client.scene, self.s.g
+        for name, res, color in (("naive", naive, NAIVE_OK), ("astar", astar, ASTAR)):
+            old = self._traces.pop(name, None)
+            if old is not None:
+                old.remove()
+            if len(res.joints) < 2:
+                continue
+            pts = np.array([self.robot.ee_frame(g, x)[0] for x in res.pose], dtype=np.float32)  # type: ignore[index]
+            segs = np.stack([pts[:-1], pts[1:]], axis=1)
+            cols = np.broadcast_to(np.array(color, dtype=np.uint8), (len(segs), 2, 3)).copy()
+            if name == "naive":
+                bad = ~(res.real[:-1] & res.real[1:])
+                cols[bad] = BROKEN
+            self._traces[name] = scene.add_line_segments(
+                f"/planning/{name}", segs, cols, thickness=0.012 * self.s.extent
+            )
+        for name, q, mode, color in (
+            ("start", self.start, self.start_mode, START),
+            ("goal", self.goal, astar.goal.solution if astar.goal is not None else None, GOAL),
+        ):
+            fk = self.robot.fk(g, q)
+            if mode is None or not fk.real[mode]:
+                continue
+            pos = self.robot.ee_frame(g, np.real(fk.pose[mode]))
+            if pos is not None:
+                scene.add_icosphere(
+                    f"/planning/{name}_ball", radius=0.04 * self.s.extent, color=color, position=pos[0]
+                )
+                if name == "goal" and self._goal_handle is not None:
+                    self._goal_handle.position = tuple(float(v) for v in pos[0])
+
+    # -- playback -----------------------------------------------------------------------
+
+    def _play(self, which: str) -> None:
+        if self._player is not None and self._player.is_alive():
+            return
+        self._stop.clear()
+        self.play_astar.visible = self.play_naive.visible = False
+        self.stop.visible = self.progress.visible = True
+        self._player = threading.Thread(target=self._run, args=(which,), daemon=True)
+        self._player.start()
+
+    def _run(self, which: str) -> None:
+        s = self.s
+        try:
+            with self._lock:
+                res = self.astar if which == "astar" else self.naive
+            if res is None or not res.joints.size:
+                s.notify("No path to play.")
+                return
+            frames = np.linspace(0, len(res.joints) - 1, min(len(res.joints), 240)).astype(int)
+            names = {p.name for p in self.robot.scene(s.g, s.q, np.real(s.x))}
+            for k, i in enumerate(frames):
+                if self._stop.is_set():
+                    break
+                s.mode = "FK"
+                s.set_joints(
+                    self.robot.wrap_joints(s.g, res.joints[i]), pose_hint=res.pose[i].astype(complex)
+                )
+                s.set_highlight(set() if res.real[i] else names)
+                self.progress.value = 100.0 * (k + 1) / len(frames)
+                self._stop.wait(8.0 / len(frames))
+        except Exception as exc:  # a FieldError from the robot: tell the student
+            s.notify(f"Playback stopped: {exc}")
+        finally:
+            s.set_highlight(set())
+            self.play_astar.visible = self.play_naive.visible = True
+            self.stop.visible = self.progress.visible = False
+
+    # -- session hooks ------------------------------------------------------------------
+
+    def update(self, changed: set[str]) -> None:
+        if "geometry" in changed:
+            self.worker.request()
+
+    def close(self) -> None:
+        self._stop.set()
+        self.worker.close()
+
+
+def _runs(ok: np.ndarray) -> list[tuple[np.ndarray, bool]]:
+    """Index runs of equal ``ok``, each overlapping the next by one point."""
+    cuts = np.flatnonzero(np.diff(ok.astype(int))) + 1
+    out = []
+    bounds = [0, *cuts.tolist(), len(ok)]
+    for a, b in zip(bounds[:-1], bounds[1:], strict=True):
+        out.append((np.arange(max(a - 1, 0) if a else 0, min(b + 1, len(ok))), bool(ok[a])))
+    return out
+
+
+def _summary(naive: PlanResult, astar: PlanResult) -> str:
+    rows = ["| | naive | A* |", "|---|---|---|"]
+    rows.append(f"| feasible | {'yes' if naive.feasible else 'no'} | {'yes' if astar.feasible else 'no'} |")
+    broken = (100 * naive.unassemblable_fraction, 100 * astar.unassemblable_fraction)
+    rows.append(f"| cannot be assembled | {broken[0]:.1f} % | {broken[1]:.1f} % |")
+    rows.append(f"| min abs(det J) | {naive.min_det:.3f} | {astar.min_det:.3f} |")
+    rows.append(f"| length | {naive.length:.3f} | {astar.length:.3f} |")
+    rows.append(f"| nodes / time | - | {astar.nodes_expanded} / {astar.seconds:.2f} s |")
+    text = "\n".join(rows)
+    if astar.reason:
+        text += f"\n\n**A\\*:** {astar.reason}"
+    if len(astar.cusps):
+        text += f"\n\nMode changed around {len(astar.cusps)} cusp(s) (orange)."
+    return text

@@ -1,0 +1,128 @@
+"""The Planning tab in a real headless Chromium (thesis 4.4.6, figs. 4.12-4.13): on the 5R,
+clicks on the planning board set the start and the goal of fig. 4.12, the naive path is
+drawn broken where the robot cannot be assembled and Play shows the robot broken (red), the
+A* path plays through without a break; on the 3RRR the nonsingular mode change is planned
+around a cusp, marked on the board, and playing it leaves the robot in the other mode."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+from conftest import board_world, choose, choose_view, click_world, wait_for
+
+from app.lab.panels.planning import BROKEN, CUSP_COLOR
+
+pytestmark = pytest.mark.browser
+
+START = np.array([0.27410391, 2.73364066])
+GOAL = np.array([1.98456641, -3.12438615])
+SHOTS = os.environ.get("PAROLAB_PLANNING_SHOTS")  # a directory: save the screenshots there
+
+
+def _panel(s):
+    return next(p for p in s.panels if type(p).__name__ == "PlanningPanel")
+
+
+def _idle(panel) -> bool:
+    return panel.worker.wait_idle(120)
+
+
+def test_5r_naive_breaks_astar_plays_through(open_lab):
+    tab = open_lab("5r", viewport=(1400, 900))
+    page, s = tab.page, tab.s
+    panel = _panel(s)
+    assert "planning" in s.boards and _idle(panel)
+    board = s.boards["planning"]
+    choose_view(tab, board.title)
+    page.get_by_role("tab", name="Planning").click()
+    span = board.xrange[1] - board.xrange[0]
+    # click the start, then the goal, of fig. 4.12 on the joint plane
+    choose(page, "Click sets", "start")
+    assert wait_for(lambda: panel.click_sets.value == "start")
+    assert click_world(
+        tab, board_world(board, START), lambda: np.allclose(panel.start, START, atol=0.02 * span)
+    )
+    choose(page, "Click sets", "goal")
+    assert wait_for(lambda: panel.click_sets.value == "goal")
+    assert click_world(tab, board_world(board, GOAL), lambda: np.allclose(panel.goal, GOAL, atol=0.02 * span))
+    assert wait_for(lambda: panel.naive is not None and np.allclose(panel.naive.joints[-1], panel.goal), 60)
+    assert _idle(panel)
+    naive, astar = panel.naive, panel.astar
+    assert naive.unassemblable_fraction > 0.05 and not naive.feasible
+    assert astar.feasible and astar.min_det >= astar.clearance
+    # the board draws the naive path partly in red (broken) and the A* path
+    colors = np.asarray(board._nodes["curve/naive"].colors).reshape(-1, 3)
+    assert (colors == BROKEN).all(axis=-1).any() and not (colors == BROKEN).all(axis=-1).all()
+    assert board._nodes["curve/astar"].visible
+    assert "| feasible | no | yes |" in panel.result.content
+    if SHOTS:
+        page.screenshot(path=os.path.join(SHOTS, "5r-planning-desktop.png"))
+    # Play the naive path: the robot is drawn broken (all red) while it cannot be assembled
+    seen = {"broken": False}
+    page.get_by_role("button", name="Play naive path").click()
+
+    def broken_seen() -> bool:
+        if s.highlight:
+            seen["broken"] = True
+            if SHOTS and not os.path.exists(os.path.join(SHOTS, "5r-planning-broken.png")):
+                page.screenshot(path=os.path.join(SHOTS, "5r-planning-broken.png"))
+        return seen["broken"]
+
+    assert wait_for(broken_seen, 60, 0.02)
+    assert wait_for(lambda: not panel._player.is_alive(), 60)
+    assert not s.highlight
+    # Play the A* path: never broken, and it ends at the goal in the start's mode
+    page.get_by_role("button", name="Play A* path").click()
+    assert wait_for(lambda: panel._player.is_alive(), 10)
+    while panel._player.is_alive():
+        assert not s.highlight
+        assert s.fk.real[s.order[s.selected]]
+    assert np.allclose(s.q, s.robot.wrap_joints(s.g, panel.goal), atol=1e-6)
+    assert np.allclose(np.real(s.x), astar.goal.pose, atol=1e-6)
+
+
+def test_3rrr_nonsingular_mode_change_around_a_cusp(open_lab):
+    tab = open_lab("3rrr", viewport=(1400, 900))
+    page, s = tab.page, tab.s
+    panel = _panel(s)
+    assert _idle(panel)
+    q0 = np.array([0.0, 2.77950245, -0.78917059])
+    s.set_joints(q0)
+    s.select(int(np.flatnonzero(s.order == 0)[0]))  # the FK solution 0 at q0
+    assert wait_for(lambda: s.order[s.selected] == 0)
+    page.get_by_role("tab", name="Planning").click()
+    page.get_by_role("button", name="Start = current robot").click()
+    assert wait_for(lambda: np.allclose(panel.start, q0) and panel.start_mode == 0)
+    page.get_by_label("Nonsingular mode change (around a cusp)").check()
+    assert wait_for(lambda: panel.goal_mode is not None and np.allclose(panel.goal, q0))
+    assert wait_for(lambda: panel.astar is not None and panel.astar.mode_changed, 180)
+    assert _idle(panel)
+    astar = panel.astar
+    assert astar.feasible and astar.fixed == "alpha1" and len(astar.cusps) == 1
+    assert np.allclose(astar.cusps[0], [0.0, 2.5769026, -1.01042453], atol=1e-6)
+    cusp = panel.board._nodes["marker/cusp0"]
+    assert cusp.visible and tuple(cusp._color[0]) == CUSP_COLOR
+    choose_view(tab, panel.board.title)
+    if SHOTS:
+        page.screenshot(path=os.path.join(SHOTS, "3rrr-planning-mode-change.png"))
+    start_pose = np.real(s.x).copy()
+    page.get_by_role("button", name="Play A* path").click()
+    assert wait_for(lambda: panel._player.is_alive(), 10)
+    assert wait_for(lambda: not panel._player.is_alive(), 120)
+    # back at the start's joints, in another assembly mode, never broken on the way
+    assert np.allclose(s.q, q0, atol=1e-6)
+    assert np.allclose(np.real(s.x), astar.goal.pose, atol=1e-6)
+    assert not np.allclose(np.real(s.x), start_pose, atol=1e-3)
+
+
+def test_phone_layout_shows_the_planning_board(open_lab):
+    tab = open_lab("5r", viewport=(390, 844))
+    s = tab.s
+    panel = _panel(s)
+    assert _idle(panel)
+    choose_view(tab, s.boards["planning"].title)
+    if SHOTS:
+        tab.page.screenshot(path=os.path.join(SHOTS, "5r-planning-phone.png"))
+    assert s.boards["planning"].visible
