@@ -117,12 +117,18 @@ def test_3rrr_nonsingular_mode_change_around_a_cusp(open_lab):
     assert not np.allclose(np.real(s.x), start_pose, atol=1e-3)
 
 
-def test_phone_layout_shows_the_planning_board(open_lab):
-    tab = open_lab("5r", viewport=(390, 844))
-    s = tab.s
+@pytest.mark.parametrize("viewport", [(1400, 900), (390, 844)], ids=["desktop", "phone"])
+def test_planning_view_passes_the_gallery_checks(open_lab, viewport):
+    from app.lab import gallery
+
+    tab = open_lab("5r", viewport=viewport)
+    page, s = tab.page, tab.s
     panel = _panel(s)
     assert _idle(panel)
-    choose_view(tab, s.boards["planning"].title)
-    if SHOTS:
-        tab.page.screenshot(path=os.path.join(SHOTS, "5r-planning-phone.png"))
+    gallery.dismiss_notices(page)
+    title = s.boards["planning"].title
+    gallery.show(page, s, title)
     assert s.boards["planning"].visible
+    assert gallery.check_view(s, *gallery.dom_rects(page)) == []
+    if SHOTS:
+        page.screenshot(path=os.path.join(SHOTS, f"5r-planning-{viewport[0]}x{viewport[1]}.png"))
