@@ -134,14 +134,13 @@ def _astar_kernel(
     step: np.ndarray,
     offs: np.ndarray,
     feat: np.ndarray,
-    real: np.ndarray,
     valid: np.ndarray,
     sign: np.ndarray,
     starts: np.ndarray,
     goal_mask: np.ndarray,
     goal_coords: np.ndarray,
 ) -> tuple[np.ndarray, int]:
-    n_cells, m = real.shape
+    n_cells, m = valid.shape
     d = shape.shape[0]
     strides = np.ones(d, dtype=np.int64)
     for i in range(d - 2, -1, -1):
@@ -264,8 +263,7 @@ def astar(
         lattice.step.astype(float),
         offsets(len(lattice.shape)),
         np.ascontiguousarray(feat, dtype=float),
-        np.ascontiguousarray(real, dtype=np.bool_),
-        np.ascontiguousarray(valid, dtype=np.bool_),
+        np.ascontiguousarray(valid & real, dtype=np.bool_),
         np.ascontiguousarray(sign, dtype=np.int8),
         np.asarray(starts, dtype=np.int64),
         goal_mask,
