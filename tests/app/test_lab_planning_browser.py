@@ -29,6 +29,7 @@ def _idle(panel) -> bool:
     return panel.worker.wait_idle(120)
 
 
+@pytest.mark.timeout(300)  # two playbacks of 8 s each on a loaded 2-core machine
 def test_5r_naive_breaks_astar_plays_through(open_lab):
     tab = open_lab("5r", viewport=(1400, 900))
     page, s = tab.page, tab.s
@@ -83,6 +84,7 @@ def test_5r_naive_breaks_astar_plays_through(open_lab):
     assert np.allclose(np.real(s.x), astar.goal.pose, atol=1e-6)
 
 
+@pytest.mark.timeout(300)  # two cold 128^2 lattices of the 3RRR sextic and its cusps
 def test_3rrr_nonsingular_mode_change_around_a_cusp(open_lab):
     tab = open_lab("3rrr", viewport=(1400, 900))
     page, s = tab.page, tab.s
