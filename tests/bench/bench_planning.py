@@ -2,7 +2,7 @@
 
     .venv/bin/python tests/bench/bench_planning.py
 
-Per robot, for the fig. 4.12-like cases of tests/robots/test_planning.py:
+Per robot, for the fig. 4.12-like cases of tests/robots/test_robot_planning.py:
 - cold: a new lattice (one batched FK of every cell) + A* + the dense FK check;
 - warm: the lattice cached (what the lab's drag re-plans cost);
 - the lattice FK alone and the A* kernel alone;
