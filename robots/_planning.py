@@ -476,9 +476,14 @@ class PlanningRobot(Robot):
             if res.feasible:
                 return last
         if last is not None:
-            return _replace(
-                last, reason="the lattice path could not be kept above the clearance; try a finer grid"
+            k = int(np.argmin(np.abs(last.det)))
+            near = "start" if k < 0.1 * len(last.det) else "goal" if k > 0.9 * len(last.det) else None
+            reason = (
+                f"next to the {near} the path dips below the clearance: lower it or move the {near}"
+                if near
+                else "the lattice path could not be kept above the clearance; try a finer grid"
             )
+            return _replace(last, reason=reason)
         return _replace(
             self._empty("astar", c, None, s, e, time.perf_counter()),
             nodes_expanded=expanded,

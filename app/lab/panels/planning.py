@@ -125,10 +125,24 @@ class PlanningPanel:
         return [j for j in range(len(self.robot.joint_names)) if j != self.fixed]
 
     def _default_goal(self) -> np.ndarray:
+        """The start moved diagonally along the free joints (by 30 %, else 10 % or 5 % of
+        their ranges), in the first direction where the robot can be assembled."""
         lo, hi = self.robot.joint_limits(self.s.g)
-        goal = self.start.copy()
         free = self.free
-        goal[free] = lo[free] + 0.75 * (hi[free] - lo[free]) - 0.5 * (goal[free] - lo[free])
+        goal = self.start.copy()
+        for du, dv in (
+            (0.3, -0.3),
+            (-0.3, 0.3),
+            (0.3, 0.3),
+            (-0.3, -0.3),
+            (0.1, -0.1),
+            (-0.1, 0.1),
+            (0.05, 0.05),
+        ):
+            goal = self.start.copy()
+            goal[free] = np.clip(self.start[free] + np.array([du, dv]) * (hi - lo)[free], lo[free], hi[free])
+            if self.robot.fk(self.s.g, goal).real.any():
+                break
         return goal
 
     def _moved(self, which: str, uv: np.ndarray) -> None:
