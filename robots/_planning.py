@@ -458,6 +458,8 @@ class PlanningRobot(Robot):
         last: PlanResult | None = None
         for margin in MARGINS:
             valid = cg.allowed & (np.abs(cg.det) > c * margin)
+            for nd in (start, goal):  # the margin keeps interior nodes away; endpoints need c
+                valid[nd // m, nd % m] = cg.allowed[nd // m, nd % m] and abs(cg.det[nd // m, nd % m]) > c
             if not valid[start // m, start % m] or not valid[goal // m, goal % m]:
                 break
             found = P.astar(lat, cg.feat, cg.real, valid, sign, np.array([start]), np.array([goal]))
