@@ -4,9 +4,11 @@ Every public function takes arrays shaped ``(*batch, n)`` and returns arrays sha
 ``(*batch, ...)``; inputs are never mutated. Docstrings cite the thesis (Peidró, 2018)
 equation they implement.
 
-Two hot paths are compiled with numba (plain Python over arrays, same inputs and outputs):
-the workspace engine's rounds (:mod:`kinematics._workspace_kernels`) and the HyReCRo
-workspace maps (:mod:`kinematics.hyrecro_workspace`); a workspace run evaluates ~1e8 attempts.
+Three hot paths are compiled with numba (plain Python over arrays, same inputs and outputs):
+the workspace engine's rounds (:mod:`kinematics._workspace_kernels`), the HyReCRo
+workspace maps (:mod:`kinematics.hyrecro_workspace`; a workspace run evaluates ~1e8
+attempts) and the A* search of :mod:`kinematics.planning` (checked against a Dijkstra in
+Python).
 Their parallel loops need a thread-safe threading layer (OpenMP or TBB, never numba's
 workqueue, which aborts the process when two threads, e.g. two lab jobs, launch kernels at
 once): it is selected here, before any kernel runs.
