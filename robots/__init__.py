@@ -22,6 +22,7 @@ from robots._base import (
     scalar_fields,
 )
 from robots._params import GeometryEntry, field_message, geometry_entries, length_unit
+from robots._planning import EndpointSpec, PlanningRobot, PlanResult
 from robots._workspace import WorkspaceSpec, orientation_names
 from robots.delta import Delta, DeltaGeometry
 from robots.fivebar import FiveBar, FiveBarGeometry
@@ -51,6 +52,7 @@ __all__ = [
     "Box",
     "Delta",
     "DeltaGeometry",
+    "EndpointSpec",
     "FiveBar",
     "FiveBarGeometry",
     "FourBar",
@@ -61,6 +63,8 @@ __all__ = [
     "HyReCRoGeometry",
     "IKSolutions",
     "JointSpec",
+    "PlanResult",
+    "PlanningRobot",
     "Polygon",
     "Primitive",
     "RPRPR",

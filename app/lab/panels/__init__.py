@@ -32,6 +32,7 @@ from app.lab.panels.fivebar import FiveBarPanel
 from app.lab.panels.fourbar import FourBarPanel
 from app.lab.panels.hyrecro import HyReCRoPanel
 from app.lab.panels.joint_plane import JointPlanePanel
+from app.lab.panels.planning import PlanningPanel
 from app.lab.panels.real_robot import RealRobotPanel
 from app.lab.panels.rprpr import RPRPRPanel
 from app.lab.panels.stewart import StewartPanel
@@ -55,7 +56,14 @@ class Panel(Protocol):
 PanelFactory = Callable[["Session"], Panel]
 
 #: panels offered for every robot whose ``applies(robot)`` is true, in this order
-GENERIC_PANELS: list[type] = [ComplexPlanePanel, JointPlanePanel, WorkspacePanel, RealRobotPanel, TaylorPanel]
+GENERIC_PANELS: list[type] = [
+    ComplexPlanePanel,
+    JointPlanePanel,
+    WorkspacePanel,
+    RealRobotPanel,
+    PlanningPanel,
+    TaylorPanel,
+]
 #: the dynamic simulation, for robots with a rigid-body model (after the joint plane it draws on)
 GENERIC_PANELS.append(DynamicsPanel)
 
