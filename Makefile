@@ -5,7 +5,7 @@ PYTHON ?= python3.11
 VENV   := .venv
 PY     := $(VENV)/bin/python
 
-.PHONY: run test bench gallery lint clean
+.PHONY: run test bench gallery lint typecheck clean
 
 # Small matrix products run faster single-threaded (and threads oversubscribe 2-core CI).
 export OPENBLAS_NUM_THREADS ?= 1
@@ -31,6 +31,11 @@ gallery: $(VENV)/.installed
 
 lint: $(VENV)/.installed
 	$(PY) -m ruff check . && $(PY) -m ruff format --check .
+
+# mypy, configured in pyproject.toml; tests/app is a second run (its helpers import each other
+# as top-level modules)
+typecheck: $(VENV)/.installed
+	$(PY) -m mypy && $(PY) -m mypy tests/app
 
 clean:
 	rm -rf $(VENV)

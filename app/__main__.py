@@ -127,7 +127,6 @@ def main(argv: list[str] | None = None) -> int:
         print(banner, flush=True)
     config = uvicorn.Config(api, host=settings.host, port=settings.port, log_level="warning")
     server = uvicorn.Server(config)
-    server.install_signal_handlers = lambda: None  # type: ignore[method-assign]
     stop = threading.Event()
 
     def _signal(_sig: int, _frame: object) -> None:

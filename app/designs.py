@@ -155,7 +155,7 @@ def _check_workspace(kind: str, workspace: dict[str, Any], geometry: dict[str, A
         raise FieldError(f"workspace.{exc.field}", exc.message) from None
     except ValueError as exc:  # pydantic's ValidationError
         errors = getattr(exc, "errors", None)
-        first = errors()[0] if callable(errors) else {"loc": (), "msg": str(exc)}
+        first: dict[str, Any] = errors()[0] if callable(errors) else {"loc": (), "msg": str(exc)}
         loc = ".".join(str(p) for p in first["loc"])
         raise FieldError(f"workspace.{loc}" if loc else "workspace", first["msg"]) from None
     return req.model_dump(mode="json", exclude_none=True, exclude={"geometry"})
@@ -340,7 +340,7 @@ class DesignStore:
                 with self.engine.begin() as conn:
                     # exact on SQLite (the write lock is held); on PostgreSQL concurrent
                     # saves may pass the cap by a few
-                    count = conn.execute(sa.select(sa.func.count()).select_from(designs_table)).scalar()
+                    count = conn.execute(sa.select(sa.func.count()).select_from(designs_table)).scalar_one()
                     if count >= self.max_designs:
                         raise StoreFull(f"the server holds its maximum of {self.max_designs} designs")
                     conn.execute(
@@ -360,7 +360,9 @@ class DesignStore:
             raise DesignNotFound(design_id)
         return DesignRecord(row.id, json.loads(row.body), row.created, row.updated)
 
-    def list(self, *, public_only: bool = True, kind: str | None = None, limit: int = 100, offset: int = 0):
+    def list(
+        self, *, public_only: bool = True, kind: str | None = None, limit: int = 100, offset: int = 0
+    ) -> list[dict[str, Any]]:
         """Summaries ``(id, title, kind, public, updated)``, the most recently updated first."""
         t = designs_table
         query = sa.select(t.c.id, t.c.title, t.c.kind, t.c.public, t.c.created, t.c.updated)

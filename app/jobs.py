@@ -92,16 +92,21 @@ class WorkspacePlan:
         return robot.workspace_problem(g, self.spec), W.grid_from(self.box_lo, self.box_hi, self.cells)
 
 
+def _box_entry(box: Mapping[str, Any], name: str) -> list[Any]:
+    """``box.<name>``: a non-empty list with one entry per workspace axis (else FieldError)."""
+    v = box.get(name)
+    if not isinstance(v, list | tuple) or not v:
+        raise FieldError(f"box.{name}", "required: a list with one entry per workspace axis")
+    return list(v)
+
+
 def plan_workspace(kind: str, body: Mapping[str, Any]) -> WorkspacePlan:
     """Validate a workspace request (the JSON of ``POST /robots/{kind}/workspace``, already
     structurally checked by pydantic); FieldError names the offending field."""
     robot = robots.get(kind)
     g = robot.geometry(body.get("geometry"))
     box = body.get("box") or {}
-    lo, hi, cells = box.get("min"), box.get("max"), box.get("cells")
-    for name, v in (("min", lo), ("max", hi), ("cells", cells)):
-        if not isinstance(v, list | tuple) or not v:
-            raise FieldError(f"box.{name}", "required: a list with one entry per workspace axis")
+    lo, hi, cells = (_box_entry(box, name) for name in ("min", "max", "cells"))
     spec = WorkspaceSpec(
         type=body.get("type", "reachable"),
         orientation=body.get("orientation"),
@@ -238,7 +243,7 @@ def workspace_modes(kind: str, geometry: Mapping[str, Any] | None = None) -> lis
             spec = WorkspaceSpec(
                 type="constant-orientation",
                 orientation=orientation,
-                constraint=constraint,  # type: ignore[arg-type]
+                constraint=constraint,
                 box_lo=(0.0,) * len(axes),
                 box_hi=(1.0,) * len(axes),
             )
@@ -338,7 +343,7 @@ def suggest_sweep_box(
     }
 
 
-def sweep_values(start: float, stop: float, count: int, max_count: int = MAX_SWEEP_VALUES) -> list[float]:
+def sweep_values(start: float, stop: float, count: float, max_count: int = MAX_SWEEP_VALUES) -> list[float]:
     """``count`` evenly spaced values from ``start`` to ``stop`` (both included), for a sweep
     typed as a range; FieldError names ``from``, ``to`` or ``count``."""
     for name, v in (("from", start), ("to", stop)):
@@ -681,8 +686,8 @@ class JobManager:
                     job.error = f"{type(exc).__name__}: {exc}"
                 job.finished = True
             elif st in ("error", "lost"):
-                exc = job.future.exception() if st == "error" else None
-                job.error = f"{type(exc).__name__}: {exc}" if exc else f"worker {st}"
+                err = job.future.exception() if st == "error" else None
+                job.error = f"{type(err).__name__}: {err}" if err else f"worker {st}"
                 job.finished = True
             elif st == "cancelled":
                 job.finished = True
@@ -850,9 +855,9 @@ def export(r: W.WorkspaceResult, plan: WorkspacePlan, fmt: str, subset: str = "a
     if fmt == "csv":
         header = axes + (list(plan.joint_names) if q is not None else [])
         data = pts if q is None else np.hstack([pts, q])
-        buf = io.StringIO()
-        np.savetxt(buf, data, delimiter=",", header=",".join(header), comments="", fmt="%.9g")
-        return buf.getvalue().encode(), "text/csv"
+        text = io.StringIO()
+        np.savetxt(text, data, delimiter=",", header=",".join(header), comments="", fmt="%.9g")
+        return text.getvalue().encode(), "text/csv"
     if fmt == "ply":
         import trimesh
 

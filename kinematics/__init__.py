@@ -24,7 +24,7 @@ from kinematics._checks import (
     check_range,
 )
 
-numba.config.THREADING_LAYER = "threadsafe"
+numba.config.THREADING_LAYER = "threadsafe"  # type: ignore[attr-defined]  # set by numba.config at import
 
 __all__ = [
     "FieldError",

@@ -27,7 +27,7 @@ def check_batch(value: Any, n: int | None, field: str, *, dtype: type = float) -
     input, wrong trailing size, NaN or infinity.
     """
     try:
-        arr = np.array(value, dtype=dtype, copy=True)
+        arr: np.ndarray = np.array(value, dtype=dtype, copy=True)
     except (TypeError, ValueError, OverflowError) as exc:
         raise FieldError(field, f"must be numeric ({exc})") from None
     if n is not None and (arr.ndim == 0 or arr.shape[-1] != n):

@@ -68,8 +68,8 @@ def zero_contours(
         point.setdefault(int(e), (uu[i] + t * (uu[i + 1] - uu[i]), vv[j]))
 
     # Segments per cell (corners 0:(i,j) 1:(i,j+1) 2:(i+1,j+1) 3:(i+1,j)).
-    ci, cj = np.meshgrid(np.arange(mu - 1), np.arange(mv - 1), indexing="ij")
-    ci, cj = ci.ravel(), cj.ravel()
+    gi, gj = np.meshgrid(np.arange(mu - 1), np.arange(mv - 1), indexing="ij")
+    ci, cj = gi.ravel(), gj.ravel()
     edges = np.stack(
         [hid(ci, cj), vid(ci, cj + 1), hid(ci + 1, cj), vid(ci, cj)], axis=-1
     )  # bottom(0-1), right(1-2), top(3-2), left(0-3)

@@ -279,7 +279,7 @@ def workspace_boundary(g: Geometry, n: int = 361) -> list[np.ndarray]:
     l1, l2, l3, l4, d = g
     t = np.linspace(-np.pi, np.pi, n)
     tol = 1e-9 * scale_of(g)
-    out = []
+    out: list[np.ndarray] = []
     for cx, r in ((0.0, l1 + l2), (0.0, abs(l1 - l2)), (d, l4 + l3), (d, abs(l4 - l3))):
         if r == 0.0:
             continue

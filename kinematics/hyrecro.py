@@ -370,7 +370,12 @@ class PSIK:
 
 
 def psik(
-    g: Geometry, fixed_foot: str, mu: np.ndarray, omega: np.ndarray, y1: np.ndarray, y2: np.ndarray
+    g: Geometry,
+    fixed_foot: str,
+    mu: np.ndarray | float,
+    omega: np.ndarray | float,
+    y1: np.ndarray | float,
+    y2: np.ndarray | float,
 ) -> PSIK:
     """Planar Symmetric IK, thesis eqs. (5.20)-(5.29), with decision variables (y_1j, y_2j).
 
@@ -414,7 +419,7 @@ def psik(
     return PSIK(joints=q, phi1=phi1, phi2=phi2, real=real, feasible=real & ok_len & ok_ws)
 
 
-def psik_pose(g: Geometry, mu: np.ndarray, omega: np.ndarray) -> np.ndarray:
+def psik_pose(g: Geometry, mu: np.ndarray | float, omega: np.ndarray | float) -> np.ndarray:
     """T_{k/j} of a PSIK posture, thesis eq. (5.23): ``(*batch, 4, 4)``."""
     mu, omega = np.broadcast_arrays(np.asarray(mu, dtype=float), np.asarray(omega, dtype=float))
     c, s = np.cos(2 * omega), np.sin(2 * omega)
@@ -454,7 +459,7 @@ def is_case2(T: np.ndarray) -> np.ndarray:
     return np.hypot(T[..., 2, 0], T[..., 2, 1]) <= CASE2_TOL
 
 
-def phi_difference_B(T: np.ndarray, sigma1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def phi_difference_B(T: np.ndarray, sigma1: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
     """(s_B, c_B) = sin, cos of phi_1B - phi_2B in Case 1, thesis eqs. (5.55)-(5.56)."""
     R31, R32 = T[..., 2, 0], T[..., 2, 1]
     n = np.hypot(R31, R32)
@@ -485,9 +490,9 @@ def _hip_and_leg_A(
     s1: np.ndarray,
     c1: np.ndarray,
     yB: np.ndarray,
-    sB: np.ndarray,
-    cB: np.ndarray,
-    sigma2: np.ndarray,
+    sB: np.ndarray | float,
+    cB: np.ndarray | float,
+    sigma2: np.ndarray | float,
     complex_continuation: bool,
 ) -> dict[str, np.ndarray]:
     """The closed-form core of the general IK in sine/cosine form (no angles), shared by
@@ -527,8 +532,8 @@ def solve_intermediate(
     T: np.ndarray,
     phi1B: np.ndarray,
     yB: np.ndarray,
-    sigma1: np.ndarray,
-    sigma2: np.ndarray,
+    sigma1: np.ndarray | float,
+    sigma2: np.ndarray | float,
     phi2B: np.ndarray | None = None,
 ) -> Intermediate:
     """General IK up to y_1A, y_1B, thesis eqs. (5.41)-(5.72), batched over ``T``
@@ -616,10 +621,10 @@ def inverse(
     T: np.ndarray,
     phi1B: np.ndarray,
     yB: np.ndarray,
-    y1A: np.ndarray,
-    y1B: np.ndarray,
-    sigma1: np.ndarray,
-    sigma2: np.ndarray,
+    y1A: np.ndarray | float,
+    y1B: np.ndarray | float,
+    sigma1: np.ndarray | float,
+    sigma2: np.ndarray | float,
     phi2B: np.ndarray | None = None,
 ) -> Inverse:
     """General IK, thesis 5.4.3: :func:`solve_intermediate`, then y_2j = y_j + h - y_1j

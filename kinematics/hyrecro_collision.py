@@ -78,7 +78,7 @@ def box_dimensions(g: K.Geometry) -> BoxDimensions:
     )
 
 
-def _offset(T: np.ndarray, centre: Sequence[float]) -> np.ndarray:
+def _offset(T: np.ndarray, centre: Sequence[float] | np.ndarray) -> np.ndarray:
     out = T.copy()
     out[..., :3, 3] = T[..., :3, 3] + np.einsum("...ij,...j->...i", T[..., :3, :3], np.asarray(centre))
     return out

@@ -47,14 +47,18 @@ phi_1A = phi_2A + Phi_B - pi/2, from which r1A follows by the module IK (5.37)-(
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ParamSpec, TypeVar, cast
 
 import numba
 import numpy as np
 
 from kinematics import hyrecro as K
 from kinematics.hyrecro_collision import box_dimensions
+
+_Params = ParamSpec("_Params")
+_Result = TypeVar("_Result")
 
 Geometry = K.Geometry
 
@@ -65,7 +69,13 @@ _scalar = numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy"
 # inline="always" (numba IR) only for the helpers called inside the vectorised loops: LLVM
 # leaves the larger calls out of line, and a call keeps a loop scalar (~4x slower).
 _inline = numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy", inline="always")
-_kernel = numba.njit(parallel=True, cache=True, nogil=True, fastmath=False, error_model="numpy")
+_parallel = numba.njit(parallel=True, cache=True, nogil=True, fastmath=False, error_model="numpy")
+
+
+def _kernel(f: Callable[_Params, _Result]) -> Callable[_Params, _Result]:
+    """``f`` compiled as a parallel kernel, typed as ``f`` (numba's Dispatcher is not)."""
+    return cast("Callable[_Params, _Result]", _parallel(f))
+
 
 # 3x3 matrices are flat row-major 9-tuples, vectors 3-tuples (they stay in registers).
 
@@ -470,10 +480,11 @@ def _boxes(g: Geometry) -> _Boxes:
     )
 
 
-def _box_args(g: Geometry) -> tuple[float, ...]:
+def _box_args(g: Geometry) -> tuple[float, float, float, float, float, float, float]:
     """(foot_c, foot half sizes x3, body half x, body half z, clearance) for the kernels."""
     bx = _boxes(g)
-    return (bx.foot_c, *bx.foot_h, bx.body_hx, bx.body_hz, bx.clearance)
+    f0, f1, f2 = bx.foot_h
+    return (bx.foot_c, f0, f1, f2, bx.body_hx, bx.body_hz, bx.clearance)
 
 
 # ----------------------------------------------------------------------------- kernels
@@ -729,9 +740,9 @@ def _frames(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Foot B positions and validity (``ok`` and no interference) from the intermediate
     coordinates ``v`` = [phi1A, phi2A, yA, phi1B, phi2B, yB, thetaA, thetaB]."""
-    v = np.stack(v, -1).astype(np.float64, copy=False)
-    pos, valid = np.empty((v.shape[0], 3)), np.empty(v.shape[0], dtype=bool)
-    _frames_kernel(v, ok, float(g[4]), *_box_args(g), bool(collisions), pos, valid)
+    vs = np.stack(v, -1).astype(np.float64, copy=False)
+    pos, valid = np.empty((vs.shape[0], 3)), np.empty(vs.shape[0], dtype=np.bool_)
+    _frames_kernel(vs, ok, float(g[4]), *_box_args(g), bool(collisions), pos, valid)
     return pos, valid
 
 

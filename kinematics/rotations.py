@@ -56,8 +56,8 @@ def matrix_to_wxyz(R: np.ndarray) -> np.ndarray:
         q[1 + i] = 0.25 * s
         q[1 + j] = (R[j, i] + R[i, j]) / s
         q[1 + k] = (R[k, i] + R[i, k]) / s
-    q = np.array(q)
-    return q / np.linalg.norm(q)
+    qa = np.array(q)
+    return qa / np.linalg.norm(qa)
 
 
 def wxyz_to_matrix(wxyz: np.ndarray) -> np.ndarray:

@@ -578,7 +578,7 @@ def _newton(
     x0: np.ndarray,
     max_iter: int = 20,
     tol: float = 1e-12,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Batched Newton on rho(x) = rho from x0; returns (x, iterations, residual, J_pose)."""
     x = np.array(x0, dtype=float)
     it = np.zeros(x.shape[:-1], dtype=int)

@@ -18,12 +18,18 @@ or parallel; serial: a leg stretched or folded (A_j on the line O_j B_j).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Literal
+
 import numpy as np
 
 from kinematics._contour import refine_lines, zero_contours
 from kinematics._cusps import is_triple, newton_cusp, reversals
 from kinematics.fivebar import leg_angles
 from kinematics.threerpr import ThreeCircleForward, circle_fk, pose_jacobian, pose_jacobian_det, rotate
+
+#: one singularity polyline of a slice: (type, joints (k, 3), pose (k, 3))
+SliceCurve = tuple[Literal["parallel", "serial"], np.ndarray, np.ndarray]
 
 #: Directions t_j of the platform joints (7.17)-(7.19), B_j = P - (h/sqrt 3) e(phi + t_j).
 PLATFORM_ANGLES = (np.pi / 6, 5 * np.pi / 6, -np.pi / 2)
@@ -124,7 +130,9 @@ def slice_configurations(g: Geometry, fixed: int, value: float, tp: np.ndarray) 
     return np.concatenate([xy, phi[..., None]], axis=-1)
 
 
-def _slice_joints(g: Geometry, fixed: int, value: float, pose: np.ndarray, mode: tuple[int, int]):
+def _slice_joints(
+    g: Geometry, fixed: int, value: float, pose: np.ndarray, mode: tuple[int, int]
+) -> np.ndarray:
     """Joints ``(*batch, 3)`` (complex) of the configurations ``pose`` for the elbows
     ``mode`` of the two free legs."""
     q = inverse(g, pose)
@@ -138,7 +146,9 @@ def _slice_joints(g: Geometry, fixed: int, value: float, pose: np.ndarray, mode:
     return out
 
 
-def _split_wraps(joints: np.ndarray, pose: np.ndarray, cols: list[int]):
+def _split_wraps(
+    joints: np.ndarray, pose: np.ndarray, cols: list[int]
+) -> list[tuple[np.ndarray, np.ndarray]]:
     """Split a polyline where a joint angle wraps around +-pi."""
     if len(joints) < 2:
         return []
@@ -147,9 +157,7 @@ def _split_wraps(joints: np.ndarray, pose: np.ndarray, cols: list[int]):
     return [(j, p) for j, p in zip(np.split(joints, cuts), np.split(pose, cuts), strict=True) if len(j) > 1]
 
 
-def slice_curves(
-    g: Geometry, fixed: int, value: float, n: int = 181
-) -> list[tuple[str, np.ndarray, np.ndarray]]:
+def slice_curves(g: Geometry, fixed: int, value: float, n: int = 181) -> list[SliceCurve]:
     """Singularity curves in the joint-plane slice alpha_fixed = value (fig. 4.10c):
     ``(type, joints (k, 3), pose (k, 3))`` with type "parallel" or "serial".
 
@@ -164,7 +172,7 @@ def slice_curves(
     tp = np.stack([T, P], axis=-1)
     others = [j for j in range(3) if j != fixed]
     step = 2 * np.pi / n
-    out: list[tuple[str, np.ndarray, np.ndarray]] = []
+    out: list[SliceCurve] = []
 
     for mode in ((0, 0), (0, 1), (1, 0), (1, 1)):
 
@@ -175,8 +183,11 @@ def slice_curves(
             d = det_parallel(g, q.real, pose)
             return np.where(reach, d, np.nan)
 
+        def finite(x: np.ndarray, f: Callable[[np.ndarray], np.ndarray] = f) -> np.ndarray:
+            return np.nan_to_num(f(x))
+
         lines = zero_contours(f(tp), t, t, (True, True))
-        for line in refine_lines(lines, lambda x, f=f: np.nan_to_num(f(x)), step):
+        for line in refine_lines(lines, finite, step):
             pose = slice_configurations(g, fixed, value, line)
             q = _slice_joints(g, fixed, value, pose, mode)
             ok = np.all(np.abs(q.imag) <= 1e-12, axis=-1)
@@ -216,9 +227,7 @@ def _runs(mask: np.ndarray) -> list[np.ndarray]:
     return [r for r in np.split(idx, np.nonzero(np.diff(idx) > 1)[0] + 1) if len(r) > 1]
 
 
-def cusps(
-    g: Geometry, fixed: int, value: float, curves: list[tuple[str, np.ndarray, np.ndarray]]
-) -> tuple[np.ndarray, np.ndarray]:
+def cusps(g: Geometry, fixed: int, value: float, curves: list[SliceCurve]) -> tuple[np.ndarray, np.ndarray]:
     """Verified cusps of the slice alpha_fixed = value (triple FK solutions, where
     nonsingular assembly-mode changes are possible): joints ``(m, 3)`` and poses ``(m, 3)``."""
     qs: list[np.ndarray] = []

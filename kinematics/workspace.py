@@ -928,7 +928,7 @@ def warm_up() -> float:
     that the first real job does not wait for the compiler (~15 s cold, ~0.5 s cached).
     Returns the seconds it took."""
     t0 = time.perf_counter()
-    space = SamplingSpace([0.0, -np.pi], [1.0, np.pi], [False, True])
+    space = SamplingSpace(np.array([0.0, -np.pi]), np.array([1.0, np.pi]), np.array([False, True]))
 
     def disc(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         xy = q[:, :1] * np.stack([np.cos(q[:, 1]), np.sin(q[:, 1])], -1)

@@ -6,6 +6,8 @@ parametrized tests without edits to ``app/``.
 
 from __future__ import annotations
 
+from typing import Any
+
 from robots._base import (
     MAX_BATCH,
     Box,
@@ -21,6 +23,7 @@ from robots._base import (
     geometry_to_dict,
     scalar_fields,
 )
+from robots._contracts import CuspFinder, PlanarWorkspace, PlanarWorkspaceMap, SliceSingularities
 from robots._params import GeometryEntry, field_message, geometry_entries, length_unit
 from robots.delta import Delta, DeltaGeometry
 from robots.fivebar import FiveBar, FiveBarGeometry
@@ -31,12 +34,12 @@ from robots.threerpr import ThreeRPR, ThreeRPRGeometry
 from robots.threerrr import ThreeRRR, ThreeRRRGeometry
 
 #: kind -> robot instance, in the order the lab lists them.
-REGISTRY: dict[str, Robot] = {
+REGISTRY: dict[str, Robot[Any]] = {
     r.kind: r for r in (RPRPR(), HyReCRo(), FiveBar(), ThreeRPR(), ThreeRRR(), Delta(), Stewart())
 }
 
 
-def get(kind: str) -> Robot:
+def get(kind: str) -> Robot[Any]:
     """The registered robot ``kind``; ``KeyError`` if unknown."""
     return REGISTRY[kind]
 
@@ -45,6 +48,7 @@ __all__ = [
     "MAX_BATCH",
     "REGISTRY",
     "Box",
+    "CuspFinder",
     "Delta",
     "DeltaGeometry",
     "FiveBar",
@@ -55,12 +59,15 @@ __all__ = [
     "HyReCRoGeometry",
     "IKSolutions",
     "JointSpec",
+    "PlanarWorkspace",
+    "PlanarWorkspaceMap",
     "Polygon",
     "Primitive",
     "RPRPR",
     "RPRPRGeometry",
     "Robot",
     "Segment",
+    "SliceSingularities",
     "SingularityCurve",
     "Sphere",
     "Stewart",

@@ -16,12 +16,17 @@ import dataclasses
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Literal
+from typing import TYPE_CHECKING, Any, ClassVar, Generic, Literal, TypeVar
 
 import numpy as np
 
 from kinematics import FieldError, check_batch, check_int, check_range, tracking
 from robots import _params, _workspace
+
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
+
+    from kinematics.workspace import Problem
 
 #: Largest batch the REST API and :meth:`Robot.parse_joints` accept (documented in README).
 MAX_BATCH = 100_000
@@ -34,6 +39,9 @@ SCALE_CEILING = 1e4
 SCALE_FLOOR = 1e-9
 #: Declared range of an angle (rad), joint or pose coordinate: ``|angle| <= MAX_ANGLE``.
 MAX_ANGLE = 1e3
+
+#: a robot's geometry: a frozen, validated dataclass
+G = TypeVar("G", bound="DataclassInstance")
 
 
 # ----------------------------------------------------------------------------- specs
@@ -150,7 +158,7 @@ def vec3(p: Sequence[float] | np.ndarray) -> tuple[float, float, float]:
 # ----------------------------------------------------------------------------- geometry
 
 
-def geometry_from_mapping(cls: type, values: Mapping[str, Any] | None, base: Any) -> Any:
+def geometry_from_mapping(cls: type[G], values: Mapping[str, Any] | None, base: G) -> G:
     """Build a frozen geometry dataclass from ``base`` updated with ``values``.
 
     Unknown keys raise :class:`FieldError` naming ``geometry.<key>``; the dataclass's own
@@ -176,7 +184,7 @@ def geometry_from_mapping(cls: type, values: Mapping[str, Any] | None, base: Any
         raise FieldError("geometry", str(exc)) from None
 
 
-def _numbers(v: Any) -> list[float]:
+def _numbers(v: Any) -> list[int | float | np.integer | np.floating]:
     """Every number in a geometry value (a number or nested tuples/lists of numbers)."""
     if isinstance(v, bool):
         return []
@@ -187,7 +195,7 @@ def _numbers(v: Any) -> list[float]:
     return []
 
 
-def design_scale(g: Any) -> float:
+def design_scale(g: DataclassInstance) -> float:
     """Scale of design ``g``: the largest magnitude among its numeric geometry values."""
     mags = [abs(float(x)) for f in dataclasses.fields(g) for x in _numbers(getattr(g, f.name))]
     return max([m for m in mags if np.isfinite(m)], default=1.0) or 1.0
@@ -216,7 +224,7 @@ def _check_scaled(v: Any, field: str, scale: float) -> None:
             )
 
 
-def scalar_fields(g: Any) -> tuple[str, ...]:
+def scalar_fields(g: DataclassInstance) -> tuple[str, ...]:
     """Names of the numeric (non-bool, non-tuple) fields of geometry ``g``: the ones the lab
     edits one by one and a design sweep can vary (5.3.2, 6.2.1.3)."""
     return tuple(
@@ -226,7 +234,7 @@ def scalar_fields(g: Any) -> tuple[str, ...]:
     )
 
 
-def geometry_to_dict(g: Any) -> dict[str, Any]:
+def geometry_to_dict(g: DataclassInstance) -> dict[str, Any]:
     """JSON-ready dict of a geometry dataclass (tuples become lists)."""
 
     def conv(v: Any) -> Any:
@@ -240,8 +248,9 @@ def geometry_to_dict(g: Any) -> dict[str, Any]:
 # ----------------------------------------------------------------------------- robot
 
 
-class Robot(ABC):
-    """One robot family. Subclasses set the class attributes and implement the maths calls.
+class Robot(ABC, Generic[G]):
+    """One robot family over its geometry dataclass ``G`` (``class FiveBar(Robot[FiveBarGeometry])``).
+    Subclasses set the class attributes and implement the maths calls.
 
     A robot registered in ``robots.REGISTRY`` appears in the REST API, the lab's robot list
     and the parametrized tests without edits to ``app/``.
@@ -249,8 +258,8 @@ class Robot(ABC):
 
     kind: ClassVar[str]  #: REST kind, e.g. "2rpr-pr"
     name: ClassVar[str]  #: human name
-    Geometry: ClassVar[type]  #: frozen, validated dataclass
-    presets: ClassVar[Mapping[str, Any]]  #: name -> Geometry; the first is the default
+    Geometry: type[G]  #: frozen, validated dataclass
+    presets: Mapping[str, G]  #: name -> Geometry; the first is the default
     joint_names: ClassVar[tuple[str, ...]]
     pose_names: ClassVar[tuple[str, ...]]
     #: JSON field names of a pose when they differ from ``pose_names`` (HyReCRo: ("T",))
@@ -269,22 +278,22 @@ class Robot(ABC):
     # -- geometry ---------------------------------------------------------------------
 
     @property
-    def default_geometry(self) -> Any:
+    def default_geometry(self) -> G:
         return next(iter(self.presets.values()))
 
-    def geometry(self, values: Mapping[str, Any] | None = None) -> Any:
+    def geometry(self, values: Mapping[str, Any] | None = None) -> G:
         """Default geometry updated with ``values`` (validated; FieldError on bad input)."""
         return geometry_from_mapping(self.Geometry, values, self.default_geometry)
 
     @abstractmethod
-    def joint_specs(self, g: Any) -> tuple[JointSpec, ...]:
+    def joint_specs(self, g: G) -> tuple[JointSpec, ...]:
         """Joint names, limits and units for geometry ``g``."""
 
-    def joint_limits(self, g: Any) -> tuple[np.ndarray, np.ndarray]:
+    def joint_limits(self, g: G) -> tuple[np.ndarray, np.ndarray]:
         specs = self.joint_specs(g)
         return np.array([s.min for s in specs]), np.array([s.max for s in specs])
 
-    def within_limits(self, g: Any, q: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    def within_limits(self, g: G, q: np.ndarray, tol: float = 1e-9) -> np.ndarray:
         """bool ``(*batch,)``: real joints ``(*batch, n)`` inside the limits."""
         lo, hi = self.joint_limits(g)
         qr = np.real(q)
@@ -293,46 +302,46 @@ class Robot(ABC):
     # -- maths ------------------------------------------------------------------------
 
     @abstractmethod
-    def fk(self, g: Any, q: np.ndarray) -> FKSolutions:
+    def fk(self, g: G, q: np.ndarray) -> FKSolutions:
         """All FK solutions for joints ``(*batch, n)``."""
 
     @abstractmethod
-    def ik(self, g: Any, x: np.ndarray) -> IKSolutions:
+    def ik(self, g: G, x: np.ndarray) -> IKSolutions:
         """All IK solutions (working modes) for poses ``(*batch, k)``."""
 
-    def workspace_ik(self, g: Any, x: np.ndarray) -> IKSolutions:
+    def workspace_ik(self, g: G, x: np.ndarray) -> IKSolutions:
         """:meth:`ik` for the IK-based workspace maps, which read only joints, ``real`` and
         ``within_limits``; a robot whose ``ik`` adds costly extras overrides it."""
         return self.ik(g, x)
 
-    def ik_solutions(self, g: Any, q: np.ndarray, tol: float = 1e-12) -> IKSolutions:
+    def ik_solutions(self, g: G, q: np.ndarray, tol: float = 1e-12) -> IKSolutions:
         """IKSolutions from complex working-mode joints ``(*batch, w, n)``: a mode is real
         when every joint's imaginary part is below ``tol``."""
         real = np.all(np.abs(np.imag(q)) <= tol, axis=-1)
         return IKSolutions(joints=q, real=real, within_limits=real & self.within_limits(g, q))
 
     @abstractmethod
-    def singularities(self, g: Any, **options: Any) -> list[SingularityCurve]:
+    def singularities(self, g: G, **options: Any) -> list[SingularityCurve]:
         """The singularity locus; ``options`` are robot-specific (FieldError if unknown)."""
 
     @abstractmethod
-    def scene(self, g: Any, q: np.ndarray, x: np.ndarray) -> list[Primitive]:
+    def scene(self, g: G, q: np.ndarray, x: np.ndarray) -> list[Primitive]:
         """Primitives for one real configuration: joints ``(n,)``, pose ``(k,)``."""
 
     #: which end-effector frame axes the lab's drag handle may translate, and whether it may
     #: rotate (used with :meth:`ee_frame` / :meth:`pose_from_frame`)
     ee_dofs: ClassVar[tuple[tuple[bool, bool, bool], bool]] = ((True, True, True), True)
 
-    def ee_frame(self, g: Any, x: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    def ee_frame(self, g: G, x: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """World position (3,) and orientation wxyz (4,) of the end effector at pose ``x``
         (for the lab's drag handle); None if the robot has no draggable end effector."""
         return None
 
-    def pose_from_frame(self, g: Any, position: np.ndarray, wxyz: np.ndarray) -> np.ndarray:
+    def pose_from_frame(self, g: G, position: np.ndarray, wxyz: np.ndarray) -> np.ndarray:
         """Inverse of :meth:`ee_frame`: the pose ``(k,)`` of a dragged end-effector frame."""
         raise FieldError("pose", f"{self.kind} has no end-effector frame")
 
-    def home(self, g: Any) -> np.ndarray:
+    def home(self, g: G) -> np.ndarray:
         """A comfortable start configuration (joints ``(n,)``); default mid-range."""
         lo, hi = self.joint_limits(g)
         return 0.5 * (lo + hi)
@@ -344,18 +353,18 @@ class Robot(ABC):
         non-angular ones when there are 2 or 3, else the whole pose."""
         return _workspace.default_axes(self)
 
-    def unbounded_joints(self, g: Any) -> np.ndarray:
+    def unbounded_joints(self, g: G) -> np.ndarray:
         """bool ``(n,)``: revolute joints without true limits (sampled uniformly, 6.2.1.1)."""
         return np.zeros(len(self.joint_names), dtype=bool)
 
-    def collides(self, g: Any, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+    def collides(self, g: G, q: np.ndarray, x: np.ndarray) -> np.ndarray:
         """bool ``(*batch,)``: configurations (joints ``(*batch, n)``, pose ``(*batch, k)``)
         in collision; default none (robots with a collision model override this)."""
         return np.zeros(np.shape(x)[:-1], dtype=bool)
 
     def workspace_map(
         self,
-        g: Any,
+        g: G,
         q: np.ndarray,
         orientation: Mapping[str, float] | None = None,
         tolerance: float = 0.01,
@@ -366,7 +375,7 @@ class Robot(ABC):
         ``tolerance``, eq. 6.16). Overrides may return ``(*batch, d)`` / ``(*batch,)``."""
         return _workspace.fk_map(self, g, q, orientation, tolerance, collisions)
 
-    def workspace_problem(self, g: Any, spec: _workspace.WorkspaceSpec) -> Any:
+    def workspace_problem(self, g: G, spec: _workspace.WorkspaceSpec) -> Problem:
         """The :class:`kinematics.workspace.Problem` (sampling space + map) for ``spec``."""
         return _workspace.problem(self, g, spec)
 

@@ -84,7 +84,7 @@ def problem(robot: HyReCRo, geometry: Any, spec: WorkspaceSpec) -> W.Problem:
             return W.Problem(space, reach, axes)
         if spec.coordinates == "intermediate":
             lo, hi = H.intermediate_bounds(g)
-            space = W.SamplingSpace(lo, hi, [False] * 6 + [True] * 2, H.INTERMEDIATE_Q)
+            space = W.SamplingSpace(lo, hi, np.array([False] * 6 + [True] * 2), H.INTERMEDIATE_Q)
 
             def inter(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
                 pos, ok = H.intermediate_map(g, q, collisions)
@@ -101,7 +101,7 @@ def problem(robot: HyReCRo, geometry: Any, spec: WorkspaceSpec) -> W.Problem:
     _check_orientation(spec.orientation)
     rho0, rho1 = geometry.rho0, geometry.rho0 + geometry.drho
     if spec.constraint == "solve":
-        space = W.SamplingSpace([rho0] * 7, [rho1] * 7, None, H.PLANAR_Q)
+        space = W.SamplingSpace(np.full(7, rho0), np.full(7, rho1), np.zeros(7, bool), H.PLANAR_Q)
 
         def planar(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             return H.planar_map(g, q, collisions)

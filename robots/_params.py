@@ -11,9 +11,12 @@ from __future__ import annotations
 import dataclasses
 import re
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from kinematics import FieldError
+
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
 
 
 def param(default: Any, unit: str, doc: str) -> Any:
@@ -40,11 +43,11 @@ class GeometryEntry:
     doc: str
     vector: bool = False
 
-    def value(self, g: Any) -> float | tuple[float, float, float]:
+    def value(self, g: DataclassInstance) -> float | tuple[float, float, float]:
         v = getattr(g, self.field)
         return v if self.index is None else v[self.index]
 
-    def replaced(self, g: Any, value: Any) -> dict[str, Any]:
+    def replaced(self, g: DataclassInstance, value: Any) -> dict[str, Any]:
         """``{field: new value}`` for ``g`` with this entry set to ``value``."""
         if self.index is None:
             return {self.field: value}
@@ -53,13 +56,13 @@ class GeometryEntry:
         return {self.field: items}
 
 
-def field_info(g: Any, name: str) -> tuple[str, str]:
+def field_info(g: DataclassInstance, name: str) -> tuple[str, str]:
     """``(unit, doc)`` of geometry field ``name`` (empty strings when undocumented)."""
     f = {f.name: f for f in dataclasses.fields(g)}[name]
     return str(f.metadata.get("unit", "")), str(f.metadata.get("doc", ""))
 
 
-def geometry_entries(g: Any) -> tuple[GeometryEntry, ...]:
+def geometry_entries(g: DataclassInstance) -> tuple[GeometryEntry, ...]:
     """Every editable entry of geometry ``g``, in field order: scalar fields as they are,
     tuples of numbers one entry per element (``a1, a2, a3``), tuples of points one
     [x, y, z] entry per point."""
@@ -94,7 +97,7 @@ def field_message(exc: FieldError) -> str:
     return f"{name}{joiner}{exc.message}"
 
 
-def length_unit(g: Any) -> str:
+def length_unit(g: DataclassInstance) -> str:
     """The length unit of a design: the most common non-angle unit of its fields."""
     units = [u for f in dataclasses.fields(g) if (u := f.metadata.get("unit")) and u != "rad"]
     return max(set(units), key=units.count) if units else ""

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 
@@ -16,11 +16,11 @@ class PlatformFrameXYPhi:
 
     ee_dofs = ((True, True, False), True)
 
-    def ee_frame(self, g: Any, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def ee_frame(self, g: object, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         xr = np.real(np.asarray(x, dtype=complex)).astype(float)
         return np.array([xr[0], xr[1], 0.0]), rotations.wxyz_from_yaw(float(xr[2]))
 
-    def pose_from_frame(self, g: Any, position: np.ndarray, wxyz: np.ndarray) -> np.ndarray:
+    def pose_from_frame(self, g: object, position: np.ndarray, wxyz: np.ndarray) -> np.ndarray:
         return np.array([float(position[0]), float(position[1]), rotations.yaw_from_wxyz(wxyz)])
 
 
@@ -32,6 +32,16 @@ def check_options(options: Mapping[str, Any], allowed: set[str]) -> None:
 
 def int_value(options: Mapping[str, Any], name: str, default: int, lo: int, hi: int) -> int:
     return check_int(options.get(name, default), name, lo, hi)
+
+
+@overload
+def float_value(options: Mapping[str, Any], name: str, default: float, lo: float, hi: float) -> float: ...
+
+
+@overload
+def float_value(
+    options: Mapping[str, Any], name: str, default: None, lo: float, hi: float
+) -> float | None: ...
 
 
 def float_value(

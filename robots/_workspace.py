@@ -29,7 +29,7 @@ from kinematics import FieldError, check_finite
 from kinematics import workspace as W
 
 if TYPE_CHECKING:
-    from robots._base import Robot
+    from robots._base import G, Robot
 
 WorkspaceType = Literal["reachable", "constant-orientation"]
 ConstraintMode = Literal["inequalities", "solve"]
@@ -56,7 +56,7 @@ class WorkspaceSpec:
     coordinates: str = "actuated"
 
 
-def default_axes(robot: Robot) -> tuple[str, ...]:
+def default_axes(robot: Robot[Any]) -> tuple[str, ...]:
     """The non-angular pose coordinates when there are 2 or 3 of them, else the whole pose
     (e.g. the 2RPR-PR's (phi, y) plane)."""
     lin = tuple(n for n, a in zip(robot.pose_names, robot.pose_angular, strict=True) if not a)
@@ -65,12 +65,12 @@ def default_axes(robot: Robot) -> tuple[str, ...]:
     return tuple(robot.pose_names)
 
 
-def orientation_names(robot: Robot) -> tuple[str, ...]:
+def orientation_names(robot: Robot[Any]) -> tuple[str, ...]:
     axes = set(robot.workspace_axes())
     return tuple(n for n in robot.pose_names if n not in axes)
 
 
-def _orientation_vector(robot: Robot, orientation: Mapping[str, Any] | None) -> np.ndarray:
+def _orientation_vector(robot: Robot[Any], orientation: Mapping[str, Any] | None) -> np.ndarray:
     names = orientation_names(robot)
     if not names:
         raise FieldError("type", f"{robot.kind} has no orientation coordinates outside its workspace axes")
@@ -90,8 +90,8 @@ def _orientation_vector(robot: Robot, orientation: Mapping[str, Any] | None) -> 
 
 
 def fk_map(
-    robot: Robot,
-    g: Any,
+    robot: Robot[G],
+    g: G,
     q: np.ndarray,
     orientation: Mapping[str, float] | None = None,
     tolerance: float = DEFAULT_TOLERANCE,
@@ -118,7 +118,7 @@ def fk_map(
 
 
 def ik_map(
-    robot: Robot, g: Any, p: np.ndarray, orientation: Mapping[str, float], collisions: bool
+    robot: Robot[G], g: G, p: np.ndarray, orientation: Mapping[str, float], collisions: bool
 ) -> tuple[np.ndarray, np.ndarray]:
     """6.5.2.2 with q_ind = the task-space point ``p (N, d)``: solve every joint by IK at the
     desired orientation; valid where some working mode is real, in limits, collision-free.
@@ -140,7 +140,7 @@ def ik_map(
     return p[:, None, :].copy(), np.any(ok, axis=-1)[:, None]
 
 
-def problem(robot: Robot, g: Any, spec: WorkspaceSpec) -> W.Problem:
+def problem(robot: Robot[G], g: G, spec: WorkspaceSpec) -> W.Problem:
     """The default :class:`~kinematics.workspace.Problem` for ``spec`` (module docstring)."""
     axes = robot.workspace_axes()
     if spec.type not in ("reachable", "constant-orientation"):
@@ -177,7 +177,8 @@ def problem(robot: Robot, g: Any, spec: WorkspaceSpec) -> W.Problem:
     for name, v in (("min", spec.box_lo), ("max", spec.box_hi)):
         if len(v) != len(axes):
             raise FieldError(f"box.{name}", f"needs {len(axes)} entries, one per axis {list(axes)}")
-    box = W.SamplingSpace(np.asarray(spec.box_lo, float), np.asarray(spec.box_hi, float), None, axes)
+    b_lo, b_hi = np.asarray(spec.box_lo, float), np.asarray(spec.box_hi, float)
+    box = W.SamplingSpace(b_lo, b_hi, np.zeros(b_lo.shape, bool), axes)
 
     def solve(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return ik_map(robot, g, p, orientation, collisions)

@@ -27,6 +27,7 @@ from robots._base import (
     Sphere,
     vec3,
 )
+from robots._contracts import SliceSingularities
 from robots._params import param
 
 #: Joint limits (rad): the arm cannot rise more than 60 deg above horizontal nor fold past
@@ -63,7 +64,7 @@ class DeltaGeometry:
         return float(self.R), float(self.r), float(self.la), float(self.lb)
 
 
-class Delta(Robot):
+class Delta(Robot[DeltaGeometry], SliceSingularities[DeltaGeometry]):
     kind = "delta"
     name = "Delta robot"
     Geometry = DeltaGeometry

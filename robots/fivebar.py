@@ -53,7 +53,7 @@ class FiveBarGeometry:
         return float(self.l1), float(self.l2), float(self.l3), float(self.l4), float(self.d)
 
 
-class FiveBar(Robot):
+class FiveBar(Robot[FiveBarGeometry]):
     kind = "5r"
     name = "5R planar robot (five-bar)"
     Geometry = FiveBarGeometry

@@ -133,7 +133,7 @@ def structure(name: str, width: float = 22.0, height: float = 22.0, reach: float
     hh = check_positive(height, "structure.height")
     L, top = 90.0, 70.0  # beams end close to the robot so the lab's boards stay clear
     if name == "fig-5.4":
-        beams = (
+        beams: tuple[Box, ...] = (
             _beam("b1", (-L, -w / 2, -hh), (reach + hh, w / 2, 0.0)),
             _beam("b2", (reach, -w / 2, 0.0), (reach + hh, w / 2, top)),
         )
@@ -199,7 +199,7 @@ def check_transform(value: Any, field: str) -> np.ndarray:
 # ----------------------------------------------------------------------------- robot
 
 
-class HyReCRo(Robot):
+class HyReCRo(Robot[HyReCRoGeometry]):
     kind = "hyrecro"
     name = "HyReCRo biped climbing robot"
     Geometry = HyReCRoGeometry
@@ -592,7 +592,7 @@ class HyReCRo(Robot):
         f = K.forward(g.g, q)
         cub = C.robot_cuboids(g.g, self.frames(g, q), np.real(f.intermediate))
         return [
-            Box(f"collision_{c.name}", vec3(c.T[:3, 3]), vec3(c.size), tuple(_wxyz(c.T[:3, :3])), role="link")  # type: ignore[arg-type]
+            Box(f"collision_{c.name}", vec3(c.T[:3, 3]), vec3(c.size), tuple(_wxyz(c.T[:3, :3])), role="link")
             for c in cub
         ]
 

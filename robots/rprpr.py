@@ -64,7 +64,7 @@ class RPRPRGeometry:
         return float(self.a1), float(self.a2), float(self.b1), float(self.b2)
 
 
-class RPRPR(Robot):
+class RPRPR(Robot[RPRPRGeometry]):
     kind = "2rpr-pr"
     name = "Analytic 2RPR-PR (HyReCRo leg module)"
     Geometry = RPRPRGeometry

@@ -112,7 +112,7 @@ WARM_KEEP = 4
 WARM_DESIGNS = 8
 
 
-class Stewart(Robot):
+class Stewart(Robot[StewartGeometry]):
     kind = "stewart"
     name = "Stewart platform (6-UPS)"
     #: the 40-path homotopy costs ~0.3 s per row: a batch stays under ~5 s (fk-track is fast)

@@ -32,6 +32,7 @@ from robots._base import (
     Sphere,
     vec3,
 )
+from robots._contracts import CuspFinder, PlanarWorkspace, PlanarWorkspaceMap, SliceSingularities
 from robots._params import param
 from robots._planar import PlatformFrameXYPhi, check_options, choice, float_value, int_value, polylines
 
@@ -92,7 +93,13 @@ class ThreeRPRGeometry:
         )
 
 
-class ThreeRPR(PlatformFrameXYPhi, Robot):
+class ThreeRPR(
+    PlatformFrameXYPhi,
+    Robot[ThreeRPRGeometry],
+    SliceSingularities[ThreeRPRGeometry],
+    CuspFinder[ThreeRPRGeometry],
+    PlanarWorkspace[ThreeRPRGeometry],
+):
     kind = "3rpr"
     name = "3RPR planar robot (general and analytic)"
     Geometry = ThreeRPRGeometry
@@ -238,7 +245,7 @@ class ThreeRPR(PlatformFrameXYPhi, Robot):
             return K.trajectory_rho2(theta)
         raise FieldError("path", "must be 't0' or 'rho2-circle'")
 
-    def planar_workspace(self, g: ThreeRPRGeometry, phi: float | None, n: int = 121) -> dict[str, Any]:
+    def planar_workspace(self, g: ThreeRPRGeometry, phi: float | None, n: int = 121) -> PlanarWorkspaceMap:
         """Constant-orientation (``phi``) or reachable (``phi=None``) workspace of B for the
         joint limits (figs. 4.10a-b), its border and, at constant orientation, the
         parallel-singularity conic."""
@@ -249,13 +256,7 @@ class ThreeRPR(PlatformFrameXYPhi, Robot):
             if phi is not None
             else []
         )
-        return {
-            "x": x,
-            "y": y,
-            "mask": mask,
-            "boundary": K.workspace_boundary(mask, x, y),
-            "singular": sing,
-        }
+        return PlanarWorkspaceMap(x, y, mask, K.workspace_boundary(mask, x, y), sing)
 
     def extra_verbs(self) -> Mapping[str, Callable[[Any, Mapping[str, Any]], dict[str, Any]]]:
         return {
@@ -275,9 +276,9 @@ class ThreeRPR(PlatformFrameXYPhi, Robot):
         w = self.planar_workspace(g, phi, int_value(body, "samples", 121, 32, 301))
         return {
             "phi": phi,
-            "boundary": polylines(w["boundary"]),
-            "singular": polylines(w["singular"]),
-            "area": float(w["mask"].sum() * (w["x"][1] - w["x"][0]) * (w["y"][1] - w["y"][0])),
+            "boundary": polylines(w.boundary),
+            "singular": polylines(w.singular),
+            "area": w.area,
         }
 
     def _verb_analytic(self, g: ThreeRPRGeometry, body: Mapping[str, Any]) -> dict[str, Any]:

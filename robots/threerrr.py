@@ -26,6 +26,7 @@ from robots._base import (
     Sphere,
     vec3,
 )
+from robots._contracts import CuspFinder, PlanarWorkspace, PlanarWorkspaceMap, SliceSingularities
 from robots._params import param
 from robots._planar import PlatformFrameXYPhi, check_options, choice, float_value, int_value, polylines
 
@@ -73,7 +74,13 @@ class ThreeRRRGeometry:
         )
 
 
-class ThreeRRR(PlatformFrameXYPhi, Robot):
+class ThreeRRR(
+    PlatformFrameXYPhi,
+    Robot[ThreeRRRGeometry],
+    SliceSingularities[ThreeRRRGeometry],
+    CuspFinder[ThreeRRRGeometry],
+    PlanarWorkspace[ThreeRRRGeometry],
+):
     kind = "3rrr"
     name = "3RRR planar robot"
     Geometry = ThreeRRRGeometry
@@ -166,13 +173,13 @@ class ThreeRRR(PlatformFrameXYPhi, Robot):
         starting inside the cusp's three-solution wedge (:func:`kinematics.threerrr.cusp_loop`)."""
         return K.cusp_loop(g.g, fixed, np.asarray(cusp, dtype=float), radius, steps)
 
-    def planar_workspace(self, g: ThreeRRRGeometry, phi: float | None, n: int = 121) -> dict[str, Any]:
+    def planar_workspace(self, g: ThreeRRRGeometry, phi: float | None, n: int = 121) -> PlanarWorkspaceMap:
         """Constant-orientation (``phi``) or reachable (``phi=None``) workspace of P
         (figs. 4.10a-b) and its border."""
         x, y, mask = K.workspace_grid(g.g, phi, n)
         from kinematics.threerpr import workspace_boundary
 
-        return {"x": x, "y": y, "mask": mask, "boundary": workspace_boundary(mask, x, y)}
+        return PlanarWorkspaceMap(x, y, mask, workspace_boundary(mask, x, y))
 
     def extra_verbs(self) -> Mapping[str, Callable[[Any, Mapping[str, Any]], dict[str, Any]]]:
         return {"planar-workspace": self._verb_planar_workspace, "cusps": self._verb_cusps}
@@ -183,8 +190,8 @@ class ThreeRRR(PlatformFrameXYPhi, Robot):
         w = self.planar_workspace(g, phi, int_value(body, "samples", 121, 32, 301))
         return {
             "phi": phi,
-            "boundary": polylines(w["boundary"]),
-            "area": float(w["mask"].sum() * (w["x"][1] - w["x"][0]) * (w["y"][1] - w["y"][0])),
+            "boundary": polylines(w.boundary),
+            "area": w.area,
         }
 
     def _verb_cusps(self, g: ThreeRRRGeometry, body: Mapping[str, Any]) -> dict[str, Any]:

@@ -35,7 +35,7 @@ class NonFiniteResult(ArithmeticError):
 #: What counts as a numeric failure (ArithmeticError covers OverflowError,
 #: ZeroDivisionError, FloatingPointError and :class:`NonFiniteResult`; LinAlgError and the
 #: ValueErrors of numpy/scipy are ValueErrors).
-NUMERIC_ERRORS: tuple[type[BaseException], ...] = (ArithmeticError, np.linalg.LinAlgError, ValueError)
+NUMERIC_ERRORS: tuple[type[Exception], ...] = (ArithmeticError, np.linalg.LinAlgError, ValueError)
 
 
 def field_error_response(exc: FieldError) -> JSONResponse:

@@ -96,6 +96,7 @@ def profile(kind: str, preset: str | None = None) -> tuple[JointHardware, ...]:
     out = []
     for s, h in zip(r.joint_specs(g), r.home(g), strict=True):
         span = s.max - s.min
+        sensor: Literal["pot", "encoder"]
         if s.unit in LENGTH_UNITS:
             vmax, sensor = L12_VMAX_M_S / LENGTH_UNITS[s.unit], "pot"
         elif s.unit == "rad":

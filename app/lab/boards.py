@@ -11,7 +11,9 @@ screen pixel is, so that its title, axis names, ticks and key keep pixel margins
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import viser
@@ -19,9 +21,26 @@ import viser.transforms as vtf
 
 from app.lab import layout
 
+if TYPE_CHECKING:
+    from app.lab.session import Session
+
 AXIS_COLOR = (90, 90, 100)
 #: keys: (text, RGB, kind) with kind "line", "dot" or "area"
 KeyEntry = tuple[str, tuple[int, int, int], str]
+#: a point in data coordinates (u, v)
+UV = Sequence[float] | np.ndarray
+Anchor = Literal[
+    "top-left",
+    "top-center",
+    "top-right",
+    "center-left",
+    "center-center",
+    "center-right",
+    "bottom-left",
+    "bottom-center",
+    "bottom-right",
+]
+PointShape = Literal["square", "diamond", "circle", "rounded", "sparkle"]
 
 
 class Board:
@@ -48,10 +67,13 @@ class Board:
         self._px = 0.003 * self.size  # world units per screen pixel (set by ``place``)
         self._R = np.eye(3)
         self._t = np.zeros(3)
-        self._nodes: dict[str, object] = {}
+        self._nodes: dict[str, viser.SceneNodeHandle] = {}
+        #: what each label and marker node shows, to move it instead of re-creating it
+        self._label_text: dict[str, tuple[str, str, float]] = {}
+        self._marker_style: dict[str, tuple[tuple[int, int, int], float | None, float]] = {}
         self._click: Callable[[np.ndarray], None] | None = None
         self._pick: dict[str, tuple[np.ndarray, float, Callable[[int], None] | None]] = {}
-        self._drag: dict[str, tuple[viser.TransformControlsHandle, Callable]] = {}
+        self._drag: dict[str, tuple[viser.TransformControlsHandle, Callable[[np.ndarray], None]]] = {}
         self._root_node = scene.add_frame(self.root, show_axes=False)
         self.set_ranges(xrange, yrange)
 
@@ -64,8 +86,8 @@ class Board:
         board x, y, z in the world) and lay the labels out for ``world_per_px``."""
         self._R = np.asarray(rotation, dtype=float)
         self._t = np.asarray(origin, dtype=float)
-        self._root_node.wxyz = tuple(float(v) for v in vtf.SO3.from_matrix(self._R).wxyz)
-        self._root_node.position = tuple(float(v) for v in self._t)
+        self._root_node.wxyz = vtf.SO3.from_matrix(self._R).wxyz.astype(float)
+        self._root_node.position = self._t.astype(float)
         if abs(world_per_px - self._px) > 1e-9 * self.size or key_columns != self.key_columns:
             self._px = float(world_per_px)
             self.key_columns = key_columns
@@ -118,7 +140,7 @@ class Board:
         z = np.full_like(x, 0.002 * self.size)
         return np.stack([x, y, z], axis=-1)
 
-    def to_data(self, xyz: Sequence[float]) -> np.ndarray:
+    def to_data(self, xyz: Sequence[float] | np.ndarray) -> np.ndarray:
         """Data coordinates of a board-frame point."""
         sx = (self.xrange[1] - self.xrange[0]) / self.size
         sy = (self.yrange[1] - self.yrange[0]) / self.size
@@ -137,22 +159,24 @@ class Board:
 
     # -- furniture ------------------------------------------------------------------
 
-    def _label(self, key: str, text: str, xy: tuple[float, float], anchor: str, scale: float = 0.85) -> None:
+    def _label(
+        self, key: str, text: str, xy: tuple[float, float], anchor: Anchor, scale: float = 0.85
+    ) -> None:
         pos = (float(xy[0]), float(xy[1]), 0.0)
         node = self._nodes.get(f"label/{key}")
-        if node is not None and getattr(node, "_text", None) == (text, anchor, scale):
-            node.position = pos  # type: ignore[attr-defined]
+        if node is not None and self._label_text.get(key) == (text, anchor, scale):
+            node.position = pos
             return
         if node is not None:
-            node.remove()  # type: ignore[attr-defined]
+            node.remove()
         h = self.scene.add_label(
             f"{self.root}/label/{key}",
             text,
             position=pos,
             anchor=anchor,
-            font_screen_scale=scale,  # type: ignore[arg-type]
+            font_screen_scale=scale,
         )
-        h._text = (text, anchor, scale)  # type: ignore[attr-defined]
+        self._label_text[key] = (text, anchor, scale)
         self._nodes[f"label/{key}"] = h
 
     def _frame(self) -> None:
@@ -194,7 +218,7 @@ class Board:
         """The plot's key: one swatch and text per entry, in two columns under the axis name."""
         self.key_entries = list(entries)
         for name in [n for n in self._nodes if n.startswith(("label/key", "keyswatch/"))]:
-            self._nodes.pop(name).remove()  # type: ignore[attr-defined]
+            self._nodes.pop(name).remove()
         self._draw_key()
 
     def _draw_key(self) -> None:
@@ -205,6 +229,7 @@ class Board:
             x0 = col * s / cols
             y = -(layout.MARGIN_BOTTOM_PX + layout.KEY_ROW_PX * (row + 0.5)) * k
             self._label(f"key{i}", text, (x0 + 20 * k, y), "center-left", 0.7)
+            node: viser.SceneNodeHandle
             if kind == "line":
                 seg = np.array([[[x0, y, 0.0], [x0 + 15 * k, y, 0.0]]], dtype=np.float32)
                 node = self.scene.add_line_segments(
@@ -233,11 +258,11 @@ class Board:
                 continue
             xy = (w[i, 0] + 6 * self._px, w[i, 1] + 6 * self._px)
             self._label(f"tag_{name}_{n}", text, xy, "bottom-left", 0.65)
-            self._nodes[f"label/tag_{name}_{n}"].visible = True  # type: ignore[attr-defined]
+            self._nodes[f"label/tag_{name}_{n}"].visible = True
             n += 1
         j = n
         while f"label/tag_{name}_{j}" in self._nodes:
-            self._nodes[f"label/tag_{name}_{j}"].visible = False  # type: ignore[attr-defined]
+            self._nodes[f"label/tag_{name}_{j}"].visible = False
             j += 1
 
     # -- content --------------------------------------------------------------------
@@ -279,18 +304,16 @@ class Board:
         node = self._nodes.get(key)
         if not segs:
             if node is not None:
-                node.visible = False  # type: ignore[attr-defined]
+                node.visible = False
             return
         pts = np.concatenate(segs).astype(np.float32)
         rgb = np.concatenate(cols)
-        if node is not None:  # update in place (no node re-creation on every event)
-            if len(node.points) != len(pts) or not np.array_equal(node.colors, rgb):  # type: ignore[attr-defined]
-                node.colors = rgb  # type: ignore[attr-defined]
-            node.points = pts  # type: ignore[attr-defined]
-            node.visible = True  # type: ignore[attr-defined]
+        if isinstance(node, viser.LineSegmentsHandle):  # update in place (no node re-creation)
+            if len(node.points) != len(pts) or not np.array_equal(node.colors, rgb):
+                node.colors = rgb
+            node.points = pts
+            node.visible = True
             return
-        if node is not None:
-            node.remove()  # type: ignore[attr-defined]
         self._nodes[key] = self.scene.add_line_segments(
             f"{self.root}/{key}", pts, rgb, thickness=thickness * self.size
         )
@@ -302,7 +325,7 @@ class Board:
         colors: np.ndarray | tuple[int, int, int],
         *,
         size: float = 0.03,
-        shape: str = "circle",
+        shape: PointShape = "circle",
         below: bool = False,
     ) -> None:
         """Draw (or replace) a point cloud in data coordinates."""
@@ -310,7 +333,7 @@ class Board:
         key = f"points/{name}"
         old = self._nodes.pop(key, None)
         if old is not None:
-            old.remove()  # type: ignore[attr-defined]
+            old.remove()
         cols = np.broadcast_to(np.asarray(colors, dtype=np.uint8), (len(uv), 3))
         inside = self.inside(uv)  # nothing is drawn outside the frame
         uv, cols = uv[inside], cols[inside].copy()
@@ -332,7 +355,7 @@ class Board:
     def marker(
         self,
         name: str,
-        uv: Sequence[float],
+        uv: UV,
         color: tuple[int, int, int],
         *,
         radius: float = 0.018,
@@ -345,12 +368,13 @@ class Board:
         w[2] += 0.01 * self.size
         shown = bool(self.inside(np.asarray(uv, dtype=float)))
         node = self._nodes.get(key)
-        if node is not None and getattr(node, "_color", None) == (color, opacity, radius):
-            node.position = tuple(float(v) for v in w)  # type: ignore[attr-defined]
-            node.visible = shown  # type: ignore[attr-defined]
-            return node  # type: ignore[return-value]
+        style = (color, opacity, radius)
+        if isinstance(node, viser.IcosphereHandle) and self._marker_style.get(name) == style:
+            node.position = w.astype(float)
+            node.visible = shown
+            return node
         if node is not None:
-            node.remove()  # type: ignore[attr-defined]
+            node.remove()
         h = self.scene.add_icosphere(
             f"{self.root}/{key}",
             radius=radius * self.size,
@@ -360,18 +384,20 @@ class Board:
             opacity=opacity,
             visible=shown,
         )
-        h._color = (color, opacity, radius)  # type: ignore[attr-defined]
+        self._marker_style[name] = style
         if on_click is not None:
             h.on_click(lambda _e: on_click())
         self._nodes[key] = h
         return h
 
-    def solution_markers(self, s: object, coords: Callable[[np.ndarray], Sequence[float]]) -> None:
+    def solution_markers(self, s: Session, coords: Callable[[np.ndarray], UV]) -> None:
         """One clickable ball per real FK solution of session ``s`` at ``coords(pose)`` (data
         coordinates), in its label's colour, the selected one larger; a click selects it."""
         from app.lab.draw import label_color
 
-        fk, order = s.fk, s.order  # type: ignore[attr-defined]
+        fk, order = s.fk, s.order
+        if fk is None:
+            return
         for lab in range(fk.count):
             idx = order[lab]
             if not fk.real[idx]:
@@ -381,8 +407,8 @@ class Board:
                 f"sol{lab}",
                 coords(np.real(fk.pose[idx])),
                 label_color(lab),
-                radius=0.026 if lab == s.selected else 0.016,  # type: ignore[attr-defined]
-                on_click=lambda lab=lab: s.select(lab),  # type: ignore[attr-defined]
+                radius=0.026 if lab == s.selected else 0.016,
+                on_click=functools.partial(s.select, lab),
             )
 
     def pickable_points(
@@ -411,15 +437,15 @@ class Board:
         self._pick[name] = (uv, size, on_pick)
         if len(uv) == 0:  # e.g. no real FK solution: hide (the client refuses empty clouds)
             if node is not None:
-                node.visible = False  # type: ignore[attr-defined]
+                node.visible = False
             return
-        if node is not None and len(node.points) == len(w):  # type: ignore[attr-defined]
-            node.points = w  # type: ignore[attr-defined]
-            if not np.array_equal(node.colors, cols):  # type: ignore[attr-defined]
-                node.colors = cols  # type: ignore[attr-defined]
+        if isinstance(node, viser.PointCloudHandle) and len(node.points) == len(w):
+            node.points = w
+            if not np.array_equal(node.colors, cols):
+                node.colors = cols
         else:
             if node is not None:
-                node.remove()  # type: ignore[attr-defined]
+                node.remove()
             self._nodes[key] = self.scene.add_point_cloud(
                 f"{self.root}/{key}",
                 w,
@@ -428,8 +454,8 @@ class Board:
                 point_shape="circle",
                 precision="float32",
             )
-        if not self._nodes[key].visible:  # type: ignore[attr-defined]
-            self._nodes[key].visible = True  # type: ignore[attr-defined]
+        if not self._nodes[key].visible:
+            self._nodes[key].visible = True
 
     def hide(self, prefix: str) -> None:
         self.set_visible(prefix, False)
@@ -438,14 +464,14 @@ class Board:
         """Show or hide every node whose key starts with ``prefix`` (e.g. ``"points/a"``)."""
         for key, node in self._nodes.items():
             if key.startswith(prefix):
-                node.visible = visible  # type: ignore[attr-defined]
+                node.visible = visible
 
     def on_click(self, callback: Callable[[np.ndarray], None]) -> None:
         """Call ``callback(uv)`` when the board background is clicked."""
         self._click = callback
 
     def draggable(
-        self, name: str, uv: Sequence[float], callback: Callable[[np.ndarray], None]
+        self, name: str, uv: UV, callback: Callable[[np.ndarray], None]
     ) -> viser.TransformControlsHandle:
         """A point draggable in the board plane; ``callback(uv)`` on every move."""
         w = self.to_world(np.array(uv))
@@ -464,14 +490,14 @@ class Board:
             depth_test=False,
         )
 
-        @h.on_update
-        def _(_e: object) -> None:
+        def moved(_e: object) -> None:
             self._drag[name][1](self.to_data(h.position))
 
+        h.on_update(moved)
         self._drag[name] = (h, callback)
         return h
 
-    def move_draggable(self, name: str, uv: Sequence[float]) -> None:
+    def move_draggable(self, name: str, uv: UV) -> None:
         if name in self._drag:
             w = self.to_world(np.array(uv))
             w[2] += 0.01 * self.size
@@ -501,4 +527,6 @@ class Board:
         """Remove the board and everything under its scene path."""
         self._root_node.remove()
         self._nodes.clear()
+        self._label_text.clear()
+        self._marker_style.clear()
         self._drag.clear()

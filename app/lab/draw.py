@@ -174,11 +174,11 @@ class RobotDrawing:
                 self._joints.colors = np.array([self._color(s.role, s.name) for s in spheres], dtype=np.uint8)
         for p in primitives:
             if isinstance(p, Box) and p.name in self._boxes:
-                h = self._boxes[p.name]
-                h.position = p.center  # hashable tuples: viser skips unchanged values
-                h.wxyz = p.wxyz
-                h.dimensions = p.size
-                h.color = self._color(p.role, p.name)
+                box = self._boxes[p.name]
+                box.position = p.center  # hashable tuples: viser skips unchanged values
+                box.wxyz = p.wxyz
+                box.dimensions = p.size
+                box.color = self._color(p.role, p.name)
             elif isinstance(p, Polygon) and p.name in self._polys:
                 v, _ = _fan(p.points)
                 if not np.array_equal(self._polys[p.name].vertices, v):

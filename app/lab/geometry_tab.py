@@ -10,11 +10,13 @@ the boxes and its box goes back to the current design. No maths here.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from app.lab.guard import set_value
 from robots import GeometryEntry, geometry_entries
 
 if TYPE_CHECKING:
@@ -57,13 +59,15 @@ class GeometryTab:
             label = f"{e.label} [{e.unit}]" if e.unit else e.label
             hint = f"{e.label}: {e.doc}" if e.doc else None
             v = e.value(g)
-            if e.vector:
+            h: viser.GuiInputHandle[Any]
+            if isinstance(v, tuple):
                 # three narrow boxes: millimetre steps (three decimals) keep them readable
-                h = gui.add_vector3(label, tuple(float(c) for c in v), step=VECTOR_STEP, hint=hint)
-                h.precision = 3
+                vh = gui.add_vector3(label, _vec3(v), step=VECTOR_STEP, hint=hint)
+                vh.precision = 3
+                h = vh
             else:
                 h = gui.add_number(label, float(v), step=step_for(float(v)), hint=hint)
-            h.on_update(lambda event, e=e: self._edited(e, event))
+            h.on_update(functools.partial(self._edited, e))
             self.handles[e.label] = h
         self.error = gui.add_markdown("")
         session.on_change(self.update)
@@ -94,7 +98,7 @@ class GeometryTab:
     def _write(self, entry: GeometryEntry) -> None:
         v = entry.value(self.s.g)
         h = self.handles[entry.label]
-        h.value = tuple(float(c) for c in v) if entry.vector else float(v)
+        set_value(h, _vec3(v) if isinstance(v, tuple) else float(v))
 
     def update(self, changed: set[str]) -> None:
         """Show the design in force after any geometry change (an edit, a preset, a panel)."""
@@ -104,3 +108,7 @@ class GeometryTab:
             current = np.asarray(self.handles[e.label].value, dtype=float)
             if not np.array_equal(current, np.asarray(e.value(self.s.g), dtype=float)):
                 self._write(e)
+
+
+def _vec3(v: tuple[float, float, float]) -> tuple[float, float, float]:
+    return float(v[0]), float(v[1]), float(v[2])

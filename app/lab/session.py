@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -22,7 +22,7 @@ from app.lab import layout
 from app.lab.boards import Board
 from app.lab.draw import RobotDrawing, label_color
 from app.lab.geometry_tab import GeometryTab
-from app.lab.guard import SyncGuard
+from app.lab.guard import SyncGuard, set_value
 from kinematics import FieldError, tracking
 from robots import Box, FKSolutions, Polygon, Primitive, Robot, Segment
 
@@ -180,7 +180,7 @@ class Session:
         with self._syncing:
             if tuple(self.wm_dropdown.options) != tuple(labels):
                 self.wm_dropdown.options = labels
-            self.wm_dropdown.value = labels[self.working_mode]
+            set_value(self.wm_dropdown, labels[self.working_mode])
 
     def select(self, label: int) -> None:
         """Choose the displayed assembly mode (a real solution; complex ones are shown
@@ -355,7 +355,7 @@ class Session:
         h = self._ghost_handles[i]
         h._label = label  # type: ignore[attr-defined]
         h.color = label_color(label)
-        h.position = tuple(float(v) for v in position)
+        h.position = _xyz(position)
         h.visible = True
 
     def _update_gui(self) -> None:
@@ -363,14 +363,14 @@ class Session:
         with self._syncing:
             for h, v in zip(self.joint_sliders, self.q, strict=True):
                 if abs(h.value - v) > 1e-12:
-                    h.value = float(v)
+                    set_value(h, float(v))
             options = [self.solution_label(i) for i in range(self.fk.count)]
             if tuple(self.mode_dropdown.options) != tuple(options):
                 self.mode_dropdown.options = options
-            self.mode_dropdown.value = options[self.selected]
+            set_value(self.mode_dropdown, options[self.selected])
             x = self.x
-            for h, v in zip(self.pose_numbers, np.real(x), strict=True):
-                h.value = round(float(v), 4)
+            for number, v in zip(self.pose_numbers, np.real(x), strict=True):
+                set_value(number, round(float(v), 4))
             real = bool(self.fk.real[self.order[self.selected]])
             n_real = len(self.real_labels)
             warn = "" if real else " — **complex: no physical posture (real parts drawn)**"
@@ -392,9 +392,9 @@ class Session:
         # status line, and the robot and plots are framed above it.
         self.mobile = self.viewport().width < layout.MOBILE_MAX_PX
         if self.mobile:
-            self.tabs = gui.add_panel()
+            self.tabs: viser.PanelHandle | viser.GuiTabGroupHandle = gui.add_panel()
             self.status_md = gui.add_markdown("")
-            top = self.tabs.add_tab("Robot")
+            top: viser.GuiTabHandle | viser.GuiFolderHandle = self.tabs.add_tab("Robot")
         else:
             top = gui.add_folder("Robot", order=0)
         with top:
@@ -428,9 +428,9 @@ class Session:
         with ik_tab:
             self.pose_numbers = []
             for name in self.robot.pose_names:
-                h = gui.add_number(name, 0.0, step=0.001)
-                h.on_update(self._on_pose_number)
-                self.pose_numbers.append(h)
+                number = gui.add_number(name, 0.0, step=0.001)
+                number.on_update(self._on_pose_number)
+                self.pose_numbers.append(number)
             self.wm_dropdown = gui.add_dropdown("Working mode", ["1"])
             self.drag_checkbox = gui.add_checkbox("Drag the platform", False)
         self.geometry_error = ""  #: why the last design was refused, in words
@@ -552,9 +552,9 @@ class Session:
     def _send_camera(self, lay: layout.ViewLayout) -> None:
         cam = self.client.camera
         # viser keeps look_at - position when the position is set: position first.
-        cam.up_direction = tuple(float(v) for v in lay.up)
-        cam.position = tuple(float(v) for v in lay.position)
-        cam.look_at = tuple(float(v) for v in lay.look_at)
+        cam.up_direction = _xyz(lay.up)
+        cam.position = _xyz(lay.position)
+        cam.look_at = _xyz(lay.look_at)
 
     def _reverted_to_initial_camera(self) -> bool:
         """A tab still starting up applies the server's initial camera (which framed the first
@@ -575,7 +575,7 @@ class Session:
             return
         if self._reverted_to_initial_camera():
             with self.client.atomic():
-                self._send_camera(self._last_layout)  # type: ignore[arg-type]
+                self._send_camera(self._last_layout)
             return
         if self.viewport() != getattr(self, "_laid_out_for", None):
             self._apply_view()
@@ -626,7 +626,7 @@ class Session:
             frame = self.robot.ee_frame(self.g, np.real(self.x))
             if frame is None:
                 self.notify("This robot has no draggable end effector; type the pose instead.")
-                self.drag_checkbox.value = False
+                set_value(self.drag_checkbox, False)
                 return
             pos, wxyz = frame
             axes, rot = self.robot.ee_dofs
@@ -655,7 +655,7 @@ class Session:
         g = self.robot.presets[self.preset_dropdown.value]
         with self._syncing:
             for k, h in self.geometry_numbers.items():
-                h.value = float(getattr(g, k))
+                set_value(h, float(getattr(g, k)))
         self.q = self.robot.home(g)
         self.set_geometry(g)
         self.set_joints(self.robot.home(g))
@@ -705,7 +705,7 @@ def _slider_scale(lo: float, hi: float) -> tuple[float, float, float, int]:
 
 def _bbox(prims: list[Primitive]) -> tuple[np.ndarray, np.ndarray]:
     """Axis-aligned bounds (lo, hi) of a drawing's points, padded by the ball radii."""
-    pts = []
+    pts: list[Sequence[float] | np.ndarray] = []
     for p in prims:
         if isinstance(p, Segment):
             pts += [p.start, p.end]
@@ -736,3 +736,8 @@ def _anchor(prims: list[Primitive]) -> np.ndarray:
     if not pts:
         pts = [p.end for p in prims if isinstance(p, Segment)][-1:]
     return np.mean(np.array(pts, dtype=float), axis=0)
+
+
+def _xyz(v: Sequence[float] | np.ndarray) -> tuple[float, float, float]:
+    """A 3-vector as a tuple of floats (viser skips re-sending an unchanged tuple)."""
+    return float(v[0]), float(v[1]), float(v[2])

@@ -20,7 +20,7 @@ def start_emulator(link: Path, kind: str = KIND) -> subprocess.Popen:
         stdout=subprocess.PIPE,
         text=True,
     )
-    assert proc.stdout.readline().startswith("PTY ")
+    assert proc.stdout is not None and proc.stdout.readline().startswith("PTY ")
     return proc
 
 

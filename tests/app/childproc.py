@@ -21,6 +21,7 @@ class LineReader:
         self._thread.start()
 
     def _read(self) -> None:
+        assert self.proc.stdout is not None
         for line in self.proc.stdout:
             with self._new:
                 self.lines.append(line.rstrip("\n"))

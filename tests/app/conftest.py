@@ -176,7 +176,7 @@ def choose_view(tab: LabTab, view: str) -> None:
         return bool(np.allclose(s.client.camera.look_at, s.view_layout(view).look_at, atol=tol))
 
     assert wait_for(laid_out)
-    last = [np.array(tab.s.client.camera.position), 0]
+    last: list[Any] = [np.array(tab.s.client.camera.position), 0]
 
     def still() -> bool:
         now = np.array(tab.s.client.camera.position)

@@ -4,6 +4,7 @@ wrong answer); now each is a 422 naming the field, or a correct 200."""
 from __future__ import annotations
 
 import logging
+from typing import Any
 
 import numpy as np
 import pytest
@@ -153,7 +154,7 @@ def test_non_finite_result_is_a_422(api: TestClient, monkeypatch: pytest.MonkeyP
     robot = robots.get("delta")
     real = type(robot).fk
 
-    def nan_fk(self: object, g: object, q: np.ndarray) -> object:
+    def nan_fk(self: robots.Robot[Any], g: Any, q: np.ndarray) -> robots.FKSolutions:
         sols = real(self, g, q)
         return type(sols)(pose=sols.pose * np.nan, real=sols.real, multiplicity=sols.multiplicity)
 

@@ -63,6 +63,7 @@ class Emulator:
         return [line.strip() for line in self.out.lines]
 
     def control(self, command: str) -> None:
+        assert self.proc.stdin is not None
         self.proc.stdin.write(command + "\n")
         self.proc.stdin.flush()
 

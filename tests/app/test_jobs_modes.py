@@ -51,6 +51,8 @@ def test_submission_sets_the_deadline_from_the_request():
     assert plan.deadline is None and plan.time_budget_s == 5.0
 
     class Recorder(J.JobManager):
+        sent: list[object]
+
         def start(self) -> None:  # no cluster: record what would be sent
             self.client = type("C", (), {"submit": lambda _s, fn, p, *a, **k: self.sent.append(p)})()
 

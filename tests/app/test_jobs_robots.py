@@ -161,7 +161,7 @@ def _completes_to_transition(g: tuple, q_ind: np.ndarray, point: np.ndarray) -> 
     rho0, rho1 = g[2], g[2] + g[3]
     l1A, l2A, r2A, l1B, r1B, l2B, r2B = q_ind
 
-    def T_of(r1A: np.ndarray, theta: float) -> np.ndarray:
+    def T_of(r1A: np.ndarray | float, theta: float) -> np.ndarray:
         r1A = np.atleast_1d(r1A)
         n = len(r1A)
         qs = np.column_stack(

@@ -41,6 +41,7 @@ def open_panel(lab: LabServer) -> tuple[RawTab, RealRobotPanel]:
     before = set(lab.sessions)
     tab = RawTab(lab.port)
     uuid = tab.wait_dropdown("Robot")
+    assert uuid is not None
     assert wait_for(lambda: set(lab.sessions) - before, 60)
     (cid,) = set(lab.sessions) - before
     tab.set_gui_value(uuid, KIND)

@@ -20,7 +20,7 @@ def arm_map(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def arm_problem() -> W.Problem:
-    return W.Problem(W.SamplingSpace(Q_LO, Q_HI, [False, False]), arm_map, ("x", "y"))
+    return W.Problem(W.SamplingSpace(Q_LO, Q_HI, np.array([False, False])), arm_map, ("x", "y"))
 
 
 def ground_truth(grid: W.CellGrid, n: int = 1500) -> np.ndarray:
@@ -40,7 +40,7 @@ GRID = W.grid_from([-2.0, -2.0], [2.0, 2.0], [40, 40])
 
 
 def test_beta_sampling_favours_limits_and_periodic_stays_uniform() -> None:
-    space = W.SamplingSpace([0.0, -np.pi], [2.0, np.pi], [False, True])
+    space = W.SamplingSpace(np.array([0.0, -np.pi]), np.array([2.0, np.pi]), np.array([False, True]))
     rng = np.random.default_rng(0)
     r_u = (space.sample(rng, 50_000) - space.lo) / space.span
     r_b = (space.sample(rng, 50_000, beta=0.1) - space.lo) / space.span
@@ -53,7 +53,7 @@ def test_beta_sampling_favours_limits_and_periodic_stays_uniform() -> None:
 
 def test_wrap_and_inside_never_mutate() -> None:
     lo, hi = np.array([0.0, 0.0]), np.array([1.0, 2 * np.pi])
-    space = W.SamplingSpace(lo, hi, [False, True])
+    space = W.SamplingSpace(lo, hi, np.array([False, True]))
     q = np.array([[0.5, 7.0], [1.5, -1.0]])
     q0 = q.copy()
     w = space.wrap(q)
@@ -211,7 +211,7 @@ def chain_map(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_gg_beats_classical_sampling_at_equal_samples() -> None:
-    space = W.SamplingSpace([-0.5] + [-1.0] * 5, [0.5] + [1.0] * 5, None)
+    space = W.SamplingSpace(np.array([-0.5] + [-1.0] * 5), np.array([0.5] + [1.0] * 5), np.zeros(6, bool))
     prob = W.Problem(space, chain_map, ("x", "y"))
     grid = W.grid_from([-1.0, -6.5], [6.5, 6.5], [40, 60])
     gg = W.gaussian_growth(prob, grid, W.GGParams(seeds=200, Nc=4), seed=0)
@@ -238,7 +238,11 @@ def test_gg_progress_cancel_budget_and_periodic_joints() -> None:
     res = W.gaussian_growth(arm_problem(), fine, W.GGParams(seeds=50, Nc=10), time_budget_s=0.01)
     assert res.status == "budget" and res.seconds < 3.0
     # a full circle of the first joint (unbounded revolute): the annulus, wrapped samples
-    ring = W.Problem(W.SamplingSpace([0.0, -2.5], [2 * np.pi, 2.5], [True, False]), arm_map, ("x", "y"))
+    ring = W.Problem(
+        W.SamplingSpace(np.array([0.0, -2.5]), np.array([2 * np.pi, 2.5]), np.array([True, False])),
+        arm_map,
+        ("x", "y"),
+    )
     res = W.gaussian_growth(ring, GRID, W.GGParams(seeds=50, Nc=4))
     r = np.hypot(*res.points.T)
     assert 0.59 < r.min() < 0.65 and r.max() > 1.75  # |q2| <= 2.5: r >= 0.598
@@ -271,7 +275,9 @@ def test_slice_of_a_ball() -> None:
     def ball(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return q[:, None, :], (np.sum(q**2, axis=1) <= 1.0)[:, None]
 
-    prob = W.Problem(W.SamplingSpace([-1.0] * 3, [1.0] * 3, None), ball, ("x", "y", "z"))
+    prob = W.Problem(
+        W.SamplingSpace(np.full(3, -1.0), np.full(3, 1.0), np.zeros(3, bool)), ball, ("x", "y", "z")
+    )
     grid = W.grid_from([-1.2] * 3, [1.2] * 3, [24, 24, 24])
     res = W.gaussian_growth(prob, grid, W.GGParams(seeds=200, Nc=3))
     ring = res.slice(2, 0.05)

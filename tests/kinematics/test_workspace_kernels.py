@@ -171,7 +171,7 @@ def test_settle_matches_a_plain_replay_and_counts_neighbours() -> None:
     occ[want_new] = True
     grid = occ.reshape(6, 5)
     pad = np.pad(grid, 1)
-    want_filled = sum(np.roll(np.roll(pad, a, 0), b, 1) for a, b in offsets)[1:-1, 1:-1]
+    want_filled = np.sum([np.roll(np.roll(pad, a, 0), b, 1) for a, b in offsets], axis=0)[1:-1, 1:-1]
     np.testing.assert_array_equal(filled.reshape(6, 5), want_filled)
 
 

@@ -16,10 +16,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from app import jobs as J
+from app.lab.guard import set_progress
 from kinematics.workspace_views import boundary_surface
 
 if TYPE_CHECKING:
     import viser
+    from viser._gui_handles import GuiProgressBarHandle
 
     from app.lab.boards import Board
     from app.lab.session import Session
@@ -40,7 +42,7 @@ def jobs_for(session: Session) -> J.JobManager:
 def watch(
     manager: J.JobManager,
     ids: Sequence[str],
-    progress: viser.GuiProgressBarHandle,
+    progress: GuiProgressBarHandle,
     closed: Callable[[], bool],
     interval: float = 0.25,
     on_tick: Callable[[float], None] | None = None,
@@ -51,7 +53,7 @@ def watch(
     while True:
         states = [manager.status(j) for j in ids]
         fraction = float(np.mean([st["progress"] for st in states]))
-        progress.value = 100.0 * fraction
+        set_progress(progress, 100.0 * fraction)
         if on_tick is not None:
             on_tick(fraction)
         if closed() or all(st["status"] in FINISHED for st in states):

@@ -5,12 +5,28 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
+import viser
+
+from app.lab.guard import set_progress
+from robots import Robot
 
 if TYPE_CHECKING:
     from app.lab.session import Session
+
+_R = TypeVar("_R", bound=Robot[Any])
+
+
+def robot_as(session: Session, cls: type[_R]) -> _R:
+    """The session's robot as ``cls``: the robot a robot-specific panel is registered for
+    (TypeError on any other; a session keeps its robot for its whole life)."""
+    robot = session.robot
+    if not isinstance(robot, cls):
+        raise TypeError(f"a {cls.__name__} panel cannot show the {robot.kind} robot")
+    return robot
+
 
 SING_COLORS = {"parallel": (20, 20, 20), "serial": (200, 30, 160)}
 PATH_COLOR = (150, 150, 150)
@@ -79,8 +95,8 @@ class Playback:
         """``speed_label`` adds a slider for the playing time (seconds for the whole path)."""
         gui = session.client.gui
         self.s, self.path = session, path
-        self.play = gui.add_button(label, icon="player-play")
-        self.stop = gui.add_button("Stop", icon="player-stop", visible=False)
+        self.play = gui.add_button(label, icon=viser.Icon.PLAYER_PLAY)
+        self.stop = gui.add_button("Stop", icon=viser.Icon.PLAYER_STOP, visible=False)
         self.speed = gui.add_slider(speed_label, 2.0, 30.0, 0.5, 8.0) if speed_label else None
         self.progress = gui.add_progress_bar(0.0, visible=False)
         self.seconds = 8.0
@@ -110,7 +126,7 @@ class Playback:
                     break
                 s.mode = "FK"
                 s.set_joints(q)
-                self.progress.value = 100.0 * (k + 1) / len(path)
+                set_progress(self.progress, 100.0 * (k + 1) / len(path))
                 seconds = float(self.speed.value) if self.speed is not None else self.seconds
                 self._stop.wait(seconds / len(path))
         except Exception as exc:  # e.g. a FieldError from the robot: tell the student

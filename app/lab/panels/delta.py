@@ -10,8 +10,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from app.lab.panels.blocks import SING_COLORS, SOLUTIONS_ENTRY, Worker
+from app.lab.panels.blocks import SING_COLORS, SOLUTIONS_ENTRY, Worker, robot_as
 from app.lab.panels.slice_board import SliceBoard
+from robots import Delta
 
 if TYPE_CHECKING:
     from app.lab.session import Session
@@ -22,6 +23,7 @@ INSIDE_COLOR = (150, 200, 150)
 class DeltaPanel:
     def __init__(self, session: Session) -> None:
         self.s = session
+        self.robot = robot_as(session, Delta)
         g = session.g
         gui = session.client.gui
         with session.tabs.add_tab("Slice"):
@@ -67,8 +69,7 @@ class DeltaPanel:
         s, snap = self.s, self.s.solved  # one consistent state for the whole job
         assert snap is not None
         g, y = snap.g, float(np.real(snap.pose(s.selected)[1]))
-        robot = s.robot
-        w = robot.workspace_slice(
+        w = self.robot.workspace_slice(
             g, (0, 2), y, (self.xr[0], self.zr[0]), (self.xr[1], self.zr[1]), samples=61
         )
         U, V = np.meshgrid(w["u"], w["v"], indexing="ij")
@@ -80,7 +81,7 @@ class DeltaPanel:
             shape="square",
             below=True,
         )
-        curves = robot.singularities(g, slice="pose", axes=["x", "z"], value=y, samples=91)
+        curves = self.robot.singularities(g, slice="pose", axes=["x", "z"], value=y, samples=91)
         for kind, color in SING_COLORS.items():
             self.ws.curves(
                 f"sing-{kind}", [c.pose[:, [0, 2]] for c in curves if c.type == kind], color, thickness=0.005

@@ -9,7 +9,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from app.lab.panels.blocks import BOUNDARY_COLOR, CONIC_COLOR
+from app.lab.panels.blocks import BOUNDARY_COLOR, CONIC_COLOR, robot_as
+from robots import FiveBar
 
 if TYPE_CHECKING:
     from app.lab.session import Session
@@ -22,6 +23,7 @@ FORBIDDEN = (250, 205, 205)
 class FiveBarPanel:
     def __init__(self, session: Session) -> None:
         self.s = session
+        self.robot = robot_as(session, FiveBar)
         g = session.g
         half = max(g.l1 + g.l2, g.l4 + g.l3) + g.d / 2
         xr = (g.d / 2 - half, g.d / 2 + half)
@@ -68,13 +70,13 @@ class FiveBarPanel:
         s = self.s
         joints = s.boards.get("joints")
         if joints is not None:
-            jp = s.robot.joint_plane(s.g, 61)
+            jp = self.robot.joint_plane(s.g, 61)
             t = jp["theta"]
             T1, T2 = np.meshgrid(t, t, indexing="ij")
             bad = jp["count"] == 0
             uv = np.stack([T1[bad], T2[bad]], axis=-1)
             joints.points("forbidden", uv, FORBIDDEN, size=1.0 / 61, shape="square", below=True)
-        w = s.robot.task_plane(s.g, 121)
+        w = self.robot.task_plane(s.g, 121)
         self.task.curves("boundary", w["boundary"], BOUNDARY_COLOR, thickness=0.005)
         self.task.curves("parallel", w["parallel"], CONIC_COLOR, thickness=0.005)
         n = w["components"]
@@ -86,7 +88,7 @@ class FiveBarPanel:
         s = self.s
         if "geometry" in changed:
             self._static()
-        rp = s.robot.real_plane(s.g, s.q)
+        rp = self.robot.real_plane(s.g, s.q)
         self.real.curves("circle1", [rp["circle1"]], CIRCLE1, thickness=0.005)
         self.real.curves("circle2", [rp["circle2"]], CIRCLE2, thickness=0.005)
         self.real.marker("B1", rp["B1"], CIRCLE1, radius=0.012)
@@ -94,10 +96,13 @@ class FiveBarPanel:
         rows = ["| σ | x | y | |", "|---|---|---|---|"]
         for board in (self.real, self.task):
             board.solution_markers(s, lambda x: x)
-        for lab in range(s.fk.count):
+        fk = s.fk
+        if fk is None:
+            return
+        for lab in range(fk.count):
             idx = s.order[lab]
-            p = s.fk.pose[idx]
-            real = bool(s.fk.real[idx])
+            p = fk.pose[idx]
+            real = bool(fk.real[idx])
             tag = "real" if real else "complex"
             x, y = (f"{c.real:+.4f}{c.imag:+.4f}i" for c in p)
             rows.append(f"| σ{lab + 1} | {x} | {y} | {tag} |")

@@ -14,10 +14,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from app.lab.draw import label_color
-from app.lab.guard import SyncGuard
-from robots.hyrecro import STRUCTURES, structure
+from app.lab.guard import SyncGuard, on_event, set_value
+from app.lab.panels.blocks import robot_as
+from robots.hyrecro import STRUCTURES, HyReCRo, structure
 
 if TYPE_CHECKING:
+    import viser
+
     from app.lab.session import Session
 
 FIXED_COLOR = (255, 140, 0)  # the fixed foot is orange, as in the original simulator (5.5.1)
@@ -38,7 +41,7 @@ def _branch_name(br: tuple[int, int]) -> str:
 class HyReCRoPanel:
     def __init__(self, session: Session) -> None:
         self.s = session
-        self.robot = session.robot
+        self.robot = robot_as(session, HyReCRo)
         self.fixed = "A"
         self.structure = structure(STRUCTURES[0])
         self.T_world_fixed = np.array(self.structure.start)
@@ -47,7 +50,7 @@ class HyReCRoPanel:
         self.target_T: np.ndarray | None = None  # T_B/A of the IK target
         self.regions: dict[tuple[int, int], np.ndarray] = {}
         self.branch: tuple[int, int] | None = None
-        self._rf3d: dict[int, object] = {}
+        self._rf3d: dict[int, viser.SceneNodeHandle] = {}
         self._syncing = SyncGuard()  # true while the panel itself writes widget values
         self._resolving = False
         self.case2 = False
@@ -122,15 +125,15 @@ class HyReCRoPanel:
         self.structure_dd.on_update(lambda _e: self._set_structure())
         self.beam_w.on_update(lambda _e: self._set_structure())
         self.beam_h.on_update(lambda _e: self._set_structure())
-        self.switch_btn.on_click(lambda _e: self.switch_foot())
+        self.switch_btn.on_click(on_event(self.switch_foot))
         self.show_boxes.on_update(lambda _e: self.update({"q"}))
         self.psik_dd.on_update(lambda _e: self._preset_mu())
-        self.psik_btn.on_click(lambda _e: self.apply_psik())
-        self.step_btn.on_click(lambda _e: self.step())
+        self.psik_btn.on_click(on_event(self.apply_psik))
+        self.step_btn.on_click(on_event(self.step))
         self.use_current.on_click(lambda _e: self._target_from_current())
-        self.solve_btn.on_click(lambda _e: self.solve())
-        for h in self.branch_boxes.values():
-            h.on_update(lambda _e: self._draw_rf())
+        self.solve_btn.on_click(on_event(self.solve))
+        for box in self.branch_boxes.values():
+            box.on_update(lambda _e: self._draw_rf())
         self.branch_dd.on_update(lambda _e: self._on_branch())
         for h in (self.d_phi1B, self.d_phi2B, self.d_yB, self.d_y1A, self.d_y1B):
             h.on_update(lambda _e: self._self_motion())
@@ -201,9 +204,9 @@ class HyReCRoPanel:
     def _preset_mu(self) -> None:
         omega = PSIK_PRESETS[self.psik_dd.value]
         if np.isclose(omega, 3 * np.pi / 4):  # convex: foot size + half the beam width (5.3.2.3)
-            self.mu.value = float(min(60.0, 1.25 * self.s.g.p + 0.5 * float(self.beam_w.value)))
+            set_value(self.mu, float(min(60.0, 1.25 * self.s.g.p + 0.5 * float(self.beam_w.value))))
         elif np.isclose(omega, np.pi / 4):
-            self.mu.value = 27.4 if self.s.g == self.robot.default_geometry else float(self.mu.value)
+            set_value(self.mu, 27.4 if self.s.g == self.robot.default_geometry else float(self.mu.value))
 
     def apply_psik(self) -> bool:
         omega = PSIK_PRESETS[self.psik_dd.value]
@@ -229,7 +232,7 @@ class HyReCRoPanel:
         T_free = self.T_world_B if self.free_foot() == "B" else self.T_world_A
         pos, ang = self.robot.euler_of(T_free)
         for h, v in zip((self.tx, self.ty, self.tz, self.ea, self.eb, self.ec), (*pos, *ang), strict=True):
-            h.value = round(float(v), 6)
+            set_value(h, round(float(v), 6))
 
     def target_world(self) -> np.ndarray:
         pos = np.array([self.tx.value, self.ty.value, self.tz.value], dtype=float)
@@ -262,7 +265,7 @@ class HyReCRoPanel:
             s.notify("Empty feasible regions: the target is not reachable (within limits, collision-free).")
             return 0
         self.branch = nonempty[0]
-        self.branch_dd.value = _branch_name(self.branch)
+        set_value(self.branch_dd, _branch_name(self.branch))
         pts = self.regions[self.branch]
         self.goto_point(pts[len(pts) // 2])
         return sum(len(p) for p in self.regions.values())
@@ -325,11 +328,11 @@ class HyReCRoPanel:
         inv = self.robot.posture_at(self.s.g, self.target_T, point, self.branch)
         it = np.real(inv.intermediate[0])
         with self._syncing:
-            self.d_phi1B.value = float(it[4])
-            self.d_phi2B.value = float(it[6])
-            self.d_yB.value = float(np.clip(it[9], self.d_yB.min, self.d_yB.max))
-            self.d_y1A.value = float(np.clip(it[1], self.d_y1A.min, self.d_y1A.max))
-            self.d_y1B.value = float(np.clip(it[5], self.d_y1B.min, self.d_y1B.max))
+            set_value(self.d_phi1B, float(it[4]))
+            set_value(self.d_phi2B, float(it[6]))
+            set_value(self.d_yB, float(np.clip(it[9], self.d_yB.min, self.d_yB.max)))
+            set_value(self.d_y1A, float(np.clip(it[1], self.d_y1A.min, self.d_y1A.max)))
+            set_value(self.d_y1B, float(np.clip(it[5], self.d_y1B.min, self.d_y1B.max)))
         self.s.mode = "IK"
         self.s.set_joints(np.real(inv.joints[0]))
         self.rf_board.marker("current", [float(it[4]), float(it[9])], (20, 20, 20), radius=0.015)

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from app.lab.panels.blocks import BOUNDARY_COLOR, CONIC_COLOR, SOLUTIONS_ENTRY, Worker
+from robots import PlanarWorkspace
 
 if TYPE_CHECKING:
     from app.lab.session import Session
@@ -18,8 +19,12 @@ class WorkspaceBoard:
     platform point in the task plane, its border and (3RPR) the parallel-singularity conic
     (figs. 4.10a-b). The robot provides ``planar_workspace(g, phi)``."""
 
-    def __init__(self, session: Session, xrange: tuple[float, float], yrange: tuple[float, float]):
+    def __init__(self, session: Session, xrange: tuple[float, float], yrange: tuple[float, float]) -> None:
         self.s = session
+        robot = session.robot
+        if not isinstance(robot, PlanarWorkspace):
+            raise TypeError(f"the {robot.kind} robot declares no PlanarWorkspace")
+        self.robot = robot
         self.board = session.board(
             "workspace",
             xrange=xrange,
@@ -41,19 +46,19 @@ class WorkspaceBoard:
             "Workspace", ["constant orientation", "reachable"], initial_value="constant orientation"
         )
         self.info = gui.add_markdown("")
-        self.kind.on_update(lambda _e: self.worker.request())
         self._phi: float | None = None
         self.worker = Worker(self._compute, lambda e: session.notify(f"Workspace: {e}"))
+        self.kind.on_update(lambda _e: self.worker.request())
         self.worker.request()
 
     def _compute(self) -> None:
         s, snap = self.s, self.s.solved  # one consistent state for the whole job
         assert snap is not None
         phi = None if self.kind.value == "reachable" else float(np.real(snap.pose(s.selected)[2]))
-        w = s.robot.planar_workspace(snap.g, phi)
-        self.board.curves("boundary", w["boundary"], BOUNDARY_COLOR, thickness=0.005)
-        self.board.curves("conic", w.get("singular", []), CONIC_COLOR, thickness=0.005)
-        area = float(w["mask"].sum() * (w["x"][1] - w["x"][0]) * (w["y"][1] - w["y"][0]))
+        w = self.robot.planar_workspace(snap.g, phi)
+        self.board.curves("boundary", w.boundary, BOUNDARY_COLOR, thickness=0.005)
+        self.board.curves("conic", w.singular, CONIC_COLOR, thickness=0.005)
+        area = w.area
         what = "reachable" if phi is None else f"φ = {phi:+.3f} rad"
         self.info.content = f"{what}: area ≈ {area:.3g}"
         self._phi = phi

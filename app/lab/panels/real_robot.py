@@ -30,6 +30,7 @@ from app.hardware.auth import ReadOnly, Throttled, WrongToken
 from app.hardware.driver import HardwareLink, LeaseError, LinkError, Refused
 from app.hardware.profile import GAIN_BOUNDS
 from app.lab.draw import RobotDrawing
+from app.lab.guard import on_event, set_value
 
 if TYPE_CHECKING:
     from app.lab.session import Session
@@ -79,7 +80,7 @@ class RealRobotPanel:
         self.stop_button = gui.add_button(
             "STOP real robot", color="red", icon=None, order=0.5, hint="protective stop (latched)"
         )
-        self.stop_button.on_click(lambda _e: self.stop())
+        self.stop_button.on_click(on_event(self.stop))
         with self.s.tabs.add_tab("Real robot"):
             self.link_dropdown = gui.add_dropdown("Controller", [k.name for k in self.links])
             self.status_md = gui.add_markdown("")
@@ -87,27 +88,27 @@ class RealRobotPanel:
                 gui.add_markdown("**Read-only**: the server was started without PAROLAB_HARDWARE_TOKEN.")
             self.token_text = gui.add_text("Token", "", hint="PAROLAB_HARDWARE_TOKEN of the server")
             self.lease_button = gui.add_button("Take lease")
-            self.lease_button.on_click(lambda _e: self.toggle_lease())
+            self.lease_button.on_click(on_event(self.toggle_lease))
             self.arm_button = gui.add_button("Arm (clear the stop)")
-            self.arm_button.on_click(lambda _e: self.arm())
+            self.arm_button.on_click(on_event(self.arm))
             self.ghost_checkbox = gui.add_checkbox("Show measured robot (orange ghost)", True)
             self.send_button = gui.add_button("Send simulated configuration")
-            self.send_button.on_click(lambda _e: self.send_simulated())
+            self.send_button.on_click(on_event(self.send_simulated))
             self.follow_checkbox = gui.add_checkbox("Follow the simulation", False)
             self.follow_checkbox.on_update(lambda _e: self._set_following(bool(self.follow_checkbox.value)))
             names = list(self.s.robot.joint_names)
             self.joint_dropdown = gui.add_dropdown("Joint (jog, PID)", names)
             self.jog_minus = gui.add_button("Jog − (hold)")
             self.jog_plus = gui.add_button("Jog + (hold)")
-            self.jog_minus.on_hold(lambda _e: self.jog(self._joint(), -1.0), callback_hz=10.0)
-            self.jog_plus.on_hold(lambda _e: self.jog(self._joint(), +1.0), callback_hz=10.0)
+            self.jog_minus.on_hold(on_event(lambda: self.jog(self._joint(), -1.0)), callback_hz=10.0)
+            self.jog_plus.on_hold(on_event(lambda: self.jog(self._joint(), +1.0)), callback_hz=10.0)
             self.kp = gui.add_number("kp", 0.0, min=0.0, max=GAIN_BOUNDS["kp"][1], step=0.1)
             self.ki = gui.add_number("ki", 0.0, min=0.0, max=GAIN_BOUNDS["ki"][1], step=0.01)
             self.kd = gui.add_number("kd", 0.0, min=0.0, max=GAIN_BOUNDS["kd"][1], step=0.001)
             read = gui.add_button("Read gains")
-            read.on_click(lambda _e: self.read_gains())
+            read.on_click(on_event(self.read_gains))
             apply = gui.add_button("Apply gains")
-            apply.on_click(lambda _e: self.apply_gains())
+            apply.on_click(on_event(self.apply_gains))
             if self.camera:
                 src = html.escape(self.camera, quote=True)
                 gui.add_html(f'<img src="{src}" alt="camera" style="width:100%;border-radius:4px">')
@@ -143,7 +144,7 @@ class RealRobotPanel:
 
     def _geometry(self, link: HardwareLink) -> Any:
         r = self.s.robot
-        return r.presets[link.preset] if link.preset in r.presets else self.s.g
+        return r.presets[link.preset] if link.preset is not None and link.preset in r.presets else self.s.g
 
     def _report(self, exc: Exception) -> None:
         self.s.notify(f"Real robot: {exc}")
@@ -217,7 +218,7 @@ class RealRobotPanel:
     def _set_following(self, on: bool) -> None:
         self.following = on and self.lease is not None
         if hasattr(self, "follow_checkbox") and bool(self.follow_checkbox.value) != self.following:
-            self.follow_checkbox.value = self.following
+            set_value(self.follow_checkbox, self.following)
         if self.following:
             with self.s.lock:
                 self._pending = np.array(self.s.q, dtype=float)
@@ -242,7 +243,8 @@ class RealRobotPanel:
         except (LinkError, Refused) as exc:
             self._report(exc)
             return
-        self.kp.value, self.ki.value, self.kd.value = kp, ki, kd
+        for h, v in ((self.kp, kp), (self.ki, ki), (self.kd, kd)):
+            set_value(h, v)
 
     def apply_gains(self) -> bool:
         """Bounded by the firmware profile (the driver refuses gains outside it)."""

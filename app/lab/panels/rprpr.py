@@ -8,7 +8,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from app.lab.draw import label_color
-from app.lab.panels.blocks import CURRENT_JOINTS_ENTRY, Playback
+from app.lab.panels.blocks import CURRENT_JOINTS_ENTRY, Playback, robot_as
+from robots import RPRPR
 
 if TYPE_CHECKING:
     from app.lab.session import Session
@@ -24,6 +25,7 @@ PATH_GRAY = (160, 160, 160)
 class RPRPRPanel:
     def __init__(self, session: Session) -> None:
         self.s = session
+        self.robot = robot_as(session, RPRPR)
         self.joints = session.boards["joints"]
         self.real_plane = session.board(
             "real",
@@ -59,7 +61,7 @@ class RPRPRPanel:
             self.playback = Playback(
                 session,
                 "Play circle (3.28)",
-                lambda: session.robot.transition_path(240),
+                lambda: self.robot.transition_path(240),
                 speed_label="Seconds per turn",
             )
         self._draw_overlays()
@@ -73,16 +75,16 @@ class RPRPRPanel:
         n = 70
         l1, l2 = np.meshgrid(np.linspace(lo[0], hi[0], n), np.linspace(lo[1], hi[1], n))
         grid = np.stack([l1.ravel(), l2.ravel()], axis=-1)
-        count = robot.real_solution_count(s.g, grid)
+        count = self.robot.real_solution_count(s.g, grid)
         self.joints.points(
             "four-region", grid[count >= 4], FOUR_REGION, size=1.0 / n, shape="square", below=True
         )
-        ov = robot.joint_space_overlays(s.g)
+        ov = self.robot.joint_space_overlays(s.g)
         self.joints.curves("pi-hyperbola", [ov["pi_hyperbola"]], PI_COLOR, thickness=0.004)
         self.joints.curves("zero-hyperbola", [ov["zero_hyperbola"]], ZERO_COLOR, thickness=0.004)
         self.joints.marker("lambda_pi", ov["lambda_pi"], PI_COLOR, radius=0.014)
         self.joints.marker("lambda_0", ov["lambda_0"], ZERO_COLOR, radius=0.014)
-        path = robot.transition_path()
+        path = self.robot.transition_path()
         self.joints.curves("circle-3.28", [path], PATH_GRAY, thickness=0.003)
         ymax = 1.2 * max(abs(s.g.a1), abs(s.g.a2), s.g.b1, s.g.b2) + float(hi.max())
         self.real_plane.set_ranges((-np.pi, np.pi), (-ymax, ymax))
@@ -93,12 +95,15 @@ class RPRPRPanel:
         s = self.s
         if "geometry" in changed:
             self._draw_overlays()
-        c1, c2 = s.robot.real_plane(s.g, s.q)
+        c1, c2 = self.robot.real_plane(s.g, s.q)
         self.real_plane.curves(
             "constraints", [*c1, *c2], [CURVE_41] * len(c1) + [CURVE_42] * len(c2), thickness=0.005
         )
-        labels = [lab for lab in range(s.fk.count) if s.fk.real[s.order[lab]]]
-        x = np.real(s.fk.pose[s.order[labels]]).reshape(-1, 2)
+        fk = s.fk
+        if fk is None:
+            return
+        labels = [lab for lab in range(fk.count) if fk.real[s.order[lab]]]
+        x = np.real(fk.pose[s.order[labels]]).reshape(-1, 2)
         x[:, 0] = np.angle(np.exp(1j * x[:, 0]))
         colors = np.array([label_color(lab) for lab in labels]).reshape(-1, 3)
         self.real_plane.pickable_points("solutions", x, colors, lambda i: s.select(labels[i]))

@@ -9,7 +9,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from app.lab.guard import set_value
 from app.lab.panels.blocks import CURRENT_JOINTS_ENTRY, CUSP_COLOR, SING_COLORS, SING_KEY, Worker
+from robots import CuspFinder, SliceSingularities
 
 if TYPE_CHECKING:
     from app.lab.session import Session
@@ -28,9 +30,13 @@ class SliceBoard:
         ranges: list[tuple[float, float]],
         samples: int,
         fixed: int,
-        overlays: Callable[[int, float], dict[str, Any]] | None = None,
+        overlays: Callable[[int, float], None] | None = None,
     ) -> None:
         self.s = session
+        robot = session.robot
+        if not isinstance(robot, SliceSingularities):
+            raise TypeError(f"the {robot.kind} robot declares no SliceSingularities")
+        self.robot = robot
         self.ranges = ranges
         self.samples = samples
         self.overlays = overlays
@@ -81,7 +87,7 @@ class SliceBoard:
         spec = self.s.robot.joint_specs(self.s.g)[self.fixed]
         self.value = float(self.s.q[self.fixed])
         self.value_slider.min, self.value_slider.max = spec.min, spec.max
-        self.value_slider.value = self.value
+        set_value(self.value_slider, self.value)
         free = self.free
         specs = self.s.robot.joint_specs(self.s.g)
         self.board.set_ranges(self.ranges[free[0]], self.ranges[free[1]])
@@ -113,7 +119,10 @@ class SliceBoard:
     def _find_cusps(self) -> None:
         s = self.s
         self.s.status("searching the slice for cusps…")
-        self.cusps = s.robot.cusps(s.g, self.fixed, self.value)
+        robot = s.robot
+        if not isinstance(robot, CuspFinder):
+            raise TypeError(f"the {robot.kind} robot declares no CuspFinder")
+        self.cusps = robot.cusps(s.g, self.fixed, self.value)
         self._draw_cusps()
         s.status(
             f"{len(self.cusps)} cusp(s) in the slice {s.robot.joint_names[self.fixed]} = {self.value:.4g}"
@@ -133,7 +142,7 @@ class SliceBoard:
         s = self.s
         fixed, value, g = self.fixed, self.value, s.g  # g is replaced whole, never mutated
         name = s.robot.joint_names[fixed]
-        curves = s.robot.singularities(g, fixed=name, value=value, samples=self.samples)
+        curves = self.robot.singularities(g, fixed=name, value=value, samples=self.samples)
         free = [j for j in range(len(s.robot.joint_names)) if j != fixed]
         for kind, color in SING_COLORS.items():
             lines = [c.joints[:, free] for c in curves if c.type == kind]
@@ -150,7 +159,7 @@ class SliceBoard:
         if abs(float(s.q[self.fixed]) - self.value) > 1e-9:
             # the fixed joint moved elsewhere (FK slider, IK, playback): follow it
             self.value = float(s.q[self.fixed])
-            self.value_slider.value = self.value
+            set_value(self.value_slider, self.value)
             self.worker.request()
         elif "geometry" in changed:
             self.worker.request()

@@ -7,16 +7,19 @@ collision comes from ``session.robot`` (:mod:`robots.stewart`)."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from app.lab.draw import COLLISION_RED
-from app.lab.panels.blocks import CURRENT_JOINTS_ENTRY, SING_COLORS, SOLUTIONS_ENTRY, Worker
+from app.lab.guard import set_value
+from app.lab.panels.blocks import CURRENT_JOINTS_ENTRY, SING_COLORS, SOLUTIONS_ENTRY, Worker, robot_as
 from kinematics import FieldError
-from robots import Polygon
+from robots import Polygon, Stewart
 
 if TYPE_CHECKING:
+    import viser
+
     from app.lab.session import Session
 
 INSIDE_COLOR = (150, 200, 150)
@@ -30,8 +33,9 @@ Z_RANGE = (0.3, 1.1)
 class StewartPanel:
     def __init__(self, session: Session) -> None:
         self.s = session
-        robot, g = session.robot, session.g
-        names = list(robot.joint_names)
+        self.robot = robot_as(session, Stewart)
+        g = session.g
+        names = list(self.robot.joint_names)
         gui = session.client.gui
         with session.tabs.add_tab("Slice"):
             gui.add_markdown(
@@ -97,9 +101,9 @@ class StewartPanel:
         self.slice_board.draggable("current", session.q[:2], self._goto)
         self.ax_u.on_update(lambda _e: self._on_axes())
         self.ax_v.on_update(lambda _e: self._on_axes())
-        self.collisions_box.on_update(lambda _e: self.ws_worker.request())
+        self.collisions_box.on_update(lambda _e: self._request_ws())
         self.apply.on_click(lambda _e: self._apply_table())
-        self._red: dict[str, Any] = {}
+        self._red: dict[str, viser.MeshHandle] = {}
         self._slice_at: np.ndarray | None = None
         self._ws_at: np.ndarray | None = None
         self.slice_worker = Worker(self._compute_slice, lambda e: session.notify(f"Slice: {e}"))
@@ -154,7 +158,7 @@ class StewartPanel:
         assert snap is not None
         x, g = np.real(snap.pose(s.selected)), snap.g
         forbid = bool(self.collisions_box.value)
-        w = s.robot.workspace_slice(
+        w = self.robot.workspace_slice(
             g,
             x,
             axes=(1, 2),
@@ -205,7 +209,7 @@ class StewartPanel:
         s = self.s
         rows = [[*ha.value, *hb.value] for ha, hb in self.rows]
         try:
-            g = s.robot.geometry_from_table(s.g, rows)
+            g = self.robot.geometry_from_table(s.g, rows)
         except FieldError as exc:
             s.notify(f"Invalid joint positions: {exc}")
             return
@@ -215,9 +219,9 @@ class StewartPanel:
         g = self.s.g
         for (ha, hb), a, b in zip(self.rows, g.a, g.b, strict=True):
             if tuple(ha.value) != tuple(a):
-                ha.value = a
+                set_value(ha, a)
             if tuple(hb.value) != tuple(b):
-                hb.value = b
+                set_value(hb, b)
 
     # -- every redraw -------------------------------------------------------------------
 
@@ -241,11 +245,14 @@ class StewartPanel:
         self.ws_board.solution_markers(s, lambda x: x[1:3])
         self._show_collisions()
 
+    def _request_ws(self) -> None:
+        self.ws_worker.request()
+
     def _show_collisions(self) -> None:
         s = self.s
         x = np.real(s.x)
-        real = bool(s.fk.real[s.order[s.selected]])
-        pairs = s.robot.colliding_links(s.g, x) if real else []
+        real = s.fk is not None and bool(s.fk.real[s.order[s.selected]])
+        pairs = self.robot.colliding_links(s.g, x) if real else []
         hits = {a for a, _ in pairs} | {b for _, b in pairs}
         self.collision_md.content = "Collisions: " + (
             ", ".join(f"{a}–{b}" for a, b in pairs) if pairs else "none"
@@ -259,7 +266,12 @@ class StewartPanel:
                 v = np.asarray(poly.points, dtype=np.float32)
                 f = np.array([[0, i, i + 1] for i in range(1, len(v) - 1)], dtype=np.uint32)
                 self._red[poly.name] = s.client.scene.add_mesh_simple(
-                    path, v + np.float32([0, 0, 0.002]), f, color=COLLISION_RED, side="double", opacity=0.9
+                    path,
+                    v + np.array([0, 0, 0.002], dtype=np.float32),
+                    f,
+                    color=COLLISION_RED,
+                    side="double",
+                    opacity=0.9,
                 )
             elif poly.name in self._red:
                 self._red.pop(poly.name).remove()

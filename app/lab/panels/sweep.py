@@ -16,15 +16,16 @@ import dataclasses
 import threading
 from typing import TYPE_CHECKING, Any
 
+import viser
+
 from app import jobs as J
 from app.lab.draw import LABEL_COLOR_NAMES, LABEL_COLORS
+from app.lab.guard import set_progress, set_value
 from app.lab.panels._workspace_view import add_cloud, jobs_for, watch, workspace_board
 from kinematics import FieldError
 from robots import geometry_to_dict, scalar_fields
 
 if TYPE_CHECKING:
-    import viser
-
     from app.lab.panels.workspace import WorkspacePanel
 
 #: most values of one sweep in the lab: one distinct colour each
@@ -60,8 +61,8 @@ class DesignSweep:
             self.start = gui.add_number("Sweep from", 0.0, step=0.01)
             self.stop = gui.add_number("Sweep to", 0.0, step=0.01)
             self.count = gui.add_number("Sweep values", 3, step=1)
-            self.run = gui.add_button("Run sweep", icon="player-play")
-            self.cancel = gui.add_button("Cancel sweep", icon="player-stop", visible=False)
+            self.run = gui.add_button("Run sweep", icon=viser.Icon.PLAYER_PLAY)
+            self.cancel = gui.add_button("Cancel sweep", icon=viser.Icon.PLAYER_STOP, visible=False)
             self.progress = gui.add_progress_bar(0.0, visible=False)
             self.legend = gui.add_markdown("")
             self.show = gui.add_checkbox("Show sweep", True, visible=False)
@@ -81,14 +82,15 @@ class DesignSweep:
         self.cancel.on_click(lambda _e: self._cancel())
         for h in (self.show, *self.toggles):
             h.on_update(lambda _e: self._apply_visibility())
-        for h in (panel.show, panel.slice_on, panel.slice_axis, panel.slice_value):
-            h.on_update(lambda _e: self.draw())
+        for control in (panel.show, panel.slice_on, panel.slice_axis, panel.slice_value):
+            control.on_update(lambda _e: self.draw())
         s.on_change(self.update)
 
     def default_range(self) -> None:
         """From/to around the current value of the chosen parameter (20 %, valid designs)."""
         lo, hi = J.sweep_range(self.s.robot.kind, geometry_to_dict(self.s.g), self.parameter.value)
-        self.start.value, self.stop.value = lo, hi
+        set_value(self.start, lo)
+        set_value(self.stop, hi)
 
     # -- jobs ---------------------------------------------------------------------------
 
@@ -113,7 +115,7 @@ class DesignSweep:
         self.sweep_id, self.children = None, []
         self.run.disabled = True
         self.cancel.visible = self.progress.visible = True
-        self.progress.value = 0.0
+        set_progress(self.progress, 0.0)
         self.legend.content = "Finding one box for all designs and starting the jobs..."
         try:
             body = panel.body(panel.method.value, float(panel.beta.value))
@@ -181,7 +183,7 @@ class DesignSweep:
         for i, h in enumerate(self.toggles):
             if i < len(self.entries):
                 e = self.entries[i]
-                h.value = True
+                set_value(h, True)
                 h.label = f"{parameter} = {e.value:.4g} ({LABEL_COLOR_NAMES[i]})"
                 h.disabled = e.result is None
             h.visible = i < len(self.entries)
@@ -203,9 +205,9 @@ class DesignSweep:
                 board = workspace_board(self.s, BOARD, "Design sweep", e.result, e.plan)
                 board.points(f"sweep-{i}", pts, LABEL_COLORS[i], size=0.012)
             else:
-                node = add_cloud(scene, f"/panels/sweep/{i}", e.result, pts, LABEL_COLORS[i])
-                if node is not None:
-                    self._nodes[i] = node
+                cloud = add_cloud(scene, f"/panels/sweep/{i}", e.result, pts, LABEL_COLORS[i])
+                if cloud is not None:
+                    self._nodes[i] = cloud
         self._apply_visibility()
 
     def visible(self, i: int) -> bool:

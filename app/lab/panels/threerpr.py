@@ -9,11 +9,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from app.lab.panels.blocks import CURRENT_JOINTS_ENTRY, PATH_COLOR, SING_KEY, Playback, Worker
+from app.lab.guard import set_value
+from app.lab.panels.blocks import CURRENT_JOINTS_ENTRY, PATH_COLOR, SING_KEY, Playback, Worker, robot_as
 from app.lab.panels.planar import WorkspaceBoard
 from app.lab.panels.slice_board import SliceBoard
+from robots import ThreeRPR
 
 if TYPE_CHECKING:
+    import viser
+
     from app.lab.session import Session
 
 PI_COLOR = (120, 60, 160)
@@ -27,7 +31,8 @@ OBLIQUE = 0.5 * np.array([np.cos(np.pi / 6), np.sin(np.pi / 6)])
 class ThreeRPRPanel:
     def __init__(self, session: Session) -> None:
         self.s = session
-        robot, g = session.robot, session.g
+        self.robot = robot_as(session, ThreeRPR)
+        g = session.g
         span = 1.6 * max(abs(g.c2), abs(g.c3), abs(g.d3), g.l2, g.l3)
         gui = session.client.gui
         with session.tabs.add_tab("Slice"):
@@ -68,7 +73,7 @@ class ThreeRPRPanel:
                 ("cube [0, span]³", CUBE_COLOR, "line"),
             ]
         )
-        self._space_nodes: dict[str, object] = {}
+        self._space_nodes: dict[str, viser.SceneNodeHandle] = {}
         self.space_worker = Worker(self._draw_space, lambda e: session.notify(f"Joint space: {e}"))
         self.space_worker.request()
         with session.tabs.add_tab("Transitions"):
@@ -76,9 +81,9 @@ class ThreeRPRPanel:
                 "Closed joint paths around **γ0⁻** (thesis 3.4.2): the tracked solution comes "
                 "back as another assembly mode without crossing a singularity (figs. 3.15-3.17)."
             )
-            self.t0 = Playback(session, "Play t0 (3.48)", lambda: robot.transition_path("t0", 240))
+            self.t0 = Playback(session, "Play t0 (3.48)", lambda: self.robot.transition_path("t0", 240))
             self.circle = Playback(
-                session, "Play ρ2 = 1 circle (3.49)", lambda: robot.transition_path("rho2-circle", 240)
+                session, "Play ρ2 = 1 circle (3.49)", lambda: self.robot.transition_path("rho2-circle", 240)
             )
         self.c3.on_update(lambda _e: self._shift_f())
         self.d3.on_update(lambda _e: self._shift_f())
@@ -93,8 +98,8 @@ class ThreeRPRPanel:
     def _overlays(self, fixed: int, value: float) -> None:
         s, b = self.s, self.slice.board
         free = [j for j in range(3) if j != fixed]
-        if s.robot.is_analytic(s.g):
-            o = s.robot.analytic_overlays(s.g, fixed, value)
+        if self.robot.is_analytic(s.g):
+            o = self.robot.analytic_overlays(s.g, fixed, value)
             b.curves("pi-hyperboloid", [c[:, free] for c in o["pi_hyperboloid"]], PI_COLOR, thickness=0.004)
             b.curves(
                 "zero-hyperboloid", [c[:, free] for c in o["zero_hyperboloid"]], ZERO_COLOR, thickness=0.004
@@ -110,7 +115,7 @@ class ThreeRPRPanel:
             b.hide("curve/zero-hyperboloid")
             b.hide("marker/gamma_")
         if fixed == 1 and abs(value - 1.0) < 1e-9:
-            path = s.robot.transition_path("rho2-circle", 121)
+            path = self.robot.transition_path("rho2-circle", 121)
             b.curves("path-3.49", [path[:, free]], PATH_COLOR, thickness=0.003)
         else:
             b.hide("curve/path-3.49")
@@ -152,13 +157,13 @@ class ThreeRPRPanel:
         pairs = [(a, b) for a in range(8) for b in range(a + 1, 8)]
         edges = [corners[[a, b]] for a, b in pairs if np.sum(corners[a] != corners[b]) == 1]
         self._segments("cube", edges, CUBE_COLOR, 0.002)
-        self._segments("surface", in_cube(s.robot.singularity_surface(s.g, span)), (60, 60, 70), 0.002)
-        if s.robot.is_analytic(s.g):
-            o = s.robot.analytic_overlays(s.g, 1, 1.0)
+        self._segments("surface", in_cube(self.robot.singularity_surface(s.g, span)), (60, 60, 70), 0.002)
+        if self.robot.is_analytic(s.g):
+            o = self.robot.analytic_overlays(s.g, 1, 1.0)
             self._segments("gamma", in_cube(list(o["gamma"].values())), GAMMA_COLOR, 0.005)
         else:
             self._segments("gamma", [], GAMMA_COLOR, 0.005)
-        self._segments("t0", in_cube([s.robot.transition_path("t0", 121)]), PATH_COLOR, 0.003)
+        self._segments("t0", in_cube([self.robot.transition_path("t0", 121)]), PATH_COLOR, 0.003)
 
     def _draw_current(self) -> None:
         w = self._to_space(np.asarray(self.s.q, dtype=float))
@@ -173,9 +178,9 @@ class ThreeRPRPanel:
         if "geometry" in changed:
             g = self.s.g
             if float(self.c3.value) != g.c3:
-                self.c3.value = float(g.c3)
+                set_value(self.c3, float(g.c3))
             if float(self.d3.value) != g.d3:
-                self.d3.value = float(g.d3)
+                set_value(self.d3, float(g.d3))
         self.slice.update(changed)
         self.ws.update(changed)
 

@@ -8,9 +8,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from app.lab.panels.blocks import PATH_COLOR, Playback
+from app.lab.panels.blocks import PATH_COLOR, Playback, robot_as
 from app.lab.panels.planar import WorkspaceBoard
 from app.lab.panels.slice_board import SliceBoard
+from robots import ThreeRRR
 
 if TYPE_CHECKING:
     from app.lab.session import Session
@@ -19,6 +20,7 @@ if TYPE_CHECKING:
 class ThreeRRRPanel:
     def __init__(self, session: Session) -> None:
         self.s = session
+        self.robot = robot_as(session, ThreeRRR)
         gui = session.client.gui
         with session.tabs.add_tab("Slice"):
             gui.add_markdown(
@@ -64,14 +66,14 @@ class ThreeRRRPanel:
         c = self._current()
         if c is None:
             raise ValueError("find and pick a cusp first")
-        return self.s.robot.cusp_path(self.s.g, c, self.slice.fixed, float(self.radius.value), 1200)
+        return self.robot.cusp_path(self.s.g, c, self.slice.fixed, float(self.radius.value), 1200)
 
     def _draw_path(self) -> None:
         c = self._current()
         if c is None:
             self.slice.board.hide("curve/cusp-path")
             return
-        path = self.s.robot.cusp_path(self.s.g, c, self.slice.fixed, float(self.radius.value), 181)
+        path = self.robot.cusp_path(self.s.g, c, self.slice.fixed, float(self.radius.value), 181)
         self.slice.board.curves("cusp-path", [path[:, self.slice.free]], PATH_COLOR, thickness=0.003)
 
     def update(self, changed: set[str]) -> None:

@@ -24,8 +24,10 @@ import time
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import viser
 
 from app import jobs as J
+from app.lab.guard import set_progress, set_value
 from app.lab.panels._workspace_view import (
     add_cloud,
     add_surface,
@@ -70,8 +72,8 @@ class WorkspacePanel:
                 "Sampled workspace (thesis ch. 6): Monte Carlo or **Gaussian Growth** in the "
                 "background; the budget counts from the click."
             )
-            self.run = gui.add_button("Run workspace", icon="player-play")
-            self.cancel = gui.add_button("Cancel", icon="player-stop", visible=False)
+            self.run = gui.add_button("Run workspace", icon=viser.Icon.PLAYER_PLAY)
+            self.cancel = gui.add_button("Cancel", icon=viser.Icon.PLAYER_STOP, visible=False)
             self.progress = gui.add_progress_bar(0.0, visible=False)
             self.state = gui.add_markdown("")
             self.info = gui.add_markdown("")
@@ -87,7 +89,7 @@ class WorkspacePanel:
                     "Slice across", names, initial_value=names[-1], visible=self.d == 3
                 )
                 self.slice_value = gui.add_slider("Slice at", -1.0, 1.0, 0.001, 0.0, visible=self.d == 3)
-                self.clear = gui.add_button("Clear workspace", icon="trash", disabled=True)
+                self.clear = gui.add_button("Clear workspace", icon=viser.Icon.TRASH, disabled=True)
             with gui.add_folder("Settings"):
                 self.type = gui.add_dropdown("Type", types, initial_value=types[0])
                 self.constraint = gui.add_dropdown("Orientation by", ["inequalities"])
@@ -109,7 +111,7 @@ class WorkspacePanel:
         self._closed = False
         self.completed = 0  #: finished runs (results drawn or error shown)
         self.setup_s = 0.0  #: last run: seconds from the click to the start of its job
-        self._nodes: dict[int, Any] = {}  # 3D surface / cloud / slice plane per result slot
+        self._nodes: dict[int, viser.SceneNodeHandle] = {}  # 3D surface / cloud / slice plane per result slot
         self._quiet = False  # set while the panel moves its own slice slider
         self._box: dict[str, list] | None = None  # the last run's box
         self._plane: dict[int, Any] = {}  # the slice's plane in 3D per result slot
@@ -134,7 +136,7 @@ class WorkspacePanel:
         if options:
             self.constraint.options = options
             if self.constraint.value not in options:
-                self.constraint.value = options[0]
+                set_value(self.constraint, options[0])
 
     # -- jobs ---------------------------------------------------------------------------
 
@@ -188,7 +190,7 @@ class WorkspacePanel:
         deadline = t_click + budget
         self.run.disabled = self.compare.disabled = True
         self.cancel.visible = self.progress.visible = True
-        self.progress.value = 0.0
+        set_progress(self.progress, 0.0)
         self.state.content = "**0 %** · finding the box..."
         try:
             body = self.body(runs[0][1], runs[0][2])
@@ -286,7 +288,7 @@ class WorkspacePanel:
         res, _ = next(iter(self.results.values()))
         self._quiet = True
         try:
-            self.slice_value.value = fullest_layer(res, self.slice_index)
+            set_value(self.slice_value, fullest_layer(res, self.slice_index))
         finally:
             self._quiet = False
 
@@ -296,7 +298,7 @@ class WorkspacePanel:
             lo, hi = box["min"][k], box["max"][k]
             self.slice_value.min, self.slice_value.max = lo, hi
             self.slice_value.step = (hi - lo) / 1000
-            self.slice_value.value = 0.5 * (lo + hi)
+            set_value(self.slice_value, 0.5 * (lo + hi))
 
     # -- drawing ------------------------------------------------------------------------
 
@@ -341,7 +343,7 @@ class WorkspacePanel:
     def _show_view(self, title: str) -> None:
         """Frame the view ``title`` (as if chosen in the View menu)."""
         if title in self.s.view_dropdown.options and self.s.view_dropdown.value != title:
-            self.s.view_dropdown.value = title
+            set_value(self.s.view_dropdown, title)
 
     def clear_results(self) -> None:
         """Remove every drawn result (and forget it)."""
@@ -386,6 +388,7 @@ class WorkspacePanel:
                 continue
             offset = (1.2 * float(res.grid.hi[0] - res.grid.lo[0]) * i, 0.0, 0.0)
             path = f"/panels/workspace/{i}"
+            node: viser.SceneNodeHandle | None
             if self.show.value == "surface":
                 node = add_surface(scene, path, res, color, float(self.opacity.value), offset)
             else:
@@ -427,7 +430,8 @@ class WorkspacePanel:
     def _apply_opacity(self) -> None:
         if self.show.value == "surface":
             for node in self._nodes.values():
-                node.opacity = float(self.opacity.value)
+                if isinstance(node, viser.MeshHandle):
+                    node.opacity = float(self.opacity.value)
 
     def _download(self, client: Any) -> None:
         if not self.results:

@@ -1,0 +1,64 @@
+"""What the lab's shared boards require of a robot beyond :class:`robots.Robot`: small
+Protocols a robot declares by subclassing them (``class ThreeRPR(Robot[G], CuspFinder[G])``),
+so that mypy checks its signatures, and the lab finds with ``isinstance``.
+
+Results are frozen dataclasses; each method name has one signature across robots.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Protocol, TypeVar, runtime_checkable
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
+
+    from robots._base import SingularityCurve
+
+G_contra = TypeVar("G_contra", bound="DataclassInstance", contravariant=True)
+
+
+@dataclass(frozen=True)
+class PlanarWorkspaceMap:
+    """A planar workspace on a grid: centres ``x (nx,)``, ``y (ny,)``, ``mask (nx, ny)``
+    (reachable cells), its border polylines ``(k, 2)`` and, at constant orientation, the
+    parallel-singularity curves ``(k, 2)`` inside it (none when not computed)."""
+
+    x: np.ndarray
+    y: np.ndarray
+    mask: np.ndarray
+    boundary: list[np.ndarray]
+    singular: list[np.ndarray] = field(default_factory=list)
+
+    @property
+    def area(self) -> float:
+        """Area of the reachable cells (grid cell size times their count)."""
+        return float(self.mask.sum() * (self.x[1] - self.x[0]) * (self.y[1] - self.y[0]))
+
+
+@runtime_checkable
+class SliceSingularities(Protocol[G_contra]):
+    """The singularity locus in the joint-space slice ``q[fixed] = value`` (fig. 4.10c):
+    the lab's slice board. ``fixed`` is a joint name; ``samples`` the grid per axis."""
+
+    def singularities(
+        self, g: G_contra, *, fixed: str, value: float, samples: int
+    ) -> list[SingularityCurve]: ...
+
+
+@runtime_checkable
+class CuspFinder(Protocol[G_contra]):
+    """Cusps (triple FK solutions) of the joint-space slice ``q[fixed] = value``: joints
+    ``(m, n)``. ``fixed`` is a joint index."""
+
+    def cusps(self, g: G_contra, fixed: int, value: float) -> np.ndarray: ...
+
+
+@runtime_checkable
+class PlanarWorkspace(Protocol[G_contra]):
+    """The planar workspace at constant orientation ``phi`` (rad) or, with ``phi=None``, the
+    reachable one (figs. 4.10a-b): the lab's workspace board."""
+
+    def planar_workspace(self, g: G_contra, phi: float | None) -> PlanarWorkspaceMap: ...
