@@ -23,7 +23,14 @@ from robots._base import (
     geometry_to_dict,
     scalar_fields,
 )
-from robots._contracts import CuspFinder, PlanarWorkspace, PlanarWorkspaceMap, SliceSingularities
+from robots._contracts import (
+    CuspFinder,
+    PlanarWorkspace,
+    PlanarWorkspaceMap,
+    RealPlane,
+    SliceSingularities,
+    WorkspaceSlice,
+)
 from robots._params import GeometryEntry, field_message, geometry_entries, length_unit
 from robots.delta import Delta, DeltaGeometry
 from robots.fivebar import FiveBar, FiveBarGeometry
@@ -64,12 +71,14 @@ __all__ = [
     "Polygon",
     "Primitive",
     "RPRPR",
+    "RealPlane",
     "RPRPRGeometry",
     "Robot",
     "Segment",
     "SliceSingularities",
     "SingularityCurve",
     "Sphere",
+    "WorkspaceSlice",
     "Stewart",
     "StewartGeometry",
     "ThreeRPR",

@@ -7,6 +7,7 @@ Results are frozen dataclasses; each method name has one signature across robots
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Protocol, TypeVar, runtime_checkable
 
@@ -62,3 +63,31 @@ class PlanarWorkspace(Protocol[G_contra]):
     reachable one (figs. 4.10a-b): the lab's workspace board."""
 
     def planar_workspace(self, g: G_contra, phi: float | None) -> PlanarWorkspaceMap: ...
+
+
+@dataclass(frozen=True)
+class RealPlane:
+    """The real plane of a two-joint robot for one joint vector (thesis 4.4.3): two families
+    of constraint curves, polylines ``(k, 2)``, whose real intersections ``(m, 2)`` are the
+    assembly modes, and named points ``(2,)`` drawn with them (the 5R's B1, B2)."""
+
+    first: list[np.ndarray]
+    second: list[np.ndarray]
+    intersections: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    points: Mapping[str, np.ndarray] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class WorkspaceSlice:
+    """A constant-orientation workspace slice on a grid: axes ``u (nu,)``, ``v (nv,)`` and
+    ``inside (nu, nv)`` (reachable, within the joint limits and free of collisions);
+    ``modes``: how many working modes reach each cell (when counted); ``colliding``: within
+    the limits but in collision (when checked); ``boundary``: polylines ``(k, 2)`` where a
+    joint reaches a limit (when traced)."""
+
+    u: np.ndarray
+    v: np.ndarray
+    inside: np.ndarray
+    modes: np.ndarray | None = None
+    colliding: np.ndarray | None = None
+    boundary: list[np.ndarray] = field(default_factory=list)

@@ -27,7 +27,7 @@ from robots._base import (
     Sphere,
     vec3,
 )
-from robots._contracts import SliceSingularities
+from robots._contracts import SliceSingularities, WorkspaceSlice
 from robots._params import param
 
 #: Joint limits (rad): the arm cannot rise more than 60 deg above horizontal nor fold past
@@ -219,15 +219,16 @@ class Delta(Robot[DeltaGeometry], SliceSingularities[DeltaGeometry]):
     def workspace_slice(
         self,
         g: DeltaGeometry,
+        pose: np.ndarray,
         axes: tuple[int, int],
-        value: float,
         lo: tuple[float, float],
         hi: tuple[float, float],
         samples: int = 81,
-    ) -> dict[str, Any]:
-        """Workspace slice (the Delta's orientation is constant): ``inside`` (bool grid) where
-        some working mode is real and within the joint limits, ``modes`` (int grid: how many
-        of the 8), grid axes ``u``, ``v``."""
+    ) -> WorkspaceSlice:
+        """Workspace slice (the Delta's orientation is constant): the two pose coordinates
+        ``axes`` on a ``samples x samples`` grid, the third from ``pose (3,)``; ``inside``
+        where some working mode is real and within the joint limits, ``modes`` how many of
+        the 8."""
         if not 4 <= samples <= 600:
             raise FieldError("samples", "must be in [4, 600]")
         i, k = axes
@@ -235,10 +236,10 @@ class Delta(Robot[DeltaGeometry], SliceSingularities[DeltaGeometry]):
         v = np.linspace(lo[1], hi[1], samples)
         U, V = np.meshgrid(u, v, indexing="ij")
         X = np.empty((*U.shape, 3))
-        X[..., i], X[..., k], X[..., 3 - i - k] = U, V, value
+        X[..., i], X[..., k], X[..., 3 - i - k] = U, V, float(np.asarray(pose, dtype=float)[3 - i - k])
         ik = self.ik(g, X)
         modes = ik.within_limits.sum(axis=-1)
-        return {"u": u, "v": v, "inside": modes > 0, "modes": modes}
+        return WorkspaceSlice(u, v, modes > 0, modes=modes)
 
 
 def _number(value: Any, name: str) -> float:

@@ -26,8 +26,34 @@ from robots._base import (
     Sphere,
     vec3,
 )
+from robots._contracts import RealPlane
 from robots._params import param
 from robots._planar import check_options, int_value, polylines
+
+
+@dataclass(frozen=True)
+class JointPlane:
+    """Fig. 4.13: joint grid axis ``theta (n,)``, the number of real assembly modes
+    ``count (n, n)`` (0 where the robot cannot be assembled) and the parallel-singularity
+    curves, joint polylines ``(k, 2)``."""
+
+    theta: np.ndarray
+    count: np.ndarray
+    parallel: list[np.ndarray]
+
+
+@dataclass(frozen=True)
+class TaskPlane:
+    """Fig. 4.11: workspace grid ``x (nx,)``, ``y (ny,)``, ``mask (nx, ny)``, its border
+    arcs (serial singularities), the parallel-singularity curves (polylines ``(k, 2)``) and
+    the number of connected parts of the workspace."""
+
+    x: np.ndarray
+    y: np.ndarray
+    mask: np.ndarray
+    boundary: list[np.ndarray]
+    parallel: list[np.ndarray]
+    components: int
 
 
 @dataclass(frozen=True)
@@ -146,33 +172,32 @@ class FiveBar(Robot[FiveBarGeometry]):
 
     # -- data of the 5R lab panels -------------------------------------------------------
 
-    def real_plane(self, g: FiveBarGeometry, q: np.ndarray) -> dict[str, np.ndarray]:
-        """The two circles (B1, l2), (B2, l3) of the real plane and their real
-        intersections (the assembly modes) for joints ``q (2,)``."""
-        return K.real_plane(g.g, q)
+    def real_plane(self, g: FiveBarGeometry, q: np.ndarray) -> RealPlane:
+        """The two circles (B1, l2), (B2, l3) of the real plane, their centres B1, B2 and
+        their real intersections (the assembly modes) for joints ``q (2,)``."""
+        rp = K.real_plane(g.g, q)
+        return RealPlane(
+            [rp["circle1"]], [rp["circle2"]], rp["intersections"], {"B1": rp["B1"], "B2": rp["B2"]}
+        )
 
-    def joint_plane(self, g: FiveBarGeometry, n: int = 121) -> dict[str, Any]:
+    def joint_plane(self, g: FiveBarGeometry, n: int = 121) -> JointPlane:
         """Fig. 4.13: the real-assembly-mode count on an ``n x n`` grid of [-pi, pi)^2
         (0 where the robot cannot be assembled) and the parallel-singularity curves."""
         theta, count = K.assembly_grid(g.g, n)
-        return {
-            "theta": theta,
-            "count": count,
-            "parallel": [q for q, _ in K.parallel_curves(g.g, n)],
-        }
+        return JointPlane(theta, count, [q for q, _ in K.parallel_curves(g.g, n)])
 
-    def task_plane(self, g: FiveBarGeometry, n: int = 161) -> dict[str, Any]:
+    def task_plane(self, g: FiveBarGeometry, n: int = 161) -> TaskPlane:
         """Fig. 4.11: workspace grid, its border arcs (serial singularities), the
         parallel-singularity curves in the task plane and the number of connected parts."""
         x, y, mask = K.workspace_grid(g.g, n)
-        return {
-            "x": x,
-            "y": y,
-            "mask": mask,
-            "boundary": K.workspace_boundary(g.g),
-            "parallel": [p for _, p in K.parallel_curves(g.g, 121)],
-            "components": K.workspace_components(g.g, n),
-        }
+        return TaskPlane(
+            x,
+            y,
+            mask,
+            K.workspace_boundary(g.g),
+            [p for _, p in K.parallel_curves(g.g, 121)],
+            K.workspace_components(g.g, n),
+        )
 
     def extra_verbs(self) -> Mapping[str, Callable[[Any, Mapping[str, Any]], dict[str, Any]]]:
         return {
@@ -185,9 +210,9 @@ class FiveBar(Robot[FiveBarGeometry]):
         check_options(body, {"samples"})
         w = self.task_plane(g, int_value(body, "samples", 161, 32, 401))
         return {
-            "components": w["components"],
-            "boundary": polylines(w["boundary"]),
-            "parallel": polylines(w["parallel"]),
+            "components": w.components,
+            "boundary": polylines(w.boundary),
+            "parallel": polylines(w.parallel),
         }
 
     def _verb_real_plane(self, g: FiveBarGeometry, body: Mapping[str, Any]) -> dict[str, Any]:
@@ -199,16 +224,16 @@ class FiveBar(Robot[FiveBarGeometry]):
             raise FieldError("joints", "must be one joint vector, not a batch")
         rp = self.real_plane(g, q)
         return {
-            "circle1": polylines([rp["circle1"]])[0],
-            "circle2": polylines([rp["circle2"]])[0],
-            "intersections": polylines([rp["intersections"]])[0],
+            "circle1": polylines(rp.first)[0],
+            "circle2": polylines(rp.second)[0],
+            "intersections": polylines([rp.intersections])[0],
         }
 
     def _verb_joint_plane(self, g: FiveBarGeometry, body: Mapping[str, Any]) -> dict[str, Any]:
         check_options(body, {"samples"})
         jp = self.joint_plane(g, int_value(body, "samples", 121, 16, 361))
         return {
-            "theta": jp["theta"].tolist(),
-            "count": jp["count"].tolist(),
-            "parallel": polylines(jp["parallel"]),
+            "theta": jp.theta.tolist(),
+            "count": jp.count.tolist(),
+            "parallel": polylines(jp.parallel),
         }

@@ -27,7 +27,19 @@ from robots._base import (
     int_option,
     vec3,
 )
+from robots._contracts import RealPlane
 from robots._params import param
+
+
+@dataclass(frozen=True)
+class JointSpaceOverlays:
+    """Fig. 3.4: the pi- and 0-hyperbolas (3.11), (3.18), joint polylines ``(n, 2)``, and
+    the points lambda_pi, lambda_0 (l1, l2) (3.1.1.2-3)."""
+
+    pi_hyperbola: np.ndarray
+    zero_hyperbola: np.ndarray
+    lambda_pi: tuple[float, float]
+    lambda_0: tuple[float, float]
 
 
 @dataclass(frozen=True)
@@ -152,16 +164,16 @@ class RPRPR(Robot[RPRPRGeometry]):
 
     # -- extras used by the 2RPR-PR lab panels (data only) ------------------------------
 
-    def joint_space_overlays(self, g: RPRPRGeometry, n: int = 200) -> dict[str, Any]:
+    def joint_space_overlays(self, g: RPRPRGeometry, n: int = 200) -> JointSpaceOverlays:
         """pi- and 0-hyperbolas (3.11), (3.18) over the joint range and the points
         lambda_pi, lambda_0 (3.1.1.2-3), for fig. 3.4."""
         l2 = np.linspace(0.0, g.l_max, n)
-        return {
-            "pi_hyperbola": np.stack([K.hyperbola_pi(g.g, l2), l2], axis=-1),
-            "zero_hyperbola": np.stack([K.hyperbola_0(g.g, l2), l2], axis=-1),
-            "lambda_pi": K.lambda_pi(g.g),
-            "lambda_0": K.lambda_0(g.g),
-        }
+        return JointSpaceOverlays(
+            np.stack([K.hyperbola_pi(g.g, l2), l2], axis=-1),
+            np.stack([K.hyperbola_0(g.g, l2), l2], axis=-1),
+            K.lambda_pi(g.g),
+            K.lambda_0(g.g),
+        )
 
     def real_solution_count(self, g: RPRPRGeometry, q: np.ndarray) -> np.ndarray:
         """Number of distinct real assembly modes for joints ``(*batch, 2)`` (0- and
@@ -169,10 +181,14 @@ class RPRPR(Robot[RPRPRGeometry]):
         f = K.forward(g.g, q)
         return np.sum(f.real / np.maximum(f.multiplicity, 1), axis=-1).round().astype(int)
 
-    def real_plane(self, g: RPRPRGeometry, q: np.ndarray) -> tuple[list, list]:
+    def real_plane(self, g: RPRPRGeometry, q: np.ndarray) -> RealPlane:
         """Curves (4.1) and (4.2) in (phi, y) for joints ``q (2,)`` (thesis 4.4.3.2)."""
-        return K.constraint_curves(g.g, q)
+        c1, c2 = K.constraint_curves(g.g, q)
+        return RealPlane(list(c1), list(c2))
 
-    def transition_path(self, steps: int = 240) -> np.ndarray:
-        """Joints ``(steps, 2)`` of the circular trajectory (3.28) around lambda_pi."""
+    def transition_path(self, name: str, steps: int = 240) -> np.ndarray:
+        """Joints ``(steps, 2)`` of the nonsingular transition ``name``: the circular
+        trajectory (3.28) around lambda_pi (``name='circle-3.28'``)."""
+        if name != "circle-3.28":
+            raise FieldError("path", "must be 'circle-3.28'")
         return K.transition_trajectory(np.linspace(0.0, 2 * np.pi, steps))

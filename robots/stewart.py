@@ -35,6 +35,7 @@ from robots._base import (
     Sphere,
     vec3,
 )
+from robots._contracts import WorkspaceSlice
 from robots._params import param
 
 Points = tuple[tuple[float, float, float], ...]
@@ -401,7 +402,7 @@ class Stewart(Robot[StewartGeometry]):
         hi: tuple[float, float] = (0.15, 0.81),
         samples: int = 60,
         collisions: bool = True,
-    ) -> dict[str, Any]:
+    ) -> WorkspaceSlice:
         """Constant-orientation workspace slice: the two pose coordinates ``axes`` on a
         ``samples x samples`` grid, the others from ``pose (6,)``. Returns ``u``, ``v``
         (grid axes), ``inside`` (bool ``(samples, samples)``: legs within limits and, with
@@ -423,13 +424,7 @@ class Stewart(Robot[StewartGeometry]):
         hit = np.zeros_like(within)
         if collisions:
             hit[within] = C.collides(g.A, g.B, X[within])
-        return {
-            "u": u,
-            "v": v,
-            "inside": within & ~hit,
-            "colliding": hit,
-            "boundary": zero_contours(margin, u, v),
-        }
+        return WorkspaceSlice(u, v, within & ~hit, colliding=hit, boundary=zero_contours(margin, u, v))
 
     def joint_positions_table(self, g: StewartGeometry) -> list[list[float]]:
         """Rows ``[ax, ay, az, bx, by, bz]`` per leg (the lab's editable table)."""

@@ -40,6 +40,18 @@ GAMMA_NAMES = ("0-", "0+", "pi+", "pi-")
 
 
 @dataclass(frozen=True)
+class AnalyticOverlays:
+    """Fig. 3.17a (flat designs): the gamma-curves (3.44), (3.47) by name, joint polylines
+    ``(k, 3)``; the points ``(m, 3)`` where each crosses the slice plane; and the pi- and
+    0-hyperboloids (3.42), (3.45) cut by it, joint polylines ``(k, 3)``."""
+
+    gamma: Mapping[str, np.ndarray]
+    gamma_points: Mapping[str, np.ndarray]
+    pi_hyperboloid: list[np.ndarray]
+    zero_hyperboloid: list[np.ndarray]
+
+
+@dataclass(frozen=True)
 class ThreeRPRGeometry:
     """Design of fig. 3.14 (arbitrary length units, angles in rad).
 
@@ -212,7 +224,7 @@ class ThreeRPR(
         """Cusps ``(m, 3)`` (joints; triple FK solutions) of the slice rho_fixed = value."""
         return K.cusps(g.g, fixed, value, K.slice_curves(g.g, fixed, value, n))[0]
 
-    def analytic_overlays(self, g: ThreeRPRGeometry, fixed: int, value: float) -> dict[str, Any]:
+    def analytic_overlays(self, g: ThreeRPRGeometry, fixed: int, value: float) -> AnalyticOverlays:
         """Flat designs only: the gamma-curves (3.44), (3.47) as joint polylines ``(k, 3)``
         with the points where they cross the slice plane, and the pi- and 0-hyperboloids
         (3.42), (3.45) cut by the slice plane (fig. 3.17a)."""
@@ -228,12 +240,12 @@ class ThreeRPR(
             i = np.nonzero(np.sign(d[:-1]) != np.sign(d[1:]))[0]
             t = d[i] / (d[i] - d[i + 1])
             points[name] = c[i] + t[:, None] * (c[i + 1] - c[i])
-        return {
-            "gamma": gammas,
-            "gamma_points": points,
-            "pi_hyperboloid": K.hyperboloid_slice(g.g, "pi", fixed, value, span),
-            "zero_hyperboloid": K.hyperboloid_slice(g.g, "0", fixed, value, span),
-        }
+        return AnalyticOverlays(
+            gammas,
+            points,
+            K.hyperboloid_slice(g.g, "pi", fixed, value, span),
+            K.hyperboloid_slice(g.g, "0", fixed, value, span),
+        )
 
     def transition_path(self, name: str, steps: int = 240) -> np.ndarray:
         """Joints ``(steps, 3)`` of trajectory t0 (3.48) (``name='t0'``) or of the circle of
@@ -285,10 +297,10 @@ class ThreeRPR(
         fixed, value, _ = self.slice_options(g, body)
         o = self.analytic_overlays(g, fixed, value)
         return {
-            "gamma": {k: polylines([v])[0] for k, v in o["gamma"].items()},
-            "gamma_points": {k: polylines([v])[0] for k, v in o["gamma_points"].items()},
-            "pi_hyperboloid": polylines(o["pi_hyperboloid"]),
-            "zero_hyperboloid": polylines(o["zero_hyperboloid"]),
+            "gamma": {k: polylines([v])[0] for k, v in o.gamma.items()},
+            "gamma_points": {k: polylines([v])[0] for k, v in o.gamma_points.items()},
+            "pi_hyperboloid": polylines(o.pi_hyperboloid),
+            "zero_hyperboloid": polylines(o.zero_hyperboloid),
         }
 
     def _verb_transition(self, g: ThreeRPRGeometry, body: Mapping[str, Any]) -> dict[str, Any]:

@@ -91,7 +91,7 @@ def test_transition_playback_and_drag_gizmo(open_lab):
     play.click()
     page.get_by_role("button", name="Stop").wait_for()
     play.wait_for(timeout=60_000)  # shown again when the turn is over
-    path = s.robot.transition_path(240)
+    path = s.robot.transition_path("circle-3.28", 240)
     assert np.allclose(path[0], path[-1], atol=1e-9)
     start = next(i for i, (q, _) in enumerate(seen) if np.allclose(q, path[0], atol=1e-9))
     q_end, x_end = seen[-1]

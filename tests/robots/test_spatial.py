@@ -156,14 +156,14 @@ def test_stewart_workspace_slice():
     # The (y, z) slice of 7.3.1 (x = 0.3, alpha = 0.63, beta = 0): with gamma = 0 every
     # pose within the limits has the inner legs interfering; gamma = 0.5 frees most of it.
     ws0 = STEWART.workspace_slice(g, np.array([0.3, 0.0, 0.6, 0.63, 0.0, 0.0]), samples=24)
-    assert not ws0["inside"].any() and ws0["colliding"].any()
+    assert not ws0.inside.any() and ws0.colliding.any()
     ws = STEWART.workspace_slice(g, np.array([0.3, 0.0, 0.6, 0.63, 0.0, 0.5]), samples=24)
-    assert ws["inside"].shape == (24, 24)
-    assert ws["inside"].sum() > ws["colliding"].sum() > 0
-    assert not np.any(ws["inside"] & ws["colliding"])
-    assert ws["boundary"]
+    assert ws.inside.shape == (24, 24)
+    assert ws.inside.sum() > ws.colliding.sum() > 0
+    assert not np.any(ws.inside & ws.colliding)
+    assert ws.boundary
     free = STEWART.workspace_slice(g, np.array([0.3, 0.0, 0.6, 0.63, 0.0, 0.5]), samples=24, collisions=False)
-    assert np.array_equal(free["inside"], ws["inside"] | ws["colliding"])
+    assert np.array_equal(free.inside, ws.inside | ws.colliding)
 
 
 # ----------------------------------------------------------------------------- Delta
@@ -221,9 +221,9 @@ def test_delta_singularity_slices():
 
 def test_delta_workspace_slice_counts_modes():
     g = DELTA.default_geometry
-    ws = DELTA.workspace_slice(g, (0, 2), 0.0, (-0.6, -0.8), (0.6, 0.0), samples=31)
-    assert ws["inside"].any() and not ws["inside"].all()
-    assert ws["modes"].max() <= 8 and ws["modes"].max() >= 1
+    ws = DELTA.workspace_slice(g, np.zeros(3), (0, 2), (-0.6, -0.8), (0.6, 0.0), samples=31)
+    assert ws.inside.any() and not ws.inside.all()
+    assert ws.modes.max() <= 8 and ws.modes.max() >= 1
 
 
 def test_batched_collision_check_matches_the_per_pose_fcl_check():

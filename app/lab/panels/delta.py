@@ -70,12 +70,12 @@ class DeltaPanel:
         assert snap is not None
         g, y = snap.g, float(np.real(snap.pose(s.selected)[1]))
         w = self.robot.workspace_slice(
-            g, (0, 2), y, (self.xr[0], self.zr[0]), (self.xr[1], self.zr[1]), samples=61
+            g, np.array([0.0, y, 0.0]), (0, 2), (self.xr[0], self.zr[0]), (self.xr[1], self.zr[1]), samples=61
         )
-        U, V = np.meshgrid(w["u"], w["v"], indexing="ij")
+        U, V = np.meshgrid(w.u, w.v, indexing="ij")
         self.ws.points(
             "inside",
-            np.stack([U[w["inside"]], V[w["inside"]]], -1),
+            np.stack([U[w.inside], V[w.inside]], -1),
             INSIDE_COLOR,
             size=0.016,
             shape="square",
@@ -86,9 +86,7 @@ class DeltaPanel:
             self.ws.curves(
                 f"sing-{kind}", [c.pose[:, [0, 2]] for c in curves if c.type == kind], color, thickness=0.005
             )
-        self.ws_info.content = (
-            f"y = {y:+.3f}: {int(w['inside'].sum())} of {w['inside'].size} grid points reachable"
-        )
+        self.ws_info.content = f"y = {y:+.3f}: {int(w.inside.sum())} of {w.inside.size} grid points reachable"
         self._ws_y, self._ws_g = y, g
 
     def update(self, changed: set[str]) -> None:

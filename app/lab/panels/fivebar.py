@@ -71,17 +71,17 @@ class FiveBarPanel:
         joints = s.boards.get("joints")
         if joints is not None:
             jp = self.robot.joint_plane(s.g, 61)
-            t = jp["theta"]
+            t = jp.theta
             T1, T2 = np.meshgrid(t, t, indexing="ij")
-            bad = jp["count"] == 0
+            bad = jp.count == 0
             uv = np.stack([T1[bad], T2[bad]], axis=-1)
             joints.points("forbidden", uv, FORBIDDEN, size=1.0 / 61, shape="square", below=True)
         w = self.robot.task_plane(s.g, 121)
-        self.task.curves("boundary", w["boundary"], BOUNDARY_COLOR, thickness=0.005)
-        self.task.curves("parallel", w["parallel"], CONIC_COLOR, thickness=0.005)
-        n = w["components"]
+        self.task.curves("boundary", w.boundary, BOUNDARY_COLOR, thickness=0.005)
+        self.task.curves("parallel", w.parallel, CONIC_COLOR, thickness=0.005)
+        n = w.components
         self.parts.content = f"Workspace: **{n}** connected part{'s' if n != 1 else ''}" + (
-            ", no parallel singularities" if not w["parallel"] else ""
+            ", no parallel singularities" if not w.parallel else ""
         )
 
     def update(self, changed: set[str]) -> None:
@@ -89,10 +89,10 @@ class FiveBarPanel:
         if "geometry" in changed:
             self._static()
         rp = self.robot.real_plane(s.g, s.q)
-        self.real.curves("circle1", [rp["circle1"]], CIRCLE1, thickness=0.005)
-        self.real.curves("circle2", [rp["circle2"]], CIRCLE2, thickness=0.005)
-        self.real.marker("B1", rp["B1"], CIRCLE1, radius=0.012)
-        self.real.marker("B2", rp["B2"], CIRCLE2, radius=0.012)
+        self.real.curves("circle1", rp.first, CIRCLE1, thickness=0.005)
+        self.real.curves("circle2", rp.second, CIRCLE2, thickness=0.005)
+        self.real.marker("B1", rp.points["B1"], CIRCLE1, radius=0.012)
+        self.real.marker("B2", rp.points["B2"], CIRCLE2, radius=0.012)
         rows = ["| σ | x | y | |", "|---|---|---|---|"]
         for board in (self.real, self.task):
             board.solution_markers(s, lambda x: x)

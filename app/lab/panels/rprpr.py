@@ -61,7 +61,7 @@ class RPRPRPanel:
             self.playback = Playback(
                 session,
                 "Play circle (3.28)",
-                lambda: self.robot.transition_path(240),
+                lambda: self.robot.transition_path("circle-3.28", 240),
                 speed_label="Seconds per turn",
             )
         self._draw_overlays()
@@ -80,11 +80,11 @@ class RPRPRPanel:
             "four-region", grid[count >= 4], FOUR_REGION, size=1.0 / n, shape="square", below=True
         )
         ov = self.robot.joint_space_overlays(s.g)
-        self.joints.curves("pi-hyperbola", [ov["pi_hyperbola"]], PI_COLOR, thickness=0.004)
-        self.joints.curves("zero-hyperbola", [ov["zero_hyperbola"]], ZERO_COLOR, thickness=0.004)
-        self.joints.marker("lambda_pi", ov["lambda_pi"], PI_COLOR, radius=0.014)
-        self.joints.marker("lambda_0", ov["lambda_0"], ZERO_COLOR, radius=0.014)
-        path = self.robot.transition_path()
+        self.joints.curves("pi-hyperbola", [ov.pi_hyperbola], PI_COLOR, thickness=0.004)
+        self.joints.curves("zero-hyperbola", [ov.zero_hyperbola], ZERO_COLOR, thickness=0.004)
+        self.joints.marker("lambda_pi", ov.lambda_pi, PI_COLOR, radius=0.014)
+        self.joints.marker("lambda_0", ov.lambda_0, ZERO_COLOR, radius=0.014)
+        path = self.robot.transition_path("circle-3.28")
         self.joints.curves("circle-3.28", [path], PATH_GRAY, thickness=0.003)
         ymax = 1.2 * max(abs(s.g.a1), abs(s.g.a2), s.g.b1, s.g.b2) + float(hi.max())
         self.real_plane.set_ranges((-np.pi, np.pi), (-ymax, ymax))
@@ -95,7 +95,8 @@ class RPRPRPanel:
         s = self.s
         if "geometry" in changed:
             self._draw_overlays()
-        c1, c2 = self.robot.real_plane(s.g, s.q)
+        rp = self.robot.real_plane(s.g, s.q)
+        c1, c2 = rp.first, rp.second
         self.real_plane.curves(
             "constraints", [*c1, *c2], [CURVE_41] * len(c1) + [CURVE_42] * len(c2), thickness=0.005
         )

@@ -167,11 +167,12 @@ class StewartPanel:
             samples=40,
             collisions=forbid,
         )
-        U, V = np.meshgrid(w["u"], w["v"], indexing="ij")
+        colliding = np.zeros_like(w.inside) if w.colliding is None else w.colliding
+        U, V = np.meshgrid(w.u, w.v, indexing="ij")
         b = self.ws_board
         b.points(
             "inside",
-            np.stack([U[w["inside"]], V[w["inside"]]], -1),
+            np.stack([U[w.inside], V[w.inside]], -1),
             INSIDE_COLOR,
             size=0.024,
             shape="square",
@@ -179,13 +180,13 @@ class StewartPanel:
         )
         b.points(
             "colliding",
-            np.stack([U[w["colliding"]], V[w["colliding"]]], -1),
+            np.stack([U[colliding], V[colliding]], -1),
             COLLIDING_COLOR,
             size=0.024,
             shape="square",
             below=True,
         )
-        b.curves("limits", w["boundary"], BOUNDARY_COLOR, thickness=0.004)
+        b.curves("limits", w.boundary, BOUNDARY_COLOR, thickness=0.004)
         at = s.robot.pose_dict(x)
         curves = s.robot.singularities(
             g,
@@ -199,7 +200,7 @@ class StewartPanel:
         b.curves("sing", [c.pose[:, 1:3] for c in curves], SING_COLORS["parallel"], thickness=0.005)
         self.ws_info.content = (
             f"x = {x[0]:+.3f}, α = {x[3]:+.3f}, β = {x[4]:+.3f}, γ = {x[5]:+.3f}: "
-            f"{int(w['inside'].sum())} free, {int(w['colliding'].sum())} colliding grid poses"
+            f"{int(w.inside.sum())} free, {int(colliding.sum())} colliding grid poses"
         )
         self._ws_at = x
 

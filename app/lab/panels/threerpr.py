@@ -100,11 +100,11 @@ class ThreeRPRPanel:
         free = [j for j in range(3) if j != fixed]
         if self.robot.is_analytic(s.g):
             o = self.robot.analytic_overlays(s.g, fixed, value)
-            b.curves("pi-hyperboloid", [c[:, free] for c in o["pi_hyperboloid"]], PI_COLOR, thickness=0.004)
+            b.curves("pi-hyperboloid", [c[:, free] for c in o.pi_hyperboloid], PI_COLOR, thickness=0.004)
             b.curves(
-                "zero-hyperboloid", [c[:, free] for c in o["zero_hyperboloid"]], ZERO_COLOR, thickness=0.004
+                "zero-hyperboloid", [c[:, free] for c in o.zero_hyperboloid], ZERO_COLOR, thickness=0.004
             )
-            for name, pts in o["gamma_points"].items():
+            for name, pts in o.gamma_points.items():
                 key = "gamma_" + name.replace("+", "p").replace("-", "m")
                 if len(pts):
                     b.marker(key, pts[0][free], GAMMA_COLOR, radius=0.014)
@@ -160,7 +160,7 @@ class ThreeRPRPanel:
         self._segments("surface", in_cube(self.robot.singularity_surface(s.g, span)), (60, 60, 70), 0.002)
         if self.robot.is_analytic(s.g):
             o = self.robot.analytic_overlays(s.g, 1, 1.0)
-            self._segments("gamma", in_cube(list(o["gamma"].values())), GAMMA_COLOR, 0.005)
+            self._segments("gamma", in_cube(list(o.gamma.values())), GAMMA_COLOR, 0.005)
         else:
             self._segments("gamma", [], GAMMA_COLOR, 0.005)
         self._segments("t0", in_cube([self.robot.transition_path("t0", 121)]), PATH_COLOR, 0.003)
