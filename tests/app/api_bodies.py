@@ -12,7 +12,7 @@ from fastapi.testclient import TestClient
 
 import robots
 from app.api import create_app
-from app.jobs import JobManager, WorkspacePlan
+from app.jobs import JobManager, JobPlan, WorkspacePlan
 from app.settings import Settings
 from robots._base import geometry_to_dict
 
@@ -28,7 +28,8 @@ class PlanOnlyJobs(JobManager):
     def start(self) -> None:
         return None
 
-    def _submit(self, plan: WorkspacePlan, owner: str) -> str:
+    def _submit(self, plan: JobPlan, owner: str) -> str:
+        assert isinstance(plan, WorkspacePlan)
         self.plans.append(plan)
         return uuid.uuid4().hex[:12]
 

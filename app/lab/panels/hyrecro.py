@@ -16,7 +16,8 @@ import numpy as np
 from app.lab.draw import label_color
 from app.lab.guard import SyncGuard, on_event, set_value
 from app.lab.panels.blocks import robot_as
-from robots.hyrecro import STRUCTURES, HyReCRo, structure
+from robots.hyrecro import HyReCRo
+from robots.structures import STRUCTURES, structure
 
 if TYPE_CHECKING:
     import viser
