@@ -43,7 +43,7 @@ class SeriesPlan:
 
     job_kind: ClassVar[str] = "test-series"
     export_formats: ClassVar[tuple[str, ...]] = ("json",)
-    codec: ClassVar[_SeriesCodec] = _SeriesCodec()
+    codec: ClassVar[ResultCodec] = _SeriesCodec()
     terms: int
     time_budget_s: float = 30.0
     deadline: float | None = None
@@ -116,7 +116,7 @@ def test_register_plan_checks_the_protocol() -> None:
     class NoRun:
         job_kind: ClassVar[str] = "test-norun"
         export_formats: ClassVar[tuple[str, ...]] = ()
-        codec: ClassVar[_SeriesCodec] = _SeriesCodec()
+        codec: ClassVar[ResultCodec] = _SeriesCodec()
         time_budget_s: float = 1.0
         deadline: float | None = None
 
