@@ -13,6 +13,7 @@ documented on each geometry dataclass. Arrays are batch-first: joints ``(*batch,
 from __future__ import annotations
 
 import dataclasses
+import inspect
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -54,6 +55,17 @@ class JointSpec:
     name: str
     min: float
     max: float
+    unit: str
+
+
+@dataclass(frozen=True)
+class PoseSpec:
+    """One pose coordinate: name (thesis notation), whether it is an angle (tracking
+    features, wrapping, declared range) and unit ("rad", the robot's length unit, or "" for
+    a dimensionless entry such as a rotation-matrix element)."""
+
+    name: str
+    angular: bool
     unit: str
 
 
@@ -261,19 +273,48 @@ class Robot(ABC, Generic[G]):
     Geometry: type[G]  #: frozen, validated dataclass
     presets: Mapping[str, G]  #: name -> Geometry; the first is the default
     joint_names: ClassVar[tuple[str, ...]]
-    pose_names: ClassVar[tuple[str, ...]]
-    #: JSON field names of a pose when they differ from ``pose_names`` (HyReCRo: ("T",))
+    #: the pose coordinates, in order (names, which are angles, units)
+    pose_specs: ClassVar[tuple[PoseSpec, ...]]
+    #: JSON field names of a pose when it is not sent coordinate by coordinate (HyReCRo:
+    #: ("T",), the 4 x 4 matrix whose entries are the pose coordinates)
     pose_fields: ClassVar[tuple[str, ...] | None] = None
-    #: which pose coordinates are angles (tracking features, wrapping)
-    pose_angular: ClassVar[tuple[bool, ...]]
-    #: pose coordinate shown in the complex-plane plot (thesis 3.2.1), or None
+    #: the pose coordinate (a name in ``pose_specs``) shown in the complex-plane plot
+    #: (thesis 3.2.1), or None
     complex_coordinate: ClassVar[str | None] = None
+    #: names of the IK working modes, in the order :meth:`ik` returns them (the 5R's and
+    #: 3RRR's elbow signs, e.g. "+-"); empty when the modes have no names
+    working_modes: ClassVar[tuple[str, ...]] = ()
     #: planar robots draw in z = 0 and the lab uses a top view
     planar: ClassVar[bool] = True
     #: unit of the geometry's lengths and of the pose's positions (README "Frames and units")
     length_unit: ClassVar[str] = "u"
     #: most rows of one FK batch the REST API computes synchronously (a slow FK caps it)
     max_fk_batch: ClassVar[int] = MAX_BATCH
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """A concrete robot declares its pose as ``pose_specs``; ``complex_coordinate`` names
+        one of them (TypeError at class creation otherwise)."""
+        super().__init_subclass__(**kwargs)
+        if inspect.isabstract(cls):
+            return
+        specs = getattr(cls, "pose_specs", None)
+        if not specs or not all(isinstance(s, PoseSpec) for s in specs):
+            raise TypeError(f"{cls.__name__}: pose_specs must be a non-empty tuple of PoseSpec")
+        names = {s.name for s in specs}
+        if cls.complex_coordinate is not None and cls.complex_coordinate not in names:
+            raise TypeError(
+                f"{cls.__name__}: complex_coordinate {cls.complex_coordinate!r} is not a pose name"
+            )
+
+    @property
+    def pose_names(self) -> tuple[str, ...]:
+        """Names of the pose coordinates (from :attr:`pose_specs`)."""
+        return tuple(s.name for s in self.pose_specs)
+
+    @property
+    def pose_angular(self) -> tuple[bool, ...]:
+        """Which pose coordinates are angles (from :attr:`pose_specs`)."""
+        return tuple(s.angular for s in self.pose_specs)
 
     # -- geometry ---------------------------------------------------------------------
 
@@ -308,6 +349,11 @@ class Robot(ABC, Generic[G]):
     @abstractmethod
     def ik(self, g: G, x: np.ndarray) -> IKSolutions:
         """All IK solutions (working modes) for poses ``(*batch, k)``."""
+
+    def working_mode_label(self, i: int) -> str:
+        """Label of working mode ``i`` (the lab's list): its number from 1, then its name from
+        :attr:`working_modes` when it has one, e.g. "2 (+-)"."""
+        return f"{i + 1} ({self.working_modes[i]})" if i < len(self.working_modes) else str(i + 1)
 
     def workspace_ik(self, g: G, x: np.ndarray) -> IKSolutions:
         """:meth:`ik` for the IK-based workspace maps, which read only joints, ``real`` and

@@ -20,6 +20,7 @@ from robots._base import (
     IKSolutions,
     JointSpec,
     Polygon,
+    PoseSpec,
     Primitive,
     Robot,
     Segment,
@@ -75,8 +76,11 @@ class Delta(Robot[DeltaGeometry], SliceSingularities[DeltaGeometry]):
         "short-forearm": DeltaGeometry(R=0.2, r=0.05, la=0.3, lb=0.42),
     }
     joint_names = ("theta1", "theta2", "theta3")
-    pose_names = ("x", "y", "z")
-    pose_angular = (False, False, False)
+    pose_specs = (
+        PoseSpec("x", False, "m"),
+        PoseSpec("y", False, "m"),
+        PoseSpec("z", False, "m"),
+    )
     complex_coordinate = "z"
     planar = False
     length_unit = "m"

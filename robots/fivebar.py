@@ -19,6 +19,7 @@ from robots._base import (
     FKSolutions,
     IKSolutions,
     JointSpec,
+    PoseSpec,
     Primitive,
     Robot,
     Segment,
@@ -90,8 +91,10 @@ class FiveBar(Robot[FiveBarGeometry]):
         "short-proximal": FiveBarGeometry(l1=0.3, l4=0.3),
     }
     joint_names = ("theta1", "theta2")
-    pose_names = ("x", "y")
-    pose_angular = (False, False)
+    pose_specs = (
+        PoseSpec("x", False, "u"),
+        PoseSpec("y", False, "u"),
+    )
     #: no angular pose coordinate for the modified-polar plot (3.27); the 5R panel lists
     #: both solutions with their imaginary parts instead
     complex_coordinate = "y"

@@ -31,6 +31,7 @@ from robots._base import (
     FKSolutions,
     IKSolutions,
     JointSpec,
+    PoseSpec,
     Primitive,
     Robot,
     Segment,
@@ -151,9 +152,14 @@ class HyReCRo(Robot[HyReCRoGeometry]):
     joint_names = K.JOINTS
     #: the 16 entries of T_B/A, row-major (T14, T24, T34 = p_x, p_y, p_z of eq. 5.41); in JSON
     #: the pose is one field ``{"T": 4x4}`` (:meth:`parse_pose`, :meth:`pose_dict`)
-    pose_names = tuple(f"T{i}{j}" for i in range(1, 5) for j in range(1, 5))
+    #: the entries of T = T_B/A (row-major): rotation entries (dimensionless), translation
+    #: (cm) in the fourth column, and the constant last row
+    pose_specs = tuple(
+        PoseSpec(f"T{i}{j}", False, "cm" if j == 4 and i < 4 else "")
+        for i in range(1, 5)
+        for j in range(1, 5)
+    )
     pose_fields = ("T",)  # JSON: {"T": 4x4 nested list}, T_B/A of eq. (5.41)
-    pose_angular = (False,) * 16
     complex_coordinate = None
     planar = False
     length_unit = "cm"

@@ -19,6 +19,7 @@ from robots._base import (
     FKSolutions,
     IKSolutions,
     JointSpec,
+    PoseSpec,
     Primitive,
     Robot,
     Segment,
@@ -86,8 +87,10 @@ class RPRPR(Robot[RPRPRGeometry]):
         "hyrecro-module": RPRPRGeometry(a1=2.5, a2=-2.5, b1=3.15, b2=3.15, l_min=10.0, l_max=15.0),
     }
     joint_names = ("l1", "l2")
-    pose_names = ("phi", "y")
-    pose_angular = (True, False)
+    pose_specs = (
+        PoseSpec("phi", True, "rad"),
+        PoseSpec("y", False, "u"),
+    )
     complex_coordinate = "phi"
     planar = True
 

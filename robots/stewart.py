@@ -28,6 +28,7 @@ from robots._base import (
     IKSolutions,
     JointSpec,
     Polygon,
+    PoseSpec,
     Primitive,
     Robot,
     Segment,
@@ -139,8 +140,14 @@ class Stewart(Robot[StewartGeometry]):
         ),
     }
     joint_names = ("rho1", "rho2", "rho3", "rho4", "rho5", "rho6")
-    pose_names = POSE_NAMES
-    pose_angular = (False, False, False, True, True, True)
+    pose_specs = (
+        PoseSpec("x", False, "m"),
+        PoseSpec("y", False, "m"),
+        PoseSpec("z", False, "m"),
+        PoseSpec("alpha", True, "rad"),
+        PoseSpec("beta", True, "rad"),
+        PoseSpec("gamma", True, "rad"),
+    )
     complex_coordinate = "gamma"
     planar = False
     length_unit = "m"

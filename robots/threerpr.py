@@ -25,6 +25,7 @@ from robots._base import (
     IKSolutions,
     JointSpec,
     Polygon,
+    PoseSpec,
     Primitive,
     Robot,
     Segment,
@@ -125,8 +126,11 @@ class ThreeRPR(
         "general": ThreeRPRGeometry(c2=1.0, c3=0.4, d3=0.8, l2=0.7, l3=0.6, beta=0.9),
     }
     joint_names = ("rho1", "rho2", "rho3")
-    pose_names = ("x", "y", "phi")
-    pose_angular = (False, False, True)
+    pose_specs = (
+        PoseSpec("x", False, "u"),
+        PoseSpec("y", False, "u"),
+        PoseSpec("phi", True, "rad"),
+    )
     complex_coordinate = "phi"
     planar = True
 

@@ -19,6 +19,7 @@ from robots._base import (
     IKSolutions,
     JointSpec,
     Polygon,
+    PoseSpec,
     Primitive,
     Robot,
     Segment,
@@ -89,8 +90,11 @@ class ThreeRRR(
         "long-distal": ThreeRRRGeometry(a=(0.15, 0.15, 0.15), b=(0.3, 0.3, 0.3)),
     }
     joint_names = ("alpha1", "alpha2", "alpha3")
-    pose_names = ("x", "y", "phi")
-    pose_angular = (False, False, True)
+    pose_specs = (
+        PoseSpec("x", False, "m"),
+        PoseSpec("y", False, "m"),
+        PoseSpec("phi", True, "rad"),
+    )
     complex_coordinate = "phi"
     planar = True
     length_unit = "m"

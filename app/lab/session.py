@@ -176,7 +176,7 @@ class Session:
             tag = "" if ik.real[i] else " (complex)"
             if ik.real[i] and not ik.within_limits[i]:
                 tag = " (outside limits)"
-            labels.append(f"{i + 1}{tag}")
+            labels.append(f"{self.robot.working_mode_label(i)}{tag}")
         with self._syncing:
             if tuple(self.wm_dropdown.options) != tuple(labels):
                 self.wm_dropdown.options = labels

@@ -95,3 +95,36 @@ def test_singularity_curves_are_labelled(robot):
         assert c.type in ("parallel", "serial")
         assert c.joints.shape[-1] == len(robot.joint_names)
         assert len(c.joints) == len(c.pose)
+
+
+@pytest.mark.parametrize("robot", ROBOTS, ids=IDS)
+def test_pose_specs_name_the_pose_and_its_units(robot):
+    names = [s.name for s in robot.pose_specs]
+    assert len(set(names)) == len(names) and tuple(names) == robot.pose_names
+    for s in robot.pose_specs:
+        assert (s.unit == "rad") == s.angular, s
+        assert s.angular or s.unit in (robot.length_unit, ""), s
+    assert robot.complex_coordinate is None or robot.complex_coordinate in names
+    x = robot.ik(
+        robot.default_geometry,
+        np.real(robot.fk(robot.default_geometry, robot.home(robot.default_geometry)).pose[0]),
+    )
+    assert len(robot.working_modes) in (0, x.joints.shape[-2])
+
+
+def test_working_mode_labels_carry_the_elbow_signs():
+    assert robots.get("5r").working_mode_label(1) == "2 (+-)"
+    assert robots.get("3rrr").working_mode_label(7) == "8 (---)"
+    assert robots.get("delta").working_mode_label(0) == "1"
+
+
+def test_a_robot_without_pose_specs_is_refused_at_class_creation():
+    with pytest.raises(TypeError, match="pose_specs"):
+
+        class NoPose(robots.RPRPR):
+            pose_specs = ()
+
+    with pytest.raises(TypeError, match="complex_coordinate 'w'"):
+
+        class BadPlot(robots.RPRPR):
+            complex_coordinate = "w"

@@ -11,7 +11,7 @@ import pytest
 import robots
 from kinematics import FieldError
 from kinematics import workspace as W
-from robots import FKSolutions, IKSolutions, JointSpec, Robot, WorkspaceSpec
+from robots import FKSolutions, IKSolutions, JointSpec, PoseSpec, Robot, WorkspaceSpec
 
 L = (1.0, 0.8, 0.3)
 
@@ -29,8 +29,7 @@ class PlanarArm(Robot):
     Geometry = ArmGeometry
     presets = {"default": ArmGeometry()}
     joint_names = ("q1", "q2", "q3")
-    pose_names = ("x", "y", "phi")
-    pose_angular = (False, False, True)
+    pose_specs = (PoseSpec("x", False, "u"), PoseSpec("y", False, "u"), PoseSpec("phi", True, "rad"))
 
     def joint_specs(self, g: ArmGeometry) -> tuple[JointSpec, ...]:
         return tuple(JointSpec(n, -g.q_max, g.q_max, "rad") for n in self.joint_names)
