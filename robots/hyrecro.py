@@ -489,7 +489,8 @@ class HyReCRo(Robot[HyReCRoGeometry]):
             return vec3(T[:3, :3] @ np.array(v) + T[:3, 3])
 
         def quat(T: np.ndarray) -> tuple[float, float, float, float]:
-            return tuple(float(v) for v in _wxyz(T[:3, :3]))  # type: ignore[return-value]
+            w, x, y, z = (float(v) for v in _wxyz(T[:3, :3]))
+            return w, x, y, z
 
         prims: list[Primitive] = []
         for j in ("A", "B"):

@@ -35,7 +35,8 @@ from robots._planar import PlatformFrameXYPhi, check_options, choice, float_valu
 def _triple(value: Any, name: str) -> tuple[float, float, float]:
     if isinstance(value, str) or not hasattr(value, "__len__") or len(value) != 3:
         raise FieldError(f"geometry.{name}", "must be a list of 3 positive numbers")
-    return tuple(check_positive(v, f"geometry.{name}") for v in value)  # type: ignore[return-value]
+    a, b, c = (check_positive(v, f"geometry.{name}") for v in value)
+    return a, b, c
 
 
 @dataclass(frozen=True)

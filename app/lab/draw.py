@@ -50,7 +50,8 @@ def label_color(i: int) -> tuple[int, int, int]:
 
 
 def _mix(c: tuple[int, int, int], other: tuple[int, int, int], t: float) -> tuple[int, int, int]:
-    return tuple(int(round((1 - t) * a + t * b)) for a, b in zip(c, other, strict=True))  # type: ignore[return-value]
+    r, g, b = (int(round((1 - t) * a + t * b)) for a, b in zip(c, other, strict=True))
+    return r, g, b
 
 
 class RobotDrawing:

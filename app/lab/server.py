@@ -146,7 +146,9 @@ class LabServer:
     def _set_initial_camera(self, session: Session) -> None:
         """New tabs open on the default robot's view (the client ignores camera messages sent
         before it has initialised, so this goes through viser's initial camera)."""
-        position, look_at, up = session.view_camera("Robot")  # type: ignore[misc]
+        view = session.view_camera("Robot")
+        assert view is not None  # "Robot" is every session's first view
+        position, look_at, up = view
         cam = self.server.initial_camera
         cam.up = up
         cam.look_at = tuple(look_at)

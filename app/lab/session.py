@@ -81,6 +81,7 @@ class Session:
         self._drawing: RobotDrawing | None = None
         self._ghosts: list[RobotDrawing] = []
         self._ghost_handles: list[viser.IcosphereHandle] = []
+        self._ghost_labels: list[int] = []  #: the mode label each ghost handle selects
         self._listeners: list[Callable[[set[str]], None]] = []
         self._slider_moves = 0  #: slider events not yet drawn (coalesced under the lock)
         try:
@@ -345,15 +346,15 @@ class Session:
                 color=label_color(label),
                 subdivisions=2,
             )
-            h._label = label  # type: ignore[attr-defined]
 
             @h.on_click
-            def _(_e: object, h: viser.IcosphereHandle = h) -> None:
-                self.select(h._label)  # type: ignore[attr-defined]
+            def _(_e: object, i: int = i) -> None:
+                self.select(self._ghost_labels[i])
 
             self._ghost_handles.append(h)
+            self._ghost_labels.append(label)
         h = self._ghost_handles[i]
-        h._label = label  # type: ignore[attr-defined]
+        self._ghost_labels[i] = label
         h.color = label_color(label)
         h.position = _xyz(position)
         h.visible = True
@@ -530,7 +531,7 @@ class Session:
         if view not in ("Robot", "All") and not self.view_boards(view):
             return None
         lay = self.view_layout(view)
-        return lay.position, lay.look_at, tuple(float(v) for v in lay.up)  # type: ignore[return-value]
+        return lay.position, lay.look_at, _xyz(lay.up)
 
     def _apply_view(self) -> None:
         """Lay the chosen view out: place its boards, hide the others, move the camera."""

@@ -182,4 +182,5 @@ class ComplexPlanePanel:
 
 def _pale(c: tuple[int, int, int]) -> tuple[int, int, int]:
     """Complex (non-physical) solutions are drawn washed out."""
-    return tuple(int(0.45 * v + 0.55 * 255) for v in c)  # type: ignore[return-value]
+    r, g, b = (int(0.45 * v + 0.55 * 255) for v in c)
+    return r, g, b
