@@ -71,9 +71,9 @@ def test_3rpr_analytic_dispatch_and_overlays():
     assert not r.is_analytic(r.presets["almost-analytic"])
     o = r.analytic_overlays(r.default_geometry, 1, 1.0)
     # the gamma-curves cross the plane rho2 = 1 at omega = 1 (points d, e, g, h of fig. 3.17a)
-    for pts in o["gamma_points"].values():
+    for pts in o.gamma_points.values():
         assert len(pts) == 1 and abs(pts[0][1] - 1.0) < 1e-12
-    assert np.allclose(o["gamma_points"]["0-"][0], [0.6, 1.0, 0.5])
+    assert np.allclose(o.gamma_points["0-"][0], [0.6, 1.0, 0.5])
     with pytest.raises(FieldError) as e:
         r.analytic_overlays(r.presets["general"], 1, 1.0)
     assert e.value.field == "geometry.d3"
@@ -98,9 +98,9 @@ def test_singularity_options_validated():
 def test_5r_panel_data():
     r = robots.get("5r")
     w = r.task_plane(r.presets["short-proximal"], 81)
-    assert w["components"] == 2 and w["parallel"] == []
+    assert w.components == 2 and w.parallel == []
     jp = r.joint_plane(r.default_geometry, 41)
-    assert jp["count"].shape == (41, 41) and jp["parallel"]
+    assert jp.count.shape == (41, 41) and jp.parallel
     with pytest.raises(FieldError):
         r.fk(r.default_geometry, np.array([np.pi / 3, 2 * np.pi / 3]))
 
