@@ -17,7 +17,7 @@ if TYPE_CHECKING:
 class WorkspaceBoard:
     """Constant-orientation (at the selected solution's phi) or reachable workspace of the
     platform point in the task plane, its border and (3RPR) the parallel-singularity conic
-    (figs. 4.10a-b). The robot provides ``planar_workspace(g, phi)``."""
+    (figs. 4.10a-b). The robot is a :class:`robots.PlanarWorkspace`."""
 
     def __init__(self, session: Session, xrange: tuple[float, float], yrange: tuple[float, float]) -> None:
         self.s = session

@@ -21,8 +21,8 @@ class SliceBoard:
     """Planar slice of the joint-space singularity locus with one joint fixed (fig. 4.10c)
     and the current joint point, draggable to run the FK (fig. 4.10d).
 
-    The robot provides ``singularities(g, fixed=name, value=v, samples=n)``; subclasses of
-    the panel add overlays with :meth:`overlay`."""
+    The robot is a :class:`robots.SliceSingularities` (and a :class:`robots.CuspFinder` for
+    :meth:`add_cusp_finder`); the robot's panel adds overlays through ``overlays``."""
 
     def __init__(
         self,
