@@ -99,7 +99,7 @@ def test_switch_assembly_mode_from_the_list_and_a_ghost_click(open_lab):
     assert np.allclose(drawn_robot(s), expected_robot(s, want), atol=1e-6)
     assert not np.allclose(drawn_robot(s), plat0, atol=1e-4)
     # the old mode is now a ghost: clicking its ball in the 3D view selects it again
-    handles = {h._label: h for h in s._ghost_handles if h.visible}
+    handles = {lab: h for h, lab in zip(s._ghost_handles, s._ghost_labels, strict=True) if h.visible}
     assert set(handles) == set(real) - {target}
     ball = np.array(handles[first].position)
     assert click_world(tab, ball, lambda: s.selected == first)
