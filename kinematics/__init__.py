@@ -26,7 +26,7 @@ from kinematics._checks import (
     check_range,
 )
 
-numba.config.THREADING_LAYER = "threadsafe"
+numba.config.THREADING_LAYER = "threadsafe"  # type: ignore[attr-defined]  # set by numba.config at import
 
 __all__ = [
     "FieldError",

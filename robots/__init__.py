@@ -6,6 +6,8 @@ parametrized tests without edits to ``app/``.
 
 from __future__ import annotations
 
+from typing import Any
+
 from robots._base import (
     MAX_BATCH,
     Box,
@@ -13,6 +15,7 @@ from robots._base import (
     IKSolutions,
     JointSpec,
     Polygon,
+    PoseSpec,
     Primitive,
     Robot,
     Segment,
@@ -20,6 +23,14 @@ from robots._base import (
     Sphere,
     geometry_to_dict,
     scalar_fields,
+)
+from robots._contracts import (
+    CuspFinder,
+    PlanarWorkspace,
+    PlanarWorkspaceMap,
+    RealPlane,
+    SliceSingularities,
+    WorkspaceSlice,
 )
 from robots._params import GeometryEntry, field_message, geometry_entries, length_unit
 from robots._planning import EndpointSpec, PlanningRobot, PlanResult
@@ -35,13 +46,13 @@ from robots.threerrr import ThreeRRR, ThreeRRRGeometry
 from robots.upsu import UPSU, UPSUGeometry
 
 #: kind -> robot instance, in the order the lab lists them.
-REGISTRY: dict[str, Robot] = {
+REGISTRY: dict[str, Robot[Any]] = {
     r.kind: r
     for r in (RPRPR(), HyReCRo(), FiveBar(), ThreeRPR(), ThreeRRR(), Delta(), Stewart(), FourBar(), UPSU())
 }
 
 
-def get(kind: str) -> Robot:
+def get(kind: str) -> Robot[Any]:
     """The registered robot ``kind``; ``KeyError`` if unknown."""
     return REGISTRY[kind]
 
@@ -50,6 +61,7 @@ __all__ = [
     "MAX_BATCH",
     "REGISTRY",
     "Box",
+    "CuspFinder",
     "Delta",
     "DeltaGeometry",
     "EndpointSpec",
@@ -64,15 +76,21 @@ __all__ = [
     "IKSolutions",
     "JointSpec",
     "PlanResult",
+    "PlanarWorkspace",
+    "PlanarWorkspaceMap",
     "PlanningRobot",
     "Polygon",
+    "PoseSpec",
     "Primitive",
     "RPRPR",
+    "RealPlane",
     "RPRPRGeometry",
     "Robot",
     "Segment",
+    "SliceSingularities",
     "SingularityCurve",
     "Sphere",
+    "WorkspaceSlice",
     "Stewart",
     "StewartGeometry",
     "ThreeRPR",

@@ -13,15 +13,21 @@ documented on each geometry dataclass. Arrays are batch-first: joints ``(*batch,
 from __future__ import annotations
 
 import dataclasses
+import inspect
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Literal
+from typing import TYPE_CHECKING, Any, ClassVar, Generic, Literal, TypeVar
 
 import numpy as np
 
 from kinematics import FieldError, check_batch, check_int, check_range, tracking
 from robots import _params, _workspace
+
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
+
+    from kinematics.workspace import Problem
 
 #: Largest batch the REST API and :meth:`Robot.parse_joints` accept (documented in README).
 MAX_BATCH = 100_000
@@ -35,6 +41,9 @@ SCALE_FLOOR = 1e-9
 #: Declared range of an angle (rad), joint or pose coordinate: ``|angle| <= MAX_ANGLE``.
 MAX_ANGLE = 1e3
 
+#: a robot's geometry: a frozen, validated dataclass
+G = TypeVar("G", bound="DataclassInstance")
+
 
 # ----------------------------------------------------------------------------- specs
 
@@ -46,6 +55,17 @@ class JointSpec:
     name: str
     min: float
     max: float
+    unit: str
+
+
+@dataclass(frozen=True)
+class PoseSpec:
+    """One pose coordinate: name (thesis notation), whether it is an angle (tracking
+    features, wrapping, declared range) and unit ("rad", the robot's length unit, or "" for
+    a dimensionless entry such as a rotation-matrix element)."""
+
+    name: str
+    angular: bool
     unit: str
 
 
@@ -150,7 +170,7 @@ def vec3(p: Sequence[float] | np.ndarray) -> tuple[float, float, float]:
 # ----------------------------------------------------------------------------- geometry
 
 
-def geometry_from_mapping(cls: type, values: Mapping[str, Any] | None, base: Any) -> Any:
+def geometry_from_mapping(cls: type[G], values: Mapping[str, Any] | None, base: G) -> G:
     """Build a frozen geometry dataclass from ``base`` updated with ``values``.
 
     Unknown keys raise :class:`FieldError` naming ``geometry.<key>``; the dataclass's own
@@ -176,7 +196,7 @@ def geometry_from_mapping(cls: type, values: Mapping[str, Any] | None, base: Any
         raise FieldError("geometry", str(exc)) from None
 
 
-def _numbers(v: Any) -> list[float]:
+def _numbers(v: Any) -> list[int | float | np.integer | np.floating]:
     """Every number in a geometry value (a number or nested tuples/lists of numbers)."""
     if isinstance(v, bool):
         return []
@@ -187,7 +207,7 @@ def _numbers(v: Any) -> list[float]:
     return []
 
 
-def design_scale(g: Any) -> float:
+def design_scale(g: DataclassInstance) -> float:
     """Scale of design ``g``: the largest magnitude among its numeric geometry values."""
     mags = [abs(float(x)) for f in dataclasses.fields(g) for x in _numbers(getattr(g, f.name))]
     return max([m for m in mags if np.isfinite(m)], default=1.0) or 1.0
@@ -216,7 +236,7 @@ def _check_scaled(v: Any, field: str, scale: float) -> None:
             )
 
 
-def scalar_fields(g: Any) -> tuple[str, ...]:
+def scalar_fields(g: DataclassInstance) -> tuple[str, ...]:
     """Names of the numeric (non-bool, non-tuple) fields of geometry ``g``: the ones the lab
     edits one by one and a design sweep can vary (5.3.2, 6.2.1.3)."""
     return tuple(
@@ -226,7 +246,7 @@ def scalar_fields(g: Any) -> tuple[str, ...]:
     )
 
 
-def geometry_to_dict(g: Any) -> dict[str, Any]:
+def geometry_to_dict(g: DataclassInstance) -> dict[str, Any]:
     """JSON-ready dict of a geometry dataclass (tuples become lists)."""
 
     def conv(v: Any) -> Any:
@@ -240,8 +260,9 @@ def geometry_to_dict(g: Any) -> dict[str, Any]:
 # ----------------------------------------------------------------------------- robot
 
 
-class Robot(ABC):
-    """One robot family. Subclasses set the class attributes and implement the maths calls.
+class Robot(ABC, Generic[G]):
+    """One robot family over its geometry dataclass ``G`` (``class FiveBar(Robot[FiveBarGeometry])``).
+    Subclasses set the class attributes and implement the maths calls.
 
     A robot registered in ``robots.REGISTRY`` appears in the REST API, the lab's robot list
     and the parametrized tests without edits to ``app/``.
@@ -249,16 +270,20 @@ class Robot(ABC):
 
     kind: ClassVar[str]  #: REST kind, e.g. "2rpr-pr"
     name: ClassVar[str]  #: human name
-    Geometry: ClassVar[type]  #: frozen, validated dataclass
-    presets: ClassVar[Mapping[str, Any]]  #: name -> Geometry; the first is the default
+    Geometry: type[G]  #: frozen, validated dataclass
+    presets: Mapping[str, G]  #: name -> Geometry; the first is the default
     joint_names: ClassVar[tuple[str, ...]]
-    pose_names: ClassVar[tuple[str, ...]]
-    #: JSON field names of a pose when they differ from ``pose_names`` (HyReCRo: ("T",))
+    #: the pose coordinates, in order (names, which are angles, units)
+    pose_specs: ClassVar[tuple[PoseSpec, ...]]
+    #: JSON field names of a pose when it is not sent coordinate by coordinate (HyReCRo:
+    #: ("T",), the 4 x 4 matrix whose entries are the pose coordinates)
     pose_fields: ClassVar[tuple[str, ...] | None] = None
-    #: which pose coordinates are angles (tracking features, wrapping)
-    pose_angular: ClassVar[tuple[bool, ...]]
-    #: pose coordinate shown in the complex-plane plot (thesis 3.2.1), or None
+    #: the pose coordinate (a name in ``pose_specs``) shown in the complex-plane plot
+    #: (thesis 3.2.1), or None
     complex_coordinate: ClassVar[str | None] = None
+    #: names of the IK working modes, in the order :meth:`ik` returns them (the 5R's and
+    #: 3RRR's elbow signs, e.g. "+-"); empty when the modes have no names
+    working_modes: ClassVar[tuple[str, ...]] = ()
     #: planar robots draw in z = 0 and the lab uses a top view
     planar: ClassVar[bool] = True
     #: unit of the geometry's lengths and of the pose's positions (README "Frames and units")
@@ -266,25 +291,50 @@ class Robot(ABC):
     #: most rows of one FK batch the REST API computes synchronously (a slow FK caps it)
     max_fk_batch: ClassVar[int] = MAX_BATCH
 
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """A concrete robot declares its pose as ``pose_specs``; ``complex_coordinate`` names
+        one of them (TypeError at class creation otherwise)."""
+        super().__init_subclass__(**kwargs)
+        if inspect.isabstract(cls):
+            return
+        specs = getattr(cls, "pose_specs", None)
+        if not specs or not all(isinstance(s, PoseSpec) for s in specs):
+            raise TypeError(f"{cls.__name__}: pose_specs must be a non-empty tuple of PoseSpec")
+        names = {s.name for s in specs}
+        if cls.complex_coordinate is not None and cls.complex_coordinate not in names:
+            raise TypeError(
+                f"{cls.__name__}: complex_coordinate {cls.complex_coordinate!r} is not a pose name"
+            )
+
+    @property
+    def pose_names(self) -> tuple[str, ...]:
+        """Names of the pose coordinates (from :attr:`pose_specs`)."""
+        return tuple(s.name for s in self.pose_specs)
+
+    @property
+    def pose_angular(self) -> tuple[bool, ...]:
+        """Which pose coordinates are angles (from :attr:`pose_specs`)."""
+        return tuple(s.angular for s in self.pose_specs)
+
     # -- geometry ---------------------------------------------------------------------
 
     @property
-    def default_geometry(self) -> Any:
+    def default_geometry(self) -> G:
         return next(iter(self.presets.values()))
 
-    def geometry(self, values: Mapping[str, Any] | None = None) -> Any:
+    def geometry(self, values: Mapping[str, Any] | None = None) -> G:
         """Default geometry updated with ``values`` (validated; FieldError on bad input)."""
         return geometry_from_mapping(self.Geometry, values, self.default_geometry)
 
     @abstractmethod
-    def joint_specs(self, g: Any) -> tuple[JointSpec, ...]:
+    def joint_specs(self, g: G) -> tuple[JointSpec, ...]:
         """Joint names, limits and units for geometry ``g``."""
 
-    def joint_limits(self, g: Any) -> tuple[np.ndarray, np.ndarray]:
+    def joint_limits(self, g: G) -> tuple[np.ndarray, np.ndarray]:
         specs = self.joint_specs(g)
         return np.array([s.min for s in specs]), np.array([s.max for s in specs])
 
-    def within_limits(self, g: Any, q: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    def within_limits(self, g: G, q: np.ndarray, tol: float = 1e-9) -> np.ndarray:
         """bool ``(*batch,)``: real joints ``(*batch, n)`` inside the limits."""
         lo, hi = self.joint_limits(g)
         qr = np.real(q)
@@ -293,46 +343,51 @@ class Robot(ABC):
     # -- maths ------------------------------------------------------------------------
 
     @abstractmethod
-    def fk(self, g: Any, q: np.ndarray) -> FKSolutions:
+    def fk(self, g: G, q: np.ndarray) -> FKSolutions:
         """All FK solutions for joints ``(*batch, n)``."""
 
     @abstractmethod
-    def ik(self, g: Any, x: np.ndarray) -> IKSolutions:
+    def ik(self, g: G, x: np.ndarray) -> IKSolutions:
         """All IK solutions (working modes) for poses ``(*batch, k)``."""
 
-    def workspace_ik(self, g: Any, x: np.ndarray) -> IKSolutions:
+    def working_mode_label(self, i: int) -> str:
+        """Label of working mode ``i`` (the lab's list): its number from 1, then its name from
+        :attr:`working_modes` when it has one, e.g. "2 (+-)"."""
+        return f"{i + 1} ({self.working_modes[i]})" if i < len(self.working_modes) else str(i + 1)
+
+    def workspace_ik(self, g: G, x: np.ndarray) -> IKSolutions:
         """:meth:`ik` for the IK-based workspace maps, which read only joints, ``real`` and
         ``within_limits``; a robot whose ``ik`` adds costly extras overrides it."""
         return self.ik(g, x)
 
-    def ik_solutions(self, g: Any, q: np.ndarray, tol: float = 1e-12) -> IKSolutions:
+    def ik_solutions(self, g: G, q: np.ndarray, tol: float = 1e-12) -> IKSolutions:
         """IKSolutions from complex working-mode joints ``(*batch, w, n)``: a mode is real
         when every joint's imaginary part is below ``tol``."""
         real = np.all(np.abs(np.imag(q)) <= tol, axis=-1)
         return IKSolutions(joints=q, real=real, within_limits=real & self.within_limits(g, q))
 
     @abstractmethod
-    def singularities(self, g: Any, **options: Any) -> list[SingularityCurve]:
+    def singularities(self, g: G, **options: Any) -> list[SingularityCurve]:
         """The singularity locus; ``options`` are robot-specific (FieldError if unknown)."""
 
     @abstractmethod
-    def scene(self, g: Any, q: np.ndarray, x: np.ndarray) -> list[Primitive]:
+    def scene(self, g: G, q: np.ndarray, x: np.ndarray) -> list[Primitive]:
         """Primitives for one real configuration: joints ``(n,)``, pose ``(k,)``."""
 
     #: which end-effector frame axes the lab's drag handle may translate, and whether it may
     #: rotate (used with :meth:`ee_frame` / :meth:`pose_from_frame`)
     ee_dofs: ClassVar[tuple[tuple[bool, bool, bool], bool]] = ((True, True, True), True)
 
-    def ee_frame(self, g: Any, x: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    def ee_frame(self, g: G, x: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """World position (3,) and orientation wxyz (4,) of the end effector at pose ``x``
         (for the lab's drag handle); None if the robot has no draggable end effector."""
         return None
 
-    def pose_from_frame(self, g: Any, position: np.ndarray, wxyz: np.ndarray) -> np.ndarray:
+    def pose_from_frame(self, g: G, position: np.ndarray, wxyz: np.ndarray) -> np.ndarray:
         """Inverse of :meth:`ee_frame`: the pose ``(k,)`` of a dragged end-effector frame."""
         raise FieldError("pose", f"{self.kind} has no end-effector frame")
 
-    def home(self, g: Any) -> np.ndarray:
+    def home(self, g: G) -> np.ndarray:
         """A comfortable start configuration (joints ``(n,)``); default mid-range."""
         lo, hi = self.joint_limits(g)
         return 0.5 * (lo + hi)
@@ -344,18 +399,18 @@ class Robot(ABC):
         non-angular ones when there are 2 or 3, else the whole pose."""
         return _workspace.default_axes(self)
 
-    def unbounded_joints(self, g: Any) -> np.ndarray:
+    def unbounded_joints(self, g: G) -> np.ndarray:
         """bool ``(n,)``: revolute joints without true limits (sampled uniformly, 6.2.1.1)."""
         return np.zeros(len(self.joint_names), dtype=bool)
 
-    def collides(self, g: Any, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+    def collides(self, g: G, q: np.ndarray, x: np.ndarray) -> np.ndarray:
         """bool ``(*batch,)``: configurations (joints ``(*batch, n)``, pose ``(*batch, k)``)
         in collision; default none (robots with a collision model override this)."""
         return np.zeros(np.shape(x)[:-1], dtype=bool)
 
     def workspace_map(
         self,
-        g: Any,
+        g: G,
         q: np.ndarray,
         orientation: Mapping[str, float] | None = None,
         tolerance: float = 0.01,
@@ -366,7 +421,7 @@ class Robot(ABC):
         ``tolerance``, eq. 6.16). Overrides may return ``(*batch, d)`` / ``(*batch,)``."""
         return _workspace.fk_map(self, g, q, orientation, tolerance, collisions)
 
-    def workspace_problem(self, g: Any, spec: _workspace.WorkspaceSpec) -> Any:
+    def workspace_problem(self, g: G, spec: _workspace.WorkspaceSpec) -> Problem:
         """The :class:`kinematics.workspace.Problem` (sampling space + map) for ``spec``."""
         return _workspace.problem(self, g, spec)
 

@@ -38,7 +38,7 @@ import numpy as np
 
 from kinematics import FieldError, check_int, check_number, tracking
 from kinematics import planning as P
-from robots._base import Robot
+from robots._base import G, Robot
 
 Planner = Literal["naive", "astar"]
 ModeChange = Literal["none", "nonsingular"]
@@ -150,7 +150,7 @@ _CUSP_CACHE: OrderedDict[tuple, np.ndarray] = OrderedDict()
 _CACHE_LOCK = threading.Lock()
 
 
-class PlanningRobot(Robot):
+class PlanningRobot(Robot[G]):
     """A robot that supports path planning (the REST ``plan`` verb and the lab's Planning
     tab). Subclasses give :meth:`parallel_det`; the lattice sizes may be tuned."""
 

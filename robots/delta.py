@@ -20,12 +20,14 @@ from robots._base import (
     IKSolutions,
     JointSpec,
     Polygon,
+    PoseSpec,
     Primitive,
     Segment,
     SingularityCurve,
     Sphere,
     vec3,
 )
+from robots._contracts import SliceSingularities, WorkspaceSlice
 from robots._params import param
 from robots._planning import PlanningRobot
 
@@ -63,7 +65,7 @@ class DeltaGeometry:
         return float(self.R), float(self.r), float(self.la), float(self.lb)
 
 
-class Delta(PlanningRobot):
+class Delta(PlanningRobot[DeltaGeometry], SliceSingularities[DeltaGeometry]):
     kind = "delta"
     name = "Delta robot"
     Geometry = DeltaGeometry
@@ -74,8 +76,11 @@ class Delta(PlanningRobot):
         "short-forearm": DeltaGeometry(R=0.2, r=0.05, la=0.3, lb=0.42),
     }
     joint_names = ("theta1", "theta2", "theta3")
-    pose_names = ("x", "y", "z")
-    pose_angular = (False, False, False)
+    pose_specs = (
+        PoseSpec("x", False, "m"),
+        PoseSpec("y", False, "m"),
+        PoseSpec("z", False, "m"),
+    )
     complex_coordinate = "z"
     planar = False
     length_unit = "m"
@@ -225,15 +230,16 @@ class Delta(PlanningRobot):
     def workspace_slice(
         self,
         g: DeltaGeometry,
+        pose: np.ndarray,
         axes: tuple[int, int],
-        value: float,
         lo: tuple[float, float],
         hi: tuple[float, float],
         samples: int = 81,
-    ) -> dict[str, Any]:
-        """Workspace slice (the Delta's orientation is constant): ``inside`` (bool grid) where
-        some working mode is real and within the joint limits, ``modes`` (int grid: how many
-        of the 8), grid axes ``u``, ``v``."""
+    ) -> WorkspaceSlice:
+        """Workspace slice (the Delta's orientation is constant): the two pose coordinates
+        ``axes`` on a ``samples x samples`` grid, the third from ``pose (3,)``; ``inside``
+        where some working mode is real and within the joint limits, ``modes`` how many of
+        the 8."""
         if not 4 <= samples <= 600:
             raise FieldError("samples", "must be in [4, 600]")
         i, k = axes
@@ -241,10 +247,10 @@ class Delta(PlanningRobot):
         v = np.linspace(lo[1], hi[1], samples)
         U, V = np.meshgrid(u, v, indexing="ij")
         X = np.empty((*U.shape, 3))
-        X[..., i], X[..., k], X[..., 3 - i - k] = U, V, value
+        X[..., i], X[..., k], X[..., 3 - i - k] = U, V, float(np.asarray(pose, dtype=float)[3 - i - k])
         ik = self.ik(g, X)
         modes = ik.within_limits.sum(axis=-1)
-        return {"u": u, "v": v, "inside": modes > 0, "modes": modes}
+        return WorkspaceSlice(u, v, modes > 0, modes=modes)
 
 
 def _number(value: Any, name: str) -> float:

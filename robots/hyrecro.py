@@ -31,6 +31,7 @@ from robots._base import (
     FKSolutions,
     IKSolutions,
     JointSpec,
+    PoseSpec,
     Primitive,
     Robot,
     Segment,
@@ -138,7 +139,7 @@ def check_transform(value: Any, field: str) -> np.ndarray:
 # ----------------------------------------------------------------------------- robot
 
 
-class HyReCRo(Robot):
+class HyReCRo(Robot[HyReCRoGeometry]):
     kind = "hyrecro"
     name = "HyReCRo biped climbing robot"
     Geometry = HyReCRoGeometry
@@ -151,9 +152,14 @@ class HyReCRo(Robot):
     joint_names = K.JOINTS
     #: the 16 entries of T_B/A, row-major (T14, T24, T34 = p_x, p_y, p_z of eq. 5.41); in JSON
     #: the pose is one field ``{"T": 4x4}`` (:meth:`parse_pose`, :meth:`pose_dict`)
-    pose_names = tuple(f"T{i}{j}" for i in range(1, 5) for j in range(1, 5))
+    #: the entries of T = T_B/A (row-major): rotation entries (dimensionless), translation
+    #: (cm) in the fourth column, and the constant last row
+    pose_specs = tuple(
+        PoseSpec(f"T{i}{j}", False, "cm" if j == 4 and i < 4 else "")
+        for i in range(1, 5)
+        for j in range(1, 5)
+    )
     pose_fields = ("T",)  # JSON: {"T": 4x4 nested list}, T_B/A of eq. (5.41)
-    pose_angular = (False,) * 16
     complex_coordinate = None
     planar = False
     length_unit = "cm"
@@ -483,7 +489,8 @@ class HyReCRo(Robot):
             return vec3(T[:3, :3] @ np.array(v) + T[:3, 3])
 
         def quat(T: np.ndarray) -> tuple[float, float, float, float]:
-            return tuple(float(v) for v in _wxyz(T[:3, :3]))  # type: ignore[return-value]
+            w, x, y, z = (float(v) for v in _wxyz(T[:3, :3]))
+            return w, x, y, z
 
         prims: list[Primitive] = []
         for j in ("A", "B"):
@@ -531,7 +538,7 @@ class HyReCRo(Robot):
         f = K.forward(g.g, q)
         cub = C.robot_cuboids(g.g, self.frames(g, q), np.real(f.intermediate))
         return [
-            Box(f"collision_{c.name}", vec3(c.T[:3, 3]), vec3(c.size), tuple(_wxyz(c.T[:3, :3])), role="link")  # type: ignore[arg-type]
+            Box(f"collision_{c.name}", vec3(c.T[:3, 3]), vec3(c.size), tuple(_wxyz(c.T[:3, :3])), role="link")
             for c in cub
         ]
 

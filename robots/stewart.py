@@ -28,6 +28,7 @@ from robots._base import (
     IKSolutions,
     JointSpec,
     Polygon,
+    PoseSpec,
     Primitive,
     Robot,
     Segment,
@@ -35,6 +36,7 @@ from robots._base import (
     Sphere,
     vec3,
 )
+from robots._contracts import WorkspaceSlice
 from robots._params import param
 
 Points = tuple[tuple[float, float, float], ...]
@@ -115,7 +117,7 @@ WARM_KEEP = 4
 WARM_DESIGNS = 8
 
 
-class Stewart(Robot):
+class Stewart(Robot[StewartGeometry]):
     kind = "stewart"
     name = "Stewart platform (6-UPS)"
     #: the 40-path homotopy costs ~15-30 ms per row: a batch stays under ~5 s (fk-track is faster)
@@ -143,8 +145,14 @@ class Stewart(Robot):
         ),
     }
     joint_names = ("rho1", "rho2", "rho3", "rho4", "rho5", "rho6")
-    pose_names = POSE_NAMES
-    pose_angular = (False, False, False, True, True, True)
+    pose_specs = (
+        PoseSpec("x", False, "m"),
+        PoseSpec("y", False, "m"),
+        PoseSpec("z", False, "m"),
+        PoseSpec("alpha", True, "rad"),
+        PoseSpec("beta", True, "rad"),
+        PoseSpec("gamma", True, "rad"),
+    )
     complex_coordinate = "gamma"
     planar = False
     length_unit = "m"
@@ -434,7 +442,7 @@ class Stewart(Robot):
         hi: tuple[float, float] = (0.15, 0.81),
         samples: int = 60,
         collisions: bool = True,
-    ) -> dict[str, Any]:
+    ) -> WorkspaceSlice:
         """Constant-orientation workspace slice: the two pose coordinates ``axes`` on a
         ``samples x samples`` grid, the others from ``pose (6,)``. Returns ``u``, ``v``
         (grid axes), ``inside`` (bool ``(samples, samples)``: legs within limits and, with
@@ -456,13 +464,7 @@ class Stewart(Robot):
         hit = np.zeros_like(within)
         if collisions:
             hit[within] = C.collides(g.A, g.B, X[within])
-        return {
-            "u": u,
-            "v": v,
-            "inside": within & ~hit,
-            "colliding": hit,
-            "boundary": zero_contours(margin, u, v),
-        }
+        return WorkspaceSlice(u, v, within & ~hit, colliding=hit, boundary=zero_contours(margin, u, v))
 
     def joint_positions_table(self, g: StewartGeometry) -> list[list[float]]:
         """Rows ``[ax, ay, az, bx, by, bz]`` per leg (the lab's editable table)."""

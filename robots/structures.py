@@ -38,9 +38,9 @@ def _foot_on_top(x: float, y: float, z: float, yaw: float = 0.0) -> tuple[tuple[
 
 
 def _beam(name: str, lo: tuple[float, float, float], hi: tuple[float, float, float]) -> Box:
-    c = tuple(0.5 * (a + b) for a, b in zip(lo, hi, strict=True))
-    s = tuple(b - a for a, b in zip(lo, hi, strict=True))
-    return Box(name, c, s, role="structure")  # type: ignore[arg-type]
+    c = (0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2]))
+    s = (hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2])
+    return Box(name, c, s, role="structure")
 
 
 STRUCTURES = ("fig-5.4", "fig-5.13", "fig-7.19")
@@ -59,7 +59,7 @@ def structure(name: str, width: float = 22.0, height: float = 22.0, reach: float
     hh = check_positive(height, "structure.height")
     L, top = 90.0, 70.0  # beams end close to the robot so the lab's boards stay clear
     if name == "fig-5.4":
-        beams = (
+        beams: tuple[Box, ...] = (
             _beam("b1", (-L, -w / 2, -hh), (reach + hh, w / 2, 0.0)),
             _beam("b2", (reach, -w / 2, 0.0), (reach + hh, w / 2, top)),
         )

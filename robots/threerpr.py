@@ -27,17 +27,31 @@ from robots._base import (
     IKSolutions,
     JointSpec,
     Polygon,
+    PoseSpec,
     Primitive,
     Segment,
     SingularityCurve,
     Sphere,
     vec3,
 )
+from robots._contracts import CuspFinder, PlanarWorkspace, PlanarWorkspaceMap, SliceSingularities
 from robots._params import param
 from robots._planar import PlatformFrameXYPhi, check_options, choice, float_value, int_value, polylines
 from robots._planning import PlanningRobot
 
 GAMMA_NAMES = ("0-", "0+", "pi+", "pi-")
+
+
+@dataclass(frozen=True)
+class AnalyticOverlays:
+    """Fig. 3.17a (flat designs): the gamma-curves (3.44), (3.47) by name, joint polylines
+    ``(k, 3)``; the points ``(m, 3)`` where each crosses the slice plane; and the pi- and
+    0-hyperboloids (3.42), (3.45) cut by it, joint polylines ``(k, 3)``."""
+
+    gamma: Mapping[str, np.ndarray]
+    gamma_points: Mapping[str, np.ndarray]
+    pi_hyperboloid: list[np.ndarray]
+    zero_hyperboloid: list[np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -94,7 +108,13 @@ class ThreeRPRGeometry:
         )
 
 
-class ThreeRPR(PlatformFrameXYPhi, PlanningRobot):
+class ThreeRPR(
+    PlatformFrameXYPhi,
+    PlanningRobot[ThreeRPRGeometry],
+    SliceSingularities[ThreeRPRGeometry],
+    CuspFinder[ThreeRPRGeometry],
+    PlanarWorkspace[ThreeRPRGeometry],
+):
     kind = "3rpr"
     name = "3RPR planar robot (general and analytic)"
     Geometry = ThreeRPRGeometry
@@ -108,8 +128,11 @@ class ThreeRPR(PlatformFrameXYPhi, PlanningRobot):
         "general": ThreeRPRGeometry(c2=1.0, c3=0.4, d3=0.8, l2=0.7, l3=0.6, beta=0.9),
     }
     joint_names = ("rho1", "rho2", "rho3")
-    pose_names = ("x", "y", "phi")
-    pose_angular = (False, False, True)
+    pose_specs = (
+        PoseSpec("x", False, "u"),
+        PoseSpec("y", False, "u"),
+        PoseSpec("phi", True, "rad"),
+    )
     complex_coordinate = "phi"
     planar = True
 
@@ -216,7 +239,7 @@ class ThreeRPR(PlatformFrameXYPhi, PlanningRobot):
         """Cusps ``(m, 3)`` (joints; triple FK solutions) of the slice rho_fixed = value."""
         return K.cusps(g.g, fixed, value, K.slice_curves(g.g, fixed, value, n))[0]
 
-    def analytic_overlays(self, g: ThreeRPRGeometry, fixed: int, value: float) -> dict[str, Any]:
+    def analytic_overlays(self, g: ThreeRPRGeometry, fixed: int, value: float) -> AnalyticOverlays:
         """Flat designs only: the gamma-curves (3.44), (3.47) as joint polylines ``(k, 3)``
         with the points where they cross the slice plane, and the pi- and 0-hyperboloids
         (3.42), (3.45) cut by the slice plane (fig. 3.17a)."""
@@ -232,12 +255,12 @@ class ThreeRPR(PlatformFrameXYPhi, PlanningRobot):
             i = np.nonzero(np.sign(d[:-1]) != np.sign(d[1:]))[0]
             t = d[i] / (d[i] - d[i + 1])
             points[name] = c[i] + t[:, None] * (c[i + 1] - c[i])
-        return {
-            "gamma": gammas,
-            "gamma_points": points,
-            "pi_hyperboloid": K.hyperboloid_slice(g.g, "pi", fixed, value, span),
-            "zero_hyperboloid": K.hyperboloid_slice(g.g, "0", fixed, value, span),
-        }
+        return AnalyticOverlays(
+            gammas,
+            points,
+            K.hyperboloid_slice(g.g, "pi", fixed, value, span),
+            K.hyperboloid_slice(g.g, "0", fixed, value, span),
+        )
 
     def transition_path(self, name: str, steps: int = 240) -> np.ndarray:
         """Joints ``(steps, 3)`` of trajectory t0 (3.48) (``name='t0'``) or of the circle of
@@ -249,7 +272,7 @@ class ThreeRPR(PlatformFrameXYPhi, PlanningRobot):
             return K.trajectory_rho2(theta)
         raise FieldError("path", "must be 't0' or 'rho2-circle'")
 
-    def planar_workspace(self, g: ThreeRPRGeometry, phi: float | None, n: int = 121) -> dict[str, Any]:
+    def planar_workspace(self, g: ThreeRPRGeometry, phi: float | None, n: int = 121) -> PlanarWorkspaceMap:
         """Constant-orientation (``phi``) or reachable (``phi=None``) workspace of B for the
         joint limits (figs. 4.10a-b), its border and, at constant orientation, the
         parallel-singularity conic."""
@@ -260,13 +283,7 @@ class ThreeRPR(PlatformFrameXYPhi, PlanningRobot):
             if phi is not None
             else []
         )
-        return {
-            "x": x,
-            "y": y,
-            "mask": mask,
-            "boundary": K.workspace_boundary(mask, x, y),
-            "singular": sing,
-        }
+        return PlanarWorkspaceMap(x, y, mask, K.workspace_boundary(mask, x, y), sing)
 
     def extra_verbs(self) -> Mapping[str, Callable[[Any, Mapping[str, Any]], dict[str, Any]]]:
         return {
@@ -331,19 +348,19 @@ class ThreeRPR(PlatformFrameXYPhi, PlanningRobot):
         w = self.planar_workspace(g, phi, int_value(body, "samples", 121, 32, 301))
         return {
             "phi": phi,
-            "boundary": polylines(w["boundary"]),
-            "singular": polylines(w["singular"]),
-            "area": float(w["mask"].sum() * (w["x"][1] - w["x"][0]) * (w["y"][1] - w["y"][0])),
+            "boundary": polylines(w.boundary),
+            "singular": polylines(w.singular),
+            "area": w.area,
         }
 
     def _verb_analytic(self, g: ThreeRPRGeometry, body: Mapping[str, Any]) -> dict[str, Any]:
         fixed, value, _ = self.slice_options(g, body)
         o = self.analytic_overlays(g, fixed, value)
         return {
-            "gamma": {k: polylines([v])[0] for k, v in o["gamma"].items()},
-            "gamma_points": {k: polylines([v])[0] for k, v in o["gamma_points"].items()},
-            "pi_hyperboloid": polylines(o["pi_hyperboloid"]),
-            "zero_hyperboloid": polylines(o["zero_hyperboloid"]),
+            "gamma": {k: polylines([v])[0] for k, v in o.gamma.items()},
+            "gamma_points": {k: polylines([v])[0] for k, v in o.gamma_points.items()},
+            "pi_hyperboloid": polylines(o.pi_hyperboloid),
+            "zero_hyperboloid": polylines(o.zero_hyperboloid),
         }
 
     def _verb_transition(self, g: ThreeRPRGeometry, body: Mapping[str, Any]) -> dict[str, Any]:

@@ -19,12 +19,14 @@ from robots._base import (
     IKSolutions,
     JointSpec,
     Polygon,
+    PoseSpec,
     Primitive,
     Segment,
     SingularityCurve,
     Sphere,
     vec3,
 )
+from robots._contracts import CuspFinder, PlanarWorkspace, PlanarWorkspaceMap, SliceSingularities
 from robots._params import param
 from robots._planar import PlatformFrameXYPhi, check_options, choice, float_value, int_value, polylines
 from robots._planning import PlanningRobot
@@ -33,7 +35,8 @@ from robots._planning import PlanningRobot
 def _triple(value: Any, name: str) -> tuple[float, float, float]:
     if isinstance(value, str) or not hasattr(value, "__len__") or len(value) != 3:
         raise FieldError(f"geometry.{name}", "must be a list of 3 positive numbers")
-    return tuple(check_positive(v, f"geometry.{name}") for v in value)  # type: ignore[return-value]
+    a, b, c = (check_positive(v, f"geometry.{name}") for v in value)
+    return a, b, c
 
 
 @dataclass(frozen=True)
@@ -73,7 +76,13 @@ class ThreeRRRGeometry:
         )
 
 
-class ThreeRRR(PlatformFrameXYPhi, PlanningRobot):
+class ThreeRRR(
+    PlatformFrameXYPhi,
+    PlanningRobot[ThreeRRRGeometry],
+    SliceSingularities[ThreeRRRGeometry],
+    CuspFinder[ThreeRRRGeometry],
+    PlanarWorkspace[ThreeRRRGeometry],
+):
     kind = "3rrr"
     name = "3RRR planar robot"
     Geometry = ThreeRRRGeometry
@@ -82,8 +91,11 @@ class ThreeRRR(PlatformFrameXYPhi, PlanningRobot):
         "long-distal": ThreeRRRGeometry(a=(0.15, 0.15, 0.15), b=(0.3, 0.3, 0.3)),
     }
     joint_names = ("alpha1", "alpha2", "alpha3")
-    pose_names = ("x", "y", "phi")
-    pose_angular = (False, False, True)
+    pose_specs = (
+        PoseSpec("x", False, "m"),
+        PoseSpec("y", False, "m"),
+        PoseSpec("phi", True, "rad"),
+    )
     complex_coordinate = "phi"
     planar = True
     length_unit = "m"
@@ -176,13 +188,13 @@ class ThreeRRR(PlatformFrameXYPhi, PlanningRobot):
         starting inside the cusp's three-solution wedge (:func:`kinematics.threerrr.cusp_loop`)."""
         return K.cusp_loop(g.g, fixed, np.asarray(cusp, dtype=float), radius, steps)
 
-    def planar_workspace(self, g: ThreeRRRGeometry, phi: float | None, n: int = 121) -> dict[str, Any]:
+    def planar_workspace(self, g: ThreeRRRGeometry, phi: float | None, n: int = 121) -> PlanarWorkspaceMap:
         """Constant-orientation (``phi``) or reachable (``phi=None``) workspace of P
         (figs. 4.10a-b) and its border."""
         x, y, mask = K.workspace_grid(g.g, phi, n)
         from kinematics.threerpr import workspace_boundary
 
-        return {"x": x, "y": y, "mask": mask, "boundary": workspace_boundary(mask, x, y)}
+        return PlanarWorkspaceMap(x, y, mask, workspace_boundary(mask, x, y))
 
     def extra_verbs(self) -> Mapping[str, Callable[[Any, Mapping[str, Any]], dict[str, Any]]]:
         return {"planar-workspace": self._verb_planar_workspace, "cusps": self._verb_cusps}
@@ -193,8 +205,8 @@ class ThreeRRR(PlatformFrameXYPhi, PlanningRobot):
         w = self.planar_workspace(g, phi, int_value(body, "samples", 121, 32, 301))
         return {
             "phi": phi,
-            "boundary": polylines(w["boundary"]),
-            "area": float(w["mask"].sum() * (w["x"][1] - w["x"][0]) * (w["y"][1] - w["y"][0])),
+            "boundary": polylines(w.boundary),
+            "area": w.area,
         }
 
     def _verb_cusps(self, g: ThreeRRRGeometry, body: Mapping[str, Any]) -> dict[str, Any]:

@@ -38,10 +38,16 @@ class JobPlan(Protocol):
     #: sizes, saves and loads the results for the result store
     codec: ClassVar[ResultCodec]
     __dataclass_fields__: ClassVar[dict[str, Any]]
-    #: the run must end within this many seconds (the worker shortens it to the deadline)
-    time_budget_s: float
-    #: wall-clock time (``time.time()``) by which the run must end; set by the manager
-    deadline: float | None
+
+    @property
+    def time_budget_s(self) -> float:
+        """The run must end within this many seconds (the worker shortens it to the deadline)."""
+        ...
+
+    @property
+    def deadline(self) -> float | None:
+        """Wall-clock time (``time.time()``) by which the run must end; set by the manager."""
+        ...
 
     def run(self, progress: ProgressFn | None, cancel: CancelFn | None) -> Any:
         """Compute the result (on a worker), reporting progress and polling ``cancel``."""

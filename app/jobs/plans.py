@@ -75,16 +75,21 @@ class WorkspacePlan:
         return X.export_workspace(result, self, fmt, subset)
 
 
+def _box_entry(box: Mapping[str, Any], name: str) -> list[Any]:
+    """``box.<name>``: a non-empty list with one entry per workspace axis (else FieldError)."""
+    v = box.get(name)
+    if not isinstance(v, list | tuple) or not v:
+        raise FieldError(f"box.{name}", "required: a list with one entry per workspace axis")
+    return list(v)
+
+
 def plan_workspace(kind: str, body: Mapping[str, Any]) -> WorkspacePlan:
     """Validate a workspace request (the JSON of ``POST /robots/{kind}/workspace``, already
     structurally checked by pydantic); FieldError names the offending field."""
     robot = robots.get(kind)
     g = robot.geometry(body.get("geometry"))
     box = body.get("box") or {}
-    lo, hi, cells = box.get("min"), box.get("max"), box.get("cells")
-    for name, v in (("min", lo), ("max", hi), ("cells", cells)):
-        if not isinstance(v, list | tuple) or not v:
-            raise FieldError(f"box.{name}", "required: a list with one entry per workspace axis")
+    lo, hi, cells = (_box_entry(box, name) for name in ("min", "max", "cells"))
     spec = WorkspaceSpec(
         type=body.get("type", "reachable"),
         orientation=body.get("orientation"),
@@ -221,7 +226,7 @@ def workspace_modes(kind: str, geometry: Mapping[str, Any] | None = None) -> lis
             spec = WorkspaceSpec(
                 type="constant-orientation",
                 orientation=orientation,
-                constraint=constraint,  # type: ignore[arg-type]
+                constraint=constraint,
                 box_lo=(0.0,) * len(axes),
                 box_hi=(1.0,) * len(axes),
             )

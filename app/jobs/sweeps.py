@@ -77,7 +77,7 @@ def suggest_sweep_box(
     }
 
 
-def sweep_values(start: float, stop: float, count: int, max_count: int = MAX_SWEEP_VALUES) -> list[float]:
+def sweep_values(start: float, stop: float, count: float, max_count: int = MAX_SWEEP_VALUES) -> list[float]:
     """``count`` evenly spaced values from ``start`` to ``stop`` (both included), for a sweep
     typed as a range; FieldError names ``from``, ``to`` or ``count``."""
     for name, v in (("from", start), ("to", stop)):

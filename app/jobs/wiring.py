@@ -33,3 +33,4 @@ def install(api: FastAPI, settings: Settings, manager: JobManager | None = None)
     api.state.jobs = jobs
     api.include_router(jobs_router.router, prefix="/api/v1")
     api.include_router(jobs_router.robot_router, prefix="/api/v1")
+    return jobs

@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -22,7 +22,7 @@ from app.lab import layout
 from app.lab.boards import Board
 from app.lab.draw import RobotDrawing, label_color
 from app.lab.geometry_tab import GeometryTab
-from app.lab.guard import SyncGuard
+from app.lab.guard import SyncGuard, set_value
 from kinematics import FieldError, tracking
 from robots import Box, FKSolutions, Polygon, Primitive, Robot, Segment
 
@@ -81,6 +81,7 @@ class Session:
         self._drawing: RobotDrawing | None = None
         self._ghosts: list[RobotDrawing] = []
         self._ghost_handles: list[viser.IcosphereHandle] = []
+        self._ghost_labels: list[int] = []  #: the mode label each ghost handle selects
         self._listeners: list[Callable[[set[str]], None]] = []
         self._slider_moves = 0  #: slider events not yet drawn (coalesced under the lock)
         try:
@@ -176,11 +177,11 @@ class Session:
             tag = "" if ik.real[i] else " (complex)"
             if ik.real[i] and not ik.within_limits[i]:
                 tag = " (outside limits)"
-            labels.append(f"{i + 1}{tag}")
+            labels.append(f"{self.robot.working_mode_label(i)}{tag}")
         with self._syncing:
             if tuple(self.wm_dropdown.options) != tuple(labels):
                 self.wm_dropdown.options = labels
-            self.wm_dropdown.value = labels[self.working_mode]
+            set_value(self.wm_dropdown, labels[self.working_mode])
 
     def select(self, label: int) -> None:
         """Choose the displayed assembly mode (a real solution; complex ones are shown
@@ -345,17 +346,17 @@ class Session:
                 color=label_color(label),
                 subdivisions=2,
             )
-            h._label = label  # type: ignore[attr-defined]
 
             @h.on_click
-            def _(_e: object, h: viser.IcosphereHandle = h) -> None:
-                self.select(h._label)  # type: ignore[attr-defined]
+            def _(_e: object, i: int = i) -> None:
+                self.select(self._ghost_labels[i])
 
             self._ghost_handles.append(h)
+            self._ghost_labels.append(label)
         h = self._ghost_handles[i]
-        h._label = label  # type: ignore[attr-defined]
+        self._ghost_labels[i] = label
         h.color = label_color(label)
-        h.position = tuple(float(v) for v in position)
+        h.position = _xyz(position)
         h.visible = True
 
     def _update_gui(self) -> None:
@@ -363,14 +364,14 @@ class Session:
         with self._syncing:
             for h, v in zip(self.joint_sliders, self.q, strict=True):
                 if abs(h.value - v) > 1e-12:
-                    h.value = float(v)
+                    set_value(h, float(v))
             options = [self.solution_label(i) for i in range(self.fk.count)]
             if tuple(self.mode_dropdown.options) != tuple(options):
                 self.mode_dropdown.options = options
-            self.mode_dropdown.value = options[self.selected]
+            set_value(self.mode_dropdown, options[self.selected])
             x = self.x
-            for h, v in zip(self.pose_numbers, np.real(x), strict=True):
-                h.value = round(float(v), 4)
+            for number, v in zip(self.pose_numbers, np.real(x), strict=True):
+                set_value(number, round(float(v), 4))
             real = bool(self.fk.real[self.order[self.selected]])
             n_real = len(self.real_labels)
             warn = "" if real else " — **complex: no physical posture (real parts drawn)**"
@@ -392,9 +393,9 @@ class Session:
         # status line, and the robot and plots are framed above it.
         self.mobile = self.viewport().width < layout.MOBILE_MAX_PX
         if self.mobile:
-            self.tabs = gui.add_panel()
+            self.tabs: viser.PanelHandle | viser.GuiTabGroupHandle = gui.add_panel()
             self.status_md = gui.add_markdown("")
-            top = self.tabs.add_tab("Robot")
+            top: viser.GuiTabHandle | viser.GuiFolderHandle = self.tabs.add_tab("Robot")
         else:
             top = gui.add_folder("Robot", order=0)
         with top:
@@ -428,9 +429,9 @@ class Session:
         with ik_tab:
             self.pose_numbers = []
             for name in self.robot.pose_names:
-                h = gui.add_number(name, 0.0, step=0.001)
-                h.on_update(self._on_pose_number)
-                self.pose_numbers.append(h)
+                number = gui.add_number(name, 0.0, step=0.001)
+                number.on_update(self._on_pose_number)
+                self.pose_numbers.append(number)
             self.wm_dropdown = gui.add_dropdown("Working mode", ["1"])
             self.drag_checkbox = gui.add_checkbox("Drag the platform", False)
         self.geometry_error = ""  #: why the last design was refused, in words
@@ -530,7 +531,7 @@ class Session:
         if view not in ("Robot", "All") and not self.view_boards(view):
             return None
         lay = self.view_layout(view)
-        return lay.position, lay.look_at, tuple(float(v) for v in lay.up)  # type: ignore[return-value]
+        return lay.position, lay.look_at, _xyz(lay.up)
 
     def _apply_view(self) -> None:
         """Lay the chosen view out: place its boards, hide the others, move the camera."""
@@ -552,9 +553,9 @@ class Session:
     def _send_camera(self, lay: layout.ViewLayout) -> None:
         cam = self.client.camera
         # viser keeps look_at - position when the position is set: position first.
-        cam.up_direction = tuple(float(v) for v in lay.up)
-        cam.position = tuple(float(v) for v in lay.position)
-        cam.look_at = tuple(float(v) for v in lay.look_at)
+        cam.up_direction = _xyz(lay.up)
+        cam.position = _xyz(lay.position)
+        cam.look_at = _xyz(lay.look_at)
 
     def _reverted_to_initial_camera(self) -> bool:
         """A tab still starting up applies the server's initial camera (which framed the first
@@ -575,7 +576,7 @@ class Session:
             return
         if self._reverted_to_initial_camera():
             with self.client.atomic():
-                self._send_camera(self._last_layout)  # type: ignore[arg-type]
+                self._send_camera(self._last_layout)
             return
         if self.viewport() != getattr(self, "_laid_out_for", None):
             self._apply_view()
@@ -626,7 +627,7 @@ class Session:
             frame = self.robot.ee_frame(self.g, np.real(self.x))
             if frame is None:
                 self.notify("This robot has no draggable end effector; type the pose instead.")
-                self.drag_checkbox.value = False
+                set_value(self.drag_checkbox, False)
                 return
             pos, wxyz = frame
             axes, rot = self.robot.ee_dofs
@@ -651,7 +652,7 @@ class Session:
                     # the platform the IK solved for
                     frame = self.robot.ee_frame(self.g, np.real(self.x))
                     if frame is not None:
-                        h.position, h.wxyz = (tuple(float(v) for v in a) for a in frame)
+                        h.position, h.wxyz = (np.asarray(a, dtype=float) for a in frame)
 
             self._drag_handle = h
         elif self._drag_handle is not None:
@@ -662,7 +663,7 @@ class Session:
         g = self.robot.presets[self.preset_dropdown.value]
         with self._syncing:
             for k, h in self.geometry_numbers.items():
-                h.value = float(getattr(g, k))
+                set_value(h, float(getattr(g, k)))
         self.q = self.robot.home(g)
         self.set_geometry(g)
         self.set_joints(self.robot.home(g))
@@ -712,7 +713,7 @@ def _slider_scale(lo: float, hi: float) -> tuple[float, float, float, int]:
 
 def _bbox(prims: list[Primitive]) -> tuple[np.ndarray, np.ndarray]:
     """Axis-aligned bounds (lo, hi) of a drawing's points, padded by the ball radii."""
-    pts = []
+    pts: list[Sequence[float] | np.ndarray] = []
     for p in prims:
         if isinstance(p, Segment):
             pts += [p.start, p.end]
@@ -743,3 +744,8 @@ def _anchor(prims: list[Primitive]) -> np.ndarray:
     if not pts:
         pts = [p.end for p in prims if isinstance(p, Segment)][-1:]
     return np.mean(np.array(pts, dtype=float), axis=0)
+
+
+def _xyz(v: Sequence[float] | np.ndarray) -> tuple[float, float, float]:
+    """A 3-vector as a tuple of floats (viser skips re-sending an unchanged tuple)."""
+    return float(v[0]), float(v[1]), float(v[2])

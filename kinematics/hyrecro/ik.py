@@ -29,7 +29,7 @@ def is_case2(T: np.ndarray) -> np.ndarray:
     return np.hypot(T[..., 2, 0], T[..., 2, 1]) <= CASE2_TOL
 
 
-def phi_difference_B(T: np.ndarray, sigma1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def phi_difference_B(T: np.ndarray, sigma1: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
     """(s_B, c_B) = sin, cos of phi_1B - phi_2B in Case 1, thesis eqs. (5.55)-(5.56)."""
     R31, R32 = T[..., 2, 0], T[..., 2, 1]
     n = np.hypot(R31, R32)
@@ -60,9 +60,9 @@ def _hip_and_leg_A(
     s1: np.ndarray,
     c1: np.ndarray,
     yB: np.ndarray,
-    sB: np.ndarray,
-    cB: np.ndarray,
-    sigma2: np.ndarray,
+    sB: np.ndarray | float,
+    cB: np.ndarray | float,
+    sigma2: np.ndarray | float,
     complex_continuation: bool,
 ) -> dict[str, np.ndarray]:
     """The closed-form core of the general IK in sine/cosine form (no angles), shared by
@@ -102,8 +102,8 @@ def solve_intermediate(
     T: np.ndarray,
     phi1B: np.ndarray,
     yB: np.ndarray,
-    sigma1: np.ndarray,
-    sigma2: np.ndarray,
+    sigma1: np.ndarray | float,
+    sigma2: np.ndarray | float,
     phi2B: np.ndarray | None = None,
 ) -> Intermediate:
     """General IK up to y_1A, y_1B, thesis eqs. (5.41)-(5.72), batched over ``T``
@@ -191,10 +191,10 @@ def inverse(
     T: np.ndarray,
     phi1B: np.ndarray,
     yB: np.ndarray,
-    y1A: np.ndarray,
-    y1B: np.ndarray,
-    sigma1: np.ndarray,
-    sigma2: np.ndarray,
+    y1A: np.ndarray | float,
+    y1B: np.ndarray | float,
+    sigma1: np.ndarray | float,
+    sigma2: np.ndarray | float,
     phi2B: np.ndarray | None = None,
 ) -> Inverse:
     """General IK, thesis 5.4.3: :func:`solve_intermediate`, then y_2j = y_j + h - y_1j

@@ -33,7 +33,12 @@ class PSIK:
 
 
 def psik(
-    g: Geometry, fixed_foot: str, mu: np.ndarray, omega: np.ndarray, y1: np.ndarray, y2: np.ndarray
+    g: Geometry,
+    fixed_foot: str,
+    mu: np.ndarray | float,
+    omega: np.ndarray | float,
+    y1: np.ndarray | float,
+    y2: np.ndarray | float,
 ) -> PSIK:
     """Planar Symmetric IK, thesis eqs. (5.20)-(5.29), with decision variables (y_1j, y_2j).
 
@@ -77,7 +82,7 @@ def psik(
     return PSIK(joints=q, phi1=phi1, phi2=phi2, real=real, feasible=real & ok_len & ok_ws)
 
 
-def psik_pose(g: Geometry, mu: np.ndarray, omega: np.ndarray) -> np.ndarray:
+def psik_pose(g: Geometry, mu: np.ndarray | float, omega: np.ndarray | float) -> np.ndarray:
     """T_{k/j} of a PSIK posture, thesis eq. (5.23): ``(*batch, 4, 4)``."""
     mu, omega = np.broadcast_arrays(np.asarray(mu, dtype=float), np.asarray(omega, dtype=float))
     c, s = np.cos(2 * omega), np.sin(2 * omega)
