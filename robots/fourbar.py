@@ -21,6 +21,7 @@ from robots._base import (
     FKSolutions,
     IKSolutions,
     JointSpec,
+    PoseSpec,
     Primitive,
     Robot,
     Segment,
@@ -66,7 +67,7 @@ class FourBarGeometry:
         return self.input - 1
 
 
-class FourBar(Robot):
+class FourBar(Robot[FourBarGeometry]):
     kind = "4bar"
     name = "Four-bar mechanism"
     Geometry = FourBarGeometry
@@ -83,8 +84,11 @@ class FourBar(Robot):
         "change-point": FourBarGeometry(l0=2.0, l1=1.0, l2=2.0, l3=1.0),
     }
     joint_names = ("theta_in",)
-    pose_names = ("theta1", "theta2", "theta3")
-    pose_angular = (True, True, True)
+    pose_specs = (
+        PoseSpec("theta1", True, "rad"),
+        PoseSpec("theta2", True, "rad"),
+        PoseSpec("theta3", True, "rad"),
+    )
     #: the rocker angle in the complex plane (with input theta3 both solutions share it: the
     #: plane then shows one real point, the two modes differ in theta1 and theta2)
     complex_coordinate = "theta3"

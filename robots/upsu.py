@@ -26,6 +26,7 @@ from robots._base import (
     IKSolutions,
     JointSpec,
     Polygon,
+    PoseSpec,
     Primitive,
     Robot,
     Segment,
@@ -94,7 +95,7 @@ def _constraint_grid(g: UPSUGeometry, n: int) -> tuple[np.ndarray, np.ndarray]:
     return t, e
 
 
-class UPSU(Robot):
+class UPSU(Robot[UPSUGeometry]):
     kind = "2ups-u"
     name = "2UPS-U orientation mechanism"
     Geometry = UPSUGeometry
@@ -105,8 +106,10 @@ class UPSU(Robot):
         "perturbed": UPSUGeometry(a1y=0.05, a1z=0.02, a2y=-0.04, a2z=0.03),
     }
     joint_names = ("d1", "d2")
-    pose_names = ("alpha", "beta")
-    pose_angular = (True, True)
+    pose_specs = (
+        PoseSpec("alpha", True, "rad"),
+        PoseSpec("beta", True, "rad"),
+    )
     complex_coordinate = "beta"
     planar = False
     #: ~0.25 ms per row (eight companion eigenvalues and Newton): a REST batch stays ~5 s
