@@ -1,0 +1,304 @@
+"""Compiled inner loops of the barrier search (numba), each with a reference implementation
+in plain numpy/scipy that ``tests/kinematics/test_barriers.py`` compares against.
+
+- :func:`box_components`: the connected components of the box graph of Algorithm 6 (two
+  samples adjacent when they differ by at most 1 along every scaled axis), by
+  sweep-and-prune along the first axis and union-find; the same graph as the kd-tree
+  ``query_pairs(1, p=inf)`` of :func:`kinematics.barriers.clustering.cluster_reference`.
+- :func:`box_match`: Omega of Algorithm 7 (x of t_a matched with every y of t_b inside its
+  box of per-axis half-sizes ``half[x]``), against t_b bucketed along the first two axes.
+- :func:`min_norm_rates`: (7.5)-(7.7), the minimum-norm dtheta/dt with the passive
+  rates left free, by Gaussian elimination of [df/dtheta df/dpsi | -df/dt] (the numpy
+  reference is the projector and pseudo-inverse of :func:`kinematics.barriers.matching.
+  joint_rates_reference`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+#: relative pivot tolerance of the elimination in :func:`min_norm_rates`
+PIVOT_TOL = 1e-10
+
+
+@njit(cache=True)
+def _find(parent: np.ndarray, i: int) -> int:
+    while parent[i] != i:
+        parent[i] = parent[parent[i]]
+        i = parent[i]
+    return i
+
+
+@njit(cache=True)
+def _components(u: np.ndarray, order: np.ndarray) -> np.ndarray:
+    n, d = u.shape
+    parent = np.arange(n)
+    for a in range(n):
+        i = order[a]
+        for b in range(a + 1, n):
+            j = order[b]
+            if u[j, 0] - u[i, 0] > 1.0 + 1e-12:
+                break
+            close = True
+            for k in range(1, d):
+                if abs(u[j, k] - u[i, k]) > 1.0 + 1e-12:
+                    close = False
+                    break
+            if close:
+                ri = _find(parent, i)
+                rj = _find(parent, j)
+                if ri != rj:
+                    parent[max(ri, rj)] = min(ri, rj)
+    labels = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        labels[i] = _find(parent, i)
+    return labels
+
+
+def box_components(u: np.ndarray) -> tuple[int, np.ndarray]:
+    """(count, labels) of the box graph of the scaled samples ``u (N, n)``, labels numbered
+    in order of their first sample (line 5 of Algorithm 6)."""
+    u = np.ascontiguousarray(u, dtype=float)
+    if len(u) == 0:
+        return 0, np.zeros(0, dtype=np.int64)
+    roots = _components(u, np.argsort(u[:, 0], kind="stable"))
+    _, first, inverse = np.unique(roots, return_index=True, return_inverse=True)
+    rank = np.empty(len(first), dtype=np.int64)
+    rank[np.argsort(first)] = np.arange(len(first))
+    return len(first), rank[inverse.ravel()]
+
+
+@njit(cache=True)
+def _match(
+    u_a: np.ndarray,
+    half: np.ndarray,
+    labels_a: np.ndarray,
+    u_b: np.ndarray,
+    labels_b: np.ndarray,
+    cell_b: np.ndarray,
+    starts: np.ndarray,
+    c_lo: int,
+    omega: np.ndarray,
+) -> None:
+    n_cells = starts.shape[0] - 1
+    d = u_b.shape[1]
+    for i in range(u_a.shape[0]):
+        la = labels_a[i]
+        first = max(int(np.floor(u_a[i, 0] - half[i, 0] - 1e-12)) - c_lo, 0)
+        last = min(int(np.floor(u_a[i, 0] + half[i, 0] + 1e-12)) - c_lo, n_cells - 1)
+        lo1 = u_a[i, 1] - half[i, 1] - 1e-12
+        hi1 = u_a[i, 1] + half[i, 1] + 1e-12
+        for c in range(first, last + 1):
+            a0, a1 = starts[c], starts[c + 1]
+            if a0 == a1:
+                continue
+            j = a0 + np.searchsorted(u_b[a0:a1, 1], lo1)
+            while j < a1 and u_b[j, 1] <= hi1:
+                lb = labels_b[j]
+                if not omega[la, lb]:
+                    inside = abs(u_b[j, 0] - u_a[i, 0]) <= half[i, 0] + 1e-12
+                    k = 2
+                    while inside and k < d:
+                        inside = abs(u_b[j, k] - u_a[i, k]) <= half[i, k] + 1e-12
+                        k += 1
+                    if inside:
+                        omega[la, lb] = True
+                j += 1
+
+
+def box_match(
+    u_a: np.ndarray,
+    half: np.ndarray,
+    labels_a: np.ndarray,
+    count_a: int,
+    u_b: np.ndarray,
+    labels_b: np.ndarray,
+    count_b: int,
+    axes: tuple[int, int] = (0, 1),
+) -> np.ndarray:
+    """Omega ``(count_a, count_b)``: manifold labels_a[x] meets labels_b[y] when |y - x| <=
+    half[x] along every axis (scaled samples ``u_a (N_a, n)``, ``u_b (N_b, n)``, n >= 2).
+
+    The samples of t_b are bucketed in unit slabs of the axis ``axes[0]`` and sorted along
+    ``axes[1]`` inside each slab, so a box visits only the slabs it overlaps and, in each, the
+    run of samples inside its range along the second axis (choose two axes that are not
+    functions of each other, e.g. not cos and sin of one angle)."""
+    omega = np.zeros((count_a, count_b), dtype=np.bool_)
+    if count_a == 0 or count_b == 0:
+        return omega
+    perm = [axes[0], axes[1]] + [k for k in range(u_a.shape[1]) if k not in axes]
+    u_a, half, u_b = u_a[:, perm], half[:, perm], u_b[:, perm]
+    cell = np.floor(u_b[:, 0]).astype(np.int64)
+    order = np.lexsort((u_b[:, 1], cell))
+    cell = cell[order]
+    c_lo = int(cell[0])
+    starts = np.searchsorted(cell, np.arange(c_lo, int(cell[-1]) + 2))
+    _match(
+        np.ascontiguousarray(u_a, dtype=float),
+        np.ascontiguousarray(half, dtype=float),
+        np.ascontiguousarray(labels_a, dtype=np.int64),
+        np.ascontiguousarray(u_b[order], dtype=float),
+        np.ascontiguousarray(labels_b[order], dtype=np.int64),
+        cell,
+        starts.astype(np.int64),
+        c_lo,
+        omega,
+    )
+    return omega
+
+
+@njit(cache=True)
+def _solve_small(a: np.ndarray, b: np.ndarray, x: np.ndarray) -> None:
+    """x = a^-1 b in place (``a``, ``b`` overwritten) for a small symmetric positive
+    semi-definite ``a`` (Gaussian elimination with partial pivoting; a zero pivot drops that
+    unknown)."""
+    r = a.shape[0]
+    m = b.shape[1]
+    for j in range(r):
+        best = j
+        for i in range(j + 1, r):
+            if abs(a[i, j]) > abs(a[best, j]):
+                best = i
+        if best != j:
+            for k in range(r):
+                tmp = a[j, k]
+                a[j, k] = a[best, k]
+                a[best, k] = tmp
+            for k in range(m):
+                tmp = b[j, k]
+                b[j, k] = b[best, k]
+                b[best, k] = tmp
+        if abs(a[j, j]) <= 1e-300:
+            continue
+        for i in range(j + 1, r):
+            f = a[i, j] / a[j, j]
+            for k in range(j, r):
+                a[i, k] -= f * a[j, k]
+            for k in range(m):
+                b[i, k] -= f * b[j, k]
+    for j in range(r - 1, -1, -1):
+        for k in range(m):
+            x[j, k] = 0.0
+        if abs(a[j, j]) <= 1e-300:
+            continue
+        for k in range(m):
+            acc = b[j, k]
+            for i in range(j + 1, r):
+                acc -= a[j, i] * x[i, k]
+            x[j, k] = acc / a[j, j]
+
+
+@njit(cache=True)
+def _rates(f_theta: np.ndarray, f_psi: np.ndarray, f_t: np.ndarray, out: np.ndarray) -> None:
+    N, n_eq, n = f_theta.shape
+    p = f_psi.shape[2]
+    m = f_t.shape[2]
+    cols = n + p
+    w = np.empty((n_eq, cols + m))
+    pivot_col = np.empty(n_eq, dtype=np.int64)
+    is_pivot = np.empty(cols, dtype=np.bool_)
+    null = np.empty((cols, cols))
+    x = np.empty((cols, m))
+    gram_all = np.zeros((cols, cols))
+    rhs_all = np.zeros((cols, m))
+    coef_all = np.zeros((cols, m))
+    for s in range(N):
+        scale = 0.0
+        for i in range(n_eq):
+            for j in range(n):
+                w[i, j] = f_theta[s, i, j]
+                scale = max(scale, abs(w[i, j]))
+            for j in range(p):
+                w[i, n + j] = f_psi[s, i, j]
+                scale = max(scale, abs(w[i, n + j]))
+            for j in range(m):
+                w[i, cols + j] = -f_t[s, i, j]
+        tol = PIVOT_TOL * max(scale, 1e-300)
+        # reduced row echelon form, partial pivoting column by column
+        row = 0
+        for j in range(cols):
+            is_pivot[j] = False
+            if row == n_eq:
+                continue
+            best = row
+            for i in range(row + 1, n_eq):
+                if abs(w[i, j]) > abs(w[best, j]):
+                    best = i
+            if abs(w[best, j]) <= tol:
+                continue
+            if best != row:
+                for k in range(cols + m):
+                    tmp = w[row, k]
+                    w[row, k] = w[best, k]
+                    w[best, k] = tmp
+            piv = w[row, j]
+            for k in range(cols + m):
+                w[row, k] /= piv
+            for i in range(n_eq):
+                if i != row and w[i, j] != 0.0:
+                    f = w[i, j]
+                    for k in range(cols + m):
+                        w[i, k] -= f * w[row, k]
+            pivot_col[row] = j
+            is_pivot[j] = True
+            row += 1
+        rank = row
+        # particular solutions (free variables zero) and the null basis
+        for j in range(cols):
+            for c in range(m):
+                x[j, c] = 0.0
+        for i in range(rank):
+            for c in range(m):
+                x[pivot_col[i], c] = w[i, cols + c]
+        r = 0
+        for f in range(cols):
+            if is_pivot[f]:
+                continue
+            for j in range(cols):
+                null[r, j] = 0.0
+            null[r, f] = 1.0
+            for i in range(rank):
+                null[r, pivot_col[i]] = -w[i, f]
+            r += 1
+        # minimum norm in theta: subtract the projection of x_theta on span(null_theta)
+        if r > 0:
+            gram = gram_all[:r, :r]
+            rhs = rhs_all[:r]
+            coef = coef_all[:r]
+            for a in range(r):
+                for b in range(r):
+                    acc = 0.0
+                    for j in range(n):
+                        acc += null[a, j] * null[b, j]
+                    gram[a, b] = acc
+                for c in range(m):
+                    acc = 0.0
+                    for j in range(n):
+                        acc += null[a, j] * x[j, c]
+                    rhs[a, c] = acc
+            _solve_small(gram, rhs, coef)
+            for j in range(n):
+                for c in range(m):
+                    acc = 0.0
+                    for a in range(r):
+                        acc += null[a, j] * coef[a, c]
+                    out[s, j, c] = x[j, c] - acc
+        else:
+            for j in range(n):
+                for c in range(m):
+                    out[s, j, c] = x[j, c]
+
+
+def min_norm_rates(f_theta: np.ndarray, f_psi: np.ndarray, f_t: np.ndarray) -> np.ndarray:
+    """dtheta/dt ``(N, n, m)`` of (7.7) from the Jacobians of (7.5)."""
+    N, _, n = f_theta.shape
+    out = np.empty((N, n, f_t.shape[2]))
+    if N:
+        _rates(
+            np.ascontiguousarray(f_theta, dtype=float),
+            np.ascontiguousarray(f_psi, dtype=float),
+            np.ascontiguousarray(f_t, dtype=float),
+            out,
+        )
+    return out

@@ -1,0 +1,282 @@
+"""Boundaries and interior barriers over a grid of task points (thesis 7.2.4, Algorithm 8).
+
+The box T is discretised into ``counts[i]`` points per task axis (lines 2-5). At every node g
+the manifolds are sampled (Algorithm 5) and clustered (Algorithm 6) (lines 6-8); every
+unordered pair {g, h} of 8-neighbours (3^m - 1 neighbours in m dimensions) is visited once
+(lines 12-16): if exactly one of M(g), M(h) is empty, a boundary point (g + h) / 2 is added to
+B (lines 17-18); if both are non-empty the manifolds are matched (Algorithm 7) and an interior
+barrier point is added to B_I where manifolds vanish or are created (lines 19-22).
+
+Forbidden directions (7.3.1, fig. 7.9): a manifold vanishing from g to h forbids the motion
+g -> h; one created from g to h forbids h -> g; a boundary forbids leaving the workspace.
+A pair where manifolds both vanish and are created gives a bidirectional barrier (two
+points, opposite directions).
+
+The grid is processed in strips of consecutive indices along the first task axis (the
+partition of fig. 7.9); a strip also samples the first row of the next strip (a halo) so
+that the pairs across strips are matched once, by the lower strip. Only two rows of node
+data are held at a time.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from itertools import product
+
+import numpy as np
+
+from kinematics.barriers.clustering import SIGMA_C, Clustered, cluster
+from kinematics.barriers.matching import MATCH_CAP, SIGMA_M, created, joint_rates, match, vanished
+from kinematics.barriers.sampling import RedundantProblem, sample_manifolds
+
+ProgressFn = Callable[[float], None]
+CancelFn = Callable[[], bool]
+
+
+class Cancelled(RuntimeError):
+    """The cancel callback asked to stop."""
+
+
+@dataclass(frozen=True)
+class TaskGrid:
+    """The grid G of Algorithm 8 (lines 2-5): ``counts[i]`` points from ``lower[i]`` to
+    ``upper[i]`` along each task axis."""
+
+    lower: tuple[float, ...]
+    upper: tuple[float, ...]
+    counts: tuple[int, ...]
+
+    def __post_init__(self) -> None:
+        if not (len(self.lower) == len(self.upper) == len(self.counts) >= 1):
+            raise ValueError("grid: lower, upper and counts need one entry per task axis")
+        for i, (lo, hi, c) in enumerate(zip(self.lower, self.upper, self.counts, strict=True)):
+            if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo):
+                raise ValueError(f"grid.upper[{i}]: must be finite and above lower")
+            if int(c) < 2:
+                raise ValueError(f"grid.counts[{i}]: at least 2 points per axis")
+
+    @property
+    def m(self) -> int:
+        return len(self.counts)
+
+    @property
+    def step(self) -> np.ndarray:
+        """Delta t_i of line 3."""
+        return (np.array(self.upper) - np.array(self.lower)) / (np.array(self.counts) - 1.0)
+
+    def axis(self, i: int) -> np.ndarray:
+        return np.linspace(self.lower[i], self.upper[i], self.counts[i])
+
+    def node(self, index: tuple[int, ...]) -> np.ndarray:
+        return np.array(self.lower) + self.step * np.array(index, dtype=float)
+
+
+@dataclass(frozen=True)
+class BarrierParams:
+    """Parameters of 7.3 (table 7.1): N_s^j (one for every axis), sigma_c, sigma_m, and the
+    cap of the matching box (:mod:`kinematics.barriers.matching`)."""
+
+    n_s: int = 200
+    sigma_c: float = SIGMA_C
+    sigma_m: float = SIGMA_M
+    cap: float = MATCH_CAP
+
+
+@dataclass(frozen=True)
+class BarrierPoints:
+    """Points of B and B_I: ``point (K, m)`` the midpoints (g + h) / 2, ``direction (K, m)``
+    the forbidden motion h - g (a grid step), ``interior (K,)`` True for B_I, False for B."""
+
+    point: np.ndarray
+    direction: np.ndarray
+    interior: np.ndarray
+
+    @staticmethod
+    def concat(parts: list[BarrierPoints], m: int) -> BarrierPoints:
+        if not parts:
+            return BarrierPoints(np.zeros((0, m)), np.zeros((0, m)), np.zeros(0, dtype=bool))
+        return BarrierPoints(
+            np.concatenate([p.point for p in parts]).reshape(-1, m),
+            np.concatenate([p.direction for p in parts]).reshape(-1, m),
+            np.concatenate([p.interior for p in parts]).astype(bool),
+        )
+
+
+@dataclass(frozen=True)
+class StripResult:
+    """Rows ``start .. start + len(counts) - 1`` (first task axis) of a grid: ``counts`` N(g)
+    per node (0 outside the workspace) and the barrier points of the pairs whose lower node
+    lies in these rows."""
+
+    start: int
+    counts: np.ndarray
+    barriers: BarrierPoints
+
+
+@dataclass(frozen=True)
+class BarrierResult:
+    """Algorithm 8 over a grid: N(g) per node ``counts (*grid.counts)`` (the workspace is
+    counts > 0), B and B_I as :class:`BarrierPoints`, and ``done (grid.counts[0],)`` the rows
+    computed (all True unless the run was cancelled: a partial result)."""
+
+    grid: TaskGrid
+    counts: np.ndarray
+    barriers: BarrierPoints
+    done: np.ndarray
+
+    @property
+    def boundary(self) -> BarrierPoints:
+        return _select(self.barriers, ~self.barriers.interior)
+
+    @property
+    def interior(self) -> BarrierPoints:
+        return _select(self.barriers, self.barriers.interior)
+
+
+def _select(b: BarrierPoints, mask: np.ndarray) -> BarrierPoints:
+    return BarrierPoints(b.point[mask], b.direction[mask], b.interior[mask])
+
+
+def pair_offsets(m: int) -> list[tuple[int, ...]]:
+    """One offset h - g per unordered pair of neighbours: the non-zero vectors of
+    {-1, 0, 1}^m whose first non-zero entry is +1 (4 in the plane, 13 in space)."""
+    out = []
+    for o in product((-1, 0, 1), repeat=m):
+        nz = [v for v in o if v]
+        if nz and nz[0] == 1:
+            out.append(o)
+    return out
+
+
+@dataclass(frozen=True)
+class NodeManifolds:
+    """The manifolds at one node: clustered samples and their joint rates (7.7)."""
+
+    clustered: Clustered
+    rates: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return self.clustered.count
+
+
+def node_manifolds(problem: RedundantProblem, t: np.ndarray, params: BarrierParams) -> NodeManifolds:
+    """Lines 7-8 of Algorithm 8 at one task point, plus the rates the matching needs."""
+    samples = sample_manifolds(problem, t, params.n_s)
+    c = cluster(samples, params.sigma_c)
+    rates = (
+        joint_rates(problem, samples.theta, samples.psi, samples.t)
+        if c.count
+        else np.zeros((0, problem.n, problem.m))
+    )
+    return NodeManifolds(c, rates)
+
+
+def compare(
+    problem: RedundantProblem, g: NodeManifolds, h: NodeManifolds, dt: np.ndarray, params: BarrierParams
+) -> tuple[bool, bool, bool]:
+    """Lines 17-22 for the pair (g, h = g + dt): (boundary, vanish g->h, create g->h)."""
+    if (g.count == 0) != (h.count == 0):
+        return True, False, False
+    if g.count == 0:
+        return False, False, False
+    omega = match(g.clustered, h.clustered, g.rates, dt, problem, params.sigma_m, params.cap)
+    return False, vanished(omega), created(omega)
+
+
+def find_barriers_strip(
+    problem: RedundantProblem,
+    grid: TaskGrid,
+    params: BarrierParams,
+    start: int,
+    stop: int,
+    progress: ProgressFn | None = None,
+    cancel: CancelFn | None = None,
+) -> StripResult:
+    """Algorithm 8 on rows ``start .. stop - 1`` of the first task axis (plus the halo row
+    ``stop`` for the pairs that cross it)."""
+    n0 = grid.counts[0]
+    if not 0 <= start < stop <= n0:
+        raise ValueError(f"strip: need 0 <= start < stop <= {n0}")
+    rest = grid.counts[1:]
+    offsets = pair_offsets(grid.m)
+    step = grid.step
+    counts = np.zeros((stop - start, *rest), dtype=np.int64)
+    pts: list[np.ndarray] = []
+    dirs: list[np.ndarray] = []
+    inner: list[bool] = []
+
+    def row(i: int) -> dict[tuple[int, ...], NodeManifolds]:
+        return {
+            idx: node_manifolds(problem, grid.node((i, *idx)), params) for idx in product(*map(range, rest))
+        }
+
+    current = row(start)
+    for i in range(start, stop):
+        if cancel is not None and cancel():
+            raise Cancelled("cancelled")
+        nxt = row(i + 1) if i + 1 < n0 else {}
+        for idx, g in current.items():
+            counts[(i - start, *idx)] = g.count
+            for o in offsets:
+                j = tuple(a + b for a, b in zip(idx, o[1:], strict=True))
+                pool = current if o[0] == 0 else nxt
+                if j not in pool:
+                    continue
+                h = pool[j]
+                dt = step * np.array(o, dtype=float)
+                boundary, vanish, create = compare(problem, g, h, dt, params)
+                mid = grid.node((i, *idx)) + 0.5 * dt
+                if boundary:
+                    pts.append(mid)
+                    dirs.append(dt if g.count else -dt)
+                    inner.append(False)
+                if vanish:
+                    pts.append(mid)
+                    dirs.append(dt)
+                    inner.append(True)
+                if create:
+                    pts.append(mid)
+                    dirs.append(-dt)
+                    inner.append(True)
+        current = nxt
+        if progress is not None:
+            progress((i + 1 - start) / (stop - start))
+    m = grid.m
+    barriers = BarrierPoints(
+        np.array(pts, dtype=float).reshape(-1, m),
+        np.array(dirs, dtype=float).reshape(-1, m),
+        np.array(inner, dtype=bool),
+    )
+    return StripResult(start, counts, barriers)
+
+
+def strips(n0: int, parts: int) -> list[tuple[int, int]]:
+    """``parts`` strips of nearly equal size covering rows 0 .. n0 - 1."""
+    parts = max(1, min(int(parts), n0))
+    edges = np.linspace(0, n0, parts + 1).round().astype(int)
+    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True) if b > a]
+
+
+def assemble(grid: TaskGrid, results: list[StripResult]) -> BarrierResult:
+    """One :class:`BarrierResult` from the strips computed so far (missing rows: done False,
+    count 0)."""
+    counts = np.zeros(grid.counts, dtype=np.int64)
+    done = np.zeros(grid.counts[0], dtype=bool)
+    for r in results:
+        counts[r.start : r.start + len(r.counts)] = r.counts
+        done[r.start : r.start + len(r.counts)] = True
+    return BarrierResult(grid, counts, BarrierPoints.concat([r.barriers for r in results], grid.m), done)
+
+
+def find_barriers(
+    problem: RedundantProblem,
+    grid: TaskGrid,
+    params: BarrierParams = BarrierParams(),
+    progress: ProgressFn | None = None,
+    cancel: CancelFn | None = None,
+) -> BarrierResult:
+    """Algorithm 8 over the whole grid in this process."""
+    result = find_barriers_strip(problem, grid, params, 0, grid.counts[0], progress, cancel)
+    return assemble(grid, [result])
