@@ -262,8 +262,8 @@ def test_pair_offsets_visit_each_neighbour_pair_once():
 def test_3rrr_small_grid_barriers_sit_where_two_legs_are_stretched_or_folded():
     """7.3.3, fig. 7.14 at low resolution: the workspace is the reachable workspace, and the
     interior barriers lie where two serial limbs are simultaneously stretched or folded."""
-    grid = TaskGrid((0.0, -0.19), (0.5, 0.41), (21, 25))
-    params = BarrierParams(n_s=100)
+    grid = TaskGrid((0.0, -0.19), (0.5, 0.41), (26, 31))
+    params = BarrierParams(n_s=120)
     r = find_barriers(RRR, grid, params)
     # workspace: some orientation reaches every leg (interior nodes of the mask)
     x, y = grid.axis(0), grid.axis(1)
