@@ -186,17 +186,34 @@ def collides(
     for i, k in pairs:
         if i == 0 and k == 7:
             near = np.linalg.norm(p, axis=-1) <= rb + rp
+            # world-z extent of the platform cylinder (its support along z) against the
+            # slab of the base disc
+            cz = np.abs(R[:, 2, 2])
+            reach = (
+                model.platform_radius * np.sqrt(np.maximum(1.0 - cz**2, 0.0)) + 0.5 * model.disc_height * cz
+            )
+            near &= np.abs(p[:, 2]) - reach <= 0.5 * model.disc_height
         elif i == 0:
             near = _segment_distances(A[:, k - 1], B[:, k - 1], zero, zero) <= rb + rl
+            near &= _crosses_slab(A[:, k - 1, 2], B[:, k - 1, 2], 0.5 * model.disc_height + rl)
         elif k == 7:
             near = _segment_distances(A[:, i - 1], B[:, i - 1], p, p) <= rp + rl
+            # heights of the leg's ends along the platform axis z_Sigma
+            zs = R[:, :, 2]
+            za = np.sum((A[:, i - 1] - p) * zs, axis=-1)
+            zb = np.sum((B[:, i - 1] - p) * zs, axis=-1)
+            near &= _crosses_slab(za, zb, 0.5 * model.disc_height + rl)
         else:
-            near = _segment_distances(A[:, i - 1], B[:, i - 1], A[:, k - 1], B[:, k - 1]) <= 2 * rl
+            d, s, t = _segment_closest(A[:, i - 1], B[:, i - 1], A[:, k - 1], B[:, k - 1])
+            near = d <= 2 * rl
+            # axes closer than 2 r at points inside both segments: the cylinders overlap
+            # (along the common perpendicular), no need for fcl
+            out |= (d < 2 * rl) & (s > 0.0) & (s < 1.0) & (t > 0.0) & (t < 1.0)
         cols.append(near)
     if cols:
         candidates = np.stack(cols, axis=-1)
     req = fcl.CollisionRequest()
-    for n in np.flatnonzero(candidates.any(axis=-1)):
+    for n in np.flatnonzero(candidates.any(axis=-1) & ~out):
         shapes = link_shapes(a, b, flat[n], model)
         objs: dict[int, fcl.CollisionObject] = {}
         for col in np.flatnonzero(candidates[n]):
@@ -211,9 +228,24 @@ def collides(
     return out.reshape(pose.shape[:-1])
 
 
+def _crosses_slab(z1: np.ndarray, z2: np.ndarray, half: float) -> np.ndarray:
+    """bool ``(N,)``: the segment with end heights ``z1, z2`` along a disc's axis reaches the
+    slab |z| <= ``half`` (the disc's half-height plus the leg radius); a leg capsule wholly
+    above or below that slab cannot touch the disc."""
+    return (np.minimum(z1, z2) <= half) & (np.maximum(z1, z2) >= -half)
+
+
 def _segment_distances(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> np.ndarray:
     """Distances ``(N,)`` between segments [p1, q1] and [p2, q2] (each ``(N, 3)``), the
     vectorised form of :func:`_segment_distance` (degenerate segments are points)."""
+    return _segment_closest(p1, q1, p2, q2)[0]
+
+
+def _segment_closest(
+    p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_segment_distances` and the parameters ``s, t`` in [0, 1] of the closest
+    points p1 + s (q1 - p1) and p2 + t (q2 - p2)."""
     d1, d2, r = q1 - p1, q2 - p2, p1 - p2
     a = np.sum(d1 * d1, -1)
     e = np.sum(d2 * d2, -1)
@@ -235,4 +267,4 @@ def _segment_distances(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.nd
     s = np.where(a <= tiny, 0.0, s)
     t = np.where(e <= tiny, 0.0, t)
     s = np.where((e <= tiny) & (a > tiny), s_lo, s)
-    return np.linalg.norm(p1 + d1 * s[:, None] - (p2 + d2 * t[:, None]), axis=-1)
+    return np.linalg.norm(p1 + d1 * s[:, None] - (p2 + d2 * t[:, None]), axis=-1), s, t

@@ -23,11 +23,16 @@ from kinematics.barriers.clustering import cluster_reference
 from kinematics.barriers.examples import CircleWithBand, ReachTwoR
 from kinematics.barriers.grid import pair_offsets
 from kinematics.barriers.matching import joint_rates_reference, match_reference
+from kinematics.barriers.stewart import StewartBarriers
 from kinematics.barriers.threerrr import ThreeRRRBarriers, rectangles_overlap
+from kinematics.stewart_collision import colliding_pairs
+from robots.stewart import StewartGeometry
 from robots.threerrr import ThreeRRRGeometry
 
 G = ThreeRRRGeometry().g
 RRR = ThreeRRRBarriers(G)
+SG = StewartGeometry()
+STEWART = StewartBarriers(np.array(SG.a), np.array(SG.b))
 
 
 def leg_radii(p: np.ndarray, phi: np.ndarray) -> np.ndarray:
@@ -71,10 +76,20 @@ def manifold_count(p: np.ndarray, n_phi: int = 20000) -> int:
         (RRR, np.array([0.25, 0.1])),
         (RRR, np.array([0.4, -0.1])),
         (ThreeRRRBarriers(G, collisions=True), np.array([0.25, 0.1])),
+        (STEWART, np.array([-0.1, 0.66])),
+        (StewartBarriers(np.array(SG.a), np.array(SG.b), collisions=True), np.array([-0.25, 0.6])),
         (CircleWithBand(), np.array([1.4])),
         (ReachTwoR(), np.array([1.2])),
     ],
-    ids=["3rrr-centre", "3rrr-side", "3rrr-collisions", "circle-band", "2r-reach"],
+    ids=[
+        "3rrr-centre",
+        "3rrr-side",
+        "3rrr-collisions",
+        "stewart",
+        "stewart-collisions",
+        "circle-band",
+        "2r-reach",
+    ],
 )
 def test_samples_satisfy_the_constraints(problem, t):
     s = sample_manifolds(problem, t, 120)
@@ -102,6 +117,19 @@ def test_collisions_remove_samples():
     free = sample_manifolds(RRR, t, 120)
     coll = sample_manifolds(ThreeRRRBarriers(G, collisions=True), t, 120)
     assert 0 < len(coll.theta) < len(free.theta)
+
+
+def test_stewart_collision_filter_agrees_with_fcl_on_manifold_samples():
+    """The samples kept with collisions are exactly the collision-free ones by fcl's
+    pairwise test, and the ones dropped collide (legs 2 and 6 cross on this slice)."""
+    t = np.array([-0.1, 0.66])
+    free = sample_manifolds(STEWART, t, 200)
+    kept = sample_manifolds(StewartBarriers(np.array(SG.a), np.array(SG.b), collisions=True), t, 200)
+    a, b = np.array(SG.a), np.array(SG.b)
+    fcl_free = np.array([not colliding_pairs(a, b, STEWART.pose(t, g)) for g in free.psi[:, 0]])
+    assert 0 < fcl_free.sum() < len(free.theta)
+    assert len(kept.theta) == fcl_free.sum()
+    assert np.allclose(np.sort(kept.theta, axis=0), np.sort(free.theta[fcl_free], axis=0))
 
 
 def test_rectangles_overlap_by_the_separating_axis_theorem():
