@@ -6,7 +6,7 @@ in plain numpy/scipy that ``tests/kinematics/test_barriers.py`` compares against
   sweep-and-prune along the first axis and union-find; the same graph as the kd-tree
   ``query_pairs(1, p=inf)`` of :func:`kinematics.barriers.clustering.cluster_reference`.
 - :func:`box_match`: Omega of Algorithm 7 (x of t_a matched with every y of t_b inside its
-  box of per-axis half-sizes ``half[x]``), against t_b bucketed along the first two axes.
+  box of per-axis half-sizes ``half[x]``), against t_b hashed in a grid over three axes.
 - :func:`min_norm_rates`: (7.5)-(7.7), the minimum-norm dtheta/dt with the passive
   rates left free, by Gaussian elimination of [df/dtheta df/dpsi | -df/dt] (the numpy
   reference is the projector and pseudo-inverse of :func:`kinematics.barriers.matching.
@@ -76,35 +76,57 @@ def _match(
     labels_a: np.ndarray,
     u_b: np.ndarray,
     labels_b: np.ndarray,
-    cell_b: np.ndarray,
-    starts: np.ndarray,
-    c_lo: int,
+    keys: np.ndarray,
+    lo: np.ndarray,
+    dims: np.ndarray,
+    width: float,
+    order_a: np.ndarray,
+    full: bool,
     omega: np.ndarray,
 ) -> None:
-    n_cells = starts.shape[0] - 1
     d = u_b.shape[1]
-    for i in range(u_a.shape[0]):
+    n_b = keys.shape[0]
+    c_lo = np.empty(3, dtype=np.int64)
+    c_hi = np.empty(3, dtype=np.int64)
+    count_a, count_b = omega.shape
+    row_hit = np.zeros(count_a, dtype=np.bool_)
+    col_hit = np.zeros(count_b, dtype=np.bool_)
+    uncovered = count_a + count_b
+    for ii in range(u_a.shape[0]):
+        if not full and uncovered == 0:
+            return
+        i = order_a[ii]
         la = labels_a[i]
-        first = max(int(np.floor(u_a[i, 0] - half[i, 0] - 1e-12)) - c_lo, 0)
-        last = min(int(np.floor(u_a[i, 0] + half[i, 0] + 1e-12)) - c_lo, n_cells - 1)
-        lo1 = u_a[i, 1] - half[i, 1] - 1e-12
-        hi1 = u_a[i, 1] + half[i, 1] + 1e-12
-        for c in range(first, last + 1):
-            a0, a1 = starts[c], starts[c + 1]
-            if a0 == a1:
-                continue
-            j = a0 + np.searchsorted(u_b[a0:a1, 1], lo1)
-            while j < a1 and u_b[j, 1] <= hi1:
-                lb = labels_b[j]
-                if not omega[la, lb]:
-                    inside = abs(u_b[j, 0] - u_a[i, 0]) <= half[i, 0] + 1e-12
-                    k = 2
-                    while inside and k < d:
-                        inside = abs(u_b[j, k] - u_a[i, k]) <= half[i, k] + 1e-12
-                        k += 1
-                    if inside:
-                        omega[la, lb] = True
-                j += 1
+        empty = False
+        for k in range(3):
+            c_lo[k] = max(int(np.floor((u_a[i, k] - half[i, k] - 1e-12) / width)) - lo[k], 0)
+            c_hi[k] = min(int(np.floor((u_a[i, k] + half[i, k] + 1e-12) / width)) - lo[k], dims[k] - 1)
+            if c_hi[k] < c_lo[k]:
+                empty = True
+        if empty:
+            continue
+        for c0 in range(c_lo[0], c_hi[0] + 1):
+            for c1 in range(c_lo[1], c_hi[1] + 1):
+                for c2 in range(c_lo[2], c_hi[2] + 1):
+                    key = (c0 * dims[1] + c1) * dims[2] + c2
+                    j = np.searchsorted(keys, key)
+                    while j < n_b and keys[j] == key:
+                        lb = labels_b[j]
+                        if not omega[la, lb]:
+                            inside = True
+                            k = 0
+                            while inside and k < d:
+                                inside = abs(u_b[j, k] - u_a[i, k]) <= half[i, k] + 1e-12
+                                k += 1
+                            if inside:
+                                omega[la, lb] = True
+                                if not row_hit[la]:
+                                    row_hit[la] = True
+                                    uncovered -= 1
+                                if not col_hit[lb]:
+                                    col_hit[lb] = True
+                                    uncovered -= 1
+                        j += 1
 
 
 def box_match(
@@ -115,37 +137,67 @@ def box_match(
     u_b: np.ndarray,
     labels_b: np.ndarray,
     count_b: int,
-    axes: tuple[int, int] = (0, 1),
+    axes: tuple[int, ...] = (0, 1, 2),
+    full: bool = True,
 ) -> np.ndarray:
     """Omega ``(count_a, count_b)``: manifold labels_a[x] meets labels_b[y] when |y - x| <=
-    half[x] along every axis (scaled samples ``u_a (N_a, n)``, ``u_b (N_b, n)``, n >= 2).
+    half[x] along every axis (scaled samples ``u_a (N_a, n)``, ``u_b (N_b, n)``).
 
-    The samples of t_b are bucketed in unit slabs of the axis ``axes[0]`` and sorted along
-    ``axes[1]`` inside each slab, so a box visits only the slabs it overlaps and, in each, the
-    run of samples inside its range along the second axis (choose two axes that are not
-    functions of each other, e.g. not cos and sin of one angle)."""
+    The samples of t_b are hashed in a grid of cubic cells over up to three of their axes
+    (``axes``; choose axes that are not functions of each other, e.g. not cos and sin of one
+    angle), cells about twice the typical box half-size, so a box visits only the few cells
+    it overlaps.
+
+    With ``full=False`` the search stops as soon as every manifold of t_a meets one of t_b and
+    every manifold of t_b is met (the samples of t_a are visited in a scrambled order so that
+    all manifolds are reached early): Omega is then partial, but which manifolds vanish or are
+    created (empty rows and columns) is the same as with the full search."""
     omega = np.zeros((count_a, count_b), dtype=np.bool_)
     if count_a == 0 or count_b == 0:
         return omega
-    perm = [axes[0], axes[1]] + [k for k in range(u_a.shape[1]) if k not in axes]
-    u_a, half, u_b = u_a[:, perm], half[:, perm], u_b[:, perm]
-    cell = np.floor(u_b[:, 0]).astype(np.int64)
-    order = np.lexsort((u_b[:, 1], cell))
-    cell = cell[order]
-    c_lo = int(cell[0])
-    starts = np.searchsorted(cell, np.arange(c_lo, int(cell[-1]) + 2))
+    axes = tuple(axes)[:3]
+    perm = list(axes) + [k for k in range(u_a.shape[1]) if k not in axes]
+    pad = 3 - len(axes)
+    u_a = np.concatenate(
+        [u_a[:, perm[: len(axes)]], np.zeros((len(u_a), pad)), u_a[:, perm[len(axes) :]]], axis=1
+    )
+    u_b = np.concatenate(
+        [u_b[:, perm[: len(axes)]], np.zeros((len(u_b), pad)), u_b[:, perm[len(axes) :]]], axis=1
+    )
+    half = np.concatenate(
+        [half[:, perm[: len(axes)]], np.zeros((len(half), pad)), half[:, perm[len(axes) :]]], axis=1
+    )
+    width = max(1.0, 2.0 * float(np.percentile(half[:, :3].max(axis=1), 90)))
+    cells = np.floor(u_b[:, :3] / width).astype(np.int64)
+    lo = cells.min(axis=0)
+    dims = cells.max(axis=0) - lo + 1
+    rel = cells - lo
+    keys = (rel[:, 0] * dims[1] + rel[:, 1]) * dims[2] + rel[:, 2]
+    order = np.argsort(keys, kind="stable")
     _match(
         np.ascontiguousarray(u_a, dtype=float),
         np.ascontiguousarray(half, dtype=float),
         np.ascontiguousarray(labels_a, dtype=np.int64),
         np.ascontiguousarray(u_b[order], dtype=float),
         np.ascontiguousarray(labels_b[order], dtype=np.int64),
-        cell,
-        starts.astype(np.int64),
-        c_lo,
+        np.ascontiguousarray(keys[order]),
+        lo.astype(np.int64),
+        dims.astype(np.int64),
+        width,
+        _scrambled(len(u_a)),
+        full,
         omega,
     )
     return omega
+
+
+def _scrambled(n: int) -> np.ndarray:
+    """A fixed permutation of range(n) that spreads consecutive indices (a multiplicative
+    stride coprime with n)."""
+    stride = int(n * 0.6180339887) | 1
+    while np.gcd(stride, n) != 1:
+        stride += 2
+    return (np.arange(n, dtype=np.int64) * stride) % max(n, 1)
 
 
 @njit(cache=True)

@@ -138,6 +138,10 @@ def _select(b: BarrierPoints, mask: np.ndarray) -> BarrierPoints:
     return BarrierPoints(b.point[mask], b.direction[mask], b.interior[mask])
 
 
+#: the defaults of :class:`BarrierParams`
+DEFAULT_PARAMS = BarrierParams()
+
+
 def pair_offsets(m: int) -> list[tuple[int, ...]]:
     """One offset h - g per unordered pair of neighbours: the non-zero vectors of
     {-1, 0, 1}^m whose first non-zero entry is +1 (4 in the plane, 13 in space)."""
@@ -181,7 +185,7 @@ def compare(
         return True, False, False
     if g.count == 0:
         return False, False, False
-    omega = match(g.clustered, h.clustered, g.rates, dt, problem, params.sigma_m, params.cap)
+    omega = match(g.clustered, h.clustered, g.rates, dt, problem, params.sigma_m, params.cap, full=False)
     return False, vanished(omega), created(omega)
 
 
@@ -273,7 +277,7 @@ def assemble(grid: TaskGrid, results: list[StripResult]) -> BarrierResult:
 def find_barriers(
     problem: RedundantProblem,
     grid: TaskGrid,
-    params: BarrierParams = BarrierParams(),
+    params: BarrierParams = DEFAULT_PARAMS,
     progress: ProgressFn | None = None,
     cancel: CancelFn | None = None,
 ) -> BarrierResult:

@@ -87,11 +87,14 @@ def match(
     problem: RedundantProblem,
     sigma_m: float = SIGMA_M,
     cap: float = MATCH_CAP,
+    full: bool = True,
 ) -> np.ndarray:
-    """Algorithm 7: ``omega (N(t_a), N(t_b))`` bool for the move t_a -> t_a + ``dt``."""
+    """Algorithm 7: ``omega (N(t_a), N(t_b))`` bool for the move t_a -> t_a + ``dt``
+    (``full=False``: partial Omega with the same empty rows and columns, see
+    :func:`kinematics.barriers._kernels.box_match`)."""
     half = match_boxes(a, rates_a, dt, problem, sigma_m, cap)
-    axes = getattr(problem, "bucket_axes", (0, 1))
-    return box_match(a.scaled, half, a.labels, a.count, b.scaled, b.labels, b.count, axes)
+    axes = getattr(problem, "bucket_axes", tuple(range(min(3, problem.n))))
+    return box_match(a.scaled, half, a.labels, a.count, b.scaled, b.labels, b.count, axes, full)
 
 
 def match_reference(

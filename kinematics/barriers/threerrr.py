@@ -44,8 +44,8 @@ class ThreeRRRBarriers:
     p: int = 1
     lower: np.ndarray = field(default_factory=lambda: -np.ones(6))
     upper: np.ndarray = field(default_factory=lambda: np.ones(6))
-    #: cos alpha_1 and cos alpha_2 index the matching boxes (cos and sin of one angle would not)
-    bucket_axes: tuple[int, int] = (0, 2)
+    #: cos alpha_j of the three legs index the matching boxes (cos and sin of one angle would not)
+    bucket_axes: tuple[int, ...] = (0, 2, 4)
 
     def solve(
         self, t: np.ndarray, axes: tuple[int, ...], values: np.ndarray

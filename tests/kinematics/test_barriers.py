@@ -210,6 +210,10 @@ def test_match_kernel_equals_the_kd_tree_version(dt):
         b = node_manifolds(RRR, t + dt, BarrierParams(n_s=150))
         om = match(a.clustered, b.clustered, a.rates, dt, RRR)
         assert np.array_equal(om, match_reference(a.clustered, b.clustered, a.rates, dt, RRR))
+        part = match(a.clustered, b.clustered, a.rates, dt, RRR, full=False)
+        assert np.array_equal(part.any(axis=0), om.any(axis=0)) and np.array_equal(
+            part.any(axis=1), om.any(axis=1)
+        )
         # a small step inside a region of constant topology: a one-to-one matching
         assert om.sum() == a.count == b.count
         assert np.array_equal(om.sum(axis=0), np.ones(b.count))
@@ -314,3 +318,38 @@ def test_3rrr_small_grid_barriers_sit_where_two_legs_are_stretched_or_folded():
         near = (np.abs(rr - (a + b)) < h) | (np.abs(rr - abs(a - b)) < h)
         on_double_limit += bool((near.sum(axis=1) >= 2).any())
     assert on_double_limit >= 0.9 * len(inner.point)
+
+
+# ----------------------------------------------------------------------------- HyReCRo (7.4)
+
+
+def test_hyrecro_branch_workspaces_are_mirror_images_with_a_void_at_foot_a():
+    from kinematics.barriers.hyrecro import HyReCRoSlice, attainable
+    from robots.hyrecro import HyReCRoGeometry
+
+    s = HyReCRoSlice(HyReCRoGeometry(drho=7.5).g, np.eye(3), n_a=3000)
+    rng = np.random.default_rng(0)
+    assert s.branches() == [(0, -1), (0, 1)]
+    assert attainable(s, np.array([40.0, 0.0]), rng).tolist() == [False, True]
+    assert attainable(s, np.array([-40.0, 0.0]), rng).tolist() == [True, False]
+    assert attainable(s, np.array([0.0, 0.0]), rng).tolist() == [False, False]
+    # out of reach of the legs
+    assert attainable(s, np.array([0.0, 60.0]), rng).tolist() == [False, False]
+
+
+def test_hyrecro_barriers_from_hand_built_branch_masks():
+    from kinematics.barriers.hyrecro import barriers_from_masks
+
+    grid = TaskGrid((0.0, 0.0), (4.0, 2.0), (5, 3))
+    masks = np.zeros((5, 3, 2), dtype=bool)
+    masks[:3, :, 0] = True  # WS_0: x <= 2
+    masks[2:, :, 1] = True  # WS_1: x >= 2
+    r = barriers_from_masks(grid, masks)
+    assert r.counts[:, 0].tolist() == [1, 1, 2, 1, 1]
+    # branch 0 cannot go right past x = 2 (into WS_1 only: interior), branch 1 not left
+    inner = r.interior
+    right = inner.direction[:, 0] > 0
+    assert np.allclose(inner.point[right, 0], 2.5) and np.allclose(inner.point[~right, 0], 1.5)
+    assert len(r.boundary.point) == 0
+    # 3 rows, straight and two diagonals per row except at the edges: 3 + 2 + 2 each way
+    assert right.sum() == 7 and (~right).sum() == 7

@@ -1,0 +1,93 @@
+"""Interior-barrier problems of the robots (thesis 7.3) and the thesis's examples (table 7.1).
+
+:func:`barrier_problem` builds the :class:`kinematics.barriers.RedundantProblem` of a robot
+kind from its geometry, the fixed task coordinates and the collision flag; :data:`EXAMPLES`
+holds the six experiments of table 7.1 that this package reproduces (the 2D-manifold Stewart
+experiments 3-4 are not implemented), with their task box, grid, sweep resolution and factors.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from kinematics import FieldError, check_finite
+from kinematics.barriers import BarrierParams, RedundantProblem, TaskGrid
+from kinematics.barriers.stewart import StewartBarriers
+from kinematics.barriers.threerrr import ThreeRRRBarriers
+from robots.stewart import StewartGeometry
+from robots.threerrr import ThreeRRRGeometry
+
+#: task variables of the barrier slice per robot kind, and the fixed coordinates with defaults
+TASK_AXES: dict[str, tuple[str, str]] = {"stewart": ("y", "z"), "3rrr": ("x", "y")}
+FIXED: dict[str, dict[str, float]] = {"stewart": {"x": 0.3, "alpha": 0.63, "beta": 0.0}, "3rrr": {}}
+
+
+def barrier_kinds() -> tuple[str, ...]:
+    return tuple(TASK_AXES)
+
+
+def barrier_problem(
+    kind: str, geometry: Any, fixed: Mapping[str, float] | None = None, collisions: bool = False
+) -> RedundantProblem:
+    """The system (7.2) of robot ``kind`` (geometry dataclass of ``robots``) with the fixed
+    coordinates ``fixed`` (defaults of 7.3.1 for the Stewart platform)."""
+    if kind not in TASK_AXES:
+        raise FieldError("kind", f"no interior-barrier analysis for {kind!r} (have {', '.join(TASK_AXES)})")
+    values = dict(FIXED[kind])
+    for name, v in (fixed or {}).items():
+        if name not in values:
+            raise FieldError(
+                f"fixed.{name}", f"not a fixed coordinate of {kind} (have {', '.join(values) or 'none'})"
+            )
+        values[name] = check_finite(v, f"fixed.{name}")
+    if kind == "3rrr":
+        g = geometry if isinstance(geometry, ThreeRRRGeometry) else ThreeRRRGeometry()
+        return ThreeRRRBarriers(g.g, collisions=bool(collisions))
+    g = geometry if isinstance(geometry, StewartGeometry) else StewartGeometry()
+    return StewartBarriers(
+        np.array(g.a, dtype=float),
+        np.array(g.b, dtype=float),
+        x=values["x"],
+        alpha=values["alpha"],
+        beta=values["beta"],
+        theta_min=float(g.rho_min),
+        theta_max=float(g.rho_max),
+        collisions=bool(collisions),
+    )
+
+
+@dataclass(frozen=True)
+class Example:
+    """One experiment of table 7.1."""
+
+    number: int
+    kind: str
+    collisions: bool
+    grid: TaskGrid
+    params: BarrierParams
+    thesis_minutes: float
+    figure: str
+
+    def problem(self) -> RedundantProblem:
+        return barrier_problem(self.kind, None, None, self.collisions)
+
+    def scaled(self, fraction: float) -> TaskGrid:
+        """The same task box with about ``fraction`` of the nodes per axis."""
+        counts = tuple(max(3, round(c * fraction)) for c in self.grid.counts)
+        return TaskGrid(self.grid.lower, self.grid.upper, counts)
+
+
+_STEWART_1D = TaskGrid((-0.41, 0.41), (0.15, 0.81), (400, 400))
+_RRR = TaskGrid((0.0, -0.19), (0.5, 0.41), (200, 200))
+EXAMPLES: dict[str, Example] = {
+    "stewart-1d": Example(1, "stewart", False, _STEWART_1D, BarrierParams(400, 1.5, 15.0), 9.5, "7.9"),
+    "stewart-1d-collisions": Example(
+        2, "stewart", True, _STEWART_1D, BarrierParams(400, 1.5, 15.0), 10.1, "7.10"
+    ),
+    "3rrr": Example(5, "3rrr", False, _RRR, BarrierParams(200, 1.5, 2.0), 27.0, "7.14"),
+    "3rrr-collisions": Example(6, "3rrr", True, _RRR, BarrierParams(200, 1.5, 2.0), 17.0, "7.15"),
+}
