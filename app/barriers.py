@@ -1,0 +1,241 @@
+"""Interior-barrier computations (thesis ch. 7) as plain plans: validation of the REST body,
+the run (in a Dask worker or inline), the JSON of the result and the exports.
+
+``POST /robots/{kind}/barriers`` bodies:
+
+- Stewart (7.3.1) and 3RRR (7.3.3): ``grid`` {min, max, counts} over the task plane
+  ((y, z) resp. (x, y)), ``fixed`` coordinates (Stewart: x, alpha, beta), ``n_s`` sweep
+  points per joint axis, ``sigma_c``, ``sigma_m``, ``collisions``; Algorithms 5-8.
+- HyReCRo (7.4): ``grid`` over (p_x, p_y) at z = 0, ``orientation`` "same" (7.20) or
+  "rz90" (7.21), ``n_a`` draws per feasible region, ``collisions``, ``seed``.
+
+No maths here: :mod:`kinematics.barriers` does it, :mod:`robots._barriers` builds the problem.
+"""
+
+from __future__ import annotations
+
+import io
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+import robots
+from kinematics import FieldError, check_int, check_number
+from kinematics.barriers import (
+    BarrierParams,
+    BarrierResult,
+    CancelFn,
+    ProgressFn,
+    StripResult,
+    TaskGrid,
+    assemble,
+    find_barriers_strip,
+    strips,
+)
+from kinematics.barriers.hyrecro import HyReCRoSlice, barriers_from_masks, branch_masks_strip
+from robots._barriers import FIXED, TASK_AXES, barrier_problem
+
+#: Largest grid of one job (nodes) and per axis; the thesis's largest is 400 x 400.
+MAX_NODES = 160_000
+MAX_AXIS = 400
+#: Sweep points per joint axis (thesis: 60 to 400) and feasible-region draws (thesis: 5000).
+MAX_N_S = 1000
+MAX_N_A = 20_000
+#: Strips a job is cut into (progress and partial results come per strip).
+STRIPS = 16
+#: Largest |coordinate| of the grid and the fixed coordinates (metres, cm or rad).
+COORD_MAX = 1000.0
+ORIENTATIONS = {"same": np.eye(3), "rz90": np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])}
+
+
+def barrier_kinds() -> tuple[str, ...]:
+    return (*TASK_AXES, "hyrecro")
+
+
+@dataclass(frozen=True)
+class BarrierPlan:
+    """One validated barrier computation (plain data, sent to a worker)."""
+
+    kind: str
+    geometry: Mapping[str, Any] | None
+    grid: TaskGrid
+    axes: tuple[str, str]
+    collisions: bool
+    fixed: Mapping[str, float]
+    params: BarrierParams
+    orientation: str = "same"
+    n_a: int = 5000
+    seed: int = 0
+
+    def problem(self) -> Any:
+        g = robots.get(self.kind).geometry(self.geometry)
+        if self.kind == "hyrecro":
+            return HyReCRoSlice(g.g, ORIENTATIONS[self.orientation], self.n_a, self.seed, self.collisions)
+        return barrier_problem(self.kind, g, self.fixed, self.collisions)
+
+
+def _grid(body: Mapping[str, Any]) -> TaskGrid:
+    grid = body.get("grid")
+    if not isinstance(grid, Mapping):
+        raise FieldError("grid", "required: {min: [a, b], max: [a, b], counts: [n1, n2]}")
+    lo, hi, counts = grid.get("min"), grid.get("max"), grid.get("counts")
+    for name, v in (("min", lo), ("max", hi), ("counts", counts)):
+        if not isinstance(v, list | tuple) or len(v) != 2:
+            raise FieldError(f"grid.{name}", "must be a list of 2 entries (one per task axis)")
+    lo_f = [check_number(v, f"grid.min[{i}]", -COORD_MAX, COORD_MAX) for i, v in enumerate(lo)]
+    hi_f = [check_number(v, f"grid.max[{i}]", -COORD_MAX, COORD_MAX) for i, v in enumerate(hi)]
+    n = [check_int(v, f"grid.counts[{i}]", 2, MAX_AXIS) for i, v in enumerate(counts)]
+    for i in range(2):
+        if not hi_f[i] > lo_f[i]:
+            raise FieldError(f"grid.max[{i}]", "must be above grid.min")
+    if n[0] * n[1] > MAX_NODES:
+        raise FieldError("grid.counts", f"at most {MAX_NODES} nodes")
+    return TaskGrid(tuple(lo_f), tuple(hi_f), tuple(n))
+
+
+def plan_barriers(kind: str, body: Mapping[str, Any]) -> BarrierPlan:
+    """Validate a barrier request; FieldError names the offending field."""
+    if kind not in barrier_kinds():
+        raise FieldError(
+            "kind", f"no interior-barrier analysis for {kind!r} (have {', '.join(barrier_kinds())})"
+        )
+    robot = robots.get(kind)
+    robot.geometry(body.get("geometry"))  # validates the overrides
+    grid = _grid(body)
+    collisions = body.get("collisions", kind == "hyrecro")
+    if not isinstance(collisions, bool):
+        raise FieldError("collisions", "must be true or false")
+    if kind == "hyrecro":
+        orientation = body.get("orientation", "same")
+        if orientation not in ORIENTATIONS:
+            raise FieldError("orientation", f"must be one of {', '.join(ORIENTATIONS)}")
+        n_a = check_int(body.get("n_a", 5000), "n_a", 1, MAX_N_A)
+        seed = check_int(body.get("seed", 0), "seed", 0, 2**31 - 1)
+        return BarrierPlan(
+            kind,
+            body.get("geometry"),
+            grid,
+            ("px", "py"),
+            collisions,
+            {},
+            BarrierParams(),
+            orientation,
+            n_a,
+            seed,
+        )
+    fixed = body.get("fixed") or {}
+    if not isinstance(fixed, Mapping):
+        raise FieldError("fixed", "must be an object {name: value}")
+    for name, v in fixed.items():
+        if name not in FIXED[kind]:
+            have = ", ".join(FIXED[kind]) or "none"
+            raise FieldError(f"fixed.{name}", f"not a fixed coordinate of {kind} (have {have})")
+        check_number(v, f"fixed.{name}", -COORD_MAX, COORD_MAX)
+    n_s = check_int(body.get("n_s", 200), "n_s", 3, MAX_N_S)
+    sigma_c = check_number(body.get("sigma_c", 1.5), "sigma_c", 1.0, 100.0)
+    sigma_m = check_number(body.get("sigma_m", 15.0 if kind == "stewart" else 2.0), "sigma_m", 1.0, 100.0)
+    plan = BarrierPlan(
+        kind,
+        body.get("geometry"),
+        grid,
+        TASK_AXES[kind],
+        collisions,
+        dict(fixed),
+        BarrierParams(n_s, sigma_c, sigma_m),
+    )
+    plan.problem()  # geometry-level checks now (e.g. a fixed coordinate the problem refuses)
+    return plan
+
+
+def run_barrier_plan(
+    plan: BarrierPlan, progress: ProgressFn | None = None, cancel: CancelFn | None = None
+) -> tuple[BarrierResult, float]:
+    """Run a plan strip by strip; on cancellation the strips done so far are the (partial)
+    result. Returns the result and the seconds it took."""
+    t0 = time.perf_counter()
+    problem = plan.problem()
+    spans = strips(plan.grid.counts[0], STRIPS)
+    if plan.kind == "hyrecro":
+        masks = np.zeros((*plan.grid.counts, len(problem.branches())), dtype=bool)
+        done = np.zeros(plan.grid.counts[0], dtype=bool)
+        for k, (a, b) in enumerate(spans):
+            if cancel is not None and cancel():
+                break
+            masks[a:b] = branch_masks_strip(problem, plan.grid, a, b)
+            done[a:b] = True
+            if progress is not None:
+                progress((k + 1) / len(spans))
+        return barriers_from_masks(plan.grid, masks, done), time.perf_counter() - t0
+    parts: list[StripResult] = []
+    for k, (a, b) in enumerate(spans):
+        if cancel is not None and cancel():
+            break
+        parts.append(find_barriers_strip(problem, plan.grid, plan.params, a, b))
+        if progress is not None:
+            progress((k + 1) / len(spans))
+    return assemble(plan.grid, parts), time.perf_counter() - t0
+
+
+def barrier_json(r: BarrierResult, plan: BarrierPlan, seconds: float | None = None) -> dict[str, Any]:
+    """The result as JSON: the grid, N(g) per node (``manifolds``, 0 outside the workspace;
+    for the HyReCRo the number of branches with a non-empty R_f), the workspace cells, and
+    the barrier points with their forbidden directions (unit vectors) and kind."""
+    b = r.barriers
+    norm = np.linalg.norm(b.direction, axis=-1, keepdims=True)
+    unit = b.direction / np.where(norm > 0, norm, 1.0)
+    out: dict[str, Any] = {
+        "kind": plan.kind,
+        "axes": list(plan.axes),
+        "grid": {
+            "min": list(plan.grid.lower),
+            "max": list(plan.grid.upper),
+            "counts": list(plan.grid.counts),
+        },
+        "manifolds": r.counts.tolist(),
+        "workspace_nodes": int((r.counts > 0).sum()),
+        "complete": bool(r.done.all()),
+        "rows_done": int(r.done.sum()),
+        "barriers": {
+            "point": np.round(b.point, 9).tolist(),
+            "forbidden": np.round(unit, 9).tolist(),
+            "interior": b.interior.tolist(),
+        },
+        "boundary_points": int((~b.interior).sum()),
+        "interior_points": int(b.interior.sum()),
+    }
+    if seconds is not None:
+        out["seconds"] = round(float(seconds), 3)
+    return out
+
+
+def export_barriers(r: BarrierResult, plan: BarrierPlan, fmt: str) -> tuple[bytes, str]:
+    """``npz`` (grid, manifolds per node, barrier points and directions) or ``csv`` (one row
+    per barrier point: the two task coordinates, the forbidden direction, interior 0/1)."""
+    b = r.barriers
+    if fmt == "npz":
+        buf = io.BytesIO()
+        np.savez_compressed(
+            buf,
+            axes=np.array(plan.axes),
+            grid_min=np.array(plan.grid.lower),
+            grid_max=np.array(plan.grid.upper),
+            counts=np.array(plan.grid.counts),
+            manifolds=r.counts,
+            done=r.done,
+            point=b.point,
+            direction=b.direction,
+            interior=b.interior,
+        )
+        return buf.getvalue(), "application/octet-stream"
+    if fmt == "csv":
+        a0, a1 = plan.axes
+        header = f"{a0},{a1},d{a0},d{a1},interior"
+        direction = np.where(b.direction == 0, 0.0, b.direction)  # no "-0" in the file
+        data = np.hstack([b.point, direction, b.interior[:, None].astype(float)])
+        buf = io.StringIO()
+        np.savetxt(buf, data, delimiter=",", header=header, comments="", fmt="%.9g")
+        return buf.getvalue().encode(), "text/csv"
+    raise FieldError("format", "must be 'npz' or 'csv'")

@@ -1,0 +1,88 @@
+"""Barrier plans (app.barriers): validation naming the field, the run, JSON and exports."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+import pytest
+
+from app.barriers import barrier_json, export_barriers, plan_barriers, run_barrier_plan
+from kinematics import FieldError
+
+GRID = {"min": [0.15, -0.05], "max": [0.35, 0.15], "counts": [6, 5]}
+
+
+@pytest.mark.parametrize(
+    ("kind", "body", "field"),
+    [
+        ("3rrr", {}, "grid"),
+        ("3rrr", {"grid": {"min": [0, 0], "max": [1], "counts": [5, 5]}}, "grid.max"),
+        ("3rrr", {"grid": {"min": [0, 0], "max": [1, 1], "counts": [401, 5]}}, "grid.counts[0]"),
+        ("3rrr", {"grid": {"min": [0, 0], "max": [1, 1], "counts": [400, 401]}}, "grid.counts[1]"),
+        ("3rrr", {"grid": {"min": [0, 1], "max": [1, 1], "counts": [5, 5]}}, "grid.max[1]"),
+        ("3rrr", {"grid": {"min": [0, "a"], "max": [1, 1], "counts": [5, 5]}}, "grid.min[1]"),
+        ("3rrr", {"grid": GRID, "n_s": 2}, "n_s"),
+        ("3rrr", {"grid": GRID, "n_s": 10**6}, "n_s"),
+        ("3rrr", {"grid": GRID, "sigma_m": 0.5}, "sigma_m"),
+        ("3rrr", {"grid": GRID, "sigma_c": float("nan")}, "sigma_c"),
+        ("3rrr", {"grid": GRID, "collisions": "yes"}, "collisions"),
+        ("3rrr", {"grid": GRID, "fixed": {"x": 0.3}}, "fixed.x"),
+        ("stewart", {"grid": GRID, "fixed": {"alpha": 1e9}}, "fixed.alpha"),
+        ("hyrecro", {"grid": GRID, "orientation": "tilted"}, "orientation"),
+        ("hyrecro", {"grid": GRID, "n_a": 0}, "n_a"),
+        ("fivebar", {"grid": GRID}, "kind"),
+    ],
+)
+def test_bad_bodies_name_the_field(kind, body, field):
+    with pytest.raises(FieldError) as exc:
+        plan_barriers(kind, body)
+    assert exc.value.field == field
+
+
+def test_3rrr_plan_runs_and_exports():
+    plan = plan_barriers("3rrr", {"grid": GRID, "n_s": 80})
+    r, seconds = run_barrier_plan(plan)
+    j = barrier_json(r, plan, seconds)
+    assert j["axes"] == ["x", "y"] and j["complete"] and j["rows_done"] == 6
+    manifolds = np.array(j["manifolds"])
+    assert manifolds.shape == (6, 5) and manifolds.min() >= 2  # the box lies inside the workspace
+    assert j["workspace_nodes"] == 30 and j["boundary_points"] == 0
+    pts, fb = np.array(j["barriers"]["point"]), np.array(j["barriers"]["forbidden"])
+    assert len(pts) == j["interior_points"]
+    if len(fb):
+        assert np.allclose(np.linalg.norm(fb, axis=1), 1.0)
+    data, media = export_barriers(r, plan, "npz")
+    z = np.load(io.BytesIO(data))
+    assert np.array_equal(z["manifolds"], manifolds) and z["point"].shape == pts.shape
+    text = export_barriers(r, plan, "csv")[0].decode().splitlines()
+    assert text[0] == "x,y,dx,dy,interior" and len(text) == 1 + len(pts)
+    with pytest.raises(FieldError) as exc:
+        export_barriers(r, plan, "ply")
+    assert exc.value.field == "format"
+
+
+def test_cancel_returns_the_strips_done():
+    plan = plan_barriers(
+        "3rrr", {"grid": {"min": [0.1, -0.1], "max": [0.4, 0.2], "counts": [32, 4]}, "n_s": 40}
+    )
+    calls = {"n": 0}
+
+    def cancel() -> bool:
+        calls["n"] += 1
+        return calls["n"] > 3
+
+    r, _ = run_barrier_plan(plan, cancel=cancel)
+    assert r.done.sum() == 6 and r.done[:6].all()  # three strips of two rows
+    j = barrier_json(r, plan)
+    assert not j["complete"] and j["rows_done"] == 6
+
+
+def test_hyrecro_plan_counts_branches():
+    plan = plan_barriers(
+        "hyrecro", {"grid": {"min": [-60, -10], "max": [60, 10], "counts": [5, 3]}, "n_a": 2000}
+    )
+    r, _ = run_barrier_plan(plan)
+    m = np.array(barrier_json(r, plan)["manifolds"])
+    # foot B at x = -40, 40 by one branch each (7.4.2, fig. 7.17); on foot A (x = 0) by none
+    assert m[0, 1] == 1 and m[4, 1] == 1 and m[2, 1] == 0
