@@ -79,9 +79,12 @@ def test_cancel_returns_the_strips_done():
 
 
 def test_hyrecro_plan_counts_branches():
-    plan = plan_barriers(
-        "hyrecro", {"grid": {"min": [-60, -10], "max": [60, 10], "counts": [5, 3]}, "n_a": 2000}
-    )
+    body = {
+        "grid": {"min": [-40, -10], "max": [40, 10], "counts": [5, 3]},
+        "n_a": 2000,
+        "geometry": {"drho": 7.5},
+    }
+    plan = plan_barriers("hyrecro", body)
     r, _ = run_barrier_plan(plan)
     m = np.array(barrier_json(r, plan)["manifolds"])
     # foot B at x = -40, 40 by one branch each (7.4.2, fig. 7.17); on foot A (x = 0) by none
