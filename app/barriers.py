@@ -9,6 +9,12 @@ the run (in a Dask worker or inline), the JSON of the result and the exports.
 - HyReCRo (7.4): ``grid`` over (p_x, p_y) at z = 0, ``orientation`` "same" (7.20) or
   "rz90" (7.21), ``n_a`` draws per feasible region, ``collisions``, ``seed``.
 
+Every body also takes ``time_budget_s`` (default 1200 s, at most 3600 s): like a workspace,
+a barrier job must end; past its budget, or once cancelled, it returns the strips finished so
+far (``"complete": false``). :class:`BarrierPlan` is a :class:`app.jobs.JobPlan` of kind
+``"barriers"``: on a Dask worker its strips are spread over the whole cluster (the task
+secedes and submits one sub-task per strip); inline (tests, scripts) they run in turn.
+
 No maths here: :mod:`kinematics.barriers` does it, :mod:`robots._barriers` builds the problem.
 """
 
@@ -18,18 +24,20 @@ import io
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from pathlib import Path
+from typing import Any, ClassVar
 
 import numpy as np
 
 import robots
+from app.jobs.kinds import register_plan
 from kinematics import FieldError, check_int, check_number
 from kinematics.barriers import (
     BarrierParams,
+    BarrierPoints,
     BarrierResult,
     CancelFn,
     ProgressFn,
-    StripResult,
     TaskGrid,
     assemble,
     find_barriers_strip,
@@ -46,6 +54,10 @@ MAX_N_S = 1000
 MAX_N_A = 20_000
 #: Strips a job is cut into (progress and partial results come per strip).
 STRIPS = 16
+#: Time budget of a barrier job (seconds): default and largest.
+DEFAULT_BUDGET_S = 1200.0
+MAX_BUDGET_S = 3600.0
+FORMATS = ("npz", "csv")
 #: Largest |coordinate| of the grid and the fixed coordinates (metres, cm or rad).
 COORD_MAX = 1000.0
 ORIENTATIONS = {"same": np.eye(3), "rz90": np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])}
@@ -56,8 +68,59 @@ def barrier_kinds() -> tuple[str, ...]:
 
 
 @dataclass(frozen=True)
+class BarrierOutcome:
+    """A barrier job's result: the (possibly partial) :class:`BarrierResult`, the seconds it
+    took and why it stopped (``"complete"``, ``"time"`` or ``"cancelled"``)."""
+
+    result: BarrierResult
+    seconds: float
+    stopped: str
+
+
+class _BarrierCodec:
+    """:class:`app.jobs.ResultCodec` of a :class:`BarrierOutcome` (an npz file)."""
+
+    def nbytes(self, outcome: BarrierOutcome) -> int:
+        r = outcome.result
+        return int(r.counts.nbytes + r.barriers.point.nbytes * 2 + r.barriers.interior.nbytes + r.done.nbytes)
+
+    def save(self, outcome: BarrierOutcome, path: Path) -> None:
+        r = outcome.result
+        with open(path, "wb") as f:
+            np.savez(
+                f,
+                lower=np.array(r.grid.lower),
+                upper=np.array(r.grid.upper),
+                counts_axes=np.array(r.grid.counts),
+                counts=r.counts,
+                point=r.barriers.point,
+                direction=r.barriers.direction,
+                interior=r.barriers.interior,
+                done=r.done,
+                seconds=np.array(outcome.seconds),
+                stopped=np.array(outcome.stopped),
+            )
+
+    def load(self, path: Path) -> BarrierOutcome:
+        z = np.load(path)
+        grid = TaskGrid(
+            tuple(z["lower"].tolist()), tuple(z["upper"].tolist()), tuple(z["counts_axes"].tolist())
+        )
+        r = BarrierResult(
+            grid, z["counts"], BarrierPoints(z["point"], z["direction"], z["interior"]), z["done"]
+        )
+        return BarrierOutcome(r, float(z["seconds"]), str(z["stopped"]))
+
+
+@register_plan
+@dataclass(frozen=True)
 class BarrierPlan:
-    """One validated barrier computation (plain data, sent to a worker)."""
+    """One validated barrier computation (plain data, sent to a worker): a
+    :class:`app.jobs.JobPlan` of kind ``"barriers"``."""
+
+    job_kind: ClassVar[str] = "barriers"
+    export_formats: ClassVar[tuple[str, ...]] = FORMATS
+    codec: ClassVar[Any] = _BarrierCodec()
 
     kind: str
     geometry: Mapping[str, Any] | None
@@ -69,12 +132,31 @@ class BarrierPlan:
     orientation: str = "same"
     n_a: int = 5000
     seed: int = 0
+    time_budget_s: float = DEFAULT_BUDGET_S
+    deadline: float | None = None
 
     def problem(self) -> Any:
         g = robots.get(self.kind).geometry(self.geometry)
         if self.kind == "hyrecro":
             return HyReCRoSlice(g.g, ORIENTATIONS[self.orientation], self.n_a, self.seed, self.collisions)
         return barrier_problem(self.kind, g, self.fixed, self.collisions)
+
+    def run(self, progress: ProgressFn | None = None, cancel: CancelFn | None = None) -> BarrierOutcome:
+        return run_barrier_plan(self, progress, cancel)
+
+    def result_json(self, outcome: BarrierOutcome) -> dict[str, Any]:
+        out = barrier_json(outcome.result, self, outcome.seconds)
+        out["stopped"] = outcome.stopped
+        return out
+
+    def fraction(self, outcome: BarrierOutcome) -> float:
+        """The fraction of the grid's rows computed."""
+        return round(float(outcome.result.done.mean()), 6)
+
+    def export(self, outcome: BarrierOutcome, fmt: str, subset: str = "all") -> tuple[bytes, str]:
+        if subset != "all":
+            raise FieldError("subset", "barrier results have one subset: 'all'")
+        return export_barriers(outcome.result, self, fmt)
 
 
 def _grid(body: Mapping[str, Any]) -> TaskGrid:
@@ -108,6 +190,9 @@ def plan_barriers(kind: str, body: Mapping[str, Any]) -> BarrierPlan:
     collisions = body.get("collisions", kind == "hyrecro")
     if not isinstance(collisions, bool):
         raise FieldError("collisions", "must be true or false")
+    budget = check_number(
+        body.get("time_budget_s", DEFAULT_BUDGET_S), "time_budget_s", 0.0, MAX_BUDGET_S, open_lo=True
+    )
     if kind == "hyrecro":
         orientation = body.get("orientation", "same")
         if orientation not in ORIENTATIONS:
@@ -125,6 +210,7 @@ def plan_barriers(kind: str, body: Mapping[str, Any]) -> BarrierPlan:
             orientation,
             n_a,
             seed,
+            budget,
         )
     fixed = body.get("fixed") or {}
     if not isinstance(fixed, Mapping):
@@ -145,38 +231,90 @@ def plan_barriers(kind: str, body: Mapping[str, Any]) -> BarrierPlan:
         collisions,
         dict(fixed),
         BarrierParams(n_s, sigma_c, sigma_m),
+        time_budget_s=budget,
     )
     plan.problem()  # geometry-level checks now (e.g. a fixed coordinate the problem refuses)
     return plan
 
 
+def _strip(plan: BarrierPlan, a: int, b: int) -> Any:
+    """One strip of a plan (a Dask sub-task, or a step of the inline run)."""
+    problem = plan.problem()
+    if plan.kind == "hyrecro":
+        return branch_masks_strip(problem, plan.grid, a, b)
+    return find_barriers_strip(problem, plan.grid, plan.params, a, b)
+
+
+def _cluster() -> Any:
+    """The Dask client of the worker running this task (seceded), or None outside a worker."""
+    try:
+        from distributed import get_worker, worker_client
+    except ImportError:  # pragma: no cover - distributed is a dependency
+        return None
+    try:
+        get_worker()
+    except ValueError:
+        return None
+    return worker_client(separate_thread=True)
+
+
 def run_barrier_plan(
     plan: BarrierPlan, progress: ProgressFn | None = None, cancel: CancelFn | None = None
-) -> tuple[BarrierResult, float]:
-    """Run a plan strip by strip; on cancellation the strips done so far are the (partial)
-    result. Returns the result and the seconds it took."""
+) -> BarrierOutcome:
+    """Run a plan strip by strip (over the cluster when called on a worker); past the
+    deadline or on cancellation the strips done so far are the (partial) result."""
     t0 = time.perf_counter()
-    problem = plan.problem()
+    end = plan.deadline if plan.deadline is not None else time.time() + plan.time_budget_s
     spans = strips(plan.grid.counts[0], STRIPS)
-    if plan.kind == "hyrecro":
-        masks = np.zeros((*plan.grid.counts, len(problem.branches())), dtype=bool)
-        done = np.zeros(plan.grid.counts[0], dtype=bool)
-        for k, (a, b) in enumerate(spans):
-            if cancel is not None and cancel():
-                break
-            masks[a:b] = branch_masks_strip(problem, plan.grid, a, b)
-            done[a:b] = True
-            if progress is not None:
-                progress((k + 1) / len(spans))
-        return barriers_from_masks(plan.grid, masks, done), time.perf_counter() - t0
-    parts: list[StripResult] = []
-    for k, (a, b) in enumerate(spans):
+    finished: dict[tuple[int, int], Any] = {}
+    stopped = "complete"
+
+    def stop() -> str | None:
         if cancel is not None and cancel():
-            break
-        parts.append(find_barriers_strip(problem, plan.grid, plan.params, a, b))
-        if progress is not None:
-            progress((k + 1) / len(spans))
-    return assemble(plan.grid, parts), time.perf_counter() - t0
+            return "cancelled"
+        return "time" if time.time() > end else None
+
+    ctx = _cluster()
+    if ctx is None:
+        for a, b in spans:
+            if (why := stop()) is not None:
+                stopped = why
+                break
+            finished[(a, b)] = _strip(plan, a, b)
+            if progress is not None:
+                progress(len(finished) / len(spans))
+    else:
+        from distributed import as_completed
+
+        with ctx as client:
+            futures = {client.submit(_strip, plan, a, b, pure=False): (a, b) for a, b in spans}
+            try:
+                for fut in as_completed(list(futures), timeout=max(1.0, end - time.time())):
+                    finished[futures[fut]] = fut.result()
+                    if progress is not None:
+                        progress(len(finished) / len(spans))
+                    if (why := stop()) is not None and len(finished) < len(spans):
+                        stopped = why
+                        break
+            except TimeoutError:
+                stopped = "time"
+            finally:
+                for f in futures:
+                    if not f.done():
+                        f.cancel()
+    return BarrierOutcome(_assemble(plan, finished), time.perf_counter() - t0, stopped)
+
+
+def _assemble(plan: BarrierPlan, finished: Mapping[tuple[int, int], Any]) -> BarrierResult:
+    if plan.kind == "hyrecro":
+        nb = len(plan.problem().branches())
+        masks = np.zeros((*plan.grid.counts, nb), dtype=bool)
+        done = np.zeros(plan.grid.counts[0], dtype=bool)
+        for (a, b), m in finished.items():
+            masks[a:b] = m
+            done[a:b] = True
+        return barriers_from_masks(plan.grid, masks, done)
+    return assemble(plan.grid, [finished[k] for k in sorted(finished)])
 
 
 def barrier_json(r: BarrierResult, plan: BarrierPlan, seconds: float | None = None) -> dict[str, Any]:

@@ -101,6 +101,28 @@ EXTRA_BODIES: dict[tuple[str, str], dict[str, Any]] = {
 }
 
 
+#: valid interior-barrier bodies (thesis 7.3.1, 7.3.3, 7.4) on small grids
+BARRIER_BODIES: dict[str, dict[str, Any]] = {
+    "stewart": {
+        "grid": {"min": [-0.41, 0.41], "max": [0.15, 0.81], "counts": [8, 8]},
+        "n_s": 50,
+        "fixed": {"x": 0.3, "alpha": 0.63, "beta": 0.0},
+        "collisions": True,
+    },
+    "3rrr": {
+        "grid": {"min": [0.0, -0.19], "max": [0.5, 0.41], "counts": [8, 8]},
+        "n_s": 40,
+        "sigma_c": 1.5,
+        "sigma_m": 2.0,
+    },
+    "hyrecro": {
+        "grid": {"min": [-80.0, -50.0], "max": [80.0, 50.0], "counts": [6, 6]},
+        "n_a": 500,
+        "orientation": "same",
+    },
+}
+
+
 def route_bodies() -> list[tuple[str, str, dict[str, Any]]]:
     """(id, path, valid body) for every POST route of every robot."""
     out = []
@@ -116,6 +138,9 @@ def route_bodies() -> list[tuple[str, str, dict[str, Any]]]:
         )
         sweep = {**ws, "parameter": scalar, "values": [geo[scalar], geo[scalar] * 1.05]}
         out.append((f"{kind}/workspace-sweep", f"/api/v1/robots/{kind}/workspace-sweep", sweep))
+        if kind in BARRIER_BODIES:
+            body = {"geometry": geo, **BARRIER_BODIES[kind]}
+            out.append((f"{kind}/barriers", f"/api/v1/robots/{kind}/barriers", body))
         for verb in r.extra_verbs():
             body = dict(EXTRA_BODIES[(kind, verb)])
             if (kind, verb) == ("5r", "real-plane"):

@@ -31,6 +31,8 @@ GRID = {"min": [0.15, -0.05], "max": [0.35, 0.15], "counts": [6, 5]}
         ("stewart", {"grid": GRID, "fixed": {"alpha": 1e9}}, "fixed.alpha"),
         ("hyrecro", {"grid": GRID, "orientation": "tilted"}, "orientation"),
         ("hyrecro", {"grid": GRID, "n_a": 0}, "n_a"),
+        ("3rrr", {"grid": GRID, "time_budget_s": 0}, "time_budget_s"),
+        ("3rrr", {"grid": GRID, "time_budget_s": 1e6}, "time_budget_s"),
         ("fivebar", {"grid": GRID}, "kind"),
     ],
 )
@@ -42,8 +44,10 @@ def test_bad_bodies_name_the_field(kind, body, field):
 
 def test_3rrr_plan_runs_and_exports():
     plan = plan_barriers("3rrr", {"grid": GRID, "n_s": 80})
-    r, seconds = run_barrier_plan(plan)
-    j = barrier_json(r, plan, seconds)
+    out = run_barrier_plan(plan)
+    r = out.result
+    j = plan.result_json(out)
+    assert j["stopped"] == "complete" and plan.fraction(out) == 1.0
     assert j["axes"] == ["x", "y"] and j["complete"] and j["rows_done"] == 6
     manifolds = np.array(j["manifolds"])
     assert manifolds.shape == (6, 5) and manifolds.min() >= 2  # the box lies inside the workspace
@@ -62,7 +66,7 @@ def test_3rrr_plan_runs_and_exports():
     assert exc.value.field == "format"
 
 
-def test_cancel_returns_the_strips_done():
+def test_cancel_returns_the_strips_done(tmp_path):
     plan = plan_barriers(
         "3rrr", {"grid": {"min": [0.1, -0.1], "max": [0.4, 0.2], "counts": [32, 4]}, "n_s": 40}
     )
@@ -72,10 +76,18 @@ def test_cancel_returns_the_strips_done():
         calls["n"] += 1
         return calls["n"] > 3
 
-    r, _ = run_barrier_plan(plan, cancel=cancel)
+    out = run_barrier_plan(plan, cancel=cancel)
+    r = out.result
     assert r.done.sum() == 6 and r.done[:6].all()  # three strips of two rows
-    j = barrier_json(r, plan)
-    assert not j["complete"] and j["rows_done"] == 6
+    j = plan.result_json(out)
+    assert not j["complete"] and j["rows_done"] == 6 and j["stopped"] == "cancelled"
+    assert plan.fraction(out) == 6 / 32
+    # the codec round-trips a partial result
+    path = tmp_path / "r.npz"
+    plan.codec.save(out, path)
+    back = plan.codec.load(path)
+    assert back.stopped == "cancelled" and np.array_equal(back.result.counts, r.counts)
+    assert np.array_equal(back.result.barriers.direction, r.barriers.direction)
 
 
 def test_hyrecro_plan_counts_branches():
@@ -85,7 +97,7 @@ def test_hyrecro_plan_counts_branches():
         "geometry": {"drho": 7.5},
     }
     plan = plan_barriers("hyrecro", body)
-    r, _ = run_barrier_plan(plan)
-    m = np.array(barrier_json(r, plan)["manifolds"])
+    out = run_barrier_plan(plan)
+    m = np.array(barrier_json(out.result, plan)["manifolds"])
     # foot B at x = -40, 40 by one branch each (7.4.2, fig. 7.17); on foot A (x = 0) by none
     assert m[0, 1] == 1 and m[4, 1] == 1 and m[2, 1] == 0

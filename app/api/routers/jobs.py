@@ -1,4 +1,5 @@
-"""``/jobs`` and ``/robots/{kind}/workspace[-sweep]``: workspaces as background jobs (ch. 6).
+"""``/jobs``, ``/robots/{kind}/workspace[-sweep]`` and ``/robots/{kind}/barriers``: workspaces
+(ch. 6) and interior barriers (ch. 7) as background jobs.
 
 Routes are plain ``def`` (FastAPI's thread pool) and only translate JSON; validation is
 :func:`app.jobs.plan_workspace` (FieldError -> 422 naming the field), the maths runs on the
@@ -14,6 +15,7 @@ from fastapi.responses import Response
 from pydantic import BaseModel, ConfigDict, Field
 
 from app.api.deps import RobotDep
+from app.barriers import plan_barriers
 from app.jobs import ClusterUnavailable, JobManager, JobNotFound, JobNotReady, QueueFull, export
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
@@ -91,6 +93,30 @@ class JobStatusOut(BaseModel):
     setup_s: float | None = None
 
 
+class GridIn(_Model):
+    min: list[float] = Field(..., description="lower corner of the task box T (two task axes)")
+    max: list[float] = Field(..., description="upper corner of T")
+    counts: list[int] = Field(..., description="N_t nodes per task axis (Algorithm 8, lines 2-5)")
+
+
+class BarrierRequest(_Model):
+    geometry: dict[str, Any] | None = Field(None, description="overrides of the default design")
+    grid: GridIn
+    fixed: dict[str, float] | None = Field(
+        None, description="fixed task coordinates (Stewart: x, alpha, beta)"
+    )
+    n_s: int | None = Field(None, description="N_s sweep points per joint axis (Algorithm 5)")
+    sigma_c: float | None = Field(None, description="clustering factor (Algorithm 6)")
+    sigma_m: float | None = Field(None, description="matching factor (7.7)")
+    orientation: Literal["same", "rz90"] | None = Field(
+        None, description="HyReCRo: R of foot B (7.20 / 7.21)"
+    )
+    n_a: int | None = Field(None, description="HyReCRo: draws per feasible region R_f")
+    collisions: bool | None = None
+    seed: int | None = None
+    time_budget_s: float | None = Field(None, description="stop (partial result) after this many seconds")
+
+
 def get_jobs(request: Request) -> JobManager:
     return request.app.state.jobs
 
@@ -152,6 +178,24 @@ def start_sweep(robot: RobotDep, jobs: JobsDep, req: SweepRequest, request: Requ
     return {"job": sweep, "jobs": children}
 
 
+@robot_router.post(
+    "/{kind}/barriers",
+    status_code=202,
+    response_model=JobCreated,
+    responses={429: {"description": "too many queued or running jobs (see Retry-After)"}},
+)
+def start_barriers(robot: RobotDep, jobs: JobsDep, req: BarrierRequest, request: Request) -> dict[str, Any]:
+    """Start an interior-barrier job (thesis ch. 7: Stewart 7.3.1, 3RRR 7.3.3, HyReCRo 7.4);
+    poll ``GET /jobs/{job}``, files from ``GET /jobs/{job}/points?format=npz|csv``."""
+    try:
+        plan = plan_barriers(robot.kind, req.model_dump(exclude_none=True))
+        return {"job": jobs.submit(plan, _owner(request))}
+    except ClusterUnavailable as exc:
+        raise HTTPException(503, str(exc)) from None
+    except QueueFull as exc:
+        raise _queue_full(exc) from None
+
+
 def _found(jobs: JobManager, job_id: str, call: Any) -> Any:
     try:
         return call(job_id)
@@ -180,5 +224,5 @@ def job_points(
 ) -> Response:
     result, plan = _found(jobs, job_id, jobs.result)
     data, media = export(result, plan, format, subset)
-    name = f"workspace-{plan.kind}-{job_id}{'-boundary' if subset == 'boundary' else ''}.{format}"
+    name = f"{plan.job_kind}-{plan.kind}-{job_id}{'-boundary' if subset == 'boundary' else ''}.{format}"
     return Response(data, media_type=media, headers={"Content-Disposition": f'attachment; filename="{name}"'})
