@@ -46,8 +46,7 @@ from kinematics.barriers import (
 from kinematics.barriers.hyrecro import HyReCRoSlice, barriers_from_masks, branch_masks_strip
 from robots._barriers import FIXED, TASK_AXES, barrier_problem
 
-#: Largest grid of one job (nodes) and per axis; the thesis's largest is 400 x 400.
-MAX_NODES = 160_000
+#: Largest grid of one job per axis (the thesis's largest is 400 x 400 nodes).
 MAX_AXIS = 400
 #: Sweep points per joint axis (thesis: 60 to 400) and feasible-region draws (thesis: 5000).
 MAX_N_S = 1000
@@ -173,8 +172,6 @@ def _grid(body: Mapping[str, Any]) -> TaskGrid:
     for i in range(2):
         if not hi_f[i] > lo_f[i]:
             raise FieldError(f"grid.max[{i}]", "must be above grid.min")
-    if n[0] * n[1] > MAX_NODES:
-        raise FieldError("grid.counts", f"at most {MAX_NODES} nodes")
     return TaskGrid(tuple(lo_f), tuple(hi_f), tuple(n))
 
 

@@ -80,11 +80,11 @@ def test_cancel_keeps_the_strips_done(api: TestClient) -> None:
     ("kind", "body", "field"),
     [
         ("3rrr", {"grid": {"min": [0, 0], "max": [1, 1], "counts": [401, 5]}}, "grid.counts[0]"),
-        ("3rrr", {"grid": {"min": [0, 0], "max": [1, 1], "counts": [300, 300]}}, "grid.counts"),
+        ("3rrr", {"grid": {"min": [0, 0], "max": [1, 1], "counts": [5, 1]}}, "grid.counts[1]"),
         ("stewart", {**RRR, "fixed": {"gamma": 0.1}}, "fixed.gamma"),
         ("3rrr", {**RRR, "n_s": "many"}, "n_s"),
         ("hyrecro", {**RRR, "orientation": "upside-down"}, "orientation"),
-        ("fivebar", RRR, "kind"),
+        ("5r", RRR, "kind"),
     ],
 )
 def test_bad_requests_are_422_naming_the_field(api: TestClient, kind: str, body: dict, field: str) -> None:

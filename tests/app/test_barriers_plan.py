@@ -33,7 +33,7 @@ GRID = {"min": [0.15, -0.05], "max": [0.35, 0.15], "counts": [6, 5]}
         ("hyrecro", {"grid": GRID, "n_a": 0}, "n_a"),
         ("3rrr", {"grid": GRID, "time_budget_s": 0}, "time_budget_s"),
         ("3rrr", {"grid": GRID, "time_budget_s": 1e6}, "time_budget_s"),
-        ("fivebar", {"grid": GRID}, "kind"),
+        ("5r", {"grid": GRID}, "kind"),
     ],
 )
 def test_bad_bodies_name_the_field(kind, body, field):
