@@ -41,6 +41,7 @@ from kinematics.barriers import (
     TaskGrid,
     assemble,
     find_barriers_strip,
+    node_manifolds,
     strips,
 )
 from kinematics.barriers.hyrecro import HyReCRoSlice, barriers_from_masks, branch_masks_strip
@@ -374,3 +375,60 @@ def export_barriers(r: BarrierResult, plan: BarrierPlan, fmt: str) -> tuple[byte
         np.savetxt(buf, data, delimiter=",", header=header, comments="", fmt="%.9g")
         return buf.getvalue().encode(), "text/csv"
     raise FieldError("format", "must be 'npz' or 'csv'")
+
+
+@dataclass(frozen=True)
+class NodeDetail:
+    """The self-motion manifolds at one task point ``t``: the robot's joints of every sample
+    ``joints (N, n_joints)``, its manifold ``labels (N,)`` and one configuration per manifold
+    ``representatives (count, n_joints)`` (the sample nearest the manifold's mean)."""
+
+    t: np.ndarray
+    joints: np.ndarray
+    labels: np.ndarray
+    count: int
+    representatives: np.ndarray
+
+
+def node_detail(plan: BarrierPlan, t: np.ndarray) -> NodeDetail:
+    """The manifolds of a Stewart or 3RRR plan at ``t (2,)`` (Algorithms 5-6). The 3RRR's
+    augmented coordinates (7.13) are turned back into the angles alpha_j."""
+    if plan.kind == "hyrecro":
+        raise FieldError("kind", "the HyReCRo barriers use feasible regions, not manifolds")
+    t = np.asarray(t, dtype=float)
+    m = node_manifolds(plan.problem(), t, plan.params)
+    theta = m.clustered.samples.theta
+    joints = np.arctan2(theta[:, 1::2], theta[:, 0::2]) if plan.kind == "3rrr" else theta
+    labels = m.clustered.labels
+    reps = []
+    for k in range(m.count):
+        th = theta[labels == k]
+        reps.append(joints[labels == k][int(np.argmin(np.linalg.norm(th - th.mean(axis=0), axis=1)))])
+    rep = np.array(reps).reshape(m.count, joints.shape[1])
+    return NodeDetail(t, joints, labels, m.count, rep)
+
+
+#: task box and sweep of the lab's default run per kind (the boxes of 7.3.1, 7.3.3, 7.4.2)
+LAB_DEFAULTS: dict[str, dict[str, Any]] = {
+    "stewart": {"min": [-0.41, 0.41], "max": [0.15, 0.81], "n_s": 100},
+    "3rrr": {"min": [0.0, -0.19], "max": [0.5, 0.41], "n_s": 120},
+    "hyrecro": {"min": [-80.0, -50.0], "max": [80.0, 50.0], "n_a": 2000},
+}
+
+
+def lab_body(kind: str, nodes: int, collisions: bool) -> dict[str, Any]:
+    """The barrier request the lab sends for ``kind`` with ``nodes`` per task axis."""
+    d = LAB_DEFAULTS[kind]
+    body: dict[str, Any] = {"grid": {"min": d["min"], "max": d["max"], "counts": [nodes, nodes]}}
+    body.update({k: v for k, v in d.items() if k in ("n_s", "n_a")})
+    body["collisions"] = bool(collisions)
+    return body
+
+
+def forbidden_arrows(r: BarrierResult, length: float) -> list[np.ndarray]:
+    """One segment ``(2, 2)`` per interior barrier point, from the point ``length`` along its
+    forbidden direction (the red vectors of fig. 7.9)."""
+    b = r.interior
+    norm = np.linalg.norm(b.direction, axis=-1, keepdims=True)
+    unit = b.direction / np.where(norm > 0, norm, 1.0)
+    return [np.stack([p, p + length * u]) for p, u in zip(b.point, unit, strict=True)]

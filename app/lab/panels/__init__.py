@@ -25,6 +25,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Protocol
 
+from app.lab.panels.barriers import BarriersPanel
 from app.lab.panels.complex_plane import ComplexPlanePanel
 from app.lab.panels.delta import DeltaPanel
 from app.lab.panels.fivebar import FiveBarPanel
@@ -51,7 +52,13 @@ class Panel(Protocol):
 PanelFactory = Callable[["Session"], Panel]
 
 #: panels offered for every robot whose ``applies(robot)`` is true, in this order
-GENERIC_PANELS: list[type] = [ComplexPlanePanel, JointPlanePanel, WorkspacePanel, RealRobotPanel]
+GENERIC_PANELS: list[type] = [
+    ComplexPlanePanel,
+    JointPlanePanel,
+    WorkspacePanel,
+    BarriersPanel,
+    RealRobotPanel,
+]
 
 #: robot kind -> extra panels
 ROBOT_PANELS: dict[str, list[type]] = {

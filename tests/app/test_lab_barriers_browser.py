@@ -1,0 +1,42 @@
+"""The Barriers tab (thesis ch. 7) in a real headless Chromium: the 3RRR's barrier job run
+from the tab's button, the workspace coloured by N(g) with barriers and forbidden vectors on
+the board, a node's manifolds in the joint-plane projection and the robot posed on one."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import choose, wait_for
+
+pytestmark = pytest.mark.browser
+
+
+@pytest.mark.timeout(600)
+def test_3rrr_barriers_tab_runs_and_poses_the_robot_on_a_manifold(open_lab, lab_jobs):
+    tab = open_lab("3rrr", services={"jobs": lab_jobs})
+    s, page = tab.s, tab.page
+    page.get_by_role("tab", name="Barriers").click()
+    panel = next(p for p in s.panels if type(p).__name__ == "BarriersPanel")
+    panel.nodes.value = 14
+    page.get_by_role("button", name="Run").click()
+    assert wait_for(lambda: panel.outcome is not None, timeout=400)
+    r = panel.outcome.result
+    assert r.done.all() and r.counts.max() == 8
+    board = s.boards["barriers"]
+    assert len(board._nodes["points/nodes"].points) == int((r.counts > 0).sum())
+    assert len(r.interior.point) > 0
+    assert len(board._nodes["curve/forbidden"].points) == len(r.interior.point)
+    page.wait_for_selector("text=workspace nodes", timeout=30000)
+
+    # a node with eight manifolds (the four elbow pairs at an orientation circle, 7.3.3)
+    panel._pick(np.array([0.308, -0.011]))
+    assert panel.detail is not None and panel.detail.count == 8
+    assert wait_for(lambda: len(panel.manifold.options) == 8)
+    jb = s.boards["barrier-manifolds"]
+    assert len(jb._nodes["points/samples"].points) == len(panel.detail.joints)
+    choose(page, "Pose on manifold", "manifold 5")
+    want = panel.detail.representatives[5]
+    assert wait_for(lambda: np.allclose(s.q, want, atol=1e-9))
+    # the robot's platform centre is at the picked node in one of its FK solutions
+    pos = s.fk.pose[s.fk.real][:, :2].real
+    assert np.min(np.linalg.norm(pos - [0.308, -0.011], axis=1)) < 1e-9
