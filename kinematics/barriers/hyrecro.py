@@ -7,7 +7,7 @@ The HyReCRo has 4D self-motion manifolds in a 10D joint space, too many for Algo
 at the grid node (p_x, p_y) with the relative orientation R (z = 0) is attainable by branch i
 when R_f of branch i is not empty: some of ``n_a`` random draws (7.4.2: n_a = 5000) satisfies
 the joint limits and, with collisions, gives a posture whose legs do not interfere (the
-cuboids and separating-axis test of :func:`kinematics.hyrecro_collision.postures_collide`).
+cuboids and separating-axis test of :func:`kinematics.hyrecro.collision.postures_collide`).
 WS_i is the set of nodes attainable by branch i; the boundaries of WS_i are barriers for the
 robot moving in branch i (fig. 7.18: the robot cannot cross them without leaving its branch),
 interior where the node beyond is still in the workspace of another branch.
@@ -20,7 +20,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from kinematics import hyrecro as K
-from kinematics import hyrecro_collision as C
 from kinematics.barriers.grid import (
     BarrierPoints,
     BarrierResult,
@@ -29,6 +28,7 @@ from kinematics.barriers.grid import (
     TaskGrid,
     pair_offsets,
 )
+from kinematics.hyrecro import collision as C
 
 #: R_f points whose postures are checked for interference at a time (one free is enough)
 CHECK_CHUNK = 64
