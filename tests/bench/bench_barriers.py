@@ -10,6 +10,11 @@ MPJ Express) and the target on this 2-core machine. ``--fraction f`` runs about 
 nodes per axis (f^2 of the nodes) and also prints the time scaled to the full grid (the cost
 is proportional to the number of nodes), marked "scaled".
 
+``--cpu`` instead measures the CPU time per node in this process (3 blocks of 8 x 8 nodes at
+the thesis's spacing, inside the task box) and prints the full grid's CPU minutes and their
+ideal share on 2 cores: an estimate that a loaded machine does not distort as much as wall
+time.
+
 Not collected by pytest; prints a table and the load average.
 """
 
@@ -41,17 +46,49 @@ def _worker_warm_up() -> bool:
     return True
 
 
+def cpu_estimates(names: list[str]) -> None:
+    """CPU time per node of each experiment, extrapolated to the thesis's grid."""
+    import numpy as np
+
+    head = ("experiment", "cpu/node", "full grid", "2 cores", "thesis 8c", "target 2c")
+    print(f"{head[0]:<24} {head[1]:>9} {head[2]:>12} {head[3]:>9} {head[4]:>9} {head[5]:>9}")
+    for name in names:
+        ex = EXAMPLES[name]
+        g = ex.grid
+        step = (np.array(g.upper) - np.array(g.lower)) / (np.array(g.counts) - 1)
+        total, nodes = 0.0, 0
+        for f in ((0.3, 0.4), (0.5, 0.5), (0.7, 0.6)):
+            lo = np.array(g.lower) + step * np.round(np.array(f) * (np.array(g.counts) - 1))
+            sub = TaskGrid(tuple(lo), tuple(lo + 7 * step), (8, 8))
+            c0 = time.process_time()
+            find_barriers(ex.problem(), sub, ex.params)
+            total += time.process_time() - c0
+            nodes += 64
+        per = total / nodes
+        full = per * g.counts[0] * g.counts[1]
+        print(
+            f"{name:<24} {per * 1e3:>7.1f}ms {full / 60:>8.1f}cpu-min {full / 120:>6.1f}min "
+            f"{ex.thesis_minutes:>7.1f}min {TARGET_MIN[ex.kind]:>7.1f}min",
+            flush=True,
+        )
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--fraction", type=float, default=1.0, help="fraction of the nodes per task axis")
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--only", nargs="*", default=list(EXAMPLES), choices=list(EXAMPLES))
+    ap.add_argument("--cpu", action="store_true", help="CPU time per node, extrapolated (no cluster)")
     args = ap.parse_args(argv)
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from distributed import Client, LocalCluster
 
     warm_up()
+    if args.cpu:
+        cpu_estimates(args.only)
+        print(f"\nload average {os.getloadavg()}")
+        return 0
     print(f"interior barriers, table 7.1; fraction {args.fraction} of the nodes per axis")
     print(
         f"{'experiment':<24} {'fig':>5} {'nodes':>8} {'workers':>7} {'time':>9} {'full grid':>10} "
