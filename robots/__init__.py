@@ -22,18 +22,22 @@ from robots._base import (
     scalar_fields,
 )
 from robots._params import GeometryEntry, field_message, geometry_entries, length_unit
+from robots._planning import EndpointSpec, PlanningRobot, PlanResult
 from robots._workspace import WorkspaceSpec, orientation_names
 from robots.delta import Delta, DeltaGeometry
 from robots.fivebar import FiveBar, FiveBarGeometry
+from robots.fourbar import FourBar, FourBarGeometry
 from robots.hyrecro import HyReCRo, HyReCRoGeometry
 from robots.rprpr import RPRPR, RPRPRGeometry
 from robots.stewart import Stewart, StewartGeometry
 from robots.threerpr import ThreeRPR, ThreeRPRGeometry
 from robots.threerrr import ThreeRRR, ThreeRRRGeometry
+from robots.upsu import UPSU, UPSUGeometry
 
 #: kind -> robot instance, in the order the lab lists them.
 REGISTRY: dict[str, Robot] = {
-    r.kind: r for r in (RPRPR(), HyReCRo(), FiveBar(), ThreeRPR(), ThreeRRR(), Delta(), Stewart())
+    r.kind: r
+    for r in (RPRPR(), HyReCRo(), FiveBar(), ThreeRPR(), ThreeRRR(), Delta(), Stewart(), FourBar(), UPSU())
 }
 
 
@@ -48,14 +52,19 @@ __all__ = [
     "Box",
     "Delta",
     "DeltaGeometry",
+    "EndpointSpec",
     "FiveBar",
     "FiveBarGeometry",
+    "FourBar",
+    "FourBarGeometry",
     "FKSolutions",
     "GeometryEntry",
     "HyReCRo",
     "HyReCRoGeometry",
     "IKSolutions",
     "JointSpec",
+    "PlanResult",
+    "PlanningRobot",
     "Polygon",
     "Primitive",
     "RPRPR",
@@ -70,6 +79,8 @@ __all__ = [
     "ThreeRPRGeometry",
     "ThreeRRR",
     "ThreeRRRGeometry",
+    "UPSU",
+    "UPSUGeometry",
     "WorkspaceSpec",
     "field_message",
     "geometry_entries",

@@ -98,6 +98,34 @@ EXTRA_BODIES: dict[tuple[str, str], dict[str, Any]] = {
     ("3rrr", "planar-workspace"): {"phi": 0.0, "samples": 41},
     ("stewart", "collisions"): {},
     ("stewart", "fk-track"): {},
+    ("4bar", "configuration-space"): {"samples": 181},
+    ("2ups-u", "real-plane"): {"samples": 61},
+    ("2ups-u", "taylor-stability"): {
+        "point": {"alpha": 0.4, "beta": -1.5707963267948966},
+        "perturb": ["a1y", "a2z"],
+    },
+    ("2rpr-pr", "taylor-stability"): {
+        "point": {"phi": 3.141592653589793, "y": 0.0},
+        "perturb": ["alpha", "beta"],
+        "samples": 11,
+        "check": 3,
+        "perturbation": [0.01, -0.01],
+    },
+    ("3rpr", "taylor-stability"): {
+        "parameters": {
+            "c2": 1.4,
+            "c3": 2,
+            "d3": -1.5,
+            "l1": 1.06,
+            "l3": 1.1,
+            "beta": 5.65,
+            "rho3": 2.800304375,
+        },
+        "point": {"theta3": 1.953791747, "phi": 1.571336043},
+        "perturb": ["rho3", "c2"],
+        "span": [0.001, 0.001],
+        "samples": 11,
+    },
 }
 
 
@@ -123,6 +151,54 @@ BARRIER_BODIES: dict[str, dict[str, Any]] = {
 }
 
 
+#: a dynamic simulation of the 5R (fig. 4.14's start, a reference outside the locus)
+SIMULATE_5R: dict[str, Any] = {
+    "inertia": {"m1": 1.0, "mP": 0.1, "J2": 0.1, "g": 9.81, "b": 0.1, "b_passive": 0.02},
+    "start": {
+        "joints": {"theta1": 0.0, "theta2": 3.14159},
+        "assembly_mode": 0,
+        "velocities": {"theta1": 0.1, "theta2": 0.0},
+    },
+    "references": [
+        {"t": 0.0, "joints": {"theta1": 2.0, "theta2": -1.14}},
+        {"t": 0.2, "joints": {"theta1": 0.9, "theta2": -2.24}},
+    ],
+    "gains": {"kp": 20.0, "ki": {"theta1": 1.0, "theta2": 1.0}, "kd": 5.0, "tau_max": 20.0},
+    "law": "pid",
+    "duration": 0.4,
+    "dt": 0.002,
+    "samples": 50,
+}
+
+
+def _simulate(kind: str) -> dict[str, Any] | None:
+    """A simulate body for the robots with a dynamic model (the 3RRR and the Delta from their
+    home joints in their first real assembly mode, towards a nearby reference)."""
+    if kind == "5r":
+        return SIMULATE_5R
+    if kind not in ("3rrr", "delta"):
+        return None
+    r = robots.get(kind)
+    home = r.home(r.default_geometry)
+    mode = next(i for i, real in enumerate(r.fk(r.default_geometry, home).real) if real)
+    ref = {n: float(v) + 0.2 for n, v in zip(r.joint_names, home, strict=True)}
+    inertia = (
+        {"m_prox": 0.2, "m_dist": 0.2, "m_platform": 0.5, "g": 9.81, "b": 0.01, "b_passive": 0.002}
+        if kind == "3rrr"
+        else {"m_arm": 0.2, "m_forearm": 0.1, "m_platform": 0.3, "g": 9.81, "b": 0.01}
+    )
+    return {
+        "inertia": inertia,
+        "start": {"joints": r.joints_dict(home), "assembly_mode": mode},
+        "references": [{"t": 0.0, "joints": ref}],
+        "gains": {"kp": 5.0, "ki": 0.5, "kd": 0.5, "tau_max": 2.0},
+        "law": "pid",
+        "duration": 0.3,
+        "dt": 0.002,
+        "samples": 50,
+    }
+
+
 def route_bodies() -> list[tuple[str, str, dict[str, Any]]]:
     """(id, path, valid body) for every POST route of every robot."""
     out = []
@@ -143,7 +219,7 @@ def route_bodies() -> list[tuple[str, str, dict[str, Any]]]:
             out.append((f"{kind}/barriers", f"/api/v1/robots/{kind}/barriers", body))
         for verb in r.extra_verbs():
             body = dict(EXTRA_BODIES[(kind, verb)])
-            if (kind, verb) == ("5r", "real-plane"):
+            if (kind, verb) in (("5r", "real-plane"), ("2ups-u", "real-plane")):
                 body["joints"] = _home(kind)
             if (kind, verb) == ("stewart", "collisions"):
                 body["pose"] = _real_pose(kind)
@@ -152,4 +228,25 @@ def route_bodies() -> list[tuple[str, str, dict[str, Any]]]:
             if (kind, verb) == ("hyrecro", "feasible-region"):
                 body["pose"] = _real_pose(kind)
             out.append((f"{kind}/{verb}", f"/api/v1/robots/{kind}/{verb}", {"geometry": geo, **body}))
+        simulate = _simulate(kind)
+        if simulate is not None:
+            out.append((f"{kind}/simulate", f"/api/v1/robots/{kind}/simulate", {"geometry": geo, **simulate}))
+        if isinstance(r, robots.PlanningRobot):
+            out.append((f"{kind}/plan", f"/api/v1/robots/{kind}/plan", _plan_body(kind, geo)))
     return out
+
+
+def _plan_body(kind: str, geo: dict[str, Any]) -> dict[str, Any]:
+    """A small plan from the home joints to a nearby goal (coarse lattice: the fuzzer
+    mutates ``grid`` and ``clearance`` too)."""
+    r = robots.get(kind)
+    home = r.home(r.default_geometry)
+    goal = r.joints_dict(home + 0.05)
+    return {
+        "geometry": geo,
+        "start": {"joints": _home(kind)},
+        "goal": {"joints": goal},
+        "planner": "astar",
+        "grid": 16,
+        "clearance": 0.01,
+    }

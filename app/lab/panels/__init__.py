@@ -28,14 +28,19 @@ from typing import TYPE_CHECKING, Protocol
 from app.lab.panels.barriers import BarriersPanel
 from app.lab.panels.complex_plane import ComplexPlanePanel
 from app.lab.panels.delta import DeltaPanel
+from app.lab.panels.dynamics import DynamicsPanel
 from app.lab.panels.fivebar import FiveBarPanel
+from app.lab.panels.fourbar import FourBarPanel
 from app.lab.panels.hyrecro import HyReCRoPanel
 from app.lab.panels.joint_plane import JointPlanePanel
+from app.lab.panels.planning import PlanningPanel
 from app.lab.panels.real_robot import RealRobotPanel
 from app.lab.panels.rprpr import RPRPRPanel
 from app.lab.panels.stewart import StewartPanel
+from app.lab.panels.taylor import TaylorPanel
 from app.lab.panels.threerpr import ThreeRPRPanel
 from app.lab.panels.threerrr import ThreeRRRPanel
+from app.lab.panels.upsu import UPSUPanel
 from app.lab.panels.workspace import WorkspacePanel
 
 if TYPE_CHECKING:
@@ -58,7 +63,11 @@ GENERIC_PANELS: list[type] = [
     WorkspacePanel,
     BarriersPanel,
     RealRobotPanel,
+    PlanningPanel,
+    TaylorPanel,
 ]
+#: the dynamic simulation, for robots with a rigid-body model (after the joint plane it draws on)
+GENERIC_PANELS.append(DynamicsPanel)
 
 #: robot kind -> extra panels
 ROBOT_PANELS: dict[str, list[type]] = {
@@ -69,6 +78,8 @@ ROBOT_PANELS: dict[str, list[type]] = {
     "hyrecro": [HyReCRoPanel],
     "delta": [DeltaPanel],
     "stewart": [StewartPanel],
+    "4bar": [FourBarPanel],
+    "2ups-u": [UPSUPanel],
 }
 
 
