@@ -25,6 +25,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Protocol
 
+from app.lab.panels.barriers import BarriersPanel
 from app.lab.panels.complex_plane import ComplexPlanePanel
 from app.lab.panels.delta import DeltaPanel
 from app.lab.panels.dynamics import DynamicsPanel
@@ -60,6 +61,7 @@ GENERIC_PANELS: list[type] = [
     ComplexPlanePanel,
     JointPlanePanel,
     WorkspacePanel,
+    BarriersPanel,
     RealRobotPanel,
     PlanningPanel,
     TaylorPanel,
