@@ -159,14 +159,17 @@ class BarrierPlan:
         return export_barriers(outcome.result, self, fmt)
 
 
+def _axis_pair(v: object, name: str) -> list[Any] | tuple[Any, ...]:
+    if not isinstance(v, list | tuple) or len(v) != 2:
+        raise FieldError(f"grid.{name}", "must be a list of 2 entries (one per task axis)")
+    return v
+
+
 def _grid(body: Mapping[str, Any]) -> TaskGrid:
     grid = body.get("grid")
     if not isinstance(grid, Mapping):
         raise FieldError("grid", "required: {min: [a, b], max: [a, b], counts: [n1, n2]}")
-    lo, hi, counts = grid.get("min"), grid.get("max"), grid.get("counts")
-    for name, v in (("min", lo), ("max", hi), ("counts", counts)):
-        if not isinstance(v, list | tuple) or len(v) != 2:
-            raise FieldError(f"grid.{name}", "must be a list of 2 entries (one per task axis)")
+    lo, hi, counts = (_axis_pair(grid.get(name), name) for name in ("min", "max", "counts"))
     lo_f = [check_number(v, f"grid.min[{i}]", -COORD_MAX, COORD_MAX) for i, v in enumerate(lo)]
     hi_f = [check_number(v, f"grid.max[{i}]", -COORD_MAX, COORD_MAX) for i, v in enumerate(hi)]
     n = [check_int(v, f"grid.counts[{i}]", 2, MAX_AXIS) for i, v in enumerate(counts)]
@@ -371,9 +374,9 @@ def export_barriers(r: BarrierResult, plan: BarrierPlan, fmt: str) -> tuple[byte
         header = f"{a0},{a1},d{a0},d{a1},interior"
         direction = np.where(b.direction == 0, 0.0, b.direction)  # no "-0" in the file
         data = np.hstack([b.point, direction, b.interior[:, None].astype(float)])
-        buf = io.StringIO()
-        np.savetxt(buf, data, delimiter=",", header=header, comments="", fmt="%.9g")
-        return buf.getvalue().encode(), "text/csv"
+        text = io.StringIO()
+        np.savetxt(text, data, delimiter=",", header=header, comments="", fmt="%.9g")
+        return text.getvalue().encode(), "text/csv"
     raise FieldError("format", "must be 'npz' or 'csv'")
 
 

@@ -45,8 +45,8 @@ def barrier_problem(
             )
         values[name] = check_finite(v, f"fixed.{name}")
     if kind == "3rrr":
-        g = geometry if isinstance(geometry, ThreeRRRGeometry) else ThreeRRRGeometry()
-        return ThreeRRRBarriers(g.g, collisions=bool(collisions))
+        g3 = geometry if isinstance(geometry, ThreeRRRGeometry) else ThreeRRRGeometry()
+        return ThreeRRRBarriers(g3.g, collisions=bool(collisions))
     g = geometry if isinstance(geometry, StewartGeometry) else StewartGeometry()
     return StewartBarriers(
         np.array(g.a, dtype=float),

@@ -30,14 +30,37 @@ class RedundantProblem(Protocol):
     """The system (7.2) of one redundant robot at fixed parameters (a planar slice of its
     task space, the fixed coordinates being parameters of the geometry)."""
 
-    #: joint coordinates n, task variables m, self-motion dimension r, passive variables p
-    n: int
-    m: int
-    r: int
-    p: int
-    #: joint limits theta_j^min, theta_j^max ``(n,)``
-    lower: np.ndarray
-    upper: np.ndarray
+    # read-only members (properties), so that frozen dataclasses satisfy the protocol
+
+    @property
+    def n(self) -> int:
+        """Joint coordinates."""
+        ...
+
+    @property
+    def m(self) -> int:
+        """Task variables."""
+        ...
+
+    @property
+    def r(self) -> int:
+        """Self-motion dimension (degree of redundancy)."""
+        ...
+
+    @property
+    def p(self) -> int:
+        """Passive variables."""
+        ...
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Joint limits theta_j^min ``(n,)``."""
+        ...
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Joint limits theta_j^max ``(n,)``."""
+        ...
 
     def solve(
         self, t: np.ndarray, axes: tuple[int, ...], values: np.ndarray

@@ -15,6 +15,7 @@ import threading
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import viser
 
 from app import barriers as B
 from app.lab.panels._workspace_view import jobs_for, watch
@@ -60,8 +61,8 @@ class BarriersPanel:
             )
             self.nodes = gui.add_slider("Nodes per axis", 8, 200, 1, 32)
             self.collisions = gui.add_checkbox("Forbid collisions", self.kind == "hyrecro")
-            self.run = gui.add_button("Run", icon="player-play")
-            self.cancel = gui.add_button("Cancel", icon="player-stop", visible=False)
+            self.run = gui.add_button("Run", icon=viser.Icon.PLAYER_PLAY)
+            self.cancel = gui.add_button("Cancel", icon=viser.Icon.PLAYER_STOP, visible=False)
             self.progress = gui.add_progress_bar(0.0, visible=False)
             self.info = gui.add_markdown("")
             self.manifold = gui.add_dropdown("Pose on manifold", ("-",), visible=False)
