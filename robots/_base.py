@@ -238,11 +238,14 @@ def _check_scaled(v: Any, field: str, scale: float) -> None:
 
 def scalar_fields(g: DataclassInstance) -> tuple[str, ...]:
     """Names of the numeric (non-bool, non-tuple) fields of geometry ``g``: the ones the lab
-    edits one by one and a design sweep can vary (5.3.2, 6.2.1.3)."""
+    edits one by one and a design sweep can vary (5.3.2, 6.2.1.3). A field declared ``int``
+    is a discrete choice (the four-bar's driven angle), not a dimension, and is left out."""
     return tuple(
         f.name
         for f in dataclasses.fields(g)
-        if isinstance(getattr(g, f.name), int | float) and not isinstance(getattr(g, f.name), bool)
+        if isinstance(getattr(g, f.name), int | float)
+        and not isinstance(getattr(g, f.name), bool)
+        and f.type not in ("int", int)
     )
 
 
