@@ -51,7 +51,17 @@ def _tau(gamma: complex, t: float) -> tuple[complex, complex]:
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
-def _evaluate(E, G, h, z, tau, dtau, H, J, Ht):
+def _evaluate(
+    E: np.ndarray,
+    G: np.ndarray,
+    h: np.ndarray,
+    z: np.ndarray,
+    tau: complex,
+    dtau: complex,
+    H: np.ndarray,
+    J: np.ndarray,
+    Ht: np.ndarray,
+) -> None:
     """H (8,), H_z (8, 8) and H_t (8,) at z = (e, g) for one group's soma quadrics, in place.
 
     Leg k: ``e^T E_k(tau) e + 2 g^T G_k(tau) e + 4 g.g`` with ``E = E[0] + tau E[1] +
@@ -105,7 +115,7 @@ def _evaluate(E, G, h, z, tau, dtau, H, J, Ht):
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
-def _solve(A, b, x, W):
+def _solve(A: np.ndarray, b: np.ndarray, x: np.ndarray, W: np.ndarray) -> bool:
     """x = A^-1 b by LU with partial pivoting (A copied to the work array W); False when
     a pivot vanishes."""
     n = A.shape[0]
@@ -142,7 +152,7 @@ def _solve(A, b, x, W):
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
-def _norm(z):
+def _norm(z: np.ndarray) -> float:
     s = 0.0
     for i in range(z.shape[0]):
         s += z[i].real ** 2 + z[i].imag ** 2
@@ -150,7 +160,7 @@ def _norm(z):
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
-def _mu(z):
+def _mu(z: np.ndarray) -> float:
     ee = 0j
     for i in range(4):
         ee += z[i] * z[i]
@@ -159,7 +169,19 @@ def _mu(z):
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
-def _tangent(E, G, h, z, t, gamma, k, H, J, Ht, W):
+def _tangent(
+    E: np.ndarray,
+    G: np.ndarray,
+    h: np.ndarray,
+    z: np.ndarray,
+    t: float,
+    gamma: complex,
+    k: np.ndarray,
+    H: np.ndarray,
+    J: np.ndarray,
+    Ht: np.ndarray,
+    W: np.ndarray,
+) -> bool:
     tau, dtau = _tau(gamma, t)
     _evaluate(E, G, h, z, tau, dtau, H, J, Ht)
     for i in range(Ht.shape[0]):
@@ -168,7 +190,22 @@ def _tangent(E, G, h, z, t, gamma, k, H, J, Ht, W):
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
-def _newton_at(E, G, h, z, t, gamma, iters, tol, first_max, H, J, Ht, dz, W):
+def _newton_at(
+    E: np.ndarray,
+    G: np.ndarray,
+    h: np.ndarray,
+    z: np.ndarray,
+    t: float,
+    gamma: complex,
+    iters: int,
+    tol: float,
+    first_max: float,
+    H: np.ndarray,
+    J: np.ndarray,
+    Ht: np.ndarray,
+    dz: np.ndarray,
+    W: np.ndarray,
+) -> tuple[bool, float, float]:
     """Up to ``iters`` Newton steps at t in place, stopping after a step below ``tol`` or a
     first step above ``first_max`` (both relative to 1 + |z|); returns (ok, |first step|,
     |last step|). ``J`` and ``Ht`` are left at the last evaluation (for the next tangent)."""
@@ -192,7 +229,7 @@ def _newton_at(E, G, h, z, t, gamma, iters, tol, first_max, H, J, Ht, dz, W):
 
 
 @njit(cache=True)
-def _work(n):
+def _work(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Work arrays: H, H_t, dz (n,) and J, W (n, n), complex."""
     return (
         np.empty(n, dtype=np.complex128),

@@ -71,7 +71,7 @@ def inertia(robot: Robot, values: Mapping[str, Any] | None = None) -> Inertia:
     for name in values:
         if name not in known:
             raise FieldError(f"inertia.{name}", f"unknown field; {robot.kind} has {sorted(known)}")
-    return cls(**values)  # type: ignore[arg-type]
+    return cls(**values)
 
 
 def inertia_fields(robot: Robot) -> dict[str, dict[str, str]]:
@@ -249,7 +249,14 @@ def join(parts: Sequence[Trajectory]) -> Trajectory:
     steps = sum(p.steps for p in parts)
     return dataclasses.replace(
         parts[0],
-        **{n: cat(n) for n in ("t", "theta", "q", "pose", "mode", "det_j", "tau", "energy")},
+        t=cat("t"),
+        theta=cat("theta"),
+        q=cat("q"),
+        pose=cat("pose"),
+        mode=cat("mode"),
+        det_j=cat("det_j"),
+        tau=cat("tau"),
+        energy=cat("energy"),
         mode_changes=tuple(c for p in parts for c in p.mode_changes),
         steps=steps,
         saturated=sum(p.saturated * p.steps for p in parts) / max(steps, 1),

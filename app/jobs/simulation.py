@@ -18,7 +18,7 @@ import numpy as np
 
 import robots
 from app.jobs.kinds import register_plan
-from kinematics.dynamics import Gains, ModeChange, Reference, Trajectory
+from kinematics.dynamics import Gains, Law, ModeChange, Reference, Trajectory
 from kinematics.workspace import CancelFn, ProgressFn
 from robots import dynamics
 
@@ -100,7 +100,7 @@ class SimulationPlan:
     velocities: tuple[float, ...] | None
     references: tuple[Reference, ...]
     gains: Gains
-    law: str
+    law: Law
     duration: float
     dt: float
     samples: int
@@ -118,7 +118,7 @@ class SimulationPlan:
             self.gains,
             self.law,
             self.dt,
-            self.velocities,  # type: ignore[arg-type]
+            self.velocities,
         )
         return dynamics.run(
             sim,

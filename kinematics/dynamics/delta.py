@@ -32,7 +32,7 @@ _U = [(float(K.U[i, 0]), float(K.U[i, 1])) for i in range(3)]
 
 
 def _f(default: float, unit: str, doc: str) -> float:
-    return field(default=default, metadata={"unit": unit, "doc": doc})  # type: ignore[no-any-return]
+    return field(default=default, metadata={"unit": unit, "doc": doc})
 
 
 @dataclass(frozen=True)
@@ -210,7 +210,7 @@ class DeltaModel:
         M = np.diag(self._m)
         f = np.array(self.forces(q, qd))
         tau = S.T @ M @ S @ np.asarray(v, dtype=float) + S.T @ (M @ a0 - f)
-        return tau.tolist()  # type: ignore[no-any-return]
+        return tau.tolist()
 
     def assemble(
         self, theta: tuple[float, ...], mode: int, theta_dot: tuple[float, ...] = (0.0, 0.0, 0.0)

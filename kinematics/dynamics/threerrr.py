@@ -37,7 +37,7 @@ _J = np.array([[0.0, -1.0], [1.0, 0.0]])  # rotation by +90 degrees
 
 
 def _f(default: float, unit: str, doc: str) -> float:
-    return field(default=default, metadata={"unit": unit, "doc": doc})  # type: ignore[no-any-return]
+    return field(default=default, metadata={"unit": unit, "doc": doc})
 
 
 @dataclass(frozen=True)
@@ -218,7 +218,7 @@ class ThreeRRRModel:
         f = _kernels.accelerations(
             self._p, np.asarray(q, dtype=float), np.asarray(qd, dtype=float), np.asarray(tau, dtype=float)
         )
-        return f.tolist()  # type: ignore[no-any-return]
+        return f.tolist()
 
     def project(self, q: Vec, qd: Vec, tol: float = 1e-13) -> tuple[Vec, Vec]:
         """Coordinate projection onto the constraints and their tangent space (metric M)."""
@@ -268,7 +268,7 @@ class ThreeRRRModel:
         rates = np.asarray(theta_dot, dtype=float)
         passive = np.linalg.solve(G[:, 3:], -G[:, :3] @ rates)
         qq, vv = self.project(q.tolist(), np.concatenate([rates, passive]).tolist())
-        return ModelState(q=tuple(qq), qd=tuple(vv))  # type: ignore[arg-type]
+        return ModelState(q=tuple(qq), qd=tuple(vv))
 
 
 def warm_up() -> float:

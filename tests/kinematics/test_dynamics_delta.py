@@ -8,7 +8,7 @@ import pytest
 import robots
 from kinematics import FieldError
 from kinematics import delta as K
-from kinematics.dynamics import Gains, Reference, Simulation
+from kinematics.dynamics import Gains, Law, Reference, Simulation
 from kinematics.dynamics.control import wrap
 from kinematics.dynamics.delta import DeltaInertia, DeltaModel, _solve3
 
@@ -53,13 +53,13 @@ def test_computed_torque_inverts_the_dynamics() -> None:
 
 
 @pytest.mark.parametrize(("law", "kp", "kd"), [("pid", 20.0, 1.0), ("computed_torque", 100.0, 20.0)])
-def test_the_controllers_reach_a_step_reference(law: str, kp: float, kd: float) -> None:
+def test_the_controllers_reach_a_step_reference(law: Law, kp: float, kd: float) -> None:
     m = DeltaModel(G, DeltaInertia(b=0.01))
     s = m.assemble(tuple(HOME), 0)
     ref = tuple(HOME + np.array([0.2, -0.1, 0.15]))
     tr = Simulation(m, Gains.uniform(3, kp, 0, kd, 5), law, s.q, s.qd).run(
         4000, [Reference(0.0, ref)], every=50
-    )  # type: ignore[arg-type]
+    )
     assert np.abs([wrap(v) for v in tr.theta[-1] - np.array(ref)]).max() < 1e-3
     assert len(tr.mode_changes) == 0
 

@@ -40,7 +40,7 @@ class SimGains(_Model):
     kp: PerJoint = 20.0
     ki: PerJoint = 0.0
     kd: PerJoint = 5.0
-    tau_max: PerJoint = Field(20.0, description="actuator saturation (torque units)")
+    tau_max: PerJoint = Field(default=20.0, description="actuator saturation (torque units)")
 
 
 class SimulateRequest(_Model):
