@@ -12,24 +12,23 @@ from fastapi.testclient import TestClient
 
 import robots
 from app.api import create_app
-from app.jobs import JobManager, JobPlan, WorkspacePlan
+from app.jobs import JobManager, JobPlan
 from app.settings import Settings
 from robots._base import geometry_to_dict
 
 
 class PlanOnlyJobs(JobManager):
-    """A job manager that validates and plans workspaces but never starts a cluster (the
+    """A job manager that validates and plans jobs (workspaces, simulations) but never starts a cluster (the
     fuzz test exercises the request checks of the job routes, not Dask)."""
 
     def __init__(self) -> None:
         super().__init__()
-        self.plans: list[WorkspacePlan] = []
+        self.plans: list[JobPlan] = []
 
     def start(self) -> None:
         return None
 
     def _submit(self, plan: JobPlan, owner: str) -> str:
-        assert isinstance(plan, WorkspacePlan)
         self.plans.append(plan)
         return uuid.uuid4().hex[:12]
 
