@@ -30,6 +30,7 @@ from robots._contracts import (
     PlanarWorkspaceMap,
     RealPlane,
     SliceSingularities,
+    TaylorAnalysis,
     WorkspaceSlice,
 )
 from robots._params import GeometryEntry, field_message, geometry_entries, length_unit
@@ -88,6 +89,7 @@ __all__ = [
     "Robot",
     "Segment",
     "SliceSingularities",
+    "TaylorAnalysis",
     "SingularityCurve",
     "Sphere",
     "WorkspaceSlice",

@@ -9,13 +9,14 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Protocol, TypeVar, runtime_checkable
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 
 if TYPE_CHECKING:
     from _typeshed import DataclassInstance
 
+    from kinematics import taylor as T
     from robots._base import SingularityCurve
 
 G_contra = TypeVar("G_contra", bound="DataclassInstance", contravariant=True)
@@ -63,6 +64,19 @@ class PlanarWorkspace(Protocol[G_contra]):
     reachable one (figs. 4.10a-b): the lab's workspace board."""
 
     def planar_workspace(self, g: G_contra, phi: float | None) -> PlanarWorkspaceMap: ...
+
+
+@runtime_checkable
+class TaylorAnalysis(Protocol[G_contra]):
+    """The second-order Taylor analysis of an isolated singularity (3.6.1): the lab's Taylor
+    panel. ``taylor_examples``: the singular points offered, by name (their ``perturb``
+    parameter names and ``span``); ``taylor_stability`` answers the ``taylor-stability`` verb."""
+
+    taylor_examples: ClassVar[dict[str, dict[str, Any]]]
+
+    def taylor_model(self) -> T.Model: ...
+
+    def taylor_stability(self, g: G_contra, body: Mapping[str, Any]) -> dict[str, Any]: ...
 
 
 @dataclass(frozen=True)

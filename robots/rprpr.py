@@ -31,7 +31,7 @@ from robots._base import (
     int_option,
     vec3,
 )
-from robots._contracts import RealPlane
+from robots._contracts import RealPlane, TaylorAnalysis
 from robots._params import param
 
 
@@ -80,7 +80,7 @@ class RPRPRGeometry:
         return float(self.a1), float(self.a2), float(self.b1), float(self.b2)
 
 
-class RPRPR(Robot[RPRPRGeometry]):
+class RPRPR(Robot[RPRPRGeometry], TaylorAnalysis[RPRPRGeometry]):
     kind = "2rpr-pr"
     name = "Analytic 2RPR-PR (HyReCRo leg module)"
     Geometry = RPRPRGeometry

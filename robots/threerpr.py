@@ -34,7 +34,13 @@ from robots._base import (
     Sphere,
     vec3,
 )
-from robots._contracts import CuspFinder, PlanarWorkspace, PlanarWorkspaceMap, SliceSingularities
+from robots._contracts import (
+    CuspFinder,
+    PlanarWorkspace,
+    PlanarWorkspaceMap,
+    SliceSingularities,
+    TaylorAnalysis,
+)
 from robots._params import param
 from robots._planar import PlatformFrameXYPhi, check_options, choice, float_value, int_value, polylines
 from robots._planning import PlanningRobot
@@ -114,6 +120,7 @@ class ThreeRPR(
     SliceSingularities[ThreeRPRGeometry],
     CuspFinder[ThreeRPRGeometry],
     PlanarWorkspace[ThreeRPRGeometry],
+    TaylorAnalysis[ThreeRPRGeometry],
 ):
     kind = "3rpr"
     name = "3RPR planar robot (general and analytic)"

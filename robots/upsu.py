@@ -34,6 +34,7 @@ from robots._base import (
     Sphere,
     vec3,
 )
+from robots._contracts import TaylorAnalysis
 from robots._params import param
 from robots._planar import check_options, int_value, polylines
 
@@ -95,7 +96,7 @@ def _constraint_grid(g: UPSUGeometry, n: int) -> tuple[np.ndarray, np.ndarray]:
     return t, e
 
 
-class UPSU(Robot[UPSUGeometry]):
+class UPSU(Robot[UPSUGeometry], TaylorAnalysis[UPSUGeometry]):
     kind = "2ups-u"
     name = "2UPS-U orientation mechanism"
     Geometry = UPSUGeometry

@@ -14,7 +14,11 @@ RNG_SEED = 0
 
 def _designs(n: int) -> list[tuple[float, float, float, float]]:
     rng = np.random.default_rng(RNG_SEED)
-    return [tuple(float(v) for v in rng.uniform(0.3, 2.0, 4)) for _ in range(n)]
+    designs = []
+    for _ in range(n):
+        a, b, f, g = (float(v) for v in rng.uniform(0.3, 2.0, 4))
+        designs.append((a, b, f, g))
+    return designs
 
 
 @pytest.mark.parametrize("k", [0, 1, 2], ids=["theta1", "theta2", "theta3"])

@@ -18,7 +18,9 @@ NAMES = ("c2", "c3", "d3", "l1", "l3", "beta", "rho3")
 
 
 def _model(kind: str) -> T.Model:
-    return robots.get(kind).taylor_model()
+    r = robots.get(kind)
+    assert isinstance(r, robots.TaylorAnalysis)
+    return r.taylor_model()
 
 
 def _digits(value: float, printed: float, decimals: int) -> None:

@@ -15,7 +15,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from app.lab.draw import label_color
-from app.lab.panels.blocks import SING_COLORS
+from app.lab.guard import set_value
+from app.lab.panels.blocks import SING_COLORS, robot_as
+from robots import FourBar
 
 if TYPE_CHECKING:
     from app.lab.session import Session
@@ -36,6 +38,7 @@ GRASHOF_TEXT = {
 class FourBarPanel:
     def __init__(self, session: Session) -> None:
         self.s = session
+        self.robot = robot_as(session, FourBar)
         half = np.pi * (np.sqrt(3.0) + 0.1)  # the view's largest extent: pi sqrt(3)
         self.board = session.board(
             "cspace",
@@ -102,7 +105,7 @@ class FourBarPanel:
 
     def _draw_static(self) -> None:
         s = self.s
-        self.branches = s.robot.configuration_space(s.g, 721)
+        self.branches = self.robot.configuration_space(s.g, 721)
         corners = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], float) * np.pi
         edges = [
             corners[[a, b]]
@@ -132,8 +135,8 @@ class FourBarPanel:
             SING_COLORS["parallel"],
             size=0.03,
         )
-        gr = s.robot.grashof(s.g)
-        rotates = "turns fully" if s.robot.input_rotates(s.g) else "rocks between dead points"
+        gr = self.robot.grashof(s.g)
+        rotates = "turns fully" if self.robot.input_rotates(s.g) else "rocks between dead points"
         self.grashof_md.content = (
             f"**{GRASHOF_TEXT[gr.type]}** (p + q − s − l = {gr.margin:+.4g} {s.robot.length_unit}). "
             f"Input {INPUTS[s.g.k]}: {rotates}."
@@ -172,7 +175,7 @@ class FourBarPanel:
         s = self.s
         if "geometry" in changed:
             if INPUTS.index(self.input.value) != s.g.k:
-                self.input.value = INPUTS[s.g.k]
+                set_value(self.input, INPUTS[s.g.k])
             self._draw_static()
             return
         if s.fk is None:

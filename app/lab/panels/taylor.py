@@ -17,7 +17,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from app.lab.guard import set_value
 from app.lab.panels.blocks import Worker
+from robots import TaylorAnalysis
 
 if TYPE_CHECKING:
     from app.lab.session import Session
@@ -37,7 +39,11 @@ class TaylorPanel:
 
     def __init__(self, session: Session) -> None:
         self.s = session
-        self.examples: dict[str, dict[str, Any]] = dict(session.robot.taylor_examples)
+        robot = session.robot
+        if not isinstance(robot, TaylorAnalysis):
+            raise TypeError(f"the {robot.kind} robot declares no TaylorAnalysis")
+        self.robot: TaylorAnalysis[Any] = robot
+        self.examples: dict[str, dict[str, Any]] = dict(robot.taylor_examples)
         first = next(iter(self.examples.values()))
         #: the three plots, made when the student opens them (the "All" view of a robot with
         #: many plots would otherwise shrink every plot below readability)
@@ -104,22 +110,22 @@ class TaylorPanel:
             self.sign.draggable("dp", (0.0, 0.0), self._dragged)
             self.open.visible = False
             self._redo()
-        s.view_dropdown.value = "All"
+        set_value(s.view_dropdown, "All")
 
     # -- requests ----------------------------------------------------------------------
 
     def _names(self) -> list[str]:
-        model = self.s.robot.taylor_model()
+        model = self.robot.taylor_model()
         return list(model.g_names)
 
     def _choose_example(self) -> None:
         ex = self.examples[self.example.value]
         names = self._names()
         self.p1.options = names
-        self.p1.value = ex["perturb"][0]
+        set_value(self.p1, ex["perturb"][0])
         self.p2.options = ["none", *names]
-        self.p2.value = ex["perturb"][1] if len(ex["perturb"]) > 1 else "none"
-        self.span.value = float(ex["span"][0])
+        set_value(self.p2, ex["perturb"][1] if len(ex["perturb"]) > 1 else "none")
+        set_value(self.span, float(ex["span"][0]))
         self._redo()
 
     def _perturb(self) -> list[str]:
@@ -163,7 +169,7 @@ class TaylorPanel:
         with self._lock:
             dp, want_map = self.dp.copy(), self._want_map
             self._want_map = False
-        data = self.s.robot.taylor_stability(self.s.g, self._body(dp, want_map))
+        data = self.robot.taylor_stability(self.s.g, self._body(dp, want_map))
         if want_map or self.data is None:
             self.data = data
             self._draw_map(data)
@@ -174,7 +180,7 @@ class TaylorPanel:
                     if start:
                         self.dp[: len(probe)] = probe
                     dp = self.dp.copy()
-                data = self.s.robot.taylor_stability(self.s.g, self._body(dp, False))
+                data = self.robot.taylor_stability(self.s.g, self._body(dp, False))
             self._place_handle()
         self._draw_perturbation(data, dp)
 
@@ -247,7 +253,7 @@ class TaylorPanel:
         )
         if self.locus is None or self.image is None:
             return
-        model = self.s.robot.taylor_model()
+        model = self.robot.taylor_model()
         y0 = np.array([d["point"][n] for n in model.y_names])
         x0 = np.array([d["input_point"][n] for n in model.x_names])
         self.locus.xlabel, self.locus.ylabel = model.y_names

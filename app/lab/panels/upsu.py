@@ -10,7 +10,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from app.lab.draw import label_color
-from app.lab.panels.blocks import SING_COLORS, SOLUTIONS_ENTRY
+from app.lab.panels.blocks import SING_COLORS, SOLUTIONS_ENTRY, robot_as
+from robots import UPSU
 
 if TYPE_CHECKING:
     from app.lab.session import Session
@@ -24,6 +25,7 @@ DIAMOND = (200, 30, 160)
 class UPSUPanel:
     def __init__(self, session: Session) -> None:
         self.s = session
+        self.robot = robot_as(session, UPSU)
         self.real = session.board(
             "real",
             xrange=(-np.pi, np.pi),
@@ -49,10 +51,10 @@ class UPSUPanel:
 
     def _locus(self) -> None:
         s = self.s
-        self.real.curves("locus", s.robot.output_singularities(s.g, 121), LOCUS, thickness=0.003)
+        self.real.curves("locus", self.robot.output_singularities(s.g, 121), LOCUS, thickness=0.003)
         if self.joints is None:
             return
-        points = s.robot.point_singularities(s.g, s.robot.singularities(s.g))
+        points = self.robot.point_singularities(s.g, self.robot.singularities(s.g))
         self.joints.hide("marker/diamond")
         for i, p in enumerate(points):
             self.joints.marker(f"diamond{i}", p, DIAMOND, radius=0.014)
@@ -61,10 +63,13 @@ class UPSUPanel:
         s = self.s
         if "geometry" in changed:
             self._locus()
-        c1, c2 = s.robot.real_plane(s.g, s.q, 121)
+        c1, c2 = self.robot.real_plane(s.g, s.q, 121)
         self.real.curves("constraints", [*c1, *c2], [CURVE1] * len(c1) + [CURVE2] * len(c2), thickness=0.005)
-        labels = [lab for lab in range(s.fk.count) if s.fk.real[s.order[lab]]]
-        x = np.angle(np.exp(1j * np.real(s.fk.pose[s.order[labels]]))).reshape(-1, 2)
+        fk = s.fk
+        if fk is None:
+            return
+        labels = [lab for lab in range(fk.count) if fk.real[s.order[lab]]]
+        x = np.angle(np.exp(1j * np.real(fk.pose[s.order[labels]]))).reshape(-1, 2)
         colors = np.array([label_color(lab) for lab in labels]).reshape(-1, 3)
         self.real.pickable_points("solutions", x, colors, lambda i: s.select(labels[i]))
         if s.selected in labels:
