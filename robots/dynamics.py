@@ -141,7 +141,7 @@ def start(
     robot: Robot,
     g: Any,
     inertia_: Inertia,
-    joints: Sequence[float],
+    joints: Sequence[float] | np.ndarray,
     assembly_mode: int,
     gains: Gains,
     law: Law,

@@ -129,7 +129,7 @@ class Simulation:
         self.integral: Vec = [0.0] * n
         self._mode = model.mode(self.q)
 
-    def set_reference(self, theta: Sequence[float]) -> None:
+    def set_reference(self, theta: Sequence[float] | np.ndarray) -> None:
         """A new step reference for the actuated joints (kept until the next one)."""
         self.reference = tuple(float(v) for v in theta)
 

@@ -19,9 +19,11 @@ from __future__ import annotations
 import threading
 import time
 from collections import deque
-from typing import TYPE_CHECKING
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
+import viser
 import viser.uplot as uplot
 
 from kinematics import FieldError
@@ -33,7 +35,7 @@ if TYPE_CHECKING:
 
 #: trajectory colour per assembly-mode label (0: det J > 0) and the mode button's colour
 MODE_COLORS = ((40, 110, 200), (230, 120, 20))
-MODE_BUTTON = ("blue", "orange")
+MODE_BUTTON: tuple[Literal["blue"], Literal["orange"]] = ("blue", "orange")
 MODE_NAMES = ("det J > 0", "det J < 0")
 REFERENCE_COLOR = (20, 150, 60)
 MEASURED_COLOR = (130, 60, 190)
@@ -67,7 +69,7 @@ class DynamicsPanel:
         self._running = threading.Event()
         self._closed = threading.Event()
         self._driving = False  #: True while this panel moves the session's joints
-        self._saved_click = None
+        self._saved_click: Callable[[np.ndarray], None] | None = None
         self._trail: deque[tuple[float, float, float, int, float, float]] = deque(maxlen=TRAIL)
         self._measured: deque[np.ndarray] = deque(maxlen=TRAIL)
         self._frame_times: deque[float] = deque(maxlen=31)
@@ -81,8 +83,8 @@ class DynamicsPanel:
                 "click the joint space: a step reference. Outside the singularity locus the "
                 "robot reflects at it and changes assembly mode (colour)."
             )
-            self.run_button = gui.add_button("Start", icon="player-play")
-            self.reset_button = gui.add_button("Reset to the FK joints", icon="refresh")
+            self.run_button = gui.add_button("Start", icon=viser.Icon.PLAYER_PLAY)
+            self.reset_button = gui.add_button("Reset to the FK joints", icon=viser.Icon.REFRESH)
             # a button for its colour (a disabled one would be grey); a click explains it
             self.mode_button = gui.add_button(f"Assembly mode: {MODE_NAMES[0]}", color=MODE_BUTTON[0])
             self.info = gui.add_markdown("")
@@ -130,7 +132,16 @@ class DynamicsPanel:
                 "reflection at the singularity locus."
             )
         )
-        for h in (self.law, self.kp, self.ki, self.kd, self.tau_max, self.gravity, *self.numbers.values()):
+        inputs: tuple[viser.GuiInputHandle[Any], ...] = (
+            self.law,
+            self.kp,
+            self.ki,
+            self.kd,
+            self.tau_max,
+            self.gravity,
+            *self.numbers.values(),
+        )
+        for h in inputs:
             h.on_update(lambda _e: self._configure())
         self.board.key(
             [
@@ -203,7 +214,7 @@ class DynamicsPanel:
                 return
             self.board.marker("dyn-ref", self.sim.reference, REFERENCE_COLOR, radius=0.018)
         self._saved_click = self.board.on_click(self.set_reference)
-        self.run_button.label, self.run_button.icon = "Pause", "player-pause"
+        self.run_button.label, self.run_button.icon = "Pause", viser.Icon.PLAYER_PAUSE
         self._running.set()
         if self._thread is None and not self._closed.is_set():
             self._thread = threading.Thread(target=self._loop, name="dynamics-animation", daemon=True)
@@ -212,7 +223,7 @@ class DynamicsPanel:
     def pause(self) -> None:
         self._running.clear()
         self.board.on_click(self._saved_click)
-        self.run_button.label, self.run_button.icon = "Start", "player-play"
+        self.run_button.label, self.run_button.icon = "Start", viser.Icon.PLAYER_PLAY
 
     def reset(self) -> None:
         """Forget the simulation: the next Start begins at the FK tab's joints, at rest."""
