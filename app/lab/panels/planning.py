@@ -19,7 +19,9 @@ import threading
 from typing import TYPE_CHECKING
 
 import numpy as np
+import viser
 
+from app.lab.guard import set_progress
 from app.lab.panels.blocks import CUSP_COLOR, SING_COLORS, Worker
 from robots import EndpointSpec, PlanningRobot, PlanResult
 from robots._planning import CuspRobot
@@ -99,9 +101,9 @@ class PlanningPanel:
                 self.mode_change.on_update(lambda _e: self._on_mode_change())
             self.clearance = gui.add_number("Clearance |det J|", 0.02, min=0.0, max=2.0, step=0.005)
             self.result = gui.add_markdown("")
-            self.play_astar = gui.add_button("Play A* path", icon="player-play")
-            self.play_naive = gui.add_button("Play naive path", icon="player-play")
-            self.stop = gui.add_button("Stop", icon="player-stop", visible=False)
+            self.play_astar = gui.add_button("Play A* path", icon=viser.Icon.PLAYER_PLAY)
+            self.play_naive = gui.add_button("Play naive path", icon=viser.Icon.PLAYER_PLAY)
+            self.stop = gui.add_button("Stop", icon=viser.Icon.PLAYER_STOP, visible=False)
             self.progress = gui.add_progress_bar(0.0, visible=False)
         self.here.on_click(lambda _e: self._start_here())
         self.clearance.on_update(lambda _e: self.worker.request())
@@ -110,11 +112,11 @@ class PlanningPanel:
         self._stop = threading.Event()
         self.stop.on_click(lambda _e: self._stop.set())
         self._player: threading.Thread | None = None
-        self._goal_handle = None
-        self._traces: dict[str, object] = {}
+        self._goal_handle: viser.TransformControlsHandle | None = None
+        self._traces: dict[str, viser.LineSegmentsHandle] = {}
         if n == 2 and robot.ee_frame(session.g, np.real(session.x)) is not None:
             self._add_goal_handle()
-        self.worker = Worker(self._plan, lambda e: session.notify(f"Planning: {e}"))
+        self.worker: Worker = Worker(self._plan, lambda e: session.notify(f"Planning: {e}"))
         self.worker.request()
         session.on_change(self.update)
 
@@ -207,7 +209,7 @@ class PlanningPanel:
 
     def _add_goal_handle(self) -> None:
         """A gizmo in the task plane: drag it to move the goal's end effector."""
-        axes, _ = self.robot.ee_dofs
+        axes = self.robot.ee_dofs[0]
         h = self.s.client.scene.add_transform_controls(
             "/planning/goal_handle",
             scale=0.35 * self.s.extent,
@@ -340,7 +342,8 @@ class PlanningPanel:
                     f"/planning/{name}_ball", radius=0.04 * self.s.extent, color=color, position=pos[0]
                 )
                 if name == "goal" and self._goal_handle is not None:
-                    self._goal_handle.position = tuple(float(v) for v in pos[0])
+                    x, y, z = (float(v) for v in pos[0])
+                    self._goal_handle.position = (x, y, z)
 
     # -- playback -----------------------------------------------------------------------
 
@@ -371,7 +374,7 @@ class PlanningPanel:
                     self.robot.wrap_joints(s.g, res.joints[i]), pose_hint=res.pose[i].astype(complex)
                 )
                 s.set_highlight(set() if res.real[i] else names)
-                self.progress.value = 100.0 * (k + 1) / len(frames)
+                set_progress(self.progress, 100.0 * (k + 1) / len(frames))
                 self._stop.wait(8.0 / len(frames))
         except Exception as exc:  # a FieldError from the robot: tell the student
             s.notify(f"Playback stopped: {exc}")
