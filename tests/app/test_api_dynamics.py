@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 import pytest
 from api_bodies import SIMULATE_5R, client
+from fastapi import FastAPI
 
 URL = "/api/v1/robots/5r/simulate"
 F = {"theta1": 2.0, "theta2": math.pi + 2.0 - 2 * math.pi}
@@ -65,8 +66,9 @@ def test_the_3rrr_tracks_a_reference_and_rejects_a_complex_mode() -> None:
     real = r3.fk(r3.default_geometry, home).real
     step = (0.3, -0.3, 0.2)
     ref = {n: float(v) + dv for n, v, dv in zip(r3.joint_names, home, step, strict=True)}
+    start: dict[str, Any] = {"joints": r3.joints_dict(home), "assembly_mode": int(np.flatnonzero(real)[0])}
     body = {
-        "start": {"joints": r3.joints_dict(home), "assembly_mode": int(np.flatnonzero(real)[0])},
+        "start": start,
         "references": [{"t": 0.0, "joints": ref}],
         "gains": {"kp": 5.0, "kd": 1.0, "tau_max": 2.0},
         "inertia": {"b": 0.01, "b_passive": 0.002},
@@ -77,7 +79,7 @@ def test_the_3rrr_tracks_a_reference_and_rejects_a_complex_mode() -> None:
     assert set(d["joints"]) == {"alpha1", "alpha2", "alpha3"} and set(d["pose"]) == {"x", "y", "phi"}
     assert max(abs(d["joints"][n][-1] - ref[n]) for n in ref) < 1e-3
     assert d["mode_changes"] == []
-    body["start"]["assembly_mode"] = int(np.flatnonzero(~real)[0])
+    start["assembly_mode"] = int(np.flatnonzero(~real)[0])
     r = client().post("/api/v1/robots/3rrr/simulate", json=body)
     assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "start", "assembly_mode"]
 
@@ -160,6 +162,7 @@ def test_a_long_run_is_a_job_whose_plan_runs_cancels_and_round_trips(tmp_path) -
     from app.jobs.simulation import SimulationPlan
 
     c = client()
+    assert isinstance(c.app, FastAPI)
     before = len(c.app.state.jobs.plans)
     r = c.post(URL, json=_body(duration=30.0, samples=300))
     assert r.status_code == 202, r.text
