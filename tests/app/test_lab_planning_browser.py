@@ -105,7 +105,7 @@ def test_3rrr_nonsingular_mode_change_around_a_cusp(open_lab):
     assert astar.feasible and astar.fixed == "alpha1" and len(astar.cusps) == 1
     assert np.allclose(astar.cusps[0], [0.0, 2.5769026, -1.01042453], atol=1e-6)
     cusp = panel.board._nodes["marker/cusp0"]
-    assert cusp.visible and tuple(cusp._color[0]) == CUSP_COLOR
+    assert cusp.visible and tuple(cusp.color) == CUSP_COLOR
     choose_view(tab, panel.board.title)
     if SHOTS:
         page.screenshot(path=os.path.join(SHOTS, "3rrr-planning-mode-change.png"))
