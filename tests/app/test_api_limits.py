@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
+import robots
 from app.api import create_app
 from app.jobs import JobManager, QueueFull, plan_workspace, run_plan
 from app.results import ResultStore, result_nbytes
@@ -64,10 +65,12 @@ def test_chunked_body_over_the_limit_is_413(small_body_api: TestClient) -> None:
 
 def test_stewart_fk_batch_is_capped() -> None:
     api = TestClient(create_app(Settings()))
-    q = {f"rho{i}": [1.0] * 17 for i in range(1, 7)}
+    cap = robots.get("stewart").max_fk_batch  # about 20 ms of homotopy per row
+    assert cap == 128
+    q = {f"rho{i}": [1.0] * (cap + 1) for i in range(1, 7)}
     r = api.post(f"{API}/robots/stewart/fk", json={"joints": q})
     assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "joints"], r.text
-    assert "at most 16 rows" in r.json()["detail"][0]["msg"]
+    assert f"at most {cap} rows" in r.json()["detail"][0]["msg"]
 
 
 # ----------------------------------------------------------------------------- 429
