@@ -57,17 +57,11 @@ class Panel(Protocol):
 PanelFactory = Callable[["Session"], Panel]
 
 #: panels offered for every robot whose ``applies(robot)`` is true, in this order
-GENERIC_PANELS: list[type] = [
-    ComplexPlanePanel,
-    JointPlanePanel,
-    WorkspacePanel,
-    BarriersPanel,
-    RealRobotPanel,
-    PlanningPanel,
-    TaylorPanel,
-]
-#: the dynamic simulation, for robots with a rigid-body model (after the joint plane it draws on)
-GENERIC_PANELS.append(DynamicsPanel)
+GENERIC_PANELS: list[type] = [ComplexPlanePanel, JointPlanePanel, WorkspacePanel, RealRobotPanel]
+#: the research tools that start empty until run (interior barriers, path planning, Taylor
+#: stability, the dynamic simulation, which draws on the joint plane): offered after the
+#: robot's own panels, so that a robot's first plot is one that shows something at once
+ANALYSIS_PANELS: list[type] = [BarriersPanel, PlanningPanel, TaylorPanel, DynamicsPanel]
 
 #: robot kind -> extra panels
 ROBOT_PANELS: dict[str, list[type]] = {
@@ -84,5 +78,7 @@ ROBOT_PANELS: dict[str, list[type]] = {
 
 
 def panels_for(robot: Robot) -> list[PanelFactory]:
-    generic = [p for p in GENERIC_PANELS if getattr(p, "applies", lambda r: True)(robot)]
-    return [*generic, *ROBOT_PANELS.get(robot.kind, [])]
+    def offered(panels: list[type]) -> list[type]:
+        return [p for p in panels if getattr(p, "applies", lambda r: True)(robot)]
+
+    return [*offered(GENERIC_PANELS), *ROBOT_PANELS.get(robot.kind, []), *offered(ANALYSIS_PANELS)]
