@@ -1,0 +1,471 @@
+"""A class on one server: N lab tabs (websocket clients speaking viser's protocol), each on a
+robot of a realistic mix, each moving its first joint slider 5 times per second. A script,
+not a test: prints the slider round trip (p50/p95/p99, from the send to the first frame
+that reflects the value or a newer one), each client's p95 against the median, the server's
+CPU and RSS, the memory per session and the memory after every tab has closed.
+
+    .venv/bin/python tests/bench/bench_classroom.py [--clients 60] [--seconds 60] [--rate 5]
+        [--levels 1,10,30,60] [--mix 2rpr-pr:20,5r:16,3rpr:16,stewart:4,hyrecro:4]
+        [--profile FILE]
+
+The lab runs in a child process on a free 127.0.0.1 port (stopped at the end). A frame
+"reflects" value v when the IK tab's pose numbers it carries (sent with the robot drawing in
+one batch) equal a real FK solution at the joints with v, to their 4 decimals; the expected
+solutions are computed here before the run. Targets: p95 <= 150 ms, p99 <= 300 ms, every
+client's p95 <= 2 x the median client's, <= 15 MB per session, RSS after closing within
+10 % of the start. ``--profile FILE`` runs the server under cProfile (every thread) and
+writes its top functions by own time to FILE.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import itertools
+import os
+import socket
+import statistics
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests" / "app"))
+
+import msgspec  # noqa: E402
+import numpy as np  # noqa: E402
+import psutil  # noqa: E402
+import viser  # noqa: E402
+from _viser_client import CAMERA, decode_batch  # noqa: E402
+from websockets.asyncio.client import connect  # noqa: E402
+from websockets.exceptions import ConnectionClosed  # noqa: E402
+
+import robots  # noqa: E402
+
+MIX = "2rpr-pr:20,5r:16,3rpr:16,stewart:4,hyrecro:4"
+#: distinct slider values a client cycles through (a triangle wave around home)
+SWEEP = 40
+
+SERVER = """
+import sys, threading
+{profile}
+from app.lab.server import LabServer
+lab = LabServer("127.0.0.1", {port})
+print("ready", flush=True)
+sys.stdin.readline()
+lab.stop()
+{dump}
+print("stopped", flush=True)
+"""
+
+PROFILE_ON = """
+import cProfile, threading
+_prof = cProfile.Profile()
+_profs = []
+def _trace(*a):
+    p = cProfile.Profile(); _profs.append(p); p.enable()
+threading.setprofile(_trace)
+"""
+PROFILE_DUMP = """
+import pstats, io
+threading.setprofile(None)
+for p in _profs:
+    try: p.disable()
+    except Exception: pass
+stats = None
+for p in _profs:
+    try:
+        p.create_stats()
+        stats = pstats.Stats(p) if stats is None else (stats.add(p) or stats)
+    except Exception:
+        pass
+out = io.StringIO()
+if stats is not None:
+    stats.stream = out
+    stats.sort_stats("tottime").print_stats(45)
+    stats.sort_stats("cumulative").print_stats(45)
+open({file!r}, "w").write(out.getvalue())
+"""
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@dataclass
+class Plan:
+    """What one client does: its robot, the values it sends and the poses they give."""
+
+    kind: str
+    values: list[float]
+    #: per value, the real FK poses (rows) at the joints with that value
+    poses: list[np.ndarray]
+
+    @staticmethod
+    def make(kind: str) -> Plan:
+        r = robots.get(kind)
+        g = r.default_geometry
+        q0 = r.home(g)
+        spec = r.joint_specs(g)[0]
+        step = 10.0 ** -max(0, 3 - int(np.floor(np.log10(max(abs(spec.min), abs(spec.max), 1e-12)))))
+        amp = 0.04 * (spec.max - spec.min)
+        values, poses = [], []
+        for k in range(SWEEP):
+            tri = 1.0 - abs(2.0 * k / SWEEP - 1.0)  # 0 .. 1 .. 0
+            v = round(float(np.clip(q0[0] + amp * (tri - 0.5), spec.min, spec.max)) / step) * step
+            q = q0.copy()
+            q[0] = v
+            fk = r.fk(g, q)
+            values.append(v)
+            poses.append(np.real(fk.pose[fk.real]).reshape(fk.real.sum(), -1))
+        return Plan(kind, values, poses)
+
+
+@dataclass
+class Client:
+    plan: Plan
+    rtts: list[float] = field(default_factory=list)
+    switch_s: float = float("nan")
+    error: str = ""
+    bytes_in: int = 0
+    frames_in: int = 0
+
+
+class Tab:
+    """One websocket tab: finds its widgets, switches robot, then drives its slider."""
+
+    def __init__(self, port: int, client: Client, rate: float, seconds: float) -> None:
+        self.port, self.c, self.rate, self.seconds = port, client, rate, seconds
+        self.names = robots.get(client.plan.kind).pose_names
+        self.dropdown: str | None = None
+        self.slider: str | None = None
+        self.any_slider = False  #: the first tab's GUI has arrived
+        self.pose_uuid: dict[str, str] = {}  # pose name -> uuid of its number box
+        self.pose_val: dict[str, float] = {}
+        self.changed = asyncio.Event()
+        self.sent: list[tuple[int, float]] = []  # (sweep index, send time)
+        self.answered = 0  # sends before this index have their round trip
+        robot = robots.get(client.plan.kind)
+        self.spec_name = robot.joint_specs(robot.default_geometry)[0].name
+
+    async def run(self) -> None:
+        async with connect(
+            f"ws://127.0.0.1:{self.port}",
+            subprotocols=[f"viser-v{viser.__version__}"],  # type: ignore[list-item]
+            max_size=None,
+            open_timeout=120,
+            ping_timeout=None,
+        ) as ws:
+            self.ws = ws
+            reader = asyncio.create_task(self._read())
+            await ws.send(msgspec.msgpack.encode(CAMERA))
+            try:
+                await self._drive()
+            finally:
+                reader.cancel()
+
+    async def _wait(self, predicate: Any, timeout: float) -> bool:
+        end = time.monotonic() + timeout
+        while not predicate():
+            left = end - time.monotonic()
+            if left <= 0:
+                return False
+            self.changed.clear()
+            try:
+                await asyncio.wait_for(self.changed.wait(), left)
+            except TimeoutError:
+                return bool(predicate())
+        return True
+
+    async def _drive(self) -> None:
+        ready = lambda: self.slider is not None and len(self.pose_uuid) == len(self.names)  # noqa: E731
+        if not await self._wait(lambda: self.dropdown is not None and self.any_slider, 180):
+            self.c.error = "no GUI"
+            return
+        t0 = time.monotonic()
+        if self.c.plan.kind != self.default_kind:
+            self.slider, self.pose_uuid, self.pose_val = None, {}, {}
+            await self._send_gui(self.dropdown, self.c.plan.kind)
+            if not await self._wait(ready, 180):
+                self.c.error = "robot switch timed out"
+                return
+        elif not await self._wait(ready, 60):
+            self.c.error = "no pose numbers"
+            return
+        self.c.switch_s = time.monotonic() - t0
+        await asyncio.sleep(0.5)
+        start = time.monotonic()
+        period = 1.0 / self.rate
+        for n in itertools.count():
+            at = start + n * period
+            if at - start >= self.seconds:
+                break
+            await asyncio.sleep(max(0.0, at - time.monotonic()))
+            k = (n + 1) % SWEEP  # index 0 is where the plan starts; first send moves
+            self.sent.append((k, time.monotonic()))
+            await self._send_gui(self.slider, self.c.plan.values[k])
+        await self._wait(lambda: self.answered >= len(self.sent), 10.0)
+        now = time.monotonic()
+        self.c.rtts += [now - t for _, t in self.sent[self.answered :]]  # unanswered: timed out
+
+    async def _send_gui(self, uuid: str | None, value: Any) -> None:
+        msg = {"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": value}}
+        await self.ws.send(msgspec.msgpack.encode(msg))
+
+    async def _read(self) -> None:
+        try:
+            async for data in self.ws:
+                if not isinstance(data, bytes):
+                    continue
+                now = time.monotonic()
+                self.c.bytes_in += len(data)
+                self.c.frames_in += 1
+                posed = False
+                for m in decode_batch(data):
+                    posed |= self._handle(m)
+                if posed and len(self.pose_val) == len(self.names):
+                    self._match(now)
+                self.changed.set()
+        except ConnectionClosed:
+            pass
+
+    @property
+    def default_kind(self) -> str:
+        return next(iter(robots.REGISTRY))
+
+    def _handle(self, m: dict[str, Any]) -> bool:
+        kind = m.get("type")
+        if kind == "GuiDropdownMessage" and m["props"]["label"] == "Robot":
+            self.dropdown = m["uuid"]
+        elif kind == "GuiSliderMessage":
+            self.any_slider = True
+            if m["props"]["label"].startswith(self.spec_name + " ["):
+                self.slider = m["uuid"]
+        elif kind == "GuiNumberMessage" and m["props"]["label"] in self.names:
+            self.pose_uuid[m["props"]["label"]] = m["uuid"]
+            self.pose_val[m["props"]["label"]] = float(m["value"])
+        elif kind == "GuiUpdateMessage" and "value" in m.get("updates", {}):
+            for name, uuid in self.pose_uuid.items():
+                if uuid == m["uuid"]:
+                    self.pose_val[name] = float(m["updates"]["value"])
+                    return True
+        elif kind == "LocalStorageGetItemRequestMessage":
+            asyncio.get_running_loop().create_task(
+                self.ws.send(
+                    msgspec.msgpack.encode(
+                        {
+                            "type": "LocalStorageGetItemResponseMessage",
+                            "value": None,
+                            "error": None,
+                            "request_uuid": m["request_uuid"],
+                        }
+                    )
+                )
+            )
+        return False
+
+    def _match(self, now: float) -> None:
+        """The newest send this frame reflects answers it and every older unanswered send."""
+        x = np.array([self.pose_val[n] for n in self.names])
+        for i in range(len(self.sent) - 1, self.answered - 1, -1):
+            poses = self.c.plan.poses[self.sent[i][0]]
+            if len(poses) and np.abs(poses - x).max(axis=-1).min() <= 1.5e-4:
+                self.c.rtts += [now - t for _, t in self.sent[self.answered : i + 1]]
+                self.answered = i + 1
+                return
+
+
+def pct(values: list[float], p: float) -> float:
+    return float(np.percentile(values, p)) if values else float("nan")
+
+
+def mix_kinds(mix: str, n: int) -> list[str]:
+    """``n`` robots in the proportions of ``mix`` (largest remainder, so a small class gets
+    the common robots first and every prefix keeps the shares)."""
+    weights = [(k, int(w)) for k, w in (e.split(":") for e in mix.split(","))]
+    total = sum(w for _, w in weights)
+    counts = {k: 0 for k, _ in weights}
+    out: list[str] = []
+    for i in range(n):
+        k = max(weights, key=lambda kw: kw[1] / total * (i + 1) - counts[kw[0]])[0]
+        counts[k] += 1
+        out.append(k)
+    return out
+
+
+def start_server(port: int, profile: str | None) -> subprocess.Popen:
+    code = SERVER.format(
+        port=port,
+        profile=PROFILE_ON if profile else "",
+        dump=PROFILE_DUMP.format(file=profile) if profile else "",
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code], cwd=ROOT, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    )
+    assert proc.stdout is not None
+    for line in proc.stdout:  # viser may print its own lines first
+        if line.strip() == "ready":
+            break
+    else:
+        raise RuntimeError("the lab server did not start")
+    return proc
+
+
+def stop_server(proc: subprocess.Popen) -> None:
+    assert proc.stdin is not None and proc.stdout is not None
+    try:
+        proc.stdin.write("stop\n")
+        proc.stdin.flush()
+        proc.wait(120)
+    except (subprocess.TimeoutExpired, BrokenPipeError):
+        proc.kill()
+        proc.wait()
+
+
+async def warm_up(port: int, kinds: list[str], plans: dict[str, Plan]) -> None:
+    """One tab per robot of the mix, opened and closed: imports, numba compilation and
+    caches count as the server's start, not as a session's memory."""
+    for kind in dict.fromkeys(kinds):
+        c = Client(plans[kind])
+        await Tab(port, c, 5.0, 0.6).run()
+
+
+async def run_class(port: int, clients: list[Client], rate: float, seconds: float) -> None:
+    tabs = [Tab(port, c, rate, seconds) for c in clients]
+    results = await asyncio.gather(*(t.run() for t in tabs), return_exceptions=True)
+    for c, r in zip(clients, results, strict=True):
+        if isinstance(r, BaseException):
+            c.error = f"{type(r).__name__}: {r}"
+
+
+def level(n: int, args: argparse.Namespace, plans: dict[str, Plan]) -> dict[str, float]:
+    port = free_port()
+    proc = start_server(port, args.profile if n == max(args.levels) else None)
+    ps = psutil.Process(proc.pid)
+    try:
+        kinds = mix_kinds(args.mix, n)
+        asyncio.run(warm_up(port, kinds, plans))
+        time.sleep(2.0)
+        rss0 = ps.memory_info().rss
+        clients = [Client(plans[k]) for k in kinds]
+        cpu0, t0 = sum(ps.cpu_times()[:2]), time.monotonic()
+        peak = [rss0]
+
+        async def sample() -> None:
+            while True:
+                peak[0] = max(peak[0], ps.memory_info().rss)
+                await asyncio.sleep(0.5)
+
+        async def main() -> None:
+            sampler = asyncio.create_task(sample())
+            try:
+                await run_class(port, clients, args.rate, args.seconds)
+            finally:
+                sampler.cancel()
+
+        asyncio.run(main())
+        cpu = (sum(ps.cpu_times()[:2]) - cpu0) / (time.monotonic() - t0)
+        rss_peak = peak[0]
+        deadline = time.monotonic() + 60.0
+        rss_end = ps.memory_info().rss
+        while time.monotonic() < deadline and rss_end > 1.10 * rss0:
+            time.sleep(1.0)
+            rss_end = ps.memory_info().rss
+    finally:
+        stop_server(proc)
+    errors = [c.error for c in clients if c.error]
+    all_rtt = [1e3 * r for c in clients for r in c.rtts]
+    per_p95 = [1e3 * pct(c.rtts, 95) for c in clients if c.rtts]
+    med_p95 = statistics.median(per_p95) if per_p95 else float("nan")
+    switches = [c.switch_s for c in clients if c.switch_s == c.switch_s]
+    by_kind: dict[str, list[float]] = {}
+    for c in clients:
+        by_kind.setdefault(c.plan.kind, []).extend(1e3 * r for r in c.rtts)
+    kb = [c.bytes_in / max(c.frames_in, 1) / 1e3 for c in clients if c.frames_in]
+    row = {
+        "clients": n,
+        "p50": pct(all_rtt, 50),
+        "p95": pct(all_rtt, 95),
+        "p99": pct(all_rtt, 99),
+        "worst_client_p95": max(per_p95, default=float("nan")),
+        "median_client_p95": med_p95,
+        "cpu": 100 * cpu,
+        "rss0": rss0 / 2**20,
+        "rss_peak": rss_peak / 2**20,
+        "rss_end": rss_end / 2**20,
+        "mb_per_session": (rss_peak - rss0) / 2**20 / max(n, 1),
+        "switch_max": max(switches, default=float("nan")),
+        "kb_per_frame": statistics.median(kb) if kb else float("nan"),
+    }
+    print(
+        f"\n{n} clients ({', '.join(f'{k} {kinds.count(k)}' for k in dict.fromkeys(kinds))}), "
+        f"{args.seconds:g} s at {args.rate:g}/s; load {os.getloadavg()[0]:.1f}"
+    )
+    print(
+        f"  round trip  p50 {row['p50']:.0f} ms  p95 {row['p95']:.0f} ms  p99 {row['p99']:.0f} ms  "
+        f"({len(all_rtt)} moves)"
+    )
+    for k, v in by_kind.items():
+        print(f"    {k:8s} p50 {pct(v, 50):6.0f}  p95 {pct(v, 95):6.0f}  p99 {pct(v, 99):6.0f} ms")
+    print(f"  per-client p95: worst {row['worst_client_p95']:.0f} ms, median {med_p95:.0f} ms")
+    print(f"  robot switch: at most {row['switch_max']:.1f} s;  frames: median {row['kb_per_frame']:.1f} kB")
+    print(
+        f"  server CPU {row['cpu']:.0f} %  RSS start {row['rss0']:.0f} MB, peak {row['rss_peak']:.0f} MB, "
+        f"after close {row['rss_end']:.0f} MB  ({row['mb_per_session']:.1f} MB/session)"
+    )
+    if errors:
+        print(f"  {len(errors)} clients failed: {sorted(set(errors))[:3]}")
+    return row
+
+
+def verdict(row: dict[str, float]) -> str:
+    checks = [
+        ("p95 <= 150 ms", row["p95"] <= 150),
+        ("p99 <= 300 ms", row["p99"] <= 300),
+        ("no starved client", row["worst_client_p95"] <= 2 * row["median_client_p95"]),
+        ("<= 15 MB/session", row["mb_per_session"] <= 15),
+        ("memory back within 10 %", row["rss_end"] <= 1.10 * row["rss0"]),
+    ]
+    return ", ".join(f"{name}: {'ok' if ok else 'MISSED'}" for name, ok in checks)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--clients", type=int, default=60, help="the class size (when --levels is not given)")
+    ap.add_argument("--levels", type=lambda s: [int(x) for x in s.split(",")], default=None)
+    ap.add_argument("--seconds", type=float, default=60.0)
+    ap.add_argument("--rate", type=float, default=5.0, help="slider moves per second per client")
+    ap.add_argument("--mix", default=MIX, help="robot:weight,... (the class cycles through it)")
+    ap.add_argument("--profile", default=None, metavar="FILE", help="cProfile the largest level's server")
+    args = ap.parse_args()
+    if args.clients < 1 or args.seconds <= 0 or args.rate <= 0:
+        ap.error("--clients, --seconds and --rate must be positive")
+    args.levels = args.levels or [args.clients]
+    kinds = sorted({k for n in args.levels for k in mix_kinds(args.mix, n)})
+    unknown = [k for k in kinds if k not in robots.REGISTRY]
+    if unknown:
+        ap.error(f"--mix: unknown robot(s) {unknown}")
+    plans = {k: Plan.make(k) for k in kinds}
+    rows = [level(n, args, plans) for n in args.levels]
+    print("\n| clients | p50 | p95 | p99 | worst/median client p95 | CPU | MB/session | RSS end/start |")
+    print("|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(
+            f"| {r['clients']} | {r['p50']:.0f} ms | {r['p95']:.0f} ms | {r['p99']:.0f} ms | "
+            f"{r['worst_client_p95']:.0f}/{r['median_client_p95']:.0f} ms | {r['cpu']:.0f} % | "
+            f"{r['mb_per_session']:.1f} | {r['rss_end']:.0f}/{r['rss0']:.0f} MB |"
+        )
+    for r in rows:
+        print(f"{r['clients']} clients: {verdict(r)}")
+
+
+if __name__ == "__main__":
+    main()
