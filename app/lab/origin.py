@@ -75,12 +75,16 @@ def origin_allowed(origin: str | None, host_header: str | None, trusted: Iterabl
 
 
 def install_origin_check(
-    server: viser.ViserServer, trusted: Iterable[str], paths: dict[int, str] | None = None
+    server: viser.ViserServer,
+    trusted: Iterable[str],
+    paths: dict[int, str] | None = None,
+    hosts: dict[int, str] | None = None,
 ) -> dict[int, str]:
     """Refuse cross-origin websockets on ``server``; returns the ``client_id -> peer address``
     table of the accepted connections (the hardware token log names the peer; a client
     missing from it was refused, and the caller builds nothing for it). ``paths``, when
-    given, receives each accepted connection's request path (a share link's ``/design/<id>``)."""
+    given, receives each accepted connection's request path (a share link's ``/design/<id>``),
+    and ``hosts`` the host name its ``Host`` header named (share links use that name)."""
     trusted = list(trusted)
     ws_server: Any = server._websock_server
     live = ws_server._live_connections
@@ -98,6 +102,10 @@ def install_origin_check(
         if not origin_allowed(headers.get("Origin"), headers.get("Host"), trusted):
             peers.pop(conn.client_id, None)
             await connection.close(1008, "origin not allowed")
+        elif hosts is not None:
+            host = urlsplit("//" + (headers.get("Host") or "").strip()).hostname or ""
+            if host_trusted(host, trusted):
+                hosts[conn.client_id] = host
 
     ws_server._client_connect_cb.insert(0, check)
     return peers

@@ -53,7 +53,9 @@ class LabServer:
         #: client_id -> the peer address of its websocket (for the hardware token log)
         #: client_id -> the websocket's request path (``/design/<id>`` for a share link)
         self.paths: dict[int, str] = {}
-        self.peers = install_origin_check(self.server, trusted_names(settings), self.paths)
+        #: client_id -> the host name the tab reached the lab by (for share links)
+        self.hosts: dict[int, str] = {}
+        self.peers = install_origin_check(self.server, trusted_names(settings), self.paths, self.hosts)
         self.server.gui.configure_theme(
             control_width="medium",
             show_share_button=False,
@@ -88,6 +90,10 @@ class LabServer:
         """The tab's network address, ``host:port`` (``"unknown"`` if not recorded)."""
         return self.peers.get(client.client_id, "unknown")
 
+    def host_of(self, client: viser.ClientHandle) -> str:
+        """The host name the tab's browser reached the lab by (``127.0.0.1`` if unknown)."""
+        return self.hosts.get(client.client_id, "127.0.0.1")
+
     def _tab(self, client_id: int) -> _Tab:
         with self._lock:
             return self._tabs.setdefault(client_id, _Tab())
@@ -96,6 +102,7 @@ class LabServer:
         with self._lock:
             self._tabs.pop(client_id, None)
         self.peers.pop(client_id, None)
+        self.hosts.pop(client_id, None)
 
     def _connect(self, client: viser.ClientHandle) -> None:
         tab = self._tab(client.client_id)

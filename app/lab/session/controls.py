@@ -12,6 +12,7 @@ import robots
 from app.lab import layout
 from app.lab.geometry_tab import GeometryTab
 from app.lab.guard import SyncGuard
+from app.lab.save_design import SaveDesignControls
 from app.lab.session.state import SessionState
 
 
@@ -77,6 +78,7 @@ class Controls(SessionState):
             self.view_dropdown = gui.add_dropdown("View", ["Robot"])
             if not self.mobile:
                 self.status_md = gui.add_markdown("")
+            self.save_controls = SaveDesignControls(self)
         if not self.mobile:
             self.tabs = gui.add_tab_group(order=1)
         fk_tab = self.tabs.add_tab("FK")
