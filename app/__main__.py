@@ -3,7 +3,7 @@
     python -m app [--host 127.0.0.1] [--port 8000] [--lab-port 8080]
                   [--hardware NAME=SERIAL_PORT ...] [--camera URL]
                   [--dask-scheduler tls://HOST:PORT --dask-tls DIR] [--trusted-host NAME ...]
-                  [--data-dir DIR] [--database-url URL]
+                  [--data-dir DIR] [--database-url URL] [--teacher-token TOKEN]
 
 Prints both URLs and stops cleanly on Ctrl-C (SIGINT) or SIGTERM.
 """
@@ -28,6 +28,7 @@ from sqlalchemy.exc import SQLAlchemyError
 
 from app.api import create_app
 from app.hardware.driver import parse_hardware_option, startup_banner
+from app.lab.classroom import Classroom
 from app.lab.server import LabServer
 from app.settings import Settings
 
@@ -80,6 +81,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         metavar="URL",
         help="design database instead of SQLite, e.g. postgresql://USER@HOST/DB (also PAROLAB_DATABASE_URL)",
     )
+    p.add_argument(
+        "--teacher-token",
+        default=None,
+        metavar="TOKEN",
+        help="turn on the teacher's view at /teacher, opened with this token (at least 16 "
+        "characters; prefer PAROLAB_TEACHER_TOKEN: a command line is visible to other users)",
+    )
     return p.parse_args(argv)
 
 
@@ -121,6 +129,8 @@ def main(argv: list[str] | None = None) -> int:
     lab.services["hardware"] = api.state.hardware
     lab.services["jobs"] = api.state.jobs
     lab.services["designs"] = api.state.designs  # share links: /design/<id> websocket paths
+    if settings.teacher_token is not None:
+        api.state.classroom = Classroom(lab, api.state.designs)
     api.state.jobs.start_in_background()  # the workspace cluster warms up while we serve
     banner = startup_banner(settings.hardware, settings.hardware_token)
     if banner:

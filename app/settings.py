@@ -18,6 +18,9 @@ class Settings(BaseSettings):
     hardware: list[str] = Field(default_factory=list)
     #: bearer token that unlocks hardware control; unset = read-only; set = at least 16 characters
     hardware_token: str | None = None
+    #: bearer token of the teacher's view (``/teacher``); unset = no teacher view; set = at
+    #: least 16 characters
+    teacher_token: str | None = None
     #: ``tcp://host:port`` or ``tls://host:port`` of an existing Dask scheduler; None starts
     #: a LocalCluster
     dask_scheduler: str | None = None
@@ -53,3 +56,8 @@ class Settings(BaseSettings):
     @classmethod
     def _token_long_enough(cls, token: str | None) -> str | None:
         return check_server_token(token)
+
+    @field_validator("teacher_token")
+    @classmethod
+    def _teacher_token_long_enough(cls, token: str | None) -> str | None:
+        return check_server_token(token, "PAROLAB_TEACHER_TOKEN (--teacher-token)", "no teacher view")

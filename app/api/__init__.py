@@ -17,6 +17,7 @@ from app import jobs
 from app.api import errors
 from app.api.hosts import TrustedHostMiddleware, trusted_names
 from app.api.limits import BodyLimit
+from app.api.routers import classroom as classroom_router
 from app.api.routers import designs as designs_router
 from app.api.routers import hardware as hardware_router
 from app.api.routers import robots as robots_router
@@ -68,6 +69,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     hardware_router.install(api, settings)
     store = DesignStore(database_url(settings.database_url, settings.data_dir), settings.max_designs)
     designs_router.install(api, store)
+    classroom_router.install(api, settings)
 
     @api.get("/", response_class=HTMLResponse, include_in_schema=False)
     def landing(request: Request) -> HTMLResponse:

@@ -25,15 +25,18 @@ MAX_TRACKED_ADDRESSES = 10_000  #: bound on the failure table (oldest addresses 
 log = logging.getLogger("parolab.hardware.auth")
 
 
-def check_server_token(token: str | None) -> str | None:
-    """The configured token, unchanged; ValueError if it is set but empty or short."""
+def check_server_token(
+    token: str | None, name: str = "PAROLAB_HARDWARE_TOKEN", unset: str = "read-only hardware"
+) -> str | None:
+    """The configured token, unchanged; ValueError if it is set but empty or short (``name``
+    is the setting named in the message, ``unset`` what leaving it unset gives)."""
     if token is None:
         return None
     if len(token.strip()) < MIN_TOKEN_CHARS:
         raise ValueError(
-            f"PAROLAB_HARDWARE_TOKEN is {len(token)} characters; it must have at least "
-            f"{MIN_TOKEN_CHARS} (not counting surrounding spaces). Unset it for read-only "
-            "hardware, or generate one: python -c 'import secrets; print(secrets.token_urlsafe(24))'"
+            f"{name} is {len(token)} characters; it must have at least "
+            f"{MIN_TOKEN_CHARS} (not counting surrounding spaces). Unset it for {unset}, "
+            "or generate one: python -c 'import secrets; print(secrets.token_urlsafe(24))'"
         )
     return token
 
@@ -64,8 +67,11 @@ class ControlGate:
         max_failures: int = MAX_FAILURES,
         window_s: float = WINDOW_S,
         clock: Callable[[], float] = time.monotonic,
+        what: str = "hardware",
+        setting: str = "PAROLAB_HARDWARE_TOKEN",
     ) -> None:
-        self._token = check_server_token(token)
+        self._token = check_server_token(token, setting, f"no {what} access")
+        self.what = what
         self.max_failures = max_failures
         self.window_s = window_s
         self._clock = clock
@@ -90,7 +96,8 @@ class ControlGate:
                 if self._throttle_logged.get(address, -1e18) < now - self.window_s:
                     self._throttle_logged[address] = now
                     log.warning(
-                        "hardware token: %s throttled after %d failures in %.0f s",
+                        "%s token: %s throttled after %d failures in %.0f s",
+                        self.what,
                         address,
                         len(recent),
                         self.window_s,
@@ -108,7 +115,8 @@ class ControlGate:
                 del self._failures[next(iter(self._failures))]
             count = len(recent)
         log.warning(
-            "hardware token: wrong or missing token from %s (%d of %d allowed in %.0f s)",
+            "%s token: wrong or missing token from %s (%d of %d allowed in %.0f s)",
+            self.what,
             address,
             count,
             self.max_failures,

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import threading
+from collections.abc import Callable
 from contextlib import AbstractContextManager
 from typing import Any
 
@@ -63,6 +64,10 @@ class LabServer:
         )
         self.server.gui.main_panel.dock_right()  # docked on desktops, a bottom sheet on phones
         self._tabs: dict[int, _Tab] = {}
+        #: called with each new session and the design id it opened (connect, robot switch)
+        self.on_session: list[Callable[[Session, str | None], None]] = []
+        #: called with the client id of each tab that has gone
+        self.on_close: list[Callable[[int], None]] = []
         self._camera_set = False
         self._lock = threading.Lock()  # guards _tabs and _camera_set
         self.server.on_client_connect(self._connect)
@@ -112,7 +117,7 @@ class LabServer:
                     return  # gone already, or refused by the Origin check (its early messages
                     # are still delivered after the close, the camera one included)
                 with self._in_flight(client):
-                    design = self._shared_design(client)
+                    design_id, design = self._shared_design(client)
                     kind = design["kind"] if design else self.kind
                     tab.session = Session(client, kind, app=self)
                     with self._lock:
@@ -124,25 +129,30 @@ class LabServer:
                         tab.session._apply_view()
                     if design:
                         tab.session.load_design(design)
+                    self._built(tab.session, design_id if design else None)
             finally:
                 tab.connected = True
                 if tab.closed:
                     self._forget(client.client_id)
 
-    def _shared_design(self, client: viser.ClientHandle) -> dict[str, Any] | None:
-        """The saved design a share link opened this tab with (None for a plain tab, or when
-        the design is gone or no store is configured: the tab then opens as usual)."""
+    def _built(self, session: Session, design_id: str | None) -> None:
+        for hook in self.on_session:
+            hook(session, design_id)
+
+    def _shared_design(self, client: viser.ClientHandle) -> tuple[str | None, dict[str, Any] | None]:
+        """The id and saved design a share link opened this tab with (None for a plain tab, or
+        when the design is gone or no store is configured: the tab then opens as usual)."""
         from app.designs import DesignNotFound, design_id_from_ws_path
 
         design_id = design_id_from_ws_path(self.paths.pop(client.client_id, ""))
         store = self.services.get("designs")
         if design_id is None or store is None:
-            return None
+            return None, None
         try:
-            return dict(store.get(design_id).design)
+            return design_id, dict(store.get(design_id).design)
         except DesignNotFound:
             client.add_notification("ParoLab", f"No saved design {design_id!r}.", auto_close_seconds=8.0)
-            return None
+            return None, None
 
     @staticmethod
     def _in_flight(client: viser.ClientHandle) -> AbstractContextManager[None]:
@@ -169,6 +179,8 @@ class LabServer:
                 _close_panels(session)
             if tab.connected:
                 self._forget(client.client_id)
+        for hook in self.on_close:
+            hook(client.client_id)
 
     def switch_robot(self, client: viser.ClientHandle, kind: str) -> None:
         """Replace the tab's session by one of robot ``kind`` (nothing if the tab has gone)."""
@@ -179,12 +191,36 @@ class LabServer:
         with tab.lock:
             if tab.closed or tab.session is None:
                 return
-            old, tab.session = tab.session, None
+            self._switch_locked(tab, client, kind)
+
+    def _switch_locked(self, tab: _Tab, client: viser.ClientHandle, kind: str) -> None:
+        assert tab.session is not None
+        old, tab.session = tab.session, None
+        with self._in_flight(client):
+            old.close()
+            if self.alive(client):
+                tab.session = Session(client, kind, app=self)
+                tab.session._apply_view()
+                self._built(tab.session, None)
+
+    def open_design(self, client: viser.ClientHandle, design: dict[str, Any]) -> Session | None:
+        """Show a saved design in the tab (switching robot when it differs); returns the tab's
+        session, or None when the tab has gone."""
+        with self._lock:
+            tab = self._tabs.get(client.client_id)
+        if tab is None:
+            return None
+        with tab.lock:
+            if tab.closed or tab.session is None:
+                return None
+            if tab.session.robot.kind != design["kind"]:
+                self._switch_locked(tab, client, str(design["kind"]))
+            session = tab.session
+            if session is None:
+                return None
             with self._in_flight(client):
-                old.close()
-                if self.alive(client):
-                    tab.session = Session(client, kind, app=self)
-                    tab.session._apply_view()
+                session.load_design(design)
+            return session
 
     def stop(self) -> None:
         with self._lock:
