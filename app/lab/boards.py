@@ -11,7 +11,9 @@ screen pixel is, so that its title, axis names, ticks and key keep pixel margins
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 import viser
@@ -20,6 +22,24 @@ import viser.transforms as vtf
 from app.lab import layout
 
 AXIS_COLOR = (90, 90, 100)
+
+
+def _when_shown(method: Callable[..., Any]) -> Callable[..., Any]:
+    """Draw now if the board is shown, else keep the latest such call per (method, name) and
+    make it when the board is next shown: a hidden plot sends nothing on each slider move."""
+
+    @functools.wraps(method)
+    def wrapper(self: Board, *args: object, **kwargs: object) -> Any:
+        if self._shown:
+            return method(self, *args, **kwargs)
+        key = (method.__name__, args[0] if args and isinstance(args[0], str) else None)
+        self._deferred.pop(key, None)  # the latest call goes last: replayed in call order
+        self._deferred[key] = (method, args, kwargs)
+        return None
+
+    return wrapper
+
+
 #: keys: (text, RGB, kind) with kind "line", "dot" or "area"
 KeyEntry = tuple[str, tuple[int, int, int], str]
 
@@ -52,6 +72,10 @@ class Board:
         self._click: Callable[[np.ndarray], None] | None = None
         self._pick: dict[str, tuple[np.ndarray, float, Callable[[int], None] | None]] = {}
         self._drag: dict[str, tuple[viser.TransformControlsHandle, Callable]] = {}
+        #: drawing calls made while the board was hidden (see :func:`_when_shown`)
+        self._deferred: dict[tuple[str, str | None], tuple[Callable[..., None], tuple, dict]] = {}
+        self._shown = True
+        self._show_callbacks: list[Callable[[], None]] = []
         self._root_node = scene.add_frame(self.root, show_axes=False)
         self.set_ranges(xrange, yrange)
 
@@ -71,15 +95,28 @@ class Board:
             self.key_columns = key_columns
             self.key(self.key_entries)  # the key's columns depend on the plot's pixel size
             self._furniture()
-        self._root_node.visible = True
+        self.visible = True
 
     @property
     def visible(self) -> bool:
-        return bool(self._root_node.visible)
+        return self._shown
 
     @visible.setter
     def visible(self, value: bool) -> None:
+        was = self._shown
+        self._shown = bool(value)
+        if self._shown:
+            deferred, self._deferred = self._deferred, {}
+            for method, args, kwargs in deferred.values():
+                method(self, *args, **kwargs)
         self._root_node.visible = bool(value)
+        if self._shown and not was:
+            for callback in self._show_callbacks:
+                callback()
+
+    def on_show(self, callback: Callable[[], None]) -> None:
+        """Call ``callback()`` each time the board goes from hidden to shown."""
+        self._show_callbacks.append(callback)
 
     @property
     def center(self) -> np.ndarray:
@@ -176,6 +213,7 @@ class Board:
             f"{self.root}/border", seg3.astype(np.float32), AXIS_COLOR, thickness=0.004 * s
         )
 
+    @_when_shown
     def _furniture(self) -> None:
         """Frame, title, axis names, end ticks and key, kept at pixel offsets from the square:
         title and the v name above, u ticks and name below, v ticks left, the key under all."""
@@ -221,6 +259,7 @@ class Board:
                 )
             self._nodes[f"keyswatch/{i}"] = node
 
+    @_when_shown
     def point_labels(self, name: str, uv: np.ndarray, texts: Sequence[str]) -> None:
         """Small text tags next to data points (e.g. σ1..σn beside the FK solutions); points
         outside the frame get none."""
@@ -242,6 +281,7 @@ class Board:
 
     # -- content --------------------------------------------------------------------
 
+    @_when_shown
     def curves(
         self,
         name: str,
@@ -295,6 +335,7 @@ class Board:
             f"{self.root}/{key}", pts, rgb, thickness=thickness * self.size
         )
 
+    @_when_shown
     def points(
         self,
         name: str,
@@ -329,6 +370,7 @@ class Board:
             precision="float32",
         )
 
+    @_when_shown
     def marker(
         self,
         name: str,
@@ -366,6 +408,7 @@ class Board:
         self._nodes[key] = h
         return h
 
+    @_when_shown
     def solution_markers(self, s: object, coords: Callable[[np.ndarray], Sequence[float]]) -> None:
         """One clickable ball per real FK solution of session ``s`` at ``coords(pose)`` (data
         coordinates), in its label's colour, the selected one larger; a click selects it."""
@@ -385,6 +428,7 @@ class Board:
                 on_click=lambda lab=lab: s.select(lab),  # type: ignore[attr-defined]
             )
 
+    @_when_shown
     def pickable_points(
         self,
         name: str,
@@ -434,6 +478,7 @@ class Board:
     def hide(self, prefix: str) -> None:
         self.set_visible(prefix, False)
 
+    @_when_shown
     def set_visible(self, prefix: str, visible: bool) -> None:
         """Show or hide every node whose key starts with ``prefix`` (e.g. ``"points/a"``)."""
         for key, node in self._nodes.items():
@@ -471,6 +516,7 @@ class Board:
         self._drag[name] = (h, callback)
         return h
 
+    @_when_shown
     def move_draggable(self, name: str, uv: Sequence[float]) -> None:
         if name in self._drag:
             w = self.to_world(np.array(uv))

@@ -4,12 +4,14 @@ playback through the FK, and the colours and keys every plot uses for the same t
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 if TYPE_CHECKING:
+    from app.lab.boards import Board
     from app.lab.session import Session
 
 SING_COLORS = {"parallel": (20, 20, 20), "serial": (200, 30, 160)}
@@ -28,10 +30,26 @@ SING_KEY = [
 
 class Worker:
     """Runs ``job()`` in a daemon thread whenever :meth:`request` is called, coalescing
-    requests that arrive while a job runs (so a dragged slider never queues up work)."""
+    requests that arrive while a job runs (so a dragged slider never queues up work).
 
-    def __init__(self, job: Callable[[], None], on_error: Callable[[Exception], None]) -> None:
+    With a ``board``, a request made while the board is hidden waits until it is shown (a
+    plot nobody sees costs nothing on each move); ``min_interval_s`` spaces the jobs out
+    (requests in between coalesce into one run at the end of the interval)."""
+
+    def __init__(
+        self,
+        job: Callable[[], None],
+        on_error: Callable[[Exception], None],
+        *,
+        board: Board | None = None,
+        min_interval_s: float = 0.0,
+    ) -> None:
         self._job, self._on_error = job, on_error
+        self._board = board
+        self._min_interval_s = float(min_interval_s)
+        self._pending = False
+        if board is not None:
+            board.on_show(self._on_board_shown)
         self._wake = threading.Event()
         self._closed = False
         self._idle = threading.Event()
@@ -40,8 +58,16 @@ class Worker:
         self._thread.start()
 
     def request(self) -> None:
+        if self._board is not None and not self._board.visible:
+            self._pending = True
+            return
         self._idle.clear()
         self._wake.set()
+
+    def _on_board_shown(self) -> None:
+        if self._pending:
+            self._pending = False
+            self.request()
 
     def wait_idle(self, timeout: float) -> bool:
         return self._idle.wait(timeout)
@@ -52,10 +78,14 @@ class Worker:
             if self._closed:
                 return
             self._wake.clear()
+            started = time.monotonic()
             try:
                 self._job()
             except Exception as exc:  # shown to the student, never kills the worker
                 self._on_error(exc)
+            rest = self._min_interval_s - (time.monotonic() - started)
+            if rest > 0 and not self._closed:
+                time.sleep(rest)
             if not self._wake.is_set():
                 self._idle.set()
 

@@ -43,7 +43,9 @@ class WorkspaceBoard:
         self.info = gui.add_markdown("")
         self.kind.on_update(lambda _e: self.worker.request())
         self._phi: float | None = None
-        self.worker = Worker(self._compute, lambda e: session.notify(f"Workspace: {e}"))
+        self.worker = Worker(
+            self._compute, lambda e: session.notify(f"Workspace: {e}"), board=self.board, min_interval_s=0.2
+        )
         self.worker.request()
 
     def _compute(self) -> None:

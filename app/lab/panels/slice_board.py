@@ -60,7 +60,9 @@ class SliceBoard:
         self.value_slider.on_update(lambda _e: self._on_value())
         self.board.on_click(self._goto)
         self.board.draggable("current", session.q[free], self._goto)
-        self.worker = Worker(self._compute, lambda e: session.notify(f"Slice: {e}"))
+        self.worker = Worker(
+            self._compute, lambda e: session.notify(f"Slice: {e}"), board=self.board, min_interval_s=0.2
+        )
         self.worker.request()
 
     @property

@@ -102,8 +102,19 @@ class StewartPanel:
         self._red: dict[str, Any] = {}
         self._slice_at: np.ndarray | None = None
         self._ws_at: np.ndarray | None = None
-        self.slice_worker = Worker(self._compute_slice, lambda e: session.notify(f"Slice: {e}"))
-        self.ws_worker = Worker(self._compute_ws, lambda e: session.notify(f"Workspace: {e}"))
+        # the two slices cost 0.1-0.2 s each: only for a shown board, at most every 0.4 s
+        self.slice_worker = Worker(
+            self._compute_slice,
+            lambda e: session.notify(f"Slice: {e}"),
+            board=self.slice_board,
+            min_interval_s=0.4,
+        )
+        self.ws_worker = Worker(
+            self._compute_ws,
+            lambda e: session.notify(f"Workspace: {e}"),
+            board=self.ws_board,
+            min_interval_s=0.4,
+        )
         self.slice_worker.request()
         self.ws_worker.request()
         session.on_change(self.update)

@@ -69,7 +69,12 @@ class ThreeRPRPanel:
             ]
         )
         self._space_nodes: dict[str, object] = {}
-        self.space_worker = Worker(self._draw_space, lambda e: session.notify(f"Joint space: {e}"))
+        self.space_worker = Worker(
+            self._draw_space,
+            lambda e: session.notify(f"Joint space: {e}"),
+            board=self.space,
+            min_interval_s=0.2,
+        )
         self.space_worker.request()
         with session.tabs.add_tab("Transitions"):
             gui.add_markdown(

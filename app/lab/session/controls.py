@@ -133,18 +133,32 @@ class Controls(SessionState):
     # -- callbacks ----------------------------------------------------------------
 
     def _on_joint_slider(self, _e: object) -> None:
-        """Slider events arrive on viser's thread pool, possibly out of order: the first to
-        get the lock reads the sliders' latest values, and events it has made stale return at
-        once (only the newest position matters; a burst costs one FK, not one per event)."""
+        """Slider events arrive on viser's thread pool, possibly out of order. One thread at
+        a time drains a session's moves: it reads the sliders' latest values under the lock
+        and loops while newer moves arrived meanwhile; any other event only counts its move
+        and returns at once (a burst costs one FK per drawing, and a slow robot's events never
+        hold pool threads that other tabs need)."""
         if self._syncing:
             return
-        self._slider_moves += 1
-        with self.lock:
-            if self._slider_moves == 0:
-                return  # a move that came after this event has already been drawn
-            self._slider_moves = 0
-            self.mode = "FK"
-            self.set_joints(np.array([h.value for h in self.joint_sliders]))
+        with self._moves_mu:
+            self._slider_moves += 1
+            if self._draining:
+                return
+            self._draining = True
+        try:
+            while True:
+                with self.lock:
+                    with self._moves_mu:
+                        if self._slider_moves == 0:
+                            self._draining = False
+                            return
+                        self._slider_moves = 0
+                    self.mode = "FK"
+                    self.set_joints(np.array([h.value for h in self.joint_sliders]))
+        except BaseException:
+            with self._moves_mu:
+                self._draining = False
+            raise
 
     def _on_pose_number(self, _e: object) -> None:
         if self._syncing:

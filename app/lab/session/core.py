@@ -61,7 +61,9 @@ class Session(Controls, Ghosts, Views):
         self._ghosts: list[RobotDrawing] = []
         self._ghost_handles: list[viser.IcosphereHandle] = []
         self._listeners: list[Callable[[set[str]], None]] = []
-        self._slider_moves = 0  #: slider events not yet drawn (coalesced under the lock)
+        self._slider_moves = 0  #: slider events not yet drawn (coalesced)
+        self._draining = False  #: a pool thread is drawing this tab's slider moves
+        self._moves_mu = threading.Lock()  #: guards the two above
         try:
             self._build()
         except BaseException:

@@ -69,6 +69,9 @@ class SessionState:
     _first_solve: bool
     _real_labels: list[int]
     _closed: bool
+    _slider_moves: int
+    _draining: bool
+    _moves_mu: threading.Lock
     _syncing: SyncGuard
 
     if TYPE_CHECKING:  # provided by the other parts of Session (each part type-checks alone)
