@@ -300,9 +300,13 @@ class StartSystem:
 
 
 def _dedupe(z: np.ndarray, tol: float = 1e-6) -> np.ndarray:
+    """The rows of ``z`` (P, n) farther than ``tol (1 + |z_i|)`` from every earlier kept row
+    (pairwise distances computed at once: this runs on every lab slider move)."""
+    d = np.linalg.norm(z[:, None, :] - z[None, :, :], axis=-1)
+    lim = tol * (1 + np.linalg.norm(z, axis=-1))
     keep: list[int] = []
     for i in range(len(z)):
-        if all(np.linalg.norm(z[i] - z[j]) > tol * (1 + np.linalg.norm(z[i])) for j in keep):
+        if not keep or bool(np.all(d[i, keep] > lim[i])):
             keep.append(i)
     return z[keep]
 

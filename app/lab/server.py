@@ -15,6 +15,8 @@ and :meth:`LabServer._in_flight` marks those writes as expected. Whatever draws 
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import dataclasses
 import threading
 from collections.abc import Callable
@@ -181,6 +183,8 @@ class LabServer:
                 self._forget(client.client_id)
         for hook in self.on_close:
             hook(client.client_id)
+        if session is not None:
+            _return_freed_memory()
 
     def switch_robot(self, client: viser.ClientHandle, kind: str) -> None:
         """Replace the tab's session by one of robot ``kind`` (nothing if the tab has gone)."""
@@ -238,3 +242,21 @@ def _close_panels(session: Session) -> None:
     """Stop a session's panels (their threads) without touching the gone client's GUI."""
     for p in session.panels:
         p.close()
+
+
+def _return_freed_memory() -> None:
+    """Hand the memory a closed session freed back to the system: glibc keeps freed blocks
+    in the arenas of viser's pool threads, so without ``malloc_trim`` the server's RSS stays
+    at its peak after a class leaves. Elsewhere than glibc nothing is done."""
+    global _LIBC
+    if _LIBC is None:
+        try:
+            _LIBC = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        except OSError:
+            _LIBC = False
+    trim = getattr(_LIBC, "malloc_trim", None)
+    if trim is not None:
+        trim(0)
+
+
+_LIBC: Any = None

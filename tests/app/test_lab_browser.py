@@ -23,6 +23,7 @@ from conftest import (
 )
 
 from app.lab import gallery, layout
+from kinematics import tracking
 
 pytestmark = pytest.mark.browser
 
@@ -59,7 +60,7 @@ def test_slider_moves_robot_and_complex_plane(open_lab):
     width = _canvas_width(page)
     q0 = s.q.copy()
     plat0 = drawn_robot(s)
-    dots0 = _solutions(s)
+    assert "pick/solutions" not in s.boards["complex"]._nodes  # a hidden plot is not drawn
     img0 = _shot(page)
     l1 = round(float(q0[0]) + 0.12, 3)  # on a 0.001 slider step
     set_slider(page, "l1 [u]", l1)
@@ -71,11 +72,15 @@ def test_slider_moves_robot_and_complex_plane(open_lab):
     plat1 = drawn_robot(s)
     assert not np.allclose(plat1, plat0, atol=1e-4)
     assert any(np.allclose(plat1, expected_robot(s, x), atol=1e-5) for x in fk.pose[fk.real])
-    # every FK solution's dot moved in the complex plane
-    assert np.linalg.norm(_solutions(s) - dots0, axis=-1).min() > 1e-4
     assert _left_changes(page, img0, width, 200)
-    # the View menu frames the complex plane: its board is inside the 3D view
+    # the View menu frames the complex plane: its board is inside the 3D view, drawn at the
+    # current joints (the calls made while it was hidden, made now)
     choose_view(tab, "Complex plane of phi")
+    phi = s.fk.pose[s.order, s.robot.pose_names.index("phi")]
+    board = s.boards["complex"]
+    np.testing.assert_allclose(
+        _solutions(s)[:, :2], board.to_world(tracking.modified_polar(phi))[:, :2], atol=1e-5
+    )
     u, v = to_screen(tab, s.boards["complex"].center)
     assert 0 < u < width and 0 < v < 800
     dots1 = _solutions(s)

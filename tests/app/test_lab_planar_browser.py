@@ -73,11 +73,13 @@ def test_3rpr_slice_click_runs_the_fk_and_joint_f_reshapes_the_locus(open_lab):
     tab = open_lab("3rpr")
     page, s = tab.page, tab.s
     sl = _panel(s, "ThreeRPRPanel").slice
-    assert sl.worker.wait_idle(60)
-    assert sl._drawn is not None and sl._drawn[0] == 1 and sl._drawn[1] == pytest.approx(s.q[1])
-    locus0 = np.array(sl.board._nodes["curve/sing-parallel"].points)
-    # framed from the View menu, a click on the slice plane runs the FK there (fig. 4.10d)
+    assert sl._drawn is None  # a hidden slice is not computed
+    # framed from the View menu, the slice is computed; a click on it runs the FK there
+    # (fig. 4.10d)
     choose_view(tab, sl.board.title)
+    assert wait_for(lambda: sl._drawn is not None, 60) and sl.worker.wait_idle(60)
+    assert sl._drawn[0] == 1 and sl._drawn[1] == pytest.approx(s.q[1])
+    locus0 = np.array(sl.board._nodes["curve/sing-parallel"].points)
     page.get_by_role("tab", name="Slice").click()
     uv = np.array([0.65, 0.45])
     span = sl.board.xrange[1] - sl.board.xrange[0]

@@ -65,11 +65,12 @@ def test_delta_slice_click_runs_the_fk(open_lab):
     s = tab.s
     panel = _panel(s, "DeltaPanel")
     sl = panel.slice
-    assert sl.worker.wait_idle(60)
-    assert sl._drawn is not None and sl._drawn[0] == 2 and sl._drawn[1] == pytest.approx(s.q[2])
+    assert sl._drawn is None  # a hidden slice is not computed
+    choose_view(tab, sl.board.title)
+    assert wait_for(lambda: sl._drawn is not None, 60) and sl.worker.wait_idle(60)
+    assert sl._drawn[0] == 2 and sl._drawn[1] == pytest.approx(s.q[2])
     assert panel.ws_worker.wait_idle(60)
     assert "reachable" in panel.ws_info.content
-    choose_view(tab, sl.board.title)
     uv = np.array([0.3, 0.9])
     span = sl.board.xrange[1] - sl.board.xrange[0]
     before = s.q.copy()
@@ -106,6 +107,9 @@ def test_stewart_collisions_red_and_joint_table(open_lab):
     tab = open_lab("stewart")
     page, s = tab.page, tab.s
     panel = _panel(s, "StewartPanel")
+    assert panel.slice_info.content == ""  # hidden slices are not computed
+    choose_view(tab, "All")  # both slices shown: computed now
+    assert wait_for(lambda: panel.slice_info.content and panel.ws_info.content, 120)
     assert panel.slice_worker.wait_idle(120) and panel.ws_worker.wait_idle(120)
     assert "singular curve" in panel.slice_info.content
     assert "free" in panel.ws_info.content
