@@ -10,7 +10,7 @@ CPU and RSS, the memory per session and the memory after every tab has closed.
 
 The lab runs in a child process on a free 127.0.0.1 port (stopped at the end). A frame
 "reflects" value v when the IK tab's pose numbers it carries (sent with the robot drawing in
-one batch) equal a real FK solution at the joints with v, to their 4 decimals; the expected
+one batch) equal an FK solution (its real part) at the joints with v, to their 4 decimals; the expected
 solutions are computed here before the run. Targets: p95 <= 150 ms, p99 <= 300 ms, every
 client's p95 <= 2 x the median client's, <= 15 MB per session, RSS after closing within
 10 % of the start. ``--profile FILE`` runs the server under cProfile (every thread) and
@@ -106,7 +106,7 @@ class Plan:
 
     kind: str
     values: list[float]
-    #: per value, the real FK poses (rows) at the joints with that value
+    #: per value, the FK poses' real parts (rows) at the joints with that value
     poses: list[np.ndarray]
 
     @staticmethod
@@ -125,7 +125,8 @@ class Plan:
             q[0] = v
             fk = r.fk(g, q)
             values.append(v)
-            poses.append(np.real(fk.pose[fk.real]).reshape(fk.real.sum(), -1))
+            # every solution: a tab showing a complex mode draws (and shows) its real part
+            poses.append(np.real(fk.pose).reshape(fk.count, -1))
         return Plan(kind, values, poses)
 
 
