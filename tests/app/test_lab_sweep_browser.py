@@ -68,6 +68,11 @@ def test_sweep_overlays_grow_with_the_stroke_and_cancel(open_lab, lab_jobs, monk
     reached = [e.result.cells_reached for e in sweep.entries]
     assert reached[0] < reached[1] < reached[2], reached
     board = s.boards["design-sweep"]
+    # the board is drawn once shown: the View menu frames it
+    camera = np.array(s.client.camera.position)
+    choose(page, "View", "Design sweep")
+    assert wait_for(lambda: not np.allclose(s.client.camera.position, camera))
+    assert wait_for(lambda: all(f"points/sweep-{i}" in board._nodes for i in range(3)))
     nodes = [board._nodes[f"points/sweep-{i}"] for i in range(3)]
     assert [len(n.points) for n in nodes] == counts
     assert [tuple(n.colors[0]) for n in nodes] == [(228, 26, 28), (55, 126, 184), (77, 175, 74)]
@@ -83,9 +88,6 @@ def test_sweep_overlays_grow_with_the_stroke_and_cancel(open_lab, lab_jobs, monk
     page.get_by_label("Show sweep").click()
     page.get_by_label("l_max = 2 (blue)").click()
     assert wait_for(lambda: all(n.visible for n in nodes))
-    camera = np.array(s.client.camera.position)
-    choose(page, "View", "Design sweep")
-    assert wait_for(lambda: not np.allclose(s.client.camera.position, camera))
 
     # one job fails on its worker: it is listed as failed, the other two are drawn
     submit = lab_jobs._submit  # each value of a sweep goes through it (after the caps' check)

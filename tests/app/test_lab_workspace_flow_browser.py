@@ -9,7 +9,7 @@ import re
 
 import numpy as np
 import pytest
-from conftest import wait_for
+from conftest import choose, wait_for
 from lab_pages import open_session
 
 pytestmark = pytest.mark.browser
@@ -83,6 +83,8 @@ def test_stewart_workspace_is_a_surface_with_a_slice_plot(browser, lab, lab_jobs
     assert all(h.visible for h in s._drawing._segments.values())
     board = s.boards["mc-slice-0"]
     assert board.xlabel == "x [m]" and board.ylabel == "y [m]"
+    choose(page, "View", board.title)  # a board is drawn once shown
+    assert wait_for(lambda: "points/boundary" in board._nodes, 30)
     assert len(board._nodes["points/boundary"].points) > 0
     assert np.isclose(board.xrange[1] - board.xrange[0], board.yrange[1] - board.yrange[0])
     # a slice across x: the plot shows (y, z), at the layer with most cells
