@@ -64,6 +64,7 @@ class Session(Controls, Ghosts, Views):
         self._slider_moves = 0  #: slider events not yet drawn (coalesced)
         self._draining = False  #: a pool thread is drawing this tab's slider moves
         self._moves_mu = threading.Lock()  #: guards the two above
+        self._closed = False
         try:
             self._build()
         except BaseException:
@@ -195,6 +196,8 @@ class Session(Controls, Ghosts, Views):
 
     def _redraw(self, changed: set[str]) -> None:
         assert self.fk is not None
+        if self._closed:  # a late slider event of a replaced session: its nodes would
+            return  # replace the new session's nodes of the same names
         with self.client.atomic():
             x = self.x
             prims = self.robot.scene(self.g, self.q, np.real(x))
@@ -208,7 +211,8 @@ class Session(Controls, Ghosts, Views):
                 cb(changed)
 
     def close(self) -> None:
-        self._closed = True
+        with self.lock:  # a redraw in progress finishes first; later ones draw nothing
+            self._closed = True
         cbs = self.client.camera._state.camera_cb  # viser has no "remove callback"
         if self._on_camera in cbs:
             cbs.remove(self._on_camera)
