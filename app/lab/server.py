@@ -15,8 +15,11 @@ and :meth:`LabServer._in_flight` marks those writes as expected. Whatever draws 
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import dataclasses
 import threading
+from collections.abc import Callable
 from contextlib import AbstractContextManager
 from typing import Any
 
@@ -53,7 +56,9 @@ class LabServer:
         #: client_id -> the peer address of its websocket (for the hardware token log)
         #: client_id -> the websocket's request path (``/design/<id>`` for a share link)
         self.paths: dict[int, str] = {}
-        self.peers = install_origin_check(self.server, trusted_names(settings), self.paths)
+        #: client_id -> the host name the tab reached the lab by (for share links)
+        self.hosts: dict[int, str] = {}
+        self.peers = install_origin_check(self.server, trusted_names(settings), self.paths, self.hosts)
         self.server.gui.configure_theme(
             control_width="medium",
             show_share_button=False,
@@ -61,6 +66,10 @@ class LabServer:
         )
         self.server.gui.main_panel.dock_right()  # docked on desktops, a bottom sheet on phones
         self._tabs: dict[int, _Tab] = {}
+        #: called with each new session and the design id it opened (connect, robot switch)
+        self.on_session: list[Callable[[Session, str | None], None]] = []
+        #: called with the client id of each tab that has gone
+        self.on_close: list[Callable[[int], None]] = []
         self._camera_set = False
         self._lock = threading.Lock()  # guards _tabs and _camera_set
         self.server.on_client_connect(self._connect)
@@ -88,6 +97,10 @@ class LabServer:
         """The tab's network address, ``host:port`` (``"unknown"`` if not recorded)."""
         return self.peers.get(client.client_id, "unknown")
 
+    def host_of(self, client: viser.ClientHandle) -> str:
+        """The host name the tab's browser reached the lab by (``127.0.0.1`` if unknown)."""
+        return self.hosts.get(client.client_id, "127.0.0.1")
+
     def _tab(self, client_id: int) -> _Tab:
         with self._lock:
             return self._tabs.setdefault(client_id, _Tab())
@@ -96,6 +109,7 @@ class LabServer:
         with self._lock:
             self._tabs.pop(client_id, None)
         self.peers.pop(client_id, None)
+        self.hosts.pop(client_id, None)
 
     def _connect(self, client: viser.ClientHandle) -> None:
         tab = self._tab(client.client_id)
@@ -105,7 +119,7 @@ class LabServer:
                     return  # gone already, or refused by the Origin check (its early messages
                     # are still delivered after the close, the camera one included)
                 with self._in_flight(client):
-                    design = self._shared_design(client)
+                    design_id, design = self._shared_design(client)
                     kind = design["kind"] if design else self.kind
                     tab.session = Session(client, kind, app=self)
                     with self._lock:
@@ -117,25 +131,30 @@ class LabServer:
                         tab.session._apply_view()
                     if design:
                         tab.session.load_design(design)
+                    self._built(tab.session, design_id if design else None)
             finally:
                 tab.connected = True
                 if tab.closed:
                     self._forget(client.client_id)
 
-    def _shared_design(self, client: viser.ClientHandle) -> dict[str, Any] | None:
-        """The saved design a share link opened this tab with (None for a plain tab, or when
-        the design is gone or no store is configured: the tab then opens as usual)."""
+    def _built(self, session: Session, design_id: str | None) -> None:
+        for hook in self.on_session:
+            hook(session, design_id)
+
+    def _shared_design(self, client: viser.ClientHandle) -> tuple[str | None, dict[str, Any] | None]:
+        """The id and saved design a share link opened this tab with (None for a plain tab, or
+        when the design is gone or no store is configured: the tab then opens as usual)."""
         from app.designs import DesignNotFound, design_id_from_ws_path
 
         design_id = design_id_from_ws_path(self.paths.pop(client.client_id, ""))
         store = self.services.get("designs")
         if design_id is None or store is None:
-            return None
+            return None, None
         try:
-            return dict(store.get(design_id).design)
+            return design_id, dict(store.get(design_id).design)
         except DesignNotFound:
             client.add_notification("ParoLab", f"No saved design {design_id!r}.", auto_close_seconds=8.0)
-            return None
+            return None, None
 
     @staticmethod
     def _in_flight(client: viser.ClientHandle) -> AbstractContextManager[None]:
@@ -164,6 +183,10 @@ class LabServer:
                 _close_panels(session)
             if tab.connected:
                 self._forget(client.client_id)
+        for hook in self.on_close:
+            hook(client.client_id)
+        if session is not None:
+            _return_freed_memory()
 
     def switch_robot(self, client: viser.ClientHandle, kind: str) -> None:
         """Replace the tab's session by one of robot ``kind`` (nothing if the tab has gone)."""
@@ -174,12 +197,36 @@ class LabServer:
         with tab.lock:
             if tab.closed or tab.session is None:
                 return
-            old, tab.session = tab.session, None
+            self._switch_locked(tab, client, kind)
+
+    def _switch_locked(self, tab: _Tab, client: viser.ClientHandle, kind: str) -> None:
+        assert tab.session is not None
+        old, tab.session = tab.session, None
+        with self._in_flight(client):
+            old.close()
+            if self.alive(client):
+                tab.session = Session(client, kind, app=self)
+                tab.session._apply_view()
+                self._built(tab.session, None)
+
+    def open_design(self, client: viser.ClientHandle, design: dict[str, Any]) -> Session | None:
+        """Show a saved design in the tab (switching robot when it differs); returns the tab's
+        session, or None when the tab has gone."""
+        with self._lock:
+            tab = self._tabs.get(client.client_id)
+        if tab is None:
+            return None
+        with tab.lock:
+            if tab.closed or tab.session is None:
+                return None
+            if tab.session.robot.kind != design["kind"]:
+                self._switch_locked(tab, client, str(design["kind"]))
+            session = tab.session
+            if session is None:
+                return None
             with self._in_flight(client):
-                old.close()
-                if self.alive(client):
-                    tab.session = Session(client, kind, app=self)
-                    tab.session._apply_view()
+                session.load_design(design)
+            return session
 
     def stop(self) -> None:
         with self._lock:
@@ -197,3 +244,21 @@ def _close_panels(session: Session) -> None:
     """Stop a session's panels (their threads) without touching the gone client's GUI."""
     for p in session.panels:
         p.close()
+
+
+def _return_freed_memory() -> None:
+    """Hand the memory a closed session freed back to the system: glibc keeps freed blocks
+    in the arenas of viser's pool threads, so without ``malloc_trim`` the server's RSS stays
+    at its peak after a class leaves. Elsewhere than glibc nothing is done."""
+    global _LIBC
+    if _LIBC is None:
+        try:
+            _LIBC = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        except OSError:
+            _LIBC = False
+    trim = getattr(_LIBC, "malloc_trim", None)
+    if trim is not None:
+        trim(0)
+
+
+_LIBC: Any = None

@@ -47,7 +47,9 @@ class WorkspaceBoard:
         )
         self.info = gui.add_markdown("")
         self._phi: float | None = None
-        self.worker = Worker(self._compute, lambda e: session.notify(f"Workspace: {e}"))
+        self.worker = Worker(
+            self._compute, lambda e: session.notify(f"Workspace: {e}"), board=self.board, min_interval_s=0.2
+        )
         self.kind.on_update(lambda _e: self.worker.request())
         self.worker.request()
 
