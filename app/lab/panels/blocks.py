@@ -105,9 +105,13 @@ class Worker:
             if not self._wake.is_set():
                 self._idle.set()
 
-    def close(self) -> None:
+    def close(self, wait_s: float = 1.0) -> None:
+        """Stop the worker; a job under way may finish for up to ``wait_s`` first, so that
+        the tab's widgets are not reset under its last writes (called from another thread)."""
         self._closed = True
         self._wake.set()
+        if threading.current_thread() is not self._thread:
+            self._thread.join(timeout=wait_s)
 
 
 class Playback:

@@ -170,6 +170,8 @@ class TaylorPanel:
             dp, want_map = self.dp.copy(), self._want_map
             self._want_map = False
         data = self.robot.taylor_stability(self.s.g, self._body(dp, want_map))
+        if self._closed:  # the tab closed while the analysis ran: nothing to draw on
+            return
         if want_map or self.data is None:
             self.data = data
             self._draw_map(data)
@@ -181,6 +183,8 @@ class TaylorPanel:
                         self.dp[: len(probe)] = probe
                     dp = self.dp.copy()
                 data = self.robot.taylor_stability(self.s.g, self._body(dp, False))
+                if self._closed:
+                    return
             self._place_handle()
         self._draw_perturbation(data, dp)
 

@@ -33,9 +33,13 @@ class Controls(SessionState):
 
     def _update_gui(self) -> None:
         assert self.fk is not None
+        with self._moves_mu:
+            # a newer slider move arrived while these joints were solved: the sliders already
+            # show it (and the drain draws it next); writing these joints back would undo it
+            newer_moves = self._slider_moves > 0
         with self._syncing:
             for h, v in zip(self.joint_sliders, self.q, strict=True):
-                if abs(h.value - v) > 1e-12:
+                if not newer_moves and abs(h.value - v) > 1e-12:
                     set_value(h, float(v))
             options = [self.solution_label(i) for i in range(self.fk.count)]
             if tuple(self.mode_dropdown.options) != tuple(options):
