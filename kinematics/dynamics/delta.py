@@ -19,31 +19,30 @@ The assembly-mode label is the sign of det J_pose (:func:`kinematics.delta.det_j
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass
 
 import numpy as np
 
 from kinematics import FieldError, check_positive
 from kinematics import delta as K
+from kinematics.dynamics._fields import inertia_field, inertia_info
 from kinematics.dynamics.fivebar import ModelState
 
 Vec = list[float]
 _U = [(float(K.U[i, 0]), float(K.U[i, 1])) for i in range(3)]
 
 
-def _f(default: float, unit: str, doc: str) -> float:
-    return field(default=default, metadata={"unit": unit, "doc": doc})
-
-
 @dataclass(frozen=True)
 class DeltaInertia:
     """Masses, gravity and friction of a Delta (lengths in m, masses in kg, times in s)."""
 
-    m_arm: float = _f(0.2, "kg", "mass of each arm (bar hinged on the base)")
-    m_forearm: float = _f(0.1, "kg", "mass of each forearm parallelogram (half at the elbow, half at P)")
-    m_platform: float = _f(0.3, "kg", "mass of the platform")
-    g: float = _f(0.0, "m/s^2", "gravity along -z (0: off)")
-    b: float = _f(0.0, "N m s", "viscous friction at the actuated joints")
+    m_arm: float = inertia_field(0.2, "kg", "mass of each arm (bar hinged on the base)")
+    m_forearm: float = inertia_field(
+        0.1, "kg", "mass of each forearm parallelogram (half at the elbow, half at P)"
+    )
+    m_platform: float = inertia_field(0.3, "kg", "mass of the platform")
+    g: float = inertia_field(0.0, "m/s^2", "gravity along -z (0: off)")
+    b: float = inertia_field(0.0, "N m s", "viscous friction at the actuated joints")
 
     def __post_init__(self) -> None:
         for name in ("m_arm", "m_platform"):
@@ -53,7 +52,7 @@ class DeltaInertia:
 
     @staticmethod
     def field_info() -> dict[str, dict[str, str]]:
-        return {f.name: {"unit": f.metadata["unit"], "doc": f.metadata["doc"]} for f in fields(DeltaInertia)}
+        return inertia_info(DeltaInertia)
 
 
 def _det3(m: list[list[float]]) -> float:

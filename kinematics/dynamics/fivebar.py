@@ -33,16 +33,13 @@ these functions a few times, and numpy's per-call overhead would dominate such t
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass
 
 from kinematics import FieldError, check_positive
 from kinematics import fivebar as K
+from kinematics.dynamics._fields import inertia_field, inertia_info
 
 Vec = list[float]
-
-
-def _inertia_field(default: float | None, unit: str, doc: str) -> float | None:
-    return field(default=default, metadata={"unit": unit, "doc": doc})
 
 
 @dataclass(frozen=True)
@@ -53,18 +50,18 @@ class FiveBarInertia:
     ``J1..J4`` ``None`` means the uniform rod about its centre, ``m l^2 / 12``.
     """
 
-    m1: float = _inertia_field(1.0, "kg", "mass of the proximal link A1-B1")  # type: ignore[assignment]
-    m2: float = _inertia_field(1.0, "kg", "mass of the distal link B1-P")  # type: ignore[assignment]
-    m3: float = _inertia_field(1.0, "kg", "mass of the distal link B2-P")  # type: ignore[assignment]
-    m4: float = _inertia_field(1.0, "kg", "mass of the proximal link A2-B2")  # type: ignore[assignment]
-    mP: float = _inertia_field(0.0, "kg", "point mass (tool) at P")  # type: ignore[assignment]
-    J1: float | None = _inertia_field(None, "kg u^2", "centroidal inertia of A1-B1 (None: m1 l1^2/12)")
-    J2: float | None = _inertia_field(None, "kg u^2", "centroidal inertia of B1-P (None: m2 l2^2/12)")
-    J3: float | None = _inertia_field(None, "kg u^2", "centroidal inertia of B2-P (None: m3 l3^2/12)")
-    J4: float | None = _inertia_field(None, "kg u^2", "centroidal inertia of A2-B2 (None: m4 l4^2/12)")
-    g: float = _inertia_field(0.0, "u/s^2", "gravity along -y of the robot plane (0: off)")  # type: ignore[assignment]
-    b: float = _inertia_field(0.0, "kg u^2/s", "viscous friction at the actuated joints")  # type: ignore[assignment]
-    b_passive: float = _inertia_field(0.0, "kg u^2/s", "viscous friction at B1, B2 and P")  # type: ignore[assignment]
+    m1: float = inertia_field(1.0, "kg", "mass of the proximal link A1-B1")
+    m2: float = inertia_field(1.0, "kg", "mass of the distal link B1-P")
+    m3: float = inertia_field(1.0, "kg", "mass of the distal link B2-P")
+    m4: float = inertia_field(1.0, "kg", "mass of the proximal link A2-B2")
+    mP: float = inertia_field(0.0, "kg", "point mass (tool) at P")
+    J1: float | None = inertia_field(None, "kg u^2", "centroidal inertia of A1-B1 (None: m1 l1^2/12)")
+    J2: float | None = inertia_field(None, "kg u^2", "centroidal inertia of B1-P (None: m2 l2^2/12)")
+    J3: float | None = inertia_field(None, "kg u^2", "centroidal inertia of B2-P (None: m3 l3^2/12)")
+    J4: float | None = inertia_field(None, "kg u^2", "centroidal inertia of A2-B2 (None: m4 l4^2/12)")
+    g: float = inertia_field(0.0, "u/s^2", "gravity along -y of the robot plane (0: off)")
+    b: float = inertia_field(0.0, "kg u^2/s", "viscous friction at the actuated joints")
+    b_passive: float = inertia_field(0.0, "kg u^2/s", "viscous friction at B1, B2 and P")
 
     def __post_init__(self) -> None:
         for name in ("m1", "m2", "m3", "m4"):
@@ -78,9 +75,7 @@ class FiveBarInertia:
     @staticmethod
     def field_info() -> dict[str, dict[str, str]]:
         """Unit and meaning of every field (for the API and the lab)."""
-        return {
-            f.name: {"unit": f.metadata["unit"], "doc": f.metadata["doc"]} for f in fields(FiveBarInertia)
-        }
+        return inertia_info(FiveBarInertia)
 
 
 @dataclass(frozen=True)

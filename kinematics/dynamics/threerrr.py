@@ -23,33 +23,30 @@ The assembly-mode label is the sign of det J (:func:`kinematics.threerrr.det_par
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass
 
 import numpy as np
 
 from kinematics import FieldError, check_positive
 from kinematics import threerrr as K
 from kinematics.dynamics import _threerrr_kernels as _kernels
+from kinematics.dynamics._fields import inertia_field, inertia_info
 from kinematics.dynamics.fivebar import ModelState
 
 Vec = list[float]
 _J = np.array([[0.0, -1.0], [1.0, 0.0]])  # rotation by +90 degrees
 
 
-def _f(default: float, unit: str, doc: str) -> float:
-    return field(default=default, metadata={"unit": unit, "doc": doc})
-
-
 @dataclass(frozen=True)
 class ThreeRRRInertia:
     """Masses, gravity and friction of a 3RRR (lengths in m, masses in kg, times in s)."""
 
-    m_prox: float = _f(0.2, "kg", "mass of each proximal link O_j-A_j")
-    m_dist: float = _f(0.2, "kg", "mass of each distal link A_j-B_j")
-    m_platform: float = _f(0.5, "kg", "mass of the platform (uniform triangle)")
-    g: float = _f(0.0, "m/s^2", "gravity along -y of the robot plane (0: off)")
-    b: float = _f(0.0, "N m s", "viscous friction at the actuated joints")
-    b_passive: float = _f(0.0, "N m s", "viscous friction at the six passive joints")
+    m_prox: float = inertia_field(0.2, "kg", "mass of each proximal link O_j-A_j")
+    m_dist: float = inertia_field(0.2, "kg", "mass of each distal link A_j-B_j")
+    m_platform: float = inertia_field(0.5, "kg", "mass of the platform (uniform triangle)")
+    g: float = inertia_field(0.0, "m/s^2", "gravity along -y of the robot plane (0: off)")
+    b: float = inertia_field(0.0, "N m s", "viscous friction at the actuated joints")
+    b_passive: float = inertia_field(0.0, "N m s", "viscous friction at the six passive joints")
 
     def __post_init__(self) -> None:
         for name in ("m_prox", "m_dist", "m_platform"):
@@ -59,9 +56,7 @@ class ThreeRRRInertia:
 
     @staticmethod
     def field_info() -> dict[str, dict[str, str]]:
-        return {
-            f.name: {"unit": f.metadata["unit"], "doc": f.metadata["doc"]} for f in fields(ThreeRRRInertia)
-        }
+        return inertia_info(ThreeRRRInertia)
 
 
 class ThreeRRRModel:
