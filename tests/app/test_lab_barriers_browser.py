@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import choose, wait_for
+from conftest import choose, choose_view, wait_for
 
 pytestmark = pytest.mark.browser
 
@@ -16,6 +16,7 @@ def test_3rrr_barriers_tab_runs_and_poses_the_robot_on_a_manifold(open_lab, lab_
     tab = open_lab("3rrr", services={"jobs": lab_jobs})
     s, page = tab.s, tab.page
     page.get_by_role("tab", name="Barriers").click()
+    choose_view(tab, "All")  # hidden boards draw nothing: show the barrier boards
     panel = next(p for p in s.panels if type(p).__name__ == "BarriersPanel")
     panel.nodes.value = 14
     page.get_by_role("button", name="Run").click()
@@ -32,7 +33,9 @@ def test_3rrr_barriers_tab_runs_and_poses_the_robot_on_a_manifold(open_lab, lab_
     panel._pick(np.array([0.308, -0.011]))
     assert panel.detail is not None and panel.detail.count == 8
     assert wait_for(lambda: len(panel.manifold.options) == 8)
+    choose_view(tab, "Manifolds at node")  # the projection board, drawn once shown
     jb = s.boards["barrier-manifolds"]
+    assert wait_for(lambda: "points/samples" in jb._nodes)
     assert len(jb._nodes["points/samples"].points) == len(panel.detail.joints)
     choose(page, "Pose on manifold", "manifold 5")
     want = panel.detail.representatives[5]

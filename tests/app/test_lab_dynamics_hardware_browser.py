@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import type_text, wait_for
+from conftest import choose_view, type_text, wait_for
 from test_lab_real_robot_browser import KIND, TOKEN, rig  # noqa: F401 (the fixture)
 
 from app.lab.panels.dynamics import MEASURED_COLOR
@@ -48,7 +48,9 @@ def test_references_go_to_the_real_robot(open_lab, rig):  # noqa: F811
         real.lease,
     )
     assert wait_for(lambda: np.allclose([link.state().joints[n] for n in names], ref, atol=1e-3), 30)
-    # the measured joints are drawn over the simulated trajectory, in their own colour
+    # the measured joints are drawn over the simulated trajectory, in their own colour (on the
+    # joint-space board, which draws once it is shown)
+    choose_view(tab, "Joint space")
     assert wait_for(lambda: "curve/dyn-measured" in s.boards["joints"]._nodes, 15)
     node = s.boards["joints"]._nodes["curve/dyn-measured"]
     assert tuple(int(c) for c in np.asarray(node.colors).reshape(-1, 3)[0]) == MEASURED_COLOR
