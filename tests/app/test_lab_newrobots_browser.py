@@ -71,6 +71,8 @@ def test_2upsu_slider_and_real_plane(open_lab):
     s = tab.s
     assert {"real", "joints", "complex"} <= set(s.boards)
     _slider_moves_robot_and_modes(tab, "d1 [u]")
+    choose_view(tab, s.boards["real"].title)  # the real plane draws once it is shown
+    assert wait_for(lambda: "curve/constraints" in s.boards["real"]._nodes)
     node = s.boards["real"]._nodes["curve/constraints"]
     before = np.array(node.points)
     set_slider(tab.page, "d2 [u]", round(float(s.q[1]) + 0.05, 3))
