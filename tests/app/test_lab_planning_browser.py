@@ -104,9 +104,10 @@ def test_3rrr_nonsingular_mode_change_around_a_cusp(open_lab):
     astar = panel.astar
     assert astar.feasible and astar.fixed == "alpha1" and len(astar.cusps) == 1
     assert np.allclose(astar.cusps[0], [0.0, 2.5769026, -1.01042453], atol=1e-6)
+    choose_view(tab, panel.board.title)  # the planning board draws once it is shown
+    assert wait_for(lambda: "marker/cusp0" in panel.board._nodes)
     cusp = panel.board._nodes["marker/cusp0"]
     assert cusp.visible and tuple(cusp.color) == CUSP_COLOR
-    choose_view(tab, panel.board.title)
     if SHOTS:
         page.screenshot(path=os.path.join(SHOTS, "3rrr-planning-mode-change.png"))
     start_pose = np.real(s.x).copy()

@@ -24,7 +24,11 @@ def _sweep(page, sweep, start: float, stop: float, count: int) -> None:
     _type(page, "Sweep from", start)
     _type(page, "Sweep to", stop)
     _type(page, "Sweep values", count)
-    assert wait_for(lambda: (sweep.start.value, sweep.stop.value, sweep.count.value) == (start, stop, count))
+
+    def shown() -> tuple[float, float, float]:
+        return sweep.start.value, sweep.stop.value, sweep.count.value
+
+    assert wait_for(lambda: shown() == (start, stop, count)), shown()
     page.get_by_role("button", name="Run sweep").click()
 
 

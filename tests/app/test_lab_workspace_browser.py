@@ -72,8 +72,8 @@ def test_run_export_compare_and_cancel(open_lab, lab_jobs):
     rows = [ln for ln in panel.info.content.splitlines() if ln.startswith("| ") and "method" not in ln]
     assert len(rows) == 3, rows
     # the two classical samplers run for their 60 s budget, so the click cancelled them; GG
-    # stops by itself once the workspace stops growing (0.2 s here) and may be done first
-    assert all("(cancelled)" in r for r in rows[:2]) and ("(cancelled)" in rows[2] or "(done)" in rows[2]), (
-        rows
-    )
+    # stops by itself once the workspace stops growing (0.2 s here) and may be done first, or
+    # is still queued behind them on the two workers: the table says which
+    assert all("(cancelled)" in r for r in rows[:2]), rows
+    assert "cancelled" in rows[2] or "(done)" in rows[2], rows
     page.close()

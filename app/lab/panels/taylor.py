@@ -68,6 +68,9 @@ class TaylorPanel:
         self.data: dict[str, Any] | None = None
         self._want_map = True
         self._closed = False  # a job finishing after the tab closed must not write to it
+        #: held while the worker writes to the tab; close() takes it, so that no write
+        #: starts after the close and none is under way when the tab's widgets are reset
+        self._written = threading.Lock()
         self.worker = Worker(
             self._compute, lambda e: None if self._closed else session.notify(f"Taylor: {e}")
         )
@@ -170,11 +173,12 @@ class TaylorPanel:
             dp, want_map = self.dp.copy(), self._want_map
             self._want_map = False
         data = self.robot.taylor_stability(self.s.g, self._body(dp, want_map))
-        if self._closed:  # the tab closed while the analysis ran: nothing to draw on
-            return
         if want_map or self.data is None:
-            self.data = data
-            self._draw_map(data)
+            with self._written:
+                if self._gone():  # the tab closed while the analysis ran: nothing to draw on
+                    return
+                self.data = data
+                self._draw_map(data)
             if not np.any(dp) and "shape" in data:  # start at three times the probe, omega < 0
                 probe = 3 * np.asarray(data["shape"]["perturbation"])
                 with self._lock:
@@ -183,10 +187,16 @@ class TaylorPanel:
                         self.dp[: len(probe)] = probe
                     dp = self.dp.copy()
                 data = self.robot.taylor_stability(self.s.g, self._body(dp, False))
-                if self._closed:
+            with self._written:
+                if self._gone():
                     return
-            self._place_handle()
-        self._draw_perturbation(data, dp)
+                self._place_handle()
+        with self._written:
+            if not self._gone():
+                self._draw_perturbation(data, dp)
+
+    def _gone(self) -> bool:
+        return self._closed or not self.s.connected()
 
     # -- drawing -----------------------------------------------------------------------
 
@@ -282,5 +292,6 @@ class TaylorPanel:
             self._redo()
 
     def close(self) -> None:
-        self._closed = True
+        with self._written:
+            self._closed = True
         self.worker.close()

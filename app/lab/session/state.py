@@ -102,6 +102,18 @@ class SessionState:
 
     # ------------------------------------------------------------------ public state
 
+    def connected(self) -> bool:
+        """Whether the tab's websocket is still open. viser marks the client's message
+        buffer done as soon as the socket closes, before the lab's disconnect callback
+        closes the session: a background worker checks this before it writes."""
+        if self._closed:
+            return False
+        buffer = getattr(self.client.gui, "_websock_interface", None)
+        try:
+            return not buffer.get_message_buffer().done  # type: ignore[union-attr]
+        except AttributeError:  # viser's internals changed: assume open
+            return True
+
     @property
     def fk(self) -> FKSolutions | None:
         """Every FK solution at the current joints (of the latest snapshot)."""
