@@ -312,8 +312,9 @@ def test_controller_safety_boot_limits_watchdog(controller, request):
             ev = emu.out.wait_for(lambda line: line.startswith("EVENT WATCHDOG"), 10.0)
             latency_ms = float(ev.split()[2].removesuffix("ms"))
             # both stamp control ticks (2 ms) with their own simulated time: the stop comes on
-            # the first tick more than 300 ms after the last frame, however late it ran
-            assert 300.0 < latency_ms <= 303.0, latency_ms
+            # the first tick more than 300 ms after the last frame, however late it ran (printed
+            # to 0.1 ms, so 300.04 ms reads "300.0ms")
+            assert 300.0 <= latency_ms <= 303.0, latency_ms
         assert h.ask("TGT", *mid).args == ("STOPPED", "WATCHDOG")  # latched
         assert h.ask("ARM").verb == "OK"
         assert h.ask("TGT", *mid).verb == "OK"
