@@ -41,11 +41,10 @@ from kinematics.barriers import (
     TaskGrid,
     assemble,
     find_barriers_strip,
-    node_manifolds,
     strips,
 )
 from kinematics.barriers.hyrecro import HyReCRoSlice, barriers_from_masks, branch_masks_strip
-from robots._barriers import FIXED, TASK_AXES, barrier_problem
+from robots._barriers import FIXED, TASK_AXES, NodeDetail, barrier_problem, manifolds_at
 
 #: Largest grid of one job per axis (the thesis's largest is 400 x 400 nodes).
 MAX_AXIS = 400
@@ -380,35 +379,11 @@ def export_barriers(r: BarrierResult, plan: BarrierPlan, fmt: str) -> tuple[byte
     raise FieldError("format", "must be 'npz' or 'csv'")
 
 
-@dataclass(frozen=True)
-class NodeDetail:
-    """The self-motion manifolds at one task point ``t``: the robot's joints of every sample
-    ``joints (N, n_joints)``, its manifold ``labels (N,)`` and one configuration per manifold
-    ``representatives (count, n_joints)`` (the sample nearest the manifold's mean)."""
-
-    t: np.ndarray
-    joints: np.ndarray
-    labels: np.ndarray
-    count: int
-    representatives: np.ndarray
-
-
 def node_detail(plan: BarrierPlan, t: np.ndarray) -> NodeDetail:
-    """The manifolds of a Stewart or 3RRR plan at ``t (2,)`` (Algorithms 5-6). The 3RRR's
-    augmented coordinates (7.13) are turned back into the angles alpha_j."""
+    """The manifolds of a Stewart or 3RRR plan at ``t (2,)`` (Algorithms 5-6)."""
     if plan.kind == "hyrecro":
         raise FieldError("kind", "the HyReCRo barriers use feasible regions, not manifolds")
-    t = np.asarray(t, dtype=float)
-    m = node_manifolds(plan.problem(), t, plan.params)
-    theta = m.clustered.samples.theta
-    joints = np.arctan2(theta[:, 1::2], theta[:, 0::2]) if plan.kind == "3rrr" else theta
-    labels = m.clustered.labels
-    reps = []
-    for k in range(m.count):
-        th = theta[labels == k]
-        reps.append(joints[labels == k][int(np.argmin(np.linalg.norm(th - th.mean(axis=0), axis=1)))])
-    rep = np.array(reps).reshape(m.count, joints.shape[1])
-    return NodeDetail(t, joints, labels, m.count, rep)
+    return manifolds_at(plan.kind, plan.problem(), np.asarray(t, dtype=float), plan.params)
 
 
 #: task box and sweep of the lab's default run per kind (the boxes of 7.3.1, 7.3.3, 7.4.2)

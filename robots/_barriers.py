@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from kinematics import FieldError, check_finite
-from kinematics.barriers import BarrierParams, RedundantProblem, TaskGrid
+from kinematics.barriers import BarrierParams, RedundantProblem, TaskGrid, node_manifolds
 from kinematics.barriers.stewart import StewartBarriers
 from kinematics.barriers.threerrr import ThreeRRRBarriers
 from robots.stewart import StewartGeometry
@@ -58,6 +58,34 @@ def barrier_problem(
         theta_max=float(g.rho_max),
         collisions=bool(collisions),
     )
+
+
+@dataclass(frozen=True)
+class NodeDetail:
+    """The self-motion manifolds at one task point ``t``: the robot's joints of every sample
+    ``joints (N, n_joints)``, its manifold ``labels (N,)`` and one configuration per manifold
+    ``representatives (count, n_joints)`` (the sample nearest the manifold's mean)."""
+
+    t: np.ndarray
+    joints: np.ndarray
+    labels: np.ndarray
+    count: int
+    representatives: np.ndarray
+
+
+def manifolds_at(kind: str, problem: RedundantProblem, t: np.ndarray, params: BarrierParams) -> NodeDetail:
+    """The manifolds of robot ``kind`` at task point ``t (2,)`` (Algorithms 5-6), in the
+    robot's joints: the 3RRR's augmented coordinates (7.13) are turned back into alpha_j."""
+    m = node_manifolds(problem, t, params)
+    theta = m.clustered.samples.theta
+    joints = np.arctan2(theta[:, 1::2], theta[:, 0::2]) if kind == "3rrr" else theta
+    labels = m.clustered.labels
+    reps = []
+    for k in range(m.count):
+        th = theta[labels == k]
+        reps.append(joints[labels == k][int(np.argmin(np.linalg.norm(th - th.mean(axis=0), axis=1)))])
+    rep = np.array(reps).reshape(m.count, joints.shape[1])
+    return NodeDetail(t, joints, labels, m.count, rep)
 
 
 @dataclass(frozen=True)
