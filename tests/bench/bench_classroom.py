@@ -75,16 +75,13 @@ threading.setprofile(_trace)
 PROFILE_DUMP = """
 import pstats, io
 threading.setprofile(None)
-for p in _profs:
-    try: p.disable()
-    except Exception: pass
 stats = None
-for p in _profs:
+for p in _profs:  # create_stats() disables the profiler itself
     try:
         p.create_stats()
         stats = pstats.Stats(p) if stats is None else (stats.add(p) or stats)
-    except Exception:
-        pass
+    except Exception as exc:  # a thread's profile that cannot be read: say so, keep the rest
+        print(f"profile of one thread skipped: {{exc!r}}", file=sys.stderr)
 out = io.StringIO()
 if stats is not None:
     stats.stream = out
