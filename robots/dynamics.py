@@ -182,6 +182,8 @@ def plan_steps(duration: float, dt: float, references: Sequence[Reference], samp
     if not DT_MIN <= dt <= DT_MAX:
         raise FieldError("dt", f"must lie in [{DT_MIN}, {DT_MAX}] s")
     steps = int(math.ceil(duration / dt - 1e-9))
+    if steps < 1:
+        raise FieldError("duration", f"{duration} s is shorter than one step (dt = {dt} s)")
     if steps > MAX_JOB_STEPS:
         raise FieldError("duration", f"duration / dt = {steps} steps; at most {MAX_JOB_STEPS} (raise dt)")
     if not 2 <= samples <= MAX_SAMPLES:

@@ -108,6 +108,7 @@ def test_the_3rrr_tracks_a_reference_and_rejects_a_complex_mode() -> None:
             {"references": [{"t": 0.0, "joints": {"theta1": 0.0}}]},
             ["body", "references", "0", "joints", "theta2"],
         ),
+        ({"duration": 1e-320}, ["body", "duration"]),
     ],
     ids=[
         "law",
@@ -122,6 +123,7 @@ def test_the_3rrr_tracks_a_reference_and_rejects_a_complex_mode() -> None:
         "first-reference-late",
         "unsorted",
         "reference-missing-joint",
+        "shorter-than-one-step",
     ],
 )
 def test_bad_input_is_a_422_naming_the_field(over: dict[str, Any], loc: list[str]) -> None:
