@@ -8,11 +8,28 @@ a bijection (Hungarian assignment on the distance matrix) so two solutions never
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 #: rho0 of the modified polar representation (3.27); the thesis uses 4 (3.2.1).
 RHO0 = 4.0
+
+
+@dataclass(frozen=True)
+class ModeTrack:
+    """One real assembly mode continued to new joints: ``pose (k,)`` real, ``success``,
+    ``steps`` (accepted continuation steps), ``iterations`` (Newton iterations over all
+    tries), ``residual`` (max joint error at ``pose``) and ``reason`` (why the track was
+    given up, "" on success: the caller then runs the complete FK)."""
+
+    pose: np.ndarray
+    success: bool
+    steps: int
+    iterations: int
+    residual: float
+    reason: str
 
 
 def modified_polar(phi: np.ndarray, rho0: float = RHO0) -> np.ndarray:

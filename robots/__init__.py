@@ -26,6 +26,7 @@ from robots._base import (
 )
 from robots._contracts import (
     CuspFinder,
+    ModeTracking,
     PlanarWorkspace,
     PlanarWorkspaceMap,
     RealPlane,
@@ -63,6 +64,7 @@ __all__ = [
     "REGISTRY",
     "Box",
     "CuspFinder",
+    "ModeTracking",
     "Delta",
     "DeltaGeometry",
     "EndpointSpec",

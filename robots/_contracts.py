@@ -17,6 +17,7 @@ if TYPE_CHECKING:
     from _typeshed import DataclassInstance
 
     from kinematics import taylor as T
+    from kinematics.tracking import ModeTrack
     from robots._base import SingularityCurve
 
 G_contra = TypeVar("G_contra", bound="DataclassInstance", contravariant=True)
@@ -48,6 +49,15 @@ class SliceSingularities(Protocol[G_contra]):
     def singularities(
         self, g: G_contra, *, fixed: str, value: float, samples: int
     ) -> list[SingularityCurve]: ...
+
+
+@runtime_checkable
+class ModeTracking(Protocol[G_contra]):
+    """Continue the real assembly mode at pose ``previous (k,)`` to joints ``q (n,)`` with a
+    verdict that it stayed the same mode (``success`` False when that is not certain): the
+    lab moves the displayed mode this way and refreshes the complete FK in the background."""
+
+    def track_mode(self, g: G_contra, previous: np.ndarray, q: np.ndarray) -> ModeTrack: ...
 
 
 @runtime_checkable

@@ -22,6 +22,7 @@ from kinematics import FieldError, check_batch, check_positive
 from kinematics import stewart as K
 from kinematics import stewart_collision as C
 from kinematics.rotations import matrix_to_wxyz, wxyz_to_matrix
+from kinematics.tracking import ModeTrack
 from robots._base import (
     MAX_BATCH,
     FKSolutions,
@@ -36,7 +37,7 @@ from robots._base import (
     Sphere,
     vec3,
 )
-from robots._contracts import WorkspaceSlice
+from robots._contracts import ModeTracking, WorkspaceSlice
 from robots._params import param
 
 Points = tuple[tuple[float, float, float], ...]
@@ -117,7 +118,7 @@ WARM_KEEP = 4
 WARM_DESIGNS = 8
 
 
-class Stewart(Robot[StewartGeometry]):
+class Stewart(Robot[StewartGeometry], ModeTracking[StewartGeometry]):
     kind = "stewart"
     name = "Stewart platform (6-UPS)"
     #: the 40-path homotopy costs ~15-30 ms per row: a batch stays under ~5 s (fk-track is faster)
@@ -240,6 +241,12 @@ class Stewart(Robot[StewartGeometry]):
     def fk_track(self, g: StewartGeometry, q: np.ndarray, previous: np.ndarray) -> K.TrackedPose:
         """Continue the assembly mode of pose ``previous (*batch, 6)`` to joints ``q`` (~1 ms)."""
         return K.forward_tracking(g.A, g.B, np.asarray(q, dtype=float), np.asarray(previous, dtype=float))
+
+    def track_mode(self, g: StewartGeometry, previous: np.ndarray, q: np.ndarray) -> ModeTrack:
+        """The real assembly mode at pose ``previous (6,)`` continued to joints ``q (6,)``,
+        checked to be the same mode (:func:`kinematics.stewart.track_mode`, ~0.2-0.5 ms):
+        the lab's slider path."""
+        return K.track_mode(g.A, g.B, np.real(np.asarray(previous)), np.asarray(q, dtype=float))
 
     def ik(self, g: StewartGeometry, x: np.ndarray) -> IKSolutions:
         """The single working mode rho_j = |R b_j + p - a_j| (7.10); ``extra["collision"]``:

@@ -22,11 +22,13 @@ so the system is seven quadrics on a random affine patch. The paths run in compi
 poses at infinity are told apart by a projective end game, and the conjugate (and mirror)
 images of every solution are checked (:mod:`kinematics.stewart._paths`).
 :func:`forward_tracking` is the fast local solver that continues one assembly mode from the
-previous pose (Newton).
+previous pose (Newton); :func:`track_mode` continues one with the checks that it stayed the
+same mode (contracting Newton steps, det J_pose keeping its sign), for the lab's sliders.
 
 Modules: ``_euler`` (rotations), ``_legs`` (IK and Jacobians), ``_soma`` (soma coordinates
 and leg quadrics), ``_start`` (the start system), ``_paths`` (tracking, checks and repairs),
-``_forward`` (the complete FK), ``_tracking`` (the local solver), ``_slices`` (singularity
+``_forward`` (the complete FK), ``_tracking`` (the local solver), ``_mode`` (the checked
+continuation of one mode), ``_slices`` (singularity
 slices), ``_families`` (random designs by family, with their solution counts); everything
 public is re-exported here.
 """
@@ -40,6 +42,7 @@ from kinematics.stewart._legs import (
     pose_jacobian,
     twist_jacobian,
 )
+from kinematics.stewart._mode import track_mode
 from kinematics.stewart._slices import (
     IDENTICALLY_SINGULAR,
     singularity_slice_joints,
@@ -74,6 +77,7 @@ __all__ = [
     "singularity_slice_pose",
     "soma_from_pose",
     "start_system",
+    "track_mode",
     "track_trajectory",
     "twist_jacobian",
     "wrap_angles",

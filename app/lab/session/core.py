@@ -28,7 +28,7 @@ if TYPE_CHECKING:
 
 from app.lab.session.controls import Controls, _slider_scale
 from app.lab.session.ghosts import Ghosts
-from app.lab.session.state import Solved, Timing
+from app.lab.session.state import Solved, Timing, TrackStats
 from app.lab.session.views import Views
 
 
@@ -40,6 +40,8 @@ class Session(Controls, Ghosts, Views):
         self.app = app  # the LabServer (settings, shared services such as hardware or jobs)
         self.lock = threading.RLock()
         self.timing = Timing()
+        self.track_stats = TrackStats()
+        self._refresher = None  #: the background complete FK of a tracked move (Worker)
         self.robot: Robot = robots.get(kind) if kind else next(iter(robots.REGISTRY.values()))
         self.g: Any = self.robot.default_geometry
         self.q: np.ndarray = self.robot.home(self.g)
@@ -217,6 +219,8 @@ class Session(Controls, Ghosts, Views):
         cbs = self.client.camera._state.camera_cb  # viser has no "remove callback"
         if self._on_camera in cbs:
             cbs.remove(self._on_camera)
+        if self._refresher is not None:
+            self._refresher.close()
         for p in self.panels:
             p.close()
         self.client.gui.reset()

@@ -3,8 +3,10 @@ the benchmark, and the solved-state views every part of the session reads."""
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import threading
+import time
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, cast
 
@@ -15,23 +17,35 @@ from app.lab import layout
 from app.lab.boards import Board
 from app.lab.guard import SyncGuard
 from kinematics import tracking
-from robots import FKSolutions, Robot
+from robots import FKSolutions, ModeTracking, Robot
 
 if TYPE_CHECKING:
     from app.lab.draw import RobotDrawing
     from app.lab.panels import Panel
+    from app.lab.panels.blocks import Worker
     from app.lab.session import Session
 
 
 @dataclasses.dataclass(frozen=True)
 class Solved:
     """The session's FK state at one instant: geometry, joints, every FK solution and the
-    tracked label order (label i is solution ``order[i]``). Replaced whole, never mutated."""
+    tracked label order (label i is solution ``order[i]``). Replaced whole, never mutated.
+
+    ``tracked`` >= 0: a snapshot drawn from the checked continuation of one mode
+    (:class:`robots.ModeTracking`): only label ``tracked`` is solved at ``q``, the other
+    solutions are those of an earlier complete FK until the background refresh replaces the
+    snapshot; -1: every solution is at ``q``."""
 
     g: Any
     q: np.ndarray
     fk: FKSolutions
     order: np.ndarray
+    tracked: int = -1
+
+    @property
+    def stale(self) -> bool:
+        """Whether the solutions other than the tracked one are of an earlier ``q``."""
+        return self.tracked >= 0
 
     def pose(self, label: int) -> np.ndarray:
         return self.fk.pose[self.order[min(label, self.fk.count - 1)]]
@@ -42,6 +56,43 @@ class Timing:
     """Server time of the last update (ms), read by the benchmark and the status line."""
 
     last_ms: float = 0.0
+    #: of which the FK (the checked continuation, or the complete FK when it gave up)
+    solve_ms: float = 0.0
+
+
+#: A tracked pose and its complete-FK member agree to this (max over the pose coordinates,
+#: angles modulo 2 pi): both are Newton-polished roots, so the same root agrees to ~1e-12.
+TRACK_AGREE = 1e-8
+
+
+@dataclasses.dataclass(frozen=True)
+class TrackRecord:
+    """One slider move of a robot with :class:`robots.ModeTracking`: joints ``q``, the
+    continued ``pose`` of the displayed mode, ``success`` (drawn from it; else the complete
+    FK ran on the event path) and ``reason`` (why it was given up), ``ms`` the time taken."""
+
+    q: np.ndarray
+    pose: np.ndarray
+    success: bool
+    reason: str
+    ms: float
+
+
+@dataclasses.dataclass
+class TrackStats:
+    """How a tab's FK moves were solved: ``tracked`` moves drawn from the checked
+    continuation of the displayed mode, ``gave_up`` continuations given up (the complete FK
+    ran on the event path instead), ``refreshed`` complete sets published by the background
+    refresh, of which ``disagreed`` did not contain the tracked pose (the labels then follow
+    the complete set); ``history`` the last moves."""
+
+    tracked: int = 0
+    gave_up: int = 0
+    refreshed: int = 0
+    disagreed: int = 0
+    history: collections.deque[TrackRecord] = dataclasses.field(
+        default_factory=lambda: collections.deque(maxlen=512)
+    )
 
 
 class SessionState:
@@ -80,6 +131,8 @@ class SessionState:
     _ghosts: list[RobotDrawing]
     _ghost_handles: list[viser.IcosphereHandle]
     _ghost_labels: list[int]
+    track_stats: TrackStats
+    _refresher: Worker | None
 
     if TYPE_CHECKING:  # provided by the other parts of Session (each part type-checks alone)
 
@@ -157,12 +210,27 @@ class SessionState:
     # ------------------------------------------------------------------ internals
 
     def _solve_fk(self, pose_hint: np.ndarray | None) -> None:
+        """Solve the FK at ``self.q``: the displayed mode continued (checked) when the robot
+        can (:meth:`_track_displayed_mode`, the complete set refreshed in the background),
+        else the complete FK."""
+        if pose_hint is None and self._track_displayed_mode():
+            return
+        t0 = time.perf_counter()
         fk = self.robot.fk(self.g, self.q)
+        self.timing.solve_ms = 1e3 * (time.perf_counter() - t0)
+        self._publish(fk, pose_hint)
+
+    def _publish(self, fk: FKSolutions, pose_hint: np.ndarray | None, tracked: Solved | None = None) -> None:
+        """Publish the complete solution set ``fk`` at ``self.q``, its labels continuing the
+        previous ones; ``tracked``: the snapshot it refreshes, whose tracked label must stay
+        on the same pose (the drawn robot does not move)."""
         feats = tracking.features(fk.pose, np.array(self.robot.pose_angular))
         if self._prev_features is not None and len(self._prev_features) == len(feats):
             order = tracking.match(self._prev_features, feats)
         else:
             order = np.arange(fk.count)
+        if tracked is not None:
+            order = self._keep_tracked_label(fk, order, tracked)
         order.setflags(write=False)
         selected = min(self.selected, fk.count - 1)
         if pose_hint is not None:
@@ -178,6 +246,78 @@ class SessionState:
         self._prev_features = feats[order]
         self._real_labels = self._distinct_real_labels()
         self._first_solve = False
+
+    def _keep_tracked_label(self, fk: FKSolutions, order: np.ndarray, tracked: Solved) -> np.ndarray:
+        """``order`` with the tracked label of ``tracked`` moved to the member of ``fk`` equal
+        to its pose (:data:`TRACK_AGREE`); unchanged, and counted in ``disagreed``, when no
+        real member is."""
+        label = tracked.tracked
+        want = np.real(tracked.pose(label))
+        ang = np.array(self.robot.pose_angular)
+        d = np.abs(np.real(fk.pose) - want)
+        d[:, ang] = np.abs(np.angle(np.exp(1j * d[:, ang])))
+        d = np.where(fk.real, d.max(axis=-1), np.inf)
+        j = int(np.argmin(d))
+        if d[j] > TRACK_AGREE:
+            self.track_stats.disagreed += 1
+            return order
+        order = order.copy()
+        k = int(np.flatnonzero(order == j)[0])
+        order[k], order[label] = order[label], j
+        return order
+
+    def _track_displayed_mode(self) -> bool:
+        """Continue the displayed real mode to ``self.q`` (:class:`robots.ModeTracking`) and
+        publish it, the other solutions kept from the last snapshot until the background
+        refresh; False (nothing published) when the robot cannot, the mode is not real, or
+        the continuation is not certain to have stayed on the mode."""
+        snap, robot = self.solved, self.robot
+        if not isinstance(robot, ModeTracking) or snap is None or self._first_solve or snap.g is not self.g:
+            return False
+        label = min(self.selected, snap.fk.count - 1)
+        idx = int(snap.order[label])
+        if not snap.fk.real[idx]:
+            return False
+        t0 = time.perf_counter()
+        t = robot.track_mode(self.g, np.real(snap.fk.pose[idx]), self.q)
+        ms = 1e3 * (time.perf_counter() - t0)
+        self.track_stats.history.append(TrackRecord(self.q.copy(), t.pose, t.success, t.reason, ms))
+        if not t.success:
+            self.track_stats.gave_up += 1
+            return False
+        pose = snap.fk.pose.copy()
+        pose[idx] = t.pose
+        self.solved = Solved(
+            self.g, self.q.copy(), dataclasses.replace(snap.fk, pose=pose), snap.order, label
+        )
+        self.selected = label
+        self._prev_features = tracking.features(pose[snap.order], np.array(robot.pose_angular))
+        self.track_stats.tracked += 1
+        self.timing.solve_ms = ms
+        self._request_refresh()
+        return True
+
+    def _request_refresh(self) -> None:
+        """Ask the tab's refresh worker (created on first use) for the complete FK."""
+        if self._refresher is None:
+            from app.lab.panels.blocks import Worker
+
+            self._refresher = Worker(self._refresh_solutions, lambda e: self.notify(f"FK: {e}"))
+        self._refresher.request()
+
+    def _refresh_solutions(self) -> None:
+        """The background job: the complete FK at a tracked snapshot's joints, published (and
+        drawn) unless a newer move replaced the snapshot meanwhile (it asked for its own)."""
+        snap = self.solved
+        if snap is None or not snap.stale or not self.connected():
+            return
+        fk = self.robot.fk(snap.g, snap.q)
+        with self.lock:
+            if self._closed or self.solved is not snap:
+                return
+            self._publish(fk, None, tracked=snap)
+            self.track_stats.refreshed += 1
+            self._redraw({"q"})
 
 
 def xyz(v: Sequence[float] | np.ndarray) -> tuple[float, float, float]:
