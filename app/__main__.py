@@ -99,6 +99,15 @@ def _hardware_option(entry: str) -> str:
     return entry
 
 
+def _warm_up_kernels() -> None:
+    """Make the Stewart FK's compiled tracker and start system ready while the servers start
+    (in a fresh process the first FK otherwise waits ~9 s for numba's compiler, ~0.5 s for its
+    on-disk cache)."""
+    from kinematics.stewart import warm_up
+
+    print(f"ParoLab: Stewart FK kernels ready ({warm_up():.1f} s)", flush=True)
+
+
 def build_settings(args: argparse.Namespace) -> Settings:
     overrides = {k: v for k, v in vars(args).items() if v is not None}
     return Settings(**overrides)
@@ -125,6 +134,7 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:  # e.g. a --data-dir that is a file (the results spill there too)
         print(f"ParoLab: cannot use the data directory: {exc}", file=sys.stderr, flush=True)
         return 2
+    threading.Thread(target=_warm_up_kernels, name="stewart-warm-up", daemon=True).start()
     lab = LabServer(settings.host, settings.lab_port, settings=settings)
     lab.services["hardware"] = api.state.hardware
     lab.services["jobs"] = api.state.jobs

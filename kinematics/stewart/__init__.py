@@ -34,7 +34,7 @@ public is re-exported here.
 """
 
 from kinematics.stewart._euler import euler_from_matrix, euler_matrix, wrap_angles
-from kinematics.stewart._forward import MERGE_TOL, REAL_TOL, StewartForward, WarmStart, forward
+from kinematics.stewart._forward import MERGE_TOL, REAL_TOL, StewartForward, WarmStart, forward, warm_up
 from kinematics.stewart._legs import (
     det_jpose,
     inverse,
@@ -80,5 +80,6 @@ __all__ = [
     "track_mode",
     "track_trajectory",
     "twist_jacobian",
+    "warm_up",
     "wrap_angles",
 ]

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import functools
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from kinematics.stewart._euler import wrap_angles
+from kinematics.stewart._legs import inverse
 from kinematics.stewart._paths import SHORT_STEPS, Endpoints, design_planes, missing_images, solve_paths
 from kinematics.stewart._soma import pose_from_soma
 from kinematics.stewart._start import GENERIC_COUNT, START_SEED, StartSystem, start_system
@@ -174,6 +176,19 @@ def forward(a: np.ndarray, b: np.ndarray, rho: np.ndarray, warm: WarmStart | Non
     )
 
 
+def warm_up() -> float:
+    """Compile (or load from numba's on-disk cache) the tracker's kernels and compute the
+    start system, by one complete FK of a small seeded design, so that the first real solve
+    does not wait for them (~9 s with the compiler on a quiet machine, ~0.5 s from the
+    cache). Returns the seconds it took."""
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(START_SEED)
+    a = rng.uniform(-1, 1, (6, 3))
+    b = rng.uniform(-1, 1, (6, 3))
+    forward(a, b, inverse(a, b, np.array([0.1, -0.1, 1.5, 0.2, -0.1, 0.3])))
+    return time.perf_counter() - t0
+
+
 def _multiplicity(pose: np.ndarray, ok: np.ndarray, scale: float) -> np.ndarray:
     f = np.concatenate([pose[..., :3] / scale, np.exp(1j * pose[..., 3:])], axis=-1)
     d = np.linalg.norm(f[..., :, None, :] - f[..., None, :, :], axis=-1)
@@ -181,4 +196,12 @@ def _multiplicity(pose: np.ndarray, ok: np.ndarray, scale: float) -> np.ndarray:
     return np.where(ok, close.sum(axis=-1), 0)
 
 
-__all__ = ["GENERIC_COUNT", "StartSystem", "StewartForward", "WarmStart", "forward", "start_system"]
+__all__ = [
+    "GENERIC_COUNT",
+    "StartSystem",
+    "StewartForward",
+    "WarmStart",
+    "forward",
+    "start_system",
+    "warm_up",
+]

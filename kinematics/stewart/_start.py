@@ -8,6 +8,7 @@ random complex design once per process; every FK solve then tracks only its 40 s
 from __future__ import annotations
 
 import functools
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,9 +63,20 @@ def _at_infinity(z: np.ndarray, s: np.ndarray) -> np.ndarray:
     return ((s > 0.9) & (ne2 < 1e-8 * nz2)) | ((s > 0.99) & (ee < 1e-9 * nz2))
 
 
-@functools.cache
+_START_LOCK = threading.Lock()
+
+
 def start_system(seed: int = START_SEED) -> StartSystem:
-    """All 40 solutions of a random complex Stewart platform, computed on first use (~1 s).
+    """All 40 solutions of a random complex Stewart platform, computed on first use (~1 s;
+    a second thread asking meanwhile waits for that result instead of computing it again).
+    See :func:`_start_system`."""
+    with _START_LOCK:
+        return _start_system(seed)
+
+
+@functools.cache
+def _start_system(seed: int) -> StartSystem:
+    """All 40 solutions of a random complex Stewart platform.
 
     Total-degree homotopy in P^7: start system ``z_k^2 - z_7^2 = 0`` (k = 0..6, 2^7 = 128
     paths) times a random gamma, to the seven quadrics of the random platform. 40 paths end

@@ -54,6 +54,8 @@ def test_cli_starts_prints_urls_and_stops_on_sigint():
         assert "ParoLab" in page and f":{lab_port}" in page
         with urllib.request.urlopen(f"http://127.0.0.1:{lab_port}/", timeout=10) as r:
             assert r.status == 200
+        # the Stewart FK's kernels and start system are made ready in the background
+        out.wait_for(lambda line: "Stewart FK kernels ready" in line, 120.0)
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=30) == 0
         assert "ParoLab stopped." in out.wait_closed(10.0)
