@@ -10,11 +10,13 @@ Prints the machine load and, for the Stewart platform:
   leg lengths came from is among the real ones, solutions restored by the symmetry checks,
   and the cold-solve medians (wall and CPU);
 * the complete FK's cold, warm (|d rho| <= 0.02) and batched (20) medians against the
-  targets (25 ms and 5 ms on one core);
+  targets (25 ms and 5 ms on one core) and the published elimination-template solver's
+  34-66 ms;
 * the thesis presets (double ring of table 7.2, symmetric 6-6, 6-3: 16 solutions);
 * a vectorised multi-start Newton baseline (random starts, no hint) measured against the
   homotopy: the fraction of the real assembly modes it recovers;
-* the tracking solver (continuing one mode from the previous pose) per step, median.
+* the tracking solver (continuing one mode from the previous pose) per step, median, and the
+  lab's checked continuation of the shown mode per slider move (target 1 ms).
 
 And the Delta's closed-form FK and IK throughput.
 """
@@ -36,6 +38,13 @@ from robots.stewart import Stewart
 #: Speed targets (ms, one core): complete cold solve and warm start (|d rho| <= 0.02).
 COLD_TARGET_MS = 25
 WARM_TARGET_MS = 5
+#: The lab's slider path: the displayed mode continued per move (checked), one core.
+TRACK_TARGET_MS = 1
+#: The figures the comparison quoted: the published elimination-template solver (all 40
+#: postures of a general 6-6 by an eigenvalue problem, 2025) took 34-66 ms per solve, and
+#: this homotopy then 79 ms median (59-96), on a quiet 2-core machine.
+PUBLISHED_MS = (34.0, 66.0)
+BEFORE_MS = 79.0
 
 
 def multistart(
@@ -130,7 +139,12 @@ def main() -> None:
     # Cold, warm and batched medians on one general design.
     a, b, rho, x = random_design(rng, "general")
     w, c, _ = _cpu_ms(lambda: K.forward(a, b, rho), 30)
-    print(f"cold complete FK: median {w:.1f} ms wall, {c:.1f} ms CPU (target {COLD_TARGET_MS} ms)")
+    lo, hi = PUBLISHED_MS
+    print(
+        f"cold complete FK: median {w:.1f} ms wall, {c:.1f} ms CPU (target {COLD_TARGET_MS} ms; the "
+        f"published solver {lo:.0f}-{hi:.0f} ms: {lo / c:.1f}-{hi / c:.1f}x; this solver before: "
+        f"{BEFORE_MS:.0f} ms)"
+    )
     f0 = K.forward(a, b, rho)
     start = K.WarmStart(rho, f0.soma, f0.success)
     steps = [rho + rng.uniform(-0.02, 0.02, 6) for _ in range(30)]
@@ -207,6 +221,15 @@ def main() -> None:
         f"tracking: median {1e3 * np.median(step_times):.2f} ms per step, "
         f"{np.mean(its):.1f} Newton iterations, "
         f"end error {err:.1e} (same mode)"
+    )
+    # The lab's slider path: the checked continuation of the displayed mode per move.
+    moves = [(path[k - 1], rho[k]) for k in range(1, len(path), 4)]
+    it_moves = iter(moves)
+    w, c, _ = _cpu_ms(lambda: robot.track_mode(g, *next(it_moves)), len(moves))
+    ok = sum(int(robot.track_mode(g, xk, rk).success) for xk, rk in moves)
+    print(
+        f"lab slider move (checked continuation of the shown mode, |d rho| ~0.005): median "
+        f"{w:.2f} ms wall, {c:.2f} ms CPU (target {TRACK_TARGET_MS} ms); accepted {ok}/{len(moves)}"
     )
 
     # Delta.
