@@ -28,7 +28,9 @@ def stewart_tab(lab) -> Iterator[tuple[object, RawTab]]:
     tab = RawTab(lab.port)
     try:
         assert wait_for(lambda: lab.sessions and all(x.panels for x in lab.sessions.values()), timeout=60)
-        tab.set_gui_value(tab.wait_dropdown("Robot"), "stewart")
+        uuid = tab.wait_dropdown("Robot")
+        assert uuid is not None
+        tab.set_gui_value(uuid, "stewart")
 
         def ready() -> bool:
             return any(x.robot.kind == "stewart" and x.panels for x in lab.sessions.values())
