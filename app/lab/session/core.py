@@ -208,7 +208,11 @@ class Session(Controls, Ghosts, Views):
                 self._drawing = RobotDrawing(self.client.scene, "/robot", prims)
             else:
                 self._drawing.update(prims, self.highlight)
-            self._draw_ghosts()
+            snap = self.solved
+            if not (changed == {"q"} and snap is not None and snap.stale):
+                # a tracked move keeps the other modes of the last complete set: the ghosts
+                # drawn from it stay until the background refresh redraws them
+                self._draw_ghosts()
             self._update_gui()
             for cb in self._listeners:
                 cb(changed)

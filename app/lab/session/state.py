@@ -41,6 +41,8 @@ class Solved:
     fk: FKSolutions
     order: np.ndarray
     tracked: int = -1
+    #: ``time.perf_counter()`` when a tracked snapshot was published (0 for the others)
+    at: float = 0.0
 
     @property
     def stale(self) -> bool:
@@ -84,13 +86,17 @@ class TrackStats:
     continuation of the displayed mode, ``gave_up`` continuations given up (the complete FK
     ran on the event path instead), ``refreshed`` complete sets published by the background
     refresh, of which ``disagreed`` did not contain the tracked pose (the labels then follow
-    the complete set); ``history`` the last moves."""
+    the complete set); ``history`` the last moves and ``refresh_ms`` the last refreshes'
+    latencies (from the tracked move's publication to the complete set's, drawing included)."""
 
     tracked: int = 0
     gave_up: int = 0
     refreshed: int = 0
     disagreed: int = 0
     history: collections.deque[TrackRecord] = dataclasses.field(
+        default_factory=lambda: collections.deque(maxlen=512)
+    )
+    refresh_ms: collections.deque[float] = dataclasses.field(
         default_factory=lambda: collections.deque(maxlen=512)
     )
 
@@ -287,9 +293,8 @@ class SessionState:
             return False
         pose = snap.fk.pose.copy()
         pose[idx] = t.pose
-        self.solved = Solved(
-            self.g, self.q.copy(), dataclasses.replace(snap.fk, pose=pose), snap.order, label
-        )
+        fk = dataclasses.replace(snap.fk, pose=pose)
+        self.solved = Solved(self.g, self.q.copy(), fk, snap.order, label, time.perf_counter())
         self.selected = label
         self._prev_features = tracking.features(pose[snap.order], np.array(robot.pose_angular))
         self.track_stats.tracked += 1
@@ -318,6 +323,7 @@ class SessionState:
             self._publish(fk, None, tracked=snap)
             self.track_stats.refreshed += 1
             self._redraw({"q"})
+            self.track_stats.refresh_ms.append(1e3 * (time.perf_counter() - snap.at))
 
 
 def xyz(v: Sequence[float] | np.ndarray) -> tuple[float, float, float]:
