@@ -155,3 +155,18 @@ def test_track_mode_refuses_bad_shapes_and_reports_unreachable_legs():
     t = K.track_mode(A, B, x, np.full(6, 0.02))  # far too short: no assembly
     assert not t.success and t.reason and np.all(np.isfinite(t.pose)) and t.residual > 1e-3
     assert t.iterations <= _mode.MAX_ITER * (_mode.MAX_STEPS + 7)
+
+
+def test_single_pose_jacobian_equals_the_batched_reference():
+    """The event path's single-pose leg lengths and pose Jacobian are those of the batched
+    :func:`kinematics.stewart._legs._rho_and_jacobian` (random designs and poses)."""
+    from kinematics.stewart._legs import _rho_and_jacobian
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        a, b = rng.uniform(-1, 1, (6, 3)), rng.uniform(-1, 1, (6, 3))
+        x = np.concatenate([rng.uniform(-0.5, 0.5, 2), rng.uniform(0.5, 1.5, 1), rng.uniform(-3, 3, 3)])
+        rho, J = _mode._rho_and_jacobian(a, b, x)
+        rho_ref, J_ref = _rho_and_jacobian(a, b, x)
+        np.testing.assert_allclose(rho, rho_ref, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(J, J_ref, rtol=0, atol=1e-13)
