@@ -241,9 +241,9 @@ class LabServer:
 
 
 def _close_panels(session: Session) -> None:
-    """Stop a session's panels (their threads) without touching the gone client's GUI."""
-    for p in session.panels:
-        p.close()
+    """Stop a session's panels and FK refresh (their threads) without touching the gone
+    client's GUI."""
+    session.stop_background()
 
 
 def _return_freed_memory() -> None:

@@ -87,6 +87,11 @@ def test_slider_moves_track_the_displayed_mode_and_the_refresh_agrees(stewart_ta
         assert snap.fk.count == 40 and int(snap.fk.extra["success"].sum()) == 40
     st = s.track_stats
     assert st.tracked >= 15 and st.gave_up == 0 and st.disagreed == 0 and st.refreshed >= 1
+    # the tab leaves: its refresh thread stops with the panels' threads
+    worker = s._refresher
+    assert worker is not None and worker._thread.is_alive()
+    tab.close()
+    assert wait_for(lambda: not worker._thread.is_alive(), timeout=20)
 
 
 def test_a_sweep_across_a_fold_falls_back_to_the_complete_fk(stewart_tab):

@@ -217,15 +217,20 @@ class Session(Controls, Ghosts, Views):
             for cb in self._listeners:
                 cb(changed)
 
+    def stop_background(self) -> None:
+        """Stop the tab's background threads: the panels' and the complete-FK refresh (also
+        when the tab has gone: the client's GUI is not touched)."""
+        if self._refresher is not None:
+            self._refresher.close()
+        for p in self.panels:
+            p.close()
+
     def close(self) -> None:
         with self.lock:  # a redraw in progress finishes first; later ones draw nothing
             self._closed = True
         cbs = self.client.camera._state.camera_cb  # viser has no "remove callback"
         if self._on_camera in cbs:
             cbs.remove(self._on_camera)
-        if self._refresher is not None:
-            self._refresher.close()
-        for p in self.panels:
-            p.close()
+        self.stop_background()
         self.client.gui.reset()
         self.client.scene.reset()
