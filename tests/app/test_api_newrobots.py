@@ -144,4 +144,5 @@ def test_taylor_2upsu_exception_and_2rprpr_lambda_pi(client):
 def test_taylor_bad_input_is_422_naming_the_field(client, body, field):
     r = client.post(f"{API}/3rpr/taylor-stability", json=body)
     assert r.status_code == 422, r.text
-    assert r.json()["detail"][0]["loc"] == ["body", *field.split(".")] or field in r.text
+    loc = [str(part) for part in r.json()["detail"][0]["loc"]]
+    assert loc == ["body", *field.split(".")] or field in r.text

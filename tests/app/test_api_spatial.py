@@ -142,7 +142,8 @@ def test_spatial_bad_input_is_422_naming_the_field(client):
     for path, body, loc in cases:
         r = client.post(f"{API}/{path}", json=body)
         assert r.status_code == 422, (path, r.text)
-        assert r.json()["detail"][0]["loc"] == loc, (path, r.json())
+        # pydantic may name the element too (``lo.0``)
+        assert r.json()["detail"][0]["loc"][: len(loc)] == loc, (path, r.json())
 
 
 def test_stewart_refuses_batches_that_would_hang(client):

@@ -15,9 +15,10 @@ import numpy as np
 from fastapi import APIRouter, Body, HTTPException
 
 import robots
-from app.api import schemas
+from app.api import options, schemas
 from app.api.deps import RobotDep
 from app.api.offload import Offload, batch_rows
+from app.api.options import Options, option_values
 from app.api.responses import FastJSONResponse as JSONResponse
 from kinematics import FieldError
 from robots import FKSolutions, IKSolutions, Robot
@@ -80,11 +81,7 @@ def _ik(robot: Robot, req: schemas.IKRequest) -> JSONResponse:
     )
 
 
-@router.post("/{kind}/singularities", response_model=schemas.SingularitiesResponse)
-def singularities(
-    robot: RobotDep,
-    body: dict[str, Any] = Body(default_factory=dict, examples=[{"geometry": {}}]),  # noqa: B008
-) -> JSONResponse:
+def _singularities(robot: Robot, body: dict[str, Any]) -> JSONResponse:
     options = dict(body)
     g = robot.geometry(options.pop("geometry", None))
     curves = robot.singularities(g, **options)
@@ -105,19 +102,65 @@ def singularities(
     )
 
 
-@router.post("/{kind}/{verb}")
-def robot_verb(
-    robot: RobotDep,
-    verb: str,
-    body: dict[str, Any] = Body(default_factory=dict),  # noqa: B008
-) -> JSONResponse:
-    """Robot-specific verbs (e.g. ``hyrecro/psik``), listed by ``Robot.extra_verbs``."""
+def _verb(robot: Robot, verb: str, body: dict[str, Any]) -> JSONResponse:
     handlers = robot.extra_verbs()
     if verb not in handlers:
         raise HTTPException(404, f"{robot.kind} has no verb {verb!r}; has {sorted(handlers)}")
     options = dict(body)
     g = robot.geometry(options.pop("geometry", None))
     return JSONResponse(handlers[verb](g, options))
+
+
+def _add_option_route(kind: str, verb: str, model: type[Options]) -> None:
+    """``POST /robots/{kind}/{verb}`` with the verb's options model as its body."""
+    robot = robots.get(kind)
+    required = any(f.is_required() for f in model.model_fields.values())
+
+    def endpoint(body: Options | None = None) -> JSONResponse:
+        values = {"geometry": None if body is None else body.geometry, **option_values(body or model.model_validate({}))}
+        if verb == "singularities":
+            return _singularities(robot, values)
+        return _verb(robot, verb, values)
+
+    endpoint.__annotations__ = {"body": model if required else model | None, "return": JSONResponse}
+    if required:
+        endpoint.__defaults__ = None
+    router.add_api_route(
+        f"/{kind}/{verb}",
+        endpoint,
+        methods=["POST"],
+        name=f"{kind}_{verb}",
+        summary=f"{robot.name}: {verb}",
+        description=model.__doc__ or "",
+        response_model=schemas.SingularitiesResponse if verb == "singularities" else None,
+    )
+
+
+for _kind in robots.REGISTRY:
+    if _kind in options.SINGULARITIES:
+        _add_option_route(_kind, "singularities", options.SINGULARITIES[_kind])
+for (_kind, _verb_name), _model in options.VERBS.items():
+    _add_option_route(_kind, _verb_name, _model)
+
+
+@router.post("/{kind}/singularities", include_in_schema=False)
+def singularities(
+    robot: RobotDep,
+    body: dict[str, Any] = Body(default_factory=dict),  # noqa: B008
+) -> JSONResponse:
+    """A robot without an options model (none today: tests/app/test_api_options.py)."""
+    return _singularities(robot, body)
+
+
+@router.post("/{kind}/{verb}", include_in_schema=False)
+def robot_verb(
+    robot: RobotDep,
+    verb: str,
+    body: dict[str, Any] = Body(default_factory=dict),  # noqa: B008
+) -> JSONResponse:
+    """Robot-specific verbs (e.g. ``hyrecro/psik``), listed by ``Robot.extra_verbs``: the
+    404 of an unknown verb, and the verbs without an options model."""
+    return _verb(robot, verb, body)
 
 
 def ik_options(robot: Robot, extra: dict[str, Any]) -> dict[str, Any]:
