@@ -88,6 +88,16 @@ class FKSolutions:
     def count(self) -> int:
         return int(self.pose.shape[-2])
 
+    @staticmethod
+    def concatenate(parts: Sequence[FKSolutions]) -> FKSolutions:
+        """The solutions of consecutive batches ``(b_i, m, ...)`` as one ``(sum b_i, m, ...)``."""
+        return FKSolutions(
+            pose=np.concatenate([p.pose for p in parts]),
+            real=np.concatenate([p.real for p in parts]),
+            multiplicity=np.concatenate([p.multiplicity for p in parts]),
+            extra={k: np.concatenate([p.extra[k] for p in parts]) for k in parts[0].extra},
+        )
+
 
 @dataclass(frozen=True)
 class IKSolutions:

@@ -50,7 +50,7 @@ def _run(stop: threading.Event, fn: Callable[..., T], args: tuple[Any, ...], kwa
         return fn(*args, **kwargs)
 
 
-async def run_cancellable(request: Request, fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
+async def run_cancellable(request: Request, fn: Callable[..., T], /, *args: Any, **kwargs: Any) -> T:
     """``fn(*args, **kwargs)`` in the thread pool, stopped at its next checkpoint when the
     client disconnects (then :class:`ClientGone` is raised, once the thread is done)."""
     stop = threading.Event()

@@ -18,8 +18,9 @@ from typing import Any
 import numpy as np
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse
+from fastapi.responses import JSONResponse, Response
 
+from app.api.cancel import ClientGone, client_gone_response
 from kinematics import FieldError
 
 log = logging.getLogger("parolab.api")
@@ -116,6 +117,10 @@ def install(api: FastAPI) -> None:
             for e in exc.errors()
         ]
         return JSONResponse(status_code=422, content={"detail": errors})
+
+    @api.exception_handler(ClientGone)
+    async def _client_gone(_: Request, exc: ClientGone) -> Response:
+        return client_gone_response()
 
     async def _numeric(request: Request, exc: Exception) -> JSONResponse:
         return numeric_failure_response(request, exc)

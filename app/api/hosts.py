@@ -5,12 +5,11 @@ so a DNS-rebinding page cannot use the API or see its own host reflected into th
 from __future__ import annotations
 
 from collections.abc import Iterable
-from urllib.parse import urlsplit
 
 from starlette.responses import PlainTextResponse
 from starlette.types import ASGIApp, Receive, Scope, Send
 
-from app.lab.origin import host_trusted, trusted_names
+from app.lab.origin import host_name, host_trusted, trusted_names
 
 __all__ = ["TrustedHostMiddleware", "trusted_names"]
 
@@ -23,11 +22,7 @@ class TrustedHostMiddleware:
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] in ("http", "websocket"):
             raw = dict(scope["headers"]).get(b"host", b"").decode("latin-1")
-            try:
-                host = urlsplit("//" + raw.strip()).hostname or ""
-            except ValueError:
-                host = ""
-            if not host_trusted(host, self.trusted):
+            if not host_trusted(host_name(raw), self.trusted):
                 response = PlainTextResponse(
                     "Invalid host header: add the name to PAROLAB_TRUSTED_HOSTS", status_code=400
                 )

@@ -18,6 +18,9 @@ from collections.abc import Callable, Hashable
 from typing import Any, TypeVar
 
 from starlette.concurrency import run_in_threadpool
+from starlette.requests import Request
+
+from app.api.cancel import run_cancellable
 
 T = TypeVar("T")
 
@@ -49,10 +52,16 @@ class Offload:
                 old = self._per_row.get(key)
                 self._per_row[key] = per_row if old is None else old + self.alpha * (per_row - old)
 
-    async def run(self, key: Hashable, rows: int, fn: Callable[..., T], *args: Any) -> T:
+    async def run(
+        self, key: Hashable, rows: int, fn: Callable[..., T], *args: Any, request: Request | None = None
+    ) -> T:
+        """``fn(*args)``, inline or in the pool; in the pool, stopped at its next
+        cancellation checkpoint if the client of ``request`` disconnects."""
         est = self.estimate(key, rows)
         if est is not None and est <= self.inline_s:
             return self._measured(key, rows, fn, *args)
+        if request is not None:
+            return await run_cancellable(request, self._measured, key, rows, fn, *args)
         return await run_in_threadpool(self._measured, key, rows, fn, *args)
 
 

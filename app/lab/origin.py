@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import ipaddress
 from collections.abc import Iterable
+from http import HTTPStatus
 from typing import TYPE_CHECKING, Any
 from urllib.parse import urlsplit
 
@@ -41,6 +42,16 @@ def host_trusted(host: str, trusted: Iterable[str]) -> bool:
     except ValueError:
         pass
     return host in {t.strip().lower().rstrip(".") for t in trusted}
+
+
+def host_name(header: str | None) -> str:
+    """The bare host name of a ``Host`` header (``""`` when it names none)."""
+    try:
+        parts = urlsplit("//" + (header or "").strip())
+        parts.port  # noqa: B018 (raises on a port that is not one)
+        return parts.hostname or ""
+    except ValueError:  # a port that is not a number or out of range, a bracket left open
+        return ""
 
 
 def trusted_names(settings: object) -> list[str]:
@@ -103,9 +114,39 @@ def install_origin_check(
             peers.pop(conn.client_id, None)
             await connection.close(1008, "origin not allowed")
         elif hosts is not None:
-            host = urlsplit("//" + (headers.get("Host") or "").strip()).hostname or ""
+            host = host_name(headers.get("Host"))
             if host_trusted(host, trusted):
                 hosts[conn.client_id] = host
 
     ws_server._client_connect_cb.insert(0, check)
     return peers
+
+
+def install_host_check(server: viser.ViserServer, trusted: Iterable[str]) -> None:
+    """Answer 400 to any request to the lab's port (viser's HTTP pages and the websocket
+    upgrade) whose ``Host`` is not trusted (:func:`host_trusted`), as the REST app does.
+
+    viser keeps no handle on its ``websockets`` server; the server listening on this
+    viser's port is found among the live objects once, and its ``process_request`` (which
+    serves viser's pages) wrapped."""
+    import gc
+
+    from websockets.asyncio.server import Server
+
+    trusted = list(trusted)
+    port = server.get_port()
+    ws = next(
+        o
+        for o in gc.get_objects()
+        if isinstance(o, Server) and any(sock.getsockname()[1] == port for sock in o.sockets)
+    )
+    serve_page = ws.process_request
+
+    def process_request(connection: Any, request: Any) -> Any:
+        if not host_trusted(host_name(request.headers.get("Host")), trusted):
+            return connection.respond(
+                HTTPStatus.BAD_REQUEST, "Invalid host header: add the name to PAROLAB_TRUSTED_HOSTS\n"
+            )
+        return None if serve_page is None else serve_page(connection, request)
+
+    ws.process_request = process_request

@@ -26,7 +26,7 @@ from typing import Any
 import viser
 
 import robots
-from app.lab.origin import install_origin_check, trusted_names
+from app.lab.origin import install_host_check, install_origin_check, trusted_names
 from app.lab.session import Session
 
 
@@ -59,6 +59,7 @@ class LabServer:
         #: client_id -> the host name the tab reached the lab by (for share links)
         self.hosts: dict[int, str] = {}
         self.peers = install_origin_check(self.server, trusted_names(settings), self.paths, self.hosts)
+        install_host_check(self.server, trusted_names(settings))
         self.server.gui.configure_theme(
             control_width="medium",
             show_share_button=False,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from kinematics.cancel import checkpoint
 from kinematics.stewart._legs import det_jpose, inverse, pose_jacobian
 
 #: |det_jpose| below this on a whole slice: the plane is singular everywhere (no curves).
@@ -136,6 +137,7 @@ def _trace(
         h = step
         closed = False
         while len(pts) < max_points // 2 and h > step * 1e-3:
+            checkpoint()
             xp = x + h * t
             y = xp.copy()
             conv = False

@@ -71,7 +71,7 @@ def test_the_model_defaults_are_the_robot_defaults() -> None:
     """An empty body and the model's defaults written out give the same answer."""
     for path, model in (("5r/task-plane", options.FiveBarTaskPlane), ("3rrr/cusps", options.ThreeRRRSlice)):
         empty = client().post(f"{API}/{path}", json={})
-        written = client().post(f"{API}/{path}", json=options.option_values(model()))
+        written = client().post(f"{API}/{path}", json=options.option_values(model.model_validate({})))
         assert empty.status_code == 200, empty.text
         assert empty.json() == written.json()
 

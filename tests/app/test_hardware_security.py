@@ -5,6 +5,7 @@ The emulator (``python -m app.hardware.emulator``, on a real pty) stands in for 
 from __future__ import annotations
 
 import logging
+import socket
 import subprocess
 import sys
 
@@ -217,6 +218,64 @@ def test_trusted_hosts_on_the_rest_app():
             r = c.get("/", headers={"Host": host})
             assert r.status_code == 200, host
         assert "http://lab.example.edu:8080" in c.get("/", headers={"Host": "lab.example.edu"}).text
+
+
+#: Host headers and whether a trusted-hosts list of ["lab.example.edu"] lets them in
+HOSTS = [
+    (b"evil.example", False),
+    (b"evil.example:8080", False),
+    (b"lab.example.edu.evil.example", False),
+    (b"", False),
+    (b"lab.example.edu:99999999999999999999999999999", False),
+    ("l\u00e9b.example".encode("latin-1"), False),
+    (b"localhost:8080", True),
+    (b"127.0.0.1:8080", True),
+    (b"[::1]:8080", True),
+    (b"192.168.10.20", True),
+    (b"lab.example.edu", True),
+    (b"LAB.example.edu.:8080", True),
+]
+
+
+def _raw_get(port: int, host: bytes, upgrade: bool = False) -> bytes:
+    """The status line of a raw ``GET /`` with this ``Host`` (optionally a websocket upgrade)."""
+    head = b"GET / HTTP/1.1\r\nHost: " + host + b"\r\nConnection: close\r\n"
+    if upgrade:
+        head += (
+            b"Connection: Upgrade\r\nUpgrade: websocket\r\nSec-WebSocket-Version: 13\r\n"
+            b"Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Protocol: viser-v1\r\n"
+        )
+    with socket.create_connection(("127.0.0.1", port), timeout=20) as s:
+        s.sendall(head + b"\r\n")
+        reply = b""
+        while b"\r\n" not in reply:
+            chunk = s.recv(4096)
+            if not chunk:
+                break
+            reply += chunk
+    return reply.split(b"\r\n", 1)[0]
+
+
+def test_trusted_hosts_on_the_lab_port_match_the_rest_app():
+    """viser's HTTP pages (and the websocket upgrade) refuse an untrusted Host with 400, by
+    the same rules as the REST app (DNS rebinding on the lab's port)."""
+    from conftest import free_port
+
+    from app.lab.server import LabServer
+
+    settings = Settings(trusted_hosts=["lab.example.edu"])
+    lab = LabServer("127.0.0.1", free_port(), settings=settings)
+    try:
+        with TestClient(create_app(settings)) as c:
+            for host, trusted in HOSTS:
+                status = _raw_get(lab.port, host)
+                assert status.startswith(b"HTTP/1.1 200" if trusted else b"HTTP/1.1 400"), (host, status)
+                rest = c.get("/api/v1/robots", headers={"Host": host}).status_code
+                assert rest == (200 if trusted else 400), (host, rest)
+            assert _raw_get(lab.port, b"evil.example", upgrade=True).startswith(b"HTTP/1.1 400")
+            assert _raw_get(lab.port, b"127.0.0.1", upgrade=True).startswith(b"HTTP/1.1 101")
+    finally:
+        lab.stop()
 
 
 # ----------------------------------------------------------------------------- Dask

@@ -12,11 +12,13 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, HTTPException, Request
 from pydantic import Field
 
+from app.api.cancel import cancellable_route
 from app.api.deps import RobotDep
 from app.api.responses import FastJSONResponse as JSONResponse
 from app.api.schemas import Geometry, _Model
 from app.jobs import ClusterUnavailable, QueueFull
 from app.jobs.simulation import SimulationPlan, trajectory_json
+from kinematics.cancel import cancel_requested
 from kinematics.dynamics import Gains, Reference
 from robots import Robot, dynamics
 
@@ -88,6 +90,7 @@ class SimulateResponse(_Model):
     response_model=SimulateResponse,
     responses={202: {"description": "a run longer than 20 000 steps: a job, poll GET /jobs/{job}"}},
 )
+@cancellable_route
 def simulate(robot: RobotDep, req: SimulateRequest, request: Request) -> JSONResponse:
     """Run the dynamic simulation; at most :data:`robots.dynamics.MAX_STEPS` steps while you
     wait, longer runs (up to :data:`robots.dynamics.MAX_JOB_STEPS`) as a job (202)."""
@@ -102,7 +105,8 @@ def simulate(robot: RobotDep, req: SimulateRequest, request: Request) -> JSONRes
         robot, plan.geometry, plan.inertia, plan.joints, plan.assembly_mode, plan.gains, req.law, plan.dt
     )
     if steps <= dynamics.MAX_STEPS:
-        return JSONResponse(trajectory_json(robot, plan.run(None, None)))
+        # a client that disconnects stops the run (kinematics.cancel)
+        return JSONResponse(trajectory_json(robot, plan.run(None, cancel_requested)))
     jobs = request.app.state.jobs
     try:
         job = jobs.submit(plan, request.client.host if request.client else "")

@@ -12,20 +12,24 @@ import inspect
 from typing import Any
 
 import numpy as np
-from fastapi import APIRouter, Body, HTTPException
+from fastapi import APIRouter, Body, HTTPException, Request
 
 import robots
 from app.api import options, schemas
+from app.api.cancel import cancellable_route
 from app.api.deps import RobotDep
 from app.api.offload import Offload, batch_rows
 from app.api.options import Options, option_values
 from app.api.responses import FastJSONResponse as JSONResponse
 from kinematics import FieldError
+from kinematics.cancel import checkpoint
 from robots import FKSolutions, IKSolutions, Robot
 
 router = APIRouter(prefix="/robots", tags=["robots"])
 #: per-(kind, verb) cost model deciding inline vs thread pool
 OFFLOAD = Offload()
+#: an FK batch of the robot's largest size is computed in this many chunks
+FK_CHUNKS = 32
 
 
 @router.get("", response_model=list[schemas.RobotInfo])
@@ -39,13 +43,13 @@ def describe_robot(robot: RobotDep) -> dict[str, Any]:
 
 
 @router.post("/{kind}/fk", response_model=schemas.FKResponse)
-async def forward_kinematics(robot: RobotDep, req: schemas.FKRequest) -> JSONResponse:
-    return await OFFLOAD.run((robot.kind, "fk"), batch_rows(req.joints), _fk, robot, req)
+async def forward_kinematics(robot: RobotDep, req: schemas.FKRequest, request: Request) -> JSONResponse:
+    return await OFFLOAD.run((robot.kind, "fk"), batch_rows(req.joints), _fk, robot, req, request=request)
 
 
 @router.post("/{kind}/ik", response_model=schemas.IKResponse)
-async def inverse_kinematics(robot: RobotDep, req: schemas.IKRequest) -> JSONResponse:
-    return await OFFLOAD.run((robot.kind, "ik"), batch_rows(req.pose), _ik, robot, req)
+async def inverse_kinematics(robot: RobotDep, req: schemas.IKRequest, request: Request) -> JSONResponse:
+    return await OFFLOAD.run((robot.kind, "ik"), batch_rows(req.pose), _ik, robot, req, request=request)
 
 
 def _fk(robot: Robot, req: schemas.FKRequest) -> JSONResponse:
@@ -57,7 +61,7 @@ def _fk(robot: Robot, req: schemas.FKRequest) -> JSONResponse:
             f"{robot.kind} FK batches hold at most {robot.max_fk_batch} rows (computed while you wait); "
             "use fk-track to follow a path",
         )
-    sols = robot.fk(g, q)
+    sols = _fk_chunks(robot, g, q)
     # joints outside the limits (but inside the declared ranges) are computed and flagged
     inside = robot.within_limits(g, q).tolist()
     if q.ndim == 1:
@@ -67,6 +71,19 @@ def _fk(robot: Robot, req: schemas.FKRequest) -> JSONResponse:
     order = robot.track(sols) if req.track else None
     batch = fk_solutions(robot, sols, [(b,) for b in range(q.shape[0])], order)
     return JSONResponse({"batch": batch, "joints_within_limits": inside})
+
+
+def _fk_chunks(robot: Robot, g: Any, q: np.ndarray) -> FKSolutions:
+    """``robot.fk`` of a batch in :data:`FK_CHUNKS` chunks (of the robot's largest batch),
+    with a cancellation checkpoint before each: a client that disconnects stops the batch."""
+    rows = max(1, robot.max_fk_batch // FK_CHUNKS)
+    if q.ndim == 1 or len(q) <= rows:
+        return robot.fk(g, q)
+    parts = []
+    for i in range(0, len(q), rows):
+        checkpoint()
+        parts.append(robot.fk(g, q[i : i + rows]))
+    return FKSolutions.concatenate(parts)
 
 
 def _ik(robot: Robot, req: schemas.IKRequest) -> JSONResponse:
@@ -117,7 +134,10 @@ def _add_option_route(kind: str, verb: str, model: type[Options]) -> None:
     required = any(f.is_required() for f in model.model_fields.values())
 
     def endpoint(body: Options | None = None) -> JSONResponse:
-        values = {"geometry": None if body is None else body.geometry, **option_values(body or model.model_validate({}))}
+        values = {
+            "geometry": None if body is None else body.geometry,
+            **option_values(body or model.model_validate({})),
+        }
         if verb == "singularities":
             return _singularities(robot, values)
         return _verb(robot, verb, values)
@@ -127,7 +147,7 @@ def _add_option_route(kind: str, verb: str, model: type[Options]) -> None:
         endpoint.__defaults__ = None
     router.add_api_route(
         f"/{kind}/{verb}",
-        endpoint,
+        cancellable_route(endpoint),
         methods=["POST"],
         name=f"{kind}_{verb}",
         summary=f"{robot.name}: {verb}",
@@ -144,6 +164,7 @@ for (_kind, _verb_name), _model in options.VERBS.items():
 
 
 @router.post("/{kind}/singularities", include_in_schema=False)
+@cancellable_route
 def singularities(
     robot: RobotDep,
     body: dict[str, Any] = Body(default_factory=dict),  # noqa: B008
@@ -153,6 +174,7 @@ def singularities(
 
 
 @router.post("/{kind}/{verb}", include_in_schema=False)
+@cancellable_route
 def robot_verb(
     robot: RobotDep,
     verb: str,
