@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from kinematics import FieldError
+from kinematics import FieldError, check_finite
 from kinematics.dynamics import (
     LAWS,
     ConstrainedModel,
@@ -32,7 +32,7 @@ from kinematics.dynamics import (
 )
 from kinematics.dynamics.delta import DeltaInertia, DeltaModel
 from kinematics.dynamics.simulate import DT_MAX, DT_MIN
-from robots._base import Robot
+from robots._base import Robot, design_scale
 
 Inertia = FiveBarInertia | ThreeRRRInertia | DeltaInertia
 
@@ -56,6 +56,11 @@ SPECS: dict[str, DynamicsSpec] = {
 MAX_STEPS = 20_000
 #: most samples returned by one run
 MAX_SAMPLES = 10_000
+#: declared range of an inertial value, relative to its scale (:func:`_inertia_scale`)
+INERTIA_CEILING = 1e6
+INERTIA_FLOOR = 1e-6
+#: the scale of gravity (m/s^2; the planar models' u/s^2 alike)
+STANDARD_GRAVITY = 9.81
 
 
 def has_dynamics(robot: Robot) -> bool:
@@ -71,7 +76,48 @@ def inertia(robot: Robot, values: Mapping[str, Any] | None = None) -> Inertia:
     for name in values:
         if name not in known:
             raise FieldError(f"inertia.{name}", f"unknown field; {robot.kind} has {sorted(known)}")
+    units = {f.name: f.metadata["unit"] for f in dataclasses.fields(cls)}
+    for name, v in values.items():
+        if v is not None:
+            _check_inertial(v, f"inertia.{name}", _inertia_scale(robot, units[name]))
     return cls(**values)
+
+
+def _inertia_scale(robot: Robot, unit: str) -> float:
+    """The scale of an inertial value of ``unit``: the largest default mass (kg), standard
+    gravity (an acceleration), else the largest default mass x the design scale squared
+    (inertias and viscous friction, kg u^2 [/s])."""
+    cls = _spec(robot).inertia
+    defaults = cls()
+    mass = max(
+        [
+            float(getattr(defaults, f.name) or 0.0)
+            for f in dataclasses.fields(cls)
+            if f.metadata["unit"] == "kg"
+        ],
+        default=1.0,
+    )
+    if unit == "kg":
+        return mass
+    if unit.endswith("/s^2"):
+        return STANDARD_GRAVITY
+    return mass * design_scale(robot.default_geometry) ** 2
+
+
+def _check_inertial(value: Any, field: str, scale: float) -> None:
+    """The declared range of an inertial value: finite, at most ``INERTIA_CEILING`` x its
+    scale and, unless 0, at least ``INERTIA_FLOOR`` x it (the ratio guard: the mass matrix
+    is inverted, so its entries must stay within a sane ratio)."""
+    v = abs(check_finite(value, field))
+    if v > INERTIA_CEILING * scale:
+        raise FieldError(
+            field,
+            f"magnitude must be at most {INERTIA_CEILING * scale:.6g} ({INERTIA_CEILING:g} x its scale)",
+        )
+    if 0 < v < INERTIA_FLOOR * scale:
+        raise FieldError(
+            field, f"must be 0 or at least {INERTIA_FLOOR * scale:.6g} ({INERTIA_FLOOR:g} x its scale)"
+        )
 
 
 def inertia_fields(robot: Robot) -> dict[str, dict[str, str]]:
@@ -229,7 +275,10 @@ def run(
             if done < steps and deadline is not None and time.time() > deadline:
                 stopped = "time budget"
                 break
-    except (FloatingPointError, ZeroDivisionError, OverflowError):
+    except FieldError:
+        raise
+    except (FloatingPointError, ZeroDivisionError, OverflowError, ValueError, np.linalg.LinAlgError):
+        # a diverged state reaches a singular constraint matrix or math.cos(inf)
         raise FieldError(
             "gains", "the integration diverged: lower the gains or tau_max, or reduce dt"
         ) from None

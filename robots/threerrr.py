@@ -15,6 +15,7 @@ import numpy as np
 from kinematics import FieldError, check_finite, check_positive
 from kinematics import threerrr as K
 from robots._base import (
+    SCALE_FLOOR,
     FKSolutions,
     IKSolutions,
     JointSpec,
@@ -24,6 +25,7 @@ from robots._base import (
     Segment,
     SingularityCurve,
     Sphere,
+    design_scale,
     vec3,
 )
 from robots._contracts import CuspFinder, PlanarWorkspace, PlanarWorkspaceMap, SliceSingularities
@@ -56,6 +58,13 @@ class ThreeRRRGeometry:
         object.__setattr__(self, "a", _triple(self.a, "a"))
         object.__setattr__(self, "b", _triple(self.b, "b"))
         check_positive(self.h, "geometry.h")
+        # the link lengths are lengths, not coordinates: the ratio guard applies to each
+        floor = SCALE_FLOOR * design_scale(self)
+        for name in ("a", "b"):
+            if min(getattr(self, name)) < floor:
+                raise FieldError(
+                    f"geometry.{name}", f"each length must be at least {floor:.6g} (1e-9 x the design scale)"
+                )
         c2x = check_finite(self.c2x, "geometry.c2x")
         c3x = check_finite(self.c3x, "geometry.c3x")
         c3y = check_finite(self.c3y, "geometry.c3y")

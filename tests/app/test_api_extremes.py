@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from api_bodies import _simulate
 from fastapi.testclient import TestClient
 
 import robots
@@ -77,6 +78,12 @@ def api() -> TestClient:
         ("hyrecro/psik", {"fixed_foot": "A", "mu": 90, "omega": 1.5, "y1": 20, "y2": 10**30}, ["y2"]),
         ("hyrecro/psik", {"fixed_foot": "A", "mu": 90, "omega": 1e300, "y1": 20, "y2": 20}, ["omega"]),
         ("hyrecro/psik", {"fixed_foot": "A", "mu": 90, "omega": 1.5, "y1": 20, "y2": 10**400}, ["y2"]),
+        # found by the schema sweep of test_api_fuzz (a non-finite IK answer)
+        (
+            "3rrr/ik",
+            {"geometry": {"a": [1e-320, 0.18, 0.18]}, "pose": {"x": 0.25, "y": 0.1, "phi": 0}},
+            ["geometry", "a"],
+        ),
     ],
 )
 def test_extreme_value_is_a_422_naming_the_field(api: TestClient, route: str, body: dict, loc: list) -> None:
@@ -183,3 +190,54 @@ def test_declared_ranges_hold_the_joint_limits_of_every_preset(kind: str) -> Non
         lo, hi = robot.joint_limits(g)
         assert np.all(rlo <= lo) and np.all(hi <= rhi), (kind, lo, hi, rlo, rhi)
         robot.geometry(robots._base.geometry_to_dict(g))  # every preset passes its own checks
+
+
+@pytest.mark.parametrize(
+    ("kind", "name", "value"),
+    [
+        ("3rrr", "m_dist", 1e-320),
+        ("3rrr", "m_dist", 1e308),
+        ("3rrr", "m_dist", 123456789012345678901234567890),
+        ("3rrr", "m_prox", 1e308),
+        ("3rrr", "m_platform", 1e-320),
+        ("3rrr", "g", 1e308),
+        ("3rrr", "b", 123456789012345678901234567890),
+        ("3rrr", "b_passive", 1e308),
+        ("delta", "m_forearm", 1e308),
+        ("delta", "m_platform", 123456789012345678901234567890),
+        ("5r", "J1", 1e-320),
+    ],
+)
+def test_an_extreme_inertial_value_is_a_422_naming_it(
+    api: TestClient, kind: str, name: str, value: float
+) -> None:
+    """Found by the schema sweep: each escaped the checks as a LinAlgError, a division by
+    zero or a math domain error inside the integration (answered by the last resort)."""
+    body = _simulate(kind)
+    assert body is not None
+    body = {**body, "inertia": {**body["inertia"], name: value}}
+    r = api.post(f"{API}/{kind}/simulate", json=body)
+    assert r.status_code == 422, r.text
+    detail = r.json()["detail"][0]
+    assert (detail["loc"], detail["type"]) == (["body", "inertia", name], "value_error"), detail
+
+
+def test_inertial_values_inside_the_range_still_simulate(api: TestClient) -> None:
+    body = _simulate("3rrr")
+    assert body is not None
+    heavy = {**body, "inertia": {**body["inertia"], "m_platform": 5.0, "m_dist": 0.02}}
+    r = api.post(f"{API}/3rrr/simulate", json=heavy)
+    assert r.status_code == 200, r.text
+    assert len(r.json()["t"]) >= 2
+
+
+def test_a_diverging_simulation_is_a_422_naming_the_gains(api: TestClient) -> None:
+    """A heavy platform on light links (in range, but stiff): the explicit integration
+    diverges into a singular constraint matrix; that is a 422 on ``gains``, not the last
+    resort."""
+    body = _simulate("3rrr")
+    assert body is not None
+    stiff = {**body, "inertia": {**body["inertia"], "m_platform": 50.0, "m_dist": 0.002}}
+    r = api.post(f"{API}/3rrr/simulate", json=stiff)
+    assert r.status_code == 422, r.text
+    assert r.json()["detail"][0]["loc"] == ["body", "gains"], r.text
