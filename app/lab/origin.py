@@ -17,7 +17,9 @@ check protects browsers from other sites).
 
 from __future__ import annotations
 
+import inspect
 import ipaddress
+import logging
 from collections.abc import Iterable
 from http import HTTPStatus
 from typing import TYPE_CHECKING, Any
@@ -25,6 +27,8 @@ from urllib.parse import urlsplit
 
 if TYPE_CHECKING:
     import viser
+
+log = logging.getLogger("parolab.lab")
 
 LOCAL_NAMES = frozenset({"localhost", "localhost.localdomain"})
 
@@ -150,3 +154,34 @@ def install_host_check(server: viser.ViserServer, trusted: Iterable[str]) -> Non
         return None if serve_page is None else serve_page(connection, request)
 
     ws.process_request = process_request
+
+
+def guard_gui_updates(interface: Any) -> None:
+    """Make the GUI-update handlers of a viser websocket interface (the server's, or one
+    client's) drop an update whose value viser cannot cast to its input's type (a client
+    sending ``""`` for a number): viser raises inside a task of its own, which logged a
+    traceback per message, so any tab could flood the log. One warning line is logged
+    instead, and the input keeps its value. Idempotent."""
+    from viser.infra._messages import Message
+
+    handlers: dict[type[Message], list[Any]] = interface._incoming_handlers
+    for cls, callbacks in handlers.items():
+        if cls.__name__ == "GuiUpdateMessage":
+            handlers[cls] = [
+                cb if getattr(cb, "_parolab_guarded", False) else _guarded(cb) for cb in callbacks
+            ]
+
+
+def _guarded(callback: Any) -> Any:
+    async def guarded(client_id: int, message: Any) -> None:
+        try:
+            result = callback(client_id, message)
+            if inspect.isawaitable(result):
+                await result
+        except (TypeError, ValueError) as exc:
+            log.warning(
+                "client %s: GUI update of %s refused (%s)", client_id, getattr(message, "uuid", "?"), exc
+            )
+
+    guarded._parolab_guarded = True  # type: ignore[attr-defined]
+    return guarded

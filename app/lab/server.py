@@ -26,7 +26,7 @@ from typing import Any
 import viser
 
 import robots
-from app.lab.origin import install_host_check, install_origin_check, trusted_names
+from app.lab.origin import guard_gui_updates, install_host_check, install_origin_check, trusted_names
 from app.lab.session import Session
 
 
@@ -60,6 +60,7 @@ class LabServer:
         self.hosts: dict[int, str] = {}
         self.peers = install_origin_check(self.server, trusted_names(settings), self.paths, self.hosts)
         install_host_check(self.server, trusted_names(settings))
+        guard_gui_updates(self.server._websock_server)
         self.server.gui.configure_theme(
             control_width="medium",
             show_share_button=False,
@@ -113,6 +114,7 @@ class LabServer:
         self.hosts.pop(client_id, None)
 
     def _connect(self, client: viser.ClientHandle) -> None:
+        guard_gui_updates(client._websock_connection)
         tab = self._tab(client.client_id)
         with tab.lock:
             try:

@@ -52,6 +52,7 @@ class RawTab:
         self.storage_reads = 0
         self.close_code: int | None = None
         self.dropdowns: dict[str, str] = {}  #: label -> uuid of the GUI dropdowns seen
+        self.numbers: dict[str, str] = {}  #: label -> uuid of the number inputs and sliders seen
         self._seen = threading.Condition()
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
@@ -91,6 +92,10 @@ class RawTab:
         if kind == "GuiDropdownMessage":
             with self._seen:
                 self.dropdowns[m["props"]["label"]] = m["uuid"]
+                self._seen.notify_all()
+        elif kind in ("GuiNumberMessage", "GuiSliderMessage"):
+            with self._seen:
+                self.numbers[m["props"]["label"]] = m["uuid"]
                 self._seen.notify_all()
         elif kind == "LocalStorageGetItemRequestMessage" and self.answer_storage:
             self.storage_reads += 1

@@ -6,6 +6,7 @@ like the browser, so 50 of them take seconds rather than 50 Chromium pages."""
 
 from __future__ import annotations
 
+import logging
 import random
 import threading
 import time
@@ -130,3 +131,23 @@ def test_a_live_tab_keeps_its_session_and_switches(lab_with_panel_threads):
         tab.close()
     assert wait_for(lambda: not lab.sessions, 30)
     assert not lab.alive(session.client)
+
+
+def test_a_gui_value_of_the_wrong_type_is_refused_in_one_line(lab_with_panel_threads, caplog):
+    """A tab sending "" for a slider (viser's cast raises): one warning, no traceback, the
+    tab keeps working."""
+    lab = lab_with_panel_threads
+    tab = RawTab(lab.port)
+    try:
+        robot = tab.wait_dropdown("Robot")
+        assert robot is not None and wait_for(lambda: len(lab.sessions) == 1, 60)
+        assert wait_for(lambda: bool(tab.numbers), 30)
+        label, uuid = next(iter(tab.numbers.items()))
+        with caplog.at_level(logging.WARNING, logger="parolab.lab"):
+            tab.set_gui_value(uuid, "")
+            assert wait_for(lambda: any("refused" in r.getMessage() for r in caplog.records), 30), label
+        tab.set_gui_value(robot, "5r")
+        assert wait_for(lambda: [s.robot.kind for s in lab.sessions.values()] == ["5r"], 60)
+        assert tab.close_code is None
+    finally:
+        tab.close()
