@@ -1,6 +1,6 @@
 """``python -m app``: start the REST API + landing page and the viser lab.
 
-    python -m app [--host 127.0.0.1] [--port 8000] [--lab-port 8080]
+    python -m app [--host 127.0.0.1] [--port 8000] [--lab-port 8080] [--lab-workers N]
                   [--hardware NAME=SERIAL_PORT ...] [--camera URL]
                   [--dask-scheduler tls://HOST:PORT --dask-tls DIR] [--trusted-host NAME ...]
                   [--data-dir DIR] [--database-url URL] [--teacher-token TOKEN]
@@ -23,6 +23,7 @@ import sys
 import threading
 
 import uvicorn
+from fastapi import FastAPI
 from pydantic import ValidationError
 from sqlalchemy.exc import SQLAlchemyError
 
@@ -30,6 +31,7 @@ from app.api import create_app
 from app.hardware.driver import parse_hardware_option, startup_banner
 from app.lab.classroom import Classroom
 from app.lab.server import LabServer
+from app.lab.workers import ClassroomFront, LabWorkers, WorkerError, default_workers
 from app.settings import Settings
 
 
@@ -38,6 +40,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--host", default=None, help="bind address (default 127.0.0.1)")
     p.add_argument("--port", type=int, default=None, help="REST API + landing page (8000)")
     p.add_argument("--lab-port", type=int, default=None, help="viser lab (8080)")
+    p.add_argument(
+        "--lab-workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="serve the lab's tabs from N worker processes behind the lab port (default: one "
+        "per core; 1 runs the lab in this process, as --hardware needs)",
+    )
     p.add_argument(
         "--hardware",
         action="append",
@@ -104,6 +114,23 @@ def build_settings(args: argparse.Namespace) -> Settings:
     return Settings(**overrides)
 
 
+def _start_lab(settings: Settings, api: FastAPI) -> LabServer | LabWorkers:
+    """The lab in this process, or in ``--lab-workers`` worker processes behind its port."""
+    n = settings.lab_workers or default_workers(settings)
+    if n > 1:
+        pool = LabWorkers(settings.host, settings.lab_port, n, settings=settings)
+        if settings.teacher_token is not None:
+            api.state.classroom = ClassroomFront(pool, api.state.designs)
+        return pool
+    lab = LabServer(settings.host, settings.lab_port, settings=settings)
+    lab.services["hardware"] = api.state.hardware
+    lab.services["jobs"] = api.state.jobs
+    lab.services["designs"] = api.state.designs  # share links: /design/<id> websocket paths
+    if settings.teacher_token is not None:
+        api.state.classroom = Classroom(lab, api.state.designs)
+    return lab
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
@@ -125,12 +152,11 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:  # e.g. a --data-dir that is a file (the results spill there too)
         print(f"ParoLab: cannot use the data directory: {exc}", file=sys.stderr, flush=True)
         return 2
-    lab = LabServer(settings.host, settings.lab_port, settings=settings)
-    lab.services["hardware"] = api.state.hardware
-    lab.services["jobs"] = api.state.jobs
-    lab.services["designs"] = api.state.designs  # share links: /design/<id> websocket paths
-    if settings.teacher_token is not None:
-        api.state.classroom = Classroom(lab, api.state.designs)
+    try:
+        lab = _start_lab(settings, api)
+    except (ValueError, OSError, WorkerError) as exc:  # e.g. --lab-workers 2 with --hardware
+        print(f"ParoLab: {exc}", file=sys.stderr, flush=True)
+        return 2
     api.state.jobs.start_in_background()  # the workspace cluster warms up while we serve
     banner = startup_banner(settings.hardware, settings.hardware_token)
     if banner:

@@ -8,12 +8,18 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 from app.hardware.auth import check_server_token
 
 
+#: lab worker processes allowed at most
+MAX_LAB_WORKERS = 64
+
+
 class Settings(BaseSettings):
     model_config = SettingsConfigDict(env_prefix="PAROLAB_", extra="ignore")
 
     host: str = "127.0.0.1"
     port: int = 8000
     lab_port: int = 8080
+    #: lab worker processes behind the lab port; None = one per core (1 with ``hardware``)
+    lab_workers: int | None = None
     #: ``NAME=SERIAL_PORT`` entries from ``--hardware``
     hardware: list[str] = Field(default_factory=list)
     #: bearer token that unlocks hardware control; unset = read-only; set = at least 16 characters
@@ -56,6 +62,13 @@ class Settings(BaseSettings):
     @classmethod
     def _token_long_enough(cls, token: str | None) -> str | None:
         return check_server_token(token)
+
+    @field_validator("lab_workers")
+    @classmethod
+    def _workers_in_range(cls, n: int | None) -> int | None:
+        if n is not None and not 1 <= n <= MAX_LAB_WORKERS:
+            raise ValueError(f"PAROLAB_LAB_WORKERS (--lab-workers) must be between 1 and {MAX_LAB_WORKERS}")
+        return n
 
     @field_validator("teacher_token")
     @classmethod

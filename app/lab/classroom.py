@@ -16,7 +16,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import threading
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import robots
 from app.designs import DesignStore, validate_design
@@ -94,6 +94,42 @@ def _close(a: Any, b: Any) -> bool:
     return bool(a == b)
 
 
+def pushed_design(store: DesignStore, design_id: str) -> Pushed:
+    """The saved design ``design_id`` as the teacher pushes it (DesignNotFound if none)."""
+    rec = store.get(design_id)
+    return Pushed(rec.id, str(rec.design["title"]), rec.design)
+
+
+def make_goal(store: DesignStore, text: str, kind: str | None, modes: int, design_id: str | None) -> Goal:
+    """The goal the teacher asks for: FieldError names a bad field, DesignNotFound an unknown
+    design (whose robot and geometry the goal then takes)."""
+    geometry = None
+    if design_id is not None:
+        design = store.get(design_id).design
+        kind, geometry = str(design["kind"]), dict(design["geometry"])
+    if kind is None or kind not in robots.REGISTRY:
+        raise FieldError("kind", f"unknown robot {kind!r}; known: {sorted(robots.REGISTRY)}")
+    if not 1 <= modes <= MAX_GOAL_MODES:
+        raise FieldError("modes", f"must be between 1 and {MAX_GOAL_MODES}")
+    text = " ".join(text.split()) or f"find {modes} real assembly modes of the {kind}"
+    return Goal(text, kind, modes, geometry)
+
+
+class TeacherView(Protocol):
+    """What the teacher's routes need: the class of one lab server (:class:`Classroom`) or
+    of several worker processes (:class:`app.lab.workers.ClassroomFront`)."""
+
+    @property
+    def pushed(self) -> Pushed | None: ...
+    @property
+    def goal(self) -> Goal | None: ...
+    def roster(self) -> list[StudentRow]: ...
+    def push(self, design_id: str) -> Pushed: ...
+    def take_back(self) -> None: ...
+    def set_goal(self, text: str, kind: str | None, modes: int, design_id: str | None = None) -> Goal: ...
+    def clear_goal(self) -> None: ...
+
+
 class Classroom:
     """The teacher's handle on one :class:`LabServer` (thread-safe)."""
 
@@ -106,6 +142,7 @@ class Classroom:
         self._lock = threading.RLock()
         lab.on_session.append(self.attach)
         lab.on_close.append(self._forget)
+        lab.opening_design = self.opening_design
 
     # -- the tabs ------------------------------------------------------------------
 
@@ -189,8 +226,12 @@ class Classroom:
     def push(self, design_id: str) -> Pushed:
         """Show design ``design_id`` in every tab (DesignNotFound if there is none); each
         student's own state is kept for :meth:`take_back`."""
-        rec = self.store.get(design_id)
-        pushed = Pushed(rec.id, str(rec.design["title"]), rec.design)
+        pushed = pushed_design(self.store, design_id)
+        self.show(pushed)
+        return pushed
+
+    def show(self, pushed: Pushed) -> None:
+        """Show ``pushed`` in every tab (and in every tab that connects until the take-back)."""
         with self._lock:
             self.pushed = pushed
         for cid, s in self.lab.sessions.items():
@@ -198,16 +239,21 @@ class Classroom:
                 seat = self._seats.get(cid)
                 if seat is None:
                     continue
-                keep = seat.own is None and not (seat.design == design_id and not seat.forked)
+                keep = seat.own is None and not (seat.design == pushed.id and not seat.forked)
             if keep:
                 own = validate_design(design_body(s, "own", False))
                 with self._lock:
                     seat.own, seat.own_design = own, seat.design
             with self._lock:
                 seat.forked = False
-                seat.design = rec.id
-            self._open(s, rec.design)
-        return pushed
+                seat.design = pushed.id
+            self._open(s, pushed.design)
+
+    def opening_design(self) -> tuple[str, dict[str, Any]] | None:
+        """The design a tab that connects now opens on: the pushed one, if any."""
+        with self._lock:
+            pushed = self.pushed
+        return None if pushed is None else (pushed.id, dict(pushed.design))
 
     def take_back(self) -> None:
         """End the push: tabs that did not fork return to the student's own state."""
@@ -243,26 +289,17 @@ class Classroom:
 
     def set_goal(self, text: str, kind: str | None, modes: int, design_id: str | None = None) -> Goal:
         """The class goal; FieldError names a bad field, DesignNotFound an unknown design."""
-        geometry = None
-        if design_id is not None:
-            design = self.store.get(design_id).design
-            kind, geometry = str(design["kind"]), dict(design["geometry"])
-        if kind is None or kind not in robots.REGISTRY:
-            raise FieldError("kind", f"unknown robot {kind!r}; known: {sorted(robots.REGISTRY)}")
-        if not 1 <= modes <= MAX_GOAL_MODES:
-            raise FieldError("modes", f"must be between 1 and {MAX_GOAL_MODES}")
-        goal = Goal(
-            " ".join(text.split()) or f"find {modes} real assembly modes of the {kind}", kind, modes, geometry
-        )
-        with self._lock:
-            self.goal = goal
-        for s in self.lab.sessions.values():
-            self._refresh(s)
+        goal = make_goal(self.store, text, kind, modes, design_id)
+        self.apply_goal(goal)
         return goal
 
     def clear_goal(self) -> None:
+        self.apply_goal(None)
+
+    def apply_goal(self, goal: Goal | None) -> None:
+        """Set (or, with None, clear) the goal every tab is checked against."""
         with self._lock:
-            self.goal = None
+            self.goal = goal
         for s in self.lab.sessions.values():
             self._refresh(s)
 

@@ -70,6 +70,8 @@ class LabServer:
         self.on_session: list[Callable[[Session, str | None], None]] = []
         #: called with the client id of each tab that has gone
         self.on_close: list[Callable[[int], None]] = []
+        #: the (id, design) a tab without a share link opens on (the classroom's pushed one)
+        self.opening_design: Callable[[], tuple[str, dict[str, Any]] | None] | None = None
         self._camera_set = False
         self._lock = threading.Lock()  # guards _tabs and _camera_set
         self.server.on_client_connect(self._connect)
@@ -120,6 +122,8 @@ class LabServer:
                     # are still delivered after the close, the camera one included)
                 with self._in_flight(client):
                     design_id, design = self._shared_design(client)
+                    if design is None and self.opening_design is not None:
+                        design_id, design = self.opening_design() or (None, None)
                     kind = design["kind"] if design else self.kind
                     tab.session = Session(client, kind, app=self)
                     with self._lock:

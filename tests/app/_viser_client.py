@@ -39,10 +39,12 @@ def decode_batch(data: bytes) -> list[dict[str, Any]]:
 class RawTab:
     """One tab: ``RawTab(port)`` connects and reports its camera; ``close()`` leaves."""
 
-    def __init__(self, port: int, *, origin: str | None = None, host: str = "127.0.0.1") -> None:
+    def __init__(
+        self, port: int, *, origin: str | None = None, host: str = "127.0.0.1", path: str = ""
+    ) -> None:
         headers = {"Origin": origin} if origin else None
         self.ws: ClientConnection = connect(
-            f"ws://{host}:{port}",
+            f"ws://{host}:{port}{path}",
             subprotocols=[f"viser-v{viser.__version__}"],  # type: ignore[list-item]
             additional_headers=headers,
             max_size=None,
@@ -52,6 +54,9 @@ class RawTab:
         self.storage_reads = 0
         self.close_code: int | None = None
         self.dropdowns: dict[str, str] = {}  #: label -> uuid of the GUI dropdowns seen
+        self.widgets: dict[str, str] = {}  #: label -> uuid of every GUI input seen
+        self.values: dict[str, Any] = {}  #: label -> the latest value the server sent
+        self._labels: dict[str, str] = {}  #: uuid -> label
         self._seen = threading.Condition()
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
@@ -86,8 +91,25 @@ class RawTab:
                 self.close_code = self.ws.close_code if self.ws.close_code is not None else -1
                 self._seen.notify_all()
 
+    def wait_value(self, label: str, predicate: Any, timeout: float = 30.0) -> bool:
+        """Wait until the widget ``label`` has a value that satisfies ``predicate``."""
+        with self._seen:
+            return self._seen.wait_for(
+                lambda: label in self.values and predicate(self.values[label]), timeout
+            )
+
     def _handle(self, m: dict[str, Any]) -> None:
-        kind = m.get("type")
+        kind = str(m.get("type"))
+        if kind.startswith("Gui") and "label" in m.get("props", {}) and "value" in m:
+            with self._seen:
+                label = m["props"]["label"]
+                self.widgets[label], self._labels[m["uuid"]] = m["uuid"], label
+                self.values[label] = m["value"]
+                self._seen.notify_all()
+        if kind == "GuiUpdateMessage" and "value" in m.get("updates", {}) and m["uuid"] in self._labels:
+            with self._seen:
+                self.values[self._labels[m["uuid"]]] = m["updates"]["value"]
+                self._seen.notify_all()
         if kind == "GuiDropdownMessage":
             with self._seen:
                 self.dropdowns[m["props"]["label"]] = m["uuid"]

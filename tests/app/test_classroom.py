@@ -158,3 +158,26 @@ def test_goal_reached_needs_the_robot_the_geometry_and_the_count():
     assert not goal_reached(goal, "3rpr", {"a": 1.0}, 3)
     assert not goal_reached(goal, "3rpr", {"a": 1.1}, 4)
     assert not goal_reached(goal, "5r", {"a": 1.0}, 4)
+
+
+def test_a_tab_that_connects_after_a_push_opens_on_the_pushed_design(teacher, lab):
+    client, api = teacher
+    r = robots.get("3rpr")
+    q = r.home(r.default_geometry) + 0.015
+    rec, _ = api.state.designs.create(
+        D.validate_design(D.DesignBody(title="late", kind="3rpr", joints=r.joints_dict(q)))
+    )
+    assert wait_for(lambda: not lab.sessions, 30)  # the tabs of the tests before have gone
+    assert client.post("/api/v1/classroom/push", json={"design": rec.id}, headers=AUTH).status_code == 200
+    tab = RawTab(lab.port)
+    try:
+        assert wait_for(lambda: any(s.robot.kind == "3rpr" for s in lab.sessions.values()), 60)
+        rows = client.get("/api/v1/classroom", headers=AUTH).json()["students"]
+        assert [(s["robot"], s["design"], s["pushed"]) for s in rows] == [("3rpr", rec.id, True)]
+        (session,) = lab.sessions.values()
+        np.testing.assert_allclose(session.q, q, atol=1e-12)
+        client.delete("/api/v1/classroom/push", headers=AUTH)
+        rows = client.get("/api/v1/classroom", headers=AUTH).json()["students"]
+        assert [(s["robot"], s["pushed"]) for s in rows] == [("3rpr", False)]  # nothing of its own
+    finally:
+        tab.close()

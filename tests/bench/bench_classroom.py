@@ -6,15 +6,18 @@ CPU and RSS, the memory per session and the memory after every tab has closed.
 
     .venv/bin/python tests/bench/bench_classroom.py [--clients 60] [--seconds 60] [--rate 5]
         [--levels 1,10,30,60] [--mix 2rpr-pr:20,5r:16,3rpr:16,stewart:4,hyrecro:4]
-        [--profile FILE]
+        [--profile FILE] [--per-robot N] [--lab-workers N]
 
 The lab runs in a child process on a free 127.0.0.1 port (stopped at the end). A frame
 "reflects" value v when the IK tab's pose numbers it carries (sent with the robot drawing in
 one batch) equal an FK solution (its real part) at the joints with v, to their 4 decimals; the expected
 solutions are computed here before the run. Targets: p95 <= 150 ms, p99 <= 300 ms, every
 client's p95 <= 2 x the median client's, <= 15 MB per session, RSS after closing within
-10 % of the start. ``--profile FILE`` runs the server under cProfile (every thread) and
-writes its top functions by own time to FILE.
+10 % of the start. ``--profile FILE`` runs the server under cProfile (every thread, CPU time,
+the slider phase only) and writes its top functions by own time to FILE. ``--per-robot N``
+first runs N clients of each robot alone and prints the server CPU per slider move (CPU
+seconds of the slider phase / moves sent: independent of the load while no move is
+coalesced). ``--lab-workers N`` serves the tabs from N worker processes behind the one port.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ import statistics
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -55,21 +59,31 @@ SWEEP = 40
 SERVER = """
 import sys, threading
 {profile}
+import tempfile
 from app.lab.server import LabServer
-lab = LabServer("127.0.0.1", {port})
+from app.lab.workers import LabWorkers
+from app.settings import Settings
+if {workers} == 1:
+    lab = LabServer("127.0.0.1", {port})
+else:
+    settings = Settings(data_dir=tempfile.mkdtemp(prefix="bench-classroom-"), lab_port={port})
+    lab = LabWorkers("127.0.0.1", {port}, {workers}, settings=settings)
 print("ready", flush=True)
-sys.stdin.readline()
+for line in sys.stdin:  # "mark": the slider phase starts (profiles restart); "stop"
+    if line.strip() != "mark":
+        break
+    {mark}
+    print("marked", flush=True)
 lab.stop()
 {dump}
 print("stopped", flush=True)
 """
 
 PROFILE_ON = """
-import cProfile, threading
-_prof = cProfile.Profile()
+import cProfile, threading, time
 _profs = []
-def _trace(*a):
-    p = cProfile.Profile(); _profs.append(p); p.enable()
+def _trace(*a):  # each thread's CPU time (not wall time: a thread waiting for the GIL is idle)
+    p = cProfile.Profile(time.thread_time); _profs.append(p); p.enable()
 threading.setprofile(_trace)
 """
 PROFILE_DUMP = """
@@ -89,6 +103,7 @@ if stats is not None:
     stats.sort_stats("cumulative").print_stats(45)
 open({file!r}, "w").write(out.getvalue())
 """
+PROFILE_MARK = "for p in list(_profs): p.clear()"
 
 
 def free_port() -> int:
@@ -137,11 +152,46 @@ class Client:
     frames_in: int = 0
 
 
+class Phase:
+    """The slider phase of a class: it starts once every tab has its GUI (or has failed) and
+    ends when the last tab has its last answer; ``on_start``/``on_end`` run at those instants
+    (the server's CPU time is read there, so builds and closes are not counted per move)."""
+
+    def __init__(self, tabs: int, on_start: Callable[[], None], on_end: Callable[[], None]) -> None:
+        self.waiting, self.left = tabs, tabs
+        self.on_start, self.on_end = on_start, on_end
+        self.go = asyncio.Event()
+        self._done: set[int] = set()
+
+    async def ready(self) -> None:
+        self._arrive()
+        await self.go.wait()
+
+    def _arrive(self) -> None:
+        self.waiting -= 1
+        if self.waiting == 0 and not self.go.is_set():
+            self.on_start()
+            self.go.set()
+
+    def finished(self) -> None:
+        """Called when a tab's drive ends (twice is once; a tab that failed before the
+        phase started also releases the others)."""
+        key = id(asyncio.current_task())
+        if key in self._done:
+            return
+        self._done.add(key)
+        if not self.go.is_set():
+            self._arrive()
+        self.left -= 1
+        if self.left == 0:
+            self.on_end()
+
+
 class Tab:
     """One websocket tab: finds its widgets, switches robot, then drives its slider."""
 
-    def __init__(self, port: int, client: Client, rate: float, seconds: float) -> None:
-        self.port, self.c, self.rate, self.seconds = port, client, rate, seconds
+    def __init__(self, port: int, client: Client, rate: float, seconds: float, phase: Phase) -> None:
+        self.port, self.c, self.rate, self.seconds, self.phase = port, client, rate, seconds, phase
         self.names = robots.get(client.plan.kind).pose_names
         self.dropdown: str | None = None
         self.slider: str | None = None
@@ -200,6 +250,7 @@ class Tab:
             return
         self.c.switch_s = time.monotonic() - t0
         await asyncio.sleep(0.5)
+        await self.phase.ready()
         start = time.monotonic()
         period = 1.0 / self.rate
         for n in itertools.count():
@@ -211,6 +262,7 @@ class Tab:
             self.sent.append((k, time.monotonic()))
             await self._send_gui(self.slider, self.c.plan.values[k])
         await self._wait(lambda: self.answered >= len(self.sent), 10.0)
+        self.phase.finished()
         now = time.monotonic()
         self.c.rtts += [now - t for _, t in self.sent[self.answered :]]  # unanswered: timed out
 
@@ -299,11 +351,13 @@ def mix_kinds(mix: str, n: int) -> list[str]:
     return out
 
 
-def start_server(port: int, profile: str | None) -> subprocess.Popen:
+def start_server(port: int, profile: str | None, workers: int) -> subprocess.Popen:
     code = SERVER.format(
         port=port,
+        workers=workers,
         profile=PROFILE_ON if profile else "",
         dump=PROFILE_DUMP.format(file=profile) if profile else "",
+        mark=PROFILE_MARK if profile else "pass",
     )
     proc = subprocess.Popen(
         [sys.executable, "-c", code], cwd=ROOT, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
@@ -333,52 +387,104 @@ async def warm_up(port: int, kinds: list[str], plans: dict[str, Plan]) -> None:
     caches count as the server's start, not as a session's memory."""
     for kind in dict.fromkeys(kinds):
         c = Client(plans[kind])
-        await Tab(port, c, 5.0, 0.6).run()
+        await Tab(port, c, 5.0, 0.6, Phase(1, lambda: None, lambda: None)).run()
 
 
-async def run_class(port: int, clients: list[Client], rate: float, seconds: float) -> None:
-    tabs = [Tab(port, c, rate, seconds) for c in clients]
-    results = await asyncio.gather(*(t.run() for t in tabs), return_exceptions=True)
+async def run_class(port: int, clients: list[Client], rate: float, seconds: float, phase: Phase) -> None:
+    tabs = [Tab(port, c, rate, seconds, phase) for c in clients]
+
+    async def one(tab: Tab) -> None:
+        try:
+            await tab.run()
+        finally:
+            phase.finished()
+
+    results = await asyncio.gather(*(one(t) for t in tabs), return_exceptions=True)
     for c, r in zip(clients, results, strict=True):
         if isinstance(r, BaseException):
             c.error = f"{type(r).__name__}: {r}"
 
 
-def level(n: int, args: argparse.Namespace, plans: dict[str, Plan]) -> dict[str, float]:
+def tree_cpu(ps: psutil.Process) -> float:
+    """CPU seconds (user + system) of the server and its worker processes."""
+    total = 0.0
+    for p in [ps, *ps.children(recursive=True)]:
+        try:
+            total += sum(p.cpu_times()[:2])
+        except psutil.NoSuchProcess:
+            pass
+    return total
+
+
+def tree_rss(ps: psutil.Process) -> int:
+    """Resident bytes of the server and its worker processes."""
+    total = 0
+    for p in [ps, *ps.children(recursive=True)]:
+        try:
+            total += p.memory_info().rss
+        except psutil.NoSuchProcess:
+            pass
+    return total
+
+
+def mark(proc: subprocess.Popen) -> None:
+    """Tell the server the slider phase starts (its profiles restart there)."""
+    assert proc.stdin is not None and proc.stdout is not None
+    proc.stdin.write("mark\n")
+    proc.stdin.flush()
+    for line in proc.stdout:
+        if line.strip() == "marked":
+            return
+
+
+def level(
+    n: int, args: argparse.Namespace, plans: dict[str, Plan], mix: str | None = None
+) -> dict[str, float]:
     port = free_port()
-    proc = start_server(port, args.profile if n == max(args.levels) else None)
+    profile = args.profile if mix is None and n == max(args.levels) else None
+    proc = start_server(port, profile, args.lab_workers)
     ps = psutil.Process(proc.pid)
     try:
-        kinds = mix_kinds(args.mix, n)
+        kinds = mix_kinds(mix or args.mix, n)
         asyncio.run(warm_up(port, kinds, plans))
         time.sleep(2.0)
-        rss0 = ps.memory_info().rss
+        rss0 = tree_rss(ps)
         clients = [Client(plans[k]) for k in kinds]
-        cpu0, t0 = sum(ps.cpu_times()[:2]), time.monotonic()
+        cpu0, t0 = tree_cpu(ps), time.monotonic()
         peak = [rss0]
+        phase_cpu: list[float] = []
+
+        def at_phase() -> None:
+            if not phase_cpu:
+                mark(proc)
+            phase_cpu.append(tree_cpu(ps))
 
         async def sample() -> None:
             while True:
-                peak[0] = max(peak[0], ps.memory_info().rss)
+                peak[0] = max(peak[0], tree_rss(ps))
                 await asyncio.sleep(0.5)
 
         async def main() -> None:
             sampler = asyncio.create_task(sample())
             try:
-                await run_class(port, clients, args.rate, args.seconds)
+                await run_class(port, clients, args.rate, args.seconds, Phase(n, at_phase, at_phase))
             finally:
                 sampler.cancel()
 
         asyncio.run(main())
-        cpu = (sum(ps.cpu_times()[:2]) - cpu0) / (time.monotonic() - t0)
+        cpu = (tree_cpu(ps) - cpu0) / (time.monotonic() - t0)
         rss_peak = peak[0]
         deadline = time.monotonic() + 60.0
-        rss_end = ps.memory_info().rss
+        rss_end = tree_rss(ps)
         while time.monotonic() < deadline and rss_end > 1.10 * rss0:
             time.sleep(1.0)
-            rss_end = ps.memory_info().rss
+            rss_end = tree_rss(ps)
     finally:
         stop_server(proc)
+    moves = sum(len(c.rtts) for c in clients)
+    cpu_ms_per_move = (
+        1e3 * (phase_cpu[-1] - phase_cpu[0]) / moves if len(phase_cpu) == 2 and moves else float("nan")
+    )
     errors = [c.error for c in clients if c.error]
     all_rtt = [1e3 * r for c in clients for r in c.rtts]
     per_p95 = [1e3 * pct(c.rtts, 95) for c in clients if c.rtts]
@@ -402,6 +508,7 @@ def level(n: int, args: argparse.Namespace, plans: dict[str, Plan]) -> dict[str,
         "mb_per_session": (rss_peak - rss0) / 2**20 / max(n, 1),
         "switch_max": max(switches, default=float("nan")),
         "kb_per_frame": statistics.median(kb) if kb else float("nan"),
+        "cpu_ms_per_move": cpu_ms_per_move,
     }
     print(
         f"\n{n} clients ({', '.join(f'{k} {kinds.count(k)}' for k in dict.fromkeys(kinds))}), "
@@ -414,6 +521,7 @@ def level(n: int, args: argparse.Namespace, plans: dict[str, Plan]) -> dict[str,
     for k, v in by_kind.items():
         print(f"    {k:8s} p50 {pct(v, 50):6.0f}  p95 {pct(v, 95):6.0f}  p99 {pct(v, 99):6.0f} ms")
     print(f"  per-client p95: worst {row['worst_client_p95']:.0f} ms, median {med_p95:.0f} ms")
+    print(f"  server CPU per slider move: {cpu_ms_per_move:.1f} ms (slider phase only, {moves} moves sent)")
     print(f"  robot switch: at most {row['switch_max']:.1f} s;  frames: median {row['kb_per_frame']:.1f} kB")
     print(
         f"  server CPU {row['cpu']:.0f} %  RSS start {row['rss0']:.0f} MB, peak {row['rss_peak']:.0f} MB, "
@@ -443,6 +551,14 @@ def main() -> None:
     ap.add_argument("--rate", type=float, default=5.0, help="slider moves per second per client")
     ap.add_argument("--mix", default=MIX, help="robot:weight,... (the class cycles through it)")
     ap.add_argument("--profile", default=None, metavar="FILE", help="cProfile the largest level's server")
+    ap.add_argument(
+        "--per-robot",
+        type=int,
+        default=0,
+        metavar="N",
+        help="first run N clients of each robot of the mix alone: the server CPU per slider move",
+    )
+    ap.add_argument("--lab-workers", type=int, default=1, help="lab worker processes behind the one port")
     args = ap.parse_args()
     if args.clients < 1 or args.seconds <= 0 or args.rate <= 0:
         ap.error("--clients, --seconds and --rate must be positive")
@@ -452,6 +568,11 @@ def main() -> None:
     if unknown:
         ap.error(f"--mix: unknown robot(s) {unknown}")
     plans = {k: Plan.make(k) for k in kinds}
+    if args.per_robot:
+        alone = {k: level(args.per_robot, args, plans, mix=f"{k}:1") for k in kinds}
+        print("\n| robot | CPU per slider move | p50 | p95 |\n|---|---|---|---|")
+        for k, r in alone.items():
+            print(f"| {k} | {r['cpu_ms_per_move']:.1f} ms | {r['p50']:.0f} ms | {r['p95']:.0f} ms |")
     rows = [level(n, args, plans) for n in args.levels]
     print("\n| clients | p50 | p95 | p99 | worst/median client p95 | CPU | MB/session | RSS end/start |")
     print("|---|---|---|---|---|---|---|---|")

@@ -20,7 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from app.designs import DesignNotFound
 from app.hardware.auth import ControlGate, ReadOnly, Throttled, WrongToken
-from app.lab.classroom import MAX_GOAL_MODES, Classroom
+from app.lab.classroom import MAX_GOAL_MODES, TeacherView
 from app.lab.origin import origin_allowed, trusted_names
 from app.settings import Settings
 
@@ -76,7 +76,7 @@ class ClassroomOut(BaseModel):
 def _teacher(
     request: Request,
     authorization: Annotated[str | None, Header(description="Bearer <teacher token>")] = None,
-) -> Classroom:
+) -> TeacherView:
     settings: Settings = request.app.state.settings
     gate: ControlGate = request.app.state.teacher_gate
     if not origin_allowed(
@@ -97,16 +97,16 @@ def _teacher(
         raise HTTPException(
             401, "missing or wrong teacher token", headers={"WWW-Authenticate": "Bearer"}
         ) from None
-    classroom: Classroom | None = getattr(request.app.state, "classroom", None)
+    classroom: TeacherView | None = getattr(request.app.state, "classroom", None)
     if classroom is None:
         raise HTTPException(503, "no lab runs in this server process")
     return classroom
 
 
-TeacherDep = Annotated[Classroom, Depends(_teacher)]
+TeacherDep = Annotated[TeacherView, Depends(_teacher)]
 
 
-def _out(c: Classroom) -> ClassroomOut:
+def _out(c: TeacherView) -> ClassroomOut:
     goal = c.goal
     pushed = c.pushed
     return ClassroomOut(

@@ -1,0 +1,230 @@
+"""The lab served by several worker processes behind one port (``--lab-workers N``).
+
+Each worker is a spawned process running its own :class:`app.lab.server.LabServer` on a
+127.0.0.1 port, so N workers use N cores (one process is held to one core by the GIL). The
+:class:`app.lab.front.LabFront` on the public lab port sends each tab to one worker; a
+student's session lives, isolated, in that worker. Workers open the same design database
+(share links and "Save design" work in each) and hold a :class:`app.lab.classroom.Classroom`
+of their own tabs.
+
+The teacher's state (the pushed design and the goal) lives in the main process, in
+:class:`ClassroomFront`: it sends each change to every worker over the worker's pipe and
+merges their rosters, so a push reaches the tabs of every worker and a tab that connects
+later opens on the pushed design. A worker whose pipe closes (the main process died) stops.
+
+Workers serve no hardware (one process owns a serial port: ``--hardware`` runs the lab in
+the main process) and run the lab's workspace jobs on their own in-process Dask cluster.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import multiprocessing
+import os
+import signal
+import threading
+from multiprocessing.connection import Connection
+from multiprocessing.process import BaseProcess
+from typing import Any
+
+from app.lab.classroom import Goal, Pushed, StudentRow, make_goal, pushed_design
+from app.lab.front import LabFront
+from app.settings import Settings
+
+#: a row id in the merged roster is worker * ROW_STRIDE + the tab's client id in its worker
+ROW_STRIDE = 1_000_000
+#: seconds a worker may take to start (imports, the design database) or to answer
+START_TIMEOUT_S = 120.0
+ANSWER_TIMEOUT_S = 60.0
+
+
+def default_workers(settings: Settings) -> int:
+    """One worker per core (at most 8); 1 (the lab in the main process) with ``--hardware``."""
+    if settings.hardware:
+        return 1
+    return max(1, min(8, os.cpu_count() or 1))
+
+
+class WorkerError(RuntimeError):
+    """A worker did not start, or did not answer."""
+
+
+def _worker_main(conn: Connection, settings: dict[str, Any], kind: str | None) -> None:
+    """A worker process: a LabServer on a free 127.0.0.1 port, serving its pipe until the
+    main process says stop or goes away."""
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C stops the main process, which stops us
+    from app.designs import DesignStore, database_url
+    from app.lab.classroom import Classroom
+    from app.lab.server import LabServer
+
+    s = Settings(**settings)
+    store = DesignStore(database_url(s.database_url, s.data_dir), s.max_designs)
+    store.open()
+    lab = LabServer("127.0.0.1", 0, settings=s, kind=kind)
+    lab.services["designs"] = store
+    classroom = Classroom(lab, store)
+    conn.send(("ready", lab.port))
+    try:
+        while True:
+            try:
+                cmd, arg = conn.recv()
+            except (EOFError, OSError):
+                break
+            if cmd == "stop":
+                break
+            try:
+                conn.send(("ok", _answer(classroom, cmd, arg)))
+            except Exception as exc:  # reported to the main process, which raises it
+                conn.send(("error", f"{type(exc).__name__}: {exc}"))
+    finally:
+        lab.stop()
+        store.close()
+    conn.close()
+
+
+def _answer(classroom: Any, cmd: str, arg: Any) -> Any:
+    if cmd == "roster":
+        return classroom.roster()
+    if cmd == "show":
+        return classroom.show(arg)
+    if cmd == "take_back":
+        return classroom.take_back()
+    if cmd == "goal":
+        return classroom.apply_goal(arg)
+    if cmd == "tabs":
+        return sorted(classroom.lab.sessions)
+    raise ValueError(f"unknown worker command {cmd!r}")
+
+
+@dataclasses.dataclass
+class _Worker:
+    process: BaseProcess
+    conn: Connection
+    port: int
+    mu: threading.Lock = dataclasses.field(default_factory=threading.Lock)
+
+    def call(self, cmd: str, arg: Any = None) -> Any:
+        with self.mu:
+            try:
+                self.conn.send((cmd, arg))
+                if not self.conn.poll(ANSWER_TIMEOUT_S):
+                    raise WorkerError(f"lab worker {self.process.pid} did not answer {cmd!r}")
+                status, value = self.conn.recv()
+            except (EOFError, OSError) as exc:
+                raise WorkerError(f"lab worker {self.process.pid} has gone: {exc}") from None
+        if status != "ok":
+            raise WorkerError(f"lab worker {self.process.pid}: {value}")
+        return value
+
+
+class LabWorkers:
+    """N lab worker processes and the front on the public lab port."""
+
+    def __init__(self, host: str, port: int, n: int, *, settings: Settings, kind: str | None = None) -> None:
+        if n < 2:
+            raise ValueError("n: a worker pool has at least 2 workers (1 runs the lab in-process)")
+        if settings.hardware:
+            raise ValueError("--lab-workers: the hardware link lives in one process; use 1 with --hardware")
+        ctx = multiprocessing.get_context("spawn")
+        self.workers: list[_Worker] = []
+        pending = []
+        try:
+            for _ in range(n):
+                ours, theirs = ctx.Pipe()
+                proc = ctx.Process(
+                    target=_worker_main,
+                    args=(theirs, settings.model_dump(), kind),
+                    name="parolab-lab",
+                    daemon=True,
+                )
+                proc.start()
+                theirs.close()
+                pending.append((proc, ours))
+            for proc, ours in pending:
+                if not ours.poll(START_TIMEOUT_S):
+                    raise WorkerError(f"lab worker {proc.pid} did not start")
+                status, worker_port = ours.recv()
+                self.workers.append(_Worker(proc, ours, int(worker_port)))
+            self.front = LabFront(host, port, [w.port for w in self.workers])
+        except BaseException:
+            for proc, ours in pending:
+                ours.close()
+                proc.join(timeout=10)
+                if proc.is_alive():
+                    proc.kill()
+            raise
+
+    @property
+    def port(self) -> int:
+        return self.front.port
+
+    def call_all(self, cmd: str, arg: Any = None) -> list[Any]:
+        """Send ``cmd`` to every worker (in turn) and return their answers in worker order."""
+        return [w.call(cmd, arg) for w in self.workers]
+
+    def stop(self) -> None:
+        self.front.stop()
+        for w in self.workers:
+            try:
+                with w.mu:
+                    w.conn.send(("stop", None))
+            except OSError:
+                pass
+        for w in self.workers:
+            w.process.join(timeout=30)
+            if w.process.is_alive():
+                w.process.kill()
+                w.process.join()
+            w.conn.close()
+
+
+class ClassroomFront:
+    """The teacher's view of every worker's tabs: the pushed design and the goal are kept
+    here and sent to each worker; rosters are merged (row ids ``worker * ROW_STRIDE + id``)."""
+
+    def __init__(self, lab: LabWorkers, store: Any) -> None:
+        self.lab = lab
+        self.store = store
+        self._pushed: Pushed | None = None
+        self._goal: Goal | None = None
+        self._mu = threading.Lock()  # one teacher action at a time
+
+    @property
+    def pushed(self) -> Pushed | None:
+        return self._pushed
+
+    @property
+    def goal(self) -> Goal | None:
+        return self._goal
+
+    def roster(self) -> list[StudentRow]:
+        rows = []
+        for w, part in enumerate(self.lab.call_all("roster")):
+            rows += [dataclasses.replace(r, id=w * ROW_STRIDE + r.id) for r in part]
+        return rows
+
+    def push(self, design_id: str) -> Pushed:
+        pushed = pushed_design(self.store, design_id)
+        with self._mu:
+            self._pushed = pushed
+            self.lab.call_all("show", pushed)
+        return pushed
+
+    def take_back(self) -> None:
+        with self._mu:
+            self._pushed = None
+            self.lab.call_all("take_back")
+
+    def set_goal(self, text: str, kind: str | None, modes: int, design_id: str | None = None) -> Goal:
+        goal = make_goal(self.store, text, kind, modes, design_id)
+        with self._mu:
+            self._goal = goal
+            self.lab.call_all("goal", goal)
+        return goal
+
+    def clear_goal(self) -> None:
+        with self._mu:
+            self._goal = None
+            self.lab.call_all("goal", None)
