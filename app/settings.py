@@ -7,7 +7,6 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from app.hardware.auth import check_server_token
 
-
 #: lab worker processes allowed at most
 MAX_LAB_WORKERS = 64
 

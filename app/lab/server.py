@@ -26,6 +26,7 @@ from typing import Any
 import viser
 
 import robots
+from app.lab import viser_hints
 from app.lab.origin import install_origin_check, trusted_names
 from app.lab.session import Session
 
@@ -52,6 +53,8 @@ class LabServer:
         self.settings = settings
         self.kind = kind
         self.services: dict[str, Any] = {}
+        _tune_malloc()  # before viser's threads start
+        viser_hints.install()
         self.server = viser.ViserServer(host=host, port=port, label="ParoLab", verbose=False)
         #: client_id -> the peer address of its websocket (for the hardware token log)
         #: client_id -> the websocket's request path (``/design/<id>`` for a share link)
@@ -250,17 +253,39 @@ def _close_panels(session: Session) -> None:
         p.close()
 
 
-def _return_freed_memory() -> None:
-    """Hand the memory a closed session freed back to the system: glibc keeps freed blocks
-    in the arenas of viser's pool threads, so without ``malloc_trim`` the server's RSS stays
-    at its peak after a class leaves. Elsewhere than glibc nothing is done."""
+def _libc() -> Any:
     global _LIBC
     if _LIBC is None:
         try:
             _LIBC = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
         except OSError:
             _LIBC = False
-    trim = getattr(_LIBC, "malloc_trim", None)
+    return _LIBC
+
+
+#: glibc ``mallopt`` parameters: the number of malloc arenas, the size from which blocks are mmapped
+_M_ARENA_MAX, _M_MMAP_THRESHOLD = -8, -3
+#: blocks of this size and above (numpy arrays of a few thousand points) get their own mapping
+MMAP_THRESHOLD_BYTES = 256 * 1024
+
+
+def _tune_malloc() -> None:
+    """Let the memory of closed tabs go back to the system: glibc gives each of viser's pool
+    threads a malloc arena of its own, and after a large block is freed raises the size from
+    which blocks are mmapped, so a class's arrays end up spread over arenas that stay at
+    their peak (a 20-tab class left 365 -> 475 MB after closing; 380 -> 354 MB with 2 arenas
+    and a fixed 256 kB mmap threshold). Elsewhere than glibc nothing is done."""
+    mallopt = getattr(_libc(), "mallopt", None)
+    if mallopt is not None:
+        mallopt(_M_ARENA_MAX, 2)
+        mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES)
+
+
+def _return_freed_memory() -> None:
+    """Hand the memory a closed session freed back to the system: glibc keeps freed blocks
+    in the arenas of viser's pool threads, so without ``malloc_trim`` the server's RSS stays
+    at its peak after a class leaves. Elsewhere than glibc nothing is done."""
+    trim = getattr(_libc(), "malloc_trim", None)
     if trim is not None:
         trim(0)
 

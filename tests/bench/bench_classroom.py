@@ -13,8 +13,9 @@ The lab runs in a child process on a free 127.0.0.1 port (stopped at the end). A
 one batch) equal an FK solution (its real part) at the joints with v, to their 4 decimals; the expected
 solutions are computed here before the run. Targets: p95 <= 150 ms, p99 <= 300 ms, every
 client's p95 <= 2 x the median client's, <= 15 MB per session, RSS after closing within
-10 % of the start. ``--profile FILE`` runs the server under cProfile (every thread, CPU time,
-the slider phase only) and writes its top functions by own time to FILE. ``--per-robot N``
+10 % of the start. ``--profile FILE`` runs the server under cProfile (every thread, CPU time;
+builds included: read the slider path under ``_on_joint_slider``) and writes its top
+functions by own time to FILE. ``--per-robot N``
 first runs N clients of each robot alone and prints the server CPU per slider move (CPU
 seconds of the slider phase / moves sent: independent of the load while no move is
 coalesced). ``--lab-workers N`` serves the tabs from N worker processes behind the one port.
@@ -69,10 +70,9 @@ else:
     settings = Settings(data_dir=tempfile.mkdtemp(prefix="bench-classroom-"), lab_port={port})
     lab = LabWorkers("127.0.0.1", {port}, {workers}, settings=settings)
 print("ready", flush=True)
-for line in sys.stdin:  # "mark": the slider phase starts (profiles restart); "stop"
+for line in sys.stdin:  # "mark": the slider phase starts; "stop"
     if line.strip() != "mark":
         break
-    {mark}
     print("marked", flush=True)
 lab.stop()
 {dump}
@@ -103,7 +103,6 @@ if stats is not None:
     stats.sort_stats("cumulative").print_stats(45)
 open({file!r}, "w").write(out.getvalue())
 """
-PROFILE_MARK = "for p in list(_profs): p.clear()"
 
 
 def free_port() -> int:
@@ -357,7 +356,6 @@ def start_server(port: int, profile: str | None, workers: int) -> subprocess.Pop
         workers=workers,
         profile=PROFILE_ON if profile else "",
         dump=PROFILE_DUMP.format(file=profile) if profile else "",
-        mark=PROFILE_MARK if profile else "pass",
     )
     proc = subprocess.Popen(
         [sys.executable, "-c", code], cwd=ROOT, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
@@ -428,7 +426,7 @@ def tree_rss(ps: psutil.Process) -> int:
 
 
 def mark(proc: subprocess.Popen) -> None:
-    """Tell the server the slider phase starts (its profiles restart there)."""
+    """Tell the server the slider phase starts (and wait for its answer)."""
     assert proc.stdin is not None and proc.stdout is not None
     proc.stdin.write("mark\n")
     proc.stdin.flush()

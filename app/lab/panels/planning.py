@@ -253,6 +253,8 @@ class PlanningPanel:
         pmap = self.robot.planning_map(g, self.fixed, self.start)
         with self._lock:
             self.naive, self.astar = naive, astar
+        if self._stop.is_set() or not s.connected():  # the tab closed while planning
+            return
         self._draw(pmap)
         s.status(f"A* {'found a path' if astar.feasible else 'found no path'} in {astar.seconds:.2f} s")
 

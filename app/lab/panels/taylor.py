@@ -19,6 +19,7 @@ import numpy as np
 
 from app.lab.guard import set_value
 from app.lab.panels.blocks import Worker
+from app.lab.shared import TAYLOR, design_key
 from robots import TaylorAnalysis
 
 if TYPE_CHECKING:
@@ -79,6 +80,7 @@ class TaylorPanel:
         self.p2.on_update(lambda _e: self._redo())
         self.span.on_update(lambda _e: self._redo())
         self.open.on_click(lambda _e: self.open_plots())
+        self._analysed_g = session.g  #: the geometry of the last requested analysis
         self._choose_example()
         session.on_change(self.update)
 
@@ -172,7 +174,7 @@ class TaylorPanel:
         with self._lock:
             dp, want_map = self.dp.copy(), self._want_map
             self._want_map = False
-        data = self.robot.taylor_stability(self.s.g, self._body(dp, want_map))
+        data = self._analyse(self._body(dp, want_map))
         if want_map or self.data is None:
             with self._written:
                 if self._gone():  # the tab closed while the analysis ran: nothing to draw on
@@ -186,7 +188,7 @@ class TaylorPanel:
                     if start:
                         self.dp[: len(probe)] = probe
                     dp = self.dp.copy()
-                data = self.robot.taylor_stability(self.s.g, self._body(dp, False))
+                data = self._analyse(self._body(dp, False))
             with self._written:
                 if self._gone():
                     return
@@ -194,6 +196,12 @@ class TaylorPanel:
         with self._written:
             if not self._gone():
                 self._draw_perturbation(data, dp)
+
+    def _analyse(self, body: dict[str, Any]) -> dict[str, Any]:
+        """The analysis of ``body`` at the tab's geometry, shared by every tab (read-only)."""
+        g = self.s.g
+        key = design_key(self.s.robot.kind, g, body)
+        return TAYLOR.get(key, lambda: self.robot.taylor_stability(g, body))
 
     def _gone(self) -> bool:
         return self._closed or not self.s.connected()
@@ -288,7 +296,8 @@ class TaylorPanel:
         self.sign.marker("dp", uv, HANDLE, radius=0.014)
 
     def update(self, changed: set[str]) -> None:
-        if "geometry" in changed:
+        if "geometry" in changed and self.s.g is not self._analysed_g:  # not the build's redraw
+            self._analysed_g = self.s.g
             self._redo()
 
     def close(self) -> None:
