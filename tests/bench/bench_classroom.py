@@ -380,12 +380,13 @@ def stop_server(proc: subprocess.Popen) -> None:
         proc.wait()
 
 
-async def warm_up(port: int, kinds: list[str], plans: dict[str, Plan]) -> None:
-    """One tab per robot of the mix, opened and closed: imports, numba compilation and
-    caches count as the server's start, not as a session's memory."""
+async def warm_up(port: int, kinds: list[str], plans: dict[str, Plan], workers: int) -> None:
+    """One tab per robot of the mix and worker (open at once, so each worker gets one),
+    opened and closed: imports, numba compilation and caches count as the server's start,
+    not as a session's memory."""
     for kind in dict.fromkeys(kinds):
-        c = Client(plans[kind])
-        await Tab(port, c, 5.0, 0.6, Phase(1, lambda: None, lambda: None)).run()
+        phase = Phase(workers, lambda: None, lambda: None)
+        await run_class(port, [Client(plans[kind]) for _ in range(workers)], 5.0, 0.6, phase)
 
 
 async def run_class(port: int, clients: list[Client], rate: float, seconds: float, phase: Phase) -> None:
@@ -444,7 +445,7 @@ def level(
     ps = psutil.Process(proc.pid)
     try:
         kinds = mix_kinds(mix or args.mix, n)
-        asyncio.run(warm_up(port, kinds, plans))
+        asyncio.run(warm_up(port, kinds, plans, args.lab_workers))
         time.sleep(2.0)
         rss0 = tree_rss(ps)
         clients = [Client(plans[k]) for k in kinds]
