@@ -172,8 +172,14 @@ def test_a_tab_that_connects_after_a_push_opens_on_the_pushed_design(teacher, la
     tab = RawTab(lab.port)
     try:
         assert wait_for(lambda: any(s.robot.kind == "3rpr" for s in lab.sessions.values()), 60)
-        rows = client.get("/api/v1/classroom", headers=AUTH).json()["students"]
-        assert [(s["robot"], s["design"], s["pushed"]) for s in rows] == [("3rpr", rec.id, True)]
+
+        def listed() -> list[tuple[str, str, bool]]:
+            rows = client.get("/api/v1/classroom", headers=AUTH).json()["students"]
+            return [(s["robot"], s["design"], s["pushed"]) for s in rows]
+
+        # the session exists a moment before the classroom lists it (its build finishes first)
+        wait_for(lambda: listed() == [("3rpr", rec.id, True)], 30)
+        assert listed() == [("3rpr", rec.id, True)]
         (session,) = lab.sessions.values()
         np.testing.assert_allclose(session.q, q, atol=1e-12)
         client.delete("/api/v1/classroom/push", headers=AUTH)

@@ -192,7 +192,9 @@ class Session(Controls, Ghosts, Views):
         self.client.add_notification("ParoLab", message, auto_close_seconds=6.0)
 
     def status(self, text: str) -> None:
-        if self.status_md.content != text:
+        """Show ``text`` on the status line (panels' background workers call it: nothing is
+        written once the tab's socket has closed)."""
+        if self.status_md.content != text and self.connected():
             self.status_md.content = text
 
     # ------------------------------------------------------------------ internals
