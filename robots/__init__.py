@@ -44,12 +44,24 @@ from robots.rprpr import RPRPR, RPRPRGeometry
 from robots.stewart import Stewart, StewartGeometry
 from robots.threerpr import ThreeRPR, ThreeRPRGeometry
 from robots.threerrr import ThreeRRR, ThreeRRRGeometry
+from robots.tricept import Tricept, TriceptGeometry
 from robots.upsu import UPSU, UPSUGeometry
 
 #: kind -> robot instance, in the order the lab lists them.
 REGISTRY: dict[str, Robot[Any]] = {
     r.kind: r
-    for r in (RPRPR(), HyReCRo(), FiveBar(), ThreeRPR(), ThreeRRR(), Delta(), Stewart(), FourBar(), UPSU())
+    for r in (
+        RPRPR(),
+        HyReCRo(),
+        FiveBar(),
+        ThreeRPR(),
+        ThreeRRR(),
+        Delta(),
+        Stewart(),
+        FourBar(),
+        UPSU(),
+        Tricept(),
+    )
 }
 
 
@@ -99,6 +111,8 @@ __all__ = [
     "ThreeRPRGeometry",
     "ThreeRRR",
     "ThreeRRRGeometry",
+    "Tricept",
+    "TriceptGeometry",
     "UPSU",
     "UPSUGeometry",
     "WorkspaceSpec",

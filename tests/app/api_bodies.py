@@ -101,6 +101,7 @@ EXTRA_BODIES: dict[tuple[str, str], dict[str, Any]] = {
     ("stewart", "fk-track"): {},
     ("4bar", "configuration-space"): {"samples": 181},
     ("2ups-u", "real-plane"): {"samples": 61},
+    ("3ups-pu", "special-singularities"): {},
     ("2ups-u", "taylor-stability"): {
         "point": {"alpha": 0.4, "beta": -1.5707963267948966},
         "perturb": ["a1y", "a2z"],
