@@ -276,8 +276,9 @@ def height_candidates(Md: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarra
     """Eigenvalues of the projected polynomial eigenvalue problem W M(z) v = 0 (T4): 60
     candidate heights ``(*batch, 60)`` (the FK ones, and spurious ones from the projection
     or near infinity, where the leading coefficient of M loses rank), each one's rank
-    defect sigma_min / sigma_max of M(z) ``(*batch, 60)`` and the right singular vector of
-    sigma_min ``(*batch, 60, 15)`` (the degree-4 monomials of tau at a true height).
+    defect sigma_min / sigma_max of M(z) ``(*batch, 60)`` and the right singular vectors of
+    the two smallest singular values ``(*batch, 60, 2, 15)`` (the first holds the degree-4
+    monomials of tau at a true height).
     Linearised by the block companion matrix of the reversed polynomial in
     mu = 1 / (z - z0)."""
     batch = Md.shape[:-3]
@@ -294,7 +295,7 @@ def height_candidates(Md: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarra
     z = _Z0 + 1.0 / np.where(finite, mu, 1.0)
     _, sv, vh = np.linalg.svd(_eval(Md, z))
     defect = np.where(finite, sv[..., -1] / sv[..., 0], np.inf)
-    return z, defect, np.conj(vh[..., -1, :])
+    return z, defect, np.conj(vh[..., -2:, :][..., ::-1, :])
 
 
 def _recover(gs: Geometry, w: np.ndarray, k: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -309,9 +310,10 @@ def _recover(gs: Geometry, w: np.ndarray, k: np.ndarray, z: np.ndarray) -> tuple
     ca, sa, cb, casb, sasb = m[..., 1], m[..., 2], m[..., 3], m[..., 4], m[..., 5]
     mb, _ = flat_solution(gs, k)
     mb = mb[..., None, :] + 0j
-    sa0 = np.sqrt(1 - mb[..., 0] ** 2)
+    # (rounding-small 1 - c^2 is a flat angle, exactly 0 or pi: the special singularities)
+    sa0 = np.sqrt(_snap(1 - mb[..., 0] ** 2))
     big = np.abs(sa0) > 1e-7
-    sb0 = np.where(big, mb[..., 2] / np.where(big, sa0, 1.0), np.sqrt(1 - mb[..., 1] ** 2))
+    sb0 = np.where(big, mb[..., 2] / np.where(big, sa0, 1.0), np.sqrt(_snap(1 - mb[..., 1] ** 2)))
     flat = z == 0
     sb = np.where(flat, sb0, ca * casb + sa * sasb)
     ca, sa, cb = np.where(flat, mb[..., 0], ca), np.where(flat, sa0, sa), np.where(flat, mb[..., 1], cb)
@@ -341,6 +343,11 @@ def zero_roots(gs: Geometry, k: np.ndarray) -> np.ndarray:
     on = np.abs(defect) <= ZERO_ROOT_TOL
     flat = (np.abs(mb[..., 0] ** 2 - 1) <= ZERO_ROOT_TOL) & (np.abs(mb[..., 1] ** 2 - 1) <= ZERO_ROOT_TOL)
     return np.where(on & flat, 4, np.where(on, 1, 0))
+
+
+def _snap(v: np.ndarray) -> np.ndarray:
+    """``v`` with magnitudes below ZERO_ROOT_TOL set to exactly 0."""
+    return np.where(np.abs(v) <= ZERO_ROOT_TOL, 0.0, v)
 
 
 def _angle(c: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -398,27 +405,23 @@ def _forward_rows(g: Geometry, l: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     s = scale_of(g)
     gs = (g[0] / s, g[1] / s)
     ks = k_values(gs, l / s)
-    z, defect, w = height_candidates(macaulay_coefficients(gs, ks))
+    z, defect, w2 = height_candidates(macaulay_coefficients(gs, ks))
     # exactly z = 0 for the 2 r0 smallest (r0 = 1: a mirror pair; 4: a special singularity)
     r0 = zero_roots(gs, ks)
     by_size = np.argsort(np.abs(z), axis=-1)
     z = np.take_along_axis(z, by_size, axis=-1)
     defect = np.take_along_axis(defect, by_size, axis=-1)
-    w = np.take_along_axis(w, by_size[..., None], axis=-2)
+    w2 = np.take_along_axis(w2, by_size[..., None, None], axis=-3)
     idx = np.arange(z.shape[-1])
     z = np.where(idx < 2 * r0[..., None], 0.0, z)
-    alpha, beta = _recover(gs, w, ks, z)
     mirror = (z == 0) & (idx % 2 == 1)  # (0, -alpha, -beta)
+    alpha, beta = _recover(gs, w2[..., 0, :], ks, z)
     alpha, beta = np.where(mirror, -alpha, alpha), np.where(mirror, -beta, beta)
-    pose = _newton(gs, l / s, np.stack([z, alpha, beta], -1))
+    start = np.stack([z, alpha, beta], -1)
+    # the zero heights are exact (closed form); Newton is blind where J = 0
+    pose = np.where((z == 0)[..., None], start, _newton(gs, l / s, start))
     res = relative_residuals(gs, (l / s)[..., None, :], pose).max(-1)
     res = np.where(np.isfinite(res), res, np.inf)
-    # a true height has both a rank-deficient M(z) and a solution there; a spurious one
-    # fails one of them (its Newton steps may reach a true solution, but then from a
-    # height where M(z) has full rank), or lies beyond Z_FAR: the leading coefficient of
-    # M(z) has a large null space, and its infinite eigenvalues come back from rounding
-    # as |z| ~ eps^(-1/m) (~1e2-1e4 here), with residuals that vanish relative to their
-    # size. The exact zero heights come first.
     score = np.maximum(res, defect)
     # the true heights come in pairs z, -z (the mirror): where the partner's recovery is
     # better (a far complex solution, whose recovery loses digits), take its mirror

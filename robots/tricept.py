@@ -213,12 +213,22 @@ class Tricept(Robot[TriceptGeometry], SliceSingularities[TriceptGeometry]):
             lines = [ln for ln in zero_contours(np.nan_to_num(f, nan=1.0), t, t, (True, True)) if len(ln) > 1]
             for line in refine_lines(lines, det, 2 * np.pi / n):
                 zl = height(line)
-                ok = np.abs(zl.imag) <= 1e-9 * (1 + np.abs(zl.real))
+                # keep the points on the real branch where det J vanishes (a sign change
+                # across the edge of the real branch is no singularity)
+                pose = np.stack([zl.real, line[:, 0], line[:, 1]], -1)
+                J = K.jacobian(g.g, pose)
+                size = np.prod(np.linalg.norm(J, axis=-1), axis=-1) + 1e-300
+                ok = (np.abs(zl.imag) <= 1e-9 * (1 + np.abs(zl.real))) & (
+                    np.abs(np.linalg.det(J)) <= 1e-6 * size
+                )
                 for piece in _runs(ok):
                     if len(piece) < 2:
                         continue
-                    pose = np.stack([zl.real[piece], line[piece, 0], line[piece, 1]], -1)
-                    curves.append(SingularityCurve("parallel", K.inverse(g.g, pose), pose, label="det J = 0"))
+                    curves.append(
+                        SingularityCurve(
+                            "parallel", K.inverse(g.g, pose[piece]), pose[piece], label="det J = 0"
+                        )
+                    )
         return curves
 
     def special_singularities(self, g: TriceptGeometry) -> SpecialSingularities:

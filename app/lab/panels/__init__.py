@@ -40,6 +40,7 @@ from app.lab.panels.stewart import StewartPanel
 from app.lab.panels.taylor import TaylorPanel
 from app.lab.panels.threerpr import ThreeRPRPanel
 from app.lab.panels.threerrr import ThreeRRRPanel
+from app.lab.panels.tricept import TriceptPanel
 from app.lab.panels.upsu import UPSUPanel
 from app.lab.panels.workspace import WorkspacePanel
 
@@ -74,6 +75,7 @@ ROBOT_PANELS: dict[str, list[type]] = {
     "stewart": [StewartPanel],
     "4bar": [FourBarPanel],
     "2ups-u": [UPSUPanel],
+    "3ups-pu": [TriceptPanel],
 }
 
 
