@@ -390,6 +390,12 @@ class Robot(ABC, Generic[G]):
         """Inverse of :meth:`ee_frame`: the pose ``(k,)`` of a dragged end-effector frame."""
         raise FieldError("pose", f"{self.kind} has no end-effector frame")
 
+    def drag_pose(self, g: G, position: np.ndarray, wxyz: np.ndarray, current: np.ndarray) -> np.ndarray:
+        """The pose ``(k,)`` the lab's drag handle asks for, given the ``current`` pose: by
+        default :meth:`pose_from_frame`; a robot whose frame leaves several poses (the
+        four-bar: two assembly modes per output angle) returns the one nearest ``current``."""
+        return self.pose_from_frame(g, position, wxyz)
+
     def home(self, g: G) -> np.ndarray:
         """A comfortable start configuration (joints ``(n,)``); default mid-range."""
         lo, hi = self.joint_limits(g)

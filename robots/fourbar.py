@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from kinematics import FieldError, check_positive
+from kinematics import FieldError, check_positive, rotations
 from kinematics import fourbar as K
 from robots._base import (
     FKSolutions,
@@ -93,7 +93,55 @@ class FourBar(Robot[FourBarGeometry]):
     #: plane then shows one real point, the two modes differ in theta1 and theta2)
     complex_coordinate = "theta3"
     planar = True
-    ee_dofs = ((False, False, False), False)
+    #: the drag handle turns the output link about its fixed pivot (no translation)
+    ee_dofs = ((False, False, False), True)
+
+    @staticmethod
+    def output_index(g: FourBarGeometry) -> int:
+        """Index of the output angle the drag handle turns: the rocker theta3, or the crank
+        theta1 when theta3 is the input."""
+        return 0 if g.k == 2 else 2
+
+    def ee_frame(self, g: FourBarGeometry, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The output link's frame: at its fixed pivot (O1 for the crank, O2 for the
+        rocker), turned by its angle about +z."""
+        xr = np.real(np.asarray(x, dtype=complex)).astype(float)
+        j = self.output_index(g)
+        pivot = np.array([0.0 if j == 0 else g.l0, 0.0, 0.0])
+        return pivot, rotations.wxyz_from_yaw(float(xr[j]))
+
+    def pose_from_frame(self, g: FourBarGeometry, position: np.ndarray, wxyz: np.ndarray) -> np.ndarray:
+        """The first configuration (a real one when the angle is reachable) with the
+        output angle of the handle's yaw."""
+        return self._poses_at_output(g, rotations.yaw_from_wxyz(wxyz))[0]
+
+    def drag_pose(
+        self, g: FourBarGeometry, position: np.ndarray, wxyz: np.ndarray, current: np.ndarray
+    ) -> np.ndarray:
+        """Of the two configurations with the handle's output angle, the one nearest
+        ``current`` (the assembly mode the student is dragging)."""
+        poses = self._poses_at_output(g, rotations.yaw_from_wxyz(wxyz))
+        d = np.abs(np.angle(np.exp(1j * (poses - np.asarray(current, dtype=float))))).max(axis=-1)
+        return poses[int(np.argmin(d))]
+
+    def _poses_at_output(self, g: FourBarGeometry, theta: float) -> np.ndarray:
+        """The two real configurations ``(2, 3)`` with output angle ``theta``, clamped into
+        the output's assembly intervals (a handle turned past a dead point stops there)."""
+        j = self.output_index(g)
+        intervals = K.input_intervals(g.g, j)
+        if not intervals:
+            raise FieldError("pose", "the design cannot be assembled")
+        t = float(theta)
+        best = None
+        for t0, t1 in intervals:
+            for shift in (-2 * np.pi, 0.0, 2 * np.pi):
+                c = float(np.clip(t + shift, t0, t1))
+                d = abs(c - (t + shift))
+                if best is None or d < best[0]:
+                    best = (d, c)
+        assert best is not None
+        f = K.forward(g.g, j, np.array([best[1]]))
+        return np.real(f.theta[0])
 
     def joint_specs(self, g: FourBarGeometry) -> tuple[JointSpec, ...]:
         return (JointSpec("theta_in", -np.pi, np.pi, "rad"),)

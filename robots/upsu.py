@@ -20,6 +20,7 @@ from kinematics import FieldError, check_finite, check_positive
 from kinematics import taylor as T
 from kinematics import upsu as K
 from kinematics._contour import refine_lines, zero_contours
+from kinematics.rotations import matrix_to_wxyz, wxyz_to_matrix
 from robots import _taylor
 from robots._base import (
     FKSolutions,
@@ -115,6 +116,24 @@ class UPSU(Robot[UPSUGeometry], TaylorAnalysis[UPSUGeometry]):
     planar = False
     #: ~0.25 ms per row (eight companion eigenvalues and Newton): a REST batch stays ~5 s
     max_fk_batch = 20_000
+
+    #: the drag handle turns the mobile body about the universal joint (no translation)
+    ee_dofs = ((False, False, False), True)
+
+    def ee_frame(self, g: UPSUGeometry, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The mobile body's frame at the top of its column, orientation R(alpha, beta)."""
+        xr = np.real(np.asarray(x, dtype=complex)).astype(float)
+        R = K.rotation(xr[0], xr[1])
+        h = float(np.mean(g.g[1][:, 2]))
+        return R @ np.array([0.0, 0.0, h]), matrix_to_wxyz(R)
+
+    def pose_from_frame(self, g: UPSUGeometry, position: np.ndarray, wxyz: np.ndarray) -> np.ndarray:
+        """(alpha, beta) of the universal-joint rotation R = Ry(beta) Rz(alpha) nearest the
+        handle's: beta from its z axis in the XZ plane, then alpha from Ry(beta)^T R."""
+        R = wxyz_to_matrix(np.asarray(wxyz, dtype=float))
+        beta = float(np.arctan2(R[0, 2], R[2, 2]))
+        M = K.rotation(np.array(0.0), np.array(beta)).T @ R
+        return np.array([float(np.arctan2(M[1, 0], M[0, 0])), beta])
 
     def joint_specs(self, g: UPSUGeometry) -> tuple[JointSpec, ...]:
         return tuple(JointSpec(n, g.d_min, g.d_max, "u") for n in self.joint_names)

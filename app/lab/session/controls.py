@@ -210,7 +210,7 @@ class Controls(SessionState):
 
             @h.on_update
             def _(e: object) -> None:
-                x = self.robot.pose_from_frame(self.g, np.array(h.position), np.array(h.wxyz))
+                x = self.robot.drag_pose(self.g, np.array(h.position), np.array(h.wxyz), np.real(self.x))
                 self.mode = "IK"
                 self.set_pose(x)
                 if getattr(e, "phase", "end") == "end":
