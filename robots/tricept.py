@@ -18,8 +18,10 @@ import numpy as np
 
 from kinematics import FieldError, check_finite, check_positive
 from kinematics import tricept as K
+from kinematics import workspace as W
 from kinematics._contour import refine_lines, zero_contours
 from kinematics.rotations import matrix_to_wxyz, wxyz_to_matrix
+from robots import _workspace
 from robots._base import (
     Box,
     FKSolutions,
@@ -267,6 +269,32 @@ class Tricept(Robot[TriceptGeometry], SliceSingularities[TriceptGeometry]):
             prims.append(Sphere(f"A{i + 1}", vec3(A3[i]), 1.6 * r, "base"))
             prims.append(Sphere(f"B{i + 1}", vec3(Bw[i]), 1.4 * r))
         return prims
+
+    # -- workspace (the generic engine, thesis ch. 6) ------------------------------------
+
+    def workspace_problem(self, g: TriceptGeometry, spec: _workspace.WorkspaceSpec) -> W.Problem:
+        """``coordinates="actuated"`` (default): the generic problem (joint samples, all 28
+        FK solutions, ~20 ms per sample). ``coordinates="pose"``: the reachable workspace
+        sampled in the box B of poses (z, alpha, beta) with the closed-form IK (6.5.2.2 with
+        q_ind the pose): a pose is reachable iff its three leg lengths are in the limits."""
+        if spec.coordinates != "pose":
+            return _workspace.problem(self, g, spec)
+        if spec.type != "reachable":
+            raise FieldError("coordinates", "'pose' samples the reachable workspace only")
+        if spec.box_lo is None or spec.box_hi is None:
+            raise FieldError("box", "required by coordinates 'pose' (the sampled poses)")
+        axes = self.workspace_axes()
+        lo, hi = np.asarray(spec.box_lo, float), np.asarray(spec.box_hi, float)
+        for name, v in (("min", lo), ("max", hi)):
+            if v.shape != (len(axes),):
+                raise FieldError(f"box.{name}", f"needs {len(axes)} entries, one per axis {list(axes)}")
+        box = W.SamplingSpace(lo, hi, np.zeros(lo.shape, bool), axes)
+
+        def solve(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            legs = K.inverse(g.g, p)
+            return p[:, None, :].copy(), self.within_limits(g, legs)[:, None]
+
+        return W.Problem(box, solve, axes)
 
     # -- REST extras -------------------------------------------------------------------
 
