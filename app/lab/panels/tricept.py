@@ -60,7 +60,9 @@ class TriceptPanel:
         q = sp.joints[list(sp.names).index(self.choice.value)]
         self.s.mode = "FK"
         self.s.set_joints(q)
-        self.s.status(f"{self.choice.value}: FK multiplicity {int(self.s.fk.multiplicity.max())} at z = 0")
+        fk = self.s.fk
+        if fk is not None:
+            self.s.status(f"{self.choice.value}: FK multiplicity {int(fk.multiplicity.max())} at z = 0")
 
     def _overlays(self, fixed: int, value: float) -> None:
         sp = self.robot.special_singularities(self.s.g)
