@@ -437,7 +437,62 @@ def _forward_rows(g: Geometry, l: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     best = np.argsort(rank, axis=-1, kind="stable")[..., :GENERIC_COUNT]
     pose = np.take_along_axis(pose, best[..., None], axis=-2)
     res = np.take_along_axis(res, best, axis=-1)
+    dup = _multiplicity(pose, 1.0) > 1
+    for i in np.flatnonzero((res > COMPLETE_TOL).any(axis=-1) | dup.any(axis=-1)):
+        pose[i], res[i] = _complete_by_symmetry(gs, l[i] / s, pose[i], res[i])
     return pose * np.array([s, 1.0, 1.0]), res
+
+
+#: a solution whose relative residual exceeds this is replaced, where the symmetries of
+#: the good ones give a missing solution (:func:`_complete_by_symmetry`)
+COMPLETE_TOL = 1e-9
+
+
+def _same(p: np.ndarray, q: np.ndarray) -> bool:
+    """Two solutions (z, alpha, beta) coincide (angles modulo 2 pi, complex-safe)."""
+    with np.errstate(all="ignore"):
+        d = np.concatenate(
+            [
+                p[:1] - q[:1],
+                np.exp(1j * p[1:]) - np.exp(1j * q[1:]),
+                np.exp(-1j * p[1:]) - np.exp(-1j * q[1:]),
+            ]
+        )
+    return bool(np.abs(d).max() <= SOLUTION_MERGE_TOL)
+
+
+def _complete_by_symmetry(
+    gs: Geometry, l: np.ndarray, pose: np.ndarray, res: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """One joint vector's 28 solutions ``pose (28, 3)`` with some failed recoveries (two
+    solutions at nearly the same height, e.g. a purely imaginary z shared by (iy, a, b)
+    and (iy, -conj a, -conj b)): for real joints the solution set is closed under the
+    mirror (z, a, b) -> (-z, -a, -b) and complex conjugation, so the images of the good
+    solutions that are not yet among them replace the failed ones (nearest height first).
+    A repeated solution counts as failed; a genuine double one stays (its images are all
+    present already)."""
+    good = res <= COMPLETE_TOL
+    for j in range(len(pose)):  # a repeat of an earlier good solution is a failed one too
+        if good[j] and any(_same(pose[j], pose[i]) for i in range(j) if good[i]):
+            good[j] = False
+    keep = pose[good]
+    images = np.concatenate([keep, -keep, np.conj(keep), -np.conj(keep)])
+    found = list(keep)
+
+    new = []
+    for p in images:
+        if not any(_same(p, q) for q in found):
+            found.append(p)
+            new.append(p)
+    out, out_res = pose.copy(), res.copy()
+    bad = np.flatnonzero(~good)
+    for j in bad:
+        if not new:
+            break
+        k = int(np.argmin([abs(p[0] - pose[j, 0]) for p in new]))
+        out[j] = new.pop(k)
+        out_res[j] = float(relative_residuals(gs, l, out[j]).max())
+    return out, out_res
 
 
 def _multiplicity(pose: np.ndarray, s: float) -> np.ndarray:
