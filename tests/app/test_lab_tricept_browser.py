@@ -74,3 +74,21 @@ def test_tricept_lab_from_the_page(open_lab):
     type_number(page, "a1x [u]", 0.2)
     assert wait_for(lambda: s.g.a1x == 0.2, 60)
     assert wait_for(lambda: np.allclose(drawn_robot(s), expected_robot(s), atol=1e-5), 60)
+
+
+@pytest.mark.parametrize("kind", ["4bar", "2ups-u"])
+def test_drag_handle_of_the_fourbar_and_the_2upsu(open_lab, kind):
+    """The "Drag the platform" box puts a turning gizmo on the four-bar's output link (at its
+    pivot) and on the 2UPS-U's mobile body, turning only (what a turn does is tested in
+    tests/robots/test_drag_handles.py)."""
+    tab = open_lab(kind)
+    page, s = tab.page, tab.s
+    page.get_by_role("tab", name="IK").click()
+    page.get_by_label("Drag the platform", exact=True).check()
+    assert wait_for(lambda: s._drag_handle is not None, 60)
+    h = s._drag_handle
+    pos, wxyz = s.robot.ee_frame(s.g, np.real(s.x))
+    assert np.allclose(h.position, pos, atol=1e-6) and np.allclose(h.wxyz, wxyz, atol=1e-6)
+    assert tuple(h.active_axes) == (False, False, False) and not h.disable_rotations
+    page.get_by_label("Drag the platform", exact=True).uncheck()
+    assert wait_for(lambda: s._drag_handle is None, 60)
