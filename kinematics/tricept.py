@@ -485,8 +485,7 @@ def _complete_by_symmetry(
             found.append(p)
             new.append(p)
     out, out_res = pose.copy(), res.copy()
-    bad = np.flatnonzero(~good)
-    for j in bad:
+    for j in (int(b) for b in np.flatnonzero(~good)):
         if not new:
             break
         k = int(np.argmin([abs(p[0] - pose[j, 0]) for p in new]))
