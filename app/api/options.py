@@ -81,6 +81,14 @@ class ThreeRRRSlice(Options):
     samples: int = _samples(121, 48, 241)
 
 
+class TriceptSlice(Options):
+    """3UPS-PU: the slice l_fixed = value of the joint space (value positive)."""
+
+    fixed: Literal["l1", "l2", "l3"] = "l3"
+    value: float | None = Field(None, strict=True, gt=0.0, le=MAX_OPTION, description="(default: home)")
+    samples: int = _samples(121, 32, 361)
+
+
 class DeltaSingularities(Options):
     slice: Literal["joints", "pose"] = "joints"
     fixed: Literal["theta1", "theta2", "theta3"] | None = Field(
@@ -195,6 +203,7 @@ SINGULARITIES: dict[str, type[Options]] = {
     "hyrecro": BranchSamples,
     "4bar": NoOptions,
     "2ups-u": UPSUSingularities,
+    "3ups-pu": TriceptSlice,
 }
 
 #: the options of each robot-specific verb
@@ -219,4 +228,5 @@ VERBS: dict[tuple[str, str], type[Options]] = {
     ("4bar", "configuration-space"): FourBarConfigurationSpace,
     ("2ups-u", "real-plane"): UPSURealPlane,
     ("2ups-u", "taylor-stability"): TaylorStability,
+    ("3ups-pu", "special-singularities"): NoOptions,
 }
