@@ -171,13 +171,16 @@ def test_a_tab_that_connects_after_a_push_opens_on_the_pushed_design(teacher, la
     assert client.post("/api/v1/classroom/push", json={"design": rec.id}, headers=AUTH).status_code == 200
     tab = RawTab(lab.port)
     try:
-        assert wait_for(lambda: any(s.robot.kind == "3rpr" for s in lab.sessions.values()), 60)
-        rows = client.get("/api/v1/classroom", headers=AUTH).json()["students"]
-        assert [(s["robot"], s["design"], s["pushed"]) for s in rows] == [("3rpr", rec.id, True)]
+
+        def rows() -> list[tuple[str, str, bool]]:
+            students = client.get("/api/v1/classroom", headers=AUTH).json()["students"]
+            return [(s["robot"], s["design"], s["pushed"]) for s in students]
+
+        # the row appears once the tab's session is built and has opened the design
+        assert wait_for(lambda: rows() == [("3rpr", rec.id, True)], 60), rows()
         (session,) = lab.sessions.values()
         np.testing.assert_allclose(session.q, q, atol=1e-12)
         client.delete("/api/v1/classroom/push", headers=AUTH)
-        rows = client.get("/api/v1/classroom", headers=AUTH).json()["students"]
-        assert [(s["robot"], s["pushed"]) for s in rows] == [("3rpr", False)]  # nothing of its own
+        assert rows() == [("3rpr", rec.id, False)]  # nothing of its own to return to
     finally:
         tab.close()
