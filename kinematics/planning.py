@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import heapq
 import itertools
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,6 +76,13 @@ class Lattice:
         n = np.array(self.shape, dtype=np.int64)
         k = np.where(self.periodic, np.mod(k, n), np.clip(k, 0, n - 1))
         return int(np.ravel_multi_index(tuple(k), self.shape))
+
+    def nearest_many(self, q: np.ndarray) -> np.ndarray:
+        """:meth:`nearest` of every row of ``q (k, d)``: cell indices ``(k,)``."""
+        k = np.rint((np.asarray(q, dtype=float) - self.lo) / self.step).astype(np.int64)
+        n = np.array(self.shape, dtype=np.int64)
+        k = np.where(self.periodic, np.mod(k, n), np.clip(k, 0, n - 1))
+        return np.ravel_multi_index(tuple(k.T), self.shape).astype(np.int64)
 
 
 def wrap_near(q: np.ndarray, ref: np.ndarray, periodic: np.ndarray, period: np.ndarray) -> np.ndarray:
@@ -340,6 +348,44 @@ def densify(path: np.ndarray, max_step: float) -> np.ndarray:
     for a, b in zip(path[:-1], path[1:], strict=True):
         pieces.append(straight_line(a, b, max_step)[1:])
     return np.concatenate(pieces, axis=0)
+
+
+def densify_indexed(path: np.ndarray, max_step: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`densify` and the index ``(k,)`` of every vertex of ``path (k, d)`` in the
+    resampled polyline."""
+    pieces = [path[:1]]
+    index = [0]
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        pieces.append(straight_line(a, b, max_step)[1:])
+        index.append(index[-1] + len(pieces[-1]))
+    return np.concatenate(pieces, axis=0), np.array(index, dtype=np.int64)
+
+
+def shortcut(count: int, segment_ok: Callable[[int, int], bool]) -> list[int]:
+    """Greedy string-pulling of a polyline of ``count`` vertices: from each kept vertex i,
+    the farthest later vertex j (found by bisection) whose straight segment i -> j
+    ``segment_ok(i, j)`` accepts becomes the next kept vertex. ``segment_ok(i, i + 1)`` is
+    assumed true (the original edges); returns the kept vertex indices, first and last
+    included. The chord to the last vertex is tried first. Feasibility is not monotone in
+    j: bisection finds a feasible chord, not always the farthest, at about log2(count)
+    checks per kept vertex."""
+    if count < 2:
+        return list(range(count))
+    kept = [0]
+    i = 0
+    while i < count - 1:
+        best, lo, hi = i + 1, i + 2, count - 1
+        if hi > best and segment_ok(i, hi):  # the straight shot to the end
+            best, lo = hi, hi + 1
+        while lo <= hi:
+            mid = (lo + hi) // 2
+            if segment_ok(i, mid):
+                best, lo = mid, mid + 1
+            else:
+                hi = mid - 1
+        kept.append(best)
+        i = best
+    return kept
 
 
 def path_length(path: np.ndarray) -> float:

@@ -18,6 +18,12 @@ cusp (thesis 3.2, 3.4.2): ``allow_mode_change="nonsingular"`` asks for it. That 
 in a slice of the joint space (one joint ``fixed``, where the cusps are points) and reports
 the cusps the closed path winds around.
 
+The A* path is a staircase on the lattice; it is then shortened by string-pulling in the
+joint space (:func:`kinematics.planning.shortcut`): a chord between two of its vertices
+replaces the steps between them only if, sampled at a third of the cell, the tracked FK
+solution stays real, in the same assembly mode, with |det J_pose| >= ``clearance``, inside
+the limits and free of collisions, and arrives in the solution the path had there.
+
 Every returned path is checked densely: the FK is tracked along it (thesis 3.2.1) from the
 start's solution, and ``min_det``, ``real`` and ``feasible`` come from that tracking, not
 from the lattice. If the lattice path dips below the clearance between two cells, the search
@@ -96,7 +102,9 @@ class PlanResult:
     "broken", fig. 4.12c-d); ``cusps (c, n)``: cusps the path winds around (a slice search
     with ``allow_mode_change``); ``mode_changed``: the goal's solution is not the one the
     start's solution becomes along the straight segment. ``reason`` says why there is no
-    path (``joints`` is then empty) or why a naive path is infeasible."""
+    path (``joints`` is then empty) or why a naive path is infeasible. ``raw_length``: the
+    A* lattice path's length before string-pulling (``length`` is after it; equal when the
+    path was not shortened, and for ``naive``)."""
 
     planner: str
     joints: np.ndarray
@@ -116,6 +124,7 @@ class PlanResult:
     start: Endpoint | None
     goal: Endpoint | None
     reason: str | None = None
+    raw_length: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -209,8 +218,10 @@ class PlanningRobot(Robot[G]):
         grid: int | None = None,
         allow_mode_change: str = "none",
         fixed: str | None = None,
+        smooth: bool = True,
     ) -> PlanResult:
-        """Plan from ``start`` to ``goal`` (see the module docstring). FieldError on bad
+        """Plan from ``start`` to ``goal`` (see the module docstring). ``smooth``: shorten
+        the A* lattice path by string-pulling (every chord re-checked). FieldError on bad
         options; a missing path is a result with ``reason``, not an error."""
         t0 = time.perf_counter()
         if planner not in PLANNERS:
@@ -239,7 +250,13 @@ class PlanningRobot(Robot[G]):
         naive = self._follow(g, s, e, self._straight(g, s, e, fixed_i), c)
         changed = not _same_solution(self, naive, e)
         if planner == "naive":
-            return _replace(naive, seconds=time.perf_counter() - t0, mode_changed=changed, fixed=empty.fixed)
+            return _replace(
+                naive,
+                seconds=time.perf_counter() - t0,
+                mode_changed=changed,
+                fixed=empty.fixed,
+                raw_length=naive.length,
+            )
         if np.sign(s.det) != np.sign(e.det):
             return _replace(
                 empty,
@@ -255,7 +272,7 @@ class PlanningRobot(Robot[G]):
                 "allow_mode_change='nonsingular' looks for a path around a cusp",
             )
         cg = self.configuration_grid(g, self._lattice(g, fixed_i, grid), fixed_i, s.joints)
-        result = self._search(g, cg, s, e, c)
+        result = self._search(g, cg, s, e, c, smooth)
         if result.reason is None and nonsingular and isinstance(self, CuspRobot) and fixed_i is not None:
             result = _replace(result, cusps=self._encircled(g, result.joints, fixed_i, s))
         return _replace(result, seconds=time.perf_counter() - t0, mode_changed=changed, fixed=empty.fixed)
@@ -434,7 +451,9 @@ class PlanningRobot(Robot[G]):
         n = self.planning_grid if len(free) == 2 else self.planning_grid_3d
         return float(np.min((hi - lo)[free]) / n / 2)
 
-    def _search(self, g: Any, cg: ConfigurationGrid, s: Endpoint, e: Endpoint, c: float) -> PlanResult:
+    def _search(
+        self, g: Any, cg: ConfigurationGrid, s: Endpoint, e: Endpoint, c: float, smooth: bool = True
+    ) -> PlanResult:
         lat = cg.lattice
         free = list(cg.free)
         m = cg.real.shape[1]
@@ -473,10 +492,12 @@ class PlanningRobot(Robot[G]):
             path.append(P.wrap_near(e.joints[free], path[-1], lat.periodic, period))
             full = np.repeat(s.joints[None, :], len(path), axis=0)
             full[:, free] = np.array(path)
-            res = self._follow(g, s, e, P.densify(full, float(lat.step.min()) / 3), c)
-            last = _replace(res, planner="astar", nodes_expanded=expanded)
+            fine = float(lat.step.min()) / 3
+            dense, index = P.densify_indexed(full, fine)
+            res = self._follow(g, s, e, dense, c)
+            last = _replace(res, planner="astar", nodes_expanded=expanded, raw_length=res.length)
             if res.feasible:
-                return last
+                return self._smoothed(g, cg, s, e, c, full, res.pose[index], fine, last) if smooth else last
         if last is not None:
             k = int(np.argmin(np.abs(last.det)))
             near = "start" if k < 0.1 * len(last.det) else "goal" if k > 0.9 * len(last.det) else None
@@ -491,6 +512,77 @@ class PlanningRobot(Robot[G]):
             nodes_expanded=expanded,
             reason="the goal lies in another assembly mode's region: no path from the start keeps "
             "|det J| above the clearance inside the joint limits",
+        )
+
+    def _smoothed(
+        self,
+        g: Any,
+        cg: ConfigurationGrid,
+        s: Endpoint,
+        e: Endpoint,
+        c: float,
+        vertices: np.ndarray,
+        poses: np.ndarray,
+        fine: float,
+        raw: PlanResult,
+    ) -> PlanResult:
+        """The feasible lattice path ``raw`` (its ``vertices (k, n)``, with the tracked
+        ``poses (k, p)`` there) shortened by string-pulling (:func:`kinematics.planning.shortcut`):
+        every chord is checked by :meth:`_chord_ok` at spacing ``fine``, and the whole result
+        once more by :meth:`_follow`; ``raw`` when that check fails."""
+        sgn = int(np.sign(s.det))
+
+        def chord_ok(i: int, j: int) -> bool:
+            return self._chord_ok(g, cg, vertices[i], poses[i], vertices[j], poses[j], sgn, c, fine)
+
+        kept = P.shortcut(len(vertices), chord_ok)
+        if len(kept) == len(vertices):
+            return raw
+        res = self._follow(g, s, e, P.densify(vertices[kept], fine), c)
+        if not res.feasible or res.length >= raw.length:
+            return raw
+        return _replace(res, planner="astar", nodes_expanded=raw.nodes_expanded, raw_length=raw.length)
+
+    def _chord_ok(
+        self,
+        g: Any,
+        cg: ConfigurationGrid,
+        qa: np.ndarray,
+        xa: np.ndarray,
+        qb: np.ndarray,
+        xb: np.ndarray,
+        sgn: int,
+        c: float,
+        fine: float,
+    ) -> bool:
+        """The straight joint segment ``qa -> qb``, sampled at spacing ``fine``, keeps the FK
+        solution ``xa`` of ``qa`` (tracked, thesis 3.2.1) real, inside the limits, free of
+        collisions, with det J_pose of sign ``sgn`` and |det J_pose| >= ``c``, and arrives at
+        the solution ``xb`` of ``qb`` (the same assembly mode as the path it replaces). The
+        lattice rejects most chords first: one sample whose nearest cell has no valid
+        solution of that sign fails without an FK call."""
+        q = P.straight_line(qa, qb, fine)
+        cells = cg.lattice.nearest_many(q[:, list(cg.free)])
+        usable = cg.allowed[cells] & (np.abs(cg.det[cells]) > c) & (np.sign(cg.det[cells]) == sgn)
+        if not usable.any(axis=-1).all():
+            return False
+        fk = self.fk(g, q)
+        angular = np.array(self.pose_angular)
+        feat = tracking.features(fk.pose, angular)
+        x_feat = tracking.features(np.asarray(xa, dtype=complex)[None, :], angular)[0]
+        sol = int(np.argmin(np.where(fk.real[0], np.linalg.norm(feat[0] - x_feat, axis=-1), np.inf)))
+        idx = tracking.track(feat)[:, sol]
+        steps = np.arange(len(q))
+        if not fk.real[steps, idx].all():
+            return False
+        pose_r = np.real(fk.pose[steps, idx]).astype(float)
+        with np.errstate(all="ignore"):
+            det = np.nan_to_num(self.parallel_det(g, q, pose_r))
+        return bool(
+            np.all(det * sgn >= c)
+            and self.within_limits(g, self.wrap_joints(g, q)).all()
+            and not np.any(self.collides(g, q, pose_r))
+            and _close(self, pose_r[-1], xb)
         )
 
     def _follow(self, g: Any, s: Endpoint, e: Endpoint, q: np.ndarray, c: float) -> PlanResult:

@@ -34,6 +34,12 @@ def test_5r_naive_and_astar(client):
     )
     x = np.array([[s[0]["pose"]["x"], s[0]["pose"]["y"]] for s in fk.json()["batch"]])
     assert np.allclose(x, [[p["x"], p["y"]] for p in a["pose"][::25]])
+    # string-pulled; smooth=false returns the lattice staircase
+    raw = _plan(client, "5r", planner="astar", smooth=False, **body).json()
+    assert raw["feasible"] and raw["length"] == pytest.approx(raw["raw_length"]) == pytest.approx(
+        a["raw_length"]
+    )
+    assert a["length"] < a["raw_length"] - 0.1 and n["raw_length"] == pytest.approx(n["length"])
 
 
 def test_5r_no_path_says_why(client):

@@ -112,3 +112,38 @@ def test_segments_lengths_and_winding():
         P.wrap_near(q, np.array([-3.0, 0.0]), np.array([True, False]), np.array([2 * np.pi, 1.0])),
         [3.0 - 2 * np.pi, 0.0],
     )
+
+
+def test_shortcut_pulls_a_staircase_around_an_obstacle():
+    # a staircase from (0, 0) to (1, 1) around a disc of radius 0.3 at (0.6, 0.3)
+    steps = np.arange(0, 11) / 10
+    stair = np.concatenate([np.stack([0 * steps, steps], -1), np.stack([steps[1:], 0 * steps[1:] + 1], -1)])
+    centre, radius = np.array([0.6, 0.3]), 0.3
+    checked: list[tuple[int, int]] = []
+
+    def ok(i: int, j: int) -> bool:
+        checked.append((i, j))
+        seg = P.straight_line(stair[i], stair[j], 0.01)
+        return bool(np.all(np.linalg.norm(seg - centre, axis=-1) > radius))
+
+    kept = P.shortcut(len(stair), ok)
+    assert kept[0] == 0 and kept[-1] == len(stair) - 1 and kept == sorted(kept)
+    assert all(ok(i, j) for i, j in zip(kept[:-1], kept[1:], strict=True))
+    short = stair[kept]
+    assert P.path_length(short) < P.path_length(stair) - 0.3  # 2.0 -> about 1.5
+    assert P.path_length(short) > np.sqrt(2)  # the straight chord crosses the disc
+    assert len(checked) < 4 * len(kept) * np.log2(len(stair))
+    # a free plane: one chord, start to end, found by the first check
+    checked.clear()
+    assert P.shortcut(len(stair), lambda i, j: True) == [0, len(stair) - 1] and len(checked) == 0
+    assert P.shortcut(1, ok) == [0]
+
+
+def test_densify_indexed_keeps_every_vertex():
+    path = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [1.0, 1.05]])
+    dense, index = P.densify_indexed(path, 0.3)
+    assert np.allclose(dense[index], path) and index[-1] == len(dense) - 1
+    assert np.allclose(dense, P.densify(path, 0.3))
+    lat = P.Lattice(np.array([-np.pi, 0.0]), np.array([np.pi, 1.0]), (16, 5), np.array([True, False]))
+    q = np.array([[np.pi - 0.01, 0.5], [-3.0, 2.0], [0.3, -1.0]])
+    assert lat.nearest_many(q).tolist() == [lat.nearest(x) for x in q]

@@ -93,6 +93,46 @@ def test_naive_path_breaks_and_astar_stays_feasible(case):
     assert res.min_det == pytest.approx(np.min(np.abs(det)), rel=1e-6)
     assert np.allclose(np.real(pose[-1]), res.goal.pose, atol=1e-6)
     assert res.length == pytest.approx(P.path_length(q))
+    # string-pulled: shorter than the lattice staircase it came from
+    assert res.length < 0.97 * res.raw_length
+
+
+@pytest.mark.parametrize(("clearance", "shortest"), [(0.02, True), (0.75, False)])
+def test_the_smoothed_5r_path_is_feasible_at_a_fine_resolution_and_shorter(clearance, shortest):
+    """Fig. 4.12's example: the string-pulled A* path, resampled 4 times finer than its own
+    check (12 samples per lattice cell), keeps the start's mode, |det J| >= clearance and
+    the limits everywhere, and is shorter than the unsmoothed lattice path. With the
+    default clearance it is the straight segment across the torus seam (the naive planner
+    goes the other way round, through the unassemblable region); with clearance 0.75 that
+    segment comes too close to the singularity and the path bends."""
+    kind, preset, start, ms, goal, mg = CASES[0]
+    r = robots.get(kind)
+    g = r.presets[preset]
+    s, e = _ends(kind, start, ms, goal, mg)
+    raw = r.plan(g, s, e, smooth=False, clearance=clearance)
+    res = r.plan(g, s, e, clearance=clearance)
+    assert raw.feasible and res.feasible
+    assert raw.raw_length == pytest.approx(raw.length) and res.raw_length == pytest.approx(raw.length)
+    assert res.length < raw.length - 0.1  # 1.92 -> 1.76 (1.78) rad
+    # the lower bound: the shortest segment on the torus
+    chord = np.linalg.norm(np.angle(np.exp(1j * (np.array(goal) - np.array(start)))))
+    assert res.length == pytest.approx(chord) if shortest else res.length > chord + 0.01
+    lo, hi = r.joint_limits(g)
+    fine = P.densify(res.joints, (hi - lo).min() / r.planning_grid / 12)
+    pose, real, det, fk = track(r, g, fine, ms)
+    assert real.all() and np.all(np.sign(det) == np.sign(res.start.det))
+    assert np.min(np.abs(det)) >= clearance - 1e-9
+    assert r.within_limits(g, r.wrap_joints(g, fine)).all()
+    assert np.allclose(np.real(pose[-1]), res.goal.pose, atol=1e-6)
+
+    # fewer corners: the staircase turns at most lattice steps, the pulled path at a few
+    def corners(q: np.ndarray) -> int:
+        d = np.diff(q, axis=0)
+        d = d[np.linalg.norm(d, axis=-1) > 1e-12]
+        u = d / np.linalg.norm(d, axis=-1, keepdims=True)
+        return int(np.sum(np.sum(u[1:] * u[:-1], axis=-1) < 1 - 1e-9))
+
+    assert corners(res.joints) < corners(raw.joints) / 3
 
 
 def test_5r_mode_is_the_sign_of_det_and_the_other_mode_is_refused():
@@ -133,9 +173,9 @@ def test_clearance_is_kept():
     g = r.default_geometry
     s, e = _ends("5r", [0.27410391, 2.73364066], 0, [1.98456641, -3.12438615], 0)
     small = r.plan(g, s, e, clearance=0.05)
-    large = r.plan(g, s, e, clearance=0.7)
+    large = r.plan(g, s, e, clearance=0.75)
     assert small.feasible and large.feasible
-    assert large.min_det >= 0.7 > small.min_det
+    assert large.min_det >= 0.75 > small.min_det
     assert large.length >= small.length - 1e-9
     too_large = r.plan(g, s, e, clearance=0.99)
     assert abs(too_large.start.det) < 0.99 and not too_large.feasible
@@ -180,6 +220,7 @@ def test_nonsingular_mode_change_around_a_cusp(kind, geometry, q0, a, b, cusp):
     assert not np.allclose(end, np.real(fk.pose[-1, a]), atol=1e-3)
     # the encircled cusp is reported, and the closed path winds around it
     assert res.cusps.shape == (1, 3) and np.allclose(res.cusps[0], cusp, atol=1e-6)
+    assert res.length < res.raw_length  # string-pulled, still around the cusp
     assert P.winding_number(q[:, 1:], np.array(cusp)[1:]) != 0
 
 

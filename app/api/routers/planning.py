@@ -39,6 +39,7 @@ class PlanRequest(_Model):
     grid: int | None = Field(None, description="lattice cells per axis (2 axes: 8..512, 3 axes: 8..64)")
     allow_mode_change: Literal["none", "nonsingular"] = "none"
     fixed: str | None = Field(None, description="3-joint robots: plan in the slice of this joint")
+    smooth: bool = Field(True, description="astar: shorten the lattice path by string-pulling")
 
 
 class PlanResponse(_Model):
@@ -49,6 +50,7 @@ class PlanResponse(_Model):
     det: list[float]
     feasible: bool
     length: float
+    raw_length: float
     min_det: float
     nodes_expanded: int
     seconds: float
@@ -87,6 +89,7 @@ def plan(robot: RobotDep, req: PlanRequest) -> JSONResponse:
         grid=req.grid,
         allow_mode_change=req.allow_mode_change,
         fixed=req.fixed,
+        smooth=req.smooth,
     )
     return JSONResponse(plan_json(robot, res))
 
@@ -101,6 +104,7 @@ def plan_json(robot: Robot, res: PlanResult) -> dict[str, Any]:
         "det": res.det.tolist(),
         "feasible": res.feasible,
         "length": res.length,
+        "raw_length": res.raw_length,
         "min_det": res.min_det,
         "nodes_expanded": res.nodes_expanded,
         "seconds": res.seconds,

@@ -410,7 +410,7 @@ def _summary(naive: PlanResult, astar: PlanResult) -> str:
     broken = (100 * naive.unassemblable_fraction, 100 * astar.unassemblable_fraction)
     rows.append(f"| cannot be assembled | {broken[0]:.1f} % | {broken[1]:.1f} % |")
     rows.append(f"| min abs(det J) | {naive.min_det:.3f} | {astar.min_det:.3f} |")
-    rows.append(f"| length | {naive.length:.3f} | {astar.length:.3f} |")
+    rows.append(f"| length | {naive.length:.3f} | {astar.length:.3f} (lattice {astar.raw_length:.3f}) |")
     rows.append(f"| nodes / time | - | {astar.nodes_expanded} / {astar.seconds:.2f} s |")
     text = "\n".join(rows)
     if astar.reason:
