@@ -23,11 +23,13 @@ Two FK solvers:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from kinematics._circle_kernels import newton_polish
 from kinematics._contour import refine_lines, zero_contours
 from kinematics._cusps import is_triple, newton_cusp, reversals
 from kinematics.rprpr import complex_acos, cubic_roots
@@ -211,7 +213,7 @@ def _merge_roots(r: np.ndarray, tol: float) -> np.ndarray:
 
 def _poly_roots(c: np.ndarray) -> np.ndarray:
     """Roots of polynomials ``c (*batch, n + 1)`` (highest first, c[..., 0] != 0), batched
-    companion eigenvalues."""
+    companion eigenvalues (their order is the FK's solution order: do not change it)."""
     n = c.shape[-1] - 1
     comp = np.zeros((*c.shape[:-1], n, n), dtype=complex)
     comp[..., 0, :] = -c[..., 1:] / c[..., :1]
@@ -305,6 +307,25 @@ def _residual(base: np.ndarray, rho: np.ndarray, plat: np.ndarray, pose: np.ndar
 
 
 def _newton(base: np.ndarray, rho: np.ndarray, plat: np.ndarray, pose: np.ndarray, steps: int) -> np.ndarray:
+    """``steps`` Newton steps on the circle equations for every solution ``pose (*batch, m,
+    3)``, each kept only if it lowers the residual (compiled:
+    :func:`kinematics._circle_kernels.newton_polish`; numpy reference :func:`_newton_reference`)."""
+    batch, m = pose.shape[:-2], pose.shape[-2]
+    a = np.broadcast_to(base - base[..., :1, :], (*batch, 3, 2)).reshape(-1, 3, 2)
+    r = np.broadcast_to(rho, (*batch, 3)).reshape(-1, 3)
+    out = newton_polish(
+        np.ascontiguousarray(a, dtype=float),
+        np.ascontiguousarray(r, dtype=float),
+        np.ascontiguousarray(plat - plat[:1], dtype=float),
+        np.ascontiguousarray(pose.reshape(-1, m, 3), dtype=complex),
+        steps,
+    )
+    return out.reshape(pose.shape)
+
+
+def _newton_reference(
+    base: np.ndarray, rho: np.ndarray, plat: np.ndarray, pose: np.ndarray, steps: int
+) -> np.ndarray:
     a = base - base[..., :1, :]
     q = plat - plat[:1]
     for _ in range(steps):
@@ -498,12 +519,17 @@ def surface_slices(g: Geometry, fixed: int, values: np.ndarray, n: int = 101) ->
 
 
 def cusps(
-    g: Geometry, fixed: int, value: float, curves: list[tuple[np.ndarray, np.ndarray]]
+    g: Geometry,
+    fixed: int,
+    value: float,
+    curves: list[tuple[np.ndarray, np.ndarray]],
+    keep: Callable[[np.ndarray], bool] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Cusps of the slice rho_fixed = value (triple FK solutions; two of them meet at a
     swallowtail when the design is deformed, figs. 4.11d-g): Newton
     (:func:`kinematics._cusps.newton_cusp`) from the reversals of the slice ``curves`` of
-    :func:`slice_curves`. Returns joints ``(m, 3)`` and poses ``(m, 3)``."""
+    :func:`slice_curves`; ``keep(joints (3,))`` picks the reversals worth refining (all by
+    default). Returns joints ``(m, 3)`` and poses ``(m, 3)``."""
     base, plat = base_points(g), platform_points(g)
 
     def config(tp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -512,7 +538,9 @@ def cusps(
 
     qs: list[np.ndarray] = []
     ps: list[np.ndarray] = []
-    for _, p0 in reversals(curves, [j for j in range(3) if j != fixed]):
+    for q0, p0 in reversals(curves, [j for j in range(3) if j != fixed]):
+        if keep is not None and not keep(q0):
+            continue
         pk = p0[:2] + rotate(plat[fixed], p0[2]) - base[fixed]
         tp = newton_cusp(config, fixed, np.array([np.arctan2(pk[1], pk[0]), p0[2]]))
         if tp is None:

@@ -227,13 +227,22 @@ def _runs(mask: np.ndarray) -> list[np.ndarray]:
     return [r for r in np.split(idx, np.nonzero(np.diff(idx) > 1)[0] + 1) if len(r) > 1]
 
 
-def cusps(g: Geometry, fixed: int, value: float, curves: list[SliceCurve]) -> tuple[np.ndarray, np.ndarray]:
+def cusps(
+    g: Geometry,
+    fixed: int,
+    value: float,
+    curves: list[SliceCurve],
+    keep: Callable[[np.ndarray], bool] | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """Verified cusps of the slice alpha_fixed = value (triple FK solutions, where
-    nonsingular assembly-mode changes are possible): joints ``(m, 3)`` and poses ``(m, 3)``."""
+    nonsingular assembly-mode changes are possible): joints ``(m, 3)`` and poses ``(m, 3)``.
+    ``keep(joints (3,))``: refine only the candidates (reversals of the curves) it accepts."""
     qs: list[np.ndarray] = []
     ps: list[np.ndarray] = []
     parallel = [(q, p) for kind, q, p in curves if kind == "parallel"]
     for q0, p0 in reversals(parallel, [j for j in range(3) if j != fixed]):
+        if keep is not None and not keep(q0):
+            continue
         # start from the vertex and, failing that, from its most singular real FK solution
         f = forward(g, q0)
         sing = np.abs(det_parallel(g, np.broadcast_to(q0, (6, 3)), f.pose.real))

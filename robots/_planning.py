@@ -32,11 +32,12 @@ is repeated with a larger margin.
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 import time
 from abc import abstractmethod
 from collections import OrderedDict
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal, Protocol, runtime_checkable
 
@@ -61,13 +62,17 @@ GRID_RANGE_3D = (8, 64)
 MARGINS = (1.0, 1.5, 2.25, 3.375)
 #: lattices (FK of every cell) kept per process, newest last
 CACHE_SIZE = 6
+#: cusp candidates within this fraction of the joint range from a path are refined
+CUSP_NEAR = 0.05
 
 
 @runtime_checkable
 class CuspRobot(Protocol):
     """A robot whose joint-space slices have cusps (3RPR, 3RRR)."""
 
-    def cusps(self, g: Any, fixed: int, value: float) -> np.ndarray: ...
+    def cusps(
+        self, g: Any, fixed: int, value: float, n: int = ..., keep: Callable[[np.ndarray], bool] | None = None
+    ) -> np.ndarray: ...
 
 
 @dataclass(frozen=True)
@@ -155,8 +160,26 @@ class PlanningMap:
 
 
 _CACHE: OrderedDict[tuple, ConfigurationGrid] = OrderedDict()
-_CUSP_CACHE: OrderedDict[tuple, np.ndarray] = OrderedDict()
 _CACHE_LOCK = threading.Lock()
+
+
+@dataclass
+class _CuspMemo:
+    """What is known of one slice's cusps: every cusp ``candidate`` (reversal of the sampled
+    singularity curves, None before the first look), the candidates already refined and
+    the cusps they gave."""
+
+    candidates: list[np.ndarray] | None = None
+    tried: list[np.ndarray] = dataclasses.field(default_factory=list)
+    cusps: list[np.ndarray] = dataclasses.field(default_factory=list)
+    lock: threading.Lock = dataclasses.field(default_factory=threading.Lock)
+
+
+_CUSP_MEMO: OrderedDict[tuple, _CuspMemo] = OrderedDict()
+
+
+def _seen(candidate: np.ndarray, tried: list[np.ndarray]) -> bool:
+    return any(np.array_equal(candidate, t) for t in tried)
 
 
 class PlanningRobot(Robot[G]):
@@ -645,35 +668,53 @@ class PlanningRobot(Robot[G]):
         per = self.unbounded_joints(g).astype(bool)
         return np.where(per, lo + np.mod(q - lo, np.where(per, hi - lo, 1.0)), q)
 
-    def _slice_cusps(self, g: Any, fixed: int, value: float) -> np.ndarray:
-        """The robot's cusps of the slice ``fixed = value``, cached like the lattices."""
-        assert isinstance(self, CuspRobot)
-        key = ("cusps", self.kind, g, fixed, value)
-        with _CACHE_LOCK:
-            if key in _CUSP_CACHE:
-                return _CUSP_CACHE[key]
-        cusps = np.asarray(self.cusps(g, fixed, value), dtype=float).reshape(-1, len(self.joint_names))
-        with _CACHE_LOCK:
-            _CUSP_CACHE[key] = cusps
-            while len(_CUSP_CACHE) > CACHE_SIZE:
-                _CUSP_CACHE.popitem(last=False)
-        return cusps
-
     def _encircled(self, g: Any, q: np.ndarray, fixed: int, s: Endpoint) -> np.ndarray:
         """Cusps of the slice joint ``fixed`` = start's value around which the path, closed
-        by the straight segment back to the start, winds."""
-        cusps = self._slice_cusps(g, fixed, float(s.joints[fixed]))
+        by the straight segment back to the start, winds. Only the cusp candidates (the
+        reversals of the sampled singularity curves) that the loop winds around, or that lie
+        within :data:`CUSP_NEAR` of the joint range from it, are refined (the refinement is
+        the costly part); the winding is then decided on the refined cusps."""
+        assert isinstance(self, CuspRobot)
         free = [i for i in range(q.shape[1]) if i != fixed]
         loop = q[:, free]
-        keep = []
-        for cusp in cusps:
-            # the cusp's copy nearest to the path on the periodic axes
-            lo, hi = self.joint_limits(g)
-            per = self.unbounded_joints(g)[free]
-            point = P.wrap_near(cusp[free], loop.mean(axis=0), per, (hi - lo)[free])
-            if P.winding_number(loop, point) != 0:
-                keep.append(cusp)
-        return np.array(keep).reshape(-1, q.shape[1])
+        lo, hi = self.joint_limits(g)
+        per = self.unbounded_joints(g)[free].astype(bool)
+        period = (hi - lo)[free]
+        near = CUSP_NEAR * float(np.min(period))
+
+        def copy_near(point: np.ndarray) -> np.ndarray:
+            # the point's copy nearest to the path on the periodic axes
+            return P.wrap_near(point[free], loop.mean(axis=0), per, period)
+
+        def keep(candidate: np.ndarray) -> bool:
+            c = copy_near(np.asarray(candidate, dtype=float))
+            return P.winding_number(loop, c) != 0 or float(np.min(np.linalg.norm(loop - c, axis=-1))) < near
+
+        value = float(s.joints[fixed])
+        key = ("cusps", self.kind, g, fixed, value)
+        with _CACHE_LOCK:
+            memo = _CUSP_MEMO.setdefault(key, _CuspMemo())
+            _CUSP_MEMO.move_to_end(key)
+            while len(_CUSP_MEMO) > CACHE_SIZE:
+                _CUSP_MEMO.popitem(last=False)
+        with memo.lock:
+            wanted = [c for c in memo.candidates if keep(c)] if memo.candidates is not None else None
+            if wanted is None or any(not _seen(c, memo.tried) for c in wanted):
+                seen: list[np.ndarray] = []
+
+                def refine(candidate: np.ndarray) -> bool:
+                    seen.append(np.array(candidate, dtype=float))
+                    return not _seen(candidate, memo.tried) and keep(candidate)
+
+                found = np.asarray(self.cusps(g, fixed, value, keep=refine), dtype=float)
+                memo.tried.extend([c for c in seen if keep(c) and not _seen(c, memo.tried)])
+                for c in found.reshape(-1, q.shape[1]):  # one cusp may come from two candidates
+                    if all(np.abs(c - k).max() > 1e-6 for k in memo.cusps):
+                        memo.cusps.append(c)
+                memo.candidates = seen
+            cusps = np.array(memo.cusps).reshape(-1, q.shape[1])
+        wound = [c for c in cusps if P.winding_number(loop, copy_near(c)) != 0]
+        return np.array(wound).reshape(-1, q.shape[1])
 
 
 def _close(robot: Robot, a: np.ndarray, b: np.ndarray) -> bool:
@@ -692,6 +733,4 @@ def _same_solution(robot: Robot, naive: PlanResult, e: Endpoint) -> bool:
 
 
 def _replace(r: PlanResult, **changes: Any) -> PlanResult:
-    import dataclasses
-
     return dataclasses.replace(r, **changes)

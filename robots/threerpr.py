@@ -242,9 +242,18 @@ class ThreeRPR(
         values = np.linspace(span / levels, span, levels)
         return K.surface_slices(g.g, 1, values, 81)
 
-    def cusps(self, g: ThreeRPRGeometry, fixed: int, value: float, n: int = 151) -> np.ndarray:
-        """Cusps ``(m, 3)`` (joints; triple FK solutions) of the slice rho_fixed = value."""
-        return K.cusps(g.g, fixed, value, K.slice_curves(g.g, fixed, value, n))[0]
+    def cusps(
+        self,
+        g: ThreeRPRGeometry,
+        fixed: int,
+        value: float,
+        n: int = 151,
+        keep: Callable[[np.ndarray], bool] | None = None,
+    ) -> np.ndarray:
+        """Cusps ``(m, 3)`` (joints; triple FK solutions) of the slice rho_fixed = value;
+        ``keep(joints)`` picks the candidates worth refining (a planner asks only for the
+        ones its path may wind around)."""
+        return K.cusps(g.g, fixed, value, K.slice_curves(g.g, fixed, value, n), keep)[0]
 
     def analytic_overlays(self, g: ThreeRPRGeometry, fixed: int, value: float) -> AnalyticOverlays:
         """Flat designs only: the gamma-curves (3.44), (3.47) as joint polylines ``(k, 3)``

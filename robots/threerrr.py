@@ -177,9 +177,18 @@ class ThreeRRR(
 
     # -- data of the 3RRR lab panels -----------------------------------------------------
 
-    def cusps(self, g: ThreeRRRGeometry, fixed: int, value: float, n: int = 81) -> np.ndarray:
-        """Verified cusps ``(m, 3)`` (joints) of the slice alpha_fixed = value."""
-        return K.cusps(g.g, fixed, value, K.slice_curves(g.g, fixed, value, n))[0]
+    def cusps(
+        self,
+        g: ThreeRRRGeometry,
+        fixed: int,
+        value: float,
+        n: int = 81,
+        keep: Callable[[np.ndarray], bool] | None = None,
+    ) -> np.ndarray:
+        """Verified cusps ``(m, 3)`` (joints) of the slice alpha_fixed = value;
+        ``keep(joints)`` picks the candidates worth refining (a planner asks only for the
+        ones its path may wind around)."""
+        return K.cusps(g.g, fixed, value, K.slice_curves(g.g, fixed, value, n), keep)[0]
 
     def cusp_path(
         self, g: ThreeRRRGeometry, cusp: np.ndarray, fixed: int, radius: float = 0.03, steps: int = 2000

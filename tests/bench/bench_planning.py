@@ -8,7 +8,8 @@ Per robot, for the fig. 4.12-like cases of tests/robots/test_robot_planning.py:
 - the lattice FK alone and the A* kernel alone;
 - the naive path's unassemblable fraction and the A* path's min |det J| (dimensionless).
 Target: <= 0.5 s for the 5R on its 256^2 lattice. Then the nonsingular mode changes around
-a cusp (3RPR, 3RRR slices).
+a cusp (3RPR, 3RRR slices), and the lattice FK of the 3RPR with the compiled and the numpy
+Newton polish of the three-circle FK. The smoothed length and the lattice one are printed.
 """
 
 from __future__ import annotations
@@ -76,6 +77,32 @@ def main(repeats: int = 5) -> None:
     print(f"load: {os.getloadavg()[0]:.2f} (1-min average), {os.cpu_count()} cores")
     for case in CASES:
         bench_case(case, repeats)
+    bench_circle_newton(repeats)
+
+
+def bench_circle_newton(repeats: int) -> None:
+    """The 3RPR slice lattice's FK with the compiled Newton polish and with its numpy
+    reference, interleaved (a ratio that survives a loaded machine)."""
+    from kinematics import threerpr as K
+
+    r = robots.get("3rpr")
+    g = r.geometry(CASES[3][1])
+    lat = r._lattice(g, 0, None)
+    q = np.empty((lat.size, 3))
+    q[:, 0], q[:, 1:] = 0.4, lat.points()
+    compiled = K._newton
+    fast, slow = [], []
+    for _ in range(repeats):
+        for impl, times in ((compiled, fast), (K._newton_reference, slow)):
+            K._newton = impl  # type: ignore[assignment]
+            t = time.perf_counter()
+            r.fk(g, q)
+            times.append(time.perf_counter() - t)
+    K._newton = compiled  # type: ignore[assignment]
+    print(
+        f"3rpr lattice FK {lat.size} cells: compiled Newton {statistics.median(fast):.3f} s, "
+        f"numpy Newton {statistics.median(slow):.3f} s"
+    )
 
 
 def bench_case(case: tuple, repeats: int) -> None:
@@ -88,7 +115,7 @@ def bench_case(case: tuple, repeats: int) -> None:
 
     def cold() -> RP.PlanResult:
         RP._CACHE.clear()
-        RP._CUSP_CACHE.clear()
+        RP._CUSP_MEMO.clear()
         return r.plan(g, s, e, allow_mode_change=change)
 
     t_cold, res = _median(cold, 3 if kind in ("3rrr", "3rpr") else repeats)
@@ -124,7 +151,8 @@ def bench_case(case: tuple, repeats: int) -> None:
     print(
         f"{label:24s} lattice {cells:9s} cold {t_cold:6.3f} s  warm {t_warm:6.3f} s  "
         f"(lattice FK {t_fk:6.3f} s, A* {t_astar * 1e3:6.1f} ms, {res.nodes_expanded} nodes)  "
-        f"feasible {res.feasible}  min|det| {res.min_det:.3f} (clearance {res.clearance})  "
+        f"feasible {res.feasible}  length {res.raw_length:.3f} -> {res.length:.3f}  "
+        f"min|det| {res.min_det:.3f} (clearance {res.clearance})  "
         f"naive unassemblable {100 * naive.unassemblable_fraction:.1f} %  feasible {naive.feasible}"
         + (f"  cusps {len(res.cusps)}" if change == "nonsingular" else "")
     )
