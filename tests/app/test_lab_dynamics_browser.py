@@ -79,3 +79,43 @@ def test_outside_reference_reflects_at_the_locus(open_lab, viewport):
     inside = np.array([0.6, -2.4])
     assert click_world(tab, board_world(joints, inside), lambda: np.allclose(s.q, inside, atol=0.05))
     assert wait_for(lambda: panel.sim is None)  # moving the robot resets the simulation
+
+
+#: a 3-joint robot's start (its home) and a step reference where it cannot be assembled
+#: (the cases of tests/robots/test_robot_dynamics.py)
+THREE_JOINT = {
+    "3rrr": np.array([1.77776287, -2.39077509, 1.07944206]),
+    "delta": np.array([-2.603, -1.654, 0.5]),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(THREE_JOINT))
+def test_a_3_joint_robot_reflects_at_its_singularity(open_lab, kind):
+    """The Dynamics tab of the 3RRR and the Delta: the board of the first two joints (the
+    third joint's reference is a slider), a reference clicked where the robot cannot be
+    assembled, reflections with the mode colour changing, three effort series."""
+    tab = open_lab(kind, viewport=(1400, 900))
+    page, s = tab.page, tab.s
+    panel = _panel(s)
+    board = s.boards["dynamics"]
+    assert board.title == "Dynamics: joint space" and "joints" not in s.boards
+    choose_view(tab, board.title)
+    assert wait_for(lambda: "curve/sing-parallel" in board._nodes)  # the slice's singularities
+    page.get_by_role("tab", name="Dynamics").click()
+    outside = THREE_JOINT[kind]
+    set_slider(page, f"reference {s.robot.joint_names[2]} [rad]", float(outside[2]))
+    assert wait_for(lambda: abs(panel.third.value - outside[2]) < 1e-6)
+    page.get_by_role("button", name="Start").click()
+    assert wait_for(lambda: panel.sim is not None and panel._running.is_set(), 30)
+    assert click_world(
+        tab, board_world(board, outside[:2]), lambda: np.allclose(panel.sim.reference, outside, atol=0.05)
+    )
+    assert wait_for(lambda: panel.reflections >= 2, 120)
+    page.get_by_role("button", name="Pause").click()
+    assert wait_for(lambda: not panel._running.is_set(), 10)
+    trail = board._nodes["curve/dyn-trail"]
+    colors = {tuple(int(c) for c in rgb) for rgb in np.asarray(trail.colors).reshape(-1, 3)}
+    assert set(MODE_COLORS) <= colors
+    assert len(panel.plot.data) == 4 and len(panel.plot.data[3]) > 10
+    assert panel.mode_button.color == MODE_BUTTON[panel.sim.model.mode(panel.sim.q)]
+    assert np.allclose(drawn_robot(s), expected_robot(s), atol=1e-6)

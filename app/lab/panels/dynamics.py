@@ -1,9 +1,14 @@
 """Dynamics tab (PaRoLa 4.4.7, fig. 4.14): the robot under PID (or computed-torque) control
-with its rigid-body dynamics, animated in real time.
+with its rigid-body dynamics, animated in real time, for every robot with a dynamic model
+(5R, 3RRR, Delta).
 
 **Start** runs the simulation from the FK tab's joints and assembly mode; clicks in the joint
 space then set step references (the joint plane's own click-to-FK is handed back on
-**Pause**). With a controller of the robot connected (``--hardware``) and the lease taken
+**Pause**). A 2-joint robot uses its joint plane; a 3-joint one gets a board of its first two
+joints with the singularity locus of the slice at the start's third joint (the trajectory is
+drawn projected on it), and the third joint's reference is a slider.
+
+With a controller of the robot connected (``--hardware``) and the lease taken
 in the Real robot tab, the references can also be sent to the real robot, whose measured
 joints are drawn over the simulated trajectory. The joint trajectory is drawn over the
 singularity locus in the colour of its assembly mode (the sign of det J), so every
@@ -26,11 +31,13 @@ import numpy as np
 import viser
 import viser.uplot as uplot
 
+from app.lab.panels.blocks import SING_COLORS, SING_KEY
 from kinematics import FieldError
 from kinematics.dynamics import Gains, Simulation, Trajectory
 from robots import dynamics, field_message
 
 if TYPE_CHECKING:
+    from app.lab.boards import Board
     from app.lab.session import Session
 
 #: trajectory colour per assembly-mode label (0: det J > 0) and the mode button's colour
@@ -49,20 +56,28 @@ FPS_WITH_ROBOT = 5.0
 SAMPLE_EVERY = 10
 #: trajectory samples kept for the joint-plane trail and the effort chart
 TRAIL = 1500
-#: the inertial parameters offered as number boxes (the others keep their defaults)
-EDITABLE = ("m1", "m2", "m3", "m4", "mP", "b", "b_passive")
+#: the inertial parameters offered as number boxes, per kind (the others keep their
+#: defaults); kinds not listed offer every parameter but gravity
+EDITABLE = {"5r": ("m1", "m2", "m3", "m4", "mP", "b", "b_passive")}
 GRAVITY = 9.81
+#: a 3-joint robot's board and third-joint slider: one turn of each revolute joint (the
+#: dynamics knows no joint limits; the Delta's singularities lie outside its limits)
+JOINT_RANGE = (-np.pi, np.pi)
+#: colours of the actuator-effort series, one per actuated joint
+EFFORT_COLORS = ("#2860c8", "#e07814", "#2a9d5c")
 
 
 class DynamicsPanel:
     @staticmethod
     def applies(robot: object) -> bool:
-        # the references are clicked in the joint plane of a 2-DOF robot
-        return dynamics.has_dynamics(robot) and len(getattr(robot, "joint_names", ())) == 2  # type: ignore[arg-type]
+        # the references are clicked in a plane of two actuated joints
+        return dynamics.has_dynamics(robot) and len(getattr(robot, "joint_names", ())) in (2, 3)  # type: ignore[arg-type]
 
     def __init__(self, session: Session) -> None:
         self.s = session
-        self.board = session.boards["joints"]
+        names = session.robot.joint_names
+        self.n = len(names)
+        self.board = session.boards["joints"] if self.n == 2 else self._slice_board()
         self.sim: Simulation | None = None
         self.reflections = 0
         self._lock = threading.Lock()
@@ -70,12 +85,14 @@ class DynamicsPanel:
         self._closed = threading.Event()
         self._driving = False  #: True while this panel moves the session's joints
         self._saved_click: Callable[[np.ndarray], None] | None = None
-        self._trail: deque[tuple[float, float, float, int, float, float]] = deque(maxlen=TRAIL)
+        #: (t, theta_1..n, mode, tau_1..n) per trajectory sample
+        self._trail: deque[tuple[float, ...]] = deque(maxlen=TRAIL)
         self._measured: deque[np.ndarray] = deque(maxlen=TRAIL)
         self._frame_times: deque[float] = deque(maxlen=31)
         self._frames = 0
         defaults = dynamics.inertia(session.robot)
         fields = dynamics.inertia_fields(session.robot)
+        editable = EDITABLE.get(session.robot.kind, tuple(f for f in fields if f != "g"))
         gui = session.client.gui
         with session.tabs.add_tab("Dynamics"):
             gui.add_markdown(
@@ -101,8 +118,20 @@ class DynamicsPanel:
             self.ki = gui.add_slider("ki", 0.0, 50.0, 0.5, 0.0, hint="integral gain (torque per rad s)")
             self.kd = gui.add_slider("kd", 0.0, 50.0, 0.1, 5.0, hint="derivative gain (torque per rad/s)")
             self.tau_max = gui.add_slider("tau_max", 0.5, 100.0, 0.5, 20.0, hint="actuator saturation")
+            self.third: viser.GuiInputHandle[float] | None = None
+            if self.n == 3:
+                spec = session.robot.joint_specs(session.g)[2]
+                self.third = gui.add_slider(
+                    f"reference {spec.name} [{spec.unit}]",
+                    *JOINT_RANGE,
+                    0.01,
+                    float(np.clip(session.q[2], *JOINT_RANGE)),
+                    hint="the third joint's step reference (the first two: click the board)",
+                )
+                self.third.on_update(lambda _e: self._third_moved())
             with gui.add_folder("Masses, friction, gravity", expand_by_default=False):
-                self.gravity = gui.add_checkbox(f"Gravity (-y, {GRAVITY} u/s^2)", False)
+                unit = fields["g"]["unit"]
+                self.gravity = gui.add_checkbox(f"Gravity ({GRAVITY} {unit}; {fields['g']['doc']})", False)
                 self.numbers = {
                     name: gui.add_number(
                         f"{name} [{fields[name]['unit']}]",
@@ -111,17 +140,19 @@ class DynamicsPanel:
                         step=0.01,
                         hint=fields[name]["doc"],
                     )
-                    for name in EDITABLE
+                    for name in editable
                 }
-            names = session.robot.joint_names
+            unit = "kg u^2/s^2" if session.robot.kind == "5r" else "N m"
             self.plot = gui.add_uplot(
-                (np.zeros(2), np.zeros(2), np.zeros(2)),
+                tuple(np.zeros(2) for _ in range(self.n + 1)),
                 (
                     uplot.Series(label="t [s]"),
-                    uplot.Series(label=f"tau {names[0]}", stroke="#2860c8", width=2),
-                    uplot.Series(label=f"tau {names[1]}", stroke="#e07814", width=2),
+                    *(
+                        uplot.Series(label=f"tau {name}", stroke=EFFORT_COLORS[i], width=2)
+                        for i, name in enumerate(names)
+                    ),
                 ),
-                title="Actuator effort [kg u^2/s^2]",
+                title=f"Actuator effort [{unit}]",
                 aspect=1.6,
             )
         self.run_button.on_click(lambda _e: self.pause() if self._running.is_set() else self.start())
@@ -153,6 +184,37 @@ class DynamicsPanel:
         )
         self._thread: threading.Thread | None = None  #: the animation, started by Start
         session.on_change(self.update)
+
+    # ------------------------------------------------------------------ the joint board
+
+    def _slice_board(self) -> Board:
+        """A 3-joint robot's board: its first two joints, the third fixed at the start's."""
+        specs = self.s.robot.joint_specs(self.s.g)
+        board = self.s.board(
+            "dynamics",
+            xrange=JOINT_RANGE,
+            yrange=JOINT_RANGE,
+            title="Dynamics: joint space",
+            xlabel=f"{specs[0].name} [{specs[0].unit}]",
+            ylabel=f"{specs[1].name} [{specs[1].unit}]",
+        )
+        board.key([(f"{text} ({specs[2].name} fixed)", rgb, kind) for text, rgb, kind in SING_KEY])
+        self._draw_slice(board)
+        return board
+
+    def _draw_slice(self, board: Board) -> None:
+        """The singularity locus of the slice at the FK tab's third joint (where a run starts)."""
+        s = self.s
+        name, value = s.robot.joint_names[2], float(s.q[2])
+        self._slice_at = value  #: the third joint's value of the drawn slice
+        try:
+            curves = s.robot.singularities(s.g, fixed=name, value=value)
+        except FieldError as exc:
+            s.notify(f"No singularity slice here: {field_message(exc)}")
+            curves = []
+        for kind, color in SING_COLORS.items():
+            lines = [c.joints[:, :2] for c in curves if c.type == kind]
+            board.curves(f"sing-{kind}", lines, color, thickness=0.006)
 
     # ------------------------------------------------------------------ controls
 
@@ -212,7 +274,7 @@ class DynamicsPanel:
                 self._trail.clear()
             if self.sim is None:
                 return
-            self.board.marker("dyn-ref", self.sim.reference, REFERENCE_COLOR, radius=0.018)
+            self.board.marker("dyn-ref", self.sim.reference[:2], REFERENCE_COLOR, radius=0.018)
         self._saved_click = self.board.on_click(self.set_reference)
         self.run_button.label, self.run_button.icon = "Pause", viser.Icon.PLAYER_PAUSE
         self._running.set()
@@ -240,14 +302,26 @@ class DynamicsPanel:
         self.info.content = ""
 
     def set_reference(self, uv: np.ndarray) -> None:
-        """A step reference for the actuated joints (a click in the joint space)."""
+        """A step reference for the actuated joints (a click in the joint space; a 3-joint
+        robot's third joint from its slider)."""
+        ref = np.asarray(uv, dtype=float)
+        if self.third is not None:
+            ref = np.array([ref[0], ref[1], float(self.third.value)])
         with self._lock:
             if self.sim is None:
                 return
-            self.sim.set_reference(np.asarray(uv, dtype=float))
-        self.board.marker("dyn-ref", uv, REFERENCE_COLOR, radius=0.018)
+            self.sim.set_reference(ref)
+        self.board.marker("dyn-ref", ref[:2], REFERENCE_COLOR, radius=0.018)
         if self.real is not None and self.to_robot.value:
-            self.real.send_joints(np.asarray(uv, dtype=float))  # type: ignore[attr-defined]
+            self.real.send_joints(ref)  # type: ignore[attr-defined]
+
+    def _third_moved(self) -> None:
+        """The third joint's slider: the running simulation aims at the new value."""
+        with self._lock:
+            sim = self.sim
+            ref = None if sim is None else np.array(sim.reference, dtype=float)
+        if ref is not None and self._running.is_set():
+            self.set_reference(ref[:2])
 
     # ------------------------------------------------------------------ animation
 
@@ -281,9 +355,7 @@ class DynamicsPanel:
         self._frame_times.append(time.perf_counter())
         self._frames += 1
         for k in range(1, len(tr.t)):
-            self._trail.append(
-                (tr.t[k], tr.theta[k, 0], tr.theta[k, 1], int(tr.mode[k]), tr.tau[k, 0], tr.tau[k, 1])
-            )
+            self._trail.append((tr.t[k], *tr.theta[k], int(tr.mode[k]), *tr.tau[k]))
         self._driving = True
         try:
             self.s.set_joints(tr.theta[-1], pose_hint=tr.pose[-1])
@@ -292,14 +364,15 @@ class DynamicsPanel:
         if self.real is not None and self.to_robot.value:
             m = self.real.measured()  # type: ignore[attr-defined]
             if m is not None:
-                self._measured.append((m + np.pi) % (2 * np.pi) - np.pi)
+                self._measured.append(((m + np.pi) % (2 * np.pi) - np.pi)[:2])
         self._draw(int(tr.mode[-1]), float(tr.det_j[-1]), t_now)
         return tr
 
     def _draw(self, mode: int, det_j: float, t_now: float) -> None:
-        trail = np.array(self._trail, dtype=float).reshape(-1, 6)
+        n = self.n
+        trail = np.array(self._trail, dtype=float).reshape(-1, 2 * n + 2)
         if len(trail) >= 2:
-            theta, modes = trail[:, 1:3], trail[:, 3].astype(int)
+            theta, modes = trail[:, 1:3], trail[:, n + 1].astype(int)
             jump = np.abs(np.diff(theta, axis=0)).max(axis=1) > np.pi  # wrapped around the torus
             change = np.diff(modes) != 0
             lines, colors = [], []
@@ -316,7 +389,7 @@ class DynamicsPanel:
         if self.mode_button.label != label:
             self.mode_button.label, self.mode_button.color = label, MODE_BUTTON[mode]
         if self._frames % 3 == 0 and len(trail) >= 2:
-            self.plot.data = (trail[:, 0], trail[:, 4], trail[:, 5])
+            self.plot.data = (trail[:, 0], *(trail[:, n + 2 + i] for i in range(n)))
             times = self._frame_times
             fps = (
                 (len(times) - 1) / (times[-1] - times[0]) if len(times) > 1 and times[-1] > times[0] else 0.0
@@ -339,6 +412,9 @@ class DynamicsPanel:
             return
         if "geometry" in changed or "q" in changed or "selection" in changed:
             self.reset()  # the student moved the robot: the next Start begins there
+            if self.third is not None and ("geometry" in changed or self._slice_at != float(self.s.q[2])):
+                self.third.value = float(np.clip(self.s.q[2], *JOINT_RANGE))
+                self._draw_slice(self.board)
 
     def close(self) -> None:
         self._closed.set()
