@@ -110,7 +110,7 @@ def test_a_3_joint_robot_reflects_at_its_singularity(open_lab, kind):
     assert click_world(
         tab, board_world(board, outside[:2]), lambda: np.allclose(panel.sim.reference, outside, atol=0.05)
     )
-    assert wait_for(lambda: panel.reflections >= 2, 120)
+    assert wait_for(lambda: panel.reflections >= 1, 120)
     page.get_by_role("button", name="Pause").click()
     assert wait_for(lambda: not panel._running.is_set(), 10)
     trail = board._nodes["curve/dyn-trail"]

@@ -5,8 +5,8 @@ with its rigid-body dynamics, animated in real time, for every robot with a dyna
 **Start** runs the simulation from the FK tab's joints and assembly mode; clicks in the joint
 space then set step references (the joint plane's own click-to-FK is handed back on
 **Pause**). A 2-joint robot uses its joint plane; a 3-joint one gets a board of its first two
-joints with the singularity locus of the slice at the start's third joint (the trajectory is
-drawn projected on it), and the third joint's reference is a slider.
+joints with the singularity locus of the slice at the third joint's reference (a slider; the
+trajectory is drawn projected on the slice).
 
 With a controller of the robot connected (``--hardware``) and the lease taken
 in the Real robot tab, the references can also be sent to the real robot, whose measured
@@ -77,6 +77,7 @@ class DynamicsPanel:
         self.s = session
         names = session.robot.joint_names
         self.n = len(names)
+        self._slice_at = float("nan")  #: the third joint's value of the drawn slice (3 joints)
         self.board = session.boards["joints"] if self.n == 2 else self._slice_board()
         self.sim: Simulation | None = None
         self.reflections = 0
@@ -198,15 +199,17 @@ class DynamicsPanel:
             xlabel=f"{specs[0].name} [{specs[0].unit}]",
             ylabel=f"{specs[1].name} [{specs[1].unit}]",
         )
-        board.key([(f"{text} ({specs[2].name} fixed)", rgb, kind) for text, rgb, kind in SING_KEY])
+        board.key([(f"{text} ({specs[2].name} = reference)", rgb, kind) for text, rgb, kind in SING_KEY])
         self._draw_slice(board)
         return board
 
-    def _draw_slice(self, board: Board) -> None:
-        """The singularity locus of the slice at the FK tab's third joint (where a run starts)."""
+    def _draw_slice(self, board: Board, value: float | None = None) -> None:
+        """The singularity locus of the slice at the third joint's ``value`` (default: the
+        FK tab's, where a run starts; a new reference redraws it at the reference's)."""
         s = self.s
-        name, value = s.robot.joint_names[2], float(s.q[2])
-        self._slice_at = value  #: the third joint's value of the drawn slice
+        name = s.robot.joint_names[2]
+        value = float(s.q[2]) if value is None else float(value)
+        self._slice_at = value
         try:
             curves = s.robot.singularities(s.g, fixed=name, value=value)
         except FieldError as exc:
@@ -316,7 +319,10 @@ class DynamicsPanel:
             self.real.send_joints(ref)  # type: ignore[attr-defined]
 
     def _third_moved(self) -> None:
-        """The third joint's slider: the running simulation aims at the new value."""
+        """The third joint's slider: the board shows the slice at the new value, and the
+        running simulation aims at it."""
+        if self.third is not None and self._slice_at != float(self.third.value):
+            self._draw_slice(self.board, float(self.third.value))
         with self._lock:
             sim = self.sim
             ref = None if sim is None else np.array(sim.reference, dtype=float)
