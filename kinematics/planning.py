@@ -388,6 +388,19 @@ def shortcut(count: int, segment_ok: Callable[[int, int], bool]) -> list[int]:
     return kept
 
 
+def arc_length_samples(path: np.ndarray, count: int) -> np.ndarray:
+    """Indices ``(count,)`` of the vertices of ``path (k, d)`` nearest (from above) to
+    ``count`` points evenly spaced in length along it, first and last vertex included (an
+    animation at constant joint speed); ``[0]`` for a path of no length."""
+    if len(path) < 2:
+        return np.zeros(1, dtype=np.int64)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=-1))])
+    if s[-1] <= 0:
+        return np.zeros(1, dtype=np.int64)
+    at = np.linspace(0.0, s[-1], max(int(count), 2))
+    return np.clip(np.searchsorted(s, at * (1 - 1e-12)), 0, len(path) - 1).astype(np.int64)
+
+
 def path_length(path: np.ndarray) -> float:
     """Joint-space length of the polyline ``path (k, d)``."""
     return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=-1)))

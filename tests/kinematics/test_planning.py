@@ -147,3 +147,17 @@ def test_densify_indexed_keeps_every_vertex():
     lat = P.Lattice(np.array([-np.pi, 0.0]), np.array([np.pi, 1.0]), (16, 5), np.array([True, False]))
     q = np.array([[np.pi - 0.01, 0.5], [-3.0, 2.0], [0.3, -1.0]])
     assert lat.nearest_many(q).tolist() == [lat.nearest(x) for x in q]
+
+
+def test_arc_length_samples_are_even_in_length():
+    # a path sampled finely on its first half and coarsely on its second
+    path = np.concatenate(
+        [np.linspace([0.0, 0.0], [1.0, 0.0], 101), np.linspace([1.0, 0.0], [1.0, 1.0], 11)[1:]]
+    )
+    idx = P.arc_length_samples(path, 21)
+    assert idx[0] == 0 and idx[-1] == len(path) - 1 and np.all(np.diff(idx) >= 0)
+    pos = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=-1))])[idx]
+    assert np.allclose(pos, np.linspace(0, 2, 21), atol=0.1 + 1e-9)  # within one coarse step
+    assert np.sum(idx <= 100) == 11  # half the frames on the first (dense) half
+    assert P.arc_length_samples(path[:1], 5).tolist() == [0]
+    assert P.arc_length_samples(np.zeros((4, 2)), 5).tolist() == [0]

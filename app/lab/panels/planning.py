@@ -16,6 +16,7 @@ No maths here: every path and map comes from ``session.robot``.
 from __future__ import annotations
 
 import threading
+import time
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -23,6 +24,7 @@ import viser
 
 from app.lab.guard import set_progress
 from app.lab.panels.blocks import CUSP_COLOR, SING_COLORS, Worker
+from kinematics.planning import arc_length_samples
 from robots import EndpointSpec, PlanningRobot, PlanResult
 from robots._planning import CuspRobot
 
@@ -37,6 +39,9 @@ START = (20, 140, 60)
 GOAL = (150, 40, 170)
 #: cells per axis of the drawn forbidden region (the planner's lattice may be finer)
 DRAWN_CELLS = 96
+#: playback: every path plays in PLAY_SECONDS at PLAY_FPS frames per second
+PLAY_SECONDS = 8.0
+PLAY_FPS = 30.0
 
 
 class PlanningPanel:
@@ -112,6 +117,7 @@ class PlanningPanel:
         self._stop = threading.Event()
         self.stop.on_click(lambda _e: self._stop.set())
         self._player: threading.Thread | None = None
+        self.play_fps = 0.0  #: frames per second of the last playback (measured)
         self._goal_handle: viser.TransformControlsHandle | None = None
         self._traces: dict[str, viser.LineSegmentsHandle] = {}
         if n == 2 and robot.ee_frame(session.g, np.real(session.x)) is not None:
@@ -364,18 +370,29 @@ class PlanningPanel:
             if res is None or not res.joints.size:
                 s.notify("No path to play.")
                 return
-            frames = np.linspace(0, len(res.joints) - 1, min(len(res.joints), 240)).astype(int)
+            frames = arc_length_samples(res.joints, round(PLAY_SECONDS * PLAY_FPS))
             names = {p.name for p in self.robot.scene(s.g, s.q, np.real(s.x))}
-            for k, i in enumerate(frames):
-                if self._stop.is_set():
-                    break
+            t0 = time.perf_counter()
+            shown, k = 0, 0
+            while k < len(frames) and not self._stop.is_set():
+                i = frames[k]
                 s.mode = "FK"
                 s.set_joints(
                     self.robot.wrap_joints(s.g, res.joints[i]), pose_hint=res.pose[i].astype(complex)
                 )
                 s.set_highlight(set() if res.real[i] else names)
                 set_progress(self.progress, 100.0 * (k + 1) / len(frames))
-                self._stop.wait(8.0 / len(frames))
+                shown += 1
+                # wall-clock pacing: the next frame is due at (k + 1) / fps; a late frame skips
+                # ahead, so the path always plays in PLAY_SECONDS
+                now = time.perf_counter() - t0
+                k = max(k + 1, int(now * PLAY_FPS))
+                if k < len(frames):
+                    self._stop.wait(max(0.0, k / PLAY_FPS - now))
+            elapsed = time.perf_counter() - t0
+            self.play_fps = shown / elapsed if elapsed > 0 else 0.0
+            text = self.result.content.split("\n\nPlayback:")[0]
+            self.result.content = f"{text}\n\nPlayback: {shown} frames, {self.play_fps:.0f} fps"
         except Exception as exc:  # a FieldError from the robot: tell the student
             s.notify(f"Playback stopped: {exc}")
         finally:
