@@ -31,6 +31,7 @@ import numpy as np
 import viser
 import viser.uplot as uplot
 
+from app.lab.guard import set_value
 from app.lab.panels.blocks import SING_COLORS, SING_KEY
 from kinematics import FieldError
 from kinematics.dynamics import Gains, Simulation, Trajectory
@@ -78,6 +79,8 @@ class DynamicsPanel:
         names = session.robot.joint_names
         self.n = len(names)
         self._slice_at = float("nan")  #: the third joint's value of the drawn slice (3 joints)
+        self._stale = False  #: the FK tab's joints moved since the slice was drawn
+        self._syncing = False  #: the panel itself is setting the third joint's slider
         self.board = session.boards["joints"] if self.n == 2 else self._slice_board()
         self.sim: Simulation | None = None
         self.reflections = 0
@@ -119,7 +122,7 @@ class DynamicsPanel:
             self.ki = gui.add_slider("ki", 0.0, 50.0, 0.5, 0.0, hint="integral gain (torque per rad s)")
             self.kd = gui.add_slider("kd", 0.0, 50.0, 0.1, 5.0, hint="derivative gain (torque per rad/s)")
             self.tau_max = gui.add_slider("tau_max", 0.5, 100.0, 0.5, 20.0, hint="actuator saturation")
-            self.third: viser.GuiInputHandle[float] | None = None
+            self.third: viser.GuiSliderHandle[float] | None = None
             if self.n == 3:
                 spec = session.robot.joint_specs(session.g)[2]
                 self.third = gui.add_slider(
@@ -270,6 +273,14 @@ class DynamicsPanel:
             return None
 
     def start(self) -> None:
+        if self.third is not None and self._stale:  # the FK tab moved: slider and slice follow
+            self._stale = False
+            self._syncing = True
+            try:
+                set_value(self.third, float(np.clip(self.s.q[2], *JOINT_RANGE)))
+            finally:
+                self._syncing = False
+            self._draw_slice(self.board, float(self.third.value))
         with self._lock:
             if self.sim is None:
                 self.sim = self._build()
@@ -321,6 +332,9 @@ class DynamicsPanel:
     def _third_moved(self) -> None:
         """The third joint's slider: the board shows the slice at the new value, and the
         running simulation aims at it."""
+        if self._syncing:
+            return
+        self._stale = False  # the student's reference wins over the FK tab's joint
         if self.third is not None and self._slice_at != float(self.third.value):
             self._draw_slice(self.board, float(self.third.value))
         with self._lock:
@@ -418,9 +432,9 @@ class DynamicsPanel:
             return
         if "geometry" in changed or "q" in changed or "selection" in changed:
             self.reset()  # the student moved the robot: the next Start begins there
-            if self.third is not None and ("geometry" in changed or self._slice_at != float(self.s.q[2])):
-                self.third.value = float(np.clip(self.s.q[2], *JOINT_RANGE))
-                self._draw_slice(self.board)
+            # no slice computed here (the Planning tab's playback moves q 30 times a second):
+            # the next Start brings the slider and the slice to the FK tab's third joint
+            self._stale = self.third is not None
 
     def close(self) -> None:
         self._closed.set()
