@@ -80,6 +80,8 @@ class Board:
         self.size = float(size)
         self.title, self.xlabel, self.ylabel = title, xlabel, ylabel
         self.equal = equal
+        #: shown in the "All" view (a board that only a running tool fills may opt out)
+        self.in_all = True
         self.key_entries: list[KeyEntry] = []
         self.key_columns = 2  # one under a narrow plot (the layout decides)
         self._px = 0.003 * self.size  # world units per screen pixel (set by ``place``)

@@ -203,6 +203,7 @@ class DynamicsPanel:
             ylabel=f"{specs[1].name} [{specs[1].unit}]",
         )
         board.key([(f"{text} ({specs[2].name} = reference)", rgb, kind) for text, rgb, kind in SING_KEY])
+        board.in_all = False  # empty until a run: its own view, not a seventh plot in "All"
         self._draw_slice(board)
         return board
 

@@ -66,7 +66,7 @@ class Views(SessionState):
     def view_boards(self, view: str) -> list[Board]:
         """The boards that ``view`` shows beside the robot."""
         if view == "All":
-            return list(self.boards.values())
+            return [b for b in self.boards.values() if b.in_all]
         return [b for b in self.boards.values() if b.title == view]
 
     def view_layout(self, view: str, vp: layout.Viewport | None = None) -> layout.ViewLayout:
