@@ -18,6 +18,12 @@ cusp (thesis 3.2, 3.4.2): ``allow_mode_change="nonsingular"`` asks for it. That 
 in a slice of the joint space (one joint ``fixed``, where the cusps are points) and reports
 the cusps the closed path winds around.
 
+The A* path is a staircase on the lattice; it is then shortened by string-pulling in the
+joint space (:func:`kinematics.planning.shortcut`): a chord between two of its vertices
+replaces the steps between them only if, sampled at a third of the cell, the tracked FK
+solution stays real, in the same assembly mode, with |det J_pose| >= ``clearance``, inside
+the limits and free of collisions, and arrives in the solution the path had there.
+
 Every returned path is checked densely: the FK is tracked along it (thesis 3.2.1) from the
 start's solution, and ``min_det``, ``real`` and ``feasible`` come from that tracking, not
 from the lattice. If the lattice path dips below the clearance between two cells, the search
@@ -26,11 +32,12 @@ is repeated with a larger margin.
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 import time
 from abc import abstractmethod
 from collections import OrderedDict
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal, Protocol, runtime_checkable
 
@@ -55,13 +62,17 @@ GRID_RANGE_3D = (8, 64)
 MARGINS = (1.0, 1.5, 2.25, 3.375)
 #: lattices (FK of every cell) kept per process, newest last
 CACHE_SIZE = 6
+#: cusp candidates within this fraction of the joint range from a path are refined
+CUSP_NEAR = 0.05
 
 
 @runtime_checkable
 class CuspRobot(Protocol):
     """A robot whose joint-space slices have cusps (3RPR, 3RRR)."""
 
-    def cusps(self, g: Any, fixed: int, value: float) -> np.ndarray: ...
+    def cusps(
+        self, g: Any, fixed: int, value: float, n: int = ..., keep: Callable[[np.ndarray], bool] | None = None
+    ) -> np.ndarray: ...
 
 
 @dataclass(frozen=True)
@@ -96,7 +107,9 @@ class PlanResult:
     "broken", fig. 4.12c-d); ``cusps (c, n)``: cusps the path winds around (a slice search
     with ``allow_mode_change``); ``mode_changed``: the goal's solution is not the one the
     start's solution becomes along the straight segment. ``reason`` says why there is no
-    path (``joints`` is then empty) or why a naive path is infeasible."""
+    path (``joints`` is then empty) or why a naive path is infeasible. ``raw_length``: the
+    A* lattice path's length before string-pulling (``length`` is after it; equal when the
+    path was not shortened, and for ``naive``)."""
 
     planner: str
     joints: np.ndarray
@@ -116,6 +129,7 @@ class PlanResult:
     start: Endpoint | None
     goal: Endpoint | None
     reason: str | None = None
+    raw_length: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -146,8 +160,26 @@ class PlanningMap:
 
 
 _CACHE: OrderedDict[tuple, ConfigurationGrid] = OrderedDict()
-_CUSP_CACHE: OrderedDict[tuple, np.ndarray] = OrderedDict()
 _CACHE_LOCK = threading.Lock()
+
+
+@dataclass
+class _CuspMemo:
+    """What is known of one slice's cusps: every cusp ``candidate`` (reversal of the sampled
+    singularity curves, None before the first look), the candidates already refined and
+    the cusps they gave."""
+
+    candidates: list[np.ndarray] | None = None
+    tried: list[np.ndarray] = dataclasses.field(default_factory=list)
+    cusps: list[np.ndarray] = dataclasses.field(default_factory=list)
+    lock: threading.Lock = dataclasses.field(default_factory=threading.Lock)
+
+
+_CUSP_MEMO: OrderedDict[tuple, _CuspMemo] = OrderedDict()
+
+
+def _seen(candidate: np.ndarray, tried: list[np.ndarray]) -> bool:
+    return any(np.array_equal(candidate, t) for t in tried)
 
 
 class PlanningRobot(Robot[G]):
@@ -209,8 +241,10 @@ class PlanningRobot(Robot[G]):
         grid: int | None = None,
         allow_mode_change: str = "none",
         fixed: str | None = None,
+        smooth: bool = True,
     ) -> PlanResult:
-        """Plan from ``start`` to ``goal`` (see the module docstring). FieldError on bad
+        """Plan from ``start`` to ``goal`` (see the module docstring). ``smooth``: shorten
+        the A* lattice path by string-pulling (every chord re-checked). FieldError on bad
         options; a missing path is a result with ``reason``, not an error."""
         t0 = time.perf_counter()
         if planner not in PLANNERS:
@@ -239,7 +273,13 @@ class PlanningRobot(Robot[G]):
         naive = self._follow(g, s, e, self._straight(g, s, e, fixed_i), c)
         changed = not _same_solution(self, naive, e)
         if planner == "naive":
-            return _replace(naive, seconds=time.perf_counter() - t0, mode_changed=changed, fixed=empty.fixed)
+            return _replace(
+                naive,
+                seconds=time.perf_counter() - t0,
+                mode_changed=changed,
+                fixed=empty.fixed,
+                raw_length=naive.length,
+            )
         if np.sign(s.det) != np.sign(e.det):
             return _replace(
                 empty,
@@ -255,7 +295,7 @@ class PlanningRobot(Robot[G]):
                 "allow_mode_change='nonsingular' looks for a path around a cusp",
             )
         cg = self.configuration_grid(g, self._lattice(g, fixed_i, grid), fixed_i, s.joints)
-        result = self._search(g, cg, s, e, c)
+        result = self._search(g, cg, s, e, c, smooth)
         if result.reason is None and nonsingular and isinstance(self, CuspRobot) and fixed_i is not None:
             result = _replace(result, cusps=self._encircled(g, result.joints, fixed_i, s))
         return _replace(result, seconds=time.perf_counter() - t0, mode_changed=changed, fixed=empty.fixed)
@@ -434,7 +474,9 @@ class PlanningRobot(Robot[G]):
         n = self.planning_grid if len(free) == 2 else self.planning_grid_3d
         return float(np.min((hi - lo)[free]) / n / 2)
 
-    def _search(self, g: Any, cg: ConfigurationGrid, s: Endpoint, e: Endpoint, c: float) -> PlanResult:
+    def _search(
+        self, g: Any, cg: ConfigurationGrid, s: Endpoint, e: Endpoint, c: float, smooth: bool = True
+    ) -> PlanResult:
         lat = cg.lattice
         free = list(cg.free)
         m = cg.real.shape[1]
@@ -473,10 +515,12 @@ class PlanningRobot(Robot[G]):
             path.append(P.wrap_near(e.joints[free], path[-1], lat.periodic, period))
             full = np.repeat(s.joints[None, :], len(path), axis=0)
             full[:, free] = np.array(path)
-            res = self._follow(g, s, e, P.densify(full, float(lat.step.min()) / 3), c)
-            last = _replace(res, planner="astar", nodes_expanded=expanded)
+            fine = float(lat.step.min()) / 3
+            dense, index = P.densify_indexed(full, fine)
+            res = self._follow(g, s, e, dense, c)
+            last = _replace(res, planner="astar", nodes_expanded=expanded, raw_length=res.length)
             if res.feasible:
-                return last
+                return self._smoothed(g, cg, s, e, c, full, res.pose[index], fine, last) if smooth else last
         if last is not None:
             k = int(np.argmin(np.abs(last.det)))
             near = "start" if k < 0.1 * len(last.det) else "goal" if k > 0.9 * len(last.det) else None
@@ -491,6 +535,77 @@ class PlanningRobot(Robot[G]):
             nodes_expanded=expanded,
             reason="the goal lies in another assembly mode's region: no path from the start keeps "
             "|det J| above the clearance inside the joint limits",
+        )
+
+    def _smoothed(
+        self,
+        g: Any,
+        cg: ConfigurationGrid,
+        s: Endpoint,
+        e: Endpoint,
+        c: float,
+        vertices: np.ndarray,
+        poses: np.ndarray,
+        fine: float,
+        raw: PlanResult,
+    ) -> PlanResult:
+        """The feasible lattice path ``raw`` (its ``vertices (k, n)``, with the tracked
+        ``poses (k, p)`` there) shortened by string-pulling (:func:`kinematics.planning.shortcut`):
+        every chord is checked by :meth:`_chord_ok` at spacing ``fine``, and the whole result
+        once more by :meth:`_follow`; ``raw`` when that check fails."""
+        sgn = int(np.sign(s.det))
+
+        def chord_ok(i: int, j: int) -> bool:
+            return self._chord_ok(g, cg, vertices[i], poses[i], vertices[j], poses[j], sgn, c, fine)
+
+        kept = P.shortcut(len(vertices), chord_ok)
+        if len(kept) == len(vertices):
+            return raw
+        res = self._follow(g, s, e, P.densify(vertices[kept], fine), c)
+        if not res.feasible or res.length >= raw.length:
+            return raw
+        return _replace(res, planner="astar", nodes_expanded=raw.nodes_expanded, raw_length=raw.length)
+
+    def _chord_ok(
+        self,
+        g: Any,
+        cg: ConfigurationGrid,
+        qa: np.ndarray,
+        xa: np.ndarray,
+        qb: np.ndarray,
+        xb: np.ndarray,
+        sgn: int,
+        c: float,
+        fine: float,
+    ) -> bool:
+        """The straight joint segment ``qa -> qb``, sampled at spacing ``fine``, keeps the FK
+        solution ``xa`` of ``qa`` (tracked, thesis 3.2.1) real, inside the limits, free of
+        collisions, with det J_pose of sign ``sgn`` and |det J_pose| >= ``c``, and arrives at
+        the solution ``xb`` of ``qb`` (the same assembly mode as the path it replaces). The
+        lattice rejects most chords first: one sample whose nearest cell has no valid
+        solution of that sign fails without an FK call."""
+        q = P.straight_line(qa, qb, fine)
+        cells = cg.lattice.nearest_many(q[:, list(cg.free)])
+        usable = cg.allowed[cells] & (np.abs(cg.det[cells]) > c) & (np.sign(cg.det[cells]) == sgn)
+        if not usable.any(axis=-1).all():
+            return False
+        fk = self.fk(g, q)
+        angular = np.array(self.pose_angular)
+        feat = tracking.features(fk.pose, angular)
+        x_feat = tracking.features(np.asarray(xa, dtype=complex)[None, :], angular)[0]
+        sol = int(np.argmin(np.where(fk.real[0], np.linalg.norm(feat[0] - x_feat, axis=-1), np.inf)))
+        idx = tracking.track(feat)[:, sol]
+        steps = np.arange(len(q))
+        if not fk.real[steps, idx].all():
+            return False
+        pose_r = np.real(fk.pose[steps, idx]).astype(float)
+        with np.errstate(all="ignore"):
+            det = np.nan_to_num(self.parallel_det(g, q, pose_r))
+        return bool(
+            np.all(det * sgn >= c)
+            and self.within_limits(g, self.wrap_joints(g, q)).all()
+            and not np.any(self.collides(g, q, pose_r))
+            and _close(self, pose_r[-1], xb)
         )
 
     def _follow(self, g: Any, s: Endpoint, e: Endpoint, q: np.ndarray, c: float) -> PlanResult:
@@ -553,35 +668,53 @@ class PlanningRobot(Robot[G]):
         per = self.unbounded_joints(g).astype(bool)
         return np.where(per, lo + np.mod(q - lo, np.where(per, hi - lo, 1.0)), q)
 
-    def _slice_cusps(self, g: Any, fixed: int, value: float) -> np.ndarray:
-        """The robot's cusps of the slice ``fixed = value``, cached like the lattices."""
-        assert isinstance(self, CuspRobot)
-        key = ("cusps", self.kind, g, fixed, value)
-        with _CACHE_LOCK:
-            if key in _CUSP_CACHE:
-                return _CUSP_CACHE[key]
-        cusps = np.asarray(self.cusps(g, fixed, value), dtype=float).reshape(-1, len(self.joint_names))
-        with _CACHE_LOCK:
-            _CUSP_CACHE[key] = cusps
-            while len(_CUSP_CACHE) > CACHE_SIZE:
-                _CUSP_CACHE.popitem(last=False)
-        return cusps
-
     def _encircled(self, g: Any, q: np.ndarray, fixed: int, s: Endpoint) -> np.ndarray:
         """Cusps of the slice joint ``fixed`` = start's value around which the path, closed
-        by the straight segment back to the start, winds."""
-        cusps = self._slice_cusps(g, fixed, float(s.joints[fixed]))
+        by the straight segment back to the start, winds. Only the cusp candidates (the
+        reversals of the sampled singularity curves) that the loop winds around, or that lie
+        within :data:`CUSP_NEAR` of the joint range from it, are refined (the refinement is
+        the costly part); the winding is then decided on the refined cusps."""
+        assert isinstance(self, CuspRobot)
         free = [i for i in range(q.shape[1]) if i != fixed]
         loop = q[:, free]
-        keep = []
-        for cusp in cusps:
-            # the cusp's copy nearest to the path on the periodic axes
-            lo, hi = self.joint_limits(g)
-            per = self.unbounded_joints(g)[free]
-            point = P.wrap_near(cusp[free], loop.mean(axis=0), per, (hi - lo)[free])
-            if P.winding_number(loop, point) != 0:
-                keep.append(cusp)
-        return np.array(keep).reshape(-1, q.shape[1])
+        lo, hi = self.joint_limits(g)
+        per = self.unbounded_joints(g)[free].astype(bool)
+        period = (hi - lo)[free]
+        near = CUSP_NEAR * float(np.min(period))
+
+        def copy_near(point: np.ndarray) -> np.ndarray:
+            # the point's copy nearest to the path on the periodic axes
+            return P.wrap_near(point[free], loop.mean(axis=0), per, period)
+
+        def keep(candidate: np.ndarray) -> bool:
+            c = copy_near(np.asarray(candidate, dtype=float))
+            return P.winding_number(loop, c) != 0 or float(np.min(np.linalg.norm(loop - c, axis=-1))) < near
+
+        value = float(s.joints[fixed])
+        key = ("cusps", self.kind, g, fixed, value)
+        with _CACHE_LOCK:
+            memo = _CUSP_MEMO.setdefault(key, _CuspMemo())
+            _CUSP_MEMO.move_to_end(key)
+            while len(_CUSP_MEMO) > CACHE_SIZE:
+                _CUSP_MEMO.popitem(last=False)
+        with memo.lock:
+            wanted = [c for c in memo.candidates if keep(c)] if memo.candidates is not None else None
+            if wanted is None or any(not _seen(c, memo.tried) for c in wanted):
+                seen: list[np.ndarray] = []
+
+                def refine(candidate: np.ndarray) -> bool:
+                    seen.append(np.array(candidate, dtype=float))
+                    return not _seen(candidate, memo.tried) and keep(candidate)
+
+                found = np.asarray(self.cusps(g, fixed, value, keep=refine), dtype=float)
+                memo.tried.extend([c for c in seen if keep(c) and not _seen(c, memo.tried)])
+                for c in found.reshape(-1, q.shape[1]):  # one cusp may come from two candidates
+                    if all(np.abs(c - k).max() > 1e-6 for k in memo.cusps):
+                        memo.cusps.append(c)
+                memo.candidates = seen
+            cusps = np.array(memo.cusps).reshape(-1, q.shape[1])
+        wound = [c for c in cusps if P.winding_number(loop, copy_near(c)) != 0]
+        return np.array(wound).reshape(-1, q.shape[1])
 
 
 def _close(robot: Robot, a: np.ndarray, b: np.ndarray) -> bool:
@@ -600,6 +733,4 @@ def _same_solution(robot: Robot, naive: PlanResult, e: Endpoint) -> bool:
 
 
 def _replace(r: PlanResult, **changes: Any) -> PlanResult:
-    import dataclasses
-
     return dataclasses.replace(r, **changes)
