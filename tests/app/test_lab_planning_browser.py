@@ -94,6 +94,7 @@ def test_3rrr_nonsingular_mode_change_around_a_cusp(open_lab):
     s.set_joints(q0)
     s.select(int(np.flatnonzero(s.order == 0)[0]))  # the FK solution 0 at q0
     assert wait_for(lambda: s.order[s.selected] == 0)
+    choose_view(tab, panel.board.title)  # the panel plans (and draws) while its board is shown
     page.get_by_role("tab", name="Planning").click()
     page.get_by_role("button", name="Start = current robot").click()
     assert wait_for(lambda: np.allclose(panel.start, q0) and panel.start_mode == 0)
@@ -104,7 +105,6 @@ def test_3rrr_nonsingular_mode_change_around_a_cusp(open_lab):
     astar = panel.astar
     assert astar.feasible and astar.fixed == "alpha1" and len(astar.cusps) == 1
     assert np.allclose(astar.cusps[0], [0.0, 2.5769026, -1.01042453], atol=1e-6)
-    choose_view(tab, panel.board.title)  # the planning board draws once it is shown
     assert wait_for(lambda: "marker/cusp0" in panel.board._nodes)
     cusp = panel.board._nodes["marker/cusp0"]
     assert cusp.visible and tuple(cusp.color) == CUSP_COLOR

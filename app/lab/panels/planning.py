@@ -122,7 +122,8 @@ class PlanningPanel:
         self._traces: dict[str, viser.LineSegmentsHandle] = {}
         if n == 2 and robot.ee_frame(session.g, np.real(session.x)) is not None:
             self._add_goal_handle()
-        self.worker: Worker = Worker(self._plan, lambda e: session.notify(f"Planning: {e}"))
+        # plans while its board is shown (a tab that never opens the Planning view plans nothing)
+        self.worker: Worker = Worker(self._plan, lambda e: session.notify(f"Planning: {e}"), board=self.board)
         self.worker.request()
         session.on_change(self.update)
 
@@ -370,7 +371,9 @@ class PlanningPanel:
             with self._lock:
                 res = self.astar if which == "astar" else self.naive
             if res is None or not res.joints.size:
-                s.notify("No path to play.")
+                s.notify(
+                    "No path to play." if self.board.visible else "Open the planning view: it plans there."
+                )
                 return
             frames = arc_length_samples(res.joints, round(PLAY_SECONDS * PLAY_FPS))
             names = {p.name for p in self.robot.scene(s.g, s.q, np.real(s.x))}
