@@ -143,3 +143,23 @@ def test_a_sweep_across_a_fold_falls_back_to_the_complete_fk(stewart_tab):
     assert s.track_stats.gave_up > gave_up_before  # the fold was not crossed by the shortcut
     assert s.track_stats.disagreed == 0
     assert not s.fk.real[s.order[s.selected]]  # beyond the fold the displayed mode is complex
+
+
+def test_a_typed_pose_near_the_shown_one_is_tracked_and_drawn(stewart_tab):
+    """IK: typing z 0.01 higher gives joints whose continued mode is the typed pose, so the
+    move is tracked (no complete FK on the event path) and the drawn pose is the typed one."""
+    s, tab = stewart_tab
+    x0 = np.round(np.real(s.x), 4)
+    tracked = s.track_stats.tracked
+    z = float(x0[2] + 0.01)
+    tab.set_gui_value(s.pose_numbers[2]._impl.uuid, z)
+
+    def settled() -> bool:
+        return abs(float(np.real(s.x)[2]) - z) < 1e-9 and not s.solved.stale
+
+    assert wait_for(settled, timeout=30)
+    with s.lock:
+        assert s.track_stats.tracked == tracked + 1
+        want = x0.copy()  # the pose boxes show 4 decimals: the typed pose is x0 with z
+        want[2] = z
+        assert pose_distance(s.x, want) < 1e-9

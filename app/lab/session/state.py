@@ -219,7 +219,7 @@ class SessionState:
         """Solve the FK at ``self.q``: the displayed mode continued (checked) when the robot
         can (:meth:`_track_displayed_mode`, the complete set refreshed in the background),
         else the complete FK."""
-        if pose_hint is None and self._track_displayed_mode():
+        if self._track_displayed_mode(pose_hint):
             return
         t0 = time.perf_counter()
         fk = self.robot.fk(self.g, self.q)
@@ -258,11 +258,8 @@ class SessionState:
         to its pose (:data:`TRACK_AGREE`); unchanged, and counted in ``disagreed``, when no
         real member is."""
         label = tracked.tracked
-        want = np.real(tracked.pose(label))
-        ang = np.array(self.robot.pose_angular)
-        d = np.abs(np.real(fk.pose) - want)
-        d[:, ang] = np.abs(np.angle(np.exp(1j * d[:, ang])))
-        d = np.where(fk.real, d.max(axis=-1), np.inf)
+        d = _pose_distance(np.real(fk.pose), np.real(tracked.pose(label)), self.robot.pose_angular)
+        d = np.where(fk.real, d, np.inf)
         j = int(np.argmin(d))
         if d[j] > TRACK_AGREE:
             self.track_stats.disagreed += 1
@@ -272,11 +269,12 @@ class SessionState:
         order[k], order[label] = order[label], j
         return order
 
-    def _track_displayed_mode(self) -> bool:
+    def _track_displayed_mode(self, pose_hint: np.ndarray | None = None) -> bool:
         """Continue the displayed real mode to ``self.q`` (:class:`robots.ModeTracking`) and
         publish it, the other solutions kept from the last snapshot until the background
-        refresh; False (nothing published) when the robot cannot, the mode is not real, or
-        the continuation is not certain to have stayed on the mode."""
+        refresh; False (nothing published) when the robot cannot, the mode is not real, the
+        continuation is not certain to have stayed on the mode, or (IK: ``pose_hint``, the
+        pose the joints came from) it did not arrive at the hinted pose."""
         snap, robot = self.solved, self.robot
         if not isinstance(robot, ModeTracking) or snap is None or self._first_solve or snap.g is not self.g:
             return False
@@ -291,6 +289,8 @@ class SessionState:
         if not t.success:
             self.track_stats.gave_up += 1
             return False
+        if pose_hint is not None and _pose_distance(t.pose, pose_hint, robot.pose_angular) > TRACK_AGREE:
+            return False  # the hinted pose is another mode: the complete FK finds its label
         pose = snap.fk.pose.copy()
         pose[idx] = t.pose
         fk = dataclasses.replace(snap.fk, pose=pose)
@@ -324,6 +324,15 @@ class SessionState:
             self.track_stats.refreshed += 1
             self._redraw({"q"})
             self.track_stats.refresh_ms.append(1e3 * (time.perf_counter() - snap.at))
+
+
+def _pose_distance(P: np.ndarray, x: np.ndarray, angular: Sequence[bool]) -> np.ndarray:
+    """Max coordinate distance of real poses ``P (..., k)`` to ``x (k,)``, the ``angular``
+    coordinates modulo 2 pi; shape ``P.shape[:-1]``."""
+    d = np.abs(P - x)
+    ang = np.array(angular, dtype=bool)
+    d[..., ang] = np.abs(np.angle(np.exp(1j * d[..., ang])))
+    return np.asarray(d.max(axis=-1))
 
 
 def xyz(v: Sequence[float] | np.ndarray) -> tuple[float, float, float]:
