@@ -64,6 +64,8 @@ def _worker_main(conn: Connection, settings: dict[str, Any], kind: str | None) -
     store.open()
     lab = LabServer("127.0.0.1", 0, settings=s, kind=kind)
     lab.services["designs"] = store
+    # this process's first Stewart tab would otherwise wait for the FK kernels and start system
+    threading.Thread(target=_warm_up_stewart, name="stewart-warm-up", daemon=True).start()
     classroom = Classroom(lab, store)
     conn.send(("ready", lab.port))
     try:
@@ -82,6 +84,13 @@ def _worker_main(conn: Connection, settings: dict[str, Any], kind: str | None) -
         lab.stop()
         store.close()
     conn.close()
+
+
+def _warm_up_stewart() -> None:
+    """Load (or compile) the Stewart FK's kernels and compute its start system in this worker."""
+    from kinematics.stewart import warm_up
+
+    warm_up()
 
 
 def _answer(classroom: Any, cmd: str, arg: Any) -> Any:

@@ -59,8 +59,9 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def server_first_fk(cache: str) -> tuple[float, float]:
-    """Seconds from ``python -m app`` to "kernels ready", and the first REST FK after it."""
+def server_first_fk(cache: str) -> tuple[float, float, float]:
+    """Seconds from ``python -m app`` to "kernels ready", the first REST FK after it and the
+    second (the same joints again: the warm start)."""
     port, lab_port = _free_port(), _free_port()
     t0 = time.perf_counter()
     proc = subprocess.Popen(
@@ -85,10 +86,13 @@ def server_first_fk(cache: str) -> tuple[float, float]:
             data=body,
             headers={"content-type": "application/json"},
         )
-        t = time.perf_counter()
-        with urllib.request.urlopen(req, timeout=120) as r:
-            assert len(json.loads(r.read())["solutions"]) == 40
-        return ready, time.perf_counter() - t
+        times = []
+        for _ in range(2):
+            t = time.perf_counter()
+            with urllib.request.urlopen(req, timeout=120) as r:
+                assert len(json.loads(r.read())["solutions"]) == 40
+            times.append(time.perf_counter() - t)
+        return ready, times[0], times[1]
     finally:
         proc.terminate()
         proc.wait(30)
