@@ -112,15 +112,12 @@ def main() -> None:
             f"second {1e3 * second:.1f} ms"
         )
     with tempfile.TemporaryDirectory() as cache:
-        ready, fk = server_first_fk(cache)
-        print(
-            f"python -m app, empty cache: kernels ready {ready:.1f} s after start; "
-            f"first REST FK {1e3 * fk:.0f} ms"
-        )
-        ready, fk = server_first_fk(cache)
-        print(
-            f"python -m app, cached: kernels ready {ready:.1f} s after start; first REST FK {1e3 * fk:.0f} ms"
-        )
+        for what in ("empty cache", "cached"):
+            ready, fk, fk2 = server_first_fk(cache)
+            print(
+                f"python -m app, {what}: kernels ready {ready:.1f} s after start; first REST FK "
+                f"{1e3 * fk:.0f} ms, second {1e3 * fk2:.0f} ms"
+            )
 
 
 if __name__ == "__main__":
