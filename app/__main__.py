@@ -113,9 +113,9 @@ def _warm_up_kernels() -> None:
     """Make the Stewart FK's compiled tracker and start system ready while the servers start
     (in a fresh process the first FK otherwise waits ~9 s for numba's compiler, ~0.5 s for its
     on-disk cache)."""
-    from kinematics.stewart import warm_up
+    from app.warmup import warm_up_stewart
 
-    print(f"ParoLab: Stewart FK kernels ready ({warm_up():.1f} s)", flush=True)
+    print(f"ParoLab: Stewart FK kernels ready ({warm_up_stewart():.1f} s)", flush=True)
 
 
 def build_settings(args: argparse.Namespace) -> Settings:

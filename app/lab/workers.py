@@ -88,9 +88,9 @@ def _worker_main(conn: Connection, settings: dict[str, Any], kind: str | None) -
 
 def _warm_up_stewart() -> None:
     """Load (or compile) the Stewart FK's kernels and compute its start system in this worker."""
-    from kinematics.stewart import warm_up
+    from app.warmup import warm_up_stewart
 
-    warm_up()
+    warm_up_stewart()
 
 
 def _answer(classroom: Any, cmd: str, arg: Any) -> Any:

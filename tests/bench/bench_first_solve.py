@@ -12,6 +12,7 @@ Prints the machine load and:
 from __future__ import annotations
 
 import json
+import math
 import os
 import socket
 import subprocess
@@ -74,12 +75,13 @@ def server_first_fk(cache: str) -> tuple[float, float, float]:
     )
     try:
         assert proc.stdout is not None
-        ready = float("nan")
+        ready, serving = float("nan"), False
         for line in proc.stdout:
             if "Stewart FK kernels ready" in line:
                 ready = time.perf_counter() - t0
+            serving = serving or "Press Ctrl-C" in line  # both servers accept connections
+            if serving and not math.isnan(ready):
                 break
-        time.sleep(1.0)  # the URLs are printed; the REST server accepts connections
         body = json.dumps({"joints": {f"rho{i + 1}": 0.8 for i in range(6)}}).encode()
         req = urllib.request.Request(
             f"http://127.0.0.1:{port}/api/v1/robots/stewart/fk",
