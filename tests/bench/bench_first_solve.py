@@ -12,6 +12,7 @@ Prints the machine load and:
 from __future__ import annotations
 
 import json
+import math
 import os
 import socket
 import subprocess
@@ -59,8 +60,9 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def server_first_fk(cache: str) -> tuple[float, float]:
-    """Seconds from ``python -m app`` to "kernels ready", and the first REST FK after it."""
+def server_first_fk(cache: str) -> tuple[float, float, float]:
+    """Seconds from ``python -m app`` to "kernels ready", the first REST FK after it and the
+    second (the same joints again: the warm start)."""
     port, lab_port = _free_port(), _free_port()
     t0 = time.perf_counter()
     proc = subprocess.Popen(
@@ -73,22 +75,26 @@ def server_first_fk(cache: str) -> tuple[float, float]:
     )
     try:
         assert proc.stdout is not None
-        ready = float("nan")
+        ready, serving = float("nan"), False
         for line in proc.stdout:
             if "Stewart FK kernels ready" in line:
                 ready = time.perf_counter() - t0
+            serving = serving or "Press Ctrl-C" in line  # both servers accept connections
+            if serving and not math.isnan(ready):
                 break
-        time.sleep(1.0)  # the URLs are printed; the REST server accepts connections
         body = json.dumps({"joints": {f"rho{i + 1}": 0.8 for i in range(6)}}).encode()
         req = urllib.request.Request(
             f"http://127.0.0.1:{port}/api/v1/robots/stewart/fk",
             data=body,
             headers={"content-type": "application/json"},
         )
-        t = time.perf_counter()
-        with urllib.request.urlopen(req, timeout=120) as r:
-            assert len(json.loads(r.read())["solutions"]) == 40
-        return ready, time.perf_counter() - t
+        times = []
+        for _ in range(2):
+            t = time.perf_counter()
+            with urllib.request.urlopen(req, timeout=120) as r:
+                assert len(json.loads(r.read())["solutions"]) == 40
+            times.append(time.perf_counter() - t)
+        return ready, times[0], times[1]
     finally:
         proc.terminate()
         proc.wait(30)
@@ -108,15 +114,12 @@ def main() -> None:
             f"second {1e3 * second:.1f} ms"
         )
     with tempfile.TemporaryDirectory() as cache:
-        ready, fk = server_first_fk(cache)
-        print(
-            f"python -m app, empty cache: kernels ready {ready:.1f} s after start; "
-            f"first REST FK {1e3 * fk:.0f} ms"
-        )
-        ready, fk = server_first_fk(cache)
-        print(
-            f"python -m app, cached: kernels ready {ready:.1f} s after start; first REST FK {1e3 * fk:.0f} ms"
-        )
+        for what in ("empty cache", "cached"):
+            ready, fk, fk2 = server_first_fk(cache)
+            print(
+                f"python -m app, {what}: kernels ready {ready:.1f} s after start; first REST FK "
+                f"{1e3 * fk:.0f} ms, second {1e3 * fk2:.0f} ms"
+            )
 
 
 if __name__ == "__main__":
