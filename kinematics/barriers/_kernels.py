@@ -2,8 +2,8 @@
 in plain numpy/scipy that ``tests/kinematics/test_barriers.py`` compares against.
 
 - :func:`box_components`: the connected components of the box graph of Algorithm 6 (two
-  samples adjacent when they differ by at most 1 along every scaled axis), by
-  sweep-and-prune along the first axis and union-find; the same graph as the kd-tree
+  samples adjacent when they differ by at most 1 along every scaled axis), by hashing the
+  samples in unit cells over three axes and union-find; the same graph as the kd-tree
   ``query_pairs(1, p=inf)`` of :func:`kinematics.barriers.clustering.cluster_reference`.
 - :func:`box_match`: Omega of Algorithm 7 (x of t_a matched with every y of t_b inside its
   box of per-axis half-sizes ``half[x]``), against t_b hashed in a grid over three axes.
@@ -31,25 +31,65 @@ def _find(parent: np.ndarray, i: int) -> int:
 
 
 @njit(cache=True)
-def _components(u: np.ndarray, order: np.ndarray) -> np.ndarray:
-    n, d = u.shape
+def _union_if_close(u: np.ndarray, parent: np.ndarray, i: int, j: int) -> None:
+    """Join the components of samples i and j if they are adjacent (the distance test is
+    skipped when they are already joined)."""
+    ri = _find(parent, i)
+    rj = _find(parent, j)
+    if ri == rj:
+        return
+    for k in range(u.shape[1]):
+        if abs(u[j, k] - u[i, k]) > 1.0 + 1e-12:
+            return
+    parent[max(ri, rj)] = min(ri, rj)
+
+
+@njit(cache=True)
+def _components(u: np.ndarray, hashed: np.ndarray) -> np.ndarray:
+    """Union-find roots of the box graph of ``u (N, d)``; the samples are hashed in cubic
+    cells of side just above 1 over the three axes ``hashed`` (so two adjacent samples lie
+    in the same or in neighbouring cells), and every pair of neighbouring cells is visited
+    once (its own cell and the 13 offsets whose first non-zero entry is +1)."""
+    n = u.shape[0]
+    width = 1.0 + 1e-9
+    cells = np.empty((n, 3), dtype=np.int64)
+    for i in range(n):
+        for k in range(3):
+            cells[i, k] = int(np.floor(u[i, hashed[k]] / width))
+    lo = np.empty(3, dtype=np.int64)
+    dims = np.empty(3, dtype=np.int64)
+    for k in range(3):
+        lo[k] = cells[:, k].min()
+        dims[k] = cells[:, k].max() - lo[k] + 1
+    keys = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        keys[i] = ((cells[i, 0] - lo[0]) * dims[1] + (cells[i, 1] - lo[1])) * dims[2] + (cells[i, 2] - lo[2])
+    order = np.argsort(keys, kind="mergesort")
+    sorted_keys = keys[order]
     parent = np.arange(n)
     for a in range(n):
         i = order[a]
-        for b in range(a + 1, n):
-            j = order[b]
-            if u[j, 0] - u[i, 0] > 1.0 + 1e-12:
-                break
-            close = True
-            for k in range(1, d):
-                if abs(u[j, k] - u[i, k]) > 1.0 + 1e-12:
-                    close = False
-                    break
-            if close:
-                ri = _find(parent, i)
-                rj = _find(parent, j)
-                if ri != rj:
-                    parent[max(ri, rj)] = min(ri, rj)
+        # own cell: the samples after i in sorted order
+        b = a + 1
+        while b < n and sorted_keys[b] == sorted_keys[a]:
+            _union_if_close(u, parent, i, order[b])
+            b += 1
+        c0 = cells[i, 0] - lo[0]
+        c1 = cells[i, 1] - lo[1]
+        c2 = cells[i, 2] - lo[2]
+        for d0 in range(0, 2):
+            for d1 in range(-1, 2):
+                for d2 in range(-1, 2):
+                    if d0 == 0 and (d1 < 0 or (d1 == 0 and d2 <= 0)):
+                        continue
+                    e0, e1, e2 = c0 + d0, c1 + d1, c2 + d2
+                    if e0 >= dims[0] or e1 < 0 or e1 >= dims[1] or e2 < 0 or e2 >= dims[2]:
+                        continue
+                    key = (e0 * dims[1] + e1) * dims[2] + e2
+                    j = np.searchsorted(sorted_keys, key)
+                    while j < n and sorted_keys[j] == key:
+                        _union_if_close(u, parent, i, order[j])
+                        j += 1
     labels = np.empty(n, dtype=np.int64)
     for i in range(n):
         labels[i] = _find(parent, i)
@@ -58,11 +98,17 @@ def _components(u: np.ndarray, order: np.ndarray) -> np.ndarray:
 
 def box_components(u: np.ndarray) -> tuple[int, np.ndarray]:
     """(count, labels) of the box graph of the scaled samples ``u (N, n)``, labels numbered
-    in order of their first sample (line 5 of Algorithm 6)."""
+    in order of their first sample (line 5 of Algorithm 6). The cells are laid over the three
+    axes of largest spread (fewest samples per cell)."""
     u = np.ascontiguousarray(u, dtype=float)
     if len(u) == 0:
         return 0, np.zeros(0, dtype=np.int64)
-    roots = _components(u, np.argsort(u[:, 0], kind="stable"))
+    spread = np.ptp(u, axis=0)
+    hashed = np.argsort(-spread, kind="stable")[:3]
+    if len(hashed) < 3:
+        u = np.concatenate([u, np.zeros((len(u), 3 - len(hashed)))], axis=1)
+        hashed = np.concatenate([hashed, np.arange(u.shape[1] - (3 - len(hashed)), u.shape[1])])
+    roots = _components(u, hashed.astype(np.int64))
     _, first, inverse = np.unique(roots, return_index=True, return_inverse=True)
     rank = np.empty(len(first), dtype=np.int64)
     rank[np.argsort(first)] = np.arange(len(first))
@@ -184,14 +230,14 @@ def box_match(
         lo.astype(np.int64),
         dims.astype(np.int64),
         width,
-        _scrambled(len(u_a)),
+        scrambled(len(u_a)),
         full,
         omega,
     )
     return omega
 
 
-def _scrambled(n: int) -> np.ndarray:
+def scrambled(n: int) -> np.ndarray:
     """A fixed permutation of range(n) that spreads consecutive indices (a multiplicative
     stride coprime with n)."""
     stride = int(n * 0.6180339887) | 1
@@ -242,104 +288,137 @@ def _solve_small(a: np.ndarray, b: np.ndarray, x: np.ndarray) -> None:
 
 
 @njit(cache=True)
-def _rates(f_theta: np.ndarray, f_psi: np.ndarray, f_t: np.ndarray, out: np.ndarray) -> None:
-    N, n_eq, n = f_theta.shape
+def rate_one(
+    f_theta: np.ndarray,
+    f_psi: np.ndarray,
+    f_t: np.ndarray,
+    s: int,
+    w: np.ndarray,
+    pivot_col: np.ndarray,
+    is_pivot: np.ndarray,
+    null: np.ndarray,
+    x: np.ndarray,
+    gram_all: np.ndarray,
+    rhs_all: np.ndarray,
+    coef_all: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """(7.7) for sample ``s`` into ``out (n, m)``; the other arrays are work space of the
+    shapes :func:`rate_work` allocates."""
+    _, n_eq, n = f_theta.shape
     p = f_psi.shape[2]
     m = f_t.shape[2]
     cols = n + p
-    w = np.empty((n_eq, cols + m))
-    pivot_col = np.empty(n_eq, dtype=np.int64)
-    is_pivot = np.empty(cols, dtype=np.bool_)
-    null = np.empty((cols, cols))
-    x = np.empty((cols, m))
-    gram_all = np.zeros((cols, cols))
-    rhs_all = np.zeros((cols, m))
-    coef_all = np.zeros((cols, m))
-    for s in range(N):
-        scale = 0.0
-        for i in range(n_eq):
-            for j in range(n):
-                w[i, j] = f_theta[s, i, j]
-                scale = max(scale, abs(w[i, j]))
-            for j in range(p):
-                w[i, n + j] = f_psi[s, i, j]
-                scale = max(scale, abs(w[i, n + j]))
-            for j in range(m):
-                w[i, cols + j] = -f_t[s, i, j]
-        tol = PIVOT_TOL * max(scale, 1e-300)
-        # reduced row echelon form, partial pivoting column by column
-        row = 0
-        for j in range(cols):
-            is_pivot[j] = False
-            if row == n_eq:
-                continue
-            best = row
-            for i in range(row + 1, n_eq):
-                if abs(w[i, j]) > abs(w[best, j]):
-                    best = i
-            if abs(w[best, j]) <= tol:
-                continue
-            if best != row:
-                for k in range(cols + m):
-                    tmp = w[row, k]
-                    w[row, k] = w[best, k]
-                    w[best, k] = tmp
-            piv = w[row, j]
+    scale = 0.0
+    for i in range(n_eq):
+        for j in range(n):
+            w[i, j] = f_theta[s, i, j]
+            scale = max(scale, abs(w[i, j]))
+        for j in range(p):
+            w[i, n + j] = f_psi[s, i, j]
+            scale = max(scale, abs(w[i, n + j]))
+        for j in range(m):
+            w[i, cols + j] = -f_t[s, i, j]
+    tol = PIVOT_TOL * max(scale, 1e-300)
+    # reduced row echelon form, partial pivoting column by column
+    row = 0
+    for j in range(cols):
+        is_pivot[j] = False
+        if row == n_eq:
+            continue
+        best = row
+        for i in range(row + 1, n_eq):
+            if abs(w[i, j]) > abs(w[best, j]):
+                best = i
+        if abs(w[best, j]) <= tol:
+            continue
+        if best != row:
             for k in range(cols + m):
-                w[row, k] /= piv
-            for i in range(n_eq):
-                if i != row and w[i, j] != 0.0:
-                    f = w[i, j]
-                    for k in range(cols + m):
-                        w[i, k] -= f * w[row, k]
-            pivot_col[row] = j
-            is_pivot[j] = True
-            row += 1
-        rank = row
-        # particular solutions (free variables zero) and the null basis
+                tmp = w[row, k]
+                w[row, k] = w[best, k]
+                w[best, k] = tmp
+        piv = w[row, j]
+        for k in range(cols + m):
+            w[row, k] /= piv
+        for i in range(n_eq):
+            if i != row and w[i, j] != 0.0:
+                f = w[i, j]
+                for k in range(cols + m):
+                    w[i, k] -= f * w[row, k]
+        pivot_col[row] = j
+        is_pivot[j] = True
+        row += 1
+    rank = row
+    # particular solutions (free variables zero) and the null basis
+    for j in range(cols):
+        for c in range(m):
+            x[j, c] = 0.0
+    for i in range(rank):
+        for c in range(m):
+            x[pivot_col[i], c] = w[i, cols + c]
+    r = 0
+    for f in range(cols):
+        if is_pivot[f]:
+            continue
         for j in range(cols):
-            for c in range(m):
-                x[j, c] = 0.0
+            null[r, j] = 0.0
+        null[r, f] = 1.0
         for i in range(rank):
+            null[r, pivot_col[i]] = -w[i, f]
+        r += 1
+    # minimum norm in theta: subtract the projection of x_theta on span(null_theta)
+    if r > 0:
+        gram = gram_all[:r, :r]
+        rhs = rhs_all[:r]
+        coef = coef_all[:r]
+        for a in range(r):
+            for b in range(r):
+                acc = 0.0
+                for j in range(n):
+                    acc += null[a, j] * null[b, j]
+                gram[a, b] = acc
             for c in range(m):
-                x[pivot_col[i], c] = w[i, cols + c]
-        r = 0
-        for f in range(cols):
-            if is_pivot[f]:
-                continue
-            for j in range(cols):
-                null[r, j] = 0.0
-            null[r, f] = 1.0
-            for i in range(rank):
-                null[r, pivot_col[i]] = -w[i, f]
-            r += 1
-        # minimum norm in theta: subtract the projection of x_theta on span(null_theta)
-        if r > 0:
-            gram = gram_all[:r, :r]
-            rhs = rhs_all[:r]
-            coef = coef_all[:r]
-            for a in range(r):
-                for b in range(r):
-                    acc = 0.0
-                    for j in range(n):
-                        acc += null[a, j] * null[b, j]
-                    gram[a, b] = acc
-                for c in range(m):
-                    acc = 0.0
-                    for j in range(n):
-                        acc += null[a, j] * x[j, c]
-                    rhs[a, c] = acc
-            _solve_small(gram, rhs, coef)
-            for j in range(n):
-                for c in range(m):
-                    acc = 0.0
-                    for a in range(r):
-                        acc += null[a, j] * coef[a, c]
-                    out[s, j, c] = x[j, c] - acc
-        else:
-            for j in range(n):
-                for c in range(m):
-                    out[s, j, c] = x[j, c]
+                acc = 0.0
+                for j in range(n):
+                    acc += null[a, j] * x[j, c]
+                rhs[a, c] = acc
+        _solve_small(gram, rhs, coef)
+        for j in range(n):
+            for c in range(m):
+                acc = 0.0
+                for a in range(r):
+                    acc += null[a, j] * coef[a, c]
+                out[j, c] = x[j, c] - acc
+    else:
+        for j in range(n):
+            for c in range(m):
+                out[j, c] = x[j, c]
+
+
+@njit(cache=True)
+def rate_work(
+    n_eq: int, n: int, p: int, m: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Work space of :func:`rate_one`."""
+    cols = n + p
+    return (
+        np.empty((n_eq, cols + m)),
+        np.empty(n_eq, dtype=np.int64),
+        np.empty(cols, dtype=np.bool_),
+        np.empty((cols, cols)),
+        np.empty((cols, m)),
+        np.zeros((cols, cols)),
+        np.zeros((cols, m)),
+        np.zeros((cols, m)),
+    )
+
+
+@njit(cache=True)
+def _rates(f_theta: np.ndarray, f_psi: np.ndarray, f_t: np.ndarray, out: np.ndarray) -> None:
+    N, n_eq, n = f_theta.shape
+    w, pivot_col, is_pivot, null, x, gram, rhs, coef = rate_work(n_eq, n, f_psi.shape[2], f_t.shape[2])
+    for s in range(N):
+        rate_one(f_theta, f_psi, f_t, s, w, pivot_col, is_pivot, null, x, gram, rhs, coef, out[s])
 
 
 def min_norm_rates(f_theta: np.ndarray, f_psi: np.ndarray, f_t: np.ndarray) -> np.ndarray:

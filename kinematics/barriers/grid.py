@@ -22,13 +22,23 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 from itertools import product
 
 import numpy as np
 
-from kinematics.barriers.clustering import SIGMA_C, Clustered, cluster
-from kinematics.barriers.matching import MATCH_CAP, SIGMA_M, created, joint_rates, match, vanished
-from kinematics.barriers.sampling import RedundantProblem, sample_manifolds
+from kinematics.barriers._kernels import min_norm_rates, scrambled
+from kinematics.barriers._lazy_match import partial_omega
+from kinematics.barriers.clustering import SIGMA_C, Clustered, cluster, cluster_reference
+from kinematics.barriers.matching import (
+    MATCH_CAP,
+    SIGMA_M,
+    created,
+    joint_rates_reference,
+    match_reference,
+    vanished,
+)
+from kinematics.barriers.sampling import RedundantProblem, sample_manifolds, sample_manifolds_reference
 
 ProgressFn = Callable[[float], None]
 CancelFn = Callable[[], bool]
@@ -75,12 +85,15 @@ class TaskGrid:
 @dataclass(frozen=True)
 class BarrierParams:
     """Parameters of 7.3 (table 7.1): N_s^j (one for every axis), sigma_c, sigma_m, and the
-    cap of the matching box (:mod:`kinematics.barriers.matching`)."""
+    cap of the matching box (:mod:`kinematics.barriers.matching`). ``reference`` runs the
+    plain numpy/scipy versions of every step instead of the compiled ones (the tests compare
+    both: same N(g), same barrier points)."""
 
     n_s: int = 200
     sigma_c: float = SIGMA_C
     sigma_m: float = SIGMA_M
     cap: float = MATCH_CAP
+    reference: bool = False
 
 
 @dataclass(frozen=True)
@@ -153,28 +166,55 @@ def pair_offsets(m: int) -> list[tuple[int, ...]]:
     return out
 
 
+#: samples of t_a whose Jacobians are computed for a first, usually sufficient, matching try
+FIRST_VISITS = 256
+
+
 @dataclass(frozen=True)
 class NodeManifolds:
-    """The manifolds at one node: clustered samples and their joint rates (7.7)."""
+    """The manifolds at one node: clustered samples of ``problem``; the Jacobians (7.5) and
+    joint rates (7.7) of the samples are computed when asked for."""
 
+    problem: RedundantProblem
     clustered: Clustered
-    rates: np.ndarray
+    reference: bool = False
 
     @property
     def count(self) -> int:
         return self.clustered.count
 
+    def jacobians(self, rows: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(7.5) at the samples ``rows`` (all when None)."""
+        s = self.clustered.samples
+        theta, psi = (s.theta, s.psi) if rows is None else (s.theta[rows], s.psi[rows])
+        jac = self.problem.jacobians
+        if self.reference:
+            jac = getattr(self.problem, "jacobians_reference", jac)
+        return jac(theta, psi, s.t)
+
+    @cached_property
+    def rates(self) -> np.ndarray:
+        """dtheta/dt ``(N, n, m)`` of every sample (7.7)."""
+        if self.reference:
+            s = self.clustered.samples
+            return joint_rates_reference(self.problem, s.theta, s.psi, s.t)
+        return min_norm_rates(*self.jacobians())
+
+    @cached_property
+    def order(self) -> np.ndarray:
+        """The scrambled visiting order of the samples in the matching."""
+        return scrambled(len(self.clustered.scaled))
+
 
 def node_manifolds(problem: RedundantProblem, t: np.ndarray, params: BarrierParams) -> NodeManifolds:
-    """Lines 7-8 of Algorithm 8 at one task point, plus the rates the matching needs."""
-    samples = sample_manifolds(problem, t, params.n_s)
-    c = cluster(samples, params.sigma_c)
-    rates = (
-        joint_rates(problem, samples.theta, samples.psi, samples.t)
-        if c.count
-        else np.zeros((0, problem.n, problem.m))
-    )
-    return NodeManifolds(c, rates)
+    """Lines 7-8 of Algorithm 8 at one task point."""
+    if params.reference:
+        samples = sample_manifolds_reference(problem, t, params.n_s)
+        c = cluster_reference(samples, params.sigma_c)
+    else:
+        samples = sample_manifolds(problem, t, params.n_s)
+        c = cluster(samples, params.sigma_c)
+    return NodeManifolds(problem, c, params.reference)
 
 
 def compare(
@@ -185,7 +225,32 @@ def compare(
         return True, False, False
     if g.count == 0:
         return False, False, False
-    omega = match(g.clustered, h.clustered, g.rates, dt, problem, params.sigma_m, params.cap, full=False)
+    a, b = g.clustered, h.clustered
+    if params.reference:
+        omega = match_reference(a, b, g.rates, dt, problem, params.sigma_m, params.cap)
+        return False, vanished(omega), created(omega)
+    if not params.sigma_m >= 1.0:
+        raise ValueError("sigma_m: the matching factor must be >= 1")
+    cap_half = np.maximum(params.cap * (problem.upper - problem.lower) / a.scale, 1.0)
+    axes = getattr(problem, "bucket_axes", tuple(range(min(3, problem.n))))
+    for visits in (g.order[:FIRST_VISITS], g.order):
+        omega, final = partial_omega(
+            a.scaled,
+            a.labels,
+            a.count,
+            g.jacobians(visits),
+            dt,
+            params.sigma_m,
+            a.scale,
+            cap_half,
+            b.scaled,
+            b.labels,
+            b.count,
+            axes,
+            visits,
+        )
+        if final:
+            break
     return False, vanished(omega), created(omega)
 
 

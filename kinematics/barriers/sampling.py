@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from itertools import combinations, product
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -86,6 +86,18 @@ class RedundantProblem(Protocol):
         ...
 
 
+@runtime_checkable
+class CompiledSweep(Protocol):
+    """A :class:`RedundantProblem` whose Algorithm 5 runs in one compiled loop: ``sweep``
+    returns the real samples inside the joint limits, ``theta (N, n)`` and ``psi (N, p)``, in
+    the order of :func:`sample_manifolds_reference` (before the inequality constraints)."""
+
+    def sweep(self, t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Lines 4-14 of Algorithm 5 (without ``admissible``) for ``values (N_s,)``, the
+        swept values of every axis (all axes have the same limits and counts)."""
+        ...
+
+
 @dataclass(frozen=True)
 class ManifoldSamples:
     """The discrete approximation M(t) of the self-motion manifolds at task point ``t``:
@@ -121,7 +133,27 @@ def sweep_counts(problem: RedundantProblem, n_s: int | np.ndarray) -> np.ndarray
 
 
 def sample_manifolds(problem: RedundantProblem, t: np.ndarray, n_s: int | np.ndarray) -> ManifoldSamples:
-    """M(t) by combinatorial sweeping (Algorithm 5; Algorithm 4 when n = 2, r = 1)."""
+    """M(t) by combinatorial sweeping (Algorithm 5; Algorithm 4 when n = 2, r = 1): the
+    problem's compiled :class:`CompiledSweep` when it has one and every axis has the same
+    limits and count, else :func:`sample_manifolds_reference`."""
+    t = np.asarray(t, dtype=float)
+    counts = sweep_counts(problem, n_s)
+    lower, upper = np.asarray(problem.lower, float), np.asarray(problem.upper, float)
+    uniform = bool(np.all(counts == counts[0]) and np.all(lower == lower[0]) and np.all(upper == upper[0]))
+    if not (uniform and isinstance(problem, CompiledSweep)):
+        return sample_manifolds_reference(problem, t, n_s)
+    values, step = axis_values(lower, upper, counts)
+    theta, psi = problem.sweep(t, values[0])
+    if len(theta):
+        ok = problem.admissible(theta, psi, t)
+        theta, psi = theta[ok], psi[ok]
+    return ManifoldSamples(t=t, theta=theta, psi=psi, step=step)
+
+
+def sample_manifolds_reference(
+    problem: RedundantProblem, t: np.ndarray, n_s: int | np.ndarray
+) -> ManifoldSamples:
+    """Algorithm 5 with the problem's batch ``solve`` for every subset of swept axes."""
     t = np.asarray(t, dtype=float)
     values, step = axis_values(problem.lower, problem.upper, sweep_counts(problem, n_s))
     thetas: list[np.ndarray] = []

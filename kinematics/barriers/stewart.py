@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from kinematics import stewart as K
+from kinematics.barriers._sweep_kernels import stewart_jacobians, stewart_sweep
 from kinematics.stewart_collision import CollisionModel, collides
 
 
@@ -80,6 +81,22 @@ class StewartBarriers:
         theta = np.where(np.isnan(gamma)[..., None], np.nan, theta)
         return theta.astype(complex), gamma[..., None].astype(complex)
 
+    def _p(self, t: np.ndarray) -> np.ndarray:
+        return np.array([self.x, t[0], t[1]], dtype=float)
+
+    def sweep(self, t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Compiled :meth:`solve` over every leg and swept value (Algorithm 5, 7.3.1)."""
+        theta, gamma = stewart_sweep(
+            np.ascontiguousarray(self.a, dtype=float),
+            np.ascontiguousarray(self.b, dtype=float),
+            self._m(),
+            self._p(t),
+            np.ascontiguousarray(values, dtype=float),
+            float(self.theta_min),
+            float(self.theta_max),
+        )
+        return theta, gamma[:, None]
+
     def residuals(self, theta: np.ndarray, psi: np.ndarray, t: np.ndarray) -> np.ndarray:
         legs = K.leg_vectors(self.a, self.b, self.pose(t, psi[:, 0]))
         return np.sum(legs**2, axis=-1) - theta**2
@@ -87,6 +104,19 @@ class StewartBarriers:
     def jacobians(
         self, theta: np.ndarray, psi: np.ndarray, t: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return stewart_jacobians(
+            np.ascontiguousarray(self.a, dtype=float),
+            np.ascontiguousarray(self.b, dtype=float),
+            self._m(),
+            self._p(t),
+            np.ascontiguousarray(theta, dtype=float),
+            np.ascontiguousarray(psi[:, 0], dtype=float),
+        )
+
+    def jacobians_reference(
+        self, theta: np.ndarray, psi: np.ndarray, t: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`jacobians` in numpy."""
         n = len(theta)
         g = psi[:, 0]
         legs = K.leg_vectors(self.a, self.b, self.pose(t, g))  # (N, 6, 3)

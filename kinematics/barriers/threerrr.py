@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from kinematics import threerrr as K
+from kinematics.barriers._sweep_kernels import rrr_jacobians, rrr_sweep
 from kinematics.fivebar import leg_angles
 
 #: 2 lambda = w = 0.035 m (7.3.3)
@@ -90,6 +91,28 @@ class ThreeRRRBarriers:
         psi = np.broadcast_to(phi[:, :, :, None, None], shape)[..., None].astype(complex)
         return theta.reshape(len(v), 16, 6), psi.reshape(len(v), 16, 1)
 
+    def _arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray]:
+        """O_j, a_j, b_j, the platform radius rho and B_j - P at phi = 0."""
+        o = np.ascontiguousarray(K.base_points(self.g), dtype=float)
+        a = np.ascontiguousarray(self.g[0], dtype=float) * np.ones(3)
+        b = np.ascontiguousarray(self.g[1], dtype=float) * np.ones(3)
+        plat = np.ascontiguousarray(K.platform_points(self.g), dtype=float)
+        return o, a, b, float(self.g[2] / np.sqrt(3.0)), plat
+
+    def sweep(self, t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Compiled :meth:`solve` over every augmented coordinate and swept value (7.3.3)."""
+        o, a, b, rho, plat = self._arrays()
+        theta, phi = rrr_sweep(
+            o,
+            a,
+            b,
+            rho,
+            plat,
+            np.ascontiguousarray(t, dtype=float),
+            np.ascontiguousarray(values, dtype=float),
+        )
+        return theta, phi[:, None]
+
     def _links(self, theta: np.ndarray, psi: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """A_j and B_j ``(N, 3, 2)``."""
         o = K.base_points(self.g)
@@ -108,6 +131,21 @@ class ThreeRRRBarriers:
     def jacobians(
         self, theta: np.ndarray, psi: np.ndarray, t: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        o, a, _, rho, plat = self._arrays()
+        return rrr_jacobians(
+            o,
+            a,
+            rho,
+            plat,
+            np.ascontiguousarray(t, dtype=float),
+            np.ascontiguousarray(theta, dtype=float),
+            np.ascontiguousarray(psi[:, 0], dtype=float),
+        )
+
+    def jacobians_reference(
+        self, theta: np.ndarray, psi: np.ndarray, t: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`jacobians` in numpy."""
         n = len(theta)
         a = np.asarray(self.g[0], dtype=float)
         rho = self.g[2] / np.sqrt(3.0)

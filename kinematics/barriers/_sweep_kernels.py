@@ -1,0 +1,251 @@
+"""Compiled combinatorial sweeping (Algorithm 5) and Jacobians (7.5) of the Stewart platform
+with 1D manifolds (7.3.1) and of the 3RRR (7.3.3), in one numba loop per task point.
+
+Each kernel visits the swept axes, their values and the candidate solutions in the order of
+the plain ``solve`` of :class:`kinematics.barriers.stewart.StewartBarriers` and
+:class:`kinematics.barriers.threerrr.ThreeRRRBarriers` as :func:`kinematics.barriers.sampling.
+sample_manifolds_reference` flattens them, and keeps the real solutions inside the joint
+limits, so the samples come out in the same order as the reference's (the tests compare the
+two on the example grids: same N(g), same barrier points).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+#: joint-limit tolerance of line 12 of Algorithm 5 (as in the reference)
+LIMIT_TOL = 1e-12
+
+
+@njit(cache=True)
+def stewart_sweep(
+    a: np.ndarray,
+    b: np.ndarray,
+    m: np.ndarray,
+    p: np.ndarray,
+    values: np.ndarray,
+    lower: float,
+    upper: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """M(t) of (7.9)-(7.10) with one leg length swept at a time: ``theta (N, 6)`` and
+    ``gamma (N,)``; ``m`` = R_x(alpha) R_y(beta), ``p`` = (x, y, z), ``values (N_s,)`` the
+    swept lengths (the same for every leg)."""
+    n_s = values.shape[0]
+    theta = np.empty((6 * n_s * 2, 6))
+    gamma = np.empty(6 * n_s * 2)
+    count = 0
+    for k in range(6):
+        d0 = p[0] - a[k, 0]
+        d1 = p[1] - a[k, 1]
+        d2 = p[2] - a[k, 2]
+        # q = m^T (p - a_k)
+        q0 = m[0, 0] * d0 + m[1, 0] * d1 + m[2, 0] * d2
+        q1 = m[0, 1] * d0 + m[1, 1] * d1 + m[2, 1] * d2
+        q2 = m[0, 2] * d0 + m[1, 2] * d1 + m[2, 2] * d2
+        bk0, bk1, bk2 = b[k, 0], b[k, 1], b[k, 2]
+        c_coef = 2 * (q0 * bk0 + q1 * bk1)
+        s_coef = 2 * (q1 * bk0 - q0 * bk1)
+        i0 = bk0 * bk0 + bk1 * bk1 + bk2 * bk2 + (d0 * d0 + d1 * d1 + d2 * d2) + 2 * q2 * bk2
+        amp = np.hypot(c_coef, s_coef)
+        if amp == 0:
+            continue
+        base = np.arctan2(s_coef, c_coef)
+        for iv in range(n_s):
+            v = values[iv]
+            c = -(i0 - v * v) / amp
+            if not np.abs(c) <= 1.0:
+                continue
+            half = np.arccos(c)
+            for sign in (1.0, -1.0):
+                g = base + sign * half
+                cg, sg = np.cos(g), np.sin(g)
+                ok = True
+                for j in range(6):
+                    if j == k:
+                        theta[count, j] = v
+                        continue
+                    # R_z(gamma) b_j, then m, plus p - a_j
+                    zx = cg * b[j, 0] - sg * b[j, 1]
+                    zy = sg * b[j, 0] + cg * b[j, 1]
+                    zz = b[j, 2]
+                    lx = m[0, 0] * zx + m[0, 1] * zy + m[0, 2] * zz + p[0] - a[j, 0]
+                    ly = m[1, 0] * zx + m[1, 1] * zy + m[1, 2] * zz + p[1] - a[j, 1]
+                    lz = m[2, 0] * zx + m[2, 1] * zy + m[2, 2] * zz + p[2] - a[j, 2]
+                    r = np.sqrt(lx * lx + ly * ly + lz * lz)
+                    if r < lower - LIMIT_TOL or r > upper + LIMIT_TOL:
+                        ok = False
+                        break
+                    theta[count, j] = r
+                if ok and lower - LIMIT_TOL <= v <= upper + LIMIT_TOL:
+                    gamma[count] = g
+                    count += 1
+    return theta[:count].copy(), gamma[:count].copy()
+
+
+@njit(cache=True)
+def stewart_jacobians(
+    a: np.ndarray, b: np.ndarray, m: np.ndarray, p: np.ndarray, theta: np.ndarray, gamma: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """df/dtheta ``(N, 6, 6)``, df/dgamma ``(N, 6, 1)`` and df/d(y, z) ``(N, 6, 2)`` of (7.9)."""
+    n = theta.shape[0]
+    f_theta = np.zeros((n, 6, 6))
+    f_psi = np.empty((n, 6, 1))
+    f_t = np.empty((n, 6, 2))
+    for s in range(n):
+        cg, sg = np.cos(gamma[s]), np.sin(gamma[s])
+        for j in range(6):
+            zx = cg * b[j, 0] - sg * b[j, 1]
+            zy = sg * b[j, 0] + cg * b[j, 1]
+            zz = b[j, 2]
+            dx = -sg * b[j, 0] - cg * b[j, 1]
+            dy = cg * b[j, 0] - sg * b[j, 1]
+            acc_psi = 0.0
+            for i in range(3):
+                li = m[i, 0] * zx + m[i, 1] * zy + m[i, 2] * zz + p[i] - a[j, i]
+                acc_psi += li * (m[i, 0] * dx + m[i, 1] * dy)
+                if i > 0:
+                    f_t[s, j, i - 1] = 2 * li
+            f_psi[s, j, 0] = 2 * acc_psi
+            f_theta[s, j, j] = -2 * theta[s, j]
+    return f_theta, f_psi, f_t
+
+
+@njit(cache=True)
+def _wrap(x: float) -> float:
+    """An angle to [-pi, pi) (numpy's floored modulo, as :func:`kinematics.fivebar._wrap`)."""
+    return (x + np.pi) % (2 * np.pi) - np.pi
+
+
+@njit(cache=True)
+def _elbows(ox: float, oy: float, a: float, b: float, px: float, py: float, out: np.ndarray) -> bool:
+    """Both proximal angles of the 2R leg (O, a, b) reaching P into ``out (2,)``; False when
+    P is out of reach (:func:`kinematics.fivebar.leg_angles`)."""
+    dx, dy = px - ox, py - oy
+    r = np.hypot(dx, dy)
+    c = (a * a + r * r - b * b) / (2 * a * (r if r > 0 else 1.0))
+    if not np.abs(c) <= 1.0:
+        return False
+    half = np.arccos(c)
+    base = np.arctan2(dy, dx)
+    out[0] = _wrap(base + half)
+    out[1] = _wrap(base - half)
+    return True
+
+
+@njit(cache=True)
+def rrr_sweep(
+    o: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    rho: float,
+    plat: np.ndarray,
+    t: np.ndarray,
+    values: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """M(t) of (7.14)-(7.19) with one augmented coordinate swept at a time: ``theta (N, 6)``
+    (cos, sin of alpha_1..3) and ``phi (N,)``; ``o (3, 2)`` the base joints, ``a, b (3,)``
+    the link lengths, ``rho`` the platform radius, ``plat (3, 2)`` B_j - P at phi = 0,
+    ``values (N_s,)`` the swept coordinate values."""
+    n_s = values.shape[0]
+    cap = 6 * n_s * 16
+    theta = np.empty((cap, 6))
+    phi_out = np.empty(cap)
+    e0 = np.empty(2)
+    e1 = np.empty(2)
+    count = 0
+    for k in range(6):
+        j = k // 2
+        r0 = 1 if j == 0 else 0
+        r1 = 2 if j != 2 else 1
+        for iv in range(n_s):
+            v = values[iv]
+            w = np.sqrt(1.0 - v * v)
+            for s1 in range(2):
+                other = w if s1 == 0 else -w
+                if k % 2 == 0:
+                    cs, sn = v, other
+                else:
+                    cs, sn = other, v
+                if not (np.isfinite(cs) and np.isfinite(sn)):
+                    continue
+                dx = t[0] - o[j, 0] - a[j] * cs
+                dy = t[1] - o[j, 1] - a[j] * sn
+                dd = np.hypot(dx, dy)
+                if dd == 0:
+                    continue
+                c = (dd * dd + rho * rho - b[j] * b[j]) / (2 * rho * dd)
+                if not np.abs(c) <= 1.0:
+                    continue
+                half = np.arccos(c)
+                base = np.arctan2(dy, dx) - _platform_angle(j)
+                for s2 in range(2):
+                    ph = base + half if s2 == 0 else base - half
+                    cp, sp = np.cos(ph), np.sin(ph)
+                    bx0 = t[0] + (cp * plat[r0, 0] - sp * plat[r0, 1])
+                    by0 = t[1] + (sp * plat[r0, 0] + cp * plat[r0, 1])
+                    bx1 = t[0] + (cp * plat[r1, 0] - sp * plat[r1, 1])
+                    by1 = t[1] + (sp * plat[r1, 0] + cp * plat[r1, 1])
+                    if not _elbows(o[r0, 0], o[r0, 1], a[r0], b[r0], bx0, by0, e0):
+                        continue
+                    if not _elbows(o[r1, 0], o[r1, 1], a[r1], b[r1], bx1, by1, e1):
+                        continue
+                    for i0 in range(2):
+                        for i1 in range(2):
+                            theta[count, 2 * j] = cs
+                            theta[count, 2 * j + 1] = sn
+                            theta[count, 2 * r0] = np.cos(e0[i0])
+                            theta[count, 2 * r0 + 1] = np.sin(e0[i0])
+                            theta[count, 2 * r1] = np.cos(e1[i1])
+                            theta[count, 2 * r1 + 1] = np.sin(e1[i1])
+                            theta[count, k] = v
+                            phi_out[count] = ph
+                            count += 1
+    return theta[:count].copy(), phi_out[:count].copy()
+
+
+@njit(cache=True)
+def _platform_angle(j: int) -> float:
+    """t_j of :data:`kinematics.threerrr.PLATFORM_ANGLES`."""
+    if j == 0:
+        return np.pi / 6
+    if j == 1:
+        return 5 * np.pi / 6
+    return -np.pi / 2
+
+
+@njit(cache=True)
+def rrr_jacobians(
+    o: np.ndarray,
+    a: np.ndarray,
+    rho: float,
+    plat: np.ndarray,
+    t: np.ndarray,
+    theta: np.ndarray,
+    phi: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """df/dtheta ``(N, 6, 6)``, df/dphi ``(N, 6, 1)``, df/d(x, y) ``(N, 6, 2)`` of
+    (7.14)-(7.19)."""
+    n = theta.shape[0]
+    f_theta = np.zeros((n, 6, 6))
+    f_psi = np.zeros((n, 6, 1))
+    f_t = np.zeros((n, 6, 2))
+    for s in range(n):
+        cp, sp = np.cos(phi[s]), np.sin(phi[s])
+        for j in range(3):
+            u0, u1 = theta[s, 2 * j], theta[s, 2 * j + 1]
+            bx = t[0] + (cp * plat[j, 0] - sp * plat[j, 1])
+            by = t[1] + (sp * plat[j, 0] + cp * plat[j, 1])
+            d0 = bx - (o[j, 0] + a[j] * u0)
+            d1 = by - (o[j, 1] + a[j] * u1)
+            ang = phi[s] + _platform_angle(j)
+            de0 = rho * np.sin(ang)
+            de1 = -rho * np.cos(ang)
+            f_theta[s, j, 2 * j] = 2 * u0
+            f_theta[s, j, 2 * j + 1] = 2 * u1
+            f_theta[s, 3 + j, 2 * j] = -2 * a[j] * d0
+            f_theta[s, 3 + j, 2 * j + 1] = -2 * a[j] * d1
+            f_psi[s, 3 + j, 0] = 2 * (d0 * de0 + d1 * de1)
+            f_t[s, 3 + j, 0] = 2 * d0
+            f_t[s, 3 + j, 1] = 2 * d1
+    return f_theta, f_psi, f_t
