@@ -3,9 +3,10 @@ the run (in a Dask worker or inline), the JSON of the result and the exports.
 
 ``POST /robots/{kind}/barriers`` bodies:
 
-- Stewart (7.3.1) and 3RRR (7.3.3): ``grid`` {min, max, counts} over the task plane
-  ((y, z) resp. (x, y)), ``fixed`` coordinates (Stewart: x, alpha, beta), ``n_s`` sweep
-  points per joint axis, ``sigma_c``, ``sigma_m``, ``collisions``; Algorithms 5-8.
+- Stewart (7.3.1, 7.3.2) and 3RRR (7.3.3): ``grid`` {min, max, counts} over the task plane
+  ((y, z) resp. (x, y)), ``r`` the manifold dimension (Stewart: 1 with beta fixed, 2 with
+  beta passive), ``fixed`` coordinates (Stewart: x, alpha, and beta when r = 1), ``n_s``
+  sweep points per joint axis, ``sigma_c``, ``sigma_m``, ``collisions``; Algorithms 5-8.
 - HyReCRo (7.4): ``grid`` over (p_x, p_y) at z = 0, ``orientation`` "same" (7.20) or
   "rz90" (7.21), ``n_a`` draws per feasible region, ``collisions``, ``seed``.
 
@@ -44,12 +45,14 @@ from kinematics.barriers import (
     strips,
 )
 from kinematics.barriers.hyrecro import HyReCRoSlice, barriers_from_masks, branch_masks_strip
-from robots._barriers import FIXED, TASK_AXES, NodeDetail, barrier_problem, manifolds_at
+from robots._barriers import DIMENSIONS, TASK_AXES, NodeDetail, barrier_problem, fixed_names, manifolds_at
 
 #: Largest grid of one job per axis (the thesis's largest is 400 x 400 nodes).
 MAX_AXIS = 400
 #: Sweep points per joint axis (thesis: 60 to 400) and feasible-region draws (thesis: 5000).
 MAX_N_S = 1000
+#: with 2D manifolds the sweep visits N_s^2 points on each of 15 planes (thesis: 60)
+MAX_N_S_2D = 200
 MAX_N_A = 20_000
 #: Strips a job is cut into (progress and partial results come per strip).
 STRIPS = 16
@@ -133,12 +136,13 @@ class BarrierPlan:
     seed: int = 0
     time_budget_s: float = DEFAULT_BUDGET_S
     deadline: float | None = None
+    r: int = 1
 
     def problem(self) -> Any:
         g = robots.get(self.kind).geometry(self.geometry)
         if self.kind == "hyrecro":
             return HyReCRoSlice(g.g, ORIENTATIONS[self.orientation], self.n_a, self.seed, self.collisions)
-        return barrier_problem(self.kind, g, self.fixed, self.collisions)
+        return barrier_problem(self.kind, g, self.fixed, self.collisions, self.r)
 
     def run(self, progress: ProgressFn | None = None, cancel: CancelFn | None = None) -> BarrierOutcome:
         return run_barrier_plan(self, progress, cancel)
@@ -212,15 +216,18 @@ def plan_barriers(kind: str, body: Mapping[str, Any]) -> BarrierPlan:
             seed,
             budget,
         )
+    r = check_int(body.get("r", 1), "r", 1, 2)
+    if r not in DIMENSIONS[kind]:
+        raise FieldError("r", f"{kind} has manifold dimensions {', '.join(map(str, DIMENSIONS[kind]))}")
     fixed = body.get("fixed") or {}
     if not isinstance(fixed, Mapping):
         raise FieldError("fixed", "must be an object {name: value}")
     for name, v in fixed.items():
-        if name not in FIXED[kind]:
-            have = ", ".join(FIXED[kind]) or "none"
-            raise FieldError(f"fixed.{name}", f"not a fixed coordinate of {kind} (have {have})")
+        if name not in fixed_names(kind, r):
+            have = ", ".join(fixed_names(kind, r)) or "none"
+            raise FieldError(f"fixed.{name}", f"not a fixed coordinate of {kind} with r = {r} (have {have})")
         check_number(v, f"fixed.{name}", -COORD_MAX, COORD_MAX)
-    n_s = check_int(body.get("n_s", 200), "n_s", 3, MAX_N_S)
+    n_s = check_int(body.get("n_s", 200 if r == 1 else 60), "n_s", 3, MAX_N_S if r == 1 else MAX_N_S_2D)
     sigma_c = check_number(body.get("sigma_c", 1.5), "sigma_c", 1.0, 100.0)
     sigma_m = check_number(body.get("sigma_m", 15.0 if kind == "stewart" else 2.0), "sigma_m", 1.0, 100.0)
     plan = BarrierPlan(
@@ -232,6 +239,7 @@ def plan_barriers(kind: str, body: Mapping[str, Any]) -> BarrierPlan:
         dict(fixed),
         BarrierParams(n_s, sigma_c, sigma_m),
         time_budget_s=budget,
+        r=r,
     )
     plan.problem()  # geometry-level checks now (e.g. a fixed coordinate the problem refuses)
     return plan
@@ -326,6 +334,7 @@ def barrier_json(r: BarrierResult, plan: BarrierPlan, seconds: float | None = No
     unit = b.direction / np.where(norm > 0, norm, 1.0)
     out: dict[str, Any] = {
         "kind": plan.kind,
+        "r": plan.r,
         "axes": list(plan.axes),
         "grid": {
             "min": list(plan.grid.lower),

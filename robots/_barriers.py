@@ -2,8 +2,8 @@
 
 :func:`barrier_problem` builds the :class:`kinematics.barriers.RedundantProblem` of a robot
 kind from its geometry, the fixed task coordinates and the collision flag; :data:`EXAMPLES`
-holds the six experiments of table 7.1 that this package reproduces (the 2D-manifold Stewart
-experiments 3-4 are not implemented), with their task box, grid, sweep resolution and factors.
+holds the six experiments of table 7.1, with their task box, grid, sweep resolution and
+factors (experiments 3-4: the Stewart platform with 2D manifolds, ``r = 2``, beta passive).
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ import numpy as np
 from kinematics import FieldError, check_finite
 from kinematics.barriers import BarrierParams, RedundantProblem, TaskGrid, node_manifolds
 from kinematics.barriers.stewart import StewartBarriers
+from kinematics.barriers.stewart2d import StewartBarriers2D
 from kinematics.barriers.threerrr import ThreeRRRBarriers
 from robots.stewart import StewartGeometry
 from robots.threerrr import ThreeRRRGeometry
@@ -30,14 +31,33 @@ def barrier_kinds() -> tuple[str, ...]:
     return tuple(TASK_AXES)
 
 
+#: manifold dimensions r per robot kind (Stewart: 1 with beta fixed, 7.3.1; 2 with beta
+#: passive, 7.3.2)
+DIMENSIONS: dict[str, tuple[int, ...]] = {"stewart": (1, 2), "3rrr": (1,)}
+
+
+def fixed_names(kind: str, r: int = 1) -> tuple[str, ...]:
+    """The fixed task coordinates of ``kind`` with r-dimensional manifolds."""
+    names = tuple(FIXED[kind])
+    return tuple(n for n in names if n != "beta") if (kind, r) == ("stewart", 2) else names
+
+
 def barrier_problem(
-    kind: str, geometry: Any, fixed: Mapping[str, float] | None = None, collisions: bool = False
+    kind: str,
+    geometry: Any,
+    fixed: Mapping[str, float] | None = None,
+    collisions: bool = False,
+    r: int = 1,
 ) -> RedundantProblem:
     """The system (7.2) of robot ``kind`` (geometry dataclass of ``robots``) with the fixed
-    coordinates ``fixed`` (defaults of 7.3.1 for the Stewart platform)."""
+    coordinates ``fixed`` (defaults of 7.3.1 for the Stewart platform) and r-dimensional
+    self-motion manifolds (``r = 2``: the Stewart platform of 7.3.2, beta passive)."""
     if kind not in TASK_AXES:
         raise FieldError("kind", f"no interior-barrier analysis for {kind!r} (have {', '.join(TASK_AXES)})")
-    values = dict(FIXED[kind])
+    if r not in DIMENSIONS[kind]:
+        raise FieldError("r", f"{kind} has manifold dimensions {', '.join(map(str, DIMENSIONS[kind]))}")
+    names = fixed_names(kind, r)
+    values = {n: v for n, v in FIXED[kind].items() if n in names}
     for name, v in (fixed or {}).items():
         if name not in values:
             raise FieldError(
@@ -48,6 +68,16 @@ def barrier_problem(
         g3 = geometry if isinstance(geometry, ThreeRRRGeometry) else ThreeRRRGeometry()
         return ThreeRRRBarriers(g3.g, collisions=bool(collisions))
     g = geometry if isinstance(geometry, StewartGeometry) else StewartGeometry()
+    if r == 2:
+        return StewartBarriers2D(
+            np.array(g.a, dtype=float),
+            np.array(g.b, dtype=float),
+            x=values["x"],
+            alpha=values["alpha"],
+            theta_min=float(g.rho_min),
+            theta_max=float(g.rho_max),
+            collisions=bool(collisions),
+        )
     return StewartBarriers(
         np.array(g.a, dtype=float),
         np.array(g.b, dtype=float),
@@ -99,9 +129,10 @@ class Example:
     params: BarrierParams
     thesis_minutes: float
     figure: str
+    r: int = 1
 
     def problem(self) -> RedundantProblem:
-        return barrier_problem(self.kind, None, None, self.collisions)
+        return barrier_problem(self.kind, None, None, self.collisions, self.r)
 
     def scaled(self, fraction: float) -> TaskGrid:
         """The same task box with about ``fraction`` of the nodes per axis."""
@@ -110,11 +141,16 @@ class Example:
 
 
 _STEWART_1D = TaskGrid((-0.41, 0.41), (0.15, 0.81), (400, 400))
+_STEWART_2D = TaskGrid((-0.46, 0.28), (0.38, 0.83), (160, 160))
 _RRR = TaskGrid((0.0, -0.19), (0.5, 0.41), (200, 200))
 EXAMPLES: dict[str, Example] = {
     "stewart-1d": Example(1, "stewart", False, _STEWART_1D, BarrierParams(400, 1.5, 15.0), 9.5, "7.9"),
     "stewart-1d-collisions": Example(
         2, "stewart", True, _STEWART_1D, BarrierParams(400, 1.5, 15.0), 10.1, "7.10"
+    ),
+    "stewart-2d": Example(3, "stewart", False, _STEWART_2D, BarrierParams(60, 1.5, 15.0), 116.0, "7.11", 2),
+    "stewart-2d-collisions": Example(
+        4, "stewart", True, _STEWART_2D, BarrierParams(60, 1.5, 15.0), 110.0, "7.12", 2
     ),
     "3rrr": Example(5, "3rrr", False, _RRR, BarrierParams(200, 1.5, 2.0), 27.0, "7.14"),
     "3rrr-collisions": Example(6, "3rrr", True, _RRR, BarrierParams(200, 1.5, 2.0), 17.0, "7.15"),

@@ -66,6 +66,21 @@ def _components(u: np.ndarray, hashed: np.ndarray) -> np.ndarray:
         keys[i] = ((cells[i, 0] - lo[0]) * dims[1] + (cells[i, 1] - lo[1])) * dims[2] + (cells[i, 2] - lo[2])
     order = np.argsort(keys, kind="mergesort")
     sorted_keys = keys[order]
+    # open-addressing table: cell key -> first position in sorted order
+    size = 1
+    while size < 2 * n:
+        size *= 2
+    mask = size - 1
+    t_keys = np.full(size, -1, dtype=np.int64)
+    t_start = np.empty(size, dtype=np.int64)
+    for a in range(n):
+        if a > 0 and sorted_keys[a] == sorted_keys[a - 1]:
+            continue
+        slot = (sorted_keys[a] * 2654435761) & mask
+        while t_keys[slot] != -1:
+            slot = (slot + 1) & mask
+        t_keys[slot] = sorted_keys[a]
+        t_start[slot] = a
     parent = np.arange(n)
     for a in range(n):
         i = order[a]
@@ -86,7 +101,12 @@ def _components(u: np.ndarray, hashed: np.ndarray) -> np.ndarray:
                     if e0 >= dims[0] or e1 < 0 or e1 >= dims[1] or e2 < 0 or e2 >= dims[2]:
                         continue
                     key = (e0 * dims[1] + e1) * dims[2] + e2
-                    j = np.searchsorted(sorted_keys, key)
+                    slot = (key * 2654435761) & mask
+                    while t_keys[slot] != -1 and t_keys[slot] != key:
+                        slot = (slot + 1) & mask
+                    if t_keys[slot] == -1:
+                        continue
+                    j = t_start[slot]
                     while j < n and sorted_keys[j] == key:
                         _union_if_close(u, parent, i, order[j])
                         j += 1

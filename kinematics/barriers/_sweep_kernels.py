@@ -249,3 +249,73 @@ def rrr_jacobians(
             f_t[s, 3 + j, 0] = 2 * d0
             f_t[s, 3 + j, 1] = 2 * d1
     return f_theta, f_psi, f_t
+
+
+@njit(cache=True)
+def _corners(
+    px: float, py: float, qx: float, qy: float, width: float, overhang: float, out: np.ndarray
+) -> None:
+    """Corners ``(4, 2)`` of the link rectangle around p-q (as
+    :func:`kinematics.barriers.threerrr._rectangle`)."""
+    dx, dy = qx - px, qy - py
+    length = np.sqrt(dx * dx + dy * dy)
+    if length <= 0:
+        length = 1.0
+    ux, uy = dx / length, dy / length
+    nx, ny = -uy, ux
+    ax, ay = px - overhang * ux, py - overhang * uy
+    bx, by = qx + overhang * ux, qy + overhang * uy
+    hx, hy = 0.5 * width * nx, 0.5 * width * ny
+    out[0, 0], out[0, 1] = ax - hx, ay - hy
+    out[1, 0], out[1, 1] = bx - hx, by - hy
+    out[2, 0], out[2, 1] = bx + hx, by + hy
+    out[3, 0], out[3, 1] = ax + hx, ay + hy
+
+
+@njit(cache=True)
+def _separated(r1: np.ndarray, r2: np.ndarray) -> bool:
+    """Separating axis theorem on the four edge normals of two rectangles ``(4, 2)``."""
+    for r in (r1, r2):
+        for e in (1, 3):
+            ex, ey = r[e, 0] - r[0, 0], r[e, 1] - r[0, 1]
+            nrm = max(np.sqrt(ex * ex + ey * ey), 1e-300)
+            ex, ey = ex / nrm, ey / nrm
+            lo1, hi1, lo2, hi2 = np.inf, -np.inf, np.inf, -np.inf
+            for c in range(4):
+                s1 = r1[c, 0] * ex + r1[c, 1] * ey
+                s2 = r2[c, 0] * ex + r2[c, 1] * ey
+                lo1, hi1 = min(lo1, s1), max(hi1, s1)
+                lo2, hi2 = min(lo2, s2), max(hi2, s2)
+            if hi1 < lo2 or hi2 < lo1:
+                return True
+    return False
+
+
+@njit(cache=True)
+def rrr_links_free(
+    o: np.ndarray,
+    a: np.ndarray,
+    plat: np.ndarray,
+    t: np.ndarray,
+    theta: np.ndarray,
+    phi: np.ndarray,
+    width: float,
+    overhang: float,
+) -> np.ndarray:
+    """bool ``(N,)``: no two distal-link rectangles A_j B_j of fig. 7.13 overlap."""
+    n = theta.shape[0]
+    ok = np.ones(n, dtype=np.bool_)
+    rects = np.empty((3, 4, 2))
+    for s in range(n):
+        cp, sp = np.cos(phi[s]), np.sin(phi[s])
+        for j in range(3):
+            ax = o[j, 0] + a[j] * theta[s, 2 * j]
+            ay = o[j, 1] + a[j] * theta[s, 2 * j + 1]
+            bx = t[0] + (cp * plat[j, 0] - sp * plat[j, 1])
+            by = t[1] + (sp * plat[j, 0] + cp * plat[j, 1])
+            _corners(ax, ay, bx, by, width, overhang, rects[j])
+        for i, k in ((0, 1), (0, 2), (1, 2)):
+            if not _separated(rects[i], rects[k]):
+                ok[s] = False
+                break
+    return ok

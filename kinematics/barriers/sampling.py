@@ -169,7 +169,7 @@ def sample_manifolds_reference(
         inside = np.all((th >= problem.lower - 1e-12) & (th <= problem.upper + 1e-12), axis=-1)
         th, ps = th[inside], ps[inside]
         if len(th):
-            ok = problem.admissible(th, ps, t)
+            ok = getattr(problem, "admissible_reference", problem.admissible)(th, ps, t)
             thetas.append(th[ok])
             psis.append(ps[ok])
     theta_all = np.concatenate(thetas) if thetas else np.zeros((0, problem.n))

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from kinematics import threerrr as K
-from kinematics.barriers._sweep_kernels import rrr_jacobians, rrr_sweep
+from kinematics.barriers._sweep_kernels import rrr_jacobians, rrr_links_free, rrr_sweep
 from kinematics.fivebar import leg_angles
 
 #: 2 lambda = w = 0.035 m (7.3.3)
@@ -164,6 +164,22 @@ class ThreeRRRBarriers:
         return f_theta, f_psi, f_t
 
     def admissible(self, theta: np.ndarray, psi: np.ndarray, t: np.ndarray) -> np.ndarray:
+        if not self.collisions:
+            return np.ones(len(theta), dtype=bool)
+        o, a, _, _, plat = self._arrays()
+        return rrr_links_free(
+            o,
+            a,
+            plat,
+            np.ascontiguousarray(t, dtype=float),
+            np.ascontiguousarray(theta, dtype=float),
+            np.ascontiguousarray(psi[:, 0], dtype=float),
+            float(self.width),
+            float(self.overhang),
+        )
+
+    def admissible_reference(self, theta: np.ndarray, psi: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """:meth:`admissible` with numpy (:func:`rectangles_overlap`)."""
         if not self.collisions:
             return np.ones(len(theta), dtype=bool)
         aj, bj = self._links(theta, psi, t)

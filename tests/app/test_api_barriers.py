@@ -64,7 +64,7 @@ def test_3rrr_barrier_job_lifecycle(api: TestClient) -> None:
 
 @pytest.mark.timeout(300)
 def test_cancel_keeps_the_strips_done(api: TestClient) -> None:
-    body = {**RRR, "grid": {"min": [0.05, -0.15], "max": [0.45, 0.35], "counts": [64, 40]}, "n_s": 150}
+    body = {**RRR, "grid": {"min": [0.05, -0.15], "max": [0.45, 0.35], "counts": [128, 80]}, "n_s": 200}
     job = api.post("/api/v1/robots/3rrr/barriers", json=body).json()["job"]
     end = time.monotonic() + 120
     while api.get(f"/api/v1/jobs/{job}").json()["progress"] <= 0.0 and time.monotonic() < end:
@@ -73,7 +73,21 @@ def test_cancel_keeps_the_strips_done(api: TestClient) -> None:
     s = _wait(api, job)
     assert s["status"] == "cancelled", s
     res = s.get("result")
-    assert res is not None and not res["complete"] and 0 < res["rows_done"] < 64
+    assert res is not None and not res["complete"] and 0 < res["rows_done"] < 128
+
+
+@pytest.mark.timeout(200)
+def test_stewart_2d_manifold_job(api: TestClient) -> None:
+    """7.3.2 as a job: beta passive (r = 2), the workspace of a small grid of the thesis box."""
+    body = {"grid": {"min": [-0.46, 0.28], "max": [0.38, 0.83], "counts": [6, 5]}, "r": 2, "n_s": 24}
+    r = api.post("/api/v1/robots/stewart/barriers", json=body)
+    assert r.status_code == 202, r.text
+    s = _wait(api, r.json()["job"])
+    assert s["status"] == "done", s
+    res = s["result"]
+    manifolds = np.array(res["manifolds"])
+    assert res["r"] == 2 and res["complete"] and manifolds.shape == (6, 5)
+    assert 0 < res["workspace_nodes"] < 30 and res["boundary_points"] > 0
 
 
 @pytest.mark.parametrize(
@@ -82,6 +96,9 @@ def test_cancel_keeps_the_strips_done(api: TestClient) -> None:
         ("3rrr", {"grid": {"min": [0, 0], "max": [1, 1], "counts": [401, 5]}}, "grid.counts[0]"),
         ("3rrr", {"grid": {"min": [0, 0], "max": [1, 1], "counts": [5, 1]}}, "grid.counts[1]"),
         ("stewart", {**RRR, "fixed": {"gamma": 0.1}}, "fixed.gamma"),
+        ("stewart", {**RRR, "r": 2, "fixed": {"beta": 0.1}}, "fixed.beta"),
+        ("3rrr", {**RRR, "r": 2}, "r"),
+        ("stewart", {**RRR, "r": 3}, "r"),
         ("3rrr", {**RRR, "n_s": "many"}, "n_s"),
         ("hyrecro", {**RRR, "orientation": "upside-down"}, "orientation"),
         ("5r", RRR, "kind"),

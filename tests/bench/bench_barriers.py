@@ -2,9 +2,9 @@
 
     .venv/bin/python tests/bench/bench_barriers.py [--fraction 1.0] [--workers 1 2] [--only 3rrr]
 
-For each experiment of table 7.1 that is implemented (Stewart 1D with and without
-collisions, 3RRR with and without collisions) the grid of the thesis (400^2 / 200^2 nodes,
-N_s = 400 / 200, sigma_c = 1.5, sigma_m = 15 / 2) is run with Algorithm 8 over a LocalCluster
+For each experiment of table 7.1 (Stewart 1D and 2D, 3RRR, each with and without
+collisions) the grid of the thesis (400^2 / 160^2 / 200^2 nodes, N_s = 400 / 60 / 200,
+sigma_c = 1.5, sigma_m = 15 / 15 / 2) is run with Algorithm 8 over a LocalCluster
 of 1 and 2 single-threaded workers; the time is printed next to the thesis's (8 cores, Java,
 MPJ Express) and the target on this 2-core machine. ``--fraction f`` runs about f of the
 nodes per axis (f^2 of the nodes) and also prints the time scaled to the full grid (the cost
@@ -32,7 +32,12 @@ from kinematics.barriers import find_barriers  # noqa: E402
 from kinematics.barriers.parallel import find_barriers_dask  # noqa: E402
 from robots._barriers import EXAMPLES, TaskGrid  # noqa: E402
 
-TARGET_MIN = {"stewart": 2.0, "3rrr": 1.0}
+TARGET_MIN = {"stewart-1d": 2.0, "stewart-2d": 20.0, "3rrr": 1.0}
+
+
+def target(name: str) -> float:
+    """The target minutes on 2 cores of an experiment (collisions share the target)."""
+    return TARGET_MIN[name.removesuffix("-collisions")]
 
 
 def warm_up() -> None:
@@ -68,7 +73,7 @@ def cpu_estimates(names: list[str]) -> None:
         full = per * g.counts[0] * g.counts[1]
         print(
             f"{name:<24} {per * 1e3:>7.1f}ms {full / 60:>8.1f}cpu-min {full / 120:>6.1f}min "
-            f"{ex.thesis_minutes:>7.1f}min {TARGET_MIN[ex.kind]:>7.1f}min",
+            f"{ex.thesis_minutes:>7.1f}min {target(name):>7.1f}min",
             flush=True,
         )
 
@@ -111,10 +116,10 @@ def main(argv: list[str] | None = None) -> int:
                     full = dt * (ex.grid.counts[0] * ex.grid.counts[1]) / nodes
                     times[(name, w)] = full
                     scaled = "" if args.fraction == 1.0 else " scaled"
-                    thesis, target = ex.thesis_minutes, TARGET_MIN[ex.kind]
+                    thesis, goal = ex.thesis_minutes, target(name)
                     print(
                         f"{name:<24} {ex.figure:>5} {nodes:>8,} {w:>7} {dt:>8.1f}s "
-                        f"{full / 60:>7.2f}min{scaled} {thesis:>7.1f}min {target:>7.1f}min "
+                        f"{full / 60:>7.2f}min{scaled} {thesis:>7.1f}min {goal:>7.1f}min "
                         f"{len(r.barriers.point):>11,}",
                         flush=True,
                     )

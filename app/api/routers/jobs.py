@@ -103,7 +103,11 @@ class BarrierRequest(_Model):
     geometry: dict[str, Any] | None = Field(None, description="overrides of the default design")
     grid: GridIn
     fixed: dict[str, float] | None = Field(
-        None, description="fixed task coordinates (Stewart: x, alpha, beta)"
+        None, description="fixed task coordinates (Stewart: x, alpha, and beta when r = 1)"
+    )
+    r: int | None = Field(
+        None,
+        description="self-motion manifold dimension (Stewart: 1, beta fixed, 7.3.1; 2, beta passive, 7.3.2)",
     )
     n_s: int | None = Field(None, description="N_s sweep points per joint axis (Algorithm 5)")
     sigma_c: float | None = Field(None, description="clustering factor (Algorithm 6)")

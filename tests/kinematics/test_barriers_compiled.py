@@ -1,0 +1,71 @@
+"""The compiled barrier search against its numpy/scipy reference (same N(g), same barrier
+points), and the Stewart platform with 2D manifolds (thesis 7.3.2)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from kinematics.barriers import TaskGrid, cluster, find_barriers, sample_manifolds
+from kinematics.barriers.sampling import sample_manifolds_reference
+from robots._barriers import EXAMPLES, barrier_problem
+
+#: reduced grids of the four 1D-manifold experiments of table 7.1 (thesis task boxes)
+CASES = {
+    "stewart-1d": ((12, 12), 120),
+    "stewart-1d-collisions": ((10, 10), 100),
+    "3rrr": ((9, 9), 50),
+    "3rrr-collisions": ((8, 8), 50),
+}
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_compiled_search_equals_the_reference(name: str) -> None:
+    ex = EXAMPLES[name]
+    counts, n_s = CASES[name]
+    grid = TaskGrid(ex.grid.lower, ex.grid.upper, counts)
+    params = dataclasses.replace(ex.params, n_s=n_s)
+    fast = find_barriers(ex.problem(), grid, params)
+    ref = find_barriers(ex.problem(), grid, dataclasses.replace(params, reference=True))
+    assert np.array_equal(fast.counts, ref.counts)
+    assert fast.counts.max() >= 1 and (fast.counts == 0).any()  # a boundary inside the box
+    assert len(ref.barriers.point) > 0
+    assert np.array_equal(fast.barriers.point, ref.barriers.point)
+    assert np.array_equal(fast.barriers.direction, ref.barriers.direction)
+    assert np.array_equal(fast.barriers.interior, ref.barriers.interior)
+
+
+STEWART_2D = barrier_problem("stewart", None, None, False, r=2)
+
+
+@pytest.mark.parametrize("t", [(-0.04, 0.55), (0.1, 0.7)])
+def test_stewart_2d_samples_solve_the_system_and_match_the_resultant(t: tuple[float, float]) -> None:
+    """The compiled sweep (sign changes of F(beta)) against the roots of the degree-8
+    resultant (companion matrix): every sample satisfies (7.9), the compiled one misses at
+    most a few percent (tangent root pairs), and the manifold counts agree."""
+    tt = np.array(t)
+    fast = sample_manifolds(STEWART_2D, tt, 40)
+    ref = sample_manifolds_reference(STEWART_2D, tt, 40)
+    assert len(fast.theta) > 100
+    assert np.abs(STEWART_2D.residuals(fast.theta, fast.psi, tt)).max() < 1e-9
+    assert np.abs(STEWART_2D.residuals(ref.theta, ref.psi, tt)).max() < 1e-7
+    assert 0.9 * len(ref.theta) <= len(fast.theta) <= len(ref.theta)
+    assert cluster(fast, 1.5).count == cluster(ref, 1.5).count >= 1
+    # every compiled sample is one of the reference's
+    d = np.abs(fast.theta[:, None, :] - ref.theta[None, :, :]).max(axis=-1).min(axis=1)
+    assert d.max() < 1e-6
+
+
+def test_stewart_2d_has_more_workspace_than_1d() -> None:
+    """With beta free (7.3.2) every node reachable with beta = 0 (7.3.1) stays reachable,
+    and some more become reachable (fig. 7.11 against fig. 7.9)."""
+    grid = TaskGrid((-0.46, 0.28), (0.38, 0.83), (7, 7))
+    one = find_barriers(
+        barrier_problem("stewart", None, None, False, r=1), grid, EXAMPLES["stewart-1d"].params
+    )
+    two = find_barriers(STEWART_2D, grid, dataclasses.replace(EXAMPLES["stewart-2d"].params, n_s=30))
+    assert np.all(two.counts[one.counts > 0] > 0)
+    assert (two.counts > 0).sum() > (one.counts > 0).sum()
+    assert two.done.all() and len(two.boundary.point) > 0
