@@ -45,7 +45,16 @@ from kinematics.barriers import (
     strips,
 )
 from kinematics.barriers.hyrecro import HyReCRoSlice, barriers_from_masks, branch_masks_strip
-from robots._barriers import DIMENSIONS, TASK_AXES, NodeDetail, barrier_problem, fixed_names, manifolds_at
+from robots._barriers import (
+    DIMENSIONS,
+    TASK_AXES,
+    DragResult,
+    NodeDetail,
+    barrier_problem,
+    drag,
+    fixed_names,
+    manifolds_at,
+)
 
 #: Largest grid of one job per axis (the thesis's largest is 400 x 400 nodes).
 MAX_AXIS = 400
@@ -393,6 +402,22 @@ def node_detail(plan: BarrierPlan, t: np.ndarray) -> NodeDetail:
     if plan.kind == "hyrecro":
         raise FieldError("kind", "the HyReCRo barriers use feasible regions, not manifolds")
     return manifolds_at(plan.kind, plan.problem(), np.asarray(t, dtype=float), plan.params)
+
+
+def drag_path(plan: BarrierPlan, start: np.ndarray, manifold: int, target: np.ndarray) -> DragResult:
+    """The task point of a Stewart or 3RRR plan moved from ``start`` on ``manifold`` towards
+    ``target`` over the plan's grid, stopping where the manifold vanishes (fig. 7.18)."""
+    if plan.kind == "hyrecro":
+        raise FieldError("kind", "the HyReCRo barriers use feasible regions, not manifolds")
+    return drag(
+        plan.kind,
+        plan.problem(),
+        plan.grid,
+        plan.params,
+        np.asarray(start, dtype=float),
+        int(manifold),
+        np.asarray(target, dtype=float),
+    )
 
 
 #: task box and sweep of the lab's default run per kind (the boxes of 7.3.1, 7.3.3, 7.4.2)

@@ -16,6 +16,7 @@ import numpy as np
 
 from kinematics import FieldError, check_finite
 from kinematics.barriers import BarrierParams, RedundantProblem, TaskGrid, node_manifolds
+from kinematics.barriers.follow import ManifoldPath, follow_manifold
 from kinematics.barriers.stewart import StewartBarriers
 from kinematics.barriers.stewart2d import StewartBarriers2D
 from kinematics.barriers.threerrr import ThreeRRRBarriers
@@ -108,7 +109,7 @@ def manifolds_at(kind: str, problem: RedundantProblem, t: np.ndarray, params: Ba
     robot's joints: the 3RRR's augmented coordinates (7.13) are turned back into alpha_j."""
     m = node_manifolds(problem, t, params)
     theta = m.clustered.samples.theta
-    joints = np.arctan2(theta[:, 1::2], theta[:, 0::2]) if kind == "3rrr" else theta
+    joints = robot_joints(kind, theta)
     labels = m.clustered.labels
     reps = []
     for k in range(m.count):
@@ -116,6 +117,36 @@ def manifolds_at(kind: str, problem: RedundantProblem, t: np.ndarray, params: Ba
         reps.append(joints[labels == k][int(np.argmin(np.linalg.norm(th - th.mean(axis=0), axis=1)))])
     rep = np.array(reps).reshape(m.count, joints.shape[1])
     return NodeDetail(t, joints, labels, m.count, rep)
+
+
+def robot_joints(kind: str, theta: np.ndarray) -> np.ndarray:
+    """The robot's joints of the augmented coordinates ``theta (..., n)`` (3RRR: (7.13) turned
+    back into alpha_j; the Stewart leg lengths are the joints)."""
+    return np.arctan2(theta[..., 1::2], theta[..., 0::2]) if kind == "3rrr" else theta
+
+
+@dataclass(frozen=True)
+class DragResult:
+    """A walk of the task point on one manifold (fig. 7.18): the path and the robot's joints
+    at its last node."""
+
+    path: ManifoldPath
+    joints: np.ndarray
+
+
+def drag(
+    kind: str,
+    problem: RedundantProblem,
+    grid: TaskGrid,
+    params: BarrierParams,
+    start: np.ndarray,
+    manifold: int,
+    target: np.ndarray,
+) -> DragResult:
+    """Move the task point of robot ``kind`` from ``start`` on manifold ``manifold`` towards
+    ``target`` until it arrives or its manifold vanishes."""
+    path = follow_manifold(problem, grid, params, start, manifold, target)
+    return DragResult(path, robot_joints(kind, path.theta))
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 from conftest import choose, choose_view, wait_for
 
+from app import barriers as B
+
 pytestmark = pytest.mark.browser
 
 
@@ -43,3 +45,20 @@ def test_3rrr_barriers_tab_runs_and_poses_the_robot_on_a_manifold(open_lab, lab_
     # the robot's platform centre is at the picked node in one of its FK solutions
     pos = s.fk.pose[s.fk.real][:, :2].real
     assert np.min(np.linalg.norm(pos - [0.308, -0.011], axis=1)) < 1e-9
+
+    # fig. 7.18: drag the task point from the node towards the corner outside the workspace;
+    # the manifold vanishes at the boundary and the robot stops on this side
+    choose_view(tab, "Barriers")
+    page.get_by_label("Drag from this node", exact=True).check()
+    assert wait_for(lambda: panel.drag.value)
+    panel._pick(np.array([0.5, 0.41]))
+    page.wait_for_selector("text=Blocked", timeout=30000)
+    assert "curve/drag-stop" in board._nodes and board._nodes["curve/drag-stop"].visible
+    g = panel.plan.grid
+    path = np.asarray(board._nodes["curve/drag-path"].points)
+    assert len(path) > 0
+    # the stop is half a step beyond the last node reached, which is in the workspace
+    res = B.drag_path(panel.plan, panel.detail.t, 5, np.array([0.5, 0.41]))
+    last = np.round((res.path.points[-1] - np.array(g.lower)) / g.step).astype(int)
+    assert res.path.blocked and r.counts[tuple(last)] > 0
+    assert wait_for(lambda: np.allclose(s.q, res.joints, atol=1e-9))

@@ -5,8 +5,13 @@ barriers with red vectors towards their forbidden side and boundaries in black (
 7.9-7.17); a click on a node shows its manifolds in a joint-space projection, and the robot
 can be posed at a point of each.
 
+With "Drag from this node" on, a further click moves the task point from the picked node
+towards the click on the chosen manifold; the robot stops where that manifold vanishes, at
+a barrier crossed in its forbidden direction or at the boundary (fig. 7.18).
+
 No maths here: the request is :func:`app.barriers.lab_body`, the job
-:class:`app.barriers.BarrierPlan`, the manifolds of a node :func:`app.barriers.node_detail`.
+:class:`app.barriers.BarrierPlan`, the manifolds of a node :func:`app.barriers.node_detail`,
+the drag :func:`app.barriers.drag_path`.
 """
 
 from __future__ import annotations
@@ -66,6 +71,8 @@ class BarriersPanel:
             self.progress = gui.add_progress_bar(0.0, visible=False)
             self.info = gui.add_markdown("")
             self.manifold = gui.add_dropdown("Pose on manifold", ("-",), visible=False)
+            self.drag = gui.add_checkbox("Drag from this node", False, visible=False)
+            self.drag_info = gui.add_markdown("")
         d = B.LAB_DEFAULTS[self.kind]
         axes = ("y", "z") if self.kind == "stewart" else ("x", "y") if self.kind == "3rrr" else ("px", "py")
         unit = session.robot.length_unit
@@ -143,15 +150,44 @@ class BarriersPanel:
     def _pick(self, uv: np.ndarray) -> None:
         if self.plan is None or self.kind == "hyrecro":
             return
+        if self.drag.value and self.detail is not None and self.detail.count:
+            self._drag(np.asarray(uv, dtype=float))
+            return
         self.detail = B.node_detail(self.plan, np.asarray(uv, dtype=float))
         d = self.detail
         names = tuple(f"manifold {k}" for k in range(d.count)) or ("-",)
         self.manifold.options = names
-        self.manifold.visible = d.count > 0
+        self.manifold.visible = self.drag.visible = d.count > 0
         self.board.points("picked", np.asarray(uv, dtype=float)[None], (230, 120, 0), size=0.02)
         self._projection(d)
         if d.count:
             self._pose()
+
+    def _drag(self, target: np.ndarray) -> None:
+        """Move the task point from the picked node on the chosen manifold towards the click
+        (fig. 7.18): the path in green, a red cross where the manifold vanishes."""
+        d, plan = self.detail, self.plan
+        if d is None or plan is None or self.manifold.value == "-":
+            return
+        k = int(str(self.manifold.value).split()[-1])
+        res = B.drag_path(plan, d.t, k, target)
+        p = res.path
+        self.board.curves("drag-path", [p.points], (30, 150, 60), thickness=0.004)
+        h = 0.5 * float(min(plan.grid.step))
+        if p.blocked:
+            cross = [p.stop + [[-h, -h], [h, h]], p.stop + [[-h, h], [h, -h]]]
+            self.board.curves("drag-stop", cross, (220, 30, 30), thickness=0.005)
+            where = ", ".join(f"{v:.3f}" for v in p.stop)
+            self.drag_info.content = (
+                f"**Blocked** at ({where}): manifold {p.labels[-1]} vanishes there "
+                f"(a barrier crossed in its forbidden direction); {len(p.points) - 1} steps done."
+            )
+        else:
+            self.board.curves("drag-stop", [], (220, 30, 30), thickness=0.005)
+            self.drag_info.content = (
+                f"Reached the target in {len(p.points) - 1} steps on manifold {p.labels[-1]}."
+            )
+        self.s.set_joints(res.joints)
 
     def _projection(self, d: B.NodeDetail) -> None:
         lim = (-np.pi, np.pi) if self.kind == "3rrr" else (0.55, 1.0)
