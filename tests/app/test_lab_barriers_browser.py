@@ -4,6 +4,8 @@ the board, a node's manifolds in the joint-plane projection and the robot posed 
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 from conftest import choose, choose_view, wait_for
@@ -15,7 +17,7 @@ pytestmark = pytest.mark.browser
 
 @pytest.mark.timeout(600)
 def test_3rrr_barriers_tab_runs_and_poses_the_robot_on_a_manifold(open_lab, lab_jobs):
-    tab = open_lab("3rrr", services={"jobs": lab_jobs})
+    tab = open_lab("3rrr", viewport=(1400, 900), services={"jobs": lab_jobs})
     s, page = tab.s, tab.page
     page.get_by_role("tab", name="Barriers").click()
     choose_view(tab, "All")  # hidden boards draw nothing: show the barrier boards
@@ -62,3 +64,5 @@ def test_3rrr_barriers_tab_runs_and_poses_the_robot_on_a_manifold(open_lab, lab_
     last = np.round((res.path.points[-1] - np.array(g.lower)) / g.step).astype(int)
     assert res.path.blocked and r.counts[tuple(last)] > 0
     assert wait_for(lambda: np.allclose(s.q, res.joints, atol=1e-9))
+    if shots := os.environ.get("BARRIER_SHOTS"):  # the docs/barriers picture of the drag
+        page.screenshot(path=f"{shots}/lab-3rrr-desktop-drag.png")
