@@ -55,7 +55,7 @@ def test_3rrr_barriers_tab_runs_and_poses_the_robot_on_a_manifold(open_lab, lab_
     assert wait_for(lambda: panel.drag.value)
     panel._pick(np.array([0.5, 0.41]))
     page.wait_for_selector("text=Blocked", timeout=30000)
-    assert "curve/drag-stop" in board._nodes and board._nodes["curve/drag-stop"].visible
+    assert len(board._nodes["points/drag-stop"].points) == 1
     g = panel.plan.grid
     path = np.asarray(board._nodes["curve/drag-path"].points)
     assert len(path) > 0

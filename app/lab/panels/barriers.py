@@ -165,25 +165,23 @@ class BarriersPanel:
 
     def _drag(self, target: np.ndarray) -> None:
         """Move the task point from the picked node on the chosen manifold towards the click
-        (fig. 7.18): the path in green, a red cross where the manifold vanishes."""
+        (fig. 7.18): the path in green, a magenta dot where the manifold vanishes."""
         d, plan = self.detail, self.plan
         if d is None or plan is None or self.manifold.value == "-":
             return
         k = int(str(self.manifold.value).split()[-1])
         res = B.drag_path(plan, d.t, k, target)
         p = res.path
-        self.board.curves("drag-path", [p.points], (30, 150, 60), thickness=0.004)
-        h = 0.5 * float(min(plan.grid.step))
+        self.board.curves("drag-path", [p.points], (0, 130, 40), thickness=0.007)
+        stop = p.stop[None] if p.blocked else np.zeros((0, 2))
+        self.board.points("drag-stop", stop, (200, 0, 200), size=0.03)
         if p.blocked:
-            cross = [p.stop + [[-h, -h], [h, h]], p.stop + [[-h, h], [h, -h]]]
-            self.board.curves("drag-stop", cross, (220, 30, 30), thickness=0.005)
             where = ", ".join(f"{v:.3f}" for v in p.stop)
             self.drag_info.content = (
-                f"**Blocked** at ({where}): manifold {p.labels[-1]} vanishes there "
+                f"**Blocked** at ({where}) (magenta): manifold {p.labels[-1]} vanishes there "
                 f"(a barrier crossed in its forbidden direction); {len(p.points) - 1} steps done."
             )
         else:
-            self.board.curves("drag-stop", [], (220, 30, 30), thickness=0.005)
             self.drag_info.content = (
                 f"Reached the target in {len(p.points) - 1} steps on manifold {p.labels[-1]}."
             )
