@@ -1,14 +1,17 @@
 """A guard for GUI callbacks: while the server writes widget values itself (``with guard:``),
 the callbacks those writes trigger see ``bool(guard)`` true and ignore them. Nested and
-thread-safe (viser runs callbacks on a thread pool)."""
+thread-safe (viser runs callbacks on a thread pool). :class:`TypedBoxes` keeps the server's
+write-backs off the values a student has just typed."""
 
 from __future__ import annotations
 
+import asyncio
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Coroutine, Sequence
 from typing import TypeVar
 
-from viser import GuiInputHandle
+import numpy as np
+from viser import GuiEvent, GuiInputHandle
 from viser._gui_handles import GuiProgressBarHandle  # not re-exported by viser 1.1.1
 
 
@@ -52,3 +55,77 @@ def on_event(action: Callable[[], object]) -> Callable[[object], None]:
         action()
 
     return callback
+
+
+class TypedBoxes:
+    """Number boxes a student types into and the server also writes (the IK pose, shown
+    again after every redraw), so that no write-back replaces a value the student typed.
+
+    viser sets a box's value when the tab's message arrives, on its event loop, and runs the
+    sync callback that acts on it later, on a thread pool; a redraw under way there, solved
+    from the values read before that message, would write its older value over the typed
+    one. So each box counts the student's edits on the event loop (an ``async`` callback,
+    which viser awaits in the message's own handler); an action marks the edits it
+    :meth:`read`; and :meth:`show` writes on the event loop too, between two messages,
+    skipping every box with an edit that the action which called it had not read. Call
+    :meth:`read` and :meth:`show` under the lock that orders the actions (the session's)."""
+
+    def __init__(self, handles: Sequence[GuiInputHandle[float]]) -> None:
+        self.handles = list(handles)
+        self._mu = threading.Lock()
+        self._edits = [0] * len(self.handles)  #: the student's edits, counted on the event loop
+        self._read = [0] * len(self.handles)  #: the edits read by the actions so far
+        self._loop: asyncio.AbstractEventLoop | None = (
+            self.handles[0]._impl.gui_api._event_loop if self.handles else None
+        )
+        for i, h in enumerate(self.handles):
+            h.on_update(self._counter(i))
+
+    def _counter(self, i: int) -> Callable[[GuiEvent[GuiInputHandle[float]]], Coroutine[None, None, None]]:
+        async def count(event: GuiEvent[GuiInputHandle[float]]) -> None:
+            if event.client is not None:  # not the server's own write
+                with self._mu:
+                    self._edits[i] += 1
+
+        return count
+
+    def edits(self) -> tuple[int, ...]:
+        """The student's edits per box so far (tests wait on them as the server's receipt)."""
+        with self._mu:
+            return tuple(self._edits)
+
+    def pending(self) -> set[int]:
+        """Boxes with an edit that no action has read yet."""
+        with self._mu:
+            return {i for i, (e, r) in enumerate(zip(self._edits, self._read, strict=True)) if e != r}
+
+    def read(self) -> np.ndarray:
+        """The boxes' values for an action; marks the edits counted so far as read. The counts
+        are taken before the values: an edit landing in between stays unread (its own
+        callback reads it next), never marked read with its value unseen."""
+        with self._mu:
+            edits = list(self._edits)
+        values = np.array([float(h.value) for h in self.handles])
+        with self._mu:
+            self._read = [max(r, e) for r, e in zip(self._read, edits, strict=True)]
+        return values
+
+    def show(self, values: np.ndarray, digits: int) -> None:
+        """Write ``values`` rounded to ``digits`` decimals, on the event loop, into the boxes
+        without an edit unread now, and not already showing the value to that precision (a
+        typed 0.12345 stays, not 0.1235)."""
+        with self._mu:
+            seen = list(self._read)
+        loop = self._loop
+        if loop is None or loop.is_closed():
+            return
+        shown = [round(float(v), digits) for v in values]
+        try:
+            loop.call_soon_threadsafe(self._write, seen, shown, 0.5 * 10.0**-digits)
+        except RuntimeError:  # the server's loop has stopped: no tab to show it to
+            return
+
+    def _write(self, seen: list[int], values: list[float], tol: float) -> None:
+        for h, n, v, e in zip(self.handles, seen, values, self._edits, strict=True):
+            if e == n and abs(float(h.value) - v) > tol:
+                set_value(h, v)

@@ -187,11 +187,24 @@ def choose_view(tab: LabTab, view: str) -> None:
     assert wait_for(still, 20, 0.1)
 
 
-def type_number(page, label: str, value: float) -> None:
-    """Type ``value`` into the number box labelled ``label`` and press Enter."""
+def type_number(page, label: str, value: float, handle: Any = None) -> None:
+    """Type ``value`` into the number box labelled ``label`` and press Enter; with the box's
+    server-side ``handle``, return once the server holds the value (:func:`received`)."""
     box = page.get_by_label(label, exact=True)
-    box.fill(f"{value:.10g}")
+    text = f"{value:.10g}"
+    box.fill(text)
     box.press("Enter")
+    if handle is not None:
+        assert received(handle, text), (label, text, handle.value)
+
+
+def received(handle: Any, text: str, tol: float = 0.0, timeout: float = 30.0) -> bool:
+    """Whether the server holds the value ``text`` typed into ``handle``'s box, to ``tol``
+    (waits up to ``timeout`` s). viser's page sends every GUI edit through one shared 50 ms
+    throttle that keeps only the newest message, so a box typed before the previous edit
+    reached the server can drop that edit: type the next box once this is true."""
+    want = float(text)
+    return wait_for(lambda: abs(float(handle.value) - want) <= tol, timeout)
 
 
 def slider_row(page, label: str) -> Any:

@@ -7,7 +7,7 @@ import io
 
 import numpy as np
 import pytest
-from conftest import wait_for
+from conftest import received, wait_for
 
 pytestmark = pytest.mark.browser
 
@@ -102,8 +102,10 @@ def test_hyrecro_lab_joint_switch_foot_and_ik(open_lab):
     target = T_B.copy()
     target[:3, 3] += T_B[:3, :3] @ np.array([-25.0, 0.0, 0.0])
     pos, ang = s.robot.euler_of(target)
-    for label, v in zip(
-        ("x [cm]", "y [cm]", "z [cm]", "Z1 [rad]", "X2 [rad]", "Z3 [rad]"), (*pos, *ang), strict=True
+    boxes = (panel.tx, panel.ty, panel.tz, panel.ea, panel.eb, panel.ec)
+    want = (*pos, *ang)
+    for label, v, h in zip(
+        ("x [cm]", "y [cm]", "z [cm]", "Z1 [rad]", "X2 [rad]", "Z3 [rad]"), want, boxes, strict=True
     ):
         box = (
             page.get_by_role("spinbutton", name=label)
@@ -112,8 +114,8 @@ def test_hyrecro_lab_joint_switch_foot_and_ik(open_lab):
         )
         box.first.fill(f"{v:.9f}")
         box.first.press("Enter")
-    boxes = (panel.tx, panel.ty, panel.tz, panel.ea, panel.eb, panel.ec)
-    want = (*pos, *ang)
+        # then the next box (a box already within 1e-6 of the text sends nothing)
+        assert received(h, f"{v:.9f}", 1e-6), (label, v, h.value)
     assert wait_for(lambda: all(abs(h.value - v) < 1e-6 for h, v in zip(boxes, want, strict=True))), [
         h.value for h in boxes
     ]

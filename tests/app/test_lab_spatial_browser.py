@@ -82,18 +82,23 @@ def test_delta_slice_click_runs_the_fk(open_lab):
 
 
 def _type_pose(page, s, values: dict[str, float]) -> None:
-    """Type pose values one box at a time, each once the tab has redrawn for the previous one
-    (viser runs callbacks on a thread pool: typed back to back, an older callback can finish
-    last). A Stewart pose always has its IK, so every new value redraws."""
+    """Type pose values one box at a time, each once the server has received the previous one
+    (the page's GUI messages share one throttle that keeps only the newest), read it and
+    redrawn. A Stewart pose always has its IK, so every new value redraws."""
     redraws = [0]
     s.on_change(lambda _changed: redraws.__setitem__(0, redraws[0] + 1))
-    boxes = dict(zip(s.robot.pose_names, s.pose_numbers, strict=True))
+    names = list(s.robot.pose_names)
     for name, v in values.items():
-        if boxes[name].value == v:
+        i = names.index(name)
+        if s.pose_numbers[i].value == v:
             continue  # the same value sends no update
-        count = redraws[0]
+        count, edits = redraws[0], s.typed_pose.edits()[i]
         type_number(page, name, v)
-        assert wait_for(lambda count=count: redraws[0] > count, 30), name
+
+        def read(i: int = i, count: int = count, edits: int = edits) -> bool:
+            return s.typed_pose.edits()[i] > edits and i not in s.typed_pose.pending() and redraws[0] > count
+
+        assert wait_for(read, 30), name
 
 
 def _vector_row(page, label: str):

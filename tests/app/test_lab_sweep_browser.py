@@ -9,21 +9,22 @@ import dataclasses
 
 import numpy as np
 import pytest
-from conftest import choose, open_workspace_tab, wait_for
+from conftest import choose, open_workspace_tab, received, wait_for
 
 pytestmark = pytest.mark.browser
 
 
-def _type(page, label: str, value: float) -> None:
+def _type(page, label: str, value: float, handle) -> None:
     box = page.get_by_label(label, exact=True)
     box.fill(f"{value:g}")
     box.press("Enter")
+    assert received(handle, f"{value:g}"), (label, value, handle.value)
 
 
 def _sweep(page, sweep, start: float, stop: float, count: int) -> None:
-    _type(page, "Sweep from", start)
-    _type(page, "Sweep to", stop)
-    _type(page, "Sweep values", count)
+    _type(page, "Sweep from", start, sweep.start)
+    _type(page, "Sweep to", stop, sweep.stop)
+    _type(page, "Sweep values", count, sweep.count)
 
     def shown() -> tuple[float, float, float]:
         return sweep.start.value, sweep.stop.value, sweep.count.value

@@ -58,6 +58,8 @@ class PlanningPanel:
         self.naive: PlanResult | None = None
         self.astar: PlanResult | None = None
         self._lock = threading.Lock()
+        self._written = threading.Lock()  #: held while the worker draws; close() waits for it
+        self._closed = False
         free = self.free
         specs = robot.joint_specs(session.g)
         self.board = session.board(
@@ -245,7 +247,10 @@ class PlanningPanel:
         fixed = None if self.fixed is None else self.robot.joint_names[self.fixed]
         change = "nonsingular" if self.mode_change is not None and self.mode_change.value else "none"
         c = float(self.clearance.value)
-        s.status("planning…")
+        with self._written:
+            if self._gone():
+                return
+            s.status("planning…")
         naive = self.robot.plan(g, start, goal, planner="naive", clearance=c, fixed=fixed)
         astar = self.robot.plan(
             g, start, goal, planner="astar", clearance=c, allow_mode_change=change, fixed=fixed
@@ -253,8 +258,14 @@ class PlanningPanel:
         pmap = self.robot.planning_map(g, self.fixed, self.start)
         with self._lock:
             self.naive, self.astar = naive, astar
-        self._draw(pmap)
-        s.status(f"A* {'found a path' if astar.feasible else 'found no path'} in {astar.seconds:.2f} s")
+        with self._written:
+            if self._gone():  # the tab closed while the planners ran: nothing to draw on
+                return
+            self._draw(pmap)
+            s.status(f"A* {'found a path' if astar.feasible else 'found no path'} in {astar.seconds:.2f} s")
+
+    def _gone(self) -> bool:
+        return self._closed or not self.s.connected()
 
     def _draw(self, pmap: object) -> None:
         from robots._planning import PlanningMap
@@ -390,6 +401,8 @@ class PlanningPanel:
             self.worker.request()
 
     def close(self) -> None:
+        with self._written:
+            self._closed = True
         self._stop.set()
         self.worker.close()
 

@@ -11,9 +11,12 @@ import viser
 import robots
 from app.lab import layout
 from app.lab.geometry_tab import GeometryTab
-from app.lab.guard import SyncGuard, set_value
+from app.lab.guard import SyncGuard, TypedBoxes, set_value
 from app.lab.save_design import SaveDesignControls
 from app.lab.session.state import SessionState
+
+#: decimals of the IK tab's pose boxes when the server shows the current pose in them
+POSE_DIGITS = 4
 
 
 class Controls(SessionState):
@@ -45,9 +48,7 @@ class Controls(SessionState):
             if tuple(self.mode_dropdown.options) != tuple(options):
                 self.mode_dropdown.options = options
             set_value(self.mode_dropdown, options[self.selected])
-            x = self.x
-            for number, v in zip(self.pose_numbers, np.real(x), strict=True):
-                set_value(number, round(float(v), 4))
+            self.typed_pose.show(np.real(self.x), POSE_DIGITS)
             real = bool(self.fk.real[self.order[self.selected]])
             n_real = len(self.real_labels)
             warn = "" if real else " — **complex: no physical posture (real parts drawn)**"
@@ -109,6 +110,7 @@ class Controls(SessionState):
                 number = gui.add_number(name, 0.0, step=0.001)
                 number.on_update(self._on_pose_number)
                 self.pose_numbers.append(number)
+            self.typed_pose = TypedBoxes(self.pose_numbers)
             self.wm_dropdown = gui.add_dropdown("Working mode", ["1"])
             self.drag_checkbox = gui.add_checkbox("Drag the platform", False)
         self.geometry_error = ""  #: why the last design was refused, in words
@@ -164,11 +166,12 @@ class Controls(SessionState):
                 self._draining = False
             raise
 
-    def _on_pose_number(self, _e: object) -> None:
-        if self._syncing:
+    def _on_pose_number(self, e: viser.GuiEvent[Any]) -> None:
+        if self._syncing or e.client is None:  # the server's own write (the pose shown)
             return
-        self.mode = "IK"
-        self.set_pose(np.array([h.value for h in self.pose_numbers]))
+        with self.lock:  # read and solved in one step: no write-back lands in between
+            self.mode = "IK"
+            self.set_pose(self.typed_pose.read())
 
     def _on_mode_dropdown(self, _e: object) -> None:
         if self._syncing or self.fk is None:
