@@ -276,9 +276,10 @@ def height_candidates(Md: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarra
     """Eigenvalues of the projected polynomial eigenvalue problem W M(z) v = 0 (T4): 60
     candidate heights ``(*batch, 60)`` (the FK ones, and spurious ones from the projection
     or near infinity, where the leading coefficient of M loses rank), each one's rank
-    defect sigma_min / sigma_max of M(z) ``(*batch, 60)`` and the right singular vectors of
-    the two smallest singular values ``(*batch, 60, 2, 15)`` (the first holds the degree-4
-    monomials of tau at a true height).
+    defects sigma_15 / sigma_1 and sigma_14 / sigma_1 of M(z) ``(*batch, 60, 2)`` and the
+    right singular vectors of the two smallest singular values ``(*batch, 60, 2, 15)`` (the
+    first holds the degree-4 monomials of tau at a true height; where the second defect is
+    small too, two solutions share the height and both vectors span their monomials).
     Linearised by the block companion matrix of the reversed polynomial in
     mu = 1 / (z - z0)."""
     batch = Md.shape[:-3]
@@ -294,7 +295,7 @@ def height_candidates(Md: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarra
     finite = np.abs(mu) > 1e-8
     z = _Z0 + 1.0 / np.where(finite, mu, 1.0)
     _, sv, vh = np.linalg.svd(_eval(Md, z))
-    defect = np.where(finite, sv[..., -1] / sv[..., 0], np.inf)
+    defect = np.where(finite[..., None], sv[..., -1:-3:-1] / sv[..., :1], np.inf)
     return z, defect, np.conj(vh[..., -2:, :][..., ::-1, :])
 
 
@@ -302,9 +303,7 @@ def _recover(gs: Geometry, w: np.ndarray, k: np.ndarray, z: np.ndarray) -> tuple
     """(alpha, beta) ``(*batch, m)`` of the solutions at heights ``z (*batch, m)`` from the
     null vectors ``w (*batch, m, 15)`` of M(z), the degree-4 monomials of
     tau = (1, sa, ca sb); at z = 0, (T2) is linear in (ca, cb, sa sb) and gives them."""
-    i0, i1, i2 = _MON4.index((4, 0, 0)), _MON4.index((3, 1, 0)), _MON4.index((3, 0, 1))
-    w0 = np.where(np.abs(w[..., i0]) > 1e-300, w[..., i0], 1e-300)
-    tau = np.stack([np.ones_like(w0), w[..., i1] / w0, w[..., i2] / w0], -1)
+    tau = _tau_from_monomials(w)
     K = _null_basis(gs, np.broadcast_to(k[..., None, :], (*z.shape, 3)), z)
     m = np.einsum("...ij,...j->...i", K, tau)
     ca, sa, cb, casb, sasb = m[..., 1], m[..., 2], m[..., 3], m[..., 4], m[..., 5]
@@ -318,6 +317,29 @@ def _recover(gs: Geometry, w: np.ndarray, k: np.ndarray, z: np.ndarray) -> tuple
     sb = np.where(flat, sb0, ca * casb + sa * sasb)
     ca, sa, cb = np.where(flat, mb[..., 0], ca), np.where(flat, sa0, sa), np.where(flat, mb[..., 1], cb)
     return _angle(ca, sa), _angle(cb, sb)
+
+
+@functools.cache
+def _power_rows() -> tuple[np.ndarray, np.ndarray]:
+    """Rows of x_d^4 ``(3,)`` and of x_d^3 x_j ``(3, 3)`` (d, j) among the degree-4
+    monomials."""
+    u = np.eye(3, dtype=int)
+    pure = np.array([_MON4.index(tuple(4 * u[d])) for d in range(3)])
+    mixed = np.array([[_MON4.index(tuple(3 * u[d] + u[j])) for j in range(3)] for d in range(3)])
+    return pure, mixed
+
+
+def _tau_from_monomials(w: np.ndarray) -> np.ndarray:
+    """tau = (1, sa, ca sb) ``(..., 3)`` from its degree-4 monomials ``w (..., 15)`` (up to
+    scale): tau / tau_d = w[x_d^3 x_j] / w[x_d^4] for the coordinate d of the largest pure
+    power, so no ratio divides by a monomial that rounding swamped (a far complex solution
+    can have |ca sb| >> 1, where the x_0^4 entry is ~1e-13 of the largest)."""
+    pure, mixed = _power_rows()
+    d = np.argmax(np.abs(w[..., pure]), axis=-1)
+    top = np.take_along_axis(w, pure[d][..., None], axis=-1)
+    r = np.take_along_axis(w, mixed[d], axis=-1) / np.where(np.abs(top) > 1e-300, top, 1e-300)
+    r0 = r[..., :1]
+    return r / np.where(np.abs(r0) > 1e-300, r0, 1e-300)
 
 
 def k_values(g: Geometry, l: np.ndarray) -> np.ndarray:
@@ -400,8 +422,10 @@ def forward(g: Geometry, l: np.ndarray, chunk: int = 128) -> TriceptForward:
 
 def _forward_rows(g: Geometry, l: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Poses ``(b, 28, 3)`` (unsorted) and relative residuals ``(b, 28)`` for ``l (b, 3)``:
-    every candidate height is recovered and polished; the 28 with the smallest
-    max(rank defect, residual) are the solutions."""
+    at every candidate height the null vector of M(z) and the two monomial vectors split
+    from its two-dimensional near-null space (:func:`split_null_space`) are recovered and
+    polished; the distinct solutions with the smallest max(rank defect, residual) are
+    the 28 (:func:`_select`)."""
     s = scale_of(g)
     gs = (g[0] / s, g[1] / s)
     ks = k_values(gs, l / s)
@@ -410,7 +434,7 @@ def _forward_rows(g: Geometry, l: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     r0 = zero_roots(gs, ks)
     by_size = np.argsort(np.abs(z), axis=-1)
     z = np.take_along_axis(z, by_size, axis=-1)
-    defect = np.take_along_axis(defect, by_size, axis=-1)
+    defect = np.take_along_axis(defect, by_size[..., None], axis=-2)
     w2 = np.take_along_axis(w2, by_size[..., None, None], axis=-3)
     idx = np.arange(z.shape[-1])
     z = np.where(idx < 2 * r0[..., None], 0.0, z)
@@ -422,7 +446,7 @@ def _forward_rows(g: Geometry, l: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     pose = np.where((z == 0)[..., None], start, _newton(gs, l / s, start))
     res = relative_residuals(gs, (l / s)[..., None, :], pose).max(-1)
     res = np.where(np.isfinite(res), res, np.inf)
-    score = np.maximum(res, defect)
+    score = np.maximum(res, defect[..., 0])
     # the true heights come in pairs z, -z (the mirror): where the partner's recovery is
     # better (a far complex solution, whose recovery loses digits), take its mirror
     partner = np.argmin(np.abs(z[..., :, None] + z[..., None, :]), axis=-1)
@@ -432,15 +456,92 @@ def _forward_rows(g: Geometry, l: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     pose = np.where(use[..., None], -np.take_along_axis(pose, partner[..., None], axis=-2), pose)
     res = np.where(use, np.take_along_axis(res, partner, axis=-1), res)
     score = np.where(use, score_p, score)
-    far = np.abs(z) > Z_FAR * (1.0 + np.max(l, axis=-1, keepdims=True) / s)
-    rank = np.where(z == 0, -1.0, score + far)
-    best = np.argsort(rank, axis=-1, kind="stable")[..., :GENERIC_COUNT]
-    pose = np.take_along_axis(pose, best[..., None], axis=-2)
-    res = np.take_along_axis(res, best, axis=-1)
-    dup = _multiplicity(pose, 1.0) > 1
-    for i in np.flatnonzero((res > COMPLETE_TOL).any(axis=-1) | dup.any(axis=-1)):
-        pose[i], res[i] = _complete_by_symmetry(gs, l[i] / s, pose[i], res[i])
-    return pose * np.array([s, 1.0, 1.0]), res
+    # two solutions at (nearly) one height: both from the two-dimensional null space
+    pair = (defect[..., 1] <= PAIR_DEFECT) & (z != 0)
+    split = split_null_space(w2[pair])  # (n, 2, 15)
+    zp = np.repeat(z[pair][:, None], 2, axis=-1)
+    lp = np.repeat(np.arange(len(z)), pair.sum(-1))
+    a2, b2 = _recover(gs, split, ks[lp], zp)
+    pose2 = _newton(gs, (l / s)[lp], np.stack([zp, a2, b2], -1)) if len(lp) else np.zeros((0, 2, 3))
+    res2 = relative_residuals(gs, (l / s)[lp][:, None, :], pose2).max(-1) if len(lp) else np.zeros((0, 2))
+    # a split solution lies at the pair's height (Newton from a poor start can wander off
+    # to a far near-solution whose relative residual is small only through its size)
+    stays = np.abs(pose2[..., 0] - zp) <= PAIR_SHIFT * (1 + np.abs(zp))
+    res2 = np.where(np.isfinite(res2) & stays, res2, np.inf)
+    score2 = np.maximum(res2, defect[pair][:, 1:])
+    far_at = Z_FAR * (1.0 + np.max(l, axis=-1) / s)
+    out_pose = np.zeros((len(z), GENERIC_COUNT, 3), dtype=complex)
+    out_res = np.zeros((len(z), GENERIC_COUNT))
+    for i in range(len(z)):
+        more = lp == i
+        P = np.concatenate([pose[i], pose2[more].reshape(-1, 3)])
+        R = np.concatenate([res[i], res2[more].reshape(-1)])
+        S = np.concatenate([score[i], score2[more].reshape(-1)])
+        forced = np.concatenate([z[i] == 0, np.zeros(2 * int(more.sum()), dtype=bool)])
+        # heights beyond Z_FAR are eigenvalues at infinity (Newton may pull them in)
+        S = S + (np.abs(np.concatenate([z[i], zp[more].reshape(-1)])) > far_at[i])
+        best = _select(P, R, S, forced)
+        out_pose[i], out_res[i] = P[best], R[best]
+    dup = _multiplicity(out_pose, 1.0) > 1
+    for i in np.flatnonzero((out_res > COMPLETE_TOL).any(axis=-1) | dup.any(axis=-1)):
+        out_pose[i], out_res[i] = _complete_by_symmetry(gs, l[i] / s, out_pose[i], out_res[i])
+    return out_pose * np.array([s, 1.0, 1.0]), out_res
+
+
+#: a height whose second rank defect sigma_14 / sigma_1 of M(z) is below this holds two
+#: solutions as far as the null vector can tell: both are split from its null space
+PAIR_DEFECT = 1e-3
+#: how far (relative) Newton may move a split solution's height off the pair's height
+PAIR_SHIFT = 1e-3
+
+
+def split_null_space(w2: np.ndarray) -> np.ndarray:
+    """The two monomial vectors ``(..., 2, 15)`` in the span of ``w2 (..., 2, 15)``, a
+    two-dimensional null space of M(z) holding the degree-4 monomials v(tau_1), v(tau_2)
+    of two common points: with V = [v(tau_1) v(tau_2)] = N T, the rows of the monomials
+    x_0 m, x_1 m, x_2 m (m of degree 3) obey S_j N T = S_0 N T diag(tau_j / tau_0), so T
+    holds the eigenvectors of (S_0 N)^+ S_c N, S_c a fixed random combination of S_1, S_2
+    (the multiplication matrix of Macaulay null-space root finding)."""
+    N = np.swapaxes(w2, -1, -2)
+    A0, A1, A2 = (N[..., r, :] for r in _shift_rows())
+    G = np.linalg.pinv(A0) @ (A1 + _SHIFT_MIX * A2)
+    _, T = np.linalg.eig(G)
+    return np.swapaxes(N @ T, -1, -2)
+
+
+#: the fixed random combination of the x_1 and x_2 shifts (separates tau_1 = tau_2 pairs)
+_SHIFT_MIX = 0.4271 - 0.2893j
+
+
+@functools.cache
+def _shift_rows() -> tuple[list[int], list[int], list[int]]:
+    """Rows of the degree-4 monomials x_j m, for the degree-3 monomials m, j = 0, 1, 2."""
+    mon3 = [e for e in itertools.product(range(4), repeat=3) if sum(e) == 3]
+    rows = tuple(
+        [_MON4.index((m[0] + u[0], m[1] + u[1], m[2] + u[2])) for m in mon3] for u in np.eye(3, dtype=int)
+    )
+    return rows[0], rows[1], rows[2]
+
+
+def _select(pose: np.ndarray, res: np.ndarray, score: np.ndarray, forced: np.ndarray) -> np.ndarray:
+    """Indices of the 28 solutions among one joint vector's candidates ``pose (n, 3)``:
+    the ``forced`` ones (the exact flat heights) first, then the distinct ones with a
+    residual within COMPLETE_TOL by ``score`` (1 added for a start at infinity), then the
+    rest (repeats, failed recoveries) by ``score``."""
+    good = (res <= COMPLETE_TOL) & (score < 1.0) & ~forced
+    key = np.where(forced, -1.0, np.where(good, 0.0, 2.0) + np.minimum(np.nan_to_num(score, nan=1.0), 1.0))
+    order = np.argsort(key, kind="stable")
+    with np.errstate(all="ignore"):
+        f = np.concatenate([pose[order, :1], np.exp(1j * pose[order, 1:]), np.exp(-1j * pose[order, 1:])], -1)
+        d = np.abs(f[:, None, :] - f[None, :, :]) / (
+            1 + np.maximum(np.abs(f[:, None, :]), np.abs(f[None, :, :]))
+        )
+        same = np.nan_to_num(d, nan=np.inf).max(-1) <= SOLUTION_MERGE_TOL
+    kept = good[order] | forced[order]
+    earlier = np.tril(same & kept[None, :], -1).any(-1)
+    distinct = good[order] & ~earlier
+    tier = np.where(forced[order], 0, np.where(distinct, 1, 2))
+    return order[np.argsort(tier, kind="stable")[:GENERIC_COUNT]]
 
 
 #: a solution whose relative residual exceeds this is replaced, where the symmetries of

@@ -3,8 +3,9 @@
     .venv/bin/python tests/bench/bench_tricept.py
 
 1. FK of batches of 200 joint vectors (all 28 solutions), one core: median ms per row.
-2. Completeness on 60 seeded Tricept-like random designs x 10 poses: rows where a solution
-   is missing or repeated (a pair of solutions at nearly the same height).
+2. Completeness on 60 seeded Tricept-like random designs x 10 poses: a row is complete when
+   its 28 solutions are distinct, close every leg (relative residual < 1e-9), include the
+   pose the joints came from and form a set closed under the mirror and conjugation.
 """
 
 from __future__ import annotations
@@ -34,6 +35,19 @@ def _poses(rng: np.random.Generator, n: int) -> np.ndarray:
     return np.c_[rng.uniform(-2.0, 2.0, n), rng.uniform(-np.pi, np.pi, (n, 2))]
 
 
+def _closed(pose: np.ndarray) -> np.ndarray:
+    """Rows ``(n,)`` whose solution set is closed under the mirror (z, a, b) -> (-z, -a, -b)
+    and complex conjugation (both exact for real joints): a far near-solution that passes
+    the residual test alone has no partner among the 28."""
+    feat = lambda p: np.concatenate([p[..., :1], np.exp(1j * p[..., 1:]), np.exp(-1j * p[..., 1:])], -1)  # noqa: E731
+    f = feat(pose)
+    ok = np.ones(len(pose), dtype=bool)
+    for image in (-pose, np.conj(pose)):
+        d = np.abs(feat(image)[:, :, None, :] - f[:, None, :, :]) / (1 + np.abs(f[:, None, :, :]))
+        ok &= d.max(-1).min(-1).max(-1) < 1e-6
+    return ok
+
+
 def main() -> None:
     rng = np.random.default_rng(0)
     g = (_triangle(rng, 0.8, 1.2), _triangle(rng, 0.25, 0.7))
@@ -53,7 +67,7 @@ def main() -> None:
         f = K.forward(g, K.inverse(g, x))
         d = x[:, None, :] - f.pose
         dist = np.maximum(np.abs(d[..., 0]), np.abs(np.angle(np.exp(1j * d[..., 1:]))).max(-1)).min(-1)
-        fail = (f.residual.max(-1) > 1e-9) | (f.multiplicity.max(-1) > 1) | (dist > 1e-8)
+        fail = (f.residual.max(-1) > 1e-9) | (f.multiplicity.max(-1) > 1) | (dist > 1e-8) | ~_closed(f.pose)
         bad += int(fail.sum())
         rows += len(x)
         designs_bad += bool(fail.any())
