@@ -379,7 +379,7 @@ def _angle(c: np.ndarray, s: np.ndarray) -> np.ndarray:
 
 
 def _newton(g: Geometry, l: np.ndarray, pose: np.ndarray, steps: int = 6) -> np.ndarray:
-    """Complex Newton steps on (T1) that are kept only where they lower the residual."""
+    """Complex Newton steps on (T1) that are kept only where they lower the relative residual."""
     with np.errstate(all="ignore"):  # far complex roots may overflow cosh: they are kept
         for _ in range(steps):
             r = constraint_residuals(g, l[..., None, :], pose)
@@ -390,8 +390,12 @@ def _newton(g: Geometry, l: np.ndarray, pose: np.ndarray, steps: int = 6) -> np.
             J = np.where(ok[..., None, None], J, np.eye(3))
             step = np.linalg.solve(J, np.where(ok[..., None], r, 0.0)[..., None])[..., 0]
             new = pose - step
-            r_new = constraint_residuals(g, l[..., None, :], new)
-            better = ok & np.isfinite(r_new).all(-1) & (np.abs(r_new).max(-1) < np.abs(r).max(-1))
+            # judged on the relative residual: a far complex solution's legs have terms of
+            # very different sizes, and the absolute maximum sits on the rounding floor of
+            # the largest while the smaller legs still converge
+            rel = relative_residuals(g, l[..., None, :], pose).max(-1)
+            rel_new = relative_residuals(g, l[..., None, :], new).max(-1)
+            better = ok & np.isfinite(rel_new) & (rel_new < rel)
             pose = np.where(better[..., None], new, pose)
     return pose
 
@@ -445,7 +449,7 @@ def _forward_rows(g: Geometry, l: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     # the zero heights are exact (closed form); Newton is blind where J = 0
     pose = np.where((z == 0)[..., None], start, _newton(gs, l / s, start))
     res = relative_residuals(gs, (l / s)[..., None, :], pose).max(-1)
-    res = np.where(np.isfinite(res), res, np.inf)
+    res = np.where(np.isfinite(res) & _stays(start, pose), res, np.inf)
     score = np.maximum(res, defect[..., 0])
     # the true heights come in pairs z, -z (the mirror): where the partner's recovery is
     # better (a far complex solution, whose recovery loses digits), take its mirror
@@ -462,12 +466,10 @@ def _forward_rows(g: Geometry, l: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     zp = np.repeat(z[pair][:, None], 2, axis=-1)
     lp = np.repeat(np.arange(len(z)), pair.sum(-1))
     a2, b2 = _recover(gs, split, ks[lp], zp)
-    pose2 = _newton(gs, (l / s)[lp], np.stack([zp, a2, b2], -1)) if len(lp) else np.zeros((0, 2, 3))
+    start2 = np.stack([zp, a2, b2], -1)
+    pose2 = _newton(gs, (l / s)[lp], start2) if len(lp) else np.zeros((0, 2, 3), dtype=complex)
     res2 = relative_residuals(gs, (l / s)[lp][:, None, :], pose2).max(-1) if len(lp) else np.zeros((0, 2))
-    # a split solution lies at the pair's height (Newton from a poor start can wander off
-    # to a far near-solution whose relative residual is small only through its size)
-    stays = np.abs(pose2[..., 0] - zp) <= PAIR_SHIFT * (1 + np.abs(zp))
-    res2 = np.where(np.isfinite(res2) & stays, res2, np.inf)
+    res2 = np.where(np.isfinite(res2) & _stays(start2, pose2), res2, np.inf)
     score2 = np.maximum(res2, defect[pair][:, 1:])
     far_at = Z_FAR * (1.0 + np.max(l, axis=-1) / s)
     out_pose = np.zeros((len(z), GENERIC_COUNT, 3), dtype=complex)
@@ -491,8 +493,18 @@ def _forward_rows(g: Geometry, l: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 #: a height whose second rank defect sigma_14 / sigma_1 of M(z) is below this holds two
 #: solutions as far as the null vector can tell: both are split from its null space
 PAIR_DEFECT = 1e-3
-#: how far (relative) Newton may move a split solution's height off the pair's height
-PAIR_SHIFT = 1e-3
+#: how far (relative, per coordinate) the Newton polish may move a recovered solution: a
+#: start whose recovery is wrong can be pulled off to a far near-solution (angles with
+#: imaginary parts of tens, terms ~e^40) whose relative residual is small only through its
+#: size; a true recovery is already within ~1e-5
+NEWTON_MOVE = 1e-2
+
+
+def _stays(start: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """Where the polish moved each coordinate of ``start (..., 3)`` by at most NEWTON_MOVE
+    (relative) ``(...)``."""
+    with np.errstate(all="ignore"):
+        return np.all(np.abs(pose - start) <= NEWTON_MOVE * (1 + np.abs(start)), axis=-1)
 
 
 def split_null_space(w2: np.ndarray) -> np.ndarray:

@@ -188,3 +188,29 @@ def test_drag_handle_frame_round_trip():
         assert pos[:2] == pytest.approx([0.0, 0.0])
         back = r.pose_from_frame(g, pos, wxyz)
         assert _angles_close(back, np.array(x)) < 1e-12
+
+
+def _closed_under(images: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """Per row ``(n,)``: the largest distance from an image solution to its nearest FK
+    solution (z and e^(+-i angle) compared relative to their size)."""
+    feat = lambda p: np.concatenate([p[..., :1], np.exp(1j * p[..., 1:]), np.exp(-1j * p[..., 1:])], -1)  # noqa: E731
+    f = feat(pose)
+    d = np.abs(feat(images)[:, :, None, :] - f[:, None, :, :]) / (1 + np.abs(f[:, None, :, :]))
+    return d.max(-1).min(-1).max(-1)
+
+
+def test_fk_is_complete_on_designs_with_near_coincident_and_far_solutions():
+    """80 seeded rows on 8 Tricept-like designs, among them heights shared by two solutions
+    and far complex solutions (|ca sb| ~ 1e3): every row has exactly 28 distinct solutions
+    closing the legs to 1e-9, the pose the joints came from, and a set closed under the
+    mirror and conjugation (a far near-solution passing the residual test has no partner)."""
+    rng = np.random.default_rng(9)  # the FK before the fix failed 10 of these 80 rows
+    for _ in range(8):
+        g = _design(rng)
+        x = _poses(rng, 10)
+        f = K.forward(g, K.inverse(g, x))
+        assert f.residual.max() < 1e-9
+        assert (f.multiplicity == 1).all()
+        assert _angles_close(f.pose, x[:, None, :]).min(-1).max() < 1e-8
+        assert _closed_under(-f.pose, f.pose).max() < 1e-6
+        assert _closed_under(np.conj(f.pose), f.pose).max() < 1e-6
