@@ -485,8 +485,8 @@ def _forward_rows(g: Geometry, l: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         best = _select(P, R, S, forced)
         out_pose[i], out_res[i] = P[best], R[best]
     dup = _multiplicity(out_pose, 1.0) > 1
-    for i in np.flatnonzero((out_res > COMPLETE_TOL).any(axis=-1) | dup.any(axis=-1)):
-        out_pose[i], out_res[i] = _complete_by_symmetry(gs, l[i] / s, out_pose[i], out_res[i])
+    for j in np.flatnonzero((out_res > COMPLETE_TOL).any(axis=-1) | dup.any(axis=-1)):
+        out_pose[j], out_res[j] = _complete_by_symmetry(gs, l[j] / s, out_pose[j], out_res[j])
     return out_pose * np.array([s, 1.0, 1.0]), out_res
 
 
