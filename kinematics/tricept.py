@@ -379,10 +379,14 @@ def _angle(c: np.ndarray, s: np.ndarray) -> np.ndarray:
 
 
 def _newton(g: Geometry, l: np.ndarray, pose: np.ndarray, steps: int = 6) -> np.ndarray:
-    """Complex Newton steps on (T1) that are kept only where they lower the relative residual."""
+    """Complex Newton steps on (T1) that are kept only where they lower the relative
+    residual (a far complex solution's legs have terms of very different sizes: the
+    absolute maximum sits on the rounding floor of the largest while the smaller legs still
+    converge)."""
+    lb = np.asarray(l)[..., None, :]
     with np.errstate(all="ignore"):  # far complex roots may overflow cosh: they are kept
+        r, rel = _residuals(g, lb, pose)
         for _ in range(steps):
-            r = constraint_residuals(g, l[..., None, :], pose)
             J = jacobian(g, pose)
             ok = np.isfinite(J).all(axis=(-1, -2)) & np.isfinite(r).all(axis=-1)
             J = np.where(ok[..., None, None], J, np.eye(3))
@@ -390,14 +394,20 @@ def _newton(g: Geometry, l: np.ndarray, pose: np.ndarray, steps: int = 6) -> np.
             J = np.where(ok[..., None, None], J, np.eye(3))
             step = np.linalg.solve(J, np.where(ok[..., None], r, 0.0)[..., None])[..., 0]
             new = pose - step
-            # judged on the relative residual: a far complex solution's legs have terms of
-            # very different sizes, and the absolute maximum sits on the rounding floor of
-            # the largest while the smaller legs still converge
-            rel = relative_residuals(g, l[..., None, :], pose).max(-1)
-            rel_new = relative_residuals(g, l[..., None, :], new).max(-1)
+            r_new, rel_new = _residuals(g, lb, new)
             better = ok & np.isfinite(rel_new) & (rel_new < rel)
             pose = np.where(better[..., None], new, pose)
+            r = np.where(better[..., None], r_new, r)
+            rel = np.where(better, rel_new, rel)
     return pose
+
+
+def _residuals(g: Geometry, l: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The (T1) residuals ``(..., 3)`` and their largest relative value ``(...)``
+    (:func:`relative_residuals`), from one evaluation of the leg vectors."""
+    v = leg_vectors(g, np.asarray(pose, dtype=complex))
+    r = np.sum(v**2, -1) - np.asarray(l) ** 2
+    return r, (np.abs(r) / (np.sum(np.abs(v) ** 2, -1) + np.asarray(l) ** 2)).max(-1)
 
 
 def forward(g: Geometry, l: np.ndarray, chunk: int = 128) -> TriceptForward:
