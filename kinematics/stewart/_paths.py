@@ -18,6 +18,9 @@ tracked by the compiled tracker (:mod:`kinematics._homotopy_kernels`). Then:
    (:func:`kinematics.stewart._soma.mirror_soma`). A missing image is polished by Newton
    and put in a slot whose path gave no finite solution; two paths on one solution (a path
    jump) are tracked again by another arc.
+4. **Singular end points.** A path that stalls just before t = 1 on a multiple solution (a
+   real pose on a singularity: two or more solutions meet there) is finished by Newton at
+   t = 1 (:func:`_accept_singular_ends`), before and after the other routes.
 """
 
 from __future__ import annotations
@@ -47,6 +50,9 @@ SAME_TOL = 1e-8
 DT0, DT_MAX, DT_MIN, PRED_TOL, CORR_TOL, MAX_STEPS = 0.05, 0.3, 1e-7, 3e-3, 1e-9, 600
 #: First and largest step of short (warm-start) paths.
 SHORT_STEPS = (0.2, 0.5)
+#: Singular end points (:func:`_accept_singular_ends`): Newton iterations, largest target
+#: residual (relative to |z|^2) and largest Newton move (relative to |z|).
+SINGULAR_NEWTON, SINGULAR_RESIDUAL, SINGULAR_MOVE = 60, 1e-12, 1e-3
 #: Seed of the retry routes (reproducible results).
 RETRY_SEED = 1993
 
@@ -194,6 +200,8 @@ def solve_paths(
     z, steps, residual, finite, at_inf = (
         x.reshape(B, m, *x.shape[1:]) for x in _route(E, G, h, group, zs, np.ones(B * m, complex), first)
     )
+    # Singular end points first: re-routing cannot help them (every route stalls there).
+    _accept_singular_ends(E, G, h, z, finite, at_inf, residual)
     repaired = np.zeros(B, dtype=int)
     planes = design_planes(a, b) if planes is None else planes
     rng = np.random.default_rng(RETRY_SEED)
@@ -222,6 +230,7 @@ def solve_paths(
                 rest = np.flatnonzero(~finite[k])
                 at_inf[k][rest[:n_inf]] = True
             repaired[k] += _repair_symmetry(E, G, h, k, z[k], finite[k], at_inf[k], residual[k], planes)
+    _accept_singular_ends(E, G, h, z, finite, at_inf, residual)
     zr, conv, res, cond = HK.refine(E, G, h, group, z.reshape(B * m, 8), 2)
     ok = finite.ravel() & conv
     z = np.where(ok[:, None], zr, z.reshape(B * m, 8)).reshape(B, m, 8)
@@ -229,6 +238,39 @@ def solve_paths(
     cond = np.where(finite, cond.reshape(B, m), np.inf)
     at_inf &= ~finite
     return Endpoints(z, finite, at_inf, steps, residual, cond, repaired)
+
+
+def _accept_singular_ends(
+    E: np.ndarray,
+    G: np.ndarray,
+    h: np.ndarray,
+    z: np.ndarray,
+    finite: np.ndarray,
+    at_inf: np.ndarray,
+    residual: np.ndarray,
+) -> None:
+    """Paths that failed every route because they end at a singular (multiple) solution: the
+    tracker stalls just before t = 1 where two or more solutions meet (a real pose on a
+    singularity of the design, e.g. the zero-orientation poses of the double-ring design).
+    Newton at t = 1 (:data:`SINGULAR_NEWTON` iterations, linear convergence at a multiple
+    root) from the stall point; the end point is accepted as finite when the target
+    residual is below :data:`SINGULAR_RESIDUAL` |z|^2, it is a finite pose (mu >=
+    :data:`MU_PLAIN`) and Newton moved it by at most :data:`SINGULAR_MOVE` |z| (the path
+    stalled next to it, not part-way). Arrays ``(B, m, ...)`` changed in place; those
+    solutions keep their multiplicity (several paths on one end point)."""
+    rows, cols = np.nonzero(~finite & ~at_inf)
+    if len(rows) == 0:
+        return
+    z0 = z[rows, cols]
+    zr, _, res, _ = HK.refine(E, G, h, rows.astype(np.int64), z0, SINGULAR_NEWTON)
+    nz = np.linalg.norm(zr, axis=-1)
+    with np.errstate(all="ignore"):
+        mu = np.abs(np.sum(zr[:, :4] ** 2, axis=-1)) / nz**2
+        moved = np.linalg.norm(zr - z0, axis=-1) / nz
+    ok = np.isfinite(nz) & (res <= SINGULAR_RESIDUAL * nz**2) & (mu >= MU_PLAIN) & (moved <= SINGULAR_MOVE)
+    z[rows[ok], cols[ok]] = zr[ok]
+    residual[rows[ok], cols[ok]] = res[ok]
+    finite[rows[ok], cols[ok]] = True
 
 
 def _has_duplicates(z: np.ndarray) -> bool:
