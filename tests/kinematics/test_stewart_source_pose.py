@@ -9,9 +9,11 @@ import pytest
 
 import robots
 from kinematics import stewart as K
-from robots.stewart import StewartGeometry
+from robots.stewart import Stewart, StewartGeometry
 
-ROBOT = robots.get("stewart")
+_robot = robots.get("stewart")
+assert isinstance(_robot, Stewart)
+ROBOT: Stewart = _robot
 #: Regular poses are found to this (max over x, y, z and the three angles).
 REGULAR_TOL = 1e-8
 #: At a double assembly mode a joint perturbation eps moves the solutions by ~sqrt(eps), so
