@@ -175,6 +175,26 @@ class HyReCRoPSIKWorkspace(Options):
     seed: int = Field(0, strict=True, ge=0, le=2**32 - 1)
 
 
+class HyReCRoBranch(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    sigma1: Literal[-1, 1] | None = Field(None, description="Case 1 only (R33^2 != 1)")
+    sigma2: Literal[-1, 1]
+
+
+class HyReCRoIK(Options):
+    """General IK (5.4): every branch, the redundancy resolved by ``decision`` (closed form)
+    or by the posture nearest ``reference``."""
+
+    pose: Named = Field(..., description="{T: 4x4} (T_B/A, eq. 5.41), or {T: [4x4, ...]} (a batch)")
+    decision: dict[str, Number] | None = Field(
+        None, description="{phi1B, yB, y1A, y1B} (+ phi2B when R33^2 = 1): the decision variables"
+    )
+    branch: HyReCRoBranch | None = Field(None, description="one branch {sigma1, sigma2} (default: all)")
+    reference: Named | None = Field(
+        None, description="joints the resolved posture stays nearest (default home)"
+    )
+
+
 class StewartTrack(Options):
     joints: Named = Field(..., description="{name: number | [numbers]}")
     previous: Named = Field(..., description="the previous pose, one per joint vector")
@@ -220,3 +240,6 @@ VERBS: dict[tuple[str, str], type[Options]] = {
     ("2ups-u", "real-plane"): UPSURealPlane,
     ("2ups-u", "taylor-stability"): TaylorStability,
 }
+
+#: the IK options of the robots whose ``ik`` takes keyword options
+IK: dict[str, type[Options]] = {"hyrecro": HyReCRoIK}

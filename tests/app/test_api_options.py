@@ -3,6 +3,7 @@ OpenAPI, and a bad option is a 422 naming the field."""
 
 from __future__ import annotations
 
+import inspect
 from typing import Any
 
 import pytest
@@ -12,12 +13,19 @@ import robots
 from app.api import options
 
 API = "/api/v1/robots"
+I4 = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
 
 
 def test_every_verb_of_every_robot_has_an_options_model() -> None:
     verbs = {(kind, verb) for kind, r in robots.REGISTRY.items() for verb in r.extra_verbs()}
     assert set(options.VERBS) == verbs
     assert set(options.SINGULARITIES) == set(robots.REGISTRY)
+    with_ik_options = {
+        kind
+        for kind, r in robots.REGISTRY.items()
+        if any(p.kind is inspect.Parameter.KEYWORD_ONLY for p in inspect.signature(r.ik).parameters.values())
+    }
+    assert set(options.IK) == with_ik_options
 
 
 def _schema(path: str) -> dict[str, Any]:
@@ -34,6 +42,8 @@ def test_openapi_documents_each_verb_body() -> None:
     assert (cusps["properties"]["samples"]["minimum"], cusps["properties"]["samples"]["maximum"]) == (48, 361)
     psik = _schema(f"{API}/hyrecro/psik")
     assert set(psik["required"]) == {"fixed_foot", "mu", "omega", "y1", "y2"}
+    ik = _schema(f"{API}/hyrecro/ik")
+    assert {"decision", "branch", "reference"} <= set(ik["properties"]) and ik["required"] == ["pose"]
     stewart = _schema(f"{API}/stewart/singularities")
     assert stewart["properties"]["slice"]["enum"] == ["pose", "joints"]
     # the catch-all routes are not in the schema: every verb has its own
@@ -59,6 +69,13 @@ def test_openapi_documents_each_verb_body() -> None:
         ("delta/singularities", {"slice": "plane"}, ["body", "slice"]),
         ("2rpr-pr/singularities", {"samples": 5}, ["body", "samples"]),
         ("4bar/singularities", {"samples": 5}, ["body", "samples"]),
+        (
+            "hyrecro/ik",
+            {"pose": {"T": I4}, "branch": {"sigma1": 2, "sigma2": 1}},
+            ["body", "branch", "sigma1"],
+        ),
+        ("hyrecro/ik", {"pose": {"T": I4}, "decision": {"yB": "high"}}, ["body", "decision", "yB"]),
+        ("hyrecro/ik", {"pose": {"T": I4}, "zz": 1}, ["body", "zz"]),
     ],
 )
 def test_a_bad_option_is_422_naming_it(path: str, body: dict[str, Any], loc: list[Any]) -> None:

@@ -47,9 +47,33 @@ async def forward_kinematics(robot: RobotDep, req: schemas.FKRequest, request: R
     return await OFFLOAD.run((robot.kind, "fk"), batch_rows(req.joints), _fk, robot, req, request=request)
 
 
+def _add_ik_route(kind: str, model: type[Options]) -> None:
+    """``POST /robots/{kind}/ik`` with the robot's IK options model as its body."""
+    robot = robots.get(kind)
+
+    async def endpoint(req: Options, request: Request) -> JSONResponse:
+        options = option_values(req)
+        pose = options.pop("pose")
+        rows = batch_rows(pose)
+        return await OFFLOAD.run((kind, "ik"), rows, _ik, robot, req.geometry, pose, options, request=request)
+
+    endpoint.__annotations__ = {"req": model, "request": Request, "return": JSONResponse}
+    router.add_api_route(
+        f"/{kind}/ik", endpoint, methods=["POST"], name=f"{kind}_ik", response_model=schemas.IKResponse
+    )
+
+
+for _kind, _model in options.IK.items():
+    _add_ik_route(_kind, _model)
+
+
 @router.post("/{kind}/ik", response_model=schemas.IKResponse)
 async def inverse_kinematics(robot: RobotDep, req: schemas.IKRequest, request: Request) -> JSONResponse:
-    return await OFFLOAD.run((robot.kind, "ik"), batch_rows(req.pose), _ik, robot, req, request=request)
+    extra = ik_options(robot, dict(req.model_extra or {}))
+    rows = batch_rows(req.pose)
+    return await OFFLOAD.run(
+        (robot.kind, "ik"), rows, _ik, robot, req.geometry, req.pose, extra, request=request
+    )
 
 
 def _fk(robot: Robot, req: schemas.FKRequest) -> JSONResponse:
@@ -86,10 +110,10 @@ def _fk_chunks(robot: Robot, g: Any, q: np.ndarray) -> FKSolutions:
     return FKSolutions.concatenate(parts)
 
 
-def _ik(robot: Robot, req: schemas.IKRequest) -> JSONResponse:
-    g = robot.geometry(req.geometry)
-    x = robot.parse_pose(req.pose)
-    sols = robot.ik(g, x, **ik_options(robot, dict(req.model_extra or {})))
+def _ik(robot: Robot, geometry: dict[str, Any] | None, pose: Any, options: dict[str, Any]) -> JSONResponse:
+    g = robot.geometry(geometry)
+    x = robot.parse_pose(pose)
+    sols = robot.ik(g, x, **options)
     w = sols.joints.shape[-2]
     if x.ndim == 1:
         return JSONResponse({"solutions": [ik_solution(robot, sols, (i,)) for i in range(w)]})
