@@ -22,6 +22,7 @@ from scipy.optimize import least_squares
 
 from kinematics import FieldError, check_batch, check_number, check_positive, check_range, rprpr
 from kinematics import hyrecro as K
+from kinematics.cancel import checkpoint
 from kinematics.rotations import matrix_to_wxyz as _wxyz
 from robots._base import (
     MAX_ANGLE,
@@ -609,6 +610,7 @@ class HyReCRo(Robot[HyReCRoGeometry]):
         beams = beam_cuboids(s) if s is not None else ()
         out = []
         for reg in self.feasible_region(g, T, samples, seed):
+            checkpoint()  # the collision checks are the slow part: a caller may stop here
             pts = reg.points
             if len(pts):
                 full = K.posture_at(g.g, T, pts, float(reg.sigma1), float(reg.sigma2))
