@@ -26,6 +26,7 @@ from robots._base import (
 )
 from robots._contracts import (
     CuspFinder,
+    ModeTracking,
     PlanarWorkspace,
     PlanarWorkspaceMap,
     RealPlane,
@@ -44,12 +45,24 @@ from robots.rprpr import RPRPR, RPRPRGeometry
 from robots.stewart import Stewart, StewartGeometry
 from robots.threerpr import ThreeRPR, ThreeRPRGeometry
 from robots.threerrr import ThreeRRR, ThreeRRRGeometry
+from robots.tricept import Tricept, TriceptGeometry
 from robots.upsu import UPSU, UPSUGeometry
 
 #: kind -> robot instance, in the order the lab lists them.
 REGISTRY: dict[str, Robot[Any]] = {
     r.kind: r
-    for r in (RPRPR(), HyReCRo(), FiveBar(), ThreeRPR(), ThreeRRR(), Delta(), Stewart(), FourBar(), UPSU())
+    for r in (
+        RPRPR(),
+        HyReCRo(),
+        FiveBar(),
+        ThreeRPR(),
+        ThreeRRR(),
+        Delta(),
+        Stewart(),
+        FourBar(),
+        UPSU(),
+        Tricept(),
+    )
 }
 
 
@@ -63,6 +76,7 @@ __all__ = [
     "REGISTRY",
     "Box",
     "CuspFinder",
+    "ModeTracking",
     "Delta",
     "DeltaGeometry",
     "EndpointSpec",
@@ -99,6 +113,8 @@ __all__ = [
     "ThreeRPRGeometry",
     "ThreeRRR",
     "ThreeRRRGeometry",
+    "Tricept",
+    "TriceptGeometry",
     "UPSU",
     "UPSUGeometry",
     "WorkspaceSpec",

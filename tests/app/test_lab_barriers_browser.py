@@ -4,16 +4,20 @@ the board, a node's manifolds in the joint-plane projection and the robot posed 
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 from conftest import choose, choose_view, wait_for
+
+from app import barriers as B
 
 pytestmark = pytest.mark.browser
 
 
 @pytest.mark.timeout(600)
 def test_3rrr_barriers_tab_runs_and_poses_the_robot_on_a_manifold(open_lab, lab_jobs):
-    tab = open_lab("3rrr", services={"jobs": lab_jobs})
+    tab = open_lab("3rrr", viewport=(1400, 900), services={"jobs": lab_jobs})
     s, page = tab.s, tab.page
     page.get_by_role("tab", name="Barriers").click()
     choose_view(tab, "All")  # hidden boards draw nothing: show the barrier boards
@@ -43,3 +47,22 @@ def test_3rrr_barriers_tab_runs_and_poses_the_robot_on_a_manifold(open_lab, lab_
     # the robot's platform centre is at the picked node in one of its FK solutions
     pos = s.fk.pose[s.fk.real][:, :2].real
     assert np.min(np.linalg.norm(pos - [0.308, -0.011], axis=1)) < 1e-9
+
+    # fig. 7.18: drag the task point from the node towards the corner outside the workspace;
+    # the manifold vanishes at the boundary and the robot stops on this side
+    choose_view(tab, "Barriers")
+    page.get_by_label("Drag from this node", exact=True).check()
+    assert wait_for(lambda: panel.drag.value)
+    panel._pick(np.array([0.5, 0.41]))
+    page.wait_for_selector("text=Blocked", timeout=30000)
+    assert len(board._nodes["points/drag-stop"].points) == 1
+    g = panel.plan.grid
+    path = np.asarray(board._nodes["curve/drag-path"].points)
+    assert len(path) > 0
+    # the stop is half a step beyond the last node reached, which is in the workspace
+    res = B.drag_path(panel.plan, panel.detail.t, 5, np.array([0.5, 0.41]))
+    last = np.round((res.path.points[-1] - np.array(g.lower)) / g.step).astype(int)
+    assert res.path.blocked and r.counts[tuple(last)] > 0
+    assert wait_for(lambda: np.allclose(s.q, res.joints, atol=1e-9))
+    if shots := os.environ.get("BARRIER_SHOTS"):  # the docs/barriers picture of the drag
+        page.screenshot(path=f"{shots}/lab-3rrr-desktop-drag.png")

@@ -28,7 +28,7 @@ if TYPE_CHECKING:
 
 from app.lab.session.controls import Controls, _slider_scale
 from app.lab.session.ghosts import Ghosts
-from app.lab.session.state import Solved, Timing
+from app.lab.session.state import Solved, Timing, TrackStats
 from app.lab.session.views import Views
 
 
@@ -40,6 +40,8 @@ class Session(Controls, Ghosts, Views):
         self.app = app  # the LabServer (settings, shared services such as hardware or jobs)
         self.lock = threading.RLock()
         self.timing = Timing()
+        self.track_stats = TrackStats()
+        self._refresher = None  #: the background complete FK of a tracked move (Worker)
         self.robot: Robot = robots.get(kind) if kind else next(iter(robots.REGISTRY.values()))
         self.g: Any = self.robot.default_geometry
         self.q: np.ndarray = self.robot.home(self.g)
@@ -190,7 +192,9 @@ class Session(Controls, Ghosts, Views):
         self.client.add_notification("ParoLab", message, auto_close_seconds=6.0)
 
     def status(self, text: str) -> None:
-        if self.status_md.content != text:
+        """Show ``text`` on the status line (panels' background workers call it: nothing is
+        written once the tab's socket has closed)."""
+        if self.status_md.content != text and self.connected():
             self.status_md.content = text
 
     # ------------------------------------------------------------------ internals
@@ -206,10 +210,22 @@ class Session(Controls, Ghosts, Views):
                 self._drawing = RobotDrawing(self.client.scene, "/robot", prims)
             else:
                 self._drawing.update(prims, self.highlight)
-            self._draw_ghosts()
+            snap = self.solved
+            if not (changed == {"q"} and snap is not None and snap.stale):
+                # a tracked move keeps the other modes of the last complete set: the ghosts
+                # drawn from it stay until the background refresh redraws them
+                self._draw_ghosts()
             self._update_gui()
             for cb in self._listeners:
                 cb(changed)
+
+    def stop_background(self) -> None:
+        """Stop the tab's background threads: the panels' and the complete-FK refresh (also
+        when the tab has gone: the client's GUI is not touched)."""
+        if self._refresher is not None:
+            self._refresher.close()
+        for p in self.panels:
+            p.close()
 
     def close(self) -> None:
         with self.lock:  # a redraw in progress finishes first; later ones draw nothing
@@ -217,7 +233,6 @@ class Session(Controls, Ghosts, Views):
         cbs = self.client.camera._state.camera_cb  # viser has no "remove callback"
         if self._on_camera in cbs:
             cbs.remove(self._on_camera)
-        for p in self.panels:
-            p.close()
+        self.stop_background()
         self.client.gui.reset()
         self.client.scene.reset()
