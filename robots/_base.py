@@ -40,6 +40,9 @@ SCALE_CEILING = 1e4
 SCALE_FLOOR = 1e-9
 #: Declared range of an angle (rad), joint or pose coordinate: ``|angle| <= MAX_ANGLE``.
 MAX_ANGLE = 1e3
+#: Declared magnitude of a free-standing number option (a slice value, a bound of a grid)
+#: where the design gives no tighter range.
+MAX_OPTION = 1e6
 
 #: a robot's geometry: a frozen, validated dataclass
 G = TypeVar("G", bound="DataclassInstance")

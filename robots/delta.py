@@ -13,9 +13,10 @@ from typing import Any
 
 import numpy as np
 
-from kinematics import FieldError, check_batch, check_positive
+from kinematics import FieldError, check_batch, check_number, check_positive
 from kinematics import delta as K
 from robots._base import (
+    MAX_OPTION,
     FKSolutions,
     IKSolutions,
     JointSpec,
@@ -254,9 +255,10 @@ class Delta(PlanningRobot[DeltaGeometry], SliceSingularities[DeltaGeometry]):
 
 
 def _number(value: Any, name: str) -> float:
+    """A finite number of magnitude at most ``MAX_OPTION``."""
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise FieldError(name, "must be a number")
-    return float(check_batch(value, None, name))
+    return check_number(value, name, -MAX_OPTION, MAX_OPTION)
 
 
 def _pair(value: Any, name: str) -> tuple[float, float]:

@@ -47,6 +47,8 @@ from robots.structures import Structure, beam_cuboids
 
 #: Largest ``samples`` of the feasible-region and PSIK-workspace verbs.
 MAX_SAMPLES = 200_000
+#: the largest random seed of the Monte Carlo verbs
+MAX_SEED = 2**32 - 1
 #: Samples of R_f used to seed the redundancy resolution of :meth:`HyReCRo.ik`.
 SEED_SAMPLES = 4000
 
@@ -709,8 +711,8 @@ class HyReCRo(Robot[HyReCRoGeometry]):
         if isinstance(samples, bool) or not isinstance(samples, int) or not 1 <= samples <= MAX_SAMPLES:
             raise FieldError("samples", f"must be an integer in [1, {MAX_SAMPLES}]")
         seed = body.get("seed", 0)
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise FieldError("seed", "must be a non-negative integer")
+        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+            raise FieldError("seed", f"must be an integer in [0, {MAX_SEED}]")
         collisions = _bool(body.get("collisions", False), "collisions")
         T = x.reshape(4, 4)
         regs = (
@@ -738,8 +740,8 @@ class HyReCRo(Robot[HyReCRoGeometry]):
         if isinstance(samples, bool) or not isinstance(samples, int) or not 1 <= samples <= MAX_SAMPLES:
             raise FieldError("samples", f"must be an integer in [1, {MAX_SAMPLES}]")
         seed = body.get("seed", 0)
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise FieldError("seed", "must be a non-negative integer")
+        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+            raise FieldError("seed", f"must be an integer in [0, {MAX_SEED}]")
         return {"axes": ["omega", "mu"], "points": self.psik_workspace(g, samples, seed).tolist()}
 
     def _verb_module_workspace(self, g: HyReCRoGeometry, body: Mapping[str, Any]) -> dict[str, Any]:

@@ -40,6 +40,9 @@ from robots._contracts import SliceSingularities
 from robots._params import param
 from robots._planar import check_options, float_value, int_value
 
+#: the smallest fixed leg length of a singularity slice
+MIN_SLICE_VALUE = 1e-9
+
 COORDS = ("a1x", "a1y", "a2x", "a2y", "a3x", "a3y", "b1x", "b1y", "b2x", "b2y", "b3x", "b3y")
 
 
@@ -189,7 +192,7 @@ class Tricept(Robot[TriceptGeometry], SliceSingularities[TriceptGeometry]):
             raise FieldError("fixed", f"must be one of {list(self.joint_names)}")
         leg = self.joint_names.index(fixed_name)
         default = float(self.home(g)[leg])
-        value = float_value(options, "value", default, 1e-9, 1e4 * max(g.l_max, 1.0))
+        value = float_value(options, "value", default, MIN_SLICE_VALUE, 1e4 * max(g.l_max, 1.0))
         n = int_value(options, "samples", 121, 32, 361)
         return self._slice(g, leg, value, n)
 

@@ -12,19 +12,22 @@ The routes pass the validated options on as a dict without the unset ones
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, StrictBool
 
 from app.api.schemas import Geometry, Named
+from robots._base import MAX_ANGLE, MAX_OPTION
 from robots.hyrecro import MAX_SAMPLES as HYRECRO_MAX_SAMPLES
-
-#: magnitude bound of a free-standing number option (the robots check the design's scale)
-MAX_OPTION = 1e6
+from robots.hyrecro import MAX_SEED as HYRECRO_MAX_SEED
+from robots.tricept import MIN_SLICE_VALUE as TRICEPT_MIN_SLICE_VALUE
 
 Number = Annotated[float, Field(strict=True, ge=-MAX_OPTION, le=MAX_OPTION)]
 Pair = Annotated[list[Number], Field(min_length=2, max_length=2)]
-Angle = Annotated[float, Field(strict=True, ge=-7.0, le=7.0, description="rad")]
+Angle = Annotated[float, Field(strict=True, ge=-MAX_ANGLE, le=MAX_ANGLE, description="rad")]
+#: a platform orientation of the planar workspaces (rad)
+Orientation = Annotated[float, Field(strict=True, ge=-2 * math.pi, le=2 * math.pi, description="rad")]
 
 
 class Options(BaseModel):
@@ -77,7 +80,7 @@ class ThreeRRRSlice(Options):
     """A slice alpha_fixed = value of the joint space."""
 
     fixed: Literal["alpha1", "alpha2", "alpha3"] = "alpha1"
-    value: float | None = Field(None, strict=True, ge=-3.1416, le=3.1416, description="rad (default: home)")
+    value: float | None = Field(None, strict=True, ge=-math.pi, le=math.pi, description="rad (default: home)")
     samples: int = _samples(121, 48, 241)
 
 
@@ -85,7 +88,9 @@ class TriceptSlice(Options):
     """3UPS-PU: the slice l_fixed = value of the joint space (value positive)."""
 
     fixed: Literal["l1", "l2", "l3"] = "l3"
-    value: float | None = Field(None, strict=True, gt=0.0, le=MAX_OPTION, description="(default: home)")
+    value: float | None = Field(
+        None, strict=True, ge=TRICEPT_MIN_SLICE_VALUE, le=MAX_OPTION, description="(default: home)"
+    )
     samples: int = _samples(121, 32, 361)
 
 
@@ -138,7 +143,7 @@ class UPSURealPlane(OneJointVector):
 
 
 class PlanarWorkspace(Options):
-    phi: Angle | None = Field(None, description="platform orientation (rad); default: every phi")
+    phi: Orientation | None = Field(None, description="platform orientation (rad); default: every phi")
     samples: int = _samples(121, 32, 301)
 
 
@@ -174,13 +179,13 @@ class HyReCRoPSIK(Options):
 class HyReCRoFeasibleRegion(Options):
     pose: Named = Field(..., description="{T: 4x4}")
     samples: int = _samples(50_000, 1, HYRECRO_MAX_SAMPLES, "Monte Carlo samples")
-    seed: int = Field(0, strict=True, ge=0, le=2**32 - 1)
+    seed: int = Field(0, strict=True, ge=0, le=HYRECRO_MAX_SEED)
     collisions: StrictBool = False
 
 
 class HyReCRoPSIKWorkspace(Options):
     samples: int = _samples(20_000, 1, HYRECRO_MAX_SAMPLES, "Monte Carlo samples")
-    seed: int = Field(0, strict=True, ge=0, le=2**32 - 1)
+    seed: int = Field(0, strict=True, ge=0, le=HYRECRO_MAX_SEED)
 
 
 class HyReCRoBranch(BaseModel):
