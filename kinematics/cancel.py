@@ -13,6 +13,9 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from contextvars import ContextVar
+from threading import Event, Thread
+
+import numpy as np
 
 CancelFn = Callable[[], bool]
 
@@ -43,3 +46,36 @@ def cancellable(cancel: CancelFn) -> Iterator[None]:
         yield
     finally:
         _CANCEL.reset(token)
+
+
+#: seconds between two looks at the stop condition by :func:`stop_flag`'s watcher
+WATCH_PERIOD = 0.02
+
+
+@contextmanager
+def stop_flag() -> Iterator[np.ndarray]:
+    """A one-element bool array that turns true once the caller asks to stop, for a compiled
+    loop that cannot call :func:`checkpoint` (it reads the flag between its chunks).
+
+    The flag is true at once when the stop is already requested; otherwise a watcher thread
+    looks at the stop condition every :data:`WATCH_PERIOD` s while the body runs. Outside
+    :func:`cancellable` the flag stays false and no thread starts."""
+    flag = np.zeros(1, dtype=np.bool_)
+    cancel = _CANCEL.get()
+    if cancel is None:
+        yield flag
+        return
+    flag[0] = cancel()
+    done = Event()
+
+    def watch() -> None:
+        while not flag[0] and not done.wait(WATCH_PERIOD):
+            flag[0] = cancel()
+
+    watcher = Thread(target=watch, name="cancel-watch", daemon=True)
+    watcher.start()
+    try:
+        yield flag
+    finally:
+        done.set()
+        watcher.join()

@@ -28,6 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from kinematics.cancel import Cancelled, stop_flag
+
 
 @dataclass(frozen=True)
 class Lattice:
@@ -135,7 +137,11 @@ def _nearest(feat: np.ndarray, cell: int, x: np.ndarray) -> int:
     return arg
 
 
-@njit(cache=True)
+#: node expansions of the A* kernel between two looks at its stop flag
+STOP_EVERY = 4096
+
+
+@njit(cache=True, nogil=True)
 def _astar_kernel(
     shape: np.ndarray,
     periodic: np.ndarray,
@@ -147,6 +153,7 @@ def _astar_kernel(
     starts: np.ndarray,
     goal_mask: np.ndarray,
     goal_coords: np.ndarray,
+    stop: np.ndarray,
 ) -> tuple[np.ndarray, int]:
     n_cells, m = valid.shape
     d = shape.shape[0]
@@ -184,6 +191,8 @@ def _astar_kernel(
     expanded = 0
     found = np.int64(-1)
     while len(heap) > 0:
+        if expanded % STOP_EVERY == 0 and stop[0]:
+            return np.empty(0, dtype=np.int64), -1
         _, node = heapq.heappop(heap)
         if closed[node]:
             continue
@@ -265,18 +274,22 @@ def astar(
     goal_mask[np.asarray(goals, dtype=np.int64)] = True
     goal_cells = np.unique(np.asarray(goals, dtype=np.int64) // m)
     goal_coords = np.stack(np.unravel_index(goal_cells, lattice.shape), axis=-1).astype(np.int64)
-    nodes, expanded = _astar_kernel(
-        np.array(lattice.shape, dtype=np.int64),
-        lattice.periodic.astype(np.bool_),
-        lattice.step.astype(float),
-        offsets(len(lattice.shape)),
-        np.ascontiguousarray(feat, dtype=float),
-        np.ascontiguousarray(valid & real, dtype=np.bool_),
-        np.ascontiguousarray(sign, dtype=np.int8),
-        np.asarray(starts, dtype=np.int64),
-        goal_mask,
-        goal_coords,
-    )
+    with stop_flag() as stop:
+        nodes, expanded = _astar_kernel(
+            np.array(lattice.shape, dtype=np.int64),
+            lattice.periodic.astype(np.bool_),
+            lattice.step.astype(float),
+            offsets(len(lattice.shape)),
+            np.ascontiguousarray(feat, dtype=float),
+            np.ascontiguousarray(valid & real, dtype=np.bool_),
+            np.ascontiguousarray(sign, dtype=np.int8),
+            np.asarray(starts, dtype=np.int64),
+            goal_mask,
+            goal_coords,
+            stop,
+        )
+    if expanded < 0:
+        raise Cancelled("the caller cancelled the search")
     return Search(nodes=nodes, expanded=int(expanded))
 
 

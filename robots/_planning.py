@@ -45,7 +45,8 @@ import numpy as np
 
 from kinematics import FieldError, check_int, check_number, tracking
 from kinematics import planning as P
-from robots._base import G, Robot
+from kinematics.cancel import checkpoint
+from robots._base import FKSolutions, G, Robot
 
 Planner = Literal["naive", "astar"]
 ModeChange = Literal["none", "nonsingular"]
@@ -62,6 +63,8 @@ GRID_RANGE_3D = (8, 64)
 MARGINS = (1.0, 1.5, 2.25, 3.375)
 #: lattices (FK of every cell) kept per process, newest last
 CACHE_SIZE = 6
+#: FK batches of a planning grid (a cancellation checkpoint before each)
+GRID_FK_CHUNKS = 8
 #: cusp candidates within this fraction of the joint range from a path are refined
 CUSP_NEAR = 0.05
 
@@ -447,7 +450,7 @@ class PlanningRobot(Robot[G]):
         q[:, list(free)] = cells
         if fixed is not None:
             q[:, fixed] = value
-        fk = self.fk(g, q)
+        fk = self._grid_fk(g, q)
         pose_r = np.real(fk.pose)
         m = fk.count
         qq = np.broadcast_to(q[:, None, :], (q.shape[0], m, q.shape[1]))
@@ -473,6 +476,16 @@ class PlanningRobot(Robot[G]):
         free = [i for i in range(len(lo)) if i != fixed]
         n = self.planning_grid if len(free) == 2 else self.planning_grid_3d
         return float(np.min((hi - lo)[free]) / n / 2)
+
+    def _grid_fk(self, g: Any, q: np.ndarray) -> FKSolutions:
+        """The FK of the lattice's joint vectors in :data:`GRID_FK_CHUNKS` batches, with a
+        cancellation checkpoint before each: a caller that stops ends the grid early."""
+        rows = max(1, -(-len(q) // GRID_FK_CHUNKS))
+        parts = []
+        for i in range(0, len(q), rows):
+            checkpoint()
+            parts.append(self.fk(g, q[i : i + rows]))
+        return FKSolutions.concatenate(parts)
 
     def _search(
         self, g: Any, cg: ConfigurationGrid, s: Endpoint, e: Endpoint, c: float, smooth: bool = True

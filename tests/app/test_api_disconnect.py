@@ -131,3 +131,48 @@ def test_the_server_answers_after_the_disconnects(port: int) -> None:
     reply = s.recv(65536).decode()
     s.close()
     assert reply.startswith("HTTP/1.1 200"), reply[:200]
+
+
+def test_a_disconnect_stops_a_plan_on_a_cold_lattice(port: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The planning grid's FK runs in GRID_FK_CHUNKS batches: held at the first one until
+    the disconnect is seen, the plan stops at the next checkpoint (the A* search, compiled,
+    reads a stop flag instead: tests/kinematics/test_planning.py)."""
+    from robots import _planning
+
+    fivebar = robots.get("5r")
+    fk = type(fivebar).fk
+    grid_calls: list[int] = []
+    seen, stopped = threading.Event(), threading.Event()
+
+    def counting_fk(self: Any, g: Any, q: Any) -> Any:
+        if getattr(q, "ndim", 1) == 2 and len(q) > 2:  # a batch of the grid, not an endpoint
+            grid_calls.append(len(q))
+            if len(grid_calls) == 1:
+                _hold_until_cancelled(seen)
+        return fk(self, g, q)
+
+    checkpoint = _planning.checkpoint
+
+    def watched_checkpoint() -> None:
+        try:
+            checkpoint()
+        except Cancelled:
+            stopped.set()
+            raise
+
+    monkeypatch.setattr(type(fivebar), "fk", counting_fk)
+    monkeypatch.setattr(_planning, "checkpoint", watched_checkpoint)
+    home = fivebar.home(fivebar.default_geometry)
+    names = fivebar.joint_names
+    body = {
+        "start": {"joints": dict(zip(names, map(float, home), strict=True))},
+        "goal": {"joints": dict(zip(names, map(float, home + 0.05), strict=True))},
+        "planner": "astar",
+        "grid": 37,  # a lattice no other test plans (cold: not in the grid cache)
+    }
+    s = _send(port, "/api/v1/robots/5r/plan", body)
+    assert wait_for(lambda: len(grid_calls) >= 1, timeout=SEEN)
+    s.close()
+    assert wait_for(stopped.is_set, timeout=SEEN), "the plan did not stop at its next checkpoint"
+    assert seen.is_set()
+    assert len(grid_calls) == 1 < _planning.GRID_FK_CHUNKS, grid_calls

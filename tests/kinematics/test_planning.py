@@ -161,3 +161,44 @@ def test_arc_length_samples_are_even_in_length():
     assert np.sum(idx <= 100) == 11  # half the frames on the first (dense) half
     assert P.arc_length_samples(path[:1], 5).tolist() == [0]
     assert P.arc_length_samples(np.zeros((4, 2)), 5).tolist() == [0]
+
+
+def test_astar_stops_when_its_caller_cancels():
+    """The compiled search reads the stop flag of :func:`kinematics.cancel.stop_flag`: a
+    stop requested before it starts ends it at its first look; a caller that never stops
+    gets the uncancelled path."""
+    from kinematics.cancel import Cancelled, cancellable
+
+    lat, q, feat, real, valid, sign = _toy()
+    ends = np.array([lat.nearest(np.array([-0.9, -0.9]))]), np.array([lat.nearest(np.array([0.9, -0.9]))])
+    plain = P.astar(lat, feat, real, valid, sign, *ends)
+    with cancellable(lambda: True), pytest.raises(Cancelled):
+        P.astar(lat, feat, real, valid, sign, *ends)
+    with cancellable(lambda: False):
+        kept = P.astar(lat, feat, real, valid, sign, *ends)
+    assert np.array_equal(kept.nodes, plain.nodes) and kept.expanded == plain.expanded > 0
+
+
+def test_the_stop_flag_follows_the_stop_condition():
+    import threading
+
+    from kinematics.cancel import cancellable, stop_flag
+
+    stop = threading.Event()
+    with stop_flag() as outside:
+        assert not outside[0]
+    with cancellable(stop.is_set), stop_flag() as flag:
+        assert not flag[0]
+        stop.set()
+        assert stop.wait(1) and _eventually(lambda: bool(flag[0]))
+
+
+def _eventually(cond, timeout: float = 30.0) -> bool:
+    import time
+
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if cond():
+            return True
+        time.sleep(0.005)
+    return False

@@ -2,8 +2,8 @@
 
 Only robots that declare planning (:class:`robots.PlanningRobot`) answer; others get a 404.
 The route translates JSON <-> arrays; the planner is in ``robots/_planning.py`` and
-``kinematics/planning.py``. It runs in the thread pool (a plain ``def``): a cold lattice
-costs one batched FK of every cell.
+``kinematics/planning.py``. It runs in the thread pool and stops when its client
+disconnects (at the next FK batch of a cold lattice, or inside the A* search).
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from typing import Any, Literal
 from fastapi import APIRouter, HTTPException
 from pydantic import Field
 
+from app.api.cancel import cancellable_route
 from app.api.deps import RobotDep
 from app.api.responses import FastJSONResponse as JSONResponse
 from app.api.schemas import Geometry, _Model
@@ -72,6 +73,7 @@ def _endpoint_mode(value: dict[str, Any], mode: int | None) -> dict[str, Any]:
 
 
 @router.post("/{kind}/plan", response_model=PlanResponse)
+@cancellable_route
 def plan(robot: RobotDep, req: PlanRequest) -> JSONResponse:
     """Plan a path from ``start`` to ``goal``: ``naive`` (straight line between the
     preimages) or ``astar`` (never unassemblable, never across a parallel singularity)."""
