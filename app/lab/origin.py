@@ -185,3 +185,35 @@ def _guarded(callback: Any) -> Any:
 
     guarded._parolab_guarded = True  # type: ignore[attr-defined]
     return guarded
+
+
+class _MalformedFrames(logging.Filter):
+    """Turn the ``websockets`` record of a connection whose handler failed inside viser's
+    message consumer (a frame that is not a viser message: not msgpack, a text frame, an
+    unknown message type) into one warning line without a traceback."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        exc = record.exc_info[1] if record.exc_info else None
+        if exc is None or record.getMessage() != "connection handler failed":
+            return True
+        tb = exc.__traceback__
+        names = set()
+        while tb is not None:
+            names.add(tb.tb_frame.f_code.co_name)
+            tb = tb.tb_next
+        if "_message_consumer" not in names:
+            return True
+        record.msg = "lab websocket: a malformed message closed its connection (%s: %s)"
+        record.args = (type(exc).__name__, str(exc)[:200])
+        record.levelno, record.levelname = logging.WARNING, "WARNING"
+        record.exc_info, record.exc_text = None, None
+        return True
+
+
+def guard_malformed_frames() -> None:
+    """Log a malformed websocket message on the lab's port as one warning line (viser
+    raised in its consumer task, and ``websockets`` logged a traceback per connection, so any
+    client could flood the log). The connection is closed as before. Idempotent."""
+    logger = logging.getLogger("websockets.server")
+    if not any(isinstance(f, _MalformedFrames) for f in logger.filters):
+        logger.addFilter(_MalformedFrames())

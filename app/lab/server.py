@@ -27,7 +27,13 @@ import viser
 
 import robots
 from app.lab import viser_hints
-from app.lab.origin import guard_gui_updates, install_host_check, install_origin_check, trusted_names
+from app.lab.origin import (
+    guard_gui_updates,
+    guard_malformed_frames,
+    install_host_check,
+    install_origin_check,
+    trusted_names,
+)
 from app.lab.session import Session
 
 
@@ -64,6 +70,7 @@ class LabServer:
         self.peers = install_origin_check(self.server, trusted_names(settings), self.paths, self.hosts)
         install_host_check(self.server, trusted_names(settings))
         guard_gui_updates(self.server._websock_server)
+        guard_malformed_frames()
         self.server.gui.configure_theme(
             control_width="medium",
             show_share_button=False,
