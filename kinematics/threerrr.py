@@ -25,6 +25,7 @@ import numpy as np
 
 from kinematics._contour import refine_lines, zero_contours
 from kinematics._cusps import is_triple, newton_cusp, reversals
+from kinematics.cancel import checkpoint
 from kinematics.fivebar import leg_angles
 from kinematics.threerpr import ThreeCircleForward, circle_fk, pose_jacobian, pose_jacobian_det, rotate
 
@@ -243,6 +244,7 @@ def cusps(
     for q0, p0 in reversals(parallel, [j for j in range(3) if j != fixed]):
         if keep is not None and not keep(q0):
             continue
+        checkpoint()  # each candidate is a least-squares refinement
         # start from the vertex and, failing that, from its most singular real FK solution
         f = forward(g, q0)
         sing = np.abs(det_parallel(g, np.broadcast_to(q0, (6, 3)), f.pose.real))

@@ -161,3 +161,18 @@ def test_cusp_check_needs_three_coincident_solutions():
     triple = np.vstack([pose, pose + 1e-5, pose - 2e-4, far[:3]])
     assert not is_triple(double, pose) and is_triple(triple, pose)
     assert not is_triple(np.vstack([pose, pose, pose + 2e-3, far[:3]]), pose)
+
+
+def test_the_cusp_refinement_stops_when_its_caller_cancels():
+    """A checkpoint before each candidate's refinement: a requested stop ends the search
+    before the first least-squares solve (it has candidates to refine)."""
+    import pytest
+
+    from kinematics.cancel import Cancelled, cancellable
+
+    curves = K.slice_curves(THESIS, 0, -1.5, 81)
+    refined: list[np.ndarray] = []
+    with cancellable(lambda: True), pytest.raises(Cancelled):
+        K.cusps(THESIS, 0, -1.5, curves, lambda q: refined.append(q) is None)
+    assert len(refined) == 1  # the first candidate was reached, none refined past it
+    assert len(K.cusps(THESIS, 0, -1.5, curves)[0]) >= 1
