@@ -1,7 +1,7 @@
 """Compiled inner loops of the barrier search (numba), each with a reference implementation
 in plain numpy/scipy that ``tests/kinematics/test_barriers.py`` compares against.
 
-- :func:`box_components`: the connected components of the box graph of Algorithm 6 (two
+- :func:`scaled_components`: the connected components of the box graph of Algorithm 6 (two
   samples adjacent when they differ by at most 1 along every scaled axis), by hashing the
   samples in unit cells over three axes and union-find; the same graph as the kd-tree
   ``query_pairs(1, p=inf)`` of :func:`kinematics.barriers.clustering.cluster_reference`.
@@ -31,31 +31,93 @@ def _find(parent: np.ndarray, i: int) -> int:
 
 
 @njit(cache=True)
-def _union_if_close(u: np.ndarray, parent: np.ndarray, i: int, j: int) -> None:
-    """Join the components of samples i and j if they are adjacent (the distance test is
-    skipped when they are already joined)."""
-    ri = _find(parent, i)
-    rj = _find(parent, j)
-    if ri == rj:
-        return
-    for k in range(u.shape[1]):
-        if abs(u[j, k] - u[i, k]) > 1.0 + 1e-12:
-            return
-    parent[max(ri, rj)] = min(ri, rj)
+def radix_argsort(keys: np.ndarray) -> np.ndarray:
+    """Stable argsort of non-negative int64 ``keys`` (least significant digit first, 11 bits
+    a pass): the order of ``np.argsort(keys, kind="stable")`` in O(N) per pass."""
+    n = keys.shape[0]
+    order = np.arange(n)
+    if n == 0:
+        return order
+    top = keys.max()
+    tmp = np.empty(n, dtype=np.int64)
+    count = np.empty(2049, dtype=np.int64)
+    shift = 0
+    while shift == 0 or (top >> shift) > 0:
+        count[:] = 0
+        for i in range(n):
+            count[((keys[order[i]] >> shift) & 2047) + 1] += 1
+        for b in range(2048):
+            count[b + 1] += count[b]
+        for i in range(n):
+            b = (keys[order[i]] >> shift) & 2047
+            tmp[count[b]] = order[i]
+            count[b] += 1
+        order, tmp = tmp, order
+        shift += 11
+    return order
 
 
 @njit(cache=True)
-def _components(u: np.ndarray, hashed: np.ndarray) -> np.ndarray:
-    """Union-find roots of the box graph of ``u (N, d)``; the samples are hashed in cubic
-    cells of side just above 1 over the three axes ``hashed`` (so two adjacent samples lie
-    in the same or in neighbouring cells), and every pair of neighbouring cells is visited
-    once (its own cell and the 13 offsets whose first non-zero entry is +1)."""
-    n = u.shape[0]
+def _union_run(u: np.ndarray, parent: np.ndarray, p: int, start: int, stop: int) -> None:
+    """Join the component of row p of ``u`` with those of the adjacent rows start .. stop - 1
+    (the distance test is skipped for rows already in the component of p)."""
+    rp = _find(parent, p)
+    for q in range(start, stop):
+        rq = _find(parent, q)
+        if rq == rp:
+            continue
+        close = True
+        for k in range(u.shape[1]):
+            if abs(u[q, k] - u[p, k]) > 1.0 + 1e-12:
+                close = False
+                break
+        if close:
+            if rq < rp:
+                parent[rp] = rq
+                rp = rq
+            else:
+                parent[rq] = rp
+
+
+@njit(cache=True)
+def _one_root(parent: np.ndarray, start: int, stop: int) -> bool:
+    """Rows start .. stop - 1 are all in one component."""
+    r = _find(parent, start)
+    for q in range(start + 1, stop):
+        if _find(parent, q) != r:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _any_close(u: np.ndarray, a0: int, a1: int, b0: int, b1: int) -> bool:
+    """Some row of a0 .. a1 - 1 of ``u`` is adjacent to some row of b0 .. b1 - 1."""
+    for p in range(a0, a1):
+        for q in range(b0, b1):
+            close = True
+            for k in range(u.shape[1]):
+                if abs(u[q, k] - u[p, k]) > 1.0 + 1e-12:
+                    close = False
+                    break
+            if close:
+                return True
+    return False
+
+
+@njit(cache=True)
+def _components(u: np.ndarray, hashed: np.ndarray) -> tuple[int, np.ndarray]:
+    """(count, labels) of the box graph of ``u (N, d)``, labels numbered in order of their
+    first sample. The samples are hashed in cubic cells of side just above 1 over the three
+    axes ``hashed`` (-1: no axis, a zero coordinate; two adjacent samples lie in the same or
+    in neighbouring cells) and laid out cell by cell (radix sort of the cell keys); every
+    pair of neighbouring cells is visited once (the cell itself and the 13 offsets whose
+    first non-zero entry is +1), with union-find over the sorted positions."""
+    n, d = u.shape
     width = 1.0 + 1e-9
     cells = np.empty((n, 3), dtype=np.int64)
     for i in range(n):
         for k in range(3):
-            cells[i, k] = int(np.floor(u[i, hashed[k]] / width))
+            cells[i, k] = int(np.floor(u[i, hashed[k]] / width)) if hashed[k] >= 0 else 0
     lo = np.empty(3, dtype=np.int64)
     dims = np.empty(3, dtype=np.int64)
     for k in range(3):
@@ -64,8 +126,13 @@ def _components(u: np.ndarray, hashed: np.ndarray) -> np.ndarray:
     keys = np.empty(n, dtype=np.int64)
     for i in range(n):
         keys[i] = ((cells[i, 0] - lo[0]) * dims[1] + (cells[i, 1] - lo[1])) * dims[2] + (cells[i, 2] - lo[2])
-    order = np.argsort(keys, kind="mergesort")
-    sorted_keys = keys[order]
+    order = radix_argsort(keys)
+    us = np.empty((n, d))
+    sk = np.empty(n, dtype=np.int64)
+    for a in range(n):
+        sk[a] = keys[order[a]]
+        for k in range(d):
+            us[a, k] = u[order[a], k]
     # open-addressing table: cell key -> first position in sorted order
     size = 1
     while size < 2 * n:
@@ -73,22 +140,29 @@ def _components(u: np.ndarray, hashed: np.ndarray) -> np.ndarray:
     mask = size - 1
     t_keys = np.full(size, -1, dtype=np.int64)
     t_start = np.empty(size, dtype=np.int64)
+    t_stop = np.empty(size, dtype=np.int64)
     for a in range(n):
-        if a > 0 and sorted_keys[a] == sorted_keys[a - 1]:
+        if a > 0 and sk[a] == sk[a - 1]:
             continue
-        slot = (sorted_keys[a] * 2654435761) & mask
+        slot = (sk[a] * 2654435761) & mask
         while t_keys[slot] != -1:
             slot = (slot + 1) & mask
-        t_keys[slot] = sorted_keys[a]
+        t_keys[slot] = sk[a]
         t_start[slot] = a
-    parent = np.arange(n)
-    for a in range(n):
-        i = order[a]
-        # own cell: the samples after i in sorted order
         b = a + 1
-        while b < n and sorted_keys[b] == sorted_keys[a]:
-            _union_if_close(u, parent, i, order[b])
+        while b < n and sk[b] == sk[a]:
             b += 1
+        t_stop[slot] = b
+    parent = np.arange(n)
+    a = 0
+    while a < n:
+        stop = a + 1
+        while stop < n and sk[stop] == sk[a]:
+            stop += 1
+        for p in range(a, stop):
+            _union_run(us, parent, p, p + 1, stop)
+        single_a = _one_root(parent, a, stop)
+        i = order[a]
         c0 = cells[i, 0] - lo[0]
         c1 = cells[i, 1] - lo[1]
         c2 = cells[i, 2] - lo[2]
@@ -106,33 +180,78 @@ def _components(u: np.ndarray, hashed: np.ndarray) -> np.ndarray:
                         slot = (slot + 1) & mask
                     if t_keys[slot] == -1:
                         continue
-                    j = t_start[slot]
-                    while j < n and sorted_keys[j] == key:
-                        _union_if_close(u, parent, i, order[j])
-                        j += 1
+                    b0, b1 = t_start[slot], t_stop[slot]
+                    if single_a and _one_root(parent, b0, b1):
+                        # one component on each side: a single adjacent pair joins them
+                        ra = _find(parent, a)
+                        rb = _find(parent, b0)
+                        if ra != rb and _any_close(us, a, stop, b0, b1):
+                            parent[max(ra, rb)] = min(ra, rb)
+                        continue
+                    for p in range(a, stop):
+                        _union_run(us, parent, p, b0, b1)
+        a = stop
+    # labels in the input order, numbered by first occurrence (line 5 of Algorithm 6)
+    pos = np.empty(n, dtype=np.int64)
+    for p in range(n):
+        pos[order[p]] = p
+    rank = np.full(n, -1, dtype=np.int64)
     labels = np.empty(n, dtype=np.int64)
+    count = 0
     for i in range(n):
-        labels[i] = _find(parent, i)
-    return labels
+        r = _find(parent, pos[i])
+        if rank[r] < 0:
+            rank[r] = count
+            count += 1
+        labels[i] = rank[r]
+    return count, labels
 
 
-def box_components(u: np.ndarray) -> tuple[int, np.ndarray]:
-    """(count, labels) of the box graph of the scaled samples ``u (N, n)``, labels numbered
-    in order of their first sample (line 5 of Algorithm 6). The cells are laid over the three
-    axes of largest spread (fewest samples per cell)."""
-    u = np.ascontiguousarray(u, dtype=float)
-    if len(u) == 0:
-        return 0, np.zeros(0, dtype=np.int64)
-    spread = np.ptp(u, axis=0)
-    hashed = np.argsort(-spread, kind="stable")[:3]
-    if len(hashed) < 3:
-        u = np.concatenate([u, np.zeros((len(u), 3 - len(hashed)))], axis=1)
-        hashed = np.concatenate([hashed, np.arange(u.shape[1] - (3 - len(hashed)), u.shape[1])])
-    roots = _components(u, hashed.astype(np.int64))
-    _, first, inverse = np.unique(roots, return_index=True, return_inverse=True)
-    rank = np.empty(len(first), dtype=np.int64)
-    rank[np.argsort(first)] = np.arange(len(first))
-    return len(first), rank[inverse.ravel()]
+@njit(cache=True)
+def _widest_axes(u: np.ndarray) -> np.ndarray:
+    """The (up to) three axes of ``u (N, d)`` of largest spread, ties to the lower axis
+    (-1 for missing axes when d < 3)."""
+    n, d = u.shape
+    spread = np.empty(d)
+    for k in range(d):
+        lo = u[0, k]
+        hi = u[0, k]
+        for i in range(1, n):
+            lo = min(lo, u[i, k])
+            hi = max(hi, u[i, k])
+        spread[k] = hi - lo
+    hashed = np.full(3, -1, dtype=np.int64)
+    taken = np.zeros(d, dtype=np.bool_)
+    for h in range(min(3, d)):
+        best = -1
+        for k in range(d):
+            if not taken[k] and (best < 0 or spread[k] > spread[best]):
+                best = k
+        taken[best] = True
+        hashed[h] = best
+    return hashed
+
+
+@njit(cache=True)
+def _scaled_components(theta: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, int, np.ndarray]:
+    n, d = theta.shape
+    u = np.empty((n, d))
+    for i in range(n):
+        for k in range(d):
+            u[i, k] = theta[i, k] / scale[k]
+    count, labels = _components(u, _widest_axes(u))
+    return u, count, labels
+
+
+def scaled_components(theta: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, int, np.ndarray]:
+    """``u = theta / scale`` and the (count, labels) of the box graph of ``u (N, n)``, labels
+    numbered in order of their first sample (line 5 of Algorithm 6). The cells are laid over
+    the three axes of largest spread (fewest samples per cell)."""
+    theta = np.ascontiguousarray(theta, dtype=float)
+    if len(theta) == 0:
+        return theta.copy(), 0, np.zeros(0, dtype=np.int64)
+    u, count, labels = _scaled_components(theta, np.ascontiguousarray(scale, dtype=float))
+    return u, int(count), labels
 
 
 @njit(cache=True)

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from kinematics.barriers._kernels import rate_one, rate_work
+from kinematics.barriers._kernels import radix_argsort, rate_one, rate_work
 
 #: samples whose boxes set the hash cell size (90th percentile of their largest half-size)
 WIDTH_SAMPLES = 64
@@ -102,7 +102,7 @@ def _partial_omega(
     keys = np.empty(n_b, dtype=np.int64)
     for j in range(n_b):
         keys[j] = ((cells[j, 0] - lo[0]) * dims[1] + (cells[j, 1] - lo[1])) * dims[2] + (cells[j, 2] - lo[2])
-    order_b = np.argsort(keys, kind="mergesort")
+    order_b = radix_argsort(keys)
     sorted_keys = keys[order_b]
     c_lo = np.empty(3, dtype=np.int64)
     c_hi = np.empty(3, dtype=np.int64)

@@ -10,9 +10,9 @@ pairs; the labels are the same as the recursion's, computed by
 ``scipy.sparse.csgraph.connected_components`` (no recursion depth limit), and numbered in
 order of their first sample, as Algorithm 6 numbers them.
 
-:func:`cluster` finds the same pairs with the compiled sweep-and-prune of
-:func:`kinematics.barriers._kernels.box_components` (several times faster than the kd-tree
-in six dimensions); :func:`cluster_reference` is the kd-tree version, and a test checks that
+:func:`cluster` finds the same components with the compiled cell hashing and union-find
+of :func:`kinematics.barriers._kernels.scaled_components` (several times faster than the
+kd-tree in six dimensions); :func:`cluster_reference` is the kd-tree version, and a test checks that
 both give the same labels.
 """
 
@@ -25,7 +25,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from kinematics.barriers._kernels import box_components
+from kinematics.barriers._kernels import scaled_components
 from kinematics.barriers.sampling import ManifoldSamples
 
 #: sigma_c of the examples of 7.3 (table 7.1)
@@ -53,8 +53,10 @@ def _scaled(samples: ManifoldSamples, sigma_c: float) -> tuple[np.ndarray, np.nd
 
 def cluster(samples: ManifoldSamples, sigma_c: float = SIGMA_C) -> Clustered:
     """Algorithm 6 with the box half-sizes ``scale = sigma_c * Delta theta``."""
-    scale, u = _scaled(samples, sigma_c)
-    count, labels = box_components(u)
+    if not sigma_c >= 1.0:
+        raise ValueError("sigma_c: the clustering factor must be >= 1")
+    scale = sigma_c * np.asarray(samples.step, dtype=float)
+    u, count, labels = scaled_components(samples.theta, scale)
     return Clustered(samples, scale, u, count, labels)
 
 

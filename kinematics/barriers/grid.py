@@ -205,6 +205,12 @@ class NodeManifolds:
         """The scrambled visiting order of the samples in the matching."""
         return scrambled(len(self.clustered.scaled))
 
+    @cached_property
+    def first_jacobians(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(7.5) at the first :data:`FIRST_VISITS` samples of :attr:`order` (shared by the
+        pairs of this node)."""
+        return self.jacobians(self.order[:FIRST_VISITS])
+
 
 def node_manifolds(problem: RedundantProblem, t: np.ndarray, params: BarrierParams) -> NodeManifolds:
     """Lines 7-8 of Algorithm 8 at one task point."""
@@ -233,12 +239,12 @@ def compare(
         raise ValueError("sigma_m: the matching factor must be >= 1")
     cap_half = np.maximum(params.cap * (problem.upper - problem.lower) / a.scale, 1.0)
     axes = getattr(problem, "bucket_axes", tuple(range(min(3, problem.n))))
-    for visits in (g.order[:FIRST_VISITS], g.order):
+    for first, visits in ((True, g.order[:FIRST_VISITS]), (False, g.order)):
         omega, final = partial_omega(
             a.scaled,
             a.labels,
             a.count,
-            g.jacobians(visits),
+            g.first_jacobians if first else g.jacobians(visits),
             dt,
             params.sigma_m,
             a.scale,

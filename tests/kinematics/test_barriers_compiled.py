@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 
 from kinematics.barriers import TaskGrid, cluster, find_barriers, sample_manifolds
-from kinematics.barriers.sampling import sample_manifolds_reference
+from kinematics.barriers._kernels import radix_argsort
+from kinematics.barriers.clustering import cluster_reference
+from kinematics.barriers.sampling import ManifoldSamples, sample_manifolds_reference
 from robots._barriers import EXAMPLES, barrier_problem
 
 #: reduced grids of the four 1D-manifold experiments of table 7.1 (thesis task boxes)
@@ -69,3 +71,31 @@ def test_stewart_2d_has_more_workspace_than_1d() -> None:
     assert np.all(two.counts[one.counts > 0] > 0)
     assert (two.counts > 0).sum() > (one.counts > 0).sum()
     assert two.done.all() and len(two.boundary.point) > 0
+
+
+def test_radix_argsort_is_the_stable_argsort() -> None:
+    rng = np.random.default_rng(7)
+    for top in (1, 5, 2047, 2048, 3_000_000, 2**40):
+        keys = rng.integers(0, top, 3000).astype(np.int64)
+        assert np.array_equal(radix_argsort(keys), np.argsort(keys, kind="stable"))
+    assert len(radix_argsort(np.zeros(0, dtype=np.int64))) == 0
+
+
+@pytest.mark.parametrize("dims", [1, 2, 3, 6])
+def test_compiled_clustering_equals_the_kd_tree_on_random_clouds(dims: int) -> None:
+    """Random walks (chains of adjacent samples) and scattered points, in 1 to 6 dimensions:
+    cells with one component and with several, neighbours joined and not."""
+    rng = np.random.default_rng(dims)
+    box = {1: 3000.0, 2: 150.0, 3: 50.0, 6: 25.0}[dims]
+    walks = [
+        np.cumsum(rng.uniform(-0.5, 0.5, (300, dims)), axis=0) + rng.uniform(-box, box, dims)
+        for _ in range(6)
+    ]
+    scattered = rng.uniform(-box, box, (400, dims))
+    theta = rng.permutation(np.concatenate([*walks, scattered]))
+    samples = ManifoldSamples(np.zeros(2), theta, np.zeros((len(theta), 0)), np.full(dims, 2 / 3))
+    fast, ref = cluster(samples, 1.5), cluster_reference(samples, 1.5)
+    assert 6 < ref.count < len(theta)
+    assert fast.count == ref.count
+    assert np.array_equal(fast.labels, ref.labels)
+    assert np.allclose(fast.scaled, ref.scaled)
