@@ -142,11 +142,12 @@ def sample_manifolds(problem: RedundantProblem, t: np.ndarray, n_s: int | np.nda
     uniform = bool(np.all(counts == counts[0]) and np.all(lower == lower[0]) and np.all(upper == upper[0]))
     if not (uniform and isinstance(problem, CompiledSweep)):
         return sample_manifolds_reference(problem, t, n_s)
-    values, step = axis_values(lower, upper, counts)
-    theta, psi = problem.sweep(t, values[0])
+    step = (upper - lower) / (counts - 1.0)
+    theta, psi = problem.sweep(t, np.linspace(lower[0], upper[0], int(counts[0])))
     if len(theta):
         ok = problem.admissible(theta, psi, t)
-        theta, psi = theta[ok], psi[ok]
+        if not ok.all():
+            theta, psi = theta[ok], psi[ok]
     return ManifoldSamples(t=t, theta=theta, psi=psi, step=step)
 
 

@@ -19,6 +19,7 @@ centred on A_j B_j (fig. 7.13), tested pairwise with the separating axis theorem
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -91,13 +92,17 @@ class ThreeRRRBarriers:
         psi = np.broadcast_to(phi[:, :, :, None, None], shape)[..., None].astype(complex)
         return theta.reshape(len(v), 16, 6), psi.reshape(len(v), 16, 1)
 
-    def _arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray]:
-        """O_j, a_j, b_j, the platform radius rho and B_j - P at phi = 0."""
+    @cached_property
+    def _arrays_once(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray]:
         o = np.ascontiguousarray(K.base_points(self.g), dtype=float)
         a = np.ascontiguousarray(self.g[0], dtype=float) * np.ones(3)
         b = np.ascontiguousarray(self.g[1], dtype=float) * np.ones(3)
         plat = np.ascontiguousarray(K.platform_points(self.g), dtype=float)
         return o, a, b, float(self.g[2] / np.sqrt(3.0)), plat
+
+    def _arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray]:
+        """O_j, a_j, b_j, the platform radius rho and B_j - P at phi = 0 (computed once)."""
+        return self._arrays_once
 
     def sweep(self, t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Compiled :meth:`solve` over every augmented coordinate and swept value (7.3.3)."""
