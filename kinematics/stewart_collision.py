@@ -164,8 +164,6 @@ def collides(
 
     A vectorised bounding-capsule test (legs as capsules, discs as balls) clears most
     pose/pair combinations at numpy speed; fcl decides only the remaining candidates."""
-    import fcl
-
     pose = np.asarray(pose, dtype=float)
     flat = pose.reshape(-1, 6)
     N = len(flat)
@@ -212,6 +210,23 @@ def collides(
         cols.append(near)
     if cols:
         candidates = np.stack(cols, axis=-1)
+    fcl_decide(a, b, flat, model, pairs, candidates, out)
+    return out.reshape(pose.shape[:-1])
+
+
+def fcl_decide(
+    a: np.ndarray,
+    b: np.ndarray,
+    flat: np.ndarray,
+    model: CollisionModel,
+    pairs: list[tuple[int, int]],
+    candidates: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """Set ``out[n]`` where fcl finds one of the pairs ``candidates[n] (P,)`` of ``pairs``
+    colliding at pose ``flat[n]``, for the poses not already colliding."""
+    import fcl
+
     req = fcl.CollisionRequest()
     for n in np.flatnonzero(candidates.any(axis=-1) & ~out):
         shapes = link_shapes(a, b, flat[n], model)
@@ -225,7 +240,6 @@ def collides(
             if fcl.collide(objs[i], objs[k], req, fcl.CollisionResult()) > 0:
                 out[n] = True
                 break
-    return out.reshape(pose.shape[:-1])
 
 
 def _crosses_slab(z1: np.ndarray, z2: np.ndarray, half: float) -> np.ndarray:

@@ -15,12 +15,14 @@ theta_j follows from (7.10). Joint limits theta_min <= theta_j <= theta_max; col
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
 from kinematics import stewart as K
+from kinematics.barriers._collision_kernels import stewart_candidates
 from kinematics.barriers._sweep_kernels import stewart_jacobians, stewart_sweep
-from kinematics.stewart_collision import CollisionModel, collides
+from kinematics.stewart_collision import CollisionModel, checked_pairs, collides, fcl_decide
 
 
 @dataclass(frozen=True)
@@ -134,7 +136,36 @@ class StewartBarriers:
         f_t = 2 * legs[..., 1:3]
         return f_theta, f_psi, f_t
 
+    @cached_property
+    def _pairs(self) -> list[tuple[int, int]]:
+        """The link pairs checked for this design."""
+        return checked_pairs(self.a, self.b, self.model)
+
     def admissible(self, theta: np.ndarray, psi: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """No collision: the compiled bounds of :func:`stewart_candidates`, fcl on the pairs
+        they leave undecided."""
+        if not self.collisions:
+            return np.ones(len(theta), dtype=bool)
+        flat = self.pose(t, psi[:, 0])
+        rot = np.ascontiguousarray(K.euler_matrix(flat[:, 3:]), dtype=float)
+        pairs = self._pairs
+        m = self.model
+        candidates, out = stewart_candidates(
+            np.ascontiguousarray(self.a, dtype=float),
+            np.ascontiguousarray(self.b, dtype=float),
+            rot,
+            np.ascontiguousarray(flat[:, :3]),
+            np.array(pairs, dtype=np.int64).reshape(-1, 2),
+            float(m.leg_radius),
+            float(m.base_radius),
+            float(m.platform_radius),
+            float(m.disc_height),
+        )
+        fcl_decide(self.a, self.b, flat, m, pairs, candidates, out)
+        return ~out
+
+    def admissible_reference(self, theta: np.ndarray, psi: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """:meth:`admissible` with the numpy bounds of :func:`collides`."""
         if not self.collisions:
             return np.ones(len(theta), dtype=bool)
         return ~collides(self.a, self.b, self.pose(t, psi[:, 0]), self.model)

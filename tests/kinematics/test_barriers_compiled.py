@@ -99,3 +99,21 @@ def test_compiled_clustering_equals_the_kd_tree_on_random_clouds(dims: int) -> N
     assert fast.count == ref.count
     assert np.array_equal(fast.labels, ref.labels)
     assert np.allclose(fast.scaled, ref.scaled)
+
+
+def test_compiled_collision_bounds_equal_the_numpy_pre_test() -> None:
+    """Stewart 7.3.1 with collisions: the compiled bounds plus fcl keep exactly the samples
+    the numpy bounds plus fcl keep, at nodes where some samples collide and some do not."""
+    ex = EXAMPLES["stewart-1d-collisions"]
+    problem = ex.problem()
+    free = dataclasses.replace(problem, collisions=False)
+    g = ex.grid
+    kept = dropped = 0
+    for fy, fz in ((0.3, 0.4), (0.5, 0.5), (0.7, 0.6), (0.2, 0.8)):
+        t = np.array(g.lower) + np.array((fy, fz)) * (np.array(g.upper) - np.array(g.lower))
+        s = sample_manifolds(free, t, 120)
+        fast = problem.admissible(s.theta, s.psi, t)
+        assert np.array_equal(fast, problem.admissible_reference(s.theta, s.psi, t))
+        kept += int(fast.sum())
+        dropped += int((~fast).sum())
+    assert kept > 0 and dropped > 0
