@@ -8,7 +8,7 @@ import os
 
 import numpy as np
 import pytest
-from conftest import choose, choose_view, wait_for
+from conftest import board_world, choose, choose_view, click_world, wait_for
 
 from app import barriers as B
 
@@ -33,9 +33,13 @@ def test_3rrr_barriers_tab_runs_and_poses_the_robot_on_a_manifold(open_lab, lab_
     assert len(board._nodes["curve/forbidden"].points) == len(r.interior.point)
     page.wait_for_selector("text=workspace nodes", timeout=30000)
 
-    # a node with eight manifolds (the four elbow pairs at an orientation circle, 7.3.3)
-    panel._pick(np.array([0.308, -0.011]))
-    assert panel.detail is not None and panel.detail.count == 8
+    # a node with eight manifolds (the four elbow pairs at an orientation circle, 7.3.3),
+    # clicked on the board
+    choose_view(tab, "Barriers")
+    node = np.array([0.308, -0.011])
+    assert click_world(tab, board_world(board, node), lambda: panel.detail is not None)
+    assert panel.detail is not None and np.linalg.norm(panel.detail.t - node) < 0.01
+    assert panel.detail.count == 8
     assert wait_for(lambda: len(panel.manifold.options) == 8)
     choose_view(tab, "Manifolds at node")  # the projection board, drawn once shown
     jb = s.boards["barrier-manifolds"]
@@ -46,23 +50,29 @@ def test_3rrr_barriers_tab_runs_and_poses_the_robot_on_a_manifold(open_lab, lab_
     assert wait_for(lambda: np.allclose(s.q, want, atol=1e-9))
     # the robot's platform centre is at the picked node in one of its FK solutions
     pos = s.fk.pose[s.fk.real][:, :2].real
-    assert np.min(np.linalg.norm(pos - [0.308, -0.011], axis=1)) < 1e-9
+    assert np.min(np.linalg.norm(pos - panel.detail.t, axis=1)) < 1e-9
 
     # fig. 7.18: drag the task point from the node towards the corner outside the workspace;
     # the manifold vanishes at the boundary and the robot stops on this side
     choose_view(tab, "Barriers")
     page.get_by_label("Drag from this node", exact=True).check()
     assert wait_for(lambda: panel.drag.value)
-    panel._pick(np.array([0.5, 0.41]))
+    corner = np.array([0.49, 0.4])  # just inside the board's top-right corner
+    assert click_world(tab, board_world(board, corner), lambda: panel.drag_target is not None)
+    assert np.linalg.norm(panel.drag_target - corner) < 0.01
     page.wait_for_selector("text=Blocked", timeout=30000)
     assert len(board._nodes["points/drag-stop"].points) == 1
     g = panel.plan.grid
     path = np.asarray(board._nodes["curve/drag-path"].points)
     assert len(path) > 0
     # the stop is half a step beyond the last node reached, which is in the workspace
-    res = B.drag_path(panel.plan, panel.detail.t, 5, np.array([0.5, 0.41]))
+    res = B.drag_path(panel.plan, panel.detail.t, 5, panel.drag_target)
+    assert len(path) == len(res.path.points) - 1  # the drawn path: one segment per step
     last = np.round((res.path.points[-1] - np.array(g.lower)) / g.step).astype(int)
     assert res.path.blocked and r.counts[tuple(last)] > 0
     assert wait_for(lambda: np.allclose(s.q, res.joints, atol=1e-9))
-    if shots := os.environ.get("BARRIER_SHOTS"):  # the docs/barriers picture of the drag
+    if shots := os.environ.get("BARRIER_SHOTS"):  # the docs/barriers pictures of the drag
         page.screenshot(path=f"{shots}/lab-3rrr-desktop-drag.png")
+        page.set_viewport_size({"width": 390, "height": 844})
+        choose_view(tab, "Barriers")
+        page.screenshot(path=f"{shots}/lab-3rrr-phone-drag.png")

@@ -58,6 +58,8 @@ class BarriersPanel:
         self.plan: B.BarrierPlan | None = None
         self.outcome: B.BarrierOutcome | None = None
         self.detail: B.NodeDetail | None = None
+        #: the task point the last drag went towards (the board click)
+        self.drag_target: np.ndarray | None = None
         gui = session.client.gui
         with session.tabs.add_tab(TAB):
             gui.add_markdown(
@@ -170,6 +172,7 @@ class BarriersPanel:
         if d is None or plan is None or self.manifold.value == "-":
             return
         k = int(str(self.manifold.value).split()[-1])
+        self.drag_target = target
         res = B.drag_path(plan, d.t, k, target)
         p = res.path
         self.board.curves("drag-path", [p.points], (0, 130, 40), thickness=0.007)
