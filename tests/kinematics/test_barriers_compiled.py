@@ -12,6 +12,7 @@ from kinematics.barriers import TaskGrid, cluster, find_barriers, sample_manifol
 from kinematics.barriers._kernels import radix_argsort
 from kinematics.barriers.clustering import cluster_reference
 from kinematics.barriers.sampling import ManifoldSamples, sample_manifolds_reference
+from kinematics.barriers.stewart import StewartBarriers
 from robots._barriers import EXAMPLES, barrier_problem
 
 #: reduced grids of the four 1D-manifold experiments of table 7.1 (thesis task boxes)
@@ -106,6 +107,7 @@ def test_compiled_collision_bounds_equal_the_numpy_pre_test() -> None:
     the numpy bounds plus fcl keep, at nodes where some samples collide and some do not."""
     ex = EXAMPLES["stewart-1d-collisions"]
     problem = ex.problem()
+    assert isinstance(problem, StewartBarriers)
     free = dataclasses.replace(problem, collisions=False)
     g = ex.grid
     kept = dropped = 0

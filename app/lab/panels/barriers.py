@@ -181,8 +181,9 @@ class BarriersPanel:
         if p.blocked:
             where = ", ".join(f"{v:.3f}" for v in p.stop)
             self.drag_info.content = (
-                f"**Blocked** at ({where}) (magenta): manifold {p.labels[-1]} vanishes there "
-                f"(a barrier crossed in its forbidden direction); {len(p.points) - 1} steps done."
+                f"**Blocked** at ({where}) (magenta): the manifold followed (numbered "
+                f"{p.labels[-1]} at the last node reached) vanishes there (a barrier crossed in "
+                f"its forbidden direction); {len(p.points) - 1} steps done."
             )
         else:
             self.drag_info.content = (
