@@ -660,6 +660,51 @@ class PlanningRobot(Robot[G]):
             reason=reason,
         )
 
+    def task_plane_point(
+        self, g: Any, origin: np.ndarray, direction: np.ndarray, x_ref: np.ndarray
+    ) -> np.ndarray | None:
+        """Where the ray ``origin + t direction`` (world, t > 0) meets the task plane: the
+        plane of the end effector's translations (:attr:`Robot.ee_dofs` translating along
+        frame x and y only) through the end effector at the reference pose ``x_ref``. The
+        world point ``(3,)``, or None when the ray is parallel to the plane or points away
+        from it. FieldError for a robot whose end effector does not move in a plane."""
+        if tuple(self.ee_dofs[0]) != (True, True, False):
+            raise FieldError("pose", f"{self.kind} has no task plane (its end effector moves in space)")
+        frame = self.ee_frame(g, np.asarray(x_ref, dtype=float))
+        if frame is None:
+            raise FieldError("pose", f"{self.kind} has no end-effector frame")
+        p0 = np.asarray(frame[0], dtype=float)
+        o, d = np.asarray(origin, dtype=float), np.asarray(direction, dtype=float)
+        if abs(d[2]) < 1e-12:
+            return None
+        t = (p0[2] - o[2]) / d[2]
+        return None if t <= 0 else o + t * d
+
+    def endpoint_at_point(
+        self, g: Any, point: np.ndarray, q_ref: np.ndarray, x_ref: np.ndarray
+    ) -> Endpoint | None:
+        """The configuration that puts the end effector at world ``point`` in the task plane
+        with the reference pose's orientation (:meth:`pose_from_frame` of ``point`` and the
+        frame of ``x_ref``): of the real IK solutions inside the joint limits, the working
+        mode nearest the reference joints ``q_ref`` (angles compared modulo a turn), so a
+        click or a drag keeps the working mode of the point it moves; its assembly mode is
+        the FK solution at that pose. None outside the workspace."""
+        frame = self.ee_frame(g, np.asarray(x_ref, dtype=float))
+        if frame is None:
+            raise FieldError("pose", f"{self.kind} has no end-effector frame")
+        x = self.pose_from_frame(g, np.asarray(point, dtype=float), np.asarray(frame[1], dtype=float))
+        ik = self.ik(g, x)
+        ok = np.flatnonzero(ik.within_limits)
+        if ok.size == 0:
+            return None
+        q = np.real(ik.joints[ok]).astype(float)
+        per = self.unbounded_joints(g).astype(bool)
+        diff = q - np.asarray(q_ref, dtype=float)
+        diff = np.where(per, np.angle(np.exp(1j * diff)), diff)
+        wm = int(ok[int(np.argmin(np.abs(diff).max(axis=-1)))])
+        end, _ = self._endpoint(g, EndpointSpec(pose=x, working_mode=wm), None, "pose")
+        return end
+
     def wrap_joints(self, g: Any, q: np.ndarray) -> np.ndarray:
         """Joints ``(*batch, n)`` with the unbounded revolute ones brought into their one-turn
         limits (a planned path is continuous, so it may cross the +-pi seam; the lab plays

@@ -135,3 +135,59 @@ def test_planning_view_passes_the_gallery_checks(open_lab, viewport):
     assert gallery.check_view(s, *gallery.dom_rects(page)) == []
     if SHOTS:
         page.screenshot(path=os.path.join(SHOTS, f"5r-planning-{viewport[0]}x{viewport[1]}.png"))
+
+
+def _ik_nearest(s, point, q_ref):
+    """The real IK solution inside the limits at task point ``point`` nearest ``q_ref``."""
+    ik = s.robot.ik(s.g, np.asarray(point, dtype=float))
+    sols = np.real(ik.joints[ik.within_limits])
+    return sols[np.argmin(np.abs(np.angle(np.exp(1j * (sols - q_ref)))).max(axis=-1))]
+
+
+@pytest.mark.timeout(240)
+@pytest.mark.parametrize("viewport", [(1400, 900), (390, 844)], ids=["desktop", "phone"])
+def test_5r_clicks_in_the_task_plane_set_start_and_goal_by_ik(open_lab, viewport):
+    tab = open_lab("5r", viewport=viewport)
+    page, s = tab.page, tab.s
+    panel = _panel(s)
+    from app.lab import gallery
+
+    gallery.dismiss_notices(page)
+    gallery.show(page, s, panel.board.title)  # the Planning view (and, on a phone, its tab)
+    assert _idle(panel) and panel._task_plane is not None
+    clicks = [("goal", (0.2, 0.5))]  # the phone: the sheet stays collapsed, clicks set the goal
+    if not s.mobile:
+        page.get_by_role("tab", name="Planning").click()
+        clicks.insert(0, ("start", (0.2, 0.7)))
+    tol = 0.01 * s.extent  # a pixel of the canvas is ~ 0.003 extent on the phone
+    for which, point in clicks:
+        if not s.mobile:
+            choose(page, "Click sets", which)
+        assert wait_for(lambda w=which: panel.click_sets.value == w)
+        before = (panel.start if which == "start" else panel.goal).copy()
+
+        def placed(w=which, p=point) -> bool:
+            q, mode = (panel.start, panel.start_mode) if w == "start" else (panel.goal, panel.goal_mode)
+            if mode is None:
+                return False
+            fk = s.robot.fk(s.g, q)
+            return bool(fk.real[mode] and np.linalg.norm(np.real(fk.pose[mode]) - p) < tol)
+
+        assert click_world(tab, np.array([point[0], point[1], 0.0]), placed)
+        q = panel.start if which == "start" else panel.goal
+        assert np.allclose(q, _ik_nearest(s, point, before), atol=0.05)  # the working mode kept
+    assert _idle(panel)
+    # the plan joins the two clicked configurations and its ends sit under the gizmos
+    assert np.allclose(panel.astar.start.joints, panel.start) and np.allclose(
+        panel.astar.goal.joints, panel.goal
+    )
+    for which, point in clicks:
+        ep = panel.astar.start if which == "start" else panel.astar.goal
+        # the plan's end effector is at the clicked point (its assembly mode, not the other)
+        assert np.allclose(ep.pose, point, atol=tol)
+        assert np.allclose(panel._handles[which].position[:2], ep.pose, atol=1e-6)
+    if not s.mobile:  # fig. 4.12 in the task plane: the straight joint line breaks, A* goes round
+        assert panel.astar.feasible and not panel.naive.feasible
+        assert panel.naive.unassemblable_fraction > 0.3
+    if SHOTS:
+        page.screenshot(path=os.path.join(SHOTS, f"5r-planning-task-{viewport[0]}x{viewport[1]}.png"))

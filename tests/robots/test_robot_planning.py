@@ -271,3 +271,31 @@ def test_inputs_are_not_mutated():
     keep = qs.copy(), qg.copy()
     r.plan(g, EndpointSpec(joints=qs, assembly_mode=0), EndpointSpec(joints=qg, assembly_mode=0))
     assert np.array_equal(qs, keep[0]) and np.array_equal(qg, keep[1])
+
+
+def test_5r_task_plane_pick_is_the_ik_nearest_the_reference():
+    r = robots.get("5r")
+    g = r.default_geometry
+    q_ref = np.array([0.27410391, 2.73364066])
+    x_ref = np.real(r.fk(g, q_ref).pose[0])
+    target = np.array([0.3 * x_ref[0] + 0.1, 0.5 * x_ref[1] + 0.2])
+    # a ray from above, slanted, through the task-plane point (target, 0)
+    d = np.array([0.2, -0.3, -1.0])
+    origin = np.array([target[0], target[1], 0.0]) - 5.0 * d
+    hit = r.task_plane_point(g, origin, d, x_ref)
+    assert np.allclose(hit, [target[0], target[1], 0.0], atol=1e-12)
+    assert r.task_plane_point(g, origin, -d, x_ref) is None  # pointing away from the plane
+    assert r.task_plane_point(g, origin, np.array([1.0, 0.0, 0.0]), x_ref) is None
+    end = r.endpoint_at_point(g, hit, q_ref, x_ref)
+    ik = r.ik(g, target)
+    sols = np.real(ik.joints[ik.within_limits])
+    gap = np.abs(np.angle(np.exp(1j * (sols - q_ref)))).max(axis=-1)
+    assert np.allclose(end.joints, sols[np.argmin(gap)]) and np.sort(gap)[1] > np.min(gap)
+    # the assembly mode is the FK solution at the clicked point, not the reference's
+    fk = r.fk(g, end.joints)
+    assert np.allclose(np.real(fk.pose[end.solution]), target, atol=1e-9)
+    assert np.allclose(end.pose, target, atol=1e-9)
+    assert not np.allclose(np.real(fk.pose[1 - end.solution]), target, atol=1e-3)
+    assert r.endpoint_at_point(g, np.array([50.0, 50.0, 0.0]), q_ref, x_ref) is None  # out of reach
+    with pytest.raises(FieldError, match="task plane"):
+        robots.get("delta").task_plane_point(robots.get("delta").default_geometry, origin, d, np.zeros(3))

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -118,10 +119,11 @@ class PlanningPanel:
         self.stop.on_click(lambda _e: self._stop.set())
         self._player: threading.Thread | None = None
         self.play_fps = 0.0  #: frames per second of the last playback (measured)
-        self._goal_handle: viser.TransformControlsHandle | None = None
+        self._handles: dict[str, viser.TransformControlsHandle] = {}
+        self._task_plane: viser.BoxHandle | None = None
         self._traces: dict[str, viser.LineSegmentsHandle] = {}
-        if n == 2 and robot.ee_frame(session.g, np.real(session.x)) is not None:
-            self._add_goal_handle()
+        if n == 2 and tuple(robot.ee_dofs[0]) == (True, True, False):
+            self._add_task_picking()
         # plans while its board is shown (a tab that never opens the Planning view plans nothing)
         self.worker: Worker = Worker(self._plan, lambda e: session.notify(f"Planning: {e}"), board=self.board)
         self.worker.request()
@@ -214,33 +216,80 @@ class PlanningPanel:
         ]
         return same[0] if same else None
 
-    def _add_goal_handle(self) -> None:
-        """A gizmo in the task plane: drag it to move the goal's end effector."""
-        axes = self.robot.ee_dofs[0]
-        h = self.s.client.scene.add_transform_controls(
-            "/planning/goal_handle",
-            scale=0.35 * self.s.extent,
-            active_axes=axes,
-            disable_rotations=True,
-            depth_test=False,
+    def _add_task_picking(self) -> None:
+        """The task plane: a click on it sets the endpoint the "Click sets" dropdown names,
+        and a gizmo on each endpoint's end effector drags it (joints from the robot's IK,
+        keeping the endpoint's working mode)."""
+        s = self.s
+        # the plane covers the robot's framed drawing (the boards sit beside it)
+        lo, hi = (np.asarray(v, dtype=float) for v in s._robot_box)
+        c, span = 0.5 * (lo + hi), 1.05 * (hi - lo)
+        frame = self.robot.ee_frame(s.g, self._pose("start"))
+        assert frame is not None
+        thick = 1e-3 * s.extent
+        plane = s.client.scene.add_box(
+            "/planning/task_plane",
+            color=(235, 238, 245),
+            dimensions=(float(span[0]), float(span[1]), thick),
+            position=(float(c[0]), float(c[1]), float(frame[0][2]) - 2 * thick),
+            opacity=0.35,
+            cast_shadow=False,
+            receive_shadow=False,
         )
+        plane.on_click(self._on_task_click)
+        self._task_plane = plane
+        axes = self.robot.ee_dofs[0]
+        for which in ("start", "goal"):
+            h = s.client.scene.add_transform_controls(
+                f"/planning/{which}_handle",
+                scale=0.3 * s.extent,
+                active_axes=axes,
+                disable_rotations=True,
+                depth_test=False,
+            )
+            self._handles[which] = h
+            h.on_update(self._on_handle(which))
 
-        @h.on_update
-        def _(_e: object) -> None:
-            s = self.s
-            x = self.robot.pose_from_frame(s.g, np.array(h.position), np.array(h.wxyz))
-            ik = self.robot.ik(s.g, x)
-            ok = np.flatnonzero(ik.within_limits)
-            if ok.size == 0:
-                s.status("goal outside the workspace")
-                return
-            q = np.real(ik.joints[ok]).astype(float)
-            near = np.abs(np.angle(np.exp(1j * (q - self.goal)))).max(axis=-1)
-            self.goal = q[int(np.argmin(near))]
-            self.goal_mode = None
-            self.worker.request()
+    def _on_handle(self, which: str) -> Callable[[object], None]:
+        def moved(_e: object) -> None:
+            self._task_moved(which, np.array(self._handles[which].position))
 
-        self._goal_handle = h
+        return moved
+
+    def _pose(self, which: str) -> np.ndarray:
+        """The pose of the start or the goal (its assembly mode, else its first real one)."""
+        q = self.start if which == "start" else self.goal
+        mode = self.start_mode if which == "start" else self.goal_mode
+        fk = self.robot.fk(self.s.g, q)
+        if mode is None or mode >= fk.count or not fk.real[mode]:
+            if which == "goal" and self.start_mode < fk.count and fk.real[self.start_mode]:
+                mode = self.start_mode
+            else:
+                real = np.flatnonzero(fk.real)
+                mode = int(real[0]) if real.size else 0
+        return np.real(fk.pose[mode]).astype(float)
+
+    def _on_task_click(self, event: viser.SceneNodePointerEvent) -> None:
+        if not self.board.visible:  # the plane takes clicks in the Planning view only
+            return
+        which = str(self.click_sets.value)
+        point = self.robot.task_plane_point(
+            self.s.g, np.array(event.ray_origin), np.array(event.ray_direction), self._pose(which)
+        )
+        if point is not None:
+            self._task_moved(which, point)
+
+    def _task_moved(self, which: str, point: np.ndarray) -> None:
+        q_ref = self.start if which == "start" else self.goal
+        end = self.robot.endpoint_at_point(self.s.g, point, q_ref, self._pose(which))
+        if end is None:
+            self.s.status(f"{which} outside the workspace")
+            return
+        if which == "start":
+            self.start, self.start_mode = end.joints, end.solution
+        else:
+            self.goal, self.goal_mode = end.joints, end.solution
+        self.worker.request()
 
     # -- planning (worker thread) -------------------------------------------------------
 
@@ -350,9 +399,9 @@ class PlanningPanel:
                 scene.add_icosphere(
                     f"/planning/{name}_ball", radius=0.04 * self.s.extent, color=color, position=pos[0]
                 )
-                if name == "goal" and self._goal_handle is not None:
+                if name in self._handles:
                     x, y, z = (float(v) for v in pos[0])
-                    self._goal_handle.position = (x, y, z)
+                    self._handles[name].position = (x, y, z)
 
     # -- playback -----------------------------------------------------------------------
 
