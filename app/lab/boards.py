@@ -98,6 +98,7 @@ class Board:
         self._deferred: dict[tuple[str, str | None], tuple[Callable[..., None], tuple, dict]] = {}
         self._shown = True
         self._show_callbacks: list[Callable[[], None]] = []
+        self._hide_callbacks: list[Callable[[], None]] = []
         self._root_node = scene.add_frame(self.root, show_axes=False)
         self.set_ranges(xrange, yrange)
 
@@ -135,10 +136,17 @@ class Board:
         if self._shown and not was:
             for callback in self._show_callbacks:
                 callback()
+        if was and not self._shown:
+            for callback in self._hide_callbacks:
+                callback()
 
     def on_show(self, callback: Callable[[], None]) -> None:
         """Call ``callback()`` each time the board goes from hidden to shown."""
         self._show_callbacks.append(callback)
+
+    def on_hide(self, callback: Callable[[], None]) -> None:
+        """Call ``callback()`` each time the board goes from shown to hidden."""
+        self._hide_callbacks.append(callback)
 
     @property
     def center(self) -> np.ndarray:

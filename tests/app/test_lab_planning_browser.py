@@ -76,7 +76,7 @@ def test_5r_naive_breaks_astar_plays_through(open_lab):
     assert not s.highlight
     # Play the A* path: never broken, and it ends at the goal in the start's mode
     page.get_by_role("button", name="Play A* path").click()
-    assert wait_for(lambda: panel._player.is_alive(), 10)
+    assert wait_for(lambda: panel._player is not None and panel._player.is_alive(), 10)
     while panel._player.is_alive():
         assert not s.highlight
         assert s.fk.real[s.order[s.selected]]
@@ -112,7 +112,7 @@ def test_3rrr_nonsingular_mode_change_around_a_cusp(open_lab):
         page.screenshot(path=os.path.join(SHOTS, "3rrr-planning-mode-change.png"))
     start_pose = np.real(s.x).copy()
     page.get_by_role("button", name="Play A* path").click()
-    assert wait_for(lambda: panel._player.is_alive(), 10)
+    assert wait_for(lambda: panel._player is not None and panel._player.is_alive(), 10)
     assert wait_for(lambda: not panel._player.is_alive(), 120)
     # back at the start's joints, in another assembly mode, never broken on the way
     assert np.allclose(s.q, q0, atol=1e-6)
@@ -153,8 +153,9 @@ def test_5r_clicks_in_the_task_plane_set_start_and_goal_by_ik(open_lab, viewport
     from app.lab import gallery
 
     gallery.dismiss_notices(page)
-    gallery.show(page, s, panel.board.title)  # the Planning view (and, on a phone, its tab)
-    assert _idle(panel) and panel._task_plane is not None
+    assert panel._task_plane is not None and not panel._task_plane.visible  # not in the Robot view
+    gallery.show(page, s, panel.board.title)  # the Planning view
+    assert _idle(panel) and panel._task_plane.visible and panel._handles["goal"].visible
     clicks = [("goal", (0.2, 0.5))]  # the phone: the sheet stays collapsed, clicks set the goal
     if not s.mobile:
         page.get_by_role("tab", name="Planning").click()

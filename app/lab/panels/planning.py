@@ -237,7 +237,11 @@ class PlanningPanel:
             receive_shadow=False,
         )
         plane.on_click(self._on_task_click)
+        plane.visible = self.board.visible
         self._task_plane = plane
+        # the plane and the gizmos are there in the Planning view only
+        self.board.on_show(lambda: self._show_task_picking(True))
+        self.board.on_hide(lambda: self._show_task_picking(False))
         axes = self.robot.ee_dofs[0]
         for which in ("start", "goal"):
             h = s.client.scene.add_transform_controls(
@@ -247,8 +251,15 @@ class PlanningPanel:
                 disable_rotations=True,
                 depth_test=False,
             )
+            h.visible = self.board.visible
             self._handles[which] = h
             h.on_update(self._on_handle(which))
+
+    def _show_task_picking(self, shown: bool) -> None:
+        if self._task_plane is not None:
+            self._task_plane.visible = shown
+        for h in self._handles.values():
+            h.visible = shown
 
     def _on_handle(self, which: str) -> Callable[[object], None]:
         def moved(_e: object) -> None:
@@ -270,8 +281,6 @@ class PlanningPanel:
         return np.real(fk.pose[mode]).astype(float)
 
     def _on_task_click(self, event: viser.SceneNodePointerEvent) -> None:
-        if not self.board.visible:  # the plane takes clicks in the Planning view only
-            return
         which = str(self.click_sets.value)
         point = self.robot.task_plane_point(
             self.s.g, np.array(event.ray_origin), np.array(event.ray_direction), self._pose(which)
