@@ -171,10 +171,11 @@ Primitive = Segment | Sphere | Polygon | Box
 
 def vec3(p: Sequence[float] | np.ndarray) -> tuple[float, float, float]:
     """A real 3-tuple from an array-like (planar points get z = 0)."""
-    a = np.real(np.asarray(p, dtype=complex)).astype(float)
+    a = np.asarray(p)
+    v = (a.real if a.dtype.kind == "c" else a).tolist()  # drawing runs this per point per move
     if a.shape == (2,):
-        return float(a[0]), float(a[1]), 0.0
-    return float(a[0]), float(a[1]), float(a[2])
+        return float(v[0]), float(v[1]), 0.0
+    return float(v[0]), float(v[1]), float(v[2])
 
 
 # ----------------------------------------------------------------------------- geometry

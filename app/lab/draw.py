@@ -54,6 +54,13 @@ def _mix(c: tuple[int, int, int], other: tuple[int, int, int], t: float) -> tupl
     return r, g, b
 
 
+def primitive_color(role: str, highlighted: bool, tint: tuple[int, int, int] | None) -> tuple[int, int, int]:
+    """The RGB of a primitive of ``role``: collision red when highlighted; a ghost (``tint``
+    given) takes the tint, washed out so the selected robot stands in front."""
+    c = COLLISION_RED if highlighted else ROLE_COLORS.get(role, (120, 120, 120))
+    return _mix(_mix(c, tint, 0.7), (255, 255, 255), 0.35) if tint is not None else c
+
+
 class RobotDrawing:
     """The nodes of one robot configuration under scene path ``root``.
 
@@ -80,6 +87,9 @@ class RobotDrawing:
         self._polys: dict[str, viser.MeshHandle] = {}
         self._highlight: set[str] = set()
         self._last_colors: tuple = (set(), tint)
+        self._colors: dict[tuple[str, bool], tuple[int, int, int]] = {}
+        #: the last pose/size/colour written to each box (viser casts a value before comparing)
+        self._box_state: dict[str, tuple] = {}
         self._create(primitives)
 
     @staticmethod
@@ -87,9 +97,13 @@ class RobotDrawing:
         return tuple((type(p).__name__, p.name, getattr(p, "role", "")) for p in primitives)
 
     def _color(self, role: str, name: str = "") -> tuple[int, int, int]:
-        c = COLLISION_RED if name in self._highlight else ROLE_COLORS.get(role, (120, 120, 120))
-        # ghosts: the label colour, washed out so the selected robot stands in front
-        return _mix(_mix(c, self.tint, 0.7), (255, 255, 255), 0.35) if self.tint is not None else c
+        """The RGB of a primitive (memoised until the highlight or the tint changes)."""
+        key = (role, name in self._highlight)
+        c = self._colors.get(key)
+        if c is None:
+            c = primitive_color(role, key[1], self.tint)
+            self._colors[key] = c
+        return c
 
     def _by_role(self, primitives: Sequence[Primitive]) -> dict[str, list[Segment]]:
         """Segments grouped into one node per role; a ghost uses a single thin node."""
@@ -145,27 +159,32 @@ class RobotDrawing:
 
     def _segment_arrays(self, segs: Sequence[Segment]) -> tuple[np.ndarray, np.ndarray]:
         pts = np.array([[s.start, s.end] for s in segs], dtype=np.float32)
-        cols = np.array([[self._color(s.role, s.name)] * 2 for s in segs], dtype=np.uint8)
-        return pts, cols
+        return pts, self._segment_colors(segs)
+
+    def _segment_colors(self, segs: Sequence[Segment]) -> np.ndarray:
+        return np.array([[self._color(s.role, s.name)] * 2 for s in segs], dtype=np.uint8)
 
     def update(self, primitives: Sequence[Primitive], highlight: set[str] | None = None) -> None:
-        """Move the nodes to a new configuration; recreate them if the structure changed."""
+        """Move the nodes to a new configuration; recreate them if the structure changed.
+        Only arrays and values that differ from the last ones written are sent."""
         self._highlight = set(highlight or ())
+        recolor = (self._highlight, self.tint) != self._last_colors
+        if recolor:
+            self._colors = {}
         if self._sig(primitives) != self._signature:
             self.remove()
             self._signature = self._sig(primitives)
+            self._last_colors = (set(self._highlight), self.tint)
             self._create(primitives)
             return
-        by_role = self._by_role(primitives)
-        recolor = (self._highlight, self.tint) != self._last_colors
         self._last_colors = (set(self._highlight), self.tint)
-        for role, segs in by_role.items():
-            pts, cols = self._segment_arrays(segs)
+        for role, segs in self._by_role(primitives).items():
             h = self._segments[role]
+            pts = np.array([[s.start, s.end] for s in segs], dtype=np.float32)
             if not np.array_equal(h.points, pts):
                 h.points = pts
             if recolor:
-                h.colors = cols
+                h.colors = self._segment_colors(segs)
         spheres = [p for p in primitives if isinstance(p, Sphere)]
         if spheres and self._joints is not None:
             pts = np.array([s.center for s in spheres], dtype=np.float32)
@@ -175,16 +194,18 @@ class RobotDrawing:
                 self._joints.colors = np.array([self._color(s.role, s.name) for s in spheres], dtype=np.uint8)
         for p in primitives:
             if isinstance(p, Box) and p.name in self._boxes:
-                box = self._boxes[p.name]
-                box.position = p.center  # hashable tuples: viser skips unchanged values
-                box.wxyz = p.wxyz
-                box.dimensions = p.size
-                box.color = self._color(p.role, p.name)
+                state = (p.center, p.wxyz, p.size, self._color(p.role, p.name))
+                if self._box_state.get(p.name) != state:
+                    box = self._boxes[p.name]
+                    box.position, box.wxyz, box.dimensions, box.color = state
+                    self._box_state[p.name] = state
             elif isinstance(p, Polygon) and p.name in self._polys:
-                v, _ = _fan(p.points)
-                if not np.array_equal(self._polys[p.name].vertices, v):
-                    self._polys[p.name].vertices = v
-                self._polys[p.name].color = self._color(p.role, p.name)
+                poly = self._polys[p.name]
+                v = np.asarray(p.points, dtype=np.float32)
+                if not np.array_equal(poly.vertices, v):
+                    poly.vertices = v
+                if recolor:
+                    poly.color = self._color(p.role, p.name)
 
     def set_visible(self, visible: bool) -> None:
         if getattr(self, "_visible", True) == visible:

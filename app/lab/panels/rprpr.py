@@ -65,6 +65,7 @@ class RPRPRPanel:
                 speed_label="Seconds per turn",
             )
         self._draw_overlays()
+        self.real_plane.on_show(self._draw_real_plane)
         session.on_change(self.update)
 
     # -- joint-space overlays (fig. 3.4) ----------------------------------------------
@@ -92,9 +93,17 @@ class RPRPRPanel:
     # -- real plane (figs. 4.7-4.8) -------------------------------------------------
 
     def update(self, changed: set[str]) -> None:
-        s = self.s
         if "geometry" in changed:
             self._draw_overlays()
+        if self.real_plane.visible:  # hidden: drawn when shown (a slider move costs nothing)
+            self._draw_real_plane()
+
+    def _draw_real_plane(self) -> None:
+        with self.s.lock:  # also called when the board is shown (a GUI thread)
+            self._draw_real_plane_locked()
+
+    def _draw_real_plane_locked(self) -> None:
+        s = self.s
         rp = self.robot.real_plane(s.g, s.q)
         c1, c2 = rp.first, rp.second
         self.real_plane.curves(

@@ -60,7 +60,8 @@ class Session(Controls, Ghosts, Views):
         self._prev_features: np.ndarray | None = None
         self._first_solve = True
         self._drawing: RobotDrawing | None = None
-        self._ghosts: list[RobotDrawing] = []
+        self._ghost_lines: viser.LineSegmentsHandle | None = None  #: every ghost's segments
+        self._ghost_colors: dict[tuple[str, tuple[int, int, int]], tuple[int, int, int]] = {}
         self._ghost_handles: list[viser.IcosphereHandle] = []
         self._ghost_labels: list[int] = []  #: the mode label each ghost handle selects
         self._listeners: list[Callable[[set[str]], None]] = []

@@ -20,7 +20,6 @@ from kinematics import tracking
 from robots import FKSolutions, ModeTracking, Robot
 
 if TYPE_CHECKING:
-    from app.lab.draw import RobotDrawing
     from app.lab.panels import Panel
     from app.lab.panels.blocks import Worker
     from app.lab.session import Session
@@ -134,7 +133,8 @@ class SessionState:
     _moves_mu: threading.Lock
     _syncing: SyncGuard
     view_dropdown: viser.GuiDropdownHandle[str]
-    _ghosts: list[RobotDrawing]
+    _ghost_lines: viser.LineSegmentsHandle | None
+    _ghost_colors: dict[tuple[str, tuple[int, int, int]], tuple[int, int, int]]
     _ghost_handles: list[viser.IcosphereHandle]
     _ghost_labels: list[int]
     track_stats: TrackStats
