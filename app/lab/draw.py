@@ -106,12 +106,18 @@ class RobotDrawing:
         return c
 
     def _by_role(self, primitives: Sequence[Primitive]) -> dict[str, list[Segment]]:
-        """Segments grouped into one node per role; a ghost uses a single thin node."""
+        """Segments grouped into one node per line thickness (a role's is its first
+        segment's): roles drawn equally thick share the node named after the first of them
+        (one message per move instead of one per role); a ghost uses a single thin node."""
         by_role: dict[str, list[Segment]] = defaultdict(list)
         for p in primitives:
             if isinstance(p, Segment):
                 by_role["all" if self.tint is not None else p.role].append(p)
-        return by_role
+        nodes: dict[str, list[Segment]] = {}
+        node_of: dict[float, str] = {}  # thickness -> the role naming its node
+        for role, segs in by_role.items():
+            nodes.setdefault(node_of.setdefault(segs[0].radius, role), []).extend(segs)
+        return nodes
 
     def _create(self, primitives: Sequence[Primitive]) -> None:
         by_role = self._by_role(primitives)

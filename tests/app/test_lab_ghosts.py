@@ -63,3 +63,32 @@ def test_ghost_lines_follow_the_slider_the_selection_and_the_checkbox(lab):
         assert not any(h.visible for h in s._ghost_handles)
     finally:
         tab.close()
+
+
+def test_roles_drawn_equally_thick_share_one_line_node(lab):
+    tab = RawTab(lab.port)
+    try:
+        assert wait_for(lambda: lab.sessions and all(x.panels for x in lab.sessions.values()))
+        (s,) = lab.sessions.values()
+        with s.lock:
+            prims = [p for p in s.robot.scene(s.g, s.q, np.real(s.x)) if isinstance(p, Segment)]
+            role_radius: dict[str, float] = {}
+            for p in prims:
+                role_radius.setdefault(p.role, p.radius)
+            nodes = s._drawing._segments
+            assert len(nodes) == len(set(role_radius.values())) < len(role_radius)
+            drawn = {
+                (tuple(np.round(seg.ravel(), 5)), round(float(h.thickness), 9))
+                for h in nodes.values()
+                for seg in np.asarray(h.points)
+            }
+            want = {
+                (
+                    tuple(np.round(np.array([p.start, p.end], dtype=np.float32).ravel(), 5)),
+                    round(2 * role_radius[p.role], 9),
+                )
+                for p in prims
+            }
+            assert drawn == want
+    finally:
+        tab.close()

@@ -15,7 +15,7 @@ solutions are computed here before the run. Targets: p95 <= 150 ms, p99 <= 300 m
 client's p95 <= 2 x the median client's, <= 15 MB per session, RSS after closing within
 10 % of the start. ``--profile FILE`` runs the server under cProfile (every thread, CPU time;
 builds included: read the slider path under ``_on_joint_slider``) and writes its top
-functions by own time to FILE. ``--per-robot N``
+functions by own time to FILE (and the pstats data to FILE.prof). ``--per-robot N``
 first runs N clients of each robot alone and prints the server CPU per slider move (CPU
 seconds of the slider phase / moves sent: independent of the load while no move is
 coalesced). ``--lab-workers N`` serves the tabs from N worker processes behind the one port.
@@ -102,6 +102,8 @@ if stats is not None:
     stats.sort_stats("tottime").print_stats(45)
     stats.sort_stats("cumulative").print_stats(45)
 open({file!r}, "w").write(out.getvalue())
+if stats is not None:
+    stats.dump_stats({file!r} + ".prof")  # for pstats' callers/callees
 """
 
 
