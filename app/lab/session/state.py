@@ -317,8 +317,8 @@ class SessionState:
         if snap is None or not snap.stale or not self.connected():
             return
         fk = self.robot.fk(snap.g, snap.q)
-        with self.lock:
-            if self._closed or self.solved is not snap:
+        with self.lock:  # the tab may have gone during the FK: then nothing is drawn
+            if not self.connected() or self.solved is not snap:
                 return
             self._publish(fk, None, tracked=snap)
             self.track_stats.refreshed += 1
