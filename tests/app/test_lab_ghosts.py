@@ -92,3 +92,30 @@ def test_roles_drawn_equally_thick_share_one_line_node(lab):
             assert drawn == want
     finally:
         tab.close()
+
+
+def test_3rpr_joint_space_ball_moves_in_place(lab):
+    tab = RawTab(lab.port)
+    try:
+        uid = tab.wait_dropdown("Robot")
+        tab.send({"type": "GuiUpdateMessage", "uuid": uid, "updates": {"value": "3rpr"}})
+        assert wait_for(
+            lambda: (
+                len(lab.sessions) == 1
+                and all(x.robot.kind == "3rpr" and x.panels for x in lab.sessions.values())
+            ),
+            60,
+        )
+        (s,) = lab.sessions.values()
+        (panel,) = [p for p in s.panels if hasattr(p, "_draw_current")]
+        ball = panel._current
+        slider = s.joint_sliders[0]
+        lo, hi = s.robot.joint_limits(s.g)
+        v = float(np.round(lo[0] + 0.4 * (hi[0] - lo[0]), 3))
+        tab.set_gui_value(slider._impl.uuid, v)
+        assert wait_for(lambda: s._slider_moves == 0 and abs(s.solved.q[0] - v) < 1e-12, timeout=60)
+        with s.lock:
+            assert panel._current is ball
+            np.testing.assert_allclose(ball.position, panel._to_space(s.q), atol=1e-9)
+    finally:
+        tab.close()

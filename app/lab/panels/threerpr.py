@@ -56,6 +56,7 @@ class ThreeRPRPanel:
         with session.tabs.add_tab("Live workspace"):
             self.ws = WorkspaceBoard(session, (-1.5 * span, 1.5 * span), (-1.5 * span, 1.5 * span))
         self.span = span
+        self._current: viser.IcosphereHandle | None = None  #: the current joints' ball
         depth = span * OBLIQUE  # where the rho2 axis ends on the page
         self.space = session.board(
             "joint3d",
@@ -171,10 +172,19 @@ class ThreeRPRPanel:
         self._segments("t0", in_cube([self.robot.transition_path("t0", 121)]), PATH_COLOR, 0.003)
 
     def _draw_current(self) -> None:
+        """The current joints' ball in the 3D joint space: created once, then moved (a slider
+        move sends a position, not a new mesh)."""
         w = self._to_space(np.asarray(self.s.q, dtype=float))
-        self.s.client.scene.add_icosphere(
-            f"{self.space.root}/space/current", radius=0.02 * self.space.size, color=(230, 30, 30), position=w
-        )
+        pos = (float(w[0]), float(w[1]), float(w[2]))
+        if self._current is None:
+            self._current = self.s.client.scene.add_icosphere(
+                f"{self.space.root}/space/current",
+                radius=0.02 * self.space.size,
+                color=(230, 30, 30),
+                position=pos,
+            )
+        else:
+            self._current.position = pos
 
     def update(self, changed: set[str]) -> None:
         if "geometry" in changed:
