@@ -160,6 +160,16 @@ def show(page: Any, session: Any, view: str) -> None:
     )
 
 
+def settle(session: Any, timeout: float = 120.0) -> None:
+    """Wait until the background workers of the session's panels are idle (a board's worker
+    starts when the view shows the board: a planning or slice board draws a moment later)."""
+    from app.lab.panels.blocks import Worker
+
+    for panel in session.panels:
+        for worker in [v for v in vars(panel).values() if isinstance(v, Worker)]:
+            assert worker.wait_idle(timeout), f"{type(panel).__name__} still busy after {timeout:.0f} s"
+
+
 def _pick(page: Any, view: str) -> None:
     """Choose ``view`` in the View dropdown (Mantine: click the input, then the option)."""
     page.get_by_role("combobox", name="View").first.click()
@@ -220,6 +230,7 @@ def main(argv: list[str] | None = None) -> int:
                     views = ["Robot", *[b.title for b in s.boards.values()][:1], "All"]
                     for view in views if tag == "desktop" else views[:2]:
                         show(page, s, view)
+                        settle(s)
                         time.sleep(1.5)  # let the software renderer draw the frame
                         name = f"{kind}-{tag}-{_slug(view)}.png"
                         page.screenshot(path=str(out / name))
