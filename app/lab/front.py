@@ -78,11 +78,19 @@ class LabFront:
         self._loop.run_until_complete(self._server.wait_closed())
         self._loop.close()
 
-    def _choose(self, websocket: bool) -> int:
+    def _choose(self, websocket: bool, skip: frozenset[int] = frozenset()) -> int | None:
+        """The worker for a new connection, none of ``skip`` (workers that refused it);
+        None when every worker has refused."""
         with self._mu:
+            alive = [i for i in range(len(self.ports)) if i not in skip]
+            if not alive:
+                return None
             if not websocket:
-                return next(self._turn)
-            w = min(range(len(self.ports)), key=lambda i: (self.tabs[i], i))
+                for _ in range(len(self.ports)):
+                    w = next(self._turn)
+                    if w not in skip:
+                        return w
+            w = min(alive, key=lambda i: (self.tabs[i], i))
             self.tabs[w] += 1
             return w
 
@@ -96,19 +104,24 @@ class LabFront:
             writer.close()
             return
         ws = is_websocket(head)
-        w = self._choose(ws)
-        try:
-            up_reader, up_writer = await asyncio.open_connection("127.0.0.1", self.ports[w])
-        except OSError:
-            writer.write(
-                b"HTTP/1.1 503 Service Unavailable\r\nContent-Length: 0\r\nConnection: close\r\n\r\n"
-            )
-            with contextlib.suppress(ConnectionError):
-                await writer.drain()
-            writer.close()
-            if ws:
-                self._left(w)
-            return
+        refused: set[int] = set()
+        while True:  # a worker that has died refuses: the next one takes the connection
+            w = self._choose(ws, frozenset(refused))
+            if w is None:
+                writer.write(
+                    b"HTTP/1.1 503 Service Unavailable\r\nContent-Length: 0\r\nConnection: close\r\n\r\n"
+                )
+                with contextlib.suppress(ConnectionError):
+                    await writer.drain()
+                writer.close()
+                return
+            try:
+                up_reader, up_writer = await asyncio.open_connection("127.0.0.1", self.ports[w])
+                break
+            except OSError:
+                refused.add(w)
+                if ws:
+                    self._left(w)
         try:
             up_writer.write(head)
             await asyncio.gather(_pipe(reader, up_writer), _pipe(up_reader, writer))

@@ -4,6 +4,9 @@ every worker (and a tab that connects after the push), and the take-back restore
 
 from __future__ import annotations
 
+import http.server
+import socket
+import threading
 from collections.abc import Iterator
 
 import numpy as np
@@ -14,7 +17,7 @@ from conftest import free_port, wait_for
 import app.designs as D
 import robots
 from app.designs import DesignStore, database_url
-from app.lab.front import is_websocket
+from app.lab.front import LabFront, is_websocket
 from app.lab.workers import ROW_STRIDE, ClassroomFront, LabWorkers
 from app.settings import Settings
 
@@ -65,6 +68,48 @@ def test_the_front_tells_websockets_from_page_requests():
     assert is_websocket(ws)
     assert not is_websocket(b"GET / HTTP/1.1\r\nHost: x\r\nX-Upgrade: websocket\r\n\r\n")
     assert not is_websocket(b"GET /?upgrade=websocket HTTP/1.1\r\nHost: x\r\n\r\n")
+
+
+def _status_through(front: LabFront, head: bytes) -> int:
+    """The HTTP status of ``head`` sent through the front."""
+    with socket.create_connection(("127.0.0.1", front.port), timeout=30) as c:
+        c.sendall(head)
+        return int(c.recv(4096).split(b" ", 2)[1])
+
+
+def test_a_dead_worker_is_skipped_and_none_left_is_a_503():
+    """A worker process that has died refuses connections: the front hands its tabs and
+    page requests to a live worker instead, and answers 503 only when every worker refuses."""
+
+    class Ok(http.server.BaseHTTPRequestHandler):
+        def do_GET(self) -> None:
+            self.send_response(200)
+            self.send_header("Content-Length", "0")
+            self.end_headers()
+
+        def log_message(self, *args: object) -> None:
+            pass
+
+    live = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Ok)
+    threading.Thread(target=live.serve_forever, daemon=True).start()
+    dead = free_port()  # nothing listens there
+    page = b"GET / HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n"
+    tab = b"GET / HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n\r\n"
+    front = LabFront("127.0.0.1", 0, [dead, live.server_address[1]])
+    try:
+        # the dead worker (index 0) has the fewest tabs and comes first in turn: skipped
+        statuses = [_status_through(front, h) for h in (tab, page, page, tab)]
+        assert statuses == [200, 200, 200, 200]
+        assert wait_for(lambda: front.tabs == [0, 0], 10), front.tabs  # no tab counted on either
+    finally:
+        front.stop()
+        live.shutdown()
+    front = LabFront("127.0.0.1", 0, [dead, free_port()])
+    try:
+        assert _status_through(front, tab) == 503
+        assert front.tabs == [0, 0]
+    finally:
+        front.stop()
 
 
 def test_tabs_on_two_workers_work_and_the_teacher_reaches_both(pool):
