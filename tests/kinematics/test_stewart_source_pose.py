@@ -59,7 +59,7 @@ def test_the_singular_default_pose_is_a_real_solution_of_its_own_joints() -> Non
     x = np.array([0.01, -0.02, 0.6, 0.0, 0.0, 0.0])
     assert abs(K.det_jpose(g.A, g.B, x)) < SINGULAR_DET  # a double mode: paths stall there
     d, f = source_distance(g, x)
-    assert d <= REGULAR_TOL
+    assert d <= SINGULAR_TOL  # a double mode: 1.4e-9 here, 8.6e-8 on the CI machine's rounding
     # Every path accounted for; the double modes (x and its mirror image) have 2 paths each.
     assert f.success.sum() == K.GENERIC_COUNT
     assert f.real.sum() == 4
