@@ -7,7 +7,8 @@ from __future__ import annotations
 
 import asyncio
 import threading
-from collections.abc import Callable, Coroutine, Sequence
+from collections.abc import Callable, Coroutine, Iterator, Sequence
+from contextlib import contextmanager
 from typing import TypeVar
 
 import numpy as np
@@ -31,6 +32,44 @@ class SyncGuard:
 
     def __bool__(self) -> bool:
         return self._depth > 0
+
+
+class TabClosed(Exception):
+    """Raised on entering :meth:`TabAlive.drawing` once the tab has gone: a background job
+    stops there (the :class:`app.lab.panels.blocks.Worker` ends it quietly)."""
+
+
+class TabAlive:
+    """The one guard of a tab's background writes (one per session): a write to the tab's
+    GUI or scene from another thread runs inside ``with alive.drawing():``, which holds a
+    lock that :meth:`close` also takes, and enters only while the tab is open (``connected()``:
+    viser marks the socket done before the lab's disconnect callback runs). So no write
+    starts after the close, and none is under way when the tab's widgets are reset.
+
+    Reentrant: a drawing may call code that draws (``Session.status``)."""
+
+    def __init__(self, connected: Callable[[], bool] = lambda: True) -> None:
+        self._connected = connected
+        self._lock = threading.RLock()
+        self._closed = False
+
+    @property
+    def open(self) -> bool:
+        """Whether the tab may still be written to (a check without the lock)."""
+        return not self._closed and self._connected()
+
+    @contextmanager
+    def drawing(self) -> Iterator[None]:
+        """Hold the guard for a write; :class:`TabClosed` instead once the tab has gone."""
+        with self._lock:
+            if not self.open:
+                raise TabClosed
+            yield
+
+    def close(self) -> None:
+        """Refuse every later drawing; returns once a drawing under way has finished."""
+        with self._lock:
+            self._closed = True
 
 
 _T = TypeVar("_T")

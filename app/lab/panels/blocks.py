@@ -6,12 +6,13 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
+from contextlib import AbstractContextManager
 from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 import viser
 
-from app.lab.guard import set_progress
+from app.lab.guard import TabAlive, TabClosed, set_progress
 from robots import Robot
 
 if TYPE_CHECKING:
@@ -50,7 +51,13 @@ class Worker:
 
     With a ``board``, a request made while the board is hidden waits until it is shown (a
     plot nobody sees costs nothing on each move); ``min_interval_s`` spaces the jobs out
-    (requests in between coalesce into one run at the end of the interval)."""
+    (requests in between coalesce into one run at the end of the interval).
+
+    A job writes to the tab only inside ``with worker.drawing():``, under the session's
+    :class:`app.lab.guard.TabAlive` (``alive=session.alive``): once the tab has gone the
+    ``with`` raises :class:`app.lab.guard.TabClosed`, which ends the job quietly (and an
+    error of a gone tab's job is not shown). Without ``alive`` the worker's own close is
+    the only guard."""
 
     def __init__(
         self,
@@ -59,8 +66,11 @@ class Worker:
         *,
         board: Board | None = None,
         min_interval_s: float = 0.0,
+        alive: TabAlive | None = None,
     ) -> None:
         self._job, self._on_error = job, on_error
+        self._own_alive = alive is None
+        self.alive = TabAlive() if alive is None else alive
         self._board = board
         self._min_interval_s = float(min_interval_s)
         self._pending = False
@@ -88,6 +98,10 @@ class Worker:
     def wait_idle(self, timeout: float) -> bool:
         return self._idle.wait(timeout)
 
+    def drawing(self) -> AbstractContextManager[None]:
+        """The guard a job writes to the tab under (see the class docstring)."""
+        return self.alive.drawing()
+
     def _loop(self) -> None:
         while True:
             self._wake.wait()
@@ -97,8 +111,11 @@ class Worker:
             started = time.monotonic()
             try:
                 self._job()
+            except TabClosed:  # the tab went while the job ran: nothing to draw on
+                pass
             except Exception as exc:  # shown to the student, never kills the worker
-                self._on_error(exc)
+                if self.alive.open:
+                    self._on_error(exc)
             rest = self._min_interval_s - (time.monotonic() - started)
             if rest > 0 and not self._closed:
                 time.sleep(rest)
@@ -109,6 +126,8 @@ class Worker:
         """Stop the worker; a job under way may finish for up to ``wait_s`` first, so that
         the tab's widgets are not reset under its last writes (called from another thread)."""
         self._closed = True
+        if self._own_alive:
+            self.alive.close()
         self._wake.set()
         if threading.current_thread() is not self._thread:
             self._thread.join(timeout=wait_s)

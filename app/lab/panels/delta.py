@@ -61,7 +61,9 @@ class DeltaPanel:
         )
         self._ws_y: float | None = None
         self._ws_g = None
-        self.ws_worker = Worker(self._compute_ws, lambda e: session.notify(f"Workspace: {e}"))
+        self.ws_worker = Worker(
+            self._compute_ws, lambda e: session.notify(f"Workspace: {e}"), alive=session.alive
+        )
         self.ws_worker.request()
         session.on_change(self.update)
 

@@ -48,7 +48,11 @@ class WorkspaceBoard:
         self.info = gui.add_markdown("")
         self._phi: float | None = None
         self.worker = Worker(
-            self._compute, lambda e: session.notify(f"Workspace: {e}"), board=self.board, min_interval_s=0.2
+            self._compute,
+            lambda e: session.notify(f"Workspace: {e}"),
+            board=self.board,
+            min_interval_s=0.2,
+            alive=session.alive,
         )
         self.kind.on_update(lambda _e: self.worker.request())
         self.worker.request()
@@ -58,11 +62,12 @@ class WorkspaceBoard:
         assert snap is not None
         phi = None if self.kind.value == "reachable" else float(np.real(snap.pose(s.selected)[2]))
         w = self.robot.planar_workspace(snap.g, phi)
-        self.board.curves("boundary", w.boundary, BOUNDARY_COLOR, thickness=0.005)
-        self.board.curves("conic", w.singular, CONIC_COLOR, thickness=0.005)
         area = w.area
         what = "reachable" if phi is None else f"φ = {phi:+.3f} rad"
-        self.info.content = f"{what}: area ≈ {area:.3g}"
+        with self.worker.drawing():
+            self.board.curves("boundary", w.boundary, BOUNDARY_COLOR, thickness=0.005)
+            self.board.curves("conic", w.singular, CONIC_COLOR, thickness=0.005)
+            self.info.content = f"{what}: area ≈ {area:.3g}"
         self._phi = phi
 
     def update(self, changed: set[str]) -> None:

@@ -64,8 +64,6 @@ class PlanningPanel:
         self.naive: PlanResult | None = None
         self.astar: PlanResult | None = None
         self._lock = threading.Lock()
-        self._written = threading.Lock()  #: held while the worker draws; close() waits for it
-        self._closed = False
         free = self.free
         specs = robot.joint_specs(session.g)
         self.board = session.board(
@@ -127,7 +125,9 @@ class PlanningPanel:
         if n == 2 and tuple(robot.ee_dofs[0]) == (True, True, False):
             self._add_task_picking()
         # plans while its board is shown (a tab that never opens the Planning view plans nothing)
-        self.worker: Worker = Worker(self._plan, lambda e: session.notify(f"Planning: {e}"), board=self.board)
+        self.worker: Worker = Worker(
+            self._plan, lambda e: session.notify(f"Planning: {e}"), board=self.board, alive=session.alive
+        )
         self.worker.request()
         session.on_change(self.update)
 
@@ -312,9 +312,7 @@ class PlanningPanel:
         fixed = None if self.fixed is None else self.robot.joint_names[self.fixed]
         change = "nonsingular" if self.mode_change is not None and self.mode_change.value else "none"
         c = float(self.clearance.value)
-        with self._written:
-            if self._gone():
-                return
+        with self.worker.drawing():
             s.status("planning…")
         naive = self.robot.plan(g, start, goal, planner="naive", clearance=c, fixed=fixed)
         astar = self.robot.plan(
@@ -323,14 +321,9 @@ class PlanningPanel:
         pmap = self.robot.planning_map(g, self.fixed, self.start)
         with self._lock:
             self.naive, self.astar = naive, astar
-        with self._written:
-            if self._gone():  # the tab closed while the planners ran: nothing to draw on
-                return
+        with self.worker.drawing():  # ends the job if the tab closed while the planners ran
             self._draw(pmap)
             s.status(f"A* {'found a path' if astar.feasible else 'found no path'} in {astar.seconds:.2f} s")
-
-    def _gone(self) -> bool:
-        return self._closed or not self.s.connected()
 
     def _draw(self, pmap: object) -> None:
         from robots._planning import PlanningMap
@@ -479,8 +472,6 @@ class PlanningPanel:
             self.worker.request()
 
     def close(self) -> None:
-        with self._written:
-            self._closed = True
         self._stop.set()
         self.worker.close()
 

@@ -67,7 +67,11 @@ class SliceBoard:
         self.board.on_click(self._goto)
         self.board.draggable("current", session.q[free], self._goto)
         self.worker = Worker(
-            self._compute, lambda e: session.notify(f"Slice: {e}"), board=self.board, min_interval_s=0.2
+            self._compute,
+            lambda e: session.notify(f"Slice: {e}"),
+            board=self.board,
+            min_interval_s=0.2,
+            alive=session.alive,
         )
         self.worker.request()
 
@@ -115,20 +119,22 @@ class SliceBoard:
         self.cusps = np.zeros((0, len(self.s.robot.joint_names)))
         self._on_cusps = on_found
         self.find_button = self.s.client.gui.add_button("Find cusps in this slice")
-        self.finder = Worker(self._find_cusps, lambda e: self.s.notify(f"Cusps: {e}"))
+        self.finder = Worker(self._find_cusps, lambda e: self.s.notify(f"Cusps: {e}"), alive=self.s.alive)
         self.find_button.on_click(lambda _e: self.finder.request())
 
     def _find_cusps(self) -> None:
         s = self.s
-        self.s.status("searching the slice for cusps…")
+        with self.finder.drawing():
+            s.status("searching the slice for cusps…")
         robot = s.robot
         if not isinstance(robot, CuspFinder):
             raise TypeError(f"the {robot.kind} robot declares no CuspFinder")
         self.cusps = robot.cusps(s.g, self.fixed, self.value)
-        self._draw_cusps()
-        s.status(
-            f"{len(self.cusps)} cusp(s) in the slice {s.robot.joint_names[self.fixed]} = {self.value:.4g}"
-        )
+        with self.finder.drawing():
+            self._draw_cusps()
+            s.status(
+                f"{len(self.cusps)} cusp(s) in the slice {s.robot.joint_names[self.fixed]} = {self.value:.4g}"
+            )
         if self._on_cusps is not None:
             self._on_cusps(self.cusps)
 
@@ -146,15 +152,16 @@ class SliceBoard:
         name = s.robot.joint_names[fixed]
         curves = self.robot.singularities(g, fixed=name, value=value, samples=self.samples)
         free = [j for j in range(len(s.robot.joint_names)) if j != fixed]
-        for kind, color in SING_COLORS.items():
-            lines = [c.joints[:, free] for c in curves if c.type == kind]
-            self.board.curves(f"sing-{kind}", lines, color, thickness=0.006)
-        if self.overlays is not None:
-            self.overlays(fixed, value)
-        self._drawn = (fixed, value, g)
-        self._draw_cusps()
         n_par = sum(c.type == "parallel" for c in curves)
-        self.info.content = f"{name} = {value:.4g}: {n_par} parallel-singularity arcs"
+        with self.worker.drawing():
+            for kind, color in SING_COLORS.items():
+                lines = [c.joints[:, free] for c in curves if c.type == kind]
+                self.board.curves(f"sing-{kind}", lines, color, thickness=0.006)
+            if self.overlays is not None:
+                self.overlays(fixed, value)
+            self._drawn = (fixed, value, g)
+            self._draw_cusps()
+            self.info.content = f"{name} = {value:.4g}: {n_par} parallel-singularity arcs"
 
     def update(self, changed: set[str]) -> None:
         s = self.s

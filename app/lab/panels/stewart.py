@@ -112,12 +112,14 @@ class StewartPanel:
             lambda e: session.notify(f"Slice: {e}"),
             board=self.slice_board,
             min_interval_s=0.4,
+            alive=session.alive,
         )
         self.ws_worker = Worker(
             self._compute_ws,
             lambda e: session.notify(f"Workspace: {e}"),
             board=self.ws_board,
             min_interval_s=0.4,
+            alive=session.alive,
         )
         self.slice_worker.request()
         self.ws_worker.request()
@@ -155,11 +157,12 @@ class StewartPanel:
         at = s.robot.joints_dict(q)
         curves = s.robot.singularities(g, slice="joints", axes=[self.ax_u.value, self.ax_v.value], at=at)
         ax = self.axes
-        self.slice_board.curves(
-            "sing", [c.joints[:, ax] for c in curves], SING_COLORS["parallel"], thickness=0.006
-        )
         fixed = ", ".join(f"{n} = {q[i]:.3f}" for i, n in enumerate(s.robot.joint_names) if i not in ax)
-        self.slice_info.content = f"{len(curves)} singular curve(s) with {fixed}"
+        with self.slice_worker.drawing():
+            self.slice_board.curves(
+                "sing", [c.joints[:, ax] for c in curves], SING_COLORS["parallel"], thickness=0.006
+            )
+            self.slice_info.content = f"{len(curves)} singular curve(s) with {fixed}"
         self._slice_at = q
 
     # -- workspace slice ----------------------------------------------------------------

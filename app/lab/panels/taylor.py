@@ -68,13 +68,9 @@ class TaylorPanel:
         self.dp = np.zeros(2)
         self.data: dict[str, Any] | None = None
         self._want_map = True
-        self._closed = False  # a job finishing after the tab closed must not write to it
-        #: held while the worker writes to the tab; close() takes it, so that no write
-        #: starts after the close and none is under way when the tab's widgets are reset
-        self._written = threading.Lock()
-        self.worker = Worker(
-            self._compute, lambda e: None if self._closed else session.notify(f"Taylor: {e}")
-        )
+        # a job finishing after the tab closed writes nothing: its drawing is under the
+        # session's guard (Worker.drawing), and a gone tab's error is not shown
+        self.worker = Worker(self._compute, lambda e: session.notify(f"Taylor: {e}"), alive=session.alive)
         self.example.on_update(lambda _e: self._choose_example())
         self.p1.on_update(lambda _e: self._redo())
         self.p2.on_update(lambda _e: self._redo())
@@ -169,16 +165,14 @@ class TaylorPanel:
         return body
 
     def _compute(self) -> None:
-        if self._closed:
+        if not self.s.alive.open:
             return
         with self._lock:
             dp, want_map = self.dp.copy(), self._want_map
             self._want_map = False
         data = self._analyse(self._body(dp, want_map))
         if want_map or self.data is None:
-            with self._written:
-                if self._gone():  # the tab closed while the analysis ran: nothing to draw on
-                    return
+            with self.worker.drawing():  # ends the job if the tab closed during the analysis
                 self.data = data
                 self._draw_map(data)
             if not np.any(dp) and "shape" in data:  # start at three times the probe, omega < 0
@@ -189,22 +183,16 @@ class TaylorPanel:
                         self.dp[: len(probe)] = probe
                     dp = self.dp.copy()
                 data = self._analyse(self._body(dp, False))
-            with self._written:
-                if self._gone():
-                    return
+            with self.worker.drawing():
                 self._place_handle()
-        with self._written:
-            if not self._gone():
-                self._draw_perturbation(data, dp)
+        with self.worker.drawing():
+            self._draw_perturbation(data, dp)
 
     def _analyse(self, body: dict[str, Any]) -> dict[str, Any]:
         """The analysis of ``body`` at the tab's geometry, shared by every tab (read-only)."""
         g = self.s.g
         key = design_key(self.s.robot.kind, g, body)
         return TAYLOR.get(key, lambda: self.robot.taylor_stability(g, body))
-
-    def _gone(self) -> bool:
-        return self._closed or not self.s.connected()
 
     # -- drawing -----------------------------------------------------------------------
 
@@ -301,6 +289,4 @@ class TaylorPanel:
             self._redo()
 
     def close(self) -> None:
-        with self._written:
-            self._closed = True
         self.worker.close()

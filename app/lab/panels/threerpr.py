@@ -80,6 +80,7 @@ class ThreeRPRPanel:
             lambda e: session.notify(f"Joint space: {e}"),
             board=self.space,
             min_interval_s=0.2,
+            alive=session.alive,
         )
         self.space_worker.request()
         with session.tabs.add_tab("Transitions"):

@@ -20,6 +20,7 @@ import viser
 import robots
 from app.lab.boards import Board
 from app.lab.draw import RobotDrawing
+from app.lab.guard import TabAlive
 from kinematics import FieldError
 from robots import Robot
 
@@ -39,6 +40,8 @@ class Session(Controls, Ghosts, Views):
         self.client = client
         self.app = app  # the LabServer (settings, shared services such as hardware or jobs)
         self.lock = threading.RLock()
+        #: the guard of every background write to this tab (panels' workers, FK refresh)
+        self.alive = TabAlive(self.connected)
         self.timing = Timing()
         self.track_stats = TrackStats()
         self._refresher = None  #: the background complete FK of a tracked move (Worker)
@@ -193,9 +196,9 @@ class Session(Controls, Ghosts, Views):
         self.client.add_notification("ParoLab", message, auto_close_seconds=6.0)
 
     def status(self, text: str) -> None:
-        """Show ``text`` on the status line (panels' background workers call it: nothing is
-        written once the tab's socket has closed)."""
-        if self.status_md.content != text and self.connected():
+        """Show ``text`` on the status line (panels' background workers call it, inside their
+        :meth:`Worker.drawing`: nothing is written once the tab has gone)."""
+        if self.status_md.content != text and self.alive.open:
             self.status_md.content = text
 
     # ------------------------------------------------------------------ internals
@@ -222,7 +225,9 @@ class Session(Controls, Ghosts, Views):
 
     def stop_background(self) -> None:
         """Stop the tab's background threads: the panels' and the complete-FK refresh (also
-        when the tab has gone: the client's GUI is not touched)."""
+        when the tab has gone: the client's GUI is not touched). A background write under
+        way finishes first; none starts after this."""
+        self.alive.close()
         if self._refresher is not None:
             self._refresher.close()
         for p in self.panels:

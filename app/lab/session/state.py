@@ -15,7 +15,7 @@ import viser
 
 from app.lab import layout
 from app.lab.boards import Board
-from app.lab.guard import SyncGuard
+from app.lab.guard import SyncGuard, TabAlive
 from kinematics import tracking
 from robots import FKSolutions, ModeTracking, Robot
 
@@ -139,6 +139,7 @@ class SessionState:
     _ghost_labels: list[int]
     track_stats: TrackStats
     _refresher: Worker | None
+    alive: TabAlive
 
     if TYPE_CHECKING:  # provided by the other parts of Session (each part type-checks alone)
 
@@ -307,18 +308,21 @@ class SessionState:
         if self._refresher is None:
             from app.lab.panels.blocks import Worker
 
-            self._refresher = Worker(self._refresh_solutions, lambda e: self.notify(f"FK: {e}"))
+            self._refresher = Worker(
+                self._refresh_solutions, lambda e: self.notify(f"FK: {e}"), alive=self.alive
+            )
         self._refresher.request()
 
     def _refresh_solutions(self) -> None:
         """The background job: the complete FK at a tracked snapshot's joints, published (and
         drawn) unless a newer move replaced the snapshot meanwhile (it asked for its own)."""
         snap = self.solved
-        if snap is None or not snap.stale or not self.connected():
+        if snap is None or not snap.stale or not self.alive.open:
             return
         fk = self.robot.fk(snap.g, snap.q)
-        with self.lock:  # the tab may have gone during the FK: then nothing is drawn
-            if not self.connected() or self.solved is not snap:
+        # the tab may have gone during the FK: then the guard ends the job, nothing is drawn
+        with self.alive.drawing(), self.lock:
+            if self.solved is not snap:
                 return
             self._publish(fk, None, tracked=snap)
             self.track_stats.refreshed += 1
