@@ -105,19 +105,17 @@ def _any_close(u: np.ndarray, a0: int, a1: int, b0: int, b1: int) -> bool:
 
 
 @njit(cache=True)
-def _components(u: np.ndarray, hashed: np.ndarray) -> tuple[int, np.ndarray]:
-    """(count, labels) of the box graph of ``u (N, d)``, labels numbered in order of their
-    first sample. The samples are hashed in cubic cells of side just above 1 over the three
-    axes ``hashed`` (-1: no axis, a zero coordinate; two adjacent samples lie in the same or
-    in neighbouring cells) and laid out cell by cell (radix sort of the cell keys); every
-    pair of neighbouring cells is visited once (the cell itself and the 13 offsets whose
-    first non-zero entry is +1), with union-find over the sorted positions."""
-    n, d = u.shape
-    width = 1.0 + 1e-9
-    cells = np.empty((n, 3), dtype=np.int64)
+def cell_keys(u: np.ndarray, hashed: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The hash of the samples ``u (N, d)`` in cubic cells of side ``width`` over the three
+    axes ``hashed`` (-1: no axis, a zero coordinate): the lowest cell ``lo (3,)``, the cells
+    per axis ``dims (3,)`` and each sample's cell key ``(N,)``, numbered row by row from
+    ``lo``."""
+    n = u.shape[0]
+    cells = np.zeros((n, 3), dtype=np.int64)
     for i in range(n):
         for k in range(3):
-            cells[i, k] = int(np.floor(u[i, hashed[k]] / width)) if hashed[k] >= 0 else 0
+            if hashed[k] >= 0:
+                cells[i, k] = int(np.floor(u[i, hashed[k]] / width))
     lo = np.empty(3, dtype=np.int64)
     dims = np.empty(3, dtype=np.int64)
     for k in range(3):
@@ -126,6 +124,19 @@ def _components(u: np.ndarray, hashed: np.ndarray) -> tuple[int, np.ndarray]:
     keys = np.empty(n, dtype=np.int64)
     for i in range(n):
         keys[i] = ((cells[i, 0] - lo[0]) * dims[1] + (cells[i, 1] - lo[1])) * dims[2] + (cells[i, 2] - lo[2])
+    return lo, dims, keys
+
+
+@njit(cache=True)
+def _components(u: np.ndarray, hashed: np.ndarray) -> tuple[int, np.ndarray]:
+    """(count, labels) of the box graph of ``u (N, d)``, labels numbered in order of their
+    first sample. The samples are hashed in cubic cells of side just above 1 over the three
+    axes ``hashed`` (-1: no axis, a zero coordinate; two adjacent samples lie in the same or
+    in neighbouring cells) and laid out cell by cell (radix sort of the cell keys); every
+    pair of neighbouring cells is visited once (the cell itself and the 13 offsets whose
+    first non-zero entry is +1), with union-find over the sorted positions."""
+    n, d = u.shape
+    dims, keys = cell_keys(u, hashed, 1.0 + 1e-9)[1:]
     order = radix_argsort(keys)
     us = np.empty((n, d))
     sk = np.empty(n, dtype=np.int64)
@@ -163,9 +174,9 @@ def _components(u: np.ndarray, hashed: np.ndarray) -> tuple[int, np.ndarray]:
             _union_run(us, parent, p, p + 1, stop)
         single_a = _one_root(parent, a, stop)
         i = order[a]
-        c0 = cells[i, 0] - lo[0]
-        c1 = cells[i, 1] - lo[1]
-        c2 = cells[i, 2] - lo[2]
+        c0 = keys[i] // (dims[1] * dims[2])  # the cell of sample i, from its key
+        c1 = (keys[i] // dims[2]) % dims[1]
+        c2 = keys[i] % dims[2]
         for d0 in range(0, 2):
             for d1 in range(-1, 2):
                 for d2 in range(-1, 2):
@@ -255,6 +266,63 @@ def scaled_components(theta: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray,
 
 
 @njit(cache=True)
+def match_box(
+    x: np.ndarray,
+    h: np.ndarray,
+    la: int,
+    axes: np.ndarray,
+    grid: tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    hits: tuple[np.ndarray, np.ndarray, np.ndarray],
+) -> int:
+    """One box of Algorithm 7: ``omega[la, labels_b[j]]`` is set for every sample y_j of t_b
+    with |y_j - x| <= h along every axis, looked up in the cells of the hash of t_b that the
+    box overlaps. ``axes (3,)``: the hashed axes, -1 for an absent one; ``grid``: ``(width,
+    lo, dims, sorted_keys, order_b, u_b, labels_b)``, cells ``width`` wide from ``lo``,
+    ``dims`` per axis, ``sorted_keys`` the cell keys of ``u_b[order_b]`` (:func:`cell_keys`);
+    ``hits``: ``(omega, row_hit, col_hit)``. Marks the row and the columns hit and returns
+    how many of them were hit for the first time."""
+    width, lo, dims, sorted_keys, order_b, u_b, labels_b = grid
+    omega, row_hit, col_hit = hits
+    d = u_b.shape[1]
+    n_b = sorted_keys.shape[0]
+    c_lo = np.zeros(3, dtype=np.int64)
+    c_hi = np.zeros(3, dtype=np.int64)
+    for k in range(3):
+        if axes[k] < 0:
+            continue
+        xk, hk = x[axes[k]], h[axes[k]]
+        c_lo[k] = max(int(np.floor((xk - hk - 1e-12) / width)) - lo[k], 0)
+        c_hi[k] = min(int(np.floor((xk + hk + 1e-12) / width)) - lo[k], dims[k] - 1)
+        if c_hi[k] < c_lo[k]:
+            return 0
+    covered = 0
+    for c0 in range(c_lo[0], c_hi[0] + 1):
+        for c1 in range(c_lo[1], c_hi[1] + 1):
+            for c2 in range(c_lo[2], c_hi[2] + 1):
+                key = (c0 * dims[1] + c1) * dims[2] + c2
+                jj = np.searchsorted(sorted_keys, key)
+                while jj < n_b and sorted_keys[jj] == key:
+                    j = order_b[jj]
+                    lb = labels_b[j]
+                    if not omega[la, lb]:
+                        inside = True
+                        k = 0
+                        while inside and k < d:
+                            inside = abs(u_b[j, k] - x[k]) <= h[k] + 1e-12
+                            k += 1
+                        if inside:
+                            omega[la, lb] = True
+                            if not row_hit[la]:
+                                row_hit[la] = True
+                                covered += 1
+                            if not col_hit[lb]:
+                                col_hit[lb] = True
+                                covered += 1
+                    jj += 1
+    return covered
+
+
+@njit(cache=True)
 def _match(
     u_a: np.ndarray,
     half: np.ndarray,
@@ -269,49 +337,20 @@ def _match(
     full: bool,
     omega: np.ndarray,
 ) -> None:
-    d = u_b.shape[1]
-    n_b = keys.shape[0]
-    c_lo = np.empty(3, dtype=np.int64)
-    c_hi = np.empty(3, dtype=np.int64)
+    """Algorithm 7 over the samples ``order_a`` of t_a (``u_b``, ``labels_b`` sorted by their
+    cell ``keys``; the first three axes are the hashed ones)."""
     count_a, count_b = omega.shape
     row_hit = np.zeros(count_a, dtype=np.bool_)
     col_hit = np.zeros(count_b, dtype=np.bool_)
+    axes = np.arange(3)
+    grid = (width, lo, dims, keys, np.arange(keys.shape[0]), u_b, labels_b)
+    hits = (omega, row_hit, col_hit)
     uncovered = count_a + count_b
     for ii in range(u_a.shape[0]):
         if not full and uncovered == 0:
             return
         i = order_a[ii]
-        la = labels_a[i]
-        empty = False
-        for k in range(3):
-            c_lo[k] = max(int(np.floor((u_a[i, k] - half[i, k] - 1e-12) / width)) - lo[k], 0)
-            c_hi[k] = min(int(np.floor((u_a[i, k] + half[i, k] + 1e-12) / width)) - lo[k], dims[k] - 1)
-            if c_hi[k] < c_lo[k]:
-                empty = True
-        if empty:
-            continue
-        for c0 in range(c_lo[0], c_hi[0] + 1):
-            for c1 in range(c_lo[1], c_hi[1] + 1):
-                for c2 in range(c_lo[2], c_hi[2] + 1):
-                    key = (c0 * dims[1] + c1) * dims[2] + c2
-                    j = np.searchsorted(keys, key)
-                    while j < n_b and keys[j] == key:
-                        lb = labels_b[j]
-                        if not omega[la, lb]:
-                            inside = True
-                            k = 0
-                            while inside and k < d:
-                                inside = abs(u_b[j, k] - u_a[i, k]) <= half[i, k] + 1e-12
-                                k += 1
-                            if inside:
-                                omega[la, lb] = True
-                                if not row_hit[la]:
-                                    row_hit[la] = True
-                                    uncovered -= 1
-                                if not col_hit[lb]:
-                                    col_hit[lb] = True
-                                    uncovered -= 1
-                        j += 1
+        uncovered -= match_box(u_a[i], half[i], labels_a[i], axes, grid, hits)
 
 
 def box_match(

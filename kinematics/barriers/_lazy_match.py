@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from kinematics.barriers._kernels import radix_argsort, rate_one, rate_work
+from kinematics.barriers._kernels import cell_keys, match_box, radix_argsort, rate_one, rate_work
 
 #: samples whose boxes set the hash cell size (90th percentile of their largest half-size)
 WIDTH_SAMPLES = 64
@@ -69,7 +69,6 @@ def _partial_omega(
     order_a: np.ndarray,
 ) -> tuple[np.ndarray, bool]:
     n_a, d = u_a.shape
-    n_b = u_b.shape[0]
     omega = np.zeros((count_a, count_b), dtype=np.bool_)
     work = rate_work(f_theta.shape[1], f_theta.shape[2], f_psi.shape[2], f_t.shape[2])
     rates = np.empty((d, f_t.shape[2]))
@@ -89,25 +88,11 @@ def _partial_omega(
         big[ii] = mx
     width = max(1.0, 2.0 * np.percentile(big, 90.0))
     # cells of t_b over the hashed axes (an absent axis is a zero coordinate)
-    cells = np.zeros((n_b, 3), dtype=np.int64)
-    for j in range(n_b):
-        for k in range(3):
-            if axes[k] >= 0:
-                cells[j, k] = int(np.floor(u_b[j, axes[k]] / width))
-    lo = np.empty(3, dtype=np.int64)
-    dims = np.empty(3, dtype=np.int64)
-    for k in range(3):
-        lo[k] = cells[:, k].min()
-        dims[k] = cells[:, k].max() - lo[k] + 1
-    keys = np.empty(n_b, dtype=np.int64)
-    for j in range(n_b):
-        keys[j] = ((cells[j, 0] - lo[0]) * dims[1] + (cells[j, 1] - lo[1])) * dims[2] + (cells[j, 2] - lo[2])
+    lo, dims, keys = cell_keys(u_b, axes, width)
     order_b = radix_argsort(keys)
     sorted_keys = keys[order_b]
-    c_lo = np.empty(3, dtype=np.int64)
-    c_hi = np.empty(3, dtype=np.int64)
-    row_hit = np.zeros(count_a, dtype=np.bool_)
-    col_hit = np.zeros(count_b, dtype=np.bool_)
+    grid = (width, lo, dims, sorted_keys, order_b, u_b, labels_b)
+    hits = (omega, np.zeros(count_a, dtype=np.bool_), np.zeros(count_b, dtype=np.bool_))
     uncovered = count_a + count_b
     for ii in range(n_v):
         if uncovered == 0:
@@ -116,44 +101,7 @@ def _partial_omega(
         if not known[ii]:
             _half(f_theta, f_psi, f_t, ii, dt, sigma_m, scale, cap_half, work, rates, half[ii])
             known[ii] = True
-        la = labels_a[i]
-        empty = False
-        for k in range(3):
-            if axes[k] < 0:
-                c_lo[k] = 0
-                c_hi[k] = 0
-                continue
-            x = u_a[i, axes[k]]
-            h = half[ii, axes[k]]
-            c_lo[k] = max(int(np.floor((x - h - 1e-12) / width)) - lo[k], 0)
-            c_hi[k] = min(int(np.floor((x + h + 1e-12) / width)) - lo[k], dims[k] - 1)
-            if c_hi[k] < c_lo[k]:
-                empty = True
-        if empty:
-            continue
-        for c0 in range(c_lo[0], c_hi[0] + 1):
-            for c1 in range(c_lo[1], c_hi[1] + 1):
-                for c2 in range(c_lo[2], c_hi[2] + 1):
-                    key = (c0 * dims[1] + c1) * dims[2] + c2
-                    jj = np.searchsorted(sorted_keys, key)
-                    while jj < n_b and sorted_keys[jj] == key:
-                        j = order_b[jj]
-                        lb = labels_b[j]
-                        if not omega[la, lb]:
-                            inside = True
-                            k = 0
-                            while inside and k < d:
-                                inside = abs(u_b[j, k] - u_a[i, k]) <= half[ii, k] + 1e-12
-                                k += 1
-                            if inside:
-                                omega[la, lb] = True
-                                if not row_hit[la]:
-                                    row_hit[la] = True
-                                    uncovered -= 1
-                                if not col_hit[lb]:
-                                    col_hit[lb] = True
-                                    uncovered -= 1
-                        jj += 1
+        uncovered -= match_box(u_a[i], half[ii], labels_a[i], axes, grid, hits)
     return omega, uncovered == 0 or n_v == n_a
 
 
