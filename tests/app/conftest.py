@@ -86,6 +86,38 @@ def wait_for(predicate, timeout: float = 20.0, interval: float = 0.05) -> bool:
     return bool(predicate())
 
 
+def jobs_client() -> Iterator[TestClient]:
+    """A REST client whose job verbs run on an in-process Dask cluster of one worker (for a
+    module fixture: ``yield from jobs_client()``)."""
+    from app.jobs import JobManager
+
+    jobs = JobManager(n_workers=1, processes=False)
+    app = create_app(Settings())
+    app.state.jobs = jobs
+    with TestClient(app) as c:
+        yield c
+    jobs.close()
+
+
+def run_job(
+    api: TestClient, path: str, body: dict[str, Any], timeout: float = 120.0
+) -> tuple[dict[str, Any], str]:
+    """POST ``body`` to the job verb ``path`` (202), poll the job until it ends, and return
+    its result and id (a job that failed or was cancelled, or outran ``timeout``, fails)."""
+    r = api.post(path, json=body)
+    assert r.status_code == 202, r.text
+    job = r.json()["job"]
+    end = time.monotonic() + timeout
+    while True:
+        s = api.get(f"/api/v1/jobs/{job}").json()
+        if s["status"] in ("done", "failed", "cancelled"):
+            break
+        assert time.monotonic() < end, s
+        time.sleep(0.1)
+    assert s["status"] == "done", s
+    return s["result"], job
+
+
 # ---------------------------------------------------------------------------- the lab in a page
 
 #: a loaded 2-core machine renders software WebGL slowly: Playwright waits up to this (ms)

@@ -62,19 +62,30 @@ def _hold_until_cancelled(seen: threading.Event) -> None:
         seen.set()
 
 
-def test_a_disconnect_stops_an_fk_batch(port: int, monkeypatch: pytest.MonkeyPatch) -> None:
-    stewart = robots.get("stewart")
-    fk = type(stewart).fk
+def _held_fk(
+    monkeypatch: pytest.MonkeyPatch, robot: Any, counted: Callable[[Any], bool] = lambda q: True
+) -> tuple[list[int], threading.Event]:
+    """Count the robot's FK calls on ``counted`` joints (their rows) and hold the first one
+    until the server has seen the disconnect; returns the counts and the "seen" event."""
+    fk = type(robot).fk
     calls: list[int] = []
-    seen, stopped = threading.Event(), threading.Event()
+    seen = threading.Event()
 
     def counting_fk(self: Any, g: Any, q: Any) -> Any:
-        calls.append(len(q))
-        if len(calls) == 1:
-            _hold_until_cancelled(seen)
+        if counted(q):
+            calls.append(len(q))
+            if len(calls) == 1:
+                _hold_until_cancelled(seen)
         return fk(self, g, q)
 
-    checkpoint = robots_router.checkpoint
+    monkeypatch.setattr(type(robot), "fk", counting_fk)
+    return calls, seen
+
+
+def _stops_at(monkeypatch: pytest.MonkeyPatch, module: Any) -> threading.Event:
+    """An event set when ``module.checkpoint`` stops the computation (raises Cancelled)."""
+    checkpoint = module.checkpoint
+    stopped = threading.Event()
 
     def watched_checkpoint() -> None:
         try:
@@ -83,14 +94,25 @@ def test_a_disconnect_stops_an_fk_batch(port: int, monkeypatch: pytest.MonkeyPat
             stopped.set()
             raise
 
-    monkeypatch.setattr(type(stewart), "fk", counting_fk)
-    monkeypatch.setattr(robots_router, "checkpoint", watched_checkpoint)
+    monkeypatch.setattr(module, "checkpoint", watched_checkpoint)
+    return stopped
+
+
+def _disconnect_once_started(port: int, path: str, body: dict[str, Any], started: Callable[[], bool]) -> None:
+    """POST ``body`` to ``path`` and close the socket once ``started()`` (the held point)."""
+    s = _send(port, path, body)
+    assert wait_for(started, timeout=SEEN)
+    s.close()
+
+
+def test_a_disconnect_stops_an_fk_batch(port: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    stewart = robots.get("stewart")
+    calls, seen = _held_fk(monkeypatch, stewart)
+    stopped = _stops_at(monkeypatch, robots_router)
     rows = stewart.max_fk_batch
     home = stewart.home(stewart.default_geometry)
     joints = {n: [float(v)] * rows for n, v in zip(stewart.joint_names, home, strict=True)}
-    s = _send(port, "/api/v1/robots/stewart/fk", {"joints": joints})
-    assert wait_for(lambda: len(calls) >= 1, timeout=SEEN)
-    s.close()
+    _disconnect_once_started(port, "/api/v1/robots/stewart/fk", {"joints": joints}, lambda: len(calls) >= 1)
     assert wait_for(stopped.is_set, timeout=SEEN), "the batch did not stop at its next checkpoint"
     assert seen.is_set()
     chunks = -(-rows // max(1, rows // robots_router.FK_CHUNKS))
@@ -115,9 +137,7 @@ def test_a_disconnect_stops_a_simulation(port: int, monkeypatch: pytest.MonkeyPa
     monkeypatch.setattr(dynamics_router, "cancel_requested", held_cancel)
     monkeypatch.setattr(dynamics_router, "trajectory_json", recorded)
     body = {**SIMULATE_5R, "duration": 19.0, "dt": 1e-3}
-    s = _send(port, "/api/v1/robots/5r/simulate", body)
-    assert wait_for(reached.is_set, timeout=SEEN)
-    s.close()
+    _disconnect_once_started(port, "/api/v1/robots/5r/simulate", body, reached.is_set)
     assert wait_for(lambda: bool(runs), timeout=SEEN)
     assert seen.is_set()
     run = runs[0]
@@ -140,28 +160,9 @@ def test_a_disconnect_stops_a_plan_on_a_cold_lattice(port: int, monkeypatch: pyt
     from robots import _planning
 
     fivebar = robots.get("5r")
-    fk = type(fivebar).fk
-    grid_calls: list[int] = []
-    seen, stopped = threading.Event(), threading.Event()
-
-    def counting_fk(self: Any, g: Any, q: Any) -> Any:
-        if getattr(q, "ndim", 1) == 2 and len(q) > 2:  # a batch of the grid, not an endpoint
-            grid_calls.append(len(q))
-            if len(grid_calls) == 1:
-                _hold_until_cancelled(seen)
-        return fk(self, g, q)
-
-    checkpoint = _planning.checkpoint
-
-    def watched_checkpoint() -> None:
-        try:
-            checkpoint()
-        except Cancelled:
-            stopped.set()
-            raise
-
-    monkeypatch.setattr(type(fivebar), "fk", counting_fk)
-    monkeypatch.setattr(_planning, "checkpoint", watched_checkpoint)
+    # a batch of the grid, not an endpoint
+    grid_calls, seen = _held_fk(monkeypatch, fivebar, lambda q: getattr(q, "ndim", 1) == 2 and len(q) > 2)
+    stopped = _stops_at(monkeypatch, _planning)
     home = fivebar.home(fivebar.default_geometry)
     names = fivebar.joint_names
     body = {
@@ -170,9 +171,7 @@ def test_a_disconnect_stops_a_plan_on_a_cold_lattice(port: int, monkeypatch: pyt
         "planner": "astar",
         "grid": 37,  # a lattice no other test plans (cold: not in the grid cache)
     }
-    s = _send(port, "/api/v1/robots/5r/plan", body)
-    assert wait_for(lambda: len(grid_calls) >= 1, timeout=SEEN)
-    s.close()
+    _disconnect_once_started(port, "/api/v1/robots/5r/plan", body, lambda: len(grid_calls) >= 1)
     assert wait_for(stopped.is_set, timeout=SEEN), "the plan did not stop at its next checkpoint"
     assert seen.is_set()
     assert len(grid_calls) == 1 < _planning.GRID_FK_CHUNKS, grid_calls

@@ -6,16 +6,13 @@ pose coordinates (the joint-sampling default runs in tests/robots/test_workspace
 from __future__ import annotations
 
 import io
-import time
 from collections.abc import Iterator
 
 import numpy as np
 import pytest
+from conftest import jobs_client, run_job
 from fastapi.testclient import TestClient
 
-from app.api import create_app
-from app.jobs import JobManager
-from app.settings import Settings
 from kinematics import tricept as K
 
 API = "/api/v1/robots/3ups-pu"
@@ -24,12 +21,7 @@ POSE = ("z", "alpha", "beta")
 
 @pytest.fixture(scope="module")
 def api() -> Iterator[TestClient]:
-    jobs = JobManager(n_workers=1, processes=False)
-    app = create_app(Settings())
-    app.state.jobs = jobs
-    with TestClient(app) as c:
-        yield c
-    jobs.close()
+    yield from jobs_client()
 
 
 def _geometry(api: TestClient) -> K.Geometry:
@@ -83,19 +75,9 @@ def test_bad_design_is_422_naming_the_field(api):
 
 
 def _run(api: TestClient, body: dict, timeout: float = 120.0) -> tuple[dict, dict]:
-    r = api.post(f"{API}/workspace", json=body)
-    assert r.status_code == 202, r.text
-    job = r.json()["job"]
-    end = time.monotonic() + timeout
-    while True:
-        s = api.get(f"/api/v1/jobs/{job}").json()
-        if s["status"] in ("done", "failed", "cancelled"):
-            break
-        assert time.monotonic() < end, s
-        time.sleep(0.1)
-    assert s["status"] == "done", s
+    result, job = run_job(api, f"{API}/workspace", body, timeout)
     data = api.get(f"/api/v1/jobs/{job}/points", params={"format": "npz"})
-    return s["result"], dict(np.load(io.BytesIO(data.content)))
+    return result, dict(np.load(io.BytesIO(data.content)))
 
 
 @pytest.mark.parametrize(

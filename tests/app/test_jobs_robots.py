@@ -7,16 +7,15 @@ from __future__ import annotations
 
 import io
 import socket
-import time
 from collections.abc import Iterator
 
 import numpy as np
 import pytest
+from conftest import jobs_client, run_job
 from fastapi.testclient import TestClient
 
 import robots
 from app.api import create_app
-from app.jobs import JobManager
 from app.settings import Settings
 from kinematics import hyrecro as K
 
@@ -28,27 +27,11 @@ R_TRANSITION = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  #
 
 @pytest.fixture(scope="module")
 def api() -> Iterator[TestClient]:
-    jobs = JobManager(n_workers=1, processes=False)
-    app = create_app(Settings())
-    app.state.jobs = jobs
-    with TestClient(app) as c:
-        yield c
-    jobs.close()
+    yield from jobs_client()
 
 
 def run(api: TestClient, body: dict, timeout: float = 100.0) -> tuple[dict, str]:
-    r = api.post("/api/v1/robots/hyrecro/workspace", json=body)
-    assert r.status_code == 202, r.text
-    job = r.json()["job"]
-    end = time.monotonic() + timeout
-    while True:
-        s = api.get(f"/api/v1/jobs/{job}").json()
-        if s["status"] in ("done", "failed", "cancelled"):
-            break
-        assert time.monotonic() < end, s
-        time.sleep(0.1)
-    assert s["status"] == "done", s
-    return s["result"], job
+    return run_job(api, "/api/v1/robots/hyrecro/workspace", body, timeout)
 
 
 def npz(api: TestClient, job: str, subset: str = "all") -> dict:
