@@ -161,13 +161,11 @@ def show(page: Any, session: Any, view: str) -> None:
 
 
 def settle(session: Any, timeout: float = 120.0) -> None:
-    """Wait until the background workers of the session's panels are idle (a board's worker
-    starts when the view shows the board: a planning or slice board draws a moment later)."""
-    from app.lab.panels.blocks import Worker
-
-    for panel in session.panels:
-        for worker in [v for v in vars(panel).values() if isinstance(v, Worker)]:
-            assert worker.wait_idle(timeout), f"{type(panel).__name__} still busy after {timeout:.0f} s"
+    """Wait until the session's background workers (``Session.workers``: the panels' and the
+    FK refresh) are idle (a board's worker starts when the view shows the board: a planning
+    or slice board draws a moment later)."""
+    for worker in list(session.workers):
+        assert worker.wait_idle(timeout), f"a worker of the tab is still busy after {timeout:.0f} s"
 
 
 def _pick(page: Any, view: str) -> None:

@@ -9,8 +9,10 @@ In ``__init__`` it adds its GUI (ideally inside ``session.tabs.add_tab(...)`` or
 title=..., xlabel=..., ylabel=...)``), then calls ``session.on_change(self.update)``.
 ``update(changed)`` is called after every redraw with a subset of
 ``{"q", "geometry", "selection"}``; it must be cheap (it runs on every slider event) and
-must not do maths itself: ask ``session.robot`` (``robots/``) for data. ``close()`` releases
-threads or jobs. Useful session state: ``robot``, ``g`` (geometry), ``q`` (joints), ``fk``
+must not do maths itself: ask ``session.robot`` (``robots/``) for data. Background work
+runs in a worker from ``session.add_worker(job, on_error)``, whose job writes to the tab only
+inside ``with worker.drawing():`` (the tab's one alive guard). ``close()`` releases threads
+or jobs. Useful session state: ``robot``, ``g`` (geometry), ``q`` (joints), ``fk``
 (all FK solutions at ``q``), ``order`` (label -> solution index, tracked), ``selected``
 (label), ``x`` (selected pose), ``set_joints``, ``set_pose``, ``select``, ``set_geometry``,
 ``notify``, ``lock``, ``app`` (the LabServer: settings and shared services).

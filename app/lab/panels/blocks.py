@@ -54,8 +54,9 @@ class Worker:
     (requests in between coalesce into one run at the end of the interval).
 
     A job writes to the tab only inside ``with worker.drawing():``, under the session's
-    :class:`app.lab.guard.TabAlive` (``alive=session.alive``): once the tab has gone the
-    ``with`` raises :class:`app.lab.guard.TabClosed`, which ends the job quietly (and an
+    :class:`app.lab.guard.TabAlive` (a panel makes its workers with ``session.add_worker``,
+    which passes ``alive=session.alive`` and lists the worker in ``session.workers``): once
+    the tab has gone the ``with`` raises :class:`app.lab.guard.TabClosed`, which ends the job quietly (and an
     error of a gone tab's job is not shown). Without ``alive`` the worker's own close is
     the only guard."""
 

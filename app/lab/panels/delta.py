@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from app.lab.panels.blocks import SING_COLORS, SOLUTIONS_ENTRY, Worker, robot_as
+from app.lab.panels.blocks import SING_COLORS, SOLUTIONS_ENTRY, robot_as
 from app.lab.panels.slice_board import SliceBoard
 from robots import Delta
 
@@ -61,9 +61,7 @@ class DeltaPanel:
         )
         self._ws_y: float | None = None
         self._ws_g = None
-        self.ws_worker = Worker(
-            self._compute_ws, lambda e: session.notify(f"Workspace: {e}"), alive=session.alive
-        )
+        self.ws_worker = session.add_worker(self._compute_ws, lambda e: session.notify(f"Workspace: {e}"))
         self.ws_worker.request()
         session.on_change(self.update)
 

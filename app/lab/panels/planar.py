@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from app.lab.panels.blocks import BOUNDARY_COLOR, CONIC_COLOR, SOLUTIONS_ENTRY, Worker
+from app.lab.panels.blocks import BOUNDARY_COLOR, CONIC_COLOR, SOLUTIONS_ENTRY
 from robots import PlanarWorkspace
 
 if TYPE_CHECKING:
@@ -47,12 +47,8 @@ class WorkspaceBoard:
         )
         self.info = gui.add_markdown("")
         self._phi: float | None = None
-        self.worker = Worker(
-            self._compute,
-            lambda e: session.notify(f"Workspace: {e}"),
-            board=self.board,
-            min_interval_s=0.2,
-            alive=session.alive,
+        self.worker = session.add_worker(
+            self._compute, lambda e: session.notify(f"Workspace: {e}"), board=self.board, min_interval_s=0.2
         )
         self.kind.on_update(lambda _e: self.worker.request())
         self.worker.request()

@@ -125,8 +125,8 @@ class PlanningPanel:
         if n == 2 and tuple(robot.ee_dofs[0]) == (True, True, False):
             self._add_task_picking()
         # plans while its board is shown (a tab that never opens the Planning view plans nothing)
-        self.worker: Worker = Worker(
-            self._plan, lambda e: session.notify(f"Planning: {e}"), board=self.board, alive=session.alive
+        self.worker: Worker = session.add_worker(
+            self._plan, lambda e: session.notify(f"Planning: {e}"), board=self.board
         )
         self.worker.request()
         session.on_change(self.update)

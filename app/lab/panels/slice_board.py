@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from app.lab.guard import set_value
-from app.lab.panels.blocks import CURRENT_JOINTS_ENTRY, CUSP_COLOR, SING_COLORS, SING_KEY, Worker
+from app.lab.panels.blocks import CURRENT_JOINTS_ENTRY, CUSP_COLOR, SING_COLORS, SING_KEY
 from robots import CuspFinder, SliceSingularities
 
 if TYPE_CHECKING:
@@ -66,12 +66,8 @@ class SliceBoard:
         self.value_slider.on_update(lambda _e: self._on_value())
         self.board.on_click(self._goto)
         self.board.draggable("current", session.q[free], self._goto)
-        self.worker = Worker(
-            self._compute,
-            lambda e: session.notify(f"Slice: {e}"),
-            board=self.board,
-            min_interval_s=0.2,
-            alive=session.alive,
+        self.worker = session.add_worker(
+            self._compute, lambda e: session.notify(f"Slice: {e}"), board=self.board, min_interval_s=0.2
         )
         self.worker.request()
 
@@ -119,7 +115,7 @@ class SliceBoard:
         self.cusps = np.zeros((0, len(self.s.robot.joint_names)))
         self._on_cusps = on_found
         self.find_button = self.s.client.gui.add_button("Find cusps in this slice")
-        self.finder = Worker(self._find_cusps, lambda e: self.s.notify(f"Cusps: {e}"), alive=self.s.alive)
+        self.finder = self.s.add_worker(self._find_cusps, lambda e: self.s.notify(f"Cusps: {e}"))
         self.find_button.on_click(lambda _e: self.finder.request())
 
     def _find_cusps(self) -> None:

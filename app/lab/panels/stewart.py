@@ -13,7 +13,7 @@ import numpy as np
 
 from app.lab.draw import COLLISION_RED
 from app.lab.guard import set_value
-from app.lab.panels.blocks import CURRENT_JOINTS_ENTRY, SING_COLORS, SOLUTIONS_ENTRY, Worker, robot_as
+from app.lab.panels.blocks import CURRENT_JOINTS_ENTRY, SING_COLORS, SOLUTIONS_ENTRY, robot_as
 from kinematics import FieldError
 from robots import Polygon, Stewart
 
@@ -107,19 +107,17 @@ class StewartPanel:
         self._slice_at: np.ndarray | None = None
         self._ws_at: np.ndarray | None = None
         # the two slices cost 0.1-0.2 s each: only for a shown board, at most every 0.4 s
-        self.slice_worker = Worker(
+        self.slice_worker = session.add_worker(
             self._compute_slice,
             lambda e: session.notify(f"Slice: {e}"),
             board=self.slice_board,
             min_interval_s=0.4,
-            alive=session.alive,
         )
-        self.ws_worker = Worker(
+        self.ws_worker = session.add_worker(
             self._compute_ws,
             lambda e: session.notify(f"Workspace: {e}"),
             board=self.ws_board,
             min_interval_s=0.4,
-            alive=session.alive,
         )
         self.slice_worker.request()
         self.ws_worker.request()

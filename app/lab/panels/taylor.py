@@ -18,7 +18,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from app.lab.guard import set_value
-from app.lab.panels.blocks import Worker
 from app.lab.shared import TAYLOR, design_key
 from robots import TaylorAnalysis
 
@@ -70,7 +69,7 @@ class TaylorPanel:
         self._want_map = True
         # a job finishing after the tab closed writes nothing: its drawing is under the
         # session's guard (Worker.drawing), and a gone tab's error is not shown
-        self.worker = Worker(self._compute, lambda e: session.notify(f"Taylor: {e}"), alive=session.alive)
+        self.worker = session.add_worker(self._compute, lambda e: session.notify(f"Taylor: {e}"))
         self.example.on_update(lambda _e: self._choose_example())
         self.p1.on_update(lambda _e: self._redo())
         self.p2.on_update(lambda _e: self._redo())

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from app.lab.guard import set_value
-from app.lab.panels.blocks import CURRENT_JOINTS_ENTRY, PATH_COLOR, SING_KEY, Playback, Worker, robot_as
+from app.lab.panels.blocks import CURRENT_JOINTS_ENTRY, PATH_COLOR, SING_KEY, Playback, robot_as
 from app.lab.panels.planar import WorkspaceBoard
 from app.lab.panels.slice_board import SliceBoard
 from robots import ThreeRPR
@@ -75,12 +75,11 @@ class ThreeRPRPanel:
             ]
         )
         self._space_nodes: dict[str, viser.SceneNodeHandle] = {}
-        self.space_worker = Worker(
+        self.space_worker = session.add_worker(
             self._draw_space,
             lambda e: session.notify(f"Joint space: {e}"),
             board=self.space,
             min_interval_s=0.2,
-            alive=session.alive,
         )
         self.space_worker.request()
         with session.tabs.add_tab("Transitions"):

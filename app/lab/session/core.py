@@ -26,6 +26,7 @@ from robots import Robot
 
 if TYPE_CHECKING:
     from app.lab.panels import Panel
+    from app.lab.panels.blocks import Worker
 
 from app.lab.session.controls import Controls, _slider_scale
 from app.lab.session.ghosts import Ghosts
@@ -42,6 +43,8 @@ class Session(Controls, Ghosts, Views):
         self.lock = threading.RLock()
         #: the guard of every background write to this tab (panels' workers, FK refresh)
         self.alive = TabAlive(self.connected)
+        #: every background worker of the tab (panels' and the FK refresh), see add_worker
+        self.workers: list[Worker] = []
         self.timing = Timing()
         self.track_stats = TrackStats()
         self._refresher = None  #: the background complete FK of a tracked move (Worker)
@@ -191,6 +194,23 @@ class Session(Controls, Ghosts, Views):
     def on_change(self, callback: Callable[[set[str]], None]) -> None:
         """Register ``callback(changed)`` run after every redraw (panels use it)."""
         self._listeners.append(callback)
+
+    def add_worker(
+        self,
+        job: Callable[[], None],
+        on_error: Callable[[Exception], None],
+        *,
+        board: Board | None = None,
+        min_interval_s: float = 0.0,
+    ) -> Worker:
+        """A background :class:`app.lab.panels.blocks.Worker` of this tab: its drawing runs
+        under the tab's :attr:`alive` guard, and it is listed in :attr:`workers` (what the
+        gallery waits for before a screenshot)."""
+        from app.lab.panels.blocks import Worker
+
+        worker = Worker(job, on_error, board=board, min_interval_s=min_interval_s, alive=self.alive)
+        self.workers.append(worker)
+        return worker
 
     def notify(self, message: str) -> None:
         self.client.add_notification("ParoLab", message, auto_close_seconds=6.0)

@@ -7,7 +7,7 @@ import collections
 import dataclasses
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
@@ -149,6 +149,7 @@ class SessionState:
         def set_pose(self, x: np.ndarray, *, working_mode: int | None = None) -> None: ...
         def set_geometry(self, values: dict[str, Any] | Any, *, notify: bool = True) -> bool: ...
         def notify(self, message: str) -> None: ...
+        def add_worker(self, job: Callable[[], None], on_error: Callable[[Exception], None]) -> Worker: ...
         def status(self, text: str) -> None: ...
         def viewport(self) -> layout.Viewport: ...
         def _apply_view(self) -> None: ...
@@ -306,11 +307,7 @@ class SessionState:
     def _request_refresh(self) -> None:
         """Ask the tab's refresh worker (created on first use) for the complete FK."""
         if self._refresher is None:
-            from app.lab.panels.blocks import Worker
-
-            self._refresher = Worker(
-                self._refresh_solutions, lambda e: self.notify(f"FK: {e}"), alive=self.alive
-            )
+            self._refresher = self.add_worker(self._refresh_solutions, lambda e: self.notify(f"FK: {e}"))
         self._refresher.request()
 
     def _refresh_solutions(self) -> None:
