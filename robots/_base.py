@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, Generic, Literal, TypeVar
 
 import numpy as np
 
-from kinematics import FieldError, check_batch, check_int, check_range, tracking
+from kinematics import FieldError, check_batch, check_int, check_number, check_range, tracking
 from robots import _params, _workspace
 
 if TYPE_CHECKING:
@@ -43,6 +43,17 @@ MAX_ANGLE = 1e3
 #: Declared magnitude of a free-standing number option (a slice value, a bound of a grid)
 #: where the design gives no tighter range.
 MAX_OPTION = 1e6
+
+
+def option_pair(value: Any, name: str) -> tuple[float, float]:
+    """A pair option (a corner of a slice plane): two finite numbers of magnitude at most
+    :data:`MAX_OPTION` (the REST model's ``Pair``); FieldError naming ``name`` or its
+    element (``lo.1``) otherwise."""
+    if not isinstance(value, list | tuple | np.ndarray) or len(value) != 2:
+        raise FieldError(name, "must be two numbers")
+    a, b = (check_number(v, f"{name}.{i}", -MAX_OPTION, MAX_OPTION) for i, v in enumerate(value))
+    return a, b
+
 
 #: a robot's geometry: a frozen, validated dataclass
 G = TypeVar("G", bound="DataclassInstance")

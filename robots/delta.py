@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from kinematics import FieldError, check_batch, check_number, check_positive
+from kinematics import FieldError, check_number, check_positive
 from kinematics import delta as K
 from robots._base import (
     MAX_OPTION,
@@ -26,6 +26,7 @@ from robots._base import (
     Segment,
     SingularityCurve,
     Sphere,
+    option_pair,
     vec3,
 )
 from robots._contracts import SliceSingularities, WorkspaceSlice
@@ -163,8 +164,8 @@ class Delta(PlanningRobot[DeltaGeometry], SliceSingularities[DeltaGeometry]):
             raise FieldError("axes", f"must be two different names of {list(self.pose_names)}")
         axes = (self.pose_names.index(axes_v[0]), self.pose_names.index(axes_v[1]))
         ext = g.la + g.lb
-        lo2 = _pair(options.get("lo", [-0.8 * ext, -0.9 * ext]), "lo")
-        hi2 = _pair(options.get("hi", [0.8 * ext, 0.1 * ext]), "hi")
+        lo2 = option_pair(options.get("lo", [-0.8 * ext, -0.9 * ext]), "lo")
+        hi2 = option_pair(options.get("hi", [0.8 * ext, 0.1 * ext]), "hi")
         value = _number(options.get("value", 0.0), "value")
         parallel, serial = K.pose_slice(g.g, axes, value, lo2, hi2, samples)
         curves = []
@@ -259,10 +260,3 @@ def _number(value: Any, name: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise FieldError(name, "must be a number")
     return check_number(value, name, -MAX_OPTION, MAX_OPTION)
-
-
-def _pair(value: Any, name: str) -> tuple[float, float]:
-    arr = check_batch(value, 2, name)
-    if arr.shape != (2,):
-        raise FieldError(name, "must be two numbers")
-    return float(arr[0]), float(arr[1])

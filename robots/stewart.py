@@ -35,6 +35,7 @@ from robots._base import (
     Segment,
     SingularityCurve,
     Sphere,
+    option_pair,
     vec3,
 )
 from robots._contracts import ModeTracking, WorkspaceSlice
@@ -338,15 +339,15 @@ class Stewart(Robot[StewartGeometry], ModeTracking[StewartGeometry]):
             axes = self._axes(options.get("axes", ["y", "z"]), self.pose_names)
             at = options.get("at")
             x0 = np.array([0.3, 0.0, 0.6, 0.63, 0.0, 0.0]) if at is None else self._full(at, self.pose_names)
-            lo = self._pair(options.get("lo", [-1.0, 0.05]), "lo")
-            hi = self._pair(options.get("hi", [1.0, 1.2]), "hi")
+            lo = option_pair(options.get("lo", [-1.0, 0.05]), "lo")
+            hi = option_pair(options.get("hi", [1.0, 1.2]), "hi")
             lines = K.singularity_slice_pose(g.A, g.B, x0, axes, lo, hi, samples)
         else:
             axes = self._axes(options.get("axes", ["rho1", "rho2"]), self.joint_names)
             at = options.get("at")
             q0 = self.home(g) if at is None else self._full(at, self.joint_names)
-            lo = self._pair(options.get("lo", [g.rho_min, g.rho_min]), "lo")
-            hi = self._pair(options.get("hi", [g.rho_max, g.rho_max]), "hi")
+            lo = option_pair(options.get("lo", [g.rho_min, g.rho_min]), "lo")
+            hi = option_pair(options.get("hi", [g.rho_max, g.rho_max]), "hi")
             seeds = self._slice_seeds(g, q0, axes, lo, hi)
             lines = K.singularity_slice_joints(g.A, g.B, q0, axes, seeds, min(lo), max(hi))
         return [
@@ -381,13 +382,6 @@ class Stewart(Robot[StewartGeometry], ModeTracking[StewartGeometry]):
         ):
             raise FieldError("axes", f"must be two different names of {list(names)}")
         return names.index(value[0]), names.index(value[1])
-
-    @staticmethod
-    def _pair(value: Any, name: str) -> tuple[float, float]:
-        arr = check_batch(value, 2, name)
-        if arr.shape != (2,):
-            raise FieldError(name, "must be two numbers")
-        return float(arr[0]), float(arr[1])
 
     @staticmethod
     def _full(value: Any, names: tuple[str, ...]) -> np.ndarray:

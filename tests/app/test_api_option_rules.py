@@ -8,6 +8,9 @@ For every entry of ``options.VERBS`` and ``options.SINGULARITIES``:
 - every numeric bound of the model is accepted by the robot at the bound and refused
   (FieldError naming the option) just outside it; a bound that the robot tightens with the
   design (:data:`DESIGN_BOUNDED`) is refused at the model's bound with that FieldError;
+- every element of a list-valued option (the Delta and Stewart ``lo``/``hi`` pairs, the Taylor
+  ``span`` and ``perturbation``) is walked the same way, bound by bound, the other elements
+  left at a value inside every bound;
 - a choice outside a ``Literal`` is refused by the robot.
 
 The robot runs under a cancellation that is already requested: a long verb stops at its first
@@ -47,6 +50,25 @@ DESIGN_BOUNDED: dict[tuple[str, str, str], str] = {
     ("3rpr", "analytic", "value"): "inside the fixed joint's limits",
     ("3rpr", "cusps", "value"): "inside the fixed joint's limits",
 }
+
+#: the Taylor analysis bounds its half-widths and perturbations by the design's scale
+#: (robots/_taylor.py: |v| <= MAX_RELATIVE * scale, a half-width >= 1e-12 times that): the
+#: model's bounds (0 excluded, MAX_OPTION) are refused at both ends with that FieldError
+_TAYLOR_KINDS = [kind for (kind, verb) in options.VERBS if verb == "taylor-stability"]
+DESIGN_BOUNDED.update(
+    {
+        (kind, "taylor-stability", name): "within the design's scale"
+        for kind in _TAYLOR_KINDS
+        for name in ("span", "perturbation")
+    }
+)
+
+#: the options a list-valued option must be read with (the Delta's pairs: a pose slice)
+LIST_CONTEXT: dict[tuple[str, str], dict[str, Any]] = {("delta", "singularities"): {"slice": "pose"}}
+#: a list-valued option as long as another option (one entry per perturbed parameter)
+LIST_LENGTH_OF = {"span": "perturb", "perturbation": "perturb"}
+#: the other elements' value while one element is at its bound (inside every element bound)
+OTHER_ELEMENT = 0.5
 
 ENTRIES: list[tuple[str, str, type[options.Options]]] = [
     *((kind, verb, model) for (kind, verb), model in options.VERBS.items()),
@@ -90,6 +112,18 @@ class Bound:
     value: float
     outside: float
     integer: bool
+    #: for a list-valued option: the element at the bound, in a list of ``length``
+    index: int | None = None
+    length: int = 0
+
+    def body(self, required: dict[str, Any], v: float) -> dict[str, Any]:
+        """``required`` with the option at ``v`` (its element ``index`` at ``v``)."""
+        x: int | float = int(v) if self.integer else v
+        if self.index is None:
+            return {**required, self.option: x}
+        items: list[int | float] = [OTHER_ELEMENT] * self.length
+        items[self.index] = x
+        return {**required, self.option: items}
 
 
 def _scalar_bounds(info: FieldInfo) -> tuple[type, list[Any]]:
@@ -110,27 +144,71 @@ def _scalar_bounds(info: FieldInfo) -> tuple[type, list[Any]]:
     return annotation if isinstance(annotation, type) else object, metadata
 
 
-def _bounds(model: type[options.Options]) -> Iterator[Bound]:
+def _annotated_bounds(annotation: Any) -> tuple[type, list[Any]]:
+    """(base type, bound metadata) of ``Annotated[base, ...]`` (or a bare type)."""
+    if typing.get_origin(annotation) is not typing.Annotated:
+        return (annotation if isinstance(annotation, type) else object), []
+    base, *extra = typing.get_args(annotation)
+    metadata: list[Any] = []
+    for e in extra:
+        metadata += list(e.metadata) if isinstance(e, FieldInfo) else [e]
+    return base, metadata
+
+
+def _list_elements(info: FieldInfo) -> tuple[type, list[Any], int | None]:
+    """(element type, element bounds, fixed length or None) of a list-valued option (also
+    inside ``X | list | None``); (object, [], None) for any other option."""
+    for arm in [info.annotation, *typing.get_args(info.annotation)]:
+        fixed = None
+        if typing.get_origin(arm) is typing.Annotated:  # Pair: Annotated[list[...], length]
+            arm, *extra = typing.get_args(arm)
+            lengths = [m for e in extra for m in (e.metadata if isinstance(e, FieldInfo) else [e])]
+            mins = [m.min_length for m in lengths if hasattr(m, "min_length")]
+            maxs = [m.max_length for m in lengths if hasattr(m, "max_length")]
+            fixed = mins[0] if mins and maxs and mins[0] == maxs[0] else None
+        if typing.get_origin(arm) is list:
+            (element,) = typing.get_args(arm)
+            base, metadata = _annotated_bounds(element)
+            return base, metadata, fixed
+    return object, [], None
+
+
+def _limits(name: str, base: type, metadata: list[Any]) -> Iterator[tuple[float, float]]:
+    """(at the bound, just outside) for each bound in ``metadata``."""
+    integer = base is int
+    for m in metadata:
+        if isinstance(m, Ge | Gt):
+            lo = float(typing.cast(float, m.ge if isinstance(m, Ge) else m.gt))
+            at = lo if isinstance(m, Ge) else (lo + 1 if integer else float(np.nextafter(lo, np.inf)))
+            yield at, at - 1 if integer else float(np.nextafter(at, -np.inf))
+        if isinstance(m, Le | Lt):
+            hi = float(typing.cast(float, m.le if isinstance(m, Le) else m.lt))
+            at = hi if isinstance(m, Le) else (hi - 1 if integer else float(np.nextafter(hi, -np.inf)))
+            yield at, at + 1 if integer else float(np.nextafter(at, np.inf))
+
+
+def _bounds(model: type[options.Options], required: dict[str, Any]) -> Iterator[Bound]:
     for name, info in model.model_fields.items():
         base, metadata = _scalar_bounds(info)
-        if base not in (int, float):
+        if base in (int, float):
+            for at, outside in _limits(name, base, metadata):
+                yield Bound(name, at, outside, base is int)
             continue
-        integer = base is int
-        for m in metadata:
-            if isinstance(m, Ge | Gt):
-                lo = float(typing.cast(float, m.ge if isinstance(m, Ge) else m.gt))
-                at = lo if isinstance(m, Ge) else (lo + 1 if integer else float(np.nextafter(lo, np.inf)))
-                yield Bound(name, at, at - 1 if integer else float(np.nextafter(at, -np.inf)), integer)
-            if isinstance(m, Le | Lt):
-                hi = float(typing.cast(float, m.le if isinstance(m, Le) else m.lt))
-                at = hi if isinstance(m, Le) else (hi - 1 if integer else float(np.nextafter(hi, -np.inf)))
-                yield Bound(name, at, at + 1 if integer else float(np.nextafter(at, np.inf)), integer)
+        element, metadata, fixed = _list_elements(info)
+        if element not in (int, float) or not metadata:
+            continue
+        length = fixed if fixed is not None else len(required[LIST_LENGTH_OF[name]])
+        for i in range(length):
+            for at, outside in _limits(name, element, metadata):
+                yield Bound(name, at, outside, element is int, index=i, length=length)
 
 
 def _bound_cases() -> Iterator[Any]:
     for kind, verb, model in ENTRIES:
-        for b in _bounds(model):
-            yield pytest.param(kind, verb, model, b, id=f"{kind}/{verb}/{b.option}={b.value:g}")
+        required = {**_required(kind, verb, model), **LIST_CONTEXT.get((kind, verb), {})}
+        for b in _bounds(model, required):
+            where = b.option if b.index is None else f"{b.option}.{b.index}"
+            yield pytest.param(kind, verb, model, b, id=f"{kind}/{verb}/{where}={b.value:g}")
 
 
 @pytest.mark.parametrize(("kind", "verb", "model"), [pytest.param(*e, id=f"{e[0]}/{e[1]}") for e in ENTRIES])
@@ -146,22 +224,22 @@ def test_the_model_defaults_give_the_robot_defaults(
 def test_the_robot_accepts_the_model_bound_and_refuses_just_outside(
     kind: str, verb: str, model: type[options.Options], bound: Bound
 ) -> None:
-    required = _required(kind, verb, model)
-
-    def value(v: float) -> int | float:
-        return int(v) if bound.integer else v
-
-    model.model_validate({**required, bound.option: value(bound.value)})
+    required = {**_required(kind, verb, model), **LIST_CONTEXT.get((kind, verb), {})}
+    # the robot names the element (span.1) or the option (lo): either way the option's name
+    named = bound.option if bound.index is None else rf"{bound.option}(\.{bound.index})?\b"
+    model.model_validate(bound.body(required, bound.value))
     with pytest.raises(ValueError, match=bound.option):
-        model.model_validate({**required, bound.option: value(bound.outside)})
-    inside = {**required, bound.option: value(bound.value)}
-    if (kind, verb, bound.option) in DESIGN_BOUNDED and abs(bound.value) == MAX_OPTION:
-        with pytest.raises(FieldError, match=bound.option):
+        model.model_validate(bound.body(required, bound.outside))
+    inside = bound.body(required, bound.value)
+    # the model's extreme bounds (MAX_OPTION, or an open 0) that the design tightens
+    extreme = abs(bound.value) == MAX_OPTION or 0 < abs(bound.value) < 1e-300
+    if (kind, verb, bound.option) in DESIGN_BOUNDED and extreme:
+        with pytest.raises(FieldError, match=named):
             _run(kind, verb, inside, cancel=True)
     else:
         _run(kind, verb, inside, cancel=True)
-    with pytest.raises(FieldError, match=bound.option):
-        _run(kind, verb, {**required, bound.option: value(bound.outside)}, cancel=True)
+    with pytest.raises(FieldError, match=named):
+        _run(kind, verb, bound.body(required, bound.outside), cancel=True)
 
 
 def _literal_cases() -> Iterator[Any]:
