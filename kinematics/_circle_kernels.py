@@ -89,3 +89,98 @@ def newton_polish(a: np.ndarray, rho: np.ndarray, q: np.ndarray, pose: np.ndarra
                     for i in range(3):
                         p[i] = cand[i]
     return out
+
+
+#: Aberth-Ehrlich iterations from a cold start (the circle) and from the previous roots
+ABERTH_ITERATIONS = 80
+ABERTH_SEEDED = 16
+
+
+@njit(cache=True, nogil=True)
+def _horner(c: np.ndarray, z: complex) -> tuple[complex, complex, float]:
+    """p(z), p'(z) and the rounding-error bound sum |c_k| |z|^k of ``c (n + 1,)`` (highest
+    first) at ``z``."""
+    p = c[0]
+    dp = 0.0 + 0.0j
+    bound = abs(c[0])
+    az = abs(z)
+    for k in range(1, c.shape[0]):
+        dp = dp * z + p
+        p = p * z + c[k]
+        bound = bound * az + abs(c[k])
+    return p, dp, bound
+
+
+@njit(cache=True, nogil=True)
+def _aberth(c: np.ndarray, z: np.ndarray, iterations: int) -> bool:
+    """Aberth-Ehrlich iteration on the roots ``z (n,)`` of ``c (n + 1,)`` in place; True
+    when every root stopped (|p(z_k)| within the rounding error of its evaluation) and all
+    are finite."""
+    n = z.shape[0]
+    eps = 2.220446049250313e-16
+    done = np.zeros(n, dtype=np.bool_)
+    for _ in range(iterations):
+        moving = 0
+        for k in range(n):
+            if done[k]:
+                continue
+            p, dp, bound = _horner(c, z[k])
+            if abs(p) <= 4 * n * eps * bound:
+                done[k] = True
+                continue
+            moving += 1
+            s = 0.0 + 0.0j
+            for j in range(n):
+                if j != k:
+                    s += 1.0 / (z[k] - z[j])
+            den = dp - p * s  # p / den = N / (1 - N s), N = p / p'
+            if den == 0:
+                z[k] += 1e-8 * (1.0 + abs(z[k]))  # a stationary point: step off it
+            else:
+                z[k] -= p / den
+        if moving == 0:
+            break
+    for k in range(n):
+        if not (done[k] and np.isfinite(z[k].real) and np.isfinite(z[k].imag)):
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def poly_roots(c: np.ndarray) -> np.ndarray:
+    """All roots ``(B, n)`` of the polynomials ``c (B, n + 1)`` complex (highest first,
+    c[:, 0] != 0) by the Aberth-Ehrlich simultaneous iteration (Bini 1996): each root moves
+    by the Newton correction N = p / p' deflated by the others, N / (1 - N sum 1 / (z_k -
+    z_j)), until |p(z_k)| is within the rounding error of its evaluation (a backward-stable
+    stop, like the companion eigenvalues').
+
+    A continuation along the batch: polynomial b starts from the roots of b - 1 (a lattice's
+    neighbouring cell, a few iterations), pulled apart where two coincide; the first, and
+    any that does not settle within :data:`ABERTH_SEEDED` iterations, starts from n points
+    on the circle of radius |c_n / c_0|^(1 / n) (the geometric mean of the roots' moduli).
+    The order of the roots is not that of :func:`numpy.linalg.eigvals`."""
+    nb, n1 = c.shape
+    n = n1 - 1
+    out = np.empty((nb, n), dtype=np.complex128)
+    z = np.empty(n, dtype=np.complex128)
+    for b in range(nb):
+        cb = c[b]
+        ok = False
+        if b > 0:
+            for k in range(n):
+                z[k] = out[b - 1, k]
+            for k in range(n):
+                for j in range(k):
+                    if abs(z[k] - z[j]) <= 1e-7 * (1.0 + abs(z[k])):
+                        z[k] += 1e-4 * (1.0 + abs(z[k])) * np.exp(1j * (0.7 + k))
+            ok = _aberth(cb, z, ABERTH_SEEDED)
+        if not ok:
+            r = (abs(cb[n]) / abs(cb[0])) ** (1.0 / n) if abs(cb[n]) > 0 else 1.0
+            if not (r > 0 and np.isfinite(r)):
+                r = 1.0
+            for k in range(n):
+                z[k] = r * np.exp(1j * (2 * np.pi * k / n + 0.4))
+            _aberth(cb, z, ABERTH_ITERATIONS)
+        for k in range(n):
+            out[b, k] = z[k]
+    return out

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from kinematics._circle_kernels import newton_polish
+from kinematics._circle_kernels import newton_polish, poly_roots
 from kinematics._contour import refine_lines, zero_contours
 from kinematics._cusps import is_triple, newton_cusp, reversals
 from kinematics.rprpr import complex_acos, cubic_roots
@@ -221,7 +221,9 @@ def _poly_roots(c: np.ndarray) -> np.ndarray:
     return np.linalg.eigvals(comp)
 
 
-def circle_fk(base: np.ndarray, rho: np.ndarray, plat: np.ndarray) -> ThreeCircleForward:
+def circle_fk(
+    base: np.ndarray, rho: np.ndarray, plat: np.ndarray, ordered: bool = True
+) -> ThreeCircleForward:
     """All six solutions of the three-circle problem: poses (x, y, phi) of the platform frame
     such that |P + R(phi) q_j - A_j| = rho_j. ``base (*batch, 3, 2)``, ``rho (*batch, 3)``,
     ``plat (3, 2)`` (platform points in the platform frame).
@@ -230,6 +232,11 @@ def circle_fk(base: np.ndarray, rho: np.ndarray, plat: np.ndarray) -> ThreeCircl
     Cramer's rule (or, where D(phi) = 0, from the line-circle intersection of one linear
     equation with |X| = rho_1), then two Newton steps on the full system polish every
     solution (a step is kept only if it lowers the residual).
+
+    ``ordered=False`` finds the roots with the compiled Aberth-Ehrlich continuation
+    (:func:`kinematics._circle_kernels.poly_roots`, several times faster): the same
+    solutions, in another order per batch element (the planning lattice, which matches
+    solutions by their features, not by index; a test compares the two).
     """
     base = np.asarray(base, dtype=float)
     rho = np.asarray(rho, dtype=float)
@@ -246,7 +253,11 @@ def circle_fk(base: np.ndarray, rho: np.ndarray, plat: np.ndarray) -> ThreeCircl
     for k in (0, 6):
         small = np.abs(c[..., k]) < tiny
         c[..., k] = np.where(small, tiny, c[..., k])
-    z = _merge_roots(_poly_roots(c), ROOT_MERGE_TOL)
+    if ordered:
+        z = _poly_roots(c)
+    else:
+        z = poly_roots(np.ascontiguousarray(c.reshape(-1, 7))).reshape(c.shape[:-1] + (6,))
+    z = _merge_roots(z, ROOT_MERGE_TOL)
     phi = np.angle(z) - 1j * np.log(np.abs(z))
     x = _solve_position(base, rho, plat, phi, scale)
     pose = np.concatenate([x, phi[..., None]], axis=-1)
@@ -380,9 +391,10 @@ def _multiplicity(pose: np.ndarray, scale: np.ndarray) -> np.ndarray:
     return np.sum(d2 <= SOLUTION_MERGE_TOL**2, axis=-1)
 
 
-def forward_general(g: Geometry, rho: np.ndarray) -> ThreeCircleForward:
-    """FK of any 3RPR: all six solutions (x, y, phi) of the sextic, ``rho (*batch, 3)``."""
-    return circle_fk(base_points(g), rho, platform_points(g))
+def forward_general(g: Geometry, rho: np.ndarray, ordered: bool = True) -> ThreeCircleForward:
+    """FK of any 3RPR: all six solutions (x, y, phi) of the sextic, ``rho (*batch, 3)``
+    (``ordered``: see :func:`circle_fk`)."""
+    return circle_fk(base_points(g), rho, platform_points(g), ordered)
 
 
 # ----------------------------------------------------------------------------- analytic FK
@@ -472,9 +484,10 @@ def forward_analytic(g: Geometry, rho: np.ndarray) -> ThreeCircleForward:
     return _finish(pose, np.full(n, scale), np.zeros(n, dtype=bool))
 
 
-def forward(g: Geometry, rho: np.ndarray) -> ThreeCircleForward:
-    """All six FK solutions: the analytic cubic for flat designs, the sextic otherwise."""
-    return forward_analytic(g, rho) if is_analytic(g) else forward_general(g, rho)
+def forward(g: Geometry, rho: np.ndarray, ordered: bool = True) -> ThreeCircleForward:
+    """All six FK solutions: the analytic cubic for flat designs, the sextic otherwise
+    (``ordered=False``: any solution order, see :func:`circle_fk`)."""
+    return forward_analytic(g, rho) if is_analytic(g) else forward_general(g, rho, ordered)
 
 
 # ----------------------------------------------------------------------------- singularities

@@ -68,12 +68,13 @@ def platform_joints(g: Geometry, pose: np.ndarray) -> np.ndarray:
     return pose[..., None, :2] + rotate(platform_points(g), pose[..., None, 2])
 
 
-def forward(g: Geometry, alpha: np.ndarray) -> ThreeCircleForward:
-    """FK: all six assembly modes (x, y, phi) for ``alpha (*batch, 3)``, complex included."""
+def forward(g: Geometry, alpha: np.ndarray, ordered: bool = True) -> ThreeCircleForward:
+    """FK: all six assembly modes (x, y, phi) for ``alpha (*batch, 3)``, complex included
+    (``ordered=False``: any solution order, see :func:`kinematics.threerpr.circle_fk`)."""
     b = np.asarray(g[1], dtype=float)
     alpha = np.asarray(alpha, dtype=float)
     rho = np.broadcast_to(b, alpha.shape)
-    return circle_fk(elbows(g, alpha), rho, platform_points(g))
+    return circle_fk(elbows(g, alpha), rho, platform_points(g), ordered)
 
 
 def inverse(g: Geometry, pose: np.ndarray) -> np.ndarray:
@@ -83,14 +84,12 @@ def inverse(g: Geometry, pose: np.ndarray) -> np.ndarray:
     a, b = np.asarray(g[0]), np.asarray(g[1])
     o = base_points(g)
     bj = platform_joints(g, pose)
-    legs = [leg_angles(o[j], float(a[j]), float(b[j]), bj[..., j, :]) for j in range(3)]
-    modes = [
-        np.stack([legs[0][..., i], legs[1][..., j], legs[2][..., k]], axis=-1)
-        for i in range(2)
-        for j in range(2)
-        for k in range(2)
-    ]
-    return np.stack(modes, axis=-2)
+    legs = np.stack([leg_angles(o[j], float(a[j]), float(b[j]), bj[..., j, :]) for j in range(3)], axis=-2)
+    return legs[..., np.arange(3), _ELBOWS]  # (*batch, 3, 2) -> (*batch, 8, 3)
+
+
+#: elbow (i1, i2, i3) of each leg in working mode 4 i1 + 2 i2 + i3, ``(8, 3)``
+_ELBOWS = np.array([[i, j, k] for i in range(2) for j in range(2) for k in range(2)])
 
 
 def constraint_residuals(g: Geometry, alpha: np.ndarray, pose: np.ndarray) -> np.ndarray:

@@ -162,6 +162,15 @@ class PlanningMap:
     assemblable: np.ndarray
 
 
+class UnorderedLatticeFK:
+    """Mixin (before :class:`PlanningRobot` in the bases) for a robot whose ``fk(g, q,
+    ordered=False)`` finds the same solutions faster in another order per batch element
+    (the three-circle sextic of the 3RPR and the 3RRR): the lattice uses it."""
+
+    def lattice_fk(self, g: Any, q: np.ndarray) -> FKSolutions:
+        return self.fk(g, q, ordered=False)  # type: ignore[attr-defined]
+
+
 _CACHE: OrderedDict[tuple, ConfigurationGrid] = OrderedDict()
 _CACHE_LOCK = threading.Lock()
 
@@ -477,14 +486,22 @@ class PlanningRobot(Robot[G]):
         n = self.planning_grid if len(free) == 2 else self.planning_grid_3d
         return float(np.min((hi - lo)[free]) / n / 2)
 
+    def lattice_fk(self, g: Any, q: np.ndarray) -> FKSolutions:
+        """The FK of lattice cells ``q (N, n)``: every solution of each cell, in any order
+        (the lattice matches solutions between cells by their tracking features, and an
+        endpoint by its pose, never by index). :meth:`fk` unless a robot has a faster
+        solver whose order differs."""
+        return self.fk(g, q)
+
     def _grid_fk(self, g: Any, q: np.ndarray) -> FKSolutions:
-        """The FK of the lattice's joint vectors in :data:`GRID_FK_CHUNKS` batches, with a
-        cancellation checkpoint before each: a caller that stops ends the grid early."""
+        """The FK of the lattice's joint vectors (:meth:`lattice_fk`) in
+        :data:`GRID_FK_CHUNKS` batches, with a cancellation checkpoint before each: a caller
+        that stops ends the grid early."""
         rows = max(1, -(-len(q) // GRID_FK_CHUNKS))
         parts = []
         for i in range(0, len(q), rows):
             checkpoint()
-            parts.append(self.fk(g, q[i : i + rows]))
+            parts.append(self.lattice_fk(g, q[i : i + rows]))
         return FKSolutions.concatenate(parts)
 
     def _search(

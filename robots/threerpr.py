@@ -43,7 +43,7 @@ from robots._contracts import (
 )
 from robots._params import param
 from robots._planar import PlatformFrameXYPhi, check_options, choice, float_value, int_value, polylines
-from robots._planning import PlanningRobot
+from robots._planning import PlanningRobot, UnorderedLatticeFK
 
 GAMMA_NAMES = ("0-", "0+", "pi+", "pi-")
 
@@ -116,6 +116,7 @@ class ThreeRPRGeometry:
 
 class ThreeRPR(
     PlatformFrameXYPhi,
+    UnorderedLatticeFK,
     PlanningRobot[ThreeRPRGeometry],
     SliceSingularities[ThreeRPRGeometry],
     CuspFinder[ThreeRPRGeometry],
@@ -168,16 +169,18 @@ class ThreeRPR(
         """True when the FK runs through the cubic (3.36) (flat design)."""
         return K.is_analytic(g.g)
 
-    def fk(self, g: ThreeRPRGeometry, q: np.ndarray) -> FKSolutions:
+    def fk(self, g: ThreeRPRGeometry, q: np.ndarray, ordered: bool = True) -> FKSolutions:
         """All six solutions: cubic (3.36)-(3.41) for flat designs, sextic otherwise.
         Lengths must be >= 0 and at most 100 times the design scale (beyond that the
-        elimination loses all digits); FieldError naming the joint otherwise."""
+        elimination loses all digits); FieldError naming the joint otherwise. ``ordered=False``
+        (the planning lattice): the sextic's roots from the compiled Aberth-Ehrlich
+        continuation, the same solutions in another order per cell."""
         bound = 100.0 * K.scale_of(g.g)
         for j, name in enumerate(self.joint_names):
             col = np.asarray(q)[..., j]
             if np.any(col < 0) or np.any(col > bound):
                 raise FieldError(f"joints.{name}", f"must be in [0, {bound:g}]")
-        f = K.forward(g.g, q)
+        f = K.forward(g.g, q, ordered)
         if np.any(f.degenerate):
             raise FieldError("joints", "the FK polynomial vanishes: self-motion, no isolated solutions")
         return FKSolutions(pose=f.pose, real=f.real, multiplicity=f.multiplicity)

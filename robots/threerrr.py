@@ -31,7 +31,7 @@ from robots._base import (
 from robots._contracts import CuspFinder, PlanarWorkspace, PlanarWorkspaceMap, SliceSingularities
 from robots._params import param
 from robots._planar import PlatformFrameXYPhi, check_options, choice, float_value, int_value, polylines
-from robots._planning import PlanningRobot
+from robots._planning import PlanningRobot, UnorderedLatticeFK
 
 
 def _triple(value: Any, name: str) -> tuple[float, float, float]:
@@ -87,6 +87,7 @@ class ThreeRRRGeometry:
 
 class ThreeRRR(
     PlatformFrameXYPhi,
+    UnorderedLatticeFK,
     PlanningRobot[ThreeRRRGeometry],
     SliceSingularities[ThreeRRRGeometry],
     CuspFinder[ThreeRRRGeometry],
@@ -127,9 +128,11 @@ class ThreeRRR(
         real = np.nonzero(np.all(np.abs(q.imag) <= 1e-12, axis=-1))[0]
         return q[real[0]].real if real.size else np.zeros(3)
 
-    def fk(self, g: ThreeRRRGeometry, q: np.ndarray) -> FKSolutions:
-        """Up to six assembly modes (the three-circle sextic), complex included."""
-        f = K.forward(g.g, q)
+    def fk(self, g: ThreeRRRGeometry, q: np.ndarray, ordered: bool = True) -> FKSolutions:
+        """Up to six assembly modes (the three-circle sextic), complex included.
+        ``ordered=False`` (the planning lattice): the sextic's roots from the compiled
+        Aberth-Ehrlich continuation, the same solutions in another order per cell."""
+        f = K.forward(g.g, q, ordered)
         if np.any(f.degenerate):
             raise FieldError("joints", "the FK polynomial vanishes: self-motion, no isolated solutions")
         return FKSolutions(pose=f.pose, real=f.real, multiplicity=f.multiplicity)

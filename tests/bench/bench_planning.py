@@ -65,12 +65,18 @@ CASES = [
 
 
 def _median(f, repeats: int) -> tuple[float, object]:
-    times, out = [], None
+    return _median_cpu(f, repeats)[::2]
+
+
+def _median_cpu(f, repeats: int) -> tuple[float, float, object]:
+    """Median wall and CPU (time.process_time) seconds of ``f()`` and its last result."""
+    times, cpu, out = [], [], None
     for _ in range(repeats):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         out = f()
         times.append(time.perf_counter() - t)
-    return statistics.median(times), out
+        cpu.append(time.process_time() - c)
+    return statistics.median(times), statistics.median(cpu), out
 
 
 def main(repeats: int = 5) -> None:
@@ -118,7 +124,7 @@ def bench_case(case: tuple, repeats: int) -> None:
         RP._CUSP_MEMO.clear()
         return r.plan(g, s, e, allow_mode_change=change)
 
-    t_cold, res = _median(cold, 3 if kind in ("3rrr", "3rpr") else repeats)
+    t_cold, cpu_cold, res = _median_cpu(cold, 3 if kind in ("3rrr", "3rpr") else repeats)
     t_warm, res = _median(lambda: r.plan(g, s, e, allow_mode_change=change), repeats)
     assert isinstance(res, RP.PlanResult)
     fixed = None if res.fixed is None else r.joint_names.index(res.fixed)
@@ -149,7 +155,8 @@ def bench_case(case: tuple, repeats: int) -> None:
     cells = "x".join(map(str, lat.shape))
     label = f"{kind} {change}" + (f" slice {res.fixed}" if res.fixed else "")
     print(
-        f"{label:24s} lattice {cells:9s} cold {t_cold:6.3f} s  warm {t_warm:6.3f} s  "
+        f"{label:24s} lattice {cells:9s} cold {t_cold:6.3f} s (CPU {cpu_cold:6.3f} s, load "
+        f"{os.getloadavg()[0]:.1f})  warm {t_warm:6.3f} s  "
         f"(lattice FK {t_fk:6.3f} s, A* {t_astar * 1e3:6.1f} ms, {res.nodes_expanded} nodes)  "
         f"feasible {res.feasible}  length {res.raw_length:.3f} -> {res.length:.3f}  "
         f"min|det| {res.min_det:.3f} (clearance {res.clearance})  "
