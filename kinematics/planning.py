@@ -137,6 +137,151 @@ def _nearest(feat: np.ndarray, cell: int, x: np.ndarray) -> int:
     return arg
 
 
+@njit(cache=True, nogil=True)
+def _strides(shape: np.ndarray) -> np.ndarray:
+    """Cell-number strides of a C-order lattice of ``shape (d,)``."""
+    d = shape.shape[0]
+    strides = np.ones(d, dtype=np.int64)
+    for i in range(d - 2, -1, -1):
+        strides[i] = strides[i + 1] * shape[i + 1]
+    return strides
+
+
+@njit(cache=True, nogil=True)
+def _unravel(cell: int, strides: np.ndarray, coords: np.ndarray) -> None:
+    """The lattice coordinates of ``cell`` into ``coords``."""
+    rem = cell
+    for i in range(strides.shape[0]):
+        coords[i] = rem // strides[i]
+        rem -= coords[i] * strides[i]
+
+
+@njit(cache=True, nogil=True)
+def _neighbour(
+    coords: np.ndarray,
+    off: np.ndarray,
+    shape: np.ndarray,
+    periodic: np.ndarray,
+    strides: np.ndarray,
+    nxt: np.ndarray,
+) -> int:
+    """The cell at lattice ``coords + off`` (wrapped on periodic axes; its coordinates into
+    ``nxt``), or -1 outside the lattice."""
+    cell2 = 0
+    for i in range(coords.shape[0]):
+        c = coords[i] + off[i]
+        if periodic[i]:
+            c = (c + shape[i]) % shape[i]
+        elif c < 0 or c >= shape[i]:
+            return -1
+        nxt[i] = c
+        cell2 += c * strides[i]
+    return cell2
+
+
+@njit(cache=True, nogil=True)
+def _continuation(
+    feat: np.ndarray, valid: np.ndarray, sign: np.ndarray, cell: int, sol: int, cell2: int
+) -> int:
+    """The solution of the neighbouring ``cell2`` that continues solution ``sol`` of ``cell``
+    (mutual, unambiguous nearest neighbours), valid and with the same det J_pose sign; -1
+    when there is none: the graph's edge test."""
+    j = _nearest(feat, cell2, feat[cell, sol])
+    if j < 0 or not valid[cell2, j] or sign[cell2, j] != sign[cell, sol]:
+        return -1
+    if _nearest(feat, cell, feat[cell2, j]) != sol:
+        return -1
+    return j
+
+
+@njit(cache=True, nogil=True)
+def _successors(
+    node: int,
+    m: int,
+    shape: np.ndarray,
+    periodic: np.ndarray,
+    strides: np.ndarray,
+    offs: np.ndarray,
+    feat: np.ndarray,
+    valid: np.ndarray,
+    sign: np.ndarray,
+    coords: np.ndarray,
+    nxt: np.ndarray,
+    out: np.ndarray,
+) -> int:
+    """The graph's edges from ``node``: rows (successor node, offset index) into ``out``;
+    returns how many."""
+    cell, sol = node // m, node % m
+    _unravel(cell, strides, coords)
+    count = 0
+    for o in range(offs.shape[0]):
+        cell2 = _neighbour(coords, offs[o], shape, periodic, strides, nxt)
+        if cell2 < 0:
+            continue
+        j = _continuation(feat, valid, sign, cell, sol, cell2)
+        if j >= 0:
+            out[count, 0] = cell2 * m + j
+            out[count, 1] = o
+            count += 1
+    return count
+
+
+@njit(cache=True, nogil=True)
+def _reachable_kernel(
+    shape: np.ndarray,
+    periodic: np.ndarray,
+    offs: np.ndarray,
+    feat: np.ndarray,
+    valid: np.ndarray,
+    sign: np.ndarray,
+    starts: np.ndarray,
+) -> np.ndarray:
+    n_cells, m = valid.shape
+    d = shape.shape[0]
+    strides = _strides(shape)
+    seen = np.zeros(n_cells * m, dtype=np.bool_)
+    stack = np.empty(n_cells * m, dtype=np.int64)
+    top = 0
+    for s in starts:
+        if valid[s // m, s % m] and not seen[s]:
+            seen[s] = True
+            stack[top] = s
+            top += 1
+    coords = np.empty(d, dtype=np.int64)
+    nxt = np.empty(d, dtype=np.int64)
+    out = np.empty((offs.shape[0], 2), dtype=np.int64)
+    while top > 0:
+        top -= 1
+        node = stack[top]
+        count = _successors(int(node), m, shape, periodic, strides, offs, feat, valid, sign, coords, nxt, out)
+        for e in range(count):
+            if not seen[out[e, 0]]:
+                seen[out[e, 0]] = True
+                stack[top] = out[e, 0]
+                top += 1
+    return seen
+
+
+def reachable(
+    lattice: Lattice, starts: np.ndarray, feat: np.ndarray, valid: np.ndarray, sign: np.ndarray
+) -> np.ndarray:
+    """The nodes connected to any of ``starts`` (node ids) in :func:`astar`'s graph (``feat``
+    and ``sign`` as there, ``valid`` includes being real), as a bool mask ``(N, m)``: every
+    (cell, solution) an A* search from there can reach (one assembly mode's region, without
+    crossing a parallel singularity)."""
+    n, m = valid.shape
+    seen = _reachable_kernel(
+        np.array(lattice.shape, dtype=np.int64),
+        lattice.periodic.astype(np.bool_),
+        offsets(len(lattice.shape)),
+        np.ascontiguousarray(feat, dtype=float),
+        np.ascontiguousarray(valid, dtype=np.bool_),
+        np.ascontiguousarray(sign, dtype=np.int8),
+        np.asarray(starts, dtype=np.int64),
+    )
+    return seen.reshape(n, m)
+
+
 #: node expansions of the A* kernel between two looks at its stop flag
 STOP_EVERY = 4096
 
@@ -157,14 +302,13 @@ def _astar_kernel(
 ) -> tuple[np.ndarray, int]:
     n_cells, m = valid.shape
     d = shape.shape[0]
-    strides = np.ones(d, dtype=np.int64)
-    for i in range(d - 2, -1, -1):
-        strides[i] = strides[i + 1] * shape[i + 1]
+    strides = _strides(shape)
     g_cost = np.full(n_cells * m, np.inf)
     parent = np.full(n_cells * m, -1, dtype=np.int64)
     closed = np.zeros(n_cells * m, dtype=np.bool_)
     coords = np.empty(d, dtype=np.int64)
     nxt = np.empty(d, dtype=np.int64)
+    out = np.empty((offs.shape[0], 2), dtype=np.int64)
     heap = [(0.0, np.int64(0))]
     heap.pop()
 
@@ -183,10 +327,7 @@ def _astar_kernel(
     for s in starts:
         if valid[s // m, s % m] and g_cost[s] > 0.0:
             g_cost[s] = 0.0
-            rem = s // m
-            for i in range(d):
-                coords[i] = rem // strides[i]
-                rem -= coords[i] * strides[i]
+            _unravel(s // m, strides, coords)
             heapq.heappush(heap, (heuristic(coords), np.int64(s)))
     expanded = 0
     found = np.int64(-1)
@@ -201,31 +342,10 @@ def _astar_kernel(
         if goal_mask[node]:
             found = node
             break
-        cell, sol = node // m, node % m
-        rem = cell
-        for i in range(d):
-            coords[i] = rem // strides[i]
-            rem -= coords[i] * strides[i]
-        for o in range(offs.shape[0]):
-            inside = True
-            for i in range(d):
-                c = coords[i] + offs[o, i]
-                if periodic[i]:
-                    c = (c + shape[i]) % shape[i]
-                elif c < 0 or c >= shape[i]:
-                    inside = False
-                nxt[i] = c
-            if not inside:
-                continue
-            cell2 = 0
-            for i in range(d):
-                cell2 += nxt[i] * strides[i]
-            j = _nearest(feat, cell2, feat[cell, sol])
-            if j < 0 or not valid[cell2, j] or sign[cell2, j] != sign[cell, sol]:
-                continue
-            if _nearest(feat, cell, feat[cell2, j]) != sol:
-                continue
-            node2 = cell2 * m + j
+        count = _successors(int(node), m, shape, periodic, strides, offs, feat, valid, sign, coords, nxt, out)
+        for e in range(count):
+            node2, o = out[e, 0], out[e, 1]
+            _unravel(int(node2) // m, strides, nxt)
             if closed[node2]:
                 continue
             cost = 0.0

@@ -65,6 +65,8 @@ MARGINS = (1.0, 1.5, 2.25, 3.375)
 CACHE_SIZE = 6
 #: FK batches of a planning grid (a cancellation checkpoint before each)
 GRID_FK_CHUNKS = 8
+#: a default goal keeps |det J| at least this many clearances (above the largest margin)
+GOAL_MARGIN = 4.0
 #: cusp candidates within this fraction of the joint range from a path are refined
 CUSP_NEAR = 0.05
 
@@ -510,16 +512,8 @@ class PlanningRobot(Robot[G]):
         lat = cg.lattice
         free = list(cg.free)
         m = cg.real.shape[1]
-        angular = np.array(self.pose_angular)
         period = lat.hi - lat.lo
-
-        def node(ep: Endpoint) -> int:
-            cell = lat.nearest(ep.joints[free])
-            x_feat = tracking.features(ep.pose.astype(complex)[None, :], angular)[0]
-            d = np.where(cg.real[cell], np.linalg.norm(cg.feat[cell] - x_feat, axis=-1), np.inf)
-            return cell * m + int(np.argmin(d))
-
-        start, goal = node(s), node(e)
+        start, goal = self._node(cg, s.joints, s.pose), self._node(cg, e.joints, e.pose)
         if start == goal and not _close(self, s.pose, e.pose):
             return _replace(
                 self._empty("astar", c, None, s, e, time.perf_counter()),
@@ -566,6 +560,68 @@ class PlanningRobot(Robot[G]):
             reason="the goal lies in another assembly mode's region: no path from the start keeps "
             "|det J| above the clearance inside the joint limits",
         )
+
+    def _node(self, cg: ConfigurationGrid, q: np.ndarray, x: np.ndarray) -> int:
+        """The lattice node ``cell * m + solution`` of the configuration (joints ``q``, real
+        pose ``x``): the nearest cell, and its real solution nearest to ``x`` in the tracking
+        features."""
+        cell = cg.lattice.nearest(np.asarray(q)[list(cg.free)])
+        x_feat = tracking.features(np.asarray(x).astype(complex)[None, :], np.array(self.pose_angular))[0]
+        d = np.where(cg.real[cell], np.linalg.norm(cg.feat[cell] - x_feat, axis=-1), np.inf)
+        return cell * cg.real.shape[1] + int(np.argmin(d))
+
+    def joinable_goal(
+        self,
+        g: Any,
+        start: EndpointSpec,
+        near: np.ndarray,
+        fixed: int | None = None,
+        clearance: float | None = None,
+        grid: int | None = None,
+    ) -> Endpoint | None:
+        """A goal that A* joins to ``start`` in its assembly mode (thesis 4.4.6): of the
+        lattice nodes connected to the start's (:func:`kinematics.planning.reachable`, the
+        graph A* searches with ``clearance``), those with |det J_pose| >= :data:`GOAL_MARGIN`
+        times the clearance (every margin of the search keeps them), the one nearest to the
+        joints ``near`` (a guess; joint ``fixed`` is the start's). Its joints are ``near``
+        itself when the guess's cell is such a node, else that node's cell; its solution is
+        the :meth:`fk` solution at the node's pose. None when the start cannot be resolved
+        or nothing around it clears the margin."""
+        c = (
+            DEFAULT_CLEARANCE
+            if clearance is None
+            else check_number(clearance, "clearance", 0.0, MAX_CLEARANCE)
+        )
+        s, _ = self._endpoint(g, start, None, "start")
+        if s is None or abs(s.det) < c:
+            return None
+        cg = self.configuration_grid(g, self._lattice(g, fixed, grid), fixed, s.joints)
+        lat, free = cg.lattice, list(cg.free)
+        valid = cg.allowed & (np.abs(cg.det) > c)
+        sign = np.sign(cg.det).astype(np.int8)
+        joined = P.reachable(lat, np.array([self._node(cg, s.joints, s.pose)]), cg.feat, valid, sign)
+        joined &= np.abs(cg.det) >= GOAL_MARGIN * c
+        cells, sols = np.nonzero(joined)
+        if cells.size == 0:
+            return None
+        q_near = np.asarray(near, dtype=float).copy()
+        if fixed is not None:
+            q_near[fixed] = s.joints[fixed]
+        period = lat.hi - lat.lo
+        diff = cg.joints[cells][:, free] - q_near[free]
+        diff = np.where(lat.periodic, diff - np.round(diff / period) * period, diff)
+        k = int(np.argmin(np.linalg.norm(diff, axis=-1)))
+        cell, sol = int(cells[k]), int(sols[k])
+        if cell == lat.nearest(q_near[free]):
+            q = self.wrap_joints(g, q_near)
+        else:
+            q = cg.joints[cell].copy()
+        fk = self.fk(g, q)
+        feat = tracking.features(fk.pose, np.array(self.pose_angular))
+        dist = np.where(fk.real, np.linalg.norm(feat - cg.feat[cell, sol], axis=-1), np.inf)
+        mode = int(np.argmin(dist))
+        pose = np.real(fk.pose[mode]).astype(float)
+        return Endpoint(q, mode, pose, float(self.parallel_det(g, q, pose)))
 
     def _smoothed(
         self,

@@ -46,6 +46,23 @@ def test_astar_refuses_a_sign_change_and_a_closed_wall():
     assert not res.found and res.expanded > 0.4 * lat.size  # it searched the left half
 
 
+def test_reachable_is_what_a_search_can_reach():
+    lat, q, feat, real, valid, sign = _toy(16)
+    closed = valid & ~(np.abs(q[:, :1]) < 0.1)  # a wall without a gap: two halves
+    start = lat.nearest(np.array([-0.9, 0.0]))
+    seen = P.reachable(lat, np.array([start]), feat, closed & real, sign)
+    assert seen.shape == real.shape
+    assert np.array_equal(seen[:, 0], closed[:, 0] & (q[:, 0] < 0))  # the left half, valid cells
+    for cell in (lat.nearest(np.array([-0.2, 0.9])), lat.nearest(np.array([0.5, 0.0]))):
+        d = P.astar_reference(lat, feat, real, closed, sign, np.array([start]), np.array([cell]))
+        assert seen[cell, 0] == np.isfinite(d)
+    # with the gap (the toy's own wall) everything valid is one region; a flipped det sign
+    # on the right half cuts it again
+    assert np.array_equal(P.reachable(lat, np.array([start]), feat, valid, sign)[:, 0], valid[:, 0])
+    flipped = np.where(q[:, :1] > 0, -1, 1).astype(np.int8)
+    assert not P.reachable(lat, np.array([start]), feat, valid, flipped)[q[:, 0] > 0].any()
+
+
 def test_astar_blocks_a_handover_to_another_solution():
     """Two solutions per cell. For x > 0 solution 0 turns complex (its continuation is no
     longer valid); the nearest *real* solution there is solution 1, but taking it would be a

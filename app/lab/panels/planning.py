@@ -61,6 +61,9 @@ class PlanningPanel:
         self.start_mode = int(session.order[session.selected])
         self.goal = self._default_goal()
         self.goal_mode: int | None = None
+        #: the goal is the default guess, still to be moved where A* joins it to the start
+        #: (:meth:`PlanningRobot.joinable_goal`, in the worker: it needs the lattice)
+        self._join_goal = True
         self.naive: PlanResult | None = None
         self.astar: PlanResult | None = None
         self._lock = threading.Lock()
@@ -139,7 +142,8 @@ class PlanningPanel:
 
     def _default_goal(self) -> np.ndarray:
         """The start moved diagonally along the free joints (by 30 %, else 10 % or 5 % of
-        their ranges), in the first direction where the robot can be assembled."""
+        their ranges), in the first direction where the robot can be assembled: a guess,
+        which the first plan moves to the nearest goal A* joins to the start."""
         lo, hi = self.robot.joint_limits(self.s.g)
         free = self.free
         goal = self.start.copy()
@@ -172,6 +176,7 @@ class PlanningPanel:
                 self.start_mode = int(real[0])
         else:
             self.goal = q
+            self._join_goal = False
         self.worker.request()
 
     def _on_click(self, uv: np.ndarray) -> None:
@@ -204,6 +209,7 @@ class PlanningPanel:
         else:
             self.goal_mode = None
             self.goal = self._default_goal()
+            self._join_goal = True
         self.worker.request()
 
     def _other_mode(self) -> int | None:
@@ -300,6 +306,7 @@ class PlanningPanel:
             self.start, self.start_mode = end.joints, end.solution
         else:
             self.goal, self.goal_mode = end.joints, end.solution
+            self._join_goal = False
         self.worker.request()
 
     # -- planning (worker thread) -------------------------------------------------------
@@ -308,10 +315,15 @@ class PlanningPanel:
         s = self.s
         g = s.g
         start = EndpointSpec(joints=self.start.copy(), assembly_mode=self.start_mode)
-        goal = EndpointSpec(joints=self.goal.copy(), assembly_mode=self.goal_mode)
         fixed = None if self.fixed is None else self.robot.joint_names[self.fixed]
         change = "nonsingular" if self.mode_change is not None and self.mode_change.value else "none"
         c = float(self.clearance.value)
+        if self._join_goal and change == "none":
+            end = self.robot.joinable_goal(g, start, self.goal.copy(), fixed=self.fixed, clearance=c)
+            if end is not None:
+                self.goal, self.goal_mode = end.joints, end.solution
+            self._join_goal = False
+        goal = EndpointSpec(joints=self.goal.copy(), assembly_mode=self.goal_mode)
         with self._written:
             if self._gone():
                 return
