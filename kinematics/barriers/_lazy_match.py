@@ -3,7 +3,9 @@
 The grid search (Algorithm 8) only needs to know whether some manifold vanishes or is created
 between two neighbours (empty rows and columns of Omega). :func:`partial_omega` visits the
 samples x of t_a in a scrambled order and stops as soon as every manifold of t_a has met one
-of t_b and every manifold of t_b has been met, so the box L_m of x, i.e. its joint rates (7.7)
+of t_b and every manifold of t_b has been met (once every manifold of t_b is met, the samples
+of manifolds of t_a already matched are skipped: they cannot change an empty row or column),
+so the box L_m of x, i.e. its joint rates (7.7)
 and half-sizes (7.5)-(7.7) with the guards of :func:`kinematics.barriers.matching.
 match_boxes`, is only computed for the samples visited. The samples visited, and so the empty
 rows and columns, are those of :func:`kinematics.barriers._kernels.box_match` with
@@ -109,14 +111,19 @@ def _partial_omega(
     row_hit = np.zeros(count_a, dtype=np.bool_)
     col_hit = np.zeros(count_b, dtype=np.bool_)
     uncovered = count_a + count_b
+    cols_left = count_b
     for ii in range(n_v):
         if uncovered == 0:
             break
         i = order_a[ii]
+        la = labels_a[i]
+        if cols_left == 0 and row_hit[la]:
+            # every manifold of t_b is met: a sample whose manifold is met already cannot
+            # empty or fill a row or column, so its box is not needed
+            continue
         if not known[ii]:
             _half(f_theta, f_psi, f_t, ii, dt, sigma_m, scale, cap_half, work, rates, half[ii])
             known[ii] = True
-        la = labels_a[i]
         empty = False
         for k in range(3):
             if axes[k] < 0:
@@ -153,6 +160,7 @@ def _partial_omega(
                                 if not col_hit[lb]:
                                     col_hit[lb] = True
                                     uncovered -= 1
+                                    cols_left -= 1
                         jj += 1
     return omega, uncovered == 0 or n_v == n_a
 

@@ -142,17 +142,29 @@ def rrr_sweep(
     plat: np.ndarray,
     t: np.ndarray,
     values: np.ndarray,
+    width: float = 0.0,
+    overhang: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """M(t) of (7.14)-(7.19) with one augmented coordinate swept at a time: ``theta (N, 6)``
     (cos, sin of alpha_1..3) and ``phi (N,)``; ``o (3, 2)`` the base joints, ``a, b (3,)``
     the link lengths, ``rho`` the platform radius, ``plat (3, 2)`` B_j - P at phi = 0,
-    ``values (N_s,)`` the swept coordinate values."""
+    ``values (N_s,)`` the swept coordinate values.
+
+    ``width > 0`` also drops the samples whose distal-link rectangles (fig. 7.13) overlap,
+    the test of :func:`rrr_links_free` on the same coordinates, so the samples kept are
+    those of the sweep followed by :func:`rrr_links_free`. The pair of the swept leg j with
+    leg r depends only on r's elbow, so each of these pairs is tested once for the four
+    elbow combinations (8 link-link tests instead of 12)."""
     n_s = values.shape[0]
     cap = 6 * n_s * 16
     theta = np.empty((cap, 6))
     phi_out = np.empty(cap)
     e0 = np.empty(2)
     e1 = np.empty(2)
+    check = width > 0.0
+    seg = np.empty((3, 2, 4))  # leg, elbow, (A_x, A_y, B_x, B_y)
+    free_j = np.empty((2, 2), dtype=np.bool_)  # pair (j, r0) per elbow of r0, (j, r1) per r1
+    work = np.empty((2, 4, 2))
     count = 0
     for k in range(6):
         j = k // 2
@@ -190,8 +202,32 @@ def rrr_sweep(
                         continue
                     if not _elbows(o[r1, 0], o[r1, 1], a[r1], b[r1], bx1, by1, e1):
                         continue
+                    if check:
+                        # A_j, B_j as rrr_links_free computes them from theta and phi
+                        seg[j, 0, 0] = o[j, 0] + a[j] * cs
+                        seg[j, 0, 1] = o[j, 1] + a[j] * sn
+                        seg[j, 0, 2] = t[0] + (cp * plat[j, 0] - sp * plat[j, 1])
+                        seg[j, 0, 3] = t[1] + (sp * plat[j, 0] + cp * plat[j, 1])
+                        for e in range(2):
+                            seg[r0, e, 0] = o[r0, 0] + a[r0] * np.cos(e0[e])
+                            seg[r0, e, 1] = o[r0, 1] + a[r0] * np.sin(e0[e])
+                            seg[r0, e, 2] = bx0
+                            seg[r0, e, 3] = by0
+                            seg[r1, e, 0] = o[r1, 0] + a[r1] * np.cos(e1[e])
+                            seg[r1, e, 1] = o[r1, 1] + a[r1] * np.sin(e1[e])
+                            seg[r1, e, 2] = bx1
+                            seg[r1, e, 3] = by1
+                        for e in range(2):
+                            free_j[0, e] = not _links_overlap(seg[j, 0], seg[r0, e], width, overhang, work)
+                            free_j[1, e] = not _links_overlap(seg[j, 0], seg[r1, e], width, overhang, work)
                     for i0 in range(2):
+                        if check and not free_j[0, i0]:
+                            continue
                         for i1 in range(2):
+                            if check and not free_j[1, i1]:
+                                continue
+                            if check and _links_overlap(seg[r0, i0], seg[r1, i1], width, overhang, work):
+                                continue
                             theta[count, 2 * j] = cs
                             theta[count, 2 * j + 1] = sn
                             theta[count, 2 * r0] = np.cos(e0[i0])
@@ -291,6 +327,49 @@ def _separated(r1: np.ndarray, r2: np.ndarray) -> bool:
     return False
 
 
+#: margin of the closed-form link-link test of :func:`_links_overlap` (metres): a pair this
+#: close to touching goes to the separating-axis test on the corners
+BOUND_MARGIN = 1e-9
+
+
+@njit(cache=True)
+def _links_overlap(s1: np.ndarray, s2: np.ndarray, width: float, overhang: float, work: np.ndarray) -> bool:
+    """The link rectangles (:func:`_corners`) around the segments ``(A_x, A_y, B_x, B_y)`` s1
+    and s2 overlap. First the separating axis theorem in closed form (the oriented-box test:
+    on an edge normal e, the boxes are apart when |(C_2 - C_1) . e| exceeds the sum of their
+    half-projections, each h_u |u . e| + h_n |n . e|); only when it is within
+    :data:`BOUND_MARGIN` of deciding otherwise on some axis (a rounding tie) or a link has
+    zero length do the corners and :func:`_separated` decide, as the reference does.
+    ``work (2, 4, 2)`` is scratch space."""
+    dx1, dy1 = s1[2] - s1[0], s1[3] - s1[1]
+    dx2, dy2 = s2[2] - s2[0], s2[3] - s2[1]
+    l1 = np.sqrt(dx1 * dx1 + dy1 * dy1)
+    l2 = np.sqrt(dx2 * dx2 + dy2 * dy2)
+    if l1 > 0.0 and l2 > 0.0:
+        ux1, uy1 = dx1 / l1, dy1 / l1
+        ux2, uy2 = dx2 / l2, dy2 / l2
+        h1 = 0.5 * l1 + overhang
+        h2 = 0.5 * l2 + overhang
+        hw = 0.5 * width
+        cx = 0.5 * (s2[0] + s2[2] - s1[0] - s1[2])
+        cy = 0.5 * (s2[1] + s2[3] - s1[1] - s1[3])
+        c = abs(ux1 * ux2 + uy1 * uy2)  # |u1 . u2| = |n1 . n2|
+        sn = abs(ux1 * uy2 - uy1 * ux2)  # |u1 . n2| = |n1 . u2|
+        # (distance of the centres along the axis, sum of the half-projections) per axis
+        d_u1, r_u1 = abs(cx * ux1 + cy * uy1), h1 + h2 * c + hw * sn
+        d_n1, r_n1 = abs(cy * ux1 - cx * uy1), hw + h2 * sn + hw * c
+        d_u2, r_u2 = abs(cx * ux2 + cy * uy2), h2 + h1 * c + hw * sn
+        d_n2, r_n2 = abs(cy * ux2 - cx * uy2), hw + h1 * sn + hw * c
+        m = BOUND_MARGIN
+        if d_u1 > r_u1 + m or d_n1 > r_n1 + m or d_u2 > r_u2 + m or d_n2 > r_n2 + m:
+            return False
+        if d_u1 < r_u1 - m and d_n1 < r_n1 - m and d_u2 < r_u2 - m and d_n2 < r_n2 - m:
+            return True
+    _corners(s1[0], s1[1], s1[2], s1[3], width, overhang, work[0])
+    _corners(s2[0], s2[1], s2[2], s2[3], width, overhang, work[1])
+    return not _separated(work[0], work[1])
+
+
 @njit(cache=True)
 def rrr_links_free(
     o: np.ndarray,
@@ -302,20 +381,21 @@ def rrr_links_free(
     width: float,
     overhang: float,
 ) -> np.ndarray:
-    """bool ``(N,)``: no two distal-link rectangles A_j B_j of fig. 7.13 overlap."""
+    """bool ``(N,)``: no two distal-link rectangles A_j B_j of fig. 7.13 overlap
+    (:func:`_links_overlap`)."""
     n = theta.shape[0]
     ok = np.ones(n, dtype=np.bool_)
-    rects = np.empty((3, 4, 2))
+    seg = np.empty((3, 4))
+    work = np.empty((2, 4, 2))
     for s in range(n):
         cp, sp = np.cos(phi[s]), np.sin(phi[s])
         for j in range(3):
-            ax = o[j, 0] + a[j] * theta[s, 2 * j]
-            ay = o[j, 1] + a[j] * theta[s, 2 * j + 1]
-            bx = t[0] + (cp * plat[j, 0] - sp * plat[j, 1])
-            by = t[1] + (sp * plat[j, 0] + cp * plat[j, 1])
-            _corners(ax, ay, bx, by, width, overhang, rects[j])
+            seg[j, 0] = o[j, 0] + a[j] * theta[s, 2 * j]
+            seg[j, 1] = o[j, 1] + a[j] * theta[s, 2 * j + 1]
+            seg[j, 2] = t[0] + (cp * plat[j, 0] - sp * plat[j, 1])
+            seg[j, 3] = t[1] + (sp * plat[j, 0] + cp * plat[j, 1])
         for i, k in ((0, 1), (0, 2), (1, 2)):
-            if not _separated(rects[i], rects[k]):
+            if _links_overlap(seg[i], seg[k], width, overhang, work):
                 ok[s] = False
                 break
     return ok

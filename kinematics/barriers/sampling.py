@@ -93,8 +93,10 @@ class CompiledSweep(Protocol):
     the order of :func:`sample_manifolds_reference` (before the inequality constraints)."""
 
     def sweep(self, t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Lines 4-14 of Algorithm 5 (without ``admissible``) for ``values (N_s,)``, the
-        swept values of every axis (all axes have the same limits and counts)."""
+        """Lines 4-14 of Algorithm 5 (without ``admissible``, unless the problem has a true
+        ``sweep_admissible`` attribute: then the samples kept are already those
+        ``admissible`` accepts) for ``values (N_s,)``, the swept values of every axis (all
+        axes have the same limits and counts)."""
         ...
 
 
@@ -140,11 +142,14 @@ def sample_manifolds(problem: RedundantProblem, t: np.ndarray, n_s: int | np.nda
     counts = sweep_counts(problem, n_s)
     lower, upper = np.asarray(problem.lower, float), np.asarray(problem.upper, float)
     uniform = bool(np.all(counts == counts[0]) and np.all(lower == lower[0]) and np.all(upper == upper[0]))
-    if not (uniform and isinstance(problem, CompiledSweep)):
+    # callable(sweep) rather than isinstance(problem, CompiledSweep): the protocol check costs
+    # tens of microseconds a node
+    sweep = getattr(problem, "sweep", None)
+    if not (uniform and callable(sweep)):
         return sample_manifolds_reference(problem, t, n_s)
     step = (upper - lower) / (counts - 1.0)
-    theta, psi = problem.sweep(t, np.linspace(lower[0], upper[0], int(counts[0])))
-    if len(theta):
+    theta, psi = sweep(t, np.linspace(lower[0], upper[0], int(counts[0])))
+    if len(theta) and not getattr(problem, "sweep_admissible", False):
         ok = problem.admissible(theta, psi, t)
         if not ok.all():
             theta, psi = theta[ok], psi[ok]

@@ -13,7 +13,8 @@ the two other legs are known and their 2R inverse kinematics gives two elbows ea
 candidates per swept value, complex where a step has no real solution.
 
 Collisions (optional): the distal links are rectangles of length b_j + 2 lambda and width w
-centred on A_j B_j (fig. 7.13), tested pairwise with the separating axis theorem.
+centred on A_j B_j (fig. 7.13), tested pairwise with the separating axis theorem (in the
+compiled sweep, only for the pairs that the distance of the two link axes leaves undecided).
 """
 
 from __future__ import annotations
@@ -104,8 +105,16 @@ class ThreeRRRBarriers:
         """O_j, a_j, b_j, the platform radius rho and B_j - P at phi = 0 (computed once)."""
         return self._arrays_once
 
+    @property
+    def sweep_admissible(self) -> bool:
+        """:meth:`sweep` applies :meth:`admissible` itself (the collision test, fused into
+        the compiled loop) when collisions are on."""
+        return self.collisions
+
     def sweep(self, t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Compiled :meth:`solve` over every augmented coordinate and swept value (7.3.3)."""
+        """Compiled :meth:`solve` over every augmented coordinate and swept value (7.3.3),
+        keeping only the collision-free samples when collisions are on (the samples of
+        :meth:`admissible` on the plain sweep, in the same order)."""
         o, a, b, rho, plat = self._arrays()
         theta, phi = rrr_sweep(
             o,
@@ -115,6 +124,8 @@ class ThreeRRRBarriers:
             plat,
             np.ascontiguousarray(t, dtype=float),
             np.ascontiguousarray(values, dtype=float),
+            float(self.width) if self.collisions else 0.0,
+            float(self.overhang),
         )
         return theta, phi[:, None]
 

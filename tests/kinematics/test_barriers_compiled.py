@@ -13,6 +13,7 @@ from kinematics.barriers._kernels import radix_argsort
 from kinematics.barriers.clustering import cluster_reference
 from kinematics.barriers.sampling import ManifoldSamples, sample_manifolds_reference
 from kinematics.barriers.stewart import StewartBarriers
+from kinematics.barriers.threerrr import ThreeRRRBarriers
 from robots._barriers import EXAMPLES, barrier_problem
 
 #: reduced grids of the four 1D-manifold experiments of table 7.1 (thesis task boxes)
@@ -119,3 +120,56 @@ def test_compiled_collision_bounds_equal_the_numpy_pre_test() -> None:
         kept += int(fast.sum())
         dropped += int((~fast).sum())
     assert kept > 0 and dropped > 0
+
+
+def test_3rrr_fused_collision_sweep_keeps_the_reference_samples() -> None:
+    """3RRR 7.3.3 with collisions: the sweep with the link-link test fused in keeps exactly
+    the samples of the plain sweep that the numpy separating-axis test accepts, in order,
+    at nodes where some samples collide and some do not."""
+    ex = EXAMPLES["3rrr-collisions"]
+    problem = ex.problem()
+    assert isinstance(problem, ThreeRRRBarriers)
+    free = dataclasses.replace(problem, collisions=False)
+    values = np.linspace(-1.0, 1.0, 200)
+    kept = dropped = 0
+    for fx, fy in ((0.3, 0.4), (0.5, 0.5), (0.7, 0.6), (0.45, 0.2)):
+        t = np.array(ex.grid.lower) + np.array((fx, fy)) * (np.array(ex.grid.upper) - np.array(ex.grid.lower))
+        theta, psi = free.sweep(t, values)
+        ok = problem.admissible_reference(theta, psi, t)
+        fused_theta, fused_psi = problem.sweep(t, values)
+        assert np.array_equal(fused_theta, theta[ok])
+        assert np.array_equal(fused_psi, psi[ok])
+        assert np.array_equal(problem.admissible(theta, psi, t), ok)
+        kept += int(ok.sum())
+        dropped += int((~ok).sum())
+    assert kept > 0 and dropped > 0
+
+
+def test_closed_form_link_test_equals_the_corner_test_near_contact() -> None:
+    """The oriented-box link test of the 3RRR kernel against :func:`rectangles_overlap` on
+    random link pairs, half of them placed within 1e-6 m of touching (the margin band)."""
+    from kinematics.barriers._sweep_kernels import _links_overlap
+    from kinematics.barriers.threerrr import LINK_OVERHANG, LINK_WIDTH, rectangles_overlap
+
+    rng = np.random.default_rng(7)
+    n = 4000
+    p1 = rng.uniform(-0.2, 0.2, (n, 2))
+    q1 = p1 + 0.22 * np.stack([np.cos(a := rng.uniform(0, 2 * np.pi, n)), np.sin(a)], axis=1)
+    p2 = rng.uniform(-0.2, 0.2, (n, 2))
+    q2 = p2 + 0.22 * np.stack([np.cos(b := rng.uniform(0, 2 * np.pi, n)), np.sin(b)], axis=1)
+    # second half: link 2 parallel to link 1, shifted sideways to a gap of +-1e-6 m
+    h = n // 2
+    u = (q1[h:] - p1[h:]) / 0.22
+    normal = np.stack([-u[:, 1], u[:, 0]], axis=1)
+    shift = (LINK_WIDTH + rng.choice([-1e-6, 1e-6], n - h))[:, None] * normal
+    p2[h:], q2[h:] = p1[h:] + shift, q1[h:] + shift
+    ref = rectangles_overlap(p1, q1, p2, q2, LINK_WIDTH, LINK_OVERHANG)
+    work = np.empty((2, 4, 2))
+    fast = np.array(
+        [
+            _links_overlap(np.r_[p1[i], q1[i]], np.r_[p2[i], q2[i]], LINK_WIDTH, LINK_OVERHANG, work)
+            for i in range(n)
+        ]
+    )
+    assert np.array_equal(fast, ref)
+    assert 0 < ref[:h].sum() < h and 0 < ref[h:].sum() < n - h
