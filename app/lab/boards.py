@@ -84,6 +84,8 @@ class Board:
         self.in_all = True
         self.key_entries: list[KeyEntry] = []
         self.key_columns = 2  # one under a narrow plot (the layout decides)
+        #: lines of text centred in the square (:meth:`note`)
+        self.note_lines: list[str] = []
         self._px = 0.003 * self.size  # world units per screen pixel (set by ``place``)
         self._R = np.eye(3)
         self._t = np.zeros(3)
@@ -259,6 +261,24 @@ class Board:
         self._label("tick_y0", f"{self.yrange[0]:.3g}", (-4 * k, 0.0), "bottom-right", 0.7)
         self._label("tick_y1", f"{self.yrange[1]:.3g}", (-4 * k, s), "top-right", 0.7)
         self._draw_key()
+        self._draw_note()
+
+    def note(self, lines: Sequence[str]) -> None:
+        """A short message centred in the square, one label per line (e.g. what to do while
+        the plot is still empty); no lines remove it."""
+        self.note_lines = list(lines)
+        self._draw_note()
+
+    def _draw_note(self) -> None:
+        s, k = self.size, self._px
+        n = len(self.note_lines)
+        for i, text in enumerate(self.note_lines):
+            self._label(f"note{i}", text, (s / 2, s / 2 + ((n - 1) / 2 - i) * 18 * k), "center-center", 0.85)
+            self._nodes[f"label/note{i}"].visible = True
+        j = n
+        while f"label/note{j}" in self._nodes:
+            self._nodes[f"label/note{j}"].visible = False
+            j += 1
 
     def key(self, entries: Sequence[KeyEntry]) -> None:
         """The plot's key: one swatch and text per entry, in two columns under the axis name."""

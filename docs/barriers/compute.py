@@ -4,8 +4,10 @@
 
 Runs :data:`robots._barriers.EXAMPLES` ``name`` on its task box with ``nodes`` nodes per axis
 (the thesis's N_s, sigma_c, sigma_m) and saves the npz of :func:`app.barriers.export_barriers`,
-which ``render.py`` draws. Prints the wall time, the CPU seconds per node of the workers are
-not measured here (see ``tests/bench/bench_barriers.py --cpu``).
+which ``render.py`` draws. Prints the wall time, the CPU seconds the workers spent on the run
+(``time.process_time`` in each worker process, after a warm-up that loads the compiled
+kernels) and the load average before and after (see also
+``tests/bench/bench_barriers.py --cpu``).
 """
 
 from __future__ import annotations
@@ -47,19 +49,37 @@ def main(argv: list[str] | None = None) -> int:
     plan = plan_barriers(ex.kind, body)
     with LocalCluster(n_workers=args.workers, threads_per_worker=1, dashboard_address=None) as cluster:
         with Client(cluster) as client:
+            client.run(_warm_up)
+            load0 = os.getloadavg()
+            cpu0 = client.run(time.process_time)
             t0 = time.perf_counter()
             result = find_barriers_dask(
                 client, plan.problem(), plan.grid, plan.params, parts=4 * args.workers
             )
             seconds = time.perf_counter() - t0
+            cpu1 = client.run(time.process_time)
+            load1 = os.getloadavg()
+    cpu = sum(cpu1[w] - cpu0[w] for w in cpu0)
     data, _ = export_barriers(result, plan, "npz")
     Path(args.out).write_bytes(data)
     nodes = args.nodes**2
     print(
-        f"{args.name}: {nodes} nodes in {seconds:.1f} s ({seconds / nodes * 1e3:.1f} ms/node wall, "
-        f"{args.workers} workers), load {os.getloadavg()[0]:.1f}"
+        f"{args.name}: {nodes} nodes in {seconds:.1f} s wall ({seconds / nodes * 1e3:.2f} ms/node, "
+        f"{args.workers} workers), {cpu:.1f} s CPU in the workers ({cpu / nodes * 1e3:.2f} ms/node); "
+        f"load average {load0[0]:.1f} before, {load1[0]:.1f} after ({load1[1]:.1f} over 5 min)"
     )
     return 0
+
+
+def _warm_up() -> bool:
+    """Load the compiled kernels in a worker (a 3 x 3 run of every example)."""
+    from kinematics.barriers import find_barriers
+    from kinematics.barriers.grid import TaskGrid
+
+    for ex in EXAMPLES.values():
+        if ex.r == 1:
+            find_barriers(ex.problem(), TaskGrid(ex.grid.lower, ex.grid.upper, (3, 3)), ex.params)
+    return True
 
 
 if __name__ == "__main__":

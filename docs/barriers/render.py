@@ -28,6 +28,8 @@ SHADES = [
     (60, 110, 205),
 ]
 MARGIN = 60
+#: shortest red vector drawn (pixels), so that its direction can be read
+ARROW_MIN_PX = 10.0
 
 
 def render(z: dict, out: str, width: int = 900) -> None:
@@ -50,7 +52,7 @@ def render(z: dict, out: str, width: int = 900) -> None:
                 x0, y0 = px(lo + step * (np.array([i, j]) - 0.5))
                 x1, y1 = px(lo + step * (np.array([i, j]) + 0.5))
                 d.rectangle([x0, y1, x1, y0], fill=SHADES[min(c, len(SHADES) - 1)])
-    arrow = 0.9 * min(step) * scale
+    arrow = max(0.9 * min(step) * scale, ARROW_MIN_PX)  # a fine grid's step is a few pixels
     for p, v, inner in zip(
         np.asarray(z["point"]), np.asarray(z["direction"]), np.asarray(z["interior"]), strict=True
     ):

@@ -29,6 +29,8 @@ if TYPE_CHECKING:
     from app.lab.session import Session
 
 TAB = "Barriers"
+#: shown on the empty board until a run has drawn it
+HINT = ("No barriers computed yet:", "press Run in the Barriers tab")
 #: colours of N(g) = 1, 2, ... (light to dark blue) and of the manifolds of a node
 SHADES = np.array([(205, 220, 250), (160, 190, 240), (120, 160, 230), (90, 130, 220), (60, 100, 200)])
 MANIFOLD_COLORS = np.array(
@@ -86,6 +88,7 @@ class BarriersPanel:
             xlabel=f"{axes[0]} [{unit}]",
             ylabel=f"{axes[1]} [{unit}]",
         )
+        self.board.note(HINT)
         self.board.on_click(self._pick)
         self.run.on_click(lambda _e: self._start())
         self.cancel.on_click(lambda _e: self._cancel())
@@ -103,6 +106,8 @@ class BarriersPanel:
             return
         self.run.disabled = True
         self.cancel.visible = self.progress.visible = True
+        if self.outcome is None:
+            self.board.note(("Computing the barriers…",))
         threading.Thread(target=self._run, args=(self.plan,), name="barriers-job", daemon=True).start()
 
     def _run(self, plan: B.BarrierPlan) -> None:
@@ -118,6 +123,8 @@ class BarriersPanel:
                 self.outcome = outcome  # published once drawn
             else:
                 self.info.content = f"**{state['status']}**: {state.get('error', '')}"
+                if self.outcome is None:
+                    self.board.note(HINT)
         finally:
             self.run.disabled = False
             self.cancel.visible = self.progress.visible = False
@@ -137,6 +144,7 @@ class BarriersPanel:
         shade = SHADES[np.clip(r.counts[inside], 1, len(SHADES)) - 1]
         step = float(min(g.step))
         b = self.board
+        b.note(())
         b.points(
             "nodes", np.stack([X[inside], Y[inside]], axis=-1), shade, size=0.9 / max(g.counts), below=True
         )
