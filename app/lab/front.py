@@ -47,6 +47,9 @@ class LabFront:
         self.ports = list(ports)
         #: open websockets (tabs) per worker
         self.tabs = [0] * len(self.ports)
+        #: per worker slot, how often its process was replaced (a tab of an earlier process
+        #: that closes late is not counted against the new one)
+        self._gen = [0] * len(self.ports)
         self._turn = itertools.cycle(range(len(self.ports)))
         self._mu = threading.Lock()
         self._loop = asyncio.new_event_loop()
@@ -78,9 +81,17 @@ class LabFront:
         self._loop.run_until_complete(self._server.wait_closed())
         self._loop.close()
 
-    def _choose(self, websocket: bool, skip: frozenset[int] = frozenset()) -> int | None:
-        """The worker for a new connection, none of ``skip`` (workers that refused it);
-        None when every worker has refused."""
+    def replace(self, w: int, port: int) -> None:
+        """Worker ``w`` now listens on ``port`` (a restarted process): new connections go
+        there, and it starts with no tabs (those of the dead process are not counted)."""
+        with self._mu:
+            self.ports[w] = port
+            self.tabs[w] = 0
+            self._gen[w] += 1
+
+    def _choose(self, websocket: bool, skip: frozenset[int] = frozenset()) -> tuple[int, int, int] | None:
+        """The worker for a new connection, none of ``skip`` (workers that refused it), as
+        (worker, its port, its generation); None when every worker has refused."""
         with self._mu:
             alive = [i for i in range(len(self.ports)) if i not in skip]
             if not alive:
@@ -89,10 +100,10 @@ class LabFront:
                 for _ in range(len(self.ports)):
                     w = next(self._turn)
                     if w not in skip:
-                        return w
+                        return w, self.ports[w], self._gen[w]
             w = min(alive, key=lambda i: (self.tabs[i], i))
             self.tabs[w] += 1
-            return w
+            return w, self.ports[w], self._gen[w]
 
     async def _serve(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
         try:
@@ -106,8 +117,8 @@ class LabFront:
         ws = is_websocket(head)
         refused: set[int] = set()
         while True:  # a worker that has died refuses: the next one takes the connection
-            w = self._choose(ws, frozenset(refused))
-            if w is None:
+            chosen = self._choose(ws, frozenset(refused))
+            if chosen is None:
                 writer.write(
                     b"HTTP/1.1 503 Service Unavailable\r\nContent-Length: 0\r\nConnection: close\r\n\r\n"
                 )
@@ -115,13 +126,14 @@ class LabFront:
                     await writer.drain()
                 writer.close()
                 return
+            w, port, gen = chosen
             try:
-                up_reader, up_writer = await asyncio.open_connection("127.0.0.1", self.ports[w])
+                up_reader, up_writer = await asyncio.open_connection("127.0.0.1", port)
                 break
             except OSError:
                 refused.add(w)
                 if ws:
-                    self._left(w)
+                    self._left(w, gen)
         try:
             up_writer.write(head)
             await asyncio.gather(_pipe(reader, up_writer), _pipe(up_reader, writer))
@@ -129,11 +141,12 @@ class LabFront:
             for wr in (writer, up_writer):
                 wr.close()
             if ws:
-                self._left(w)
+                self._left(w, gen)
 
-    def _left(self, w: int) -> None:
+    def _left(self, w: int, gen: int) -> None:
         with self._mu:
-            self.tabs[w] -= 1
+            if self._gen[w] == gen:
+                self.tabs[w] -= 1
 
     def stop(self) -> None:
         """Stop accepting and relaying (the workers are stopped by their owner)."""

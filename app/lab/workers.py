@@ -22,7 +22,10 @@ import dataclasses
 import multiprocessing
 import os
 import signal
+import sys
 import threading
+from collections.abc import Callable
+from multiprocessing import connection as mp_connection
 from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
 from typing import Any
@@ -36,6 +39,10 @@ ROW_STRIDE = 1_000_000
 #: seconds a worker may take to start (imports, the design database) or to answer
 START_TIMEOUT_S = 120.0
 ANSWER_TIMEOUT_S = 60.0
+#: seconds between the monitor's checks that it should stop (it wakes at once for a death)
+WATCH_S = 0.5
+#: seconds before a worker that failed to restart is tried again
+RETRY_S = 5.0
 
 
 def default_workers(settings: Settings) -> int:
@@ -129,41 +136,91 @@ class _Worker:
 
 
 class LabWorkers:
-    """N lab worker processes and the front on the public lab port."""
+    """N lab worker processes and the front on the public lab port. A worker process that
+    dies (killed, out of memory) is replaced by a new one on the same slot: the front sends
+    new tabs to it, and the ``on_restart`` callbacks (the teacher's state) are run for it.
+    The tabs the dead process served are lost: their pages reconnect as new tabs."""
 
     def __init__(self, host: str, port: int, n: int, *, settings: Settings, kind: str | None = None) -> None:
         if n < 2:
             raise ValueError("n: a worker pool has at least 2 workers (1 runs the lab in-process)")
         if settings.hardware:
             raise ValueError("--lab-workers: the hardware link lives in one process; use 1 with --hardware")
-        ctx = multiprocessing.get_context("spawn")
+        self._ctx = multiprocessing.get_context("spawn")
+        self._settings = settings.model_dump()
+        self._kind = kind
         self.workers: list[_Worker] = []
-        pending = []
+        #: worker processes started in place of dead ones
+        self.restarts = 0
+        #: ``callback(worker)`` run for each restarted worker, before its slot is reused
+        self.on_restart: list[Callable[[_Worker], None]] = []
+        self._stopping = threading.Event()
+        pending = [self._spawn() for _ in range(n)]
         try:
-            for _ in range(n):
-                ours, theirs = ctx.Pipe()
-                proc = ctx.Process(
-                    target=_worker_main,
-                    args=(theirs, settings.model_dump(), kind),
-                    name="parolab-lab",
-                    daemon=True,
-                )
-                proc.start()
-                theirs.close()
-                pending.append((proc, ours))
             for proc, ours in pending:
-                if not ours.poll(START_TIMEOUT_S):
-                    raise WorkerError(f"lab worker {proc.pid} did not start")
-                status, worker_port = ours.recv()
-                self.workers.append(_Worker(proc, ours, int(worker_port)))
+                self.workers.append(self._await_ready(proc, ours))
             self.front = LabFront(host, port, [w.port for w in self.workers])
         except BaseException:
             for proc, ours in pending:
-                ours.close()
-                proc.join(timeout=10)
-                if proc.is_alive():
-                    proc.kill()
+                _end(proc, ours)
             raise
+        self._monitor = threading.Thread(target=self._watch, name="lab-workers-monitor", daemon=True)
+        self._monitor.start()
+
+    def _spawn(self) -> tuple[BaseProcess, Connection]:
+        ours, theirs = self._ctx.Pipe()
+        proc = self._ctx.Process(
+            target=_worker_main, args=(theirs, self._settings, self._kind), name="parolab-lab", daemon=True
+        )
+        proc.start()
+        theirs.close()
+        return proc, ours
+
+    @staticmethod
+    def _await_ready(proc: BaseProcess, ours: Connection) -> _Worker:
+        try:
+            if not ours.poll(START_TIMEOUT_S):
+                raise WorkerError(f"lab worker {proc.pid} did not start")
+            _status, worker_port = ours.recv()
+        except (EOFError, OSError) as exc:
+            raise WorkerError(f"lab worker {proc.pid} died while starting: {exc}") from None
+        return _Worker(proc, ours, int(worker_port))
+
+    def _watch(self) -> None:
+        """Wait for a worker process to end; replace it unless the pool is stopping."""
+        while not self._stopping.is_set():
+            sentinels = {w.process.sentinel: i for i, w in enumerate(self.workers)}
+            ended = mp_connection.wait(list(sentinels), timeout=WATCH_S)
+            if self._stopping.is_set():
+                return
+            for sentinel in ended:
+                assert isinstance(sentinel, int)  # a process sentinel is a file descriptor
+                self._restart(sentinels[sentinel])
+
+    def _restart(self, i: int) -> None:
+        old = self.workers[i]
+        while not self._stopping.is_set():
+            proc, ours = self._spawn()
+            try:
+                new = self._await_ready(proc, ours)
+            except WorkerError as exc:
+                print(f"ParoLab: a lab worker could not be restarted ({exc}); retrying", file=sys.stderr)
+                _end(proc, ours)
+                self._stopping.wait(RETRY_S)
+                continue
+            for cb in self.on_restart:
+                try:
+                    cb(new)
+                except WorkerError as exc:  # the new worker died again: the watch sees it
+                    print(f"ParoLab: a restarted lab worker: {exc}", file=sys.stderr)
+            with old.mu:
+                self.workers[i] = new
+            self.front.replace(i, new.port)
+            self.restarts += 1
+            old.conn.close()
+            old.process.join(timeout=1)
+            print(f"ParoLab: lab worker {old.process.pid} ended; restarted as {proc.pid}", file=sys.stderr)
+            return
 
     @property
     def port(self) -> int:
@@ -171,9 +228,11 @@ class LabWorkers:
 
     def call_all(self, cmd: str, arg: Any = None) -> list[Any]:
         """Send ``cmd`` to every worker (in turn) and return their answers in worker order."""
-        return [w.call(cmd, arg) for w in self.workers]
+        return [w.call(cmd, arg) for w in list(self.workers)]
 
     def stop(self) -> None:
+        self._stopping.set()
+        self._monitor.join(timeout=START_TIMEOUT_S)
         self.front.stop()
         for w in self.workers:
             try:
@@ -189,6 +248,15 @@ class LabWorkers:
             w.conn.close()
 
 
+def _end(proc: BaseProcess, conn: Connection) -> None:
+    """Close a worker's pipe and end its process (it stops when its pipe closes)."""
+    conn.close()
+    proc.join(timeout=10)
+    if proc.is_alive():
+        proc.kill()
+        proc.join()
+
+
 class ClassroomFront:
     """The teacher's view of every worker's tabs: the pushed design and the goal are kept
     here and sent to each worker; rosters are merged (row ids ``worker * ROW_STRIDE + id``)."""
@@ -199,6 +267,15 @@ class ClassroomFront:
         self._pushed: Pushed | None = None
         self._goal: Goal | None = None
         self._mu = threading.Lock()  # one teacher action at a time
+        lab.on_restart.append(self._resend)
+
+    def _resend(self, worker: _Worker) -> None:
+        """A restarted worker gets the pushed design and the goal (its tabs open on them)."""
+        with self._mu:
+            if self._pushed is not None:
+                worker.call("show", self._pushed)
+            if self._goal is not None:
+                worker.call("goal", self._goal)
 
     @property
     def pushed(self) -> Pushed | None:

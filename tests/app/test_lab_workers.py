@@ -5,6 +5,8 @@ every worker (and a tab that connects after the push), and the take-back restore
 from __future__ import annotations
 
 import http.server
+import os
+import signal
 import socket
 import threading
 from collections.abc import Iterator
@@ -177,3 +179,39 @@ def test_workers_and_hardware_do_not_mix(tmp_path, capsys):
     assert "use 1 with --hardware" in capsys.readouterr().err
     assert main([*argv, "--lab-workers", "0"]) == 2
     assert "--lab-workers) must be between 1 and 64" in capsys.readouterr().err
+
+
+def test_a_killed_worker_is_restarted_and_serves_new_tabs(pool):
+    """SIGKILL one worker: the pool starts a new process in its slot (the front's count of
+    workers is back to 2, the dead process's tab is not counted), the restarted worker gets
+    the teacher's pushed design, and new tabs on both workers work."""
+    lab, store = pool
+    teacher = ClassroomFront(lab, store)
+    design_id, q_design = _save(store, "5r", -0.02)
+    teacher.push(design_id)
+    doomed = RawTab(lab.port)  # the first tab goes to worker 0 (both have none)
+    tabs: list[RawTab] = []
+    try:
+        assert wait_for(lambda: [len(t) for t in lab.call_all("tabs")] == [1, 0], 60)
+        old = lab.workers[0].process
+        restarts = lab.restarts
+        os.kill(old.pid, signal.SIGKILL)  # type: ignore[arg-type]
+        assert wait_for(lambda: lab.restarts == restarts + 1, 120)
+        assert not old.is_alive()
+        assert len(lab.workers) == 2 and all(w.process.is_alive() for w in lab.workers)
+        assert lab.workers[0].process.pid != old.pid
+        assert wait_for(lambda: lab.front.tabs == [0, 0], 30), lab.front.tabs  # the dead tab is gone
+        tabs = [RawTab(lab.port), RawTab(lab.port)]
+        assert wait_for(lambda: [len(t) for t in lab.call_all("tabs")] == [1, 1], 60)
+        for tab in tabs:  # each opens on the pushed design, the restarted worker's too
+            assert _shows(tab, "5r", q_design)
+        spec = robots.get("5r").joint_specs(robots.get("5r").default_geometry)[0]
+        slider = f"{spec.name} [{spec.unit}]"
+        for tab, dq in zip(tabs, (0.03, -0.05), strict=True):  # and each draws its own moves
+            assert wait_for(lambda tab=tab: slider in tab.widgets, 60)
+            tab.set_gui_value(tab.widgets[slider], float(q_design[0] + dq))
+            assert _shows(tab, "5r", q_design + np.array([dq] + [0.0] * (len(q_design) - 1)))
+    finally:
+        teacher.take_back()
+        for t in [doomed, *tabs]:
+            t.close()
