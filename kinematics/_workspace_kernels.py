@@ -288,6 +288,21 @@ def locate(points, lo, hi, cells):
     return out
 
 
+#: below this many points :func:`locate_serial` is used: a parallel launch costs more than the
+#: loop (each launch wakes every OpenMP thread; on a loaded 2-core machine, ~8 ms a call for one
+#: point, which made the one-sample-at-a-time ``gaussian_growth_reference`` take minutes)
+LOCATE_PARALLEL_MIN = 4096
+
+
+@njit(cache=True)
+def locate_serial(points, lo, hi, cells):
+    """:func:`locate` in one thread (for few points)."""
+    out = np.empty(points.shape[0], dtype=np.int64)
+    for i in range(points.shape[0]):
+        out[i] = _locate_one(points[i], lo, hi, cells)
+    return out
+
+
 @njit(cache=True, inline="always")
 def _add_neighbours(filled, c, cells, offsets) -> None:
     """filled[c'] += 1 for every neighbour c' of cell c inside the grid."""

@@ -152,7 +152,8 @@ class CellGrid:
     def locate(self, points: np.ndarray) -> np.ndarray:
         """Flat cell index ``(N,)`` of points ``(N, d)``; -1 outside B (the max face is in)."""
         pts = np.ascontiguousarray(points, dtype=float)
-        return _kernels.locate(pts, self.lo, self.hi, np.array(self.cells, dtype=np.int64))
+        kernel = _kernels.locate if pts.shape[0] >= _kernels.LOCATE_PARALLEL_MIN else _kernels.locate_serial
+        return kernel(pts, self.lo, self.hi, np.array(self.cells, dtype=np.int64))
 
     def centers(self, flat: np.ndarray) -> np.ndarray:
         """Centres ``(k, d)`` of cells with flat indices ``flat``."""

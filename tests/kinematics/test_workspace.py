@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kinematics import FieldError
+from kinematics import FieldError, _workspace_kernels
 from kinematics import workspace as W
 
 L1, L2 = 1.0, 0.8
@@ -127,6 +127,14 @@ def test_locate_and_centers() -> None:
     c = g.locate(pts)
     np.testing.assert_array_equal(c, [0, 7, 7, -1, -1])
     np.testing.assert_allclose(g.centers(np.array([0, 7])), [[0.5, 0.5, 0.0], [3.5, 1.5, 0.0]])
+    # many points take the parallel kernel, few the serial one: the same cells either way
+    rng = np.random.default_rng(0)
+    many = np.concatenate([rng.uniform([-0.5, -0.5, -1.5], [4.5, 2.5, 1.5], (5000, 3)), pts])
+    big = g.locate(many)
+    assert many.shape[0] >= _workspace_kernels.LOCATE_PARALLEL_MIN > pts.shape[0]
+    np.testing.assert_array_equal(big[-5:], c)
+    np.testing.assert_array_equal(big, np.concatenate([g.locate(many[i : i + 1000]) for i in range(0, 5005, 1000)]))
+    assert 0 < np.sum(big < 0) < big.size
 
 
 def test_boundary_of_a_disc_and_a_cube() -> None:
@@ -179,8 +187,8 @@ def test_monte_carlo_with_impossible_constraint_terminates() -> None:
 # ----------------------------------------------------------------------------- Gaussian growth
 
 
-# the serial reference runs Algorithm 3 one sample at a time (about 60 s on the loaded 2-core
-# CI machine, the slowest test of the suite): more than the default 120 s timeout allows for
+# the serial reference runs Algorithm 3 one sample at a time (~1.6 s CPU; a loaded 2-core
+# machine can stretch its wall time tenfold)
 @pytest.mark.timeout(400)
 def test_gg_batched_reaches_the_same_cells_as_the_serial_algorithm() -> None:
     truth = ground_truth(GRID)
