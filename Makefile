@@ -20,8 +20,12 @@ $(VENV)/.installed: pyproject.toml constraints.txt
 run: $(VENV)/.installed
 	$(PY) -m app $(ARGS)
 
+# the suite on TEST_WORKERS pytest-xdist processes, each test file on one of them (a file's
+# module fixtures -- a lab server, a Dask cluster, a PostgreSQL cluster -- start once)
+TEST_WORKERS ?= 2
+
 test: $(VENV)/.installed
-	$(PY) -m pytest -q $(PYTEST_ARGS)
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS)
 
 bench: $(VENV)/.installed
 	for f in tests/bench/bench_*.py; do $(PY) $$f || exit 1; done

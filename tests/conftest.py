@@ -2,13 +2,19 @@
 failure: CI installs every tool the tests need, so a skip there means a check silently did
 not run. Starlette's TestClient reaches the app as ``Host: testserver``, a name the
 trusted-hosts check refuses unless it is configured (as an operator would configure a lab's
-host name)."""
+host name). Idle OpenMP threads sleep (below)."""
 
 from __future__ import annotations
 
 import os
 
 os.environ.setdefault("PAROLAB_TRUSTED_HOSTS", '["testserver"]')
+# numba's OpenMP layer: idle threads sleep instead of spinning after each parallel loop. With
+# two test processes (pytest-xdist), each with its lab, Dask and Chromium threads, on 2 cores,
+# the spinning threads stole the cores: a parallel kernel launched for 5 points took 3.5 ms
+# (1.1 ms of CPU) a call at load 9, 0.05 ms with PASSIVE. Set before numba starts its pool;
+# child processes (Dask workers, the lab CLI) inherit it.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import pytest
 

@@ -401,12 +401,32 @@ def sweep_client(tmp_path_factory: pytest.TempPathFactory) -> Any:
     return TestClient(app, raise_server_exceptions=False)
 
 
-def test_every_numeric_field_of_every_route_gets_every_extreme(sweep_client: Any) -> None:
+#: the sweep in one test per robot kind ("" = the routes of no robot: designs, ...), each a
+#: few seconds (one test of every route took ~30 s)
+SWEEP_GROUPS = [*sorted(robots.REGISTRY), ""]
+
+
+def _route_group(path: str) -> str:
+    """The robot kind whose route ``path`` is ("" for a route of no robot)."""
+    parts = path.split("/")
+    return parts[4] if path.startswith("/api/v1/robots/") and len(parts) > 4 else ""
+
+
+def test_the_sweep_groups_split_every_route_once() -> None:
+    groups = [_route_group(p) for _, p, _, _ in schema_routes()]
+    assert set(groups) == set(SWEEP_GROUPS)  # no route left out, no group without a route
+    assert _route_group("/api/v1/robots/2rpr-pr/fk") == "2rpr-pr" and _route_group("/api/v1/designs") == ""
+
+
+@pytest.mark.parametrize("group", SWEEP_GROUPS, ids=lambda g: g or "no-robot")
+def test_every_numeric_field_of_every_route_gets_every_extreme(sweep_client: Any, group: str) -> None:
     """No 5xx, and no NaN or infinity in a 2xx body, for each (route, field, value) of the
     sweep plan; nor a numeric failure that escaped the declared ranges (answered 422 by the
-    last-resort handler, and a bug in a range)."""
+    last-resort handler, and a bug in a range). The routes of robot ``group``."""
     sent, failures = 0, []
-    for method, path, body, fields in schema_routes():
+    routes = [r for r in schema_routes() if _route_group(r[1]) == group]
+    assert routes
+    for method, path, body, fields in routes:
         for field, value in sweep_plan(fields):
             content = json.dumps(_with(body, field, value))
             r = sweep_client.request(

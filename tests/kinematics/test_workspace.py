@@ -133,7 +133,8 @@ def test_locate_and_centers() -> None:
     big = g.locate(many)
     assert many.shape[0] >= _workspace_kernels.LOCATE_PARALLEL_MIN > pts.shape[0]
     np.testing.assert_array_equal(big[-5:], c)
-    np.testing.assert_array_equal(big, np.concatenate([g.locate(many[i : i + 1000]) for i in range(0, 5005, 1000)]))
+    pieces = [g.locate(many[i : i + 1000]) for i in range(0, many.shape[0], 1000)]
+    np.testing.assert_array_equal(big, np.concatenate(pieces))
     assert 0 < np.sum(big < 0) < big.size
 
 
