@@ -67,6 +67,9 @@ CACHE_SIZE = 6
 GRID_FK_CHUNKS = 8
 #: a default goal keeps |det J| at least this many clearances (above the largest margin)
 GOAL_MARGIN = 4.0
+#: orientations sampled over a turn, and bisection steps, of a task-plane pick on a slice
+SLICE_PICK_SAMPLES = 720
+SLICE_PICK_BISECTIONS = 44
 #: cusp candidates within this fraction of the joint range from a path are refined
 CUSP_NEAR = 0.05
 
@@ -790,6 +793,78 @@ class PlanningRobot(Robot[G]):
         wm = int(ok[int(np.argmin(np.abs(diff).max(axis=-1)))])
         end, _ = self._endpoint(g, EndpointSpec(pose=x, working_mode=wm), None, "pose")
         return end
+
+    def endpoint_in_slice(
+        self,
+        g: Any,
+        point: np.ndarray,
+        fixed: int,
+        q_ref: np.ndarray,
+        x_ref: np.ndarray,
+        samples: int = SLICE_PICK_SAMPLES,
+    ) -> Endpoint | None:
+        """The configuration that puts the end effector at world ``point`` in the task plane
+        and keeps joint ``fixed`` at ``q_ref[fixed]``: on the planning slice (a 3-joint
+        planar robot plans with one joint fixed). The orientation is the unknown: the pose
+        angle is swept over a turn around the reference pose's, and where the IK's joint
+        ``fixed`` (each working mode, inside the limits) crosses the slice value the crossing
+        is bisected. Of the crossings, the orientation nearest the reference's (then the
+        joints nearest ``q_ref``) wins; its assembly mode is the FK solution at that pose.
+        None when no orientation puts the end effector there on the slice (the slice joint's
+        leg cannot reach: a 3RPR with rho1 fixed keeps B on a circle)."""
+        angular = np.flatnonzero(np.array(self.pose_angular))
+        if tuple(self.ee_dofs[0]) != (True, True, False) or angular.size != 1:
+            raise FieldError("pose", f"{self.kind} has no planar pose with one angle")
+        frame = self.ee_frame(g, np.asarray(x_ref, dtype=float))
+        if frame is None:
+            raise FieldError("pose", f"{self.kind} has no end-effector frame")
+        a = int(angular[0])
+        x0 = self.pose_from_frame(g, np.asarray(point, dtype=float), np.asarray(frame[1], dtype=float))
+        q_ref = np.asarray(q_ref, dtype=float)
+        value = float(q_ref[fixed])
+        periodic = bool(self.unbounded_joints(g)[fixed])
+
+        def gap(delta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            x = np.repeat(x0[None, :], len(delta), axis=0)
+            x[:, a] = x0[a] + delta
+            ik = self.ik(g, x)
+            h = np.real(ik.joints[..., fixed]) - value
+            h = np.angle(np.exp(1j * h)) if periodic else h
+            return h, ik.within_limits, np.real(ik.joints)
+
+        delta = np.linspace(-np.pi, np.pi, samples + 1)
+        h, ok, _ = gap(delta)
+        # a crossing: both samples inside, a sign change, no jump (a wrapped angle)
+        cross = ok[:-1] & ok[1:] & (np.sign(h[:-1]) != np.sign(h[1:])) & (np.abs(h[1:] - h[:-1]) < 1.0)
+        k, w = np.nonzero(cross)
+        if k.size == 0:
+            return None
+        lo, hi, h_lo = delta[k], delta[k + 1], h[k, w]
+        for _ in range(SLICE_PICK_BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            h_mid = gap(mid)[0][np.arange(len(mid)), w]
+            left = np.sign(h_mid) == np.sign(h_lo)
+            lo, h_lo = np.where(left, mid, lo), np.where(left, h_mid, h_lo)
+            hi = np.where(left, hi, mid)
+        d = 0.5 * (lo + hi)
+        h_d, ok_d, q_d = gap(d)
+        rows = np.arange(len(d))
+        good = ok_d[rows, w] & (np.abs(h_d[rows, w]) <= 1e-9 * max(1.0, abs(value)))
+        if not good.any():
+            return None
+        per = self.unbounded_joints(g).astype(bool)
+        diff = q_d[rows, w] - q_ref
+        diff = np.where(per, np.angle(np.exp(1j * diff)), diff)
+        score = np.where(good, np.abs(d) + 1e-6 * np.abs(diff).max(axis=-1), np.inf)
+        best = int(np.argmin(score))
+        x = x0.copy()
+        x[a] = x0[a] + d[best]
+        end, _ = self._endpoint(g, EndpointSpec(pose=x, working_mode=int(w[best])), None, "pose")
+        if end is None:
+            return None
+        q = end.joints.copy()
+        q[fixed] = value  # within 1e-9 of it; the slice search wants it exactly
+        return dataclasses.replace(end, joints=q)
 
     def wrap_joints(self, g: Any, q: np.ndarray) -> np.ndarray:
         """Joints ``(*batch, n)`` with the unbounded revolute ones brought into their one-turn

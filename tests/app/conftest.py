@@ -106,6 +106,18 @@ class LabTab:
         return self.server.sessions[self.client_id]
 
 
+def switch_robot(lab: Any, tab: Any, kind: str) -> Any:
+    """Pick robot ``kind`` in a raw tab's Robot menu (once its first session is built: a
+    change sent earlier is lost) and return the new session when its panels are built."""
+    robot = tab.wait_dropdown("Robot")
+    one = lambda ok: len(lab.sessions) == 1 and all(ok(s) for s in lab.sessions.values())  # noqa: E731
+    assert wait_for(lambda: one(lambda s: s.panels), 60)
+    tab.set_gui_value(robot, kind)
+    assert wait_for(lambda: one(lambda s: s.robot.kind == kind and s.panels), 60)
+    (s,) = lab.sessions.values()
+    return s
+
+
 @pytest.fixture()
 def open_lab(browser) -> Iterator[Callable[..., LabTab]]:
     """``open_lab(kind, viewport=(w, h), server=None, settings=None, services=None)``: a new

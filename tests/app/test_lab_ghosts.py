@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 from _viser_client import RawTab
-from conftest import wait_for
+from conftest import switch_robot, wait_for
 
 from app.lab.draw import label_color, primitive_color
 from robots import Segment
@@ -97,16 +97,7 @@ def test_roles_drawn_equally_thick_share_one_line_node(lab):
 def test_3rpr_joint_space_ball_moves_in_place(lab):
     tab = RawTab(lab.port)
     try:
-        uid = tab.wait_dropdown("Robot")
-        tab.send({"type": "GuiUpdateMessage", "uuid": uid, "updates": {"value": "3rpr"}})
-        assert wait_for(
-            lambda: (
-                len(lab.sessions) == 1
-                and all(x.robot.kind == "3rpr" and x.panels for x in lab.sessions.values())
-            ),
-            60,
-        )
-        (s,) = lab.sessions.values()
+        s = switch_robot(lab, tab, "3rpr")
         (panel,) = [p for p in s.panels if hasattr(p, "_draw_current")]
         ball = panel._current
         slider = s.joint_sliders[0]

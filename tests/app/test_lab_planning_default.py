@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from _viser_client import RawTab
-from conftest import wait_for
+from conftest import switch_robot, wait_for
 
 from robots import EndpointSpec
 
@@ -17,17 +17,7 @@ from robots import EndpointSpec
 def test_the_default_goal_is_joined_to_the_start(lab, kind):
     tab = RawTab(lab.port)
     try:
-        robot = tab.wait_dropdown("Robot")
-        assert wait_for(lambda: len(lab.sessions) == 1 and all(x.panels for x in lab.sessions.values()), 60)
-        tab.set_gui_value(robot, kind)
-        assert wait_for(
-            lambda: (
-                len(lab.sessions) == 1
-                and all(x.robot.kind == kind and x.panels for x in lab.sessions.values())
-            ),
-            60,
-        )
-        (s,) = lab.sessions.values()
+        s = switch_robot(lab, tab, kind)
         panel = next(p for p in s.panels if type(p).__name__ == "PlanningPanel")
         guess = panel.goal.copy()
         assert panel.astar is None  # nothing is planned before the view is shown
@@ -51,5 +41,49 @@ def test_the_default_goal_is_joined_to_the_start(lab, kind):
         to_guess = s.robot.plan(s.g, start, EndpointSpec(joints=guess), fixed=fixed)
         assert to_guess.feasible == (kind == "3rpr")
         assert naive is not None and np.allclose(naive.joints[-1], panel.goal)
+    finally:
+        tab.close()
+
+
+def test_3rrr_task_plane_click_sets_the_goal_on_the_slice(lab):
+    """A click on the task plane (the viser click message a browser sends) moves the goal to
+    the clicked point on the slice: the fixed joint keeps the start's value, the platform
+    turns instead; a point out of reach leaves the goal where it was."""
+    tab = RawTab(lab.port)
+    try:
+        s = switch_robot(lab, tab, "3rrr")
+        panel = next(p for p in s.panels if type(p).__name__ == "PlanningPanel")
+        tab.set_gui_value(tab.wait_dropdown("View"), s.boards["planning"].title)
+        assert wait_for(lambda: panel.astar is not None, 120) and panel.worker.wait_idle(120)
+        assert panel.click_sets.value == "goal" and panel._task_plane is not None
+        x0 = panel._pose("start")
+        point = np.array([x0[0] + 0.02, x0[1] - 0.01])
+
+        def click(p: np.ndarray) -> None:
+            tab.send(
+                {
+                    "type": "SceneNodeClickMessage",
+                    "name": "/planning/task_plane",
+                    "instance_index": None,
+                    "ray_origin": (float(p[0]), float(p[1]), 1.0),
+                    "ray_direction": (0.0, 0.0, -1.0),
+                    "screen_pos": (0.5, 0.5),
+                    "modifier": None,
+                    "owner": str(s.client.client_id),  # the tab's own scene holds the plane
+                }
+            )
+
+        old = panel.astar
+        click(point)
+        assert wait_for(lambda: panel.astar is not old, 60) and panel.worker.wait_idle(120)
+        f = panel.fixed
+        assert panel.goal[f] == panel.start[f]
+        goal = panel.astar.goal
+        assert np.allclose(goal.pose[:2], point, atol=1e-9) and np.allclose(goal.joints, panel.goal)
+        assert abs(goal.pose[2] - x0[2]) > 1e-3  # turned to stay on the slice
+        before = panel.goal.copy()
+        click(np.array([x0[0] + 5.0, x0[1] + 5.0]))
+        assert wait_for(lambda: "no orientation puts the goal there" in s.status_md.content, 30)
+        assert np.array_equal(panel.goal, before)
     finally:
         tab.close()

@@ -299,3 +299,40 @@ def test_5r_task_plane_pick_is_the_ik_nearest_the_reference():
     assert r.endpoint_at_point(g, np.array([50.0, 50.0, 0.0]), q_ref, x_ref) is None  # out of reach
     with pytest.raises(FieldError, match="task plane"):
         robots.get("delta").task_plane_point(robots.get("delta").default_geometry, origin, d, np.zeros(3))
+
+
+@pytest.mark.parametrize(("kind", "fixed", "offset"), [("3rrr", 0, (0.02, -0.01)), ("3rpr", 1, (0.1, -0.1))])
+def test_slice_task_plane_pick_keeps_the_fixed_joint(kind, fixed, offset):
+    r = robots.get(kind)
+    g = r.default_geometry
+    q_ref = r.home(g)
+    fk = r.fk(g, q_ref)
+    x_ref = np.real(fk.pose[np.flatnonzero(fk.real)[0]])
+    point = np.array([x_ref[0] + offset[0], x_ref[1] + offset[1], 0.0])
+    end = r.endpoint_in_slice(g, point, fixed, q_ref, x_ref)
+    # on the slice, at the clicked point, turned (the reference orientation is off the slice)
+    assert end.joints[fixed] == q_ref[fixed]
+    assert np.allclose(end.pose[:2], point[:2], atol=1e-9)
+    assert abs(end.pose[2] - x_ref[2]) > 1e-3
+    fk_end = r.fk(g, end.joints)
+    assert np.allclose(np.real(fk_end.pose[end.solution]), end.pose, atol=1e-8)
+    # the IK at the reference orientation would leave the slice
+    off = r.endpoint_at_point(g, point, q_ref, x_ref)
+    assert abs(off.joints[fixed] - q_ref[fixed]) > 1e-3
+    # the least turn: no orientation nearer the reference's keeps the joint (a dense sweep)
+    turn = abs(end.pose[2] - x_ref[2])
+    phis = x_ref[2] + np.linspace(-turn, turn, 2001)[1:-1]
+    x = np.repeat(end.pose[None, :], len(phis), axis=0)
+    x[:, 2] = phis
+    ik = r.ik(g, x)
+    h = np.real(ik.joints[..., fixed]) - q_ref[fixed]
+    h = np.angle(np.exp(1j * h)) if r.unbounded_joints(g)[fixed] else h
+    ok = ik.within_limits[:-1] & ik.within_limits[1:]
+    assert not np.any(ok & (np.sign(h[:-1]) != np.sign(h[1:])) & (np.abs(np.diff(h, axis=0)) < 1.0))
+    # a point no orientation reaches on the slice
+    assert r.endpoint_in_slice(g, np.array([50.0, 50.0, 0.0]), fixed, q_ref, x_ref) is None
+    # a slice plan to the picked goal is accepted (the fixed joint is shared exactly)
+    name = r.joint_names[fixed]
+    s = EndpointSpec(joints=q_ref, assembly_mode=int(np.flatnonzero(fk.real)[0]))
+    res = r.plan(g, s, EndpointSpec(joints=end.joints, assembly_mode=end.solution), fixed=name)
+    assert res.fixed == name

@@ -6,9 +6,10 @@ fixed at the start's value) with the region where the robot cannot be assembled,
 parallel singularities, and the two planned paths: the naive straight line (green where the
 robot can follow it, red where it is broken) and the A* path (blue). The same paths are drawn
 in the task space over the robot (the end effector's trace). Click the board, or drag the
-start and goal points, to move them; on a 2-joint robot the goal can also be dragged in the
-task plane. Play animates the robot along either path: on the naive one it breaks (red)
-where it cannot be assembled. Robots with cusps offer the nonsingular mode change: the goal
+start and goal points, to move them; both can also be clicked or dragged in the task plane
+(the IK; on a slice, the orientation that keeps the slice's joint value). Play animates the
+robot along either path: on the naive one it breaks (red) where it cannot be assembled.
+Robots with cusps offer the nonsingular mode change: the goal
 is another assembly mode at the start's joints, the path winds around the cusp (marked).
 No maths here: every path and map comes from ``session.robot``.
 """
@@ -127,7 +128,7 @@ class PlanningPanel:
         self._handles: dict[str, viser.TransformControlsHandle] = {}
         self._task_plane: viser.BoxHandle | None = None
         self._traces: dict[str, viser.LineSegmentsHandle] = {}
-        if n == 2 and tuple(robot.ee_dofs[0]) == (True, True, False):
+        if tuple(robot.ee_dofs[0]) == (True, True, False):
             self._add_task_picking()
         # plans while its board is shown (a tab that never opens the Planning view plans nothing)
         self.worker: Worker = Worker(self._plan, lambda e: session.notify(f"Planning: {e}"), board=self.board)
@@ -297,13 +298,33 @@ class PlanningPanel:
             self._task_moved(which, point)
 
     def _task_moved(self, which: str, point: np.ndarray) -> None:
-        q_ref = self.start if which == "start" else self.goal
-        end = self.robot.endpoint_at_point(self.s.g, point, q_ref, self._pose(which))
+        """Move the start or the goal to the task-plane ``point`` by IK. On a slice (a
+        3-joint robot) the endpoint keeps the slice's joint value and turns the platform as
+        little as it must (:meth:`PlanningRobot.endpoint_in_slice`); where no orientation
+        does, the start keeps its orientation and the slice moves to its new value (as with
+        "Start = current robot"), and the goal is refused with the reason."""
+        g, fixed = self.s.g, self.fixed
+        q_ref = (self.start if which == "start" else self.goal).copy()
+        end = None
+        if fixed is not None:
+            q_ref[fixed] = self.start[fixed]
+            end = self.robot.endpoint_in_slice(g, point, fixed, q_ref, self._pose(which))
+            if end is None and which == "goal":
+                name = self.robot.joint_names[fixed]
+                self.s.status(
+                    f"no orientation puts the goal there with {name} = {self.start[fixed]:.3g} "
+                    "(the slice): try another fixed joint"
+                )
+                return
+        if end is None:
+            end = self.robot.endpoint_at_point(g, point, q_ref, self._pose(which))
         if end is None:
             self.s.status(f"{which} outside the workspace")
             return
         if which == "start":
             self.start, self.start_mode = end.joints, end.solution
+            if fixed is not None:
+                self.goal[fixed] = self.start[fixed]  # the slice follows the start
         else:
             self.goal, self.goal_mode = end.joints, end.solution
             self._join_goal = False
