@@ -12,6 +12,7 @@ of a 6-3 design), and a leg whose joint centre lies inside the disc it is attach
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,7 +48,24 @@ def checked_pairs(
     a: np.ndarray, b: np.ndarray, model: CollisionModel = CollisionModel()
 ) -> list[tuple[int, int]]:
     """The link pairs (i < k, link numbers as in :data:`LINKS`) that are checked for design
-    ``a, b (6, 3)``."""
+    ``a, b (6, 3)`` (kept per design: a slider move checks the same design's pairs again)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    key = (a.tobytes(), b.tobytes(), model)
+    pairs = _CHECKED.get(key)
+    if pairs is None:
+        pairs = _checked_pairs(a, b, model)
+        if len(_CHECKED) >= _CHECKED_MAX:  # a class's designs: drop the oldest
+            _CHECKED.pop(next(iter(_CHECKED)), None)
+        _CHECKED[key] = pairs
+    return list(pairs)
+
+
+#: checked pairs per design (a, b, model); at most :data:`_CHECKED_MAX` designs
+_CHECKED: dict[tuple[bytes, bytes, CollisionModel], list[tuple[int, int]]] = {}
+_CHECKED_MAX = 256
+
+
+def _checked_pairs(a: np.ndarray, b: np.ndarray, model: CollisionModel) -> list[tuple[int, int]]:
     pairs = []
     for i in range(8):
         for k in range(i + 1, 8):
@@ -68,10 +86,18 @@ def checked_pairs(
 def _frame_z_to(direction: np.ndarray) -> np.ndarray:
     """A rotation matrix whose z axis is the unit vector ``direction``."""
     z = direction / np.linalg.norm(direction)
-    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(helper, z)
+    helper = (1.0, 0.0, 0.0) if abs(z[0]) < 0.9 else (0.0, 1.0, 0.0)
+    x = _cross(helper, z)
     x /= np.linalg.norm(x)
-    return np.stack([x, np.cross(z, x), z], axis=-1)
+    return np.stack([x, _cross(z, x), z], axis=-1)
+
+
+def _cross(u: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray) -> np.ndarray:
+    """``np.cross`` of two 3-vectors, term for term the same products (``np.cross`` spends
+    ~20 us of argument handling on each pair: a third of the collision check of a pose)."""
+    u0, u1, u2 = float(u[0]), float(u[1]), float(u[2])
+    v0, v1, v2 = float(v[0]), float(v[1]), float(v[2])
+    return np.array([u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0])
 
 
 def link_shapes(

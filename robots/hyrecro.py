@@ -142,6 +142,39 @@ def check_transform(value: Any, field: str) -> np.ndarray:
 # ----------------------------------------------------------------------------- robot
 
 
+#: Results for single postures, kept for the last :data:`_MEMO_MAX` keys: a slider move
+#: asks for the same posture's chain FK (5.13)-(5.19) in ``fk``, ``scene``, ``world_feet``,
+#: ``module_states`` and both collision checks (six evaluations, half of a HyReCRo tab's
+#: slider move), and for its cuboids twice. Values are read-only.
+_MEMO: dict[tuple[Any, ...], Any] = {}
+_MEMO_MAX = 256
+
+
+def _remember(key: tuple[Any, ...], value: Any) -> Any:
+    if len(_MEMO) >= _MEMO_MAX:  # the oldest goes (insertion order)
+        try:
+            _MEMO.pop(next(iter(_MEMO)), None)
+        except (StopIteration, RuntimeError):  # emptied or changed by another thread
+            pass
+    _MEMO[key] = value
+    return value
+
+
+def _forward(g: K.Geometry, q: np.ndarray) -> K.Forward:
+    """:func:`K.forward`, remembered for one posture ``q (10,)`` (batches are not)."""
+    q = np.asarray(q, dtype=float)
+    if q.ndim != 1:
+        return K.forward(g, q)
+    key = ("forward", tuple(map(float, g)), q.tobytes())
+    f = _MEMO.get(key)
+    if f is None:
+        f = K.forward(g, q)
+        for a in (f.T_B_A, f.intermediate, f.real):
+            a.setflags(write=False)
+        _remember(key, f)
+    return f
+
+
 class HyReCRo(Robot[HyReCRoGeometry]):
     kind = "hyrecro"
     name = "HyReCRo biped climbing robot"
@@ -231,7 +264,7 @@ class HyReCRo(Robot[HyReCRoGeometry]):
 
     def fk(self, g: HyReCRoGeometry, q: np.ndarray) -> FKSolutions:
         """The single physical solution (H+ in all four modules, 5.2.2): 1 of the 256."""
-        f = K.forward(g.g, q)
+        f = _forward(g.g, q)
         pose = f.T_B_A.reshape(*f.T_B_A.shape[:-2], 16)[..., None, :].astype(complex)
         return FKSolutions(
             pose=pose,
@@ -468,9 +501,18 @@ class HyReCRo(Robot[HyReCRoGeometry]):
 
     def frames(self, g: HyReCRoGeometry, q: np.ndarray) -> dict[str, np.ndarray]:
         """Frames of one real posture in the frame of foot A (see :func:`K.leg_frames`)."""
-        f = K.forward(g.g, q)
-        fr = K.leg_frames(g.g, np.real(f.intermediate), np.real(q[8:]))
-        return {k: np.real(v) for k, v in fr.items()}
+        q = np.asarray(q, dtype=float)
+        key = ("frames", tuple(map(float, g.g)), q.tobytes()) if q.ndim == 1 else None
+        out = _MEMO.get(key) if key is not None else None
+        if out is None:
+            f = _forward(g.g, q)
+            fr = K.leg_frames(g.g, np.real(f.intermediate), np.real(q[8:]))
+            out = {k: np.real(v) for k, v in fr.items()}
+            if key is not None:
+                for v in out.values():
+                    v.setflags(write=False)
+                _remember(key, out)
+        return dict(out)
 
     def scene(self, g: HyReCRoGeometry, q: np.ndarray, x: np.ndarray) -> list[Primitive]:
         """Feet, core links, the eight actuators, module-2 platforms and hip in frame A.
@@ -536,10 +578,7 @@ class HyReCRo(Robot[HyReCRoGeometry]):
 
     def collision_boxes(self, g: HyReCRoGeometry, q: np.ndarray) -> list[Box]:
         """The collision cuboids of posture ``q`` in frame A, as scene boxes."""
-        from kinematics.hyrecro import collision as C
-
-        f = K.forward(g.g, q)
-        cub = C.robot_cuboids(g.g, self.frames(g, q), np.real(f.intermediate))
+        cub = self._cuboids(g, q)
         return [
             Box(f"collision_{c.name}", vec3(c.T[:3, 3]), vec3(c.size), tuple(_wxyz(c.T[:3, :3])), role="link")
             for c in cub
@@ -547,26 +586,37 @@ class HyReCRo(Robot[HyReCRoGeometry]):
 
     # -- data for the lab (no maths there) ----------------------------------------------
 
+    def _cuboids(self, g: HyReCRoGeometry, q: np.ndarray) -> list[Any]:
+        """The collision cuboids (7.4.1) of one posture in frame A, kept with its chain FK
+        (the self and the structure checks of a slider move share them)."""
+        from kinematics.hyrecro import collision as C
+
+        q = np.asarray(q, dtype=float)
+        key = ("cuboids", tuple(map(float, g.g)), q.tobytes())
+        cub = _MEMO.get(key)
+        if cub is None:
+            f = _forward(g.g, q)
+            cub = _remember(key, tuple(C.robot_cuboids(g.g, self.frames(g, q), np.real(f.intermediate))))
+        return list(cub)
+
     def self_collisions(self, g: HyReCRoGeometry, q: np.ndarray) -> list[tuple[str, str]]:
         from kinematics.hyrecro import collision as C
 
-        f = K.forward(g.g, q)
-        return C.self_collisions(C.robot_cuboids(g.g, self.frames(g, q), np.real(f.intermediate)))
+        return C.self_collisions(self._cuboids(g, q))
 
     def structure_collisions(
         self, g: HyReCRoGeometry, q: np.ndarray, s: Structure, T_world_A: np.ndarray
     ) -> list[tuple[str, str]]:
         from kinematics.hyrecro import collision as C
 
-        f = K.forward(g.g, q)
-        cub = C.transformed(T_world_A, C.robot_cuboids(g.g, self.frames(g, q), np.real(f.intermediate)))
+        cub = C.transformed(T_world_A, self._cuboids(g, q))
         return C.structure_collisions(cub, beam_cuboids(s))
 
     def world_feet(
         self, g: HyReCRoGeometry, q: np.ndarray, fixed: str, T_world_fixed: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """(T_world_A, T_world_B) with foot ``fixed`` ("A"/"B") held at ``T_world_fixed``."""
-        T = np.real(K.forward(g.g, q).T_B_A)
+        T = np.real(_forward(g.g, q).T_B_A)
         if fixed == "A":
             return T_world_fixed.copy(), T_world_fixed @ T
         if fixed == "B":
@@ -637,7 +687,7 @@ class HyReCRo(Robot[HyReCRoGeometry]):
 
     def module_states(self, g: HyReCRoGeometry, q: np.ndarray) -> np.ndarray:
         """(phi_ij, y_ij) of modules 1A, 2A, 1B, 2B at joints ``q``: ``(4, 2)``."""
-        it = np.real(K.forward(g.g, q).intermediate)
+        it = np.real(_forward(g.g, q).intermediate)
         return it[:8].reshape(4, 2)
 
     @staticmethod

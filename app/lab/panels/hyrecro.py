@@ -411,16 +411,23 @@ class HyReCRoPanel:
             s.T_world_robot = self.T_world_A
             T_fix = self.T_world_A if self.fixed == "A" else self.T_world_B
             d = 2.6 * s.g.p
-            s.client.scene.add_box(
-                "/panels/hyrecro/fixed_foot",
-                color=FIXED_COLOR,
-                dimensions=(d, 0.3 * s.g.p, 2.1 * s.g.p),
-                position=tuple(T_fix[:3, :3] @ np.array([0.0, 0.15 * s.g.p, 0.0]) + T_fix[:3, 3]),
-                wxyz=tuple(matrix_to_wxyz(T_fix[:3, :3])),
-                opacity=0.8,
-                cast_shadow=False,
-                receive_shadow=False,
+            foot = (
+                (d, 0.3 * s.g.p, 2.1 * s.g.p),
+                tuple(T_fix[:3, :3] @ np.array([0.0, 0.15 * s.g.p, 0.0]) + T_fix[:3, 3]),
+                tuple(matrix_to_wxyz(T_fix[:3, :3])),
             )
+            if foot != getattr(self, "_fixed_foot", None):  # the held foot moved (a step, a design)
+                self._fixed_foot = foot
+                s.client.scene.add_box(
+                    "/panels/hyrecro/fixed_foot",
+                    color=FIXED_COLOR,
+                    dimensions=foot[0],
+                    position=foot[1],
+                    wxyz=foot[2],
+                    opacity=0.8,
+                    cast_shadow=False,
+                    receive_shadow=False,
+                )
             self._draw_collision_boxes()
             for k, (phi, y) in enumerate(self.robot.module_states(s.g, s.q)):
                 self.ws_board.marker(f"m{k}", [phi, y], label_color(k), radius=0.02)

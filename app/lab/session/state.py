@@ -65,6 +65,13 @@ class Timing:
 #: angles modulo 2 pi): both are Newton-polished roots, so the same root agrees to ~1e-12.
 TRACK_AGREE = 1e-8
 
+#: The background complete FK of a tracked move starts at most this often (seconds apart):
+#: while a slider is dragged (5 moves per second in a class) the moves in between are
+#: drawn from the tracked mode alone and one refresh follows the last of them. The Stewart
+#: FK (a 40-path homotopy, ~15 ms) refreshed after every move was half the CPU of a
+#: Stewart tab's slider move (``bench_classroom.py --per-robot``).
+REFRESH_INTERVAL_S = 0.5
+
 
 @dataclasses.dataclass(frozen=True)
 class TrackRecord:
@@ -307,7 +314,9 @@ class SessionState:
         if self._refresher is None:
             from app.lab.panels.blocks import Worker
 
-            self._refresher = Worker(self._refresh_solutions, lambda e: self.notify(f"FK: {e}"))
+            self._refresher = Worker(
+                self._refresh_solutions, lambda e: self.notify(f"FK: {e}"), min_interval_s=REFRESH_INTERVAL_S
+            )
         self._refresher.request()
 
     def _refresh_solutions(self) -> None:
