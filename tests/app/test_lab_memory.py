@@ -50,3 +50,23 @@ def test_handles_of_one_props_class_share_their_type_hints(lab):
     finally:
         a.remove()
         b.remove()
+
+
+def test_a_class_leaving_is_collected_once_after_its_last_tab(lab):
+    """The sessions of closed tabs are freed by the server's one collection after the last
+    close (automatic collection is off here: only the server's own can free the cycles)."""
+    tabs = [RawTab(lab.port) for _ in range(3)]
+    assert wait_for(lambda: len(lab.sessions) == 3 and all(s.panels for s in lab.sessions.values()), 60)
+    refs = [weakref.ref(s) for s in lab.sessions.values()]
+    runs = lab._reclaim.runs
+    gc.collect()
+    gc.disable()
+    try:
+        for t in tabs:
+            t.close()
+        assert wait_for(lambda: not lab.sessions, 30)
+        assert wait_for(lambda: lab._reclaim.runs > runs, 10)
+        assert lab._reclaim.runs == runs + 1  # three closes, one collection
+        assert all(r() is None for r in refs), "a closed session outlived the collection"
+    finally:
+        gc.enable()
