@@ -19,6 +19,13 @@ functions by own time to FILE (and the pstats data to FILE.prof). ``--per-robot 
 first runs N clients of each robot alone and prints the server CPU per slider move (CPU
 seconds of the slider phase / moves sent: independent of the load while no move is
 coalesced). ``--lab-workers N`` serves the tabs from N worker processes behind the one port.
+
+The clients share the machine with the server, so their own CPU is printed too (the bench
+process's CPU time over the slider phase). To keep it small, a tab that has found its slider
+and pose numbers decompresses each frame but decodes (msgpack) only the frames that contain
+one of its pose numbers' uuids or a localStorage read (which it answers): a frame without a
+pose number cannot reflect a value, so the round trip (send -> first frame whose pose numbers
+reflect the value) is the same, and every frame still counts in the bytes and frames received.
 """
 
 from __future__ import annotations
@@ -47,6 +54,7 @@ import msgspec  # noqa: E402
 import numpy as np  # noqa: E402
 import psutil  # noqa: E402
 import viser  # noqa: E402
+import zstandard  # noqa: E402
 from _viser_client import CAMERA, decode_batch  # noqa: E402
 from websockets.asyncio.client import connect  # noqa: E402
 from websockets.exceptions import ConnectionClosed  # noqa: E402
@@ -199,6 +207,8 @@ class Tab:
         self.any_slider = False  #: the first tab's GUI has arrived
         self.pose_uuid: dict[str, str] = {}  # pose name -> uuid of its number box
         self.pose_val: dict[str, float] = {}
+        self._needle_cache: list[bytes] | None = None
+        self._zstd = zstandard.ZstdDecompressor()
         self.changed = asyncio.Event()
         self.sent: list[tuple[int, float]] = []  # (sweep index, send time)
         self.answered = 0  # sends before this index have their round trip
@@ -242,6 +252,7 @@ class Tab:
         t0 = time.monotonic()
         if self.c.plan.kind != self.default_kind:
             self.slider, self.pose_uuid, self.pose_val = None, {}, {}
+            self._needle_cache = None
             await self._send_gui(self.dropdown, self.c.plan.kind)
             if not await self._wait(ready, 180):
                 self.c.error = "robot switch timed out"
@@ -280,6 +291,8 @@ class Tab:
                 self.c.bytes_in += len(data)
                 self.c.frames_in += 1
                 posed = False
+                if self._needles and not self._relevant(data):
+                    continue  # no pose number and no localStorage read: nothing to decode
                 for m in decode_batch(data):
                     posed |= self._handle(m)
                 if posed and len(self.pose_val) == len(self.names):
@@ -287,6 +300,24 @@ class Tab:
                 self.changed.set()
         except ConnectionClosed:
             pass
+
+    @property
+    def _needles(self) -> list[bytes]:
+        """Once the tab has its slider and pose numbers: the byte strings a frame must contain
+        to matter (a pose number's uuid, or a localStorage read to answer)."""
+        if self.slider is None or len(self.pose_uuid) != len(self.names):
+            return []
+        if self._needle_cache is None:
+            self._needle_cache = [u.encode() for u in self.pose_uuid.values()] + [
+                b"LocalStorageGetItemRequest"
+            ]
+        return self._needle_cache
+
+    def _relevant(self, data: bytes) -> bool:
+        inner_len = int.from_bytes(data[0:8], "little")
+        n = int.from_bytes(data[8:16], "little")
+        inner = self._zstd.decompress(data[16 : 16 + n], max_output_size=inner_len)
+        return any(needle in inner for needle in self._needles)
 
     @property
     def default_kind(self) -> str:
@@ -454,11 +485,13 @@ def level(
         cpu0, t0 = tree_cpu(ps), time.monotonic()
         peak = [rss0]
         phase_cpu: list[float] = []
+        client_cpu: list[tuple[float, float]] = []  #: this process (the clients): CPU, wall
 
         def at_phase() -> None:
             if not phase_cpu:
                 mark(proc)
             phase_cpu.append(tree_cpu(ps))
+            client_cpu.append((time.process_time(), time.monotonic()))
 
         async def sample() -> None:
             while True:
@@ -486,6 +519,11 @@ def level(
     cpu_ms_per_move = (
         1e3 * (phase_cpu[-1] - phase_cpu[0]) / moves if len(phase_cpu) == 2 and moves else float("nan")
     )
+    client_load = (
+        100 * (client_cpu[1][0] - client_cpu[0][0]) / max(client_cpu[1][1] - client_cpu[0][1], 1e-9)
+        if len(client_cpu) == 2
+        else float("nan")
+    )
     errors = [c.error for c in clients if c.error]
     all_rtt = [1e3 * r for c in clients for r in c.rtts]
     per_p95 = [1e3 * pct(c.rtts, 95) for c in clients if c.rtts]
@@ -510,6 +548,8 @@ def level(
         "switch_max": max(switches, default=float("nan")),
         "kb_per_frame": statistics.median(kb) if kb else float("nan"),
         "cpu_ms_per_move": cpu_ms_per_move,
+        "client_cpu": client_load,
+        "load": os.getloadavg()[0],
     }
     print(
         f"\n{n} clients ({', '.join(f'{k} {kinds.count(k)}' for k in dict.fromkeys(kinds))}), "
@@ -523,6 +563,7 @@ def level(
         print(f"    {k:8s} p50 {pct(v, 50):6.0f}  p95 {pct(v, 95):6.0f}  p99 {pct(v, 99):6.0f} ms")
     print(f"  per-client p95: worst {row['worst_client_p95']:.0f} ms, median {med_p95:.0f} ms")
     print(f"  server CPU per slider move: {cpu_ms_per_move:.1f} ms (slider phase only, {moves} moves sent)")
+    print(f"  the {n} bench clients (one process): {client_load:.0f} % of a core in the slider phase")
     print(f"  robot switch: at most {row['switch_max']:.1f} s;  frames: median {row['kb_per_frame']:.1f} kB")
     print(
         f"  server CPU {row['cpu']:.0f} %  RSS start {row['rss0']:.0f} MB, peak {row['rss_peak']:.0f} MB, "
@@ -575,13 +616,17 @@ def main() -> None:
         for k, r in alone.items():
             print(f"| {k} | {r['cpu_ms_per_move']:.1f} ms | {r['p50']:.0f} ms | {r['p95']:.0f} ms |")
     rows = [level(n, args, plans) for n in args.levels]
-    print("\n| clients | p50 | p95 | p99 | worst/median client p95 | CPU | MB/session | RSS end/start |")
-    print("|---|---|---|---|---|---|---|---|")
+    print(
+        "\n| clients | p50 | p95 | p99 | worst/median client p95 | server CPU | server CPU per move "
+        "| client CPU | MB/session | RSS end/start | load |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(
             f"| {r['clients']} | {r['p50']:.0f} ms | {r['p95']:.0f} ms | {r['p99']:.0f} ms | "
             f"{r['worst_client_p95']:.0f}/{r['median_client_p95']:.0f} ms | {r['cpu']:.0f} % | "
-            f"{r['mb_per_session']:.1f} | {r['rss_end']:.0f}/{r['rss0']:.0f} MB |"
+            f"{r['cpu_ms_per_move']:.1f} ms | {r['client_cpu']:.0f} % | "
+            f"{r['mb_per_session']:.1f} | {r['rss_end']:.0f}/{r['rss0']:.0f} MB | {r['load']:.1f} |"
         )
     for r in rows:
         print(f"{r['clients']} clients: {verdict(r)}")
