@@ -65,6 +65,13 @@ class Timing:
 #: angles modulo 2 pi): both are Newton-polished roots, so the same root agrees to ~1e-12.
 TRACK_AGREE = 1e-8
 
+#: The background complete FK of a tracked move starts at most this often (seconds apart):
+#: while a slider is dragged (5 moves per second in a class) the moves in between are
+#: drawn from the tracked mode alone and one refresh follows the last of them. The Stewart
+#: FK (a 40-path homotopy, ~15 ms) refreshed after every move was half the CPU of a
+#: Stewart tab's slider move (``bench_classroom.py --per-robot``).
+REFRESH_INTERVAL_S = 0.5
+
 
 @dataclasses.dataclass(frozen=True)
 class TrackRecord:
@@ -149,7 +156,14 @@ class SessionState:
         def set_pose(self, x: np.ndarray, *, working_mode: int | None = None) -> None: ...
         def set_geometry(self, values: dict[str, Any] | Any, *, notify: bool = True) -> bool: ...
         def notify(self, message: str) -> None: ...
-        def add_worker(self, job: Callable[[], None], on_error: Callable[[Exception], None]) -> Worker: ...
+        def add_worker(
+            self,
+            job: Callable[[], None],
+            on_error: Callable[[Exception], None],
+            *,
+            board: Board | None = None,
+            min_interval_s: float = 0.0,
+        ) -> Worker: ...
         def status(self, text: str) -> None: ...
         def viewport(self) -> layout.Viewport: ...
         def _apply_view(self) -> None: ...
@@ -307,7 +321,9 @@ class SessionState:
     def _request_refresh(self) -> None:
         """Ask the tab's refresh worker (created on first use) for the complete FK."""
         if self._refresher is None:
-            self._refresher = self.add_worker(self._refresh_solutions, lambda e: self.notify(f"FK: {e}"))
+            self._refresher = self.add_worker(
+                self._refresh_solutions, lambda e: self.notify(f"FK: {e}"), min_interval_s=REFRESH_INTERVAL_S
+            )
         self._refresher.request()
 
     def _refresh_solutions(self) -> None:
