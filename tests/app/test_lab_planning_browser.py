@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from conftest import board_world, choose, choose_view, click_world, wait_for
 
+from app.lab.panels import planning
 from app.lab.panels.planning import BROKEN, CUSP_COLOR
 
 pytestmark = pytest.mark.browser
@@ -29,8 +30,26 @@ def _idle(panel) -> bool:
     return panel.worker.wait_idle(120)
 
 
-@pytest.mark.timeout(300)  # two playbacks of 8 s each on a loaded 2-core machine
-def test_5r_naive_breaks_astar_plays_through(open_lab):
+def _spy_frames(s) -> tuple[list[bool], list[bool]]:
+    """Per frame the session is asked to draw from now on (every frame of a playback, none
+    missed between two polls; the player sets the joints, then the highlight, then resets
+    the highlight once at the end): whether it is drawn broken (red), and whether the
+    session's own FK has the selected solution real."""
+    broken: list[bool] = []
+    assembled: list[bool] = []
+    draw = s.set_highlight
+
+    def spy(names: set[str]) -> None:
+        broken.append(bool(names))
+        assembled.append(bool(s.fk.real[s.order[s.selected]]))
+        draw(names)
+
+    s.set_highlight = spy
+    return broken, assembled
+
+
+@pytest.mark.timeout(300)  # two playbacks on a loaded 2-core machine
+def test_5r_naive_breaks_astar_plays_through(open_lab, monkeypatch):
     tab = open_lab("5r", viewport=(1400, 900))
     page, s = tab.page, tab.s
     panel = _panel(s)
@@ -61,31 +80,32 @@ def test_5r_naive_breaks_astar_plays_through(open_lab):
     if SHOTS:
         page.screenshot(path=os.path.join(SHOTS, "5r-planning-desktop.png"))
     # Play the naive path: the robot is drawn broken (all red) while it cannot be assembled
-    seen = {"broken": False}
+    frames, assembled = _spy_frames(s)
     page.get_by_role("button", name="Play naive path").click()
 
     def broken_seen() -> bool:
-        if s.highlight:
-            seen["broken"] = True
-            if SHOTS and not os.path.exists(os.path.join(SHOTS, "5r-planning-broken.png")):
-                page.screenshot(path=os.path.join(SHOTS, "5r-planning-broken.png"))
-        return seen["broken"]
+        if SHOTS and s.highlight and not os.path.exists(os.path.join(SHOTS, "5r-planning-broken.png")):
+            page.screenshot(path=os.path.join(SHOTS, "5r-planning-broken.png"))
+        return any(frames)
 
     assert wait_for(broken_seen, 60, 0.02)
     assert wait_for(lambda: not panel._player.is_alive(), 60)
-    assert not s.highlight
-    # Play the A* path: never broken, and it ends at the goal in the start's mode
+    assert not s.highlight and not all(frames[:-1])  # broken only part of the way
+    # Play the A* path (in 2 s, not the student's 8: every frame shown is checked, and the
+    # path's own clearance is asserted above): never broken, ends at the goal in the start's mode
+    monkeypatch.setattr(planning, "PLAY_SECONDS", 2.0)
+    frames.clear()
+    assembled.clear()
     page.get_by_role("button", name="Play A* path").click()
-    assert wait_for(lambda: panel._player is not None and panel._player.is_alive(), 10)
-    while panel._player.is_alive():
-        assert not s.highlight
-        assert s.fk.real[s.order[s.selected]]
+    assert wait_for(lambda: bool(frames) and not panel._player.is_alive(), 60)
+    assert len(frames) > 10 and not any(frames)
+    assert all(assembled)
     assert np.allclose(s.q, s.robot.wrap_joints(s.g, panel.goal), atol=1e-6)
     assert np.allclose(np.real(s.x), astar.goal.pose, atol=1e-6)
 
 
 @pytest.mark.timeout(300)  # two cold 128^2 lattices of the 3RRR sextic and its cusps
-def test_3rrr_nonsingular_mode_change_around_a_cusp(open_lab):
+def test_3rrr_nonsingular_mode_change_around_a_cusp(open_lab, monkeypatch):
     tab = open_lab("3rrr", viewport=(1400, 900))
     page, s = tab.page, tab.s
     panel = _panel(s)
@@ -111,9 +131,11 @@ def test_3rrr_nonsingular_mode_change_around_a_cusp(open_lab):
     if SHOTS:
         page.screenshot(path=os.path.join(SHOTS, "3rrr-planning-mode-change.png"))
     start_pose = np.real(s.x).copy()
+    monkeypatch.setattr(planning, "PLAY_SECONDS", 2.0)  # the end state is what is checked
+    frames, _ = _spy_frames(s)
     page.get_by_role("button", name="Play A* path").click()
-    assert wait_for(lambda: panel._player is not None and panel._player.is_alive(), 10)
-    assert wait_for(lambda: not panel._player.is_alive(), 120)
+    assert wait_for(lambda: bool(frames) and not panel._player.is_alive(), 120)
+    assert len(frames) > 10 and not any(frames)  # never broken on the way
     # back at the start's joints, in another assembly mode, never broken on the way
     assert np.allclose(s.q, q0, atol=1e-6)
     assert np.allclose(np.real(s.x), astar.goal.pose, atol=1e-6)

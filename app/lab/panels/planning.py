@@ -456,11 +456,13 @@ class PlanningPanel:
                 set_progress(self.progress, 100.0 * (k + 1) / len(frames))
                 shown += 1
                 # wall-clock pacing: the next frame is due at (k + 1) / fps; a late frame skips
-                # ahead, so the path always plays in PLAY_SECONDS
+                # ahead, so the path always plays in PLAY_SECONDS, and always ends on its last
+                # frame (a late frame once skipped past it: the robot stopped short of the goal)
+                if k == len(frames) - 1:
+                    break
                 now = time.perf_counter() - t0
-                k = max(k + 1, int(now * PLAY_FPS))
-                if k < len(frames):
-                    self._stop.wait(max(0.0, k / PLAY_FPS - now))
+                k = min(max(k + 1, int(now * PLAY_FPS)), len(frames) - 1)
+                self._stop.wait(max(0.0, k / PLAY_FPS - now))
             elapsed = time.perf_counter() - t0
             self.play_fps = shown / elapsed if elapsed > 0 else 0.0
             text = self.result.content.split("\n\nPlayback:")[0]
