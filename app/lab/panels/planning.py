@@ -176,8 +176,9 @@ class PlanningPanel:
             if real.size and not fk.real[self.start_mode]:
                 self.start_mode = int(real[0])
         else:
-            self.goal = q
-            self._join_goal = False
+            with self._lock:
+                self.goal = q
+                self._join_goal = False
         self.worker.request()
 
     def _on_click(self, uv: np.ndarray) -> None:
@@ -326,8 +327,9 @@ class PlanningPanel:
             if fixed is not None:
                 self.goal[fixed] = self.start[fixed]  # the slice follows the start
         else:
-            self.goal, self.goal_mode = end.joints, end.solution
-            self._join_goal = False
+            with self._lock:
+                self.goal, self.goal_mode = end.joints, end.solution
+                self._join_goal = False
         self.worker.request()
 
     # -- planning (worker thread) -------------------------------------------------------
@@ -340,10 +342,13 @@ class PlanningPanel:
         change = "nonsingular" if self.mode_change is not None and self.mode_change.value else "none"
         c = float(self.clearance.value)
         if self._join_goal and change == "none":
-            end = self.robot.joinable_goal(g, start, self.goal.copy(), fixed=self.fixed, clearance=c)
-            if end is not None:
-                self.goal, self.goal_mode = end.joints, end.solution
-            self._join_goal = False
+            guess = self.goal.copy()
+            end = self.robot.joinable_goal(g, start, guess, fixed=self.fixed, clearance=c)
+            with self._lock:  # a goal the student set meanwhile stays (and replans)
+                if self._join_goal and np.array_equal(self.goal, guess):
+                    if end is not None:
+                        self.goal, self.goal_mode = end.joints, end.solution
+                    self._join_goal = False
         goal = EndpointSpec(joints=self.goal.copy(), assembly_mode=self.goal_mode)
         with self._written:
             if self._gone():
