@@ -7,9 +7,11 @@ Per robot, for the fig. 4.12-like cases of tests/robots/test_robot_planning.py:
 - warm: the lattice cached (what the lab's drag re-plans cost);
 - the lattice FK alone and the A* kernel alone;
 - the naive path's unassemblable fraction and the A* path's min |det J| (dimensionless).
-Target: <= 0.5 s for the 5R on its 256^2 lattice. Then the nonsingular mode changes around
-a cusp (3RPR, 3RRR slices), and the lattice FK of the 3RPR with the compiled and the numpy
-Newton polish of the three-circle FK. The smoothed length and the lattice one are printed.
+Target: <= 0.5 s per cold plan (the 5R on its 256^2 lattice, the others on theirs); the cold
+time is printed as wall and CPU (time.process_time) with the load average, since the wall
+time on a loaded machine is mostly waiting. Then the nonsingular mode changes around a cusp
+(3RPR, 3RRR slices), and the lattice FK of the 3RPR with the compiled and the numpy Newton
+polish of the three-circle FK. The smoothed length and the lattice one are printed.
 """
 
 from __future__ import annotations
