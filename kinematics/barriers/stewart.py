@@ -20,7 +20,7 @@ from functools import cached_property
 import numpy as np
 
 from kinematics import stewart as K
-from kinematics.barriers._collision_kernels import stewart_candidates
+from kinematics.barriers._collision_kernels import CONTACT_BAND, stewart_decide
 from kinematics.barriers._sweep_kernels import stewart_jacobians, stewart_sweep
 from kinematics.stewart_collision import CollisionModel, checked_pairs, collides, fcl_decide
 
@@ -142,30 +142,43 @@ class StewartBarriers:
         return checked_pairs(self.a, self.b, self.model)
 
     def admissible(self, theta: np.ndarray, psi: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """No collision: the compiled bounds of :func:`stewart_candidates`, fcl on the pairs
-        they leave undecided."""
+        """No collision: :func:`collides_compiled` (compiled bounds and cylinder tests, fcl
+        only within :data:`CONTACT_BAND` of contact)."""
         if not self.collisions:
             return np.ones(len(theta), dtype=bool)
-        flat = self.pose(t, psi[:, 0])
-        rot = np.ascontiguousarray(K.euler_matrix(flat[:, 3:]), dtype=float)
-        pairs = self._pairs
-        m = self.model
-        candidates, out = stewart_candidates(
-            np.ascontiguousarray(self.a, dtype=float),
-            np.ascontiguousarray(self.b, dtype=float),
-            rot,
-            np.ascontiguousarray(flat[:, :3]),
-            np.array(pairs, dtype=np.int64).reshape(-1, 2),
-            float(m.leg_radius),
-            float(m.base_radius),
-            float(m.platform_radius),
-            float(m.disc_height),
-        )
-        fcl_decide(self.a, self.b, flat, m, pairs, candidates, out)
-        return ~out
+        return ~collides_compiled(self.a, self.b, self.pose(t, psi[:, 0]), self.model, self._pairs)
 
     def admissible_reference(self, theta: np.ndarray, psi: np.ndarray, t: np.ndarray) -> np.ndarray:
         """:meth:`admissible` with the numpy bounds of :func:`collides`."""
         if not self.collisions:
             return np.ones(len(theta), dtype=bool)
         return ~collides(self.a, self.b, self.pose(t, psi[:, 0]), self.model)
+
+
+def collides_compiled(
+    a: np.ndarray,
+    b: np.ndarray,
+    flat: np.ndarray,
+    model: CollisionModel,
+    pairs: list[tuple[int, int]],
+    band: float = CONTACT_BAND,
+) -> np.ndarray:
+    """bool ``(N,)``: :func:`kinematics.stewart_collision.collides` at the real poses ``flat
+    (N, 6)`` for the link pairs ``pairs``, in one compiled loop
+    (:func:`kinematics.barriers._collision_kernels.stewart_decide`: the capsule/disc bounds,
+    then a GJK test of the two cylinders of 7.3.1 with a separation or shrunk-intersection
+    certificate); fcl decides only the pairs within ``band`` of contact."""
+    rot = np.ascontiguousarray(K.euler_matrix(flat[:, 3:]), dtype=float)
+    out, undecided = stewart_decide(
+        np.ascontiguousarray(a, dtype=float),
+        np.ascontiguousarray(b, dtype=float),
+        rot,
+        np.ascontiguousarray(flat[:, :3], dtype=float),
+        np.array(pairs, dtype=np.int64).reshape(-1, 2),
+        np.array(
+            [model.leg_radius, model.base_radius, model.platform_radius, model.disc_height], dtype=float
+        ),
+        float(band),
+    )
+    fcl_decide(a, b, flat, model, pairs, undecided, out)
+    return out

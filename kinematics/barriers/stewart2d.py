@@ -11,12 +11,14 @@ planes (theta_j1, theta_j2) of the six leg lengths, solving (7.11)-(7.12) for (b
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
 from kinematics import stewart as K
 from kinematics.barriers._stewart2d_kernels import stewart2d_jacobians, stewart2d_sweep
-from kinematics.stewart_collision import CollisionModel, collides
+from kinematics.barriers.stewart import collides_compiled
+from kinematics.stewart_collision import CollisionModel, checked_pairs, collides
 
 
 @dataclass(frozen=True)
@@ -159,7 +161,19 @@ class StewartBarriers2D:
             np.ascontiguousarray(psi, dtype=float),
         )
 
+    @cached_property
+    def _pairs(self) -> list[tuple[int, int]]:
+        """The link pairs checked for this design."""
+        return checked_pairs(self.a, self.b, self.model)
+
     def admissible(self, theta: np.ndarray, psi: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """No collision between the cylinders of 7.3.1: :func:`collides_compiled`."""
+        if not self.collisions:
+            return np.ones(len(theta), dtype=bool)
+        return ~collides_compiled(self.a, self.b, self.pose(t, psi), self.model, self._pairs)
+
+    def admissible_reference(self, theta: np.ndarray, psi: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """:meth:`admissible` with the numpy bounds and fcl of :func:`collides`."""
         if not self.collisions:
             return np.ones(len(theta), dtype=bool)
         return ~collides(self.a, self.b, self.pose(t, psi), self.model)
