@@ -47,13 +47,9 @@ def _forms(
 
 
 @njit(cache=True)
-def _f(
-    q: np.ndarray, b: np.ndarray, dd: np.ndarray, j1: int, j2: int, s1: float, s2: float, beta: float
-) -> float:
-    """F(beta) for theta_j1^2 = ``s1``, theta_j2^2 = ``s2``."""
-    cb, sb = np.cos(beta), np.sin(beta)
-    a1, b1, k1 = _forms(q, b, dd, j1, cb, sb)
-    a2, b2, k2 = _forms(q, b, dd, j2, cb, sb)
+def _f_of(a1: float, b1: float, k1: float, a2: float, b2: float, k2: float, s1: float, s2: float) -> float:
+    """F of the forms A_j, B_j, K_j of the two swept legs, theta_j1^2 = ``s1``,
+    theta_j2^2 = ``s2``."""
     c1, c2 = k1 - s1, k2 - s2
     d = a1 * b2 - a2 * b1
     return (
@@ -62,6 +58,17 @@ def _f(
         - 2.0 * (a1 * a2 + b1 * b2) * c1 * c2
         - d * d
     )
+
+
+@njit(cache=True)
+def _f(
+    q: np.ndarray, b: np.ndarray, dd: np.ndarray, j1: int, j2: int, s1: float, s2: float, beta: float
+) -> float:
+    """F(beta) for theta_j1^2 = ``s1``, theta_j2^2 = ``s2``."""
+    cb, sb = np.cos(beta), np.sin(beta)
+    a1, b1, k1 = _forms(q, b, dd, j1, cb, sb)
+    a2, b2, k2 = _forms(q, b, dd, j2, cb, sb)
+    return _f_of(a1, b1, k1, a2, b2, k2, s1, s2)
 
 
 @njit(cache=True)
@@ -183,8 +190,21 @@ def stewart2d_sweep(
                     for span in range(2):
                         for i2 in range(spans[span, 0], spans[span, 1]):
                             s2 = sq[i2]
-                            f0 = _f(q, b, dd, j1, j2, s1, s2, grid[i])
-                            f1 = _f(q, b, dd, j1, j2, s1, s2, grid[i + 1])
+                            # F at the bracket ends from the tabulated forms (the same
+                            # values as _f at grid[i], grid[i + 1])
+                            f0 = _f_of(
+                                fa[j1, i], fb[j1, i], fk[j1, i], fa[j2, i], fb[j2, i], fk[j2, i], s1, s2
+                            )
+                            f1 = _f_of(
+                                fa[j1, i + 1],
+                                fb[j1, i + 1],
+                                fk[j1, i + 1],
+                                fa[j2, i + 1],
+                                fb[j2, i + 1],
+                                fk[j2, i + 1],
+                                s1,
+                                s2,
+                            )
                             if not ((f0 > 0) != (f1 > 0)):
                                 continue
                             beta = _root(q, b, dd, j1, j2, s1, s2, grid[i], f0, grid[i + 1], f1)
