@@ -12,7 +12,8 @@ screen pixel is, so that its title, axis names, ticks and key keep pixel margins
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
@@ -209,11 +210,13 @@ class Board:
     ) -> None:
         pos = (float(xy[0]), float(xy[1]), 0.0)
         node = self._nodes.get(f"label/{key}")
-        if node is not None and self._label_text.get(key) == (text, anchor, scale):
+        if node is not None:  # changed in place (a new node would flicker, and cost more)
+            if self._label_text.get(key) != (text, anchor, scale):
+                assert isinstance(node, viser.LabelHandle)
+                node.text, node.anchor, node.font_screen_scale = text, anchor, scale
+                self._label_text[key] = (text, anchor, scale)
             node.position = pos
             return
-        if node is not None:
-            node.remove()
         h = self.scene.add_label(
             f"{self.root}/label/{key}",
             text,
@@ -295,19 +298,25 @@ class Board:
     @_when_shown
     def point_labels(self, name: str, uv: np.ndarray, texts: Sequence[str]) -> None:
         """Small text tags next to data points (e.g. σ1..σn beside the FK solutions); points
-        outside the frame get none."""
+        outside the frame get none. The tags never overlap (:func:`layout_tags`): points
+        closer than a tag's height share one tag ("σ2 σ3"), and a tag that its neighbours
+        push away from its point is tied to it by a thin grey line. Tags earlier in
+        ``texts`` get the places nearest their points."""
         uv = np.asarray(uv, dtype=float).reshape(-1, 2)
-        inside = self.inside(uv)
-        w = self.to_world(uv)
-        n = 0
-        for i, text in enumerate(texts):
-            if not inside[i]:
-                continue
-            xy = (w[i, 0] + 6 * self._px, w[i, 1] + 6 * self._px)
-            self._label(f"tag_{name}_{n}", text, xy, "bottom-left", 0.65)
+        inside = np.flatnonzero(self.inside(uv))
+        px = self._px
+        at = self.to_world(uv[inside])[:, :2] / px  # screen pixels
+        places = layout_tags(at, [texts[int(i)] for i in inside], frame=self.size / px)
+        leaders = []
+        for n, tag in enumerate(places):
+            xy = (tag.corner[0] * px, tag.corner[1] * px)
+            self._label(f"tag_{name}_{n}", tag.text, xy, tag.anchor, TAG_SCALE)
             self._nodes[f"label/tag_{name}_{n}"].visible = True
-            n += 1
-        j = n
+            if tag.pushed:
+                ends = np.array([tag.point, tag.corner]) * px
+                leaders.append(np.array([self.to_data(e) for e in ends]))
+        self.curves(f"tag-leaders-{name}", leaders, (150, 150, 155), thickness=0.0015, clip=False)
+        j = len(places)
         while f"label/tag_{name}_{j}" in self._nodes:
             self._nodes[f"label/tag_{name}_{j}"].visible = False
             j += 1
@@ -586,3 +595,67 @@ class Board:
         self._label_text.clear()
         self._marker_style.clear()
         self._drag.clear()
+
+
+#: font scale of the point tags, and their box on the screen at that scale (px): the
+#: height of a line and the width of a character (measured on the gallery's screenshots)
+TAG_SCALE = 0.65
+TAG_H, TAG_CHAR_W, TAG_GAP = 11.0, 6.5, 6.0
+#: points closer than this (px) share one tag
+TAG_SAME = 4.0
+
+
+@dataclass(frozen=True)
+class TagPlace:
+    """Where one point tag goes (screen pixels in the board's frame)."""
+
+    text: str
+    point: tuple[float, float]  #: the (first) point it names
+    corner: tuple[float, float]  #: the label's anchor point
+    anchor: Anchor
+    pushed: bool  #: moved off its first place by a neighbour (drawn with a leader line)
+
+
+def layout_tags(points: np.ndarray, texts: Sequence[str], frame: float = np.inf) -> list[TagPlace]:
+    """Non-overlapping places for the tags ``texts`` of ``points (n, 2)`` (screen pixels):
+    points within :data:`TAG_SAME` of an earlier one join its tag; each tag, in order, takes
+    the first free place of: right of its point, left of it, then one row up or down on
+    either side, then rows further out (a column beside a cluster). A tag with no free place
+    within eight rows takes its first place (overlapping). A place inside the board's square
+    (side ``frame`` px) is preferred to one that runs past its edge."""
+    groups: list[list[int]] = []
+    for i in range(len(points)):
+        near = [g for g in groups if np.max(np.abs(points[g[0]] - points[i])) < TAG_SAME]
+        if near:
+            near[0].append(i)
+        else:
+            groups.append([i])
+    boxes: list[tuple[float, float, float, float]] = []
+    out = []
+    for g in groups:
+        text = " ".join(texts[i] for i in g)
+        x, y = (float(v) for v in points[g[0]])
+        candidates = list(_tag_boxes(x, y, TAG_CHAR_W * len(text)))
+        free = [c for c in candidates if not any(_overlap(c[1], b) for b in boxes)]
+        framed = [c for c in free if c[1][0] >= 0 and c[1][2] <= frame and c[1][1] >= 0 and c[1][3] <= frame]
+        row, box = (framed or free or candidates)[0]
+        boxes.append(box)
+        right = box[0] >= x
+        corner = (box[0], box[1]) if right else (box[2], box[1])
+        out.append(TagPlace(text, (x, y), corner, "bottom-left" if right else "bottom-right", row != 0))
+    return out
+
+
+def _tag_boxes(x: float, y: float, w: float) -> Iterator[tuple[int, tuple[float, float, float, float]]]:
+    """(row, box (x0, y0, x1, y1)) of the places of a tag ``w`` px wide of the point (x, y),
+    nearest first."""
+    for k in range(9):
+        for r in [0] if k == 0 else [k, -k]:
+            for side in (1, -1):
+                x0 = x + TAG_GAP if side > 0 else x - TAG_GAP - w
+                y0 = y + TAG_GAP + r * TAG_H if r >= 0 else y - TAG_GAP + r * TAG_H
+                yield r, (x0, y0, x0 + w, y0 + TAG_H)
+
+
+def _overlap(a: tuple[float, float, float, float], b: tuple[float, float, float, float]) -> bool:
+    return not (a[2] <= b[0] or b[2] <= a[0] or a[3] <= b[1] or b[3] <= a[1])

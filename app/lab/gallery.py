@@ -180,6 +180,12 @@ def dismiss_notices(page: Any) -> None:
         page.get_by_text("Software WebGL rendering detected").first.wait_for(timeout=8000)
     except Exception:  # noqa: BLE001 - no notice (a hardware-accelerated browser)
         return
+    close_webgl_notice(page)
+
+
+def close_webgl_notice(page: Any) -> None:
+    """Close the "software WebGL" notice if it is shown (on a loaded machine it can come
+    after :func:`dismiss_notices` gave up waiting for it)."""
     page.evaluate(
         "() => { for (const e of document.querySelectorAll('*')) {"
         " if (e.children.length === 0 && e.textContent.trim() === 'Software WebGL rendering detected') {"
@@ -229,7 +235,8 @@ def main(argv: list[str] | None = None) -> int:
                     for view in views if tag == "desktop" else views[:2]:
                         show(page, s, view)
                         settle(s)
-                        time.sleep(1.5)  # let the software renderer draw the frame
+                        close_webgl_notice(page)
+                        time.sleep(3.0)  # let the software renderer draw the frame (and its tags)
                         name = f"{kind}-{tag}-{_slug(view)}.png"
                         page.screenshot(path=str(out / name))
                         problems = check_view(s, *dom_rects(page))

@@ -1,5 +1,5 @@
 """A hidden board sends nothing and a hidden board's worker computes nothing; both catch up
-with the latest state when the board is shown."""
+with the latest state when the board is shown. A board's point tags never overlap."""
 
 from __future__ import annotations
 
@@ -71,3 +71,42 @@ def test_a_hidden_boards_worker_waits_until_shown_and_spaces_its_jobs(scene):
         assert runs[1] - runs[0] >= 0.3 - 1e-3
     finally:
         w.close()
+
+
+def _boxes(places):
+    from app.lab.boards import TAG_CHAR_W, TAG_H
+
+    out = []
+    for p in places:
+        w = TAG_CHAR_W * len(p.text)
+        x0 = p.corner[0] if p.anchor == "bottom-left" else p.corner[0] - w
+        out.append((x0, p.corner[1], x0 + w, p.corner[1] + TAG_H))
+    return out
+
+
+def test_point_tags_of_a_cluster_do_not_overlap_and_coincident_points_share_one():
+    from app.lab.boards import layout_tags
+
+    # the Stewart's complex plane: six clusters of seven solutions 5-10 px apart
+    centres = np.array([[200.0 + 120 * np.cos(a), 200 + 120 * np.sin(a)] for a in np.arange(6) * np.pi / 3])
+    spread = np.array([[9.0 * (k % 3), 5.0 * k] for k in range(7)])
+    pts = np.concatenate([c + spread for c in centres])
+    pts = np.concatenate([pts, pts[:2] + 0.5])  # two points on top of earlier ones
+    texts = [f"σ{i + 1}" for i in range(len(pts))]
+    places = layout_tags(pts, texts)
+    assert [p.text for p in places if " " in p.text] == ["σ1 σ43", "σ2 σ44"]
+    assert len(places) == len(pts) - 2
+    boxes = _boxes(places)
+    for i, a in enumerate(boxes):
+        for b in boxes[:i]:
+            assert a[2] <= b[0] or b[2] <= a[0] or a[3] <= b[1] or b[3] <= a[1], (a, b)
+    # every tag stays beside its cluster, and the first tag takes the place right of its point
+    assert places[0].corner[0] > pts[0, 0] and not places[0].pushed
+    for p in places:
+        assert np.hypot(*(np.array(p.corner) - np.array(p.point))) < 9 * 11.0 + 100
+    # a long tag near the board's right edge goes to the left of its point
+    (edge,) = layout_tags(np.array([[380.0, 200.0]]), ["σ17 σ19 σ23 σ27"], frame=400.0)
+    assert edge.anchor == "bottom-right" and edge.corner[0] < 380.0
+    # a lone point's tag is right of it, just above (not pushed: no leader line)
+    (lone,) = layout_tags(np.array([[10.0, 10.0]]), ["σ1"])
+    assert lone.corner == (16.0, 16.0) and lone.anchor == "bottom-left" and not lone.pushed

@@ -149,6 +149,7 @@ class ComplexPlanePanel:
         # solutions a robot reports as not found (the Stewart's paths to infinity) get no tag
         found = np.asarray(s.fk.extra.get("success", np.ones(s.fk.count, dtype=bool)))[s.order]
         tagged = [lab for lab in range(len(uv)) if found[lab] and (real[lab] or len(uv) <= MAX_TAGGED)]
+        tagged.sort(key=lambda lab: not real[lab])  # the real ones' tags nearest their points
         self.board.point_labels("sigma", uv[tagged], [f"σ{lab + 1}" for lab in tagged])
         rows = ["| | σ | Re | Im | |", "|---|---|---|---|---|"]
         for lab in range(len(uv)):
