@@ -315,7 +315,7 @@ class Board:
             if tag.pushed:
                 ends = np.array([tag.point, tag.corner]) * px
                 leaders.append(np.array([self.to_data(e) for e in ends]))
-        self.curves(f"tag-leaders-{name}", leaders, (150, 150, 155), thickness=0.0015, clip=False)
+        self.curves(f"tag-leaders-{name}", leaders, (110, 110, 120), thickness=0.003, clip=False)
         j = len(places)
         while f"label/tag_{name}_{j}" in self._nodes:
             self._nodes[f"label/tag_{name}_{j}"].visible = False
@@ -621,8 +621,9 @@ def layout_tags(points: np.ndarray, texts: Sequence[str], frame: float = np.inf)
     points within :data:`TAG_SAME` of an earlier one join its tag; each tag, in order, takes
     the first free place of: right of its point, left of it, then one row up or down on
     either side, then rows further out (a column beside a cluster). A tag with no free place
-    within eight rows takes its first place (overlapping). A place inside the board's square
-    (side ``frame`` px) is preferred to one that runs past its edge."""
+    within eight rows takes its first place (overlapping). A place within two rows and inside
+    the board's square (side ``frame`` px) is preferred to one that runs past its edge. More
+    than three points in one place get one tag "σ17 σ19 +4"."""
     groups: list[list[int]] = []
     for i in range(len(points)):
         near = [g for g in groups if np.max(np.abs(points[g[0]] - points[i])) < TAG_SAME]
@@ -633,11 +634,17 @@ def layout_tags(points: np.ndarray, texts: Sequence[str], frame: float = np.inf)
     boxes: list[tuple[float, float, float, float]] = []
     out = []
     for g in groups:
-        text = " ".join(texts[i] for i in g)
+        names = [texts[i] for i in g]
+        # a pile of more than three (a symmetric design's multiple modes): the table lists all
+        text = " ".join(names) if len(names) <= 3 else f"{names[0]} {names[1]} +{len(names) - 2}"
         x, y = (float(v) for v in points[g[0]])
         candidates = list(_tag_boxes(x, y, TAG_CHAR_W * len(text)))
         free = [c for c in candidates if not any(_overlap(c[1], b) for b in boxes)]
-        framed = [c for c in free if c[1][0] >= 0 and c[1][2] <= frame and c[1][1] >= 0 and c[1][3] <= frame]
+        framed = [
+            c
+            for c in free
+            if abs(c[0]) <= 2 and c[1][0] >= 0 and c[1][2] <= frame and c[1][1] >= 0 and c[1][3] <= frame
+        ]
         row, box = (framed or free or candidates)[0]
         boxes.append(box)
         right = box[0] >= x

@@ -105,8 +105,11 @@ def test_point_tags_of_a_cluster_do_not_overlap_and_coincident_points_share_one(
     for p in places:
         assert np.hypot(*(np.array(p.corner) - np.array(p.point))) < 9 * 11.0 + 100
     # a long tag near the board's right edge goes to the left of its point
-    (edge,) = layout_tags(np.array([[380.0, 200.0]]), ["σ17 σ19 σ23 σ27"], frame=400.0)
+    (edge,) = layout_tags(np.array([[380.0, 200.0]]), ["σ17 σ19 σ23"], frame=400.0)
     assert edge.anchor == "bottom-right" and edge.corner[0] < 380.0
+    # six points in one place: one short tag
+    (pile,) = layout_tags(np.full((6, 2), 50.0), [f"σ{i}" for i in (17, 19, 23, 27, 34, 35)])
+    assert pile.text == "σ17 σ19 +4"
     # a lone point's tag is right of it, just above (not pushed: no leader line)
     (lone,) = layout_tags(np.array([[10.0, 10.0]]), ["σ1"])
     assert lone.corner == (16.0, 16.0) and lone.anchor == "bottom-left" and not lone.pushed
