@@ -195,7 +195,7 @@ def test_a_killed_worker_is_restarted_and_serves_new_tabs(pool):
         assert wait_for(lambda: [len(t) for t in lab.call_all("tabs")] == [1, 0], 60)
         old = lab.workers[0].process
         restarts = lab.restarts
-        os.kill(old.pid, signal.SIGKILL)  # type: ignore[arg-type]
+        os.kill(old.pid, signal.SIGKILL)
         assert wait_for(lambda: lab.restarts == restarts + 1, 120)
         assert not old.is_alive()
         assert len(lab.workers) == 2 and all(w.process.is_alive() for w in lab.workers)
