@@ -8,6 +8,11 @@ along the disc axis. A pair farther apart than these bounds cannot collide; two 
 axes come closer than 2 r at points inside both segments do collide. Only the pairs the
 bounds leave undecided go to fcl (:func:`kinematics.stewart_collision.fcl_decide`), so the
 result is the same as the numpy pre-test's.
+
+:func:`stewart_decide` then tests the candidate pairs themselves in numba: a GJK on the two
+solid cylinders gives either a separating slab wider than :data:`CONTACT_BAND` or an
+intersection of the cylinders shrunk by it, both certificates; only the pairs with neither
+(within the band of contact) are left to fcl.
 """
 
 from __future__ import annotations

@@ -5,7 +5,9 @@ irrelevant: psi = (beta, gamma) are passive, r = 2, and Algorithm 5 sweeps the 1
 planes (theta_j1, theta_j2) of the six leg lengths, solving (7.11)-(7.12) for (beta, gamma)
 (:mod:`kinematics.barriers._stewart2d_kernels`) and (7.10) for the other four legs. Collisions
 (optional, experiment 4 of table 7.1) between the eight cylinders of 7.3.1 through
-:func:`kinematics.stewart_collision.collides`.
+:func:`kinematics.barriers.stewart.collides_compiled` (compiled bounds and cylinder tests,
+fcl only within 1e-5 m of contact); :func:`kinematics.stewart_collision.collides` is the
+reference.
 """
 
 from __future__ import annotations
