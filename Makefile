@@ -20,9 +20,11 @@ $(VENV)/.installed: pyproject.toml constraints.txt
 run: $(VENV)/.installed
 	$(PY) -m app $(ARGS)
 
-# the suite on TEST_WORKERS pytest-xdist processes, each test file on one of them (a file's
-# module fixtures -- a lab server, a Dask cluster, a PostgreSQL cluster -- start once)
-TEST_WORKERS ?= 2
+# TEST_WORKERS=2: the suite on two pytest-xdist processes, each test file on one of them (a
+# file's module fixtures -- a lab server, a Dask cluster, a PostgreSQL cluster -- start once).
+# Not the default yet: its one full run (at load ~20) had 8 failures, timeouts and two
+# timing-sensitive browser checks, still to be fixed; 0 runs the tests in this process.
+TEST_WORKERS ?= 0
 
 test: $(VENV)/.installed
 	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS)
