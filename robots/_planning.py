@@ -753,12 +753,14 @@ class PlanningRobot(Robot[G]):
         self, g: Any, origin: np.ndarray, direction: np.ndarray, x_ref: np.ndarray
     ) -> np.ndarray | None:
         """Where the ray ``origin + t direction`` (world, t > 0) meets the task plane: the
-        plane of the end effector's translations (:attr:`Robot.ee_dofs` translating along
-        frame x and y only) through the end effector at the reference pose ``x_ref``. The
-        world point ``(3,)``, or None when the ray is parallel to the plane or points away
-        from it. FieldError for a robot whose end effector does not move in a plane."""
-        if tuple(self.ee_dofs[0]) != (True, True, False):
-            raise FieldError("pose", f"{self.kind} has no task plane (its end effector moves in space)")
+        horizontal plane through the end effector at the reference pose ``x_ref``. For a
+        planar robot (:attr:`Robot.ee_dofs` translating along frame x and y only) it is the
+        plane of its translations; for a robot translating in space (the Delta, x y z) it is
+        the pick plane at the reference's height z, where a click chooses (x, y) and keeps z.
+        The world point ``(3,)``, or None when the ray is parallel to the plane or points away
+        from it. FieldError for a robot whose end effector does not translate in x and y."""
+        if tuple(self.ee_dofs[0])[:2] != (True, True):
+            raise FieldError("pose", f"{self.kind} has no task plane (no x, y translation)")
         frame = self.ee_frame(g, np.asarray(x_ref, dtype=float))
         if frame is None:
             raise FieldError("pose", f"{self.kind} has no end-effector frame")

@@ -297,8 +297,39 @@ def test_5r_task_plane_pick_is_the_ik_nearest_the_reference():
     assert np.allclose(end.pose, target, atol=1e-9)
     assert not np.allclose(np.real(fk.pose[1 - end.solution]), target, atol=1e-3)
     assert r.endpoint_at_point(g, np.array([50.0, 50.0, 0.0]), q_ref, x_ref) is None  # out of reach
-    with pytest.raises(FieldError, match="task plane"):
-        robots.get("delta").task_plane_point(robots.get("delta").default_geometry, origin, d, np.zeros(3))
+
+
+def test_delta_pick_plane_moves_the_end_effector_at_its_height():
+    """The Delta translates in x, y, z: a click on the horizontal pick plane through the end
+    effector keeps its height z and moves it to the clicked (x, y); the IK in the reference's
+    working mode puts it there, inside the joint limits, and A* plans to it on the whole
+    3-joint lattice."""
+    r = robots.get("delta")
+    g = r.default_geometry
+    q_ref = r.home(g)
+    fk = r.fk(g, q_ref)
+    mode = int(np.flatnonzero(fk.real)[0])
+    x_ref = np.real(fk.pose[mode])
+    z = float(r.ee_frame(g, x_ref)[0][2])
+    d = np.array([0.1, 0.2, -1.0])
+    target = np.array([0.05, -0.03, z])
+    hit = r.task_plane_point(g, target - 2.0 * d, d, x_ref)
+    assert np.allclose(hit, target, atol=1e-12)
+    assert r.task_plane_point(g, target - 2.0 * d, -d, x_ref) is None
+    end = r.endpoint_at_point(g, hit, q_ref, x_ref)
+    assert end is not None
+    assert np.allclose(r.ee_frame(g, np.real(r.fk(g, end.joints).pose[end.solution]))[0], target, atol=1e-9)
+    lo, hi = r.joint_limits(g)
+    assert np.all((end.joints >= lo) & (end.joints <= hi))
+    # the working mode nearest the reference, of the IK solutions inside the limits
+    ik = r.ik(g, end.pose)
+    sols = np.real(ik.joints[ik.within_limits])
+    assert np.allclose(end.joints, sols[np.argmin(np.abs(sols - q_ref).max(axis=-1))])
+    start = EndpointSpec(joints=q_ref, assembly_mode=mode)
+    res = r.plan(g, start, EndpointSpec(joints=end.joints, assembly_mode=end.solution))
+    assert res.feasible and res.min_det >= res.clearance
+    assert np.allclose(res.joints[0], q_ref) and np.allclose(res.joints[-1], end.joints)
+    assert r.endpoint_at_point(g, np.array([5.0, 5.0, z]), q_ref, x_ref) is None  # out of reach
 
 
 @pytest.mark.parametrize(("kind", "fixed", "offset"), [("3rrr", 0, (0.02, -0.01)), ("3rpr", 1, (0.1, -0.1))])

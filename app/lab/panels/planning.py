@@ -126,7 +126,7 @@ class PlanningPanel:
         self._handles: dict[str, viser.TransformControlsHandle] = {}
         self._task_plane: viser.BoxHandle | None = None
         self._traces: dict[str, viser.LineSegmentsHandle] = {}
-        if tuple(robot.ee_dofs[0]) == (True, True, False):
+        if tuple(robot.ee_dofs[0])[:2] == (True, True):  # the 5R, 3RPR, 3RRR and the Delta
             self._add_task_picking()
         # plans while its board is shown (a tab that never opens the Planning view plans nothing)
         self.worker: Worker = session.add_worker(
@@ -140,6 +140,17 @@ class PlanningPanel:
     @property
     def free(self) -> list[int]:
         return [j for j in range(len(self.robot.joint_names)) if j != self.fixed]
+
+    @property
+    def plan_fixed(self) -> int | None:
+        """The joint the plan holds: the board's slice joint, unless a pick in space put the
+        goal off the slice (the Delta, whose end effector has no orientation to turn to stay
+        on it); then A* searches the whole 3-joint lattice and the board shows the path's
+        projection on the slice's free joints."""
+        f = self.fixed
+        if f is None or abs(float(self.goal[f] - self.start[f])) <= 1e-9:
+            return f
+        return None
 
     def _default_goal(self) -> np.ndarray:
         """The start moved diagonally along the free joints (by 30 %, else 10 % or 5 % of
@@ -249,6 +260,7 @@ class PlanningPanel:
         plane.on_click(self._on_task_click)
         plane.visible = self.board.visible
         self._task_plane = plane
+        self.click_sets.on_update(lambda _e: self._place_task_plane())
         # the plane and the gizmos are there in the Planning view only
         self.board.on_show(lambda: self._show_task_picking(True))
         self.board.on_hide(lambda: self._show_task_picking(False))
@@ -264,6 +276,17 @@ class PlanningPanel:
             h.visible = self.board.visible
             self._handles[which] = h
             h.on_update(self._on_handle(which))
+
+    def _place_task_plane(self) -> None:
+        """The pick plane through the end effector of the endpoint "Click sets" names (at its
+        height: a robot translating in space, the Delta, is picked at that z)."""
+        if self._task_plane is None:
+            return
+        frame = self.robot.ee_frame(self.s.g, self._pose(str(self.click_sets.value)))
+        if frame is not None:
+            x, y, _ = self._task_plane.position
+            thick = 1e-3 * self.s.extent
+            self._task_plane.position = (float(x), float(y), float(frame[0][2]) - 2 * thick)
 
     def _show_task_picking(self, shown: bool) -> None:
         if self._task_plane is not None:
@@ -299,15 +322,19 @@ class PlanningPanel:
             self._task_moved(which, point)
 
     def _task_moved(self, which: str, point: np.ndarray) -> None:
-        """Move the start or the goal to the task-plane ``point`` by IK. On a slice (a
-        3-joint robot) the endpoint keeps the slice's joint value and turns the platform as
-        little as it must (:meth:`PlanningRobot.endpoint_in_slice`); where no orientation
-        does, the start keeps its orientation and the slice moves to its new value (as with
-        "Start = current robot"), and the goal is refused with the reason."""
+        """Move the start or the goal to the task-plane ``point`` by IK. On a slice of a
+        planar 3-joint robot the endpoint keeps the slice's joint value and turns the
+        platform as little as it must (:meth:`PlanningRobot.endpoint_in_slice`); where no
+        orientation does, the start keeps its orientation and the slice moves to its new
+        value (as with "Start = current robot"), and the goal is refused with the reason. A
+        robot translating in space (the Delta) has no orientation to turn: the endpoint goes
+        to the point in its working mode (:meth:`PlanningRobot.endpoint_at_point`), and a goal
+        off the slice is planned on the whole joint lattice (:attr:`plan_fixed`)."""
         g, fixed = self.s.g, self.fixed
+        planar = tuple(self.robot.ee_dofs[0]) == (True, True, False)
         q_ref = (self.start if which == "start" else self.goal).copy()
         end = None
-        if fixed is not None:
+        if fixed is not None and planar:
             q_ref[fixed] = self.start[fixed]
             end = self.robot.endpoint_in_slice(g, point, fixed, q_ref, self._pose(which))
             if end is None and which == "goal":
@@ -324,7 +351,7 @@ class PlanningPanel:
             return
         if which == "start":
             self.start, self.start_mode = end.joints, end.solution
-            if fixed is not None:
+            if fixed is not None and planar:
                 self.goal[fixed] = self.start[fixed]  # the slice follows the start
         else:
             with self._lock:
@@ -338,7 +365,8 @@ class PlanningPanel:
         s = self.s
         g = s.g
         start = EndpointSpec(joints=self.start.copy(), assembly_mode=self.start_mode)
-        fixed = None if self.fixed is None else self.robot.joint_names[self.fixed]
+        held = self.plan_fixed
+        fixed = None if held is None else self.robot.joint_names[held]
         change = "nonsingular" if self.mode_change is not None and self.mode_change.value else "none"
         c = float(self.clearance.value)
         if self._join_goal and change == "none":
@@ -408,7 +436,14 @@ class PlanningPanel:
         for i, c in enumerate(astar.cusps):
             b.marker(f"cusp{i}", c[free], CUSP_COLOR, radius=0.016)
         self._draw_task(naive, astar)
-        self.result.content = _summary(naive, astar)
+        self._place_task_plane()
+        summary = _summary(naive, astar)
+        if self.fixed is not None and astar.fixed is None:
+            summary += (
+                "\n\nThe goal is off the slice: A* searched the whole 3-joint lattice; "
+                "the plot shows the paths' projection."
+            )
+        self.result.content = summary
 
     def _split(self, q: np.ndarray) -> list[np.ndarray]:
         """The free joints of a continuous path ``q (k, n)``, wrapped into the plot and cut
