@@ -8,7 +8,7 @@ from __future__ import annotations
 import asyncio
 import threading
 from collections.abc import Callable, Coroutine, Iterator, Sequence
-from contextlib import contextmanager
+from contextlib import AbstractContextManager, contextmanager, nullcontext
 from typing import TypeVar
 
 import numpy as np
@@ -40,16 +40,28 @@ class TabClosed(Exception):
 
 
 class TabAlive:
-    """The one guard of a tab's background writes (one per session): a write to the tab's
-    GUI or scene from another thread runs inside ``with alive.drawing():``, which holds a
-    lock that :meth:`close` also takes, and enters only while the tab is open (``connected()``:
-    viser marks the socket done before the lab's disconnect callback runs). So no write
-    starts after the close, and none is under way when the tab's widgets are reset.
+    """The one guard of a tab's writes from outside its event loop (one per session): a
+    write to the tab's GUI or scene from another thread runs inside ``with alive.drawing():``,
+    which holds a lock that :meth:`close` also takes, and enters only while the tab is open
+    (``connected()``: viser marks the socket done before the lab's disconnect callback runs).
+    So no write starts after the close, and none is under way when the tab's widgets are reset.
+
+    The socket may still close in the middle of an admitted write (the browser leaves when it
+    likes): the rest of that write goes to a connection nobody reads, which is harmless, so
+    an admitted write runs inside ``dead_writes()`` (viser's ``sanctioned_dead_writes``, which
+    keeps its "Queued a ... on a closed connection" warning for writes that start on a gone
+    tab: those are the bugs). :meth:`admitted` is the same check without the lock, for the
+    event path (a redraw under the session's lock, which ``Session.close`` takes instead).
 
     Reentrant: a drawing may call code that draws (``Session.status``)."""
 
-    def __init__(self, connected: Callable[[], bool] = lambda: True) -> None:
+    def __init__(
+        self,
+        connected: Callable[[], bool] = lambda: True,
+        dead_writes: Callable[[], AbstractContextManager[object]] = nullcontext,
+    ) -> None:
         self._connected = connected
+        self._dead_writes = dead_writes
         self._lock = threading.RLock()
         self._closed = False
 
@@ -59,11 +71,18 @@ class TabAlive:
         return not self._closed and self._connected()
 
     @contextmanager
+    def admitted(self) -> Iterator[None]:
+        """A write admitted while the tab is open (:class:`TabClosed` otherwise), without the
+        lock: for writes already ordered against the close by another lock."""
+        if not self.open:
+            raise TabClosed
+        with self._dead_writes():
+            yield
+
+    @contextmanager
     def drawing(self) -> Iterator[None]:
         """Hold the guard for a write; :class:`TabClosed` instead once the tab has gone."""
-        with self._lock:
-            if not self.open:
-                raise TabClosed
+        with self._lock, self.admitted():
             yield
 
     def close(self) -> None:
@@ -109,8 +128,9 @@ class TypedBoxes:
     skipping every box with an edit that the action which called it had not read. Call
     :meth:`read` and :meth:`show` under the lock that orders the actions (the session's)."""
 
-    def __init__(self, handles: Sequence[GuiInputHandle[float]]) -> None:
+    def __init__(self, handles: Sequence[GuiInputHandle[float]], alive: TabAlive | None = None) -> None:
         self.handles = list(handles)
+        self._alive = TabAlive() if alive is None else alive  #: the tab's: no write once it has gone
         self._mu = threading.Lock()
         self._edits = [0] * len(self.handles)  #: the student's edits, counted on the event loop
         self._read = [0] * len(self.handles)  #: the edits read by the actions so far
@@ -165,6 +185,10 @@ class TypedBoxes:
             return
 
     def _write(self, seen: list[int], values: list[float], tol: float) -> None:
+        # on the event loop, later than show: the tab may have closed in between (its socket
+        # is marked done on this loop, so the check holds for the whole write)
+        if not self._alive.open:
+            return
         for h, n, v, e in zip(self.handles, seen, values, self._edits, strict=True):
             if e == n and abs(float(h.value) - v) > tol:
                 set_value(h, v)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
-from contextlib import AbstractContextManager
+from contextlib import AbstractContextManager, suppress
 from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
@@ -178,14 +178,18 @@ class Playback:
             for k, q in enumerate(path):
                 if self._stop.is_set():
                     break
-                s.mode = "FK"
-                s.set_joints(q)
-                set_progress(self.progress, 100.0 * (k + 1) / len(path))
+                with s.alive.drawing():  # TabClosed ends the playback once the tab has gone
+                    s.mode = "FK"
+                    s.set_joints(q)
+                    set_progress(self.progress, 100.0 * (k + 1) / len(path))
                 seconds = float(self.speed.value) if self.speed is not None else self.seconds
                 self._stop.wait(seconds / len(path))
+        except TabClosed:
+            return
         except Exception as exc:  # e.g. a FieldError from the robot: tell the student
-            s.notify(f"Playback stopped: {exc}")
-        finally:
+            if s.alive.open:
+                s.notify(f"Playback stopped: {exc}")
+        with suppress(TabClosed), s.alive.drawing():
             self.play.visible, self.stop.visible, self.progress.visible = True, False, False
 
     def close(self) -> None:

@@ -73,20 +73,26 @@ class DeltaPanel:
             g, np.array([0.0, y, 0.0]), (0, 2), (self.xr[0], self.zr[0]), (self.xr[1], self.zr[1]), samples=61
         )
         U, V = np.meshgrid(w.u, w.v, indexing="ij")
-        self.ws.points(
-            "inside",
-            np.stack([U[w.inside], V[w.inside]], -1),
-            INSIDE_COLOR,
-            size=0.016,
-            shape="square",
-            below=True,
-        )
         curves = self.robot.singularities(g, slice="pose", axes=["x", "z"], value=y, samples=91)
-        for kind, color in SING_COLORS.items():
-            self.ws.curves(
-                f"sing-{kind}", [c.pose[:, [0, 2]] for c in curves if c.type == kind], color, thickness=0.005
+        with self.ws_worker.drawing():  # ends the job if the tab closed while it was computed
+            self.ws.points(
+                "inside",
+                np.stack([U[w.inside], V[w.inside]], -1),
+                INSIDE_COLOR,
+                size=0.016,
+                shape="square",
+                below=True,
             )
-        self.ws_info.content = f"y = {y:+.3f}: {int(w.inside.sum())} of {w.inside.size} grid points reachable"
+            for kind, color in SING_COLORS.items():
+                self.ws.curves(
+                    f"sing-{kind}",
+                    [c.pose[:, [0, 2]] for c in curves if c.type == kind],
+                    color,
+                    thickness=0.005,
+                )
+            self.ws_info.content = (
+                f"y = {y:+.3f}: {int(w.inside.sum())} of {w.inside.size} grid points reachable"
+            )
         self._ws_y, self._ws_g = y, g
 
     def update(self, changed: set[str]) -> None:

@@ -31,7 +31,7 @@ import numpy as np
 import viser
 import viser.uplot as uplot
 
-from app.lab.guard import set_value
+from app.lab.guard import TabClosed, set_value
 from app.lab.panels.blocks import SING_COLORS, SING_KEY
 from kinematics import FieldError
 from kinematics.dynamics import Gains, Simulation, Trajectory
@@ -354,7 +354,10 @@ class DynamicsPanel:
                 continue
             period = 1.0 / (FPS_WITH_ROBOT if self.real is not None and self.to_robot.value else FPS)
             try:
-                self.frame(period)
+                with self.s.alive.drawing():  # TabClosed: the tab has gone, the animation ends
+                    self.frame(period)
+            except TabClosed:
+                return
             except (FieldError, ArithmeticError, ValueError) as exc:
                 self.pause()
                 self.s.notify(f"Simulation stopped: {exc}")

@@ -181,24 +181,6 @@ class StewartPanel:
         )
         colliding = np.zeros_like(w.inside) if w.colliding is None else w.colliding
         U, V = np.meshgrid(w.u, w.v, indexing="ij")
-        b = self.ws_board
-        b.points(
-            "inside",
-            np.stack([U[w.inside], V[w.inside]], -1),
-            INSIDE_COLOR,
-            size=0.024,
-            shape="square",
-            below=True,
-        )
-        b.points(
-            "colliding",
-            np.stack([U[colliding], V[colliding]], -1),
-            COLLIDING_COLOR,
-            size=0.024,
-            shape="square",
-            below=True,
-        )
-        b.curves("limits", w.boundary, BOUNDARY_COLOR, thickness=0.004)
         at = s.robot.pose_dict(x)
         curves = s.robot.singularities(
             g,
@@ -209,11 +191,30 @@ class StewartPanel:
             hi=[Y_RANGE[1], Z_RANGE[1]],
             samples=60,
         )
-        b.curves("sing", [c.pose[:, 1:3] for c in curves], SING_COLORS["parallel"], thickness=0.005)
-        self.ws_info.content = (
-            f"x = {x[0]:+.3f}, α = {x[3]:+.3f}, β = {x[4]:+.3f}, γ = {x[5]:+.3f}: "
-            f"{int(w.inside.sum())} free, {int(colliding.sum())} colliding grid poses"
-        )
+        b = self.ws_board
+        with self.ws_worker.drawing():  # ends the job if the tab closed while it was computed
+            b.points(
+                "inside",
+                np.stack([U[w.inside], V[w.inside]], -1),
+                INSIDE_COLOR,
+                size=0.024,
+                shape="square",
+                below=True,
+            )
+            b.points(
+                "colliding",
+                np.stack([U[colliding], V[colliding]], -1),
+                COLLIDING_COLOR,
+                size=0.024,
+                shape="square",
+                below=True,
+            )
+            b.curves("limits", w.boundary, BOUNDARY_COLOR, thickness=0.004)
+            b.curves("sing", [c.pose[:, 1:3] for c in curves], SING_COLORS["parallel"], thickness=0.005)
+            self.ws_info.content = (
+                f"x = {x[0]:+.3f}, α = {x[3]:+.3f}, β = {x[4]:+.3f}, γ = {x[5]:+.3f}: "
+                f"{int(w.inside.sum())} free, {int(colliding.sum())} colliding grid poses"
+            )
         self._ws_at = x
 
     # -- joint table --------------------------------------------------------------------

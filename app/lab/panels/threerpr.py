@@ -162,14 +162,19 @@ class ThreeRPRPanel:
         corners = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], float) * span
         pairs = [(a, b) for a in range(8) for b in range(a + 1, 8)]
         edges = [corners[[a, b]] for a, b in pairs if np.sum(corners[a] != corners[b]) == 1]
-        self._segments("cube", edges, CUBE_COLOR, 0.002)
-        self._segments("surface", in_cube(self.robot.singularity_surface(s.g, span)), (60, 60, 70), 0.002)
-        if self.robot.is_analytic(s.g):
-            o = self.robot.analytic_overlays(s.g, 1, 1.0)
-            self._segments("gamma", in_cube(list(o.gamma.values())), GAMMA_COLOR, 0.005)
-        else:
-            self._segments("gamma", [], GAMMA_COLOR, 0.005)
-        self._segments("t0", in_cube([self.robot.transition_path("t0", 121)]), PATH_COLOR, 0.003)
+        g = s.g
+        surface = in_cube(self.robot.singularity_surface(g, span))
+        gamma = (
+            in_cube(list(self.robot.analytic_overlays(g, 1, 1.0).gamma.values()))
+            if self.robot.is_analytic(g)
+            else []
+        )
+        t0 = in_cube([self.robot.transition_path("t0", 121)])
+        with self.space_worker.drawing():  # ends the job if the tab closed while it was computed
+            self._segments("cube", edges, CUBE_COLOR, 0.002)
+            self._segments("surface", surface, (60, 60, 70), 0.002)
+            self._segments("gamma", gamma, GAMMA_COLOR, 0.005)
+            self._segments("t0", t0, PATH_COLOR, 0.003)
 
     def _draw_current(self) -> None:
         """The current joints' ball in the 3D joint space: created once, then moved (a slider

@@ -110,7 +110,7 @@ class Controls(SessionState):
                 number = gui.add_number(name, 0.0, step=0.001)
                 number.on_update(self._on_pose_number)
                 self.pose_numbers.append(number)
-            self.typed_pose = TypedBoxes(self.pose_numbers)
+            self.typed_pose = TypedBoxes(self.pose_numbers, self.alive)
             self.wm_dropdown = gui.add_dropdown("Working mode", ["1"])
             self.drag_checkbox = gui.add_checkbox("Drag the platform", False)
         self.geometry_error = ""  #: why the last design was refused, in words

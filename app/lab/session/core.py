@@ -20,7 +20,7 @@ import viser
 import robots
 from app.lab.boards import Board
 from app.lab.draw import RobotDrawing
-from app.lab.guard import TabAlive
+from app.lab.guard import TabAlive, TabClosed
 from kinematics import FieldError
 from robots import Robot
 
@@ -42,7 +42,7 @@ class Session(Controls, Ghosts, Views):
         self.app = app  # the LabServer (settings, shared services such as hardware or jobs)
         self.lock = threading.RLock()
         #: the guard of every background write to this tab (panels' workers, FK refresh)
-        self.alive = TabAlive(self.connected)
+        self.alive = TabAlive(self.connected, self.dead_writes)
         #: every background worker of the tab (panels' and the FK refresh), see add_worker
         self.workers: list[Worker] = []
         self.timing = Timing()
@@ -225,23 +225,29 @@ class Session(Controls, Ghosts, Views):
 
     def _redraw(self, changed: set[str]) -> None:
         assert self.fk is not None
-        if self._closed:  # a late slider event of a replaced session: its nodes would
-            return  # replace the new session's nodes of the same names
-        with self.client.atomic():
-            x = self.x
-            prims = self.robot.scene(self.g, self.q, np.real(x))
-            if self._drawing is None:
-                self._drawing = RobotDrawing(self.client.scene, "/robot", prims)
-            else:
-                self._drawing.update(prims, self.highlight)
-            snap = self.solved
-            if not (changed == {"q"} and snap is not None and snap.stale):
-                # a tracked move keeps the other modes of the last complete set: the ghosts
-                # drawn from it stay until the background refresh redraws them
-                self._draw_ghosts()
-            self._update_gui()
-            for cb in self._listeners:
-                cb(changed)
+        # a late slider event of a replaced session (its nodes would replace the new
+        # session's nodes of the same names) or of a gone tab draws nothing
+        try:
+            with self.alive.admitted(), self.client.atomic():
+                self._redraw_open(changed)
+        except TabClosed:
+            return
+
+    def _redraw_open(self, changed: set[str]) -> None:
+        x = self.x
+        prims = self.robot.scene(self.g, self.q, np.real(x))
+        if self._drawing is None:
+            self._drawing = RobotDrawing(self.client.scene, "/robot", prims)
+        else:
+            self._drawing.update(prims, self.highlight)
+        snap = self.solved
+        if not (changed == {"q"} and snap is not None and snap.stale):
+            # a tracked move keeps the other modes of the last complete set: the ghosts
+            # drawn from it stay until the background refresh redraws them
+            self._draw_ghosts()
+        self._update_gui()
+        for cb in self._listeners:
+            cb(changed)
 
     def stop_background(self) -> None:
         """Stop the tab's background threads: the panels' and the complete-FK refresh (also

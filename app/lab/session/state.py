@@ -8,6 +8,7 @@ import dataclasses
 import threading
 import time
 from collections.abc import Callable, Sequence
+from contextlib import AbstractContextManager, nullcontext
 from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
@@ -188,6 +189,16 @@ class SessionState:
             return not buffer.get_message_buffer().done  # type: ignore[union-attr]
         except AttributeError:  # viser's internals changed: assume open
             return True
+
+    def dead_writes(self) -> AbstractContextManager[object]:
+        """viser's scope for writes that may land after the socket closed without its
+        "closed connection" warning: the rest of a write admitted while the tab was open
+        (:class:`app.lab.guard.TabAlive`)."""
+        buffer = getattr(self.client.gui, "_websock_interface", None)
+        try:
+            return buffer.get_message_buffer().sanctioned_dead_writes()  # type: ignore[union-attr]
+        except AttributeError:  # viser's internals changed: no scope
+            return nullcontext()
 
     @property
     def fk(self) -> FKSolutions | None:

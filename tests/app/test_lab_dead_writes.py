@@ -1,0 +1,37 @@
+"""No GUI write lands on a closed tab: slider moves and a robot switch racing the tab's
+close (raw tabs) queue nothing on the gone connection (viser warns "Queued a ... on a
+closed connection" for such a write)."""
+
+from __future__ import annotations
+
+import warnings
+
+from _viser_client import RawTab
+from conftest import wait_for
+
+
+def _dead_writes(caught: list[warnings.WarningMessage]) -> list[str]:
+    return sorted({str(w.message)[:60] for w in caught if "closed connection" in str(w.message)})
+
+
+def test_slider_moves_and_a_switch_racing_the_close_write_nothing_to_the_gone_tab(lab):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        moves = 0
+        for i in range(6):
+            tab = RawTab(lab.port)
+            assert wait_for(lambda: len(lab.sessions) == 1, 60)
+            (s,) = lab.sessions.values()
+            slider = s.joint_sliders[0]
+            lo, hi = float(slider.min), float(slider.max)
+            robot = tab.wait_dropdown("Robot")
+            assert robot is not None
+            for k in range(30):  # a burst of moves, the last ones still queued at the close
+                tab.set_gui_value(slider._impl.uuid, lo + (hi - lo) * ((k * 7 + i) % 30) / 30)
+                moves += 1
+            if i % 2:
+                tab.set_gui_value(robot, "5r")  # a switch racing the close too
+            tab.close()
+            assert wait_for(lambda: not lab.sessions and not lab._tabs, 60)
+    assert moves == 180
+    assert _dead_writes(caught) == []
