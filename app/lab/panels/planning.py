@@ -19,12 +19,13 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
+from contextlib import suppress
 from typing import TYPE_CHECKING
 
 import numpy as np
 import viser
 
-from app.lab.guard import set_progress
+from app.lab.guard import TabClosed, set_progress
 from app.lab.panels.blocks import CUSP_COLOR, SING_COLORS, Worker
 from kinematics.planning import arc_length_samples
 from robots import EndpointSpec, PlanningRobot, PlanResult
@@ -479,12 +480,13 @@ class PlanningPanel:
             shown, k = 0, 0
             while k < len(frames) and not self._stop.is_set():
                 i = frames[k]
-                s.mode = "FK"
-                s.set_joints(
-                    self.robot.wrap_joints(s.g, res.joints[i]), pose_hint=res.pose[i].astype(complex)
-                )
-                s.set_highlight(set() if res.real[i] else names)
-                set_progress(self.progress, 100.0 * (k + 1) / len(frames))
+                with s.alive.drawing():  # TabClosed ends the playback once the tab has gone
+                    s.mode = "FK"
+                    s.set_joints(
+                        self.robot.wrap_joints(s.g, res.joints[i]), pose_hint=res.pose[i].astype(complex)
+                    )
+                    s.set_highlight(set() if res.real[i] else names)
+                    set_progress(self.progress, 100.0 * (k + 1) / len(frames))
                 shown += 1
                 # wall-clock pacing: the next frame is due at (k + 1) / fps; a late frame skips
                 # ahead, so the path always plays in PLAY_SECONDS, and always ends on its last
@@ -497,10 +499,14 @@ class PlanningPanel:
             elapsed = time.perf_counter() - t0
             self.play_fps = shown / elapsed if elapsed > 0 else 0.0
             text = self.result.content.split("\n\nPlayback:")[0]
-            self.result.content = f"{text}\n\nPlayback: {shown} frames, {self.play_fps:.0f} fps"
+            with s.alive.drawing():
+                self.result.content = f"{text}\n\nPlayback: {shown} frames, {self.play_fps:.0f} fps"
+        except TabClosed:
+            return
         except Exception as exc:  # a FieldError from the robot: tell the student
-            s.notify(f"Playback stopped: {exc}")
-        finally:
+            if s.alive.open:
+                s.notify(f"Playback stopped: {exc}")
+        with suppress(TabClosed), s.alive.drawing():
             s.set_highlight(set())
             self.play_astar.visible = self.play_naive.visible = True
             self.stop.visible = self.progress.visible = False

@@ -30,7 +30,7 @@ from app.hardware.auth import ReadOnly, Throttled, WrongToken
 from app.hardware.driver import HardwareLink, LeaseError, LinkError, Refused
 from app.hardware.profile import GAIN_BOUNDS
 from app.lab.draw import RobotDrawing
-from app.lab.guard import on_event, set_value
+from app.lab.guard import TabClosed, on_event, set_value
 
 if TYPE_CHECKING:
     from app.lab.session import Session
@@ -275,6 +275,8 @@ class RealRobotPanel:
         while not self._stop.wait(PERIOD_S):
             try:
                 self._tick()
+            except TabClosed:  # the tab has gone (the disconnect releases the lease)
+                return
             except Exception as exc:  # noqa: BLE001 - a failing device never kills the tab
                 if self._client_alive():
                     self._report(exc)
@@ -314,19 +316,22 @@ class RealRobotPanel:
         link = self.link
         if self._lease_lost:
             self._lease_lost = False
-            self._set_following(False)
-            self.lease_button.label = "Take lease"
-            self.s.notify("Lease lost (the tab did not answer in time): the real robot was stopped")
+            with self.s.alive.drawing():
+                self._set_following(False)
+                self.lease_button.label = "Take lease"
+                self.s.notify("Lease lost (the tab did not answer in time): the real robot was stopped")
         pending, self._pending = self._pending, None
         if pending is not None and self.following and self.lease is not None:
             try:
                 link.send_target(self._checked(pending))
             except (LinkError, Refused, ValueError) as exc:
-                self._set_following(False)
-                self._report(exc)
+                with self.s.alive.drawing():
+                    self._set_following(False)
+                    self._report(exc)
         st = link.state()
-        self._show_status(link, st)
-        self._draw_ghost(link, st)
+        with self.s.alive.drawing():  # TabClosed ends the panel thread once the tab has gone
+            self._show_status(link, st)
+            self._draw_ghost(link, st)
 
     def _show_status(self, link: HardwareLink, st: Any) -> None:
         if not st.connected:
