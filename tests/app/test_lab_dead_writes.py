@@ -35,3 +35,25 @@ def test_slider_moves_and_a_switch_racing_the_close_write_nothing_to_the_gone_ta
             assert wait_for(lambda: not lab.sessions and not lab._tabs, 60)
     assert moves == 180
     assert _dead_writes(caught) == []
+
+
+def test_a_playback_under_way_stops_at_the_tabs_close_and_writes_nothing_after(lab):
+    from app.lab.panels.threerpr import ThreeRPRPanel
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        tab = RawTab(lab.port)
+        assert wait_for(lambda: len(lab.sessions) == 1, 60)
+        (cid,) = lab.sessions
+        lab.switch_robot(lab.sessions[cid].client, "3rpr")
+        assert wait_for(lambda: cid in lab.sessions and lab.sessions[cid].robot.kind == "3rpr", 60)
+        s = lab.sessions[cid]
+        (panel,) = [p for p in s.panels if isinstance(p, ThreeRPRPanel)]
+        play = panel.t0  # 240 steps over 8 s
+        play.start()
+        assert wait_for(lambda: float(play.progress.value) > 5.0, 30)
+        tab.close()
+        assert wait_for(lambda: not play.running, 20)  # ended by the guard, not by the path's end
+        assert wait_for(lambda: not lab.sessions and not lab._tabs, 60)
+    assert float(play.progress.value) < 100.0
+    assert _dead_writes(caught) == []
