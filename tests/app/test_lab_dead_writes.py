@@ -5,6 +5,7 @@ closed connection" for such a write)."""
 from __future__ import annotations
 
 import warnings
+from typing import Any
 
 from _viser_client import RawTab
 from conftest import wait_for
@@ -12,6 +13,16 @@ from conftest import wait_for
 
 def _dead_writes(caught: list[warnings.WarningMessage]) -> list[str]:
     return sorted({str(w.message)[:60] for w in caught if "closed connection" in str(w.message)})
+
+
+def _tab_on(lab, kind: str) -> tuple[RawTab, Any]:
+    """A raw tab switched to robot ``kind``, and its session."""
+    tab = RawTab(lab.port)
+    assert wait_for(lambda: len(lab.sessions) == 1, 60)
+    (cid,) = lab.sessions
+    lab.switch_robot(lab.sessions[cid].client, kind)
+    assert wait_for(lambda: cid in lab.sessions and lab.sessions[cid].robot.kind == kind, 60)
+    return tab, lab.sessions[cid]
 
 
 def test_slider_moves_and_a_switch_racing_the_close_write_nothing_to_the_gone_tab(lab):
@@ -42,12 +53,7 @@ def test_a_playback_under_way_stops_at_the_tabs_close_and_writes_nothing_after(l
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        tab = RawTab(lab.port)
-        assert wait_for(lambda: len(lab.sessions) == 1, 60)
-        (cid,) = lab.sessions
-        lab.switch_robot(lab.sessions[cid].client, "3rpr")
-        assert wait_for(lambda: cid in lab.sessions and lab.sessions[cid].robot.kind == "3rpr", 60)
-        s = lab.sessions[cid]
+        tab, s = _tab_on(lab, "3rpr")
         (panel,) = [p for p in s.panels if isinstance(p, ThreeRPRPanel)]
         play = panel.t0  # 240 steps over 8 s
         play.start()
@@ -56,4 +62,30 @@ def test_a_playback_under_way_stops_at_the_tabs_close_and_writes_nothing_after(l
         assert wait_for(lambda: not play.running, 20)  # ended by the guard, not by the path's end
         assert wait_for(lambda: not lab.sessions and not lab._tabs, 60)
     assert float(play.progress.value) < 100.0
+    assert _dead_writes(caught) == []
+
+
+def test_workspace_jobs_under_way_at_the_close_draw_nothing_after_it(lab):
+    """The Delta and Stewart workspace slices and the 3RPR joint space compute for 0.1-1 s:
+    a tab closed meanwhile gets none of their drawing."""
+    from app.lab.panels.delta import DeltaPanel
+    from app.lab.panels.stewart import StewartPanel
+    from app.lab.panels.threerpr import ThreeRPRPanel
+
+    panels = {"delta": DeltaPanel, "stewart": StewartPanel, "3rpr": ThreeRPRPanel}
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for kind, cls in panels.items():
+            tab, s = _tab_on(lab, kind)
+            (panel,) = [p for p in s.panels if isinstance(p, cls)]
+            workers = [w for w in s.workers if w in vars(panel).values()]
+            assert workers, kind
+            for w in workers:
+                w._board = None  # run even if its board is hidden
+                w.request()
+            tab.close()  # while the jobs compute
+            assert wait_for(lambda: not lab.sessions and not lab._tabs, 60)
+            for w in workers:  # the job under way ended (at its drawing), then the worker
+                w._thread.join(30)
+                assert not w._thread.is_alive(), kind
     assert _dead_writes(caught) == []
