@@ -430,6 +430,21 @@ class Board:
             precision="float32",
         )
 
+    def cells(
+        self,
+        name: str,
+        u: np.ndarray,
+        v: np.ndarray,
+        mask: np.ndarray,
+        color: tuple[int, int, int],
+        *,
+        size: float,
+    ) -> None:
+        """The cells ``mask[i, j]`` of the grid ``u[i], v[j]`` (a sampled slice) as squares of
+        ``size`` under the curves (:meth:`points`, which draws only on a shown board)."""
+        U, V = np.meshgrid(u, v, indexing="ij")
+        self.points(name, np.stack([U[mask], V[mask]], -1), color, size=size, shape="square", below=True)
+
     @_when_shown
     def marker(
         self,

@@ -72,17 +72,9 @@ class DeltaPanel:
         w = self.robot.workspace_slice(
             g, np.array([0.0, y, 0.0]), (0, 2), (self.xr[0], self.zr[0]), (self.xr[1], self.zr[1]), samples=61
         )
-        U, V = np.meshgrid(w.u, w.v, indexing="ij")
         curves = self.robot.singularities(g, slice="pose", axes=["x", "z"], value=y, samples=91)
         with self.ws_worker.drawing():  # ends the job if the tab closed while it was computed
-            self.ws.points(
-                "inside",
-                np.stack([U[w.inside], V[w.inside]], -1),
-                INSIDE_COLOR,
-                size=0.016,
-                shape="square",
-                below=True,
-            )
+            self.ws.cells("inside", w.u, w.v, w.inside, INSIDE_COLOR, size=0.016)
             for kind, color in SING_COLORS.items():
                 self.ws.curves(
                     f"sing-{kind}",

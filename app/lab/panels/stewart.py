@@ -180,7 +180,6 @@ class StewartPanel:
             collisions=forbid,
         )
         colliding = np.zeros_like(w.inside) if w.colliding is None else w.colliding
-        U, V = np.meshgrid(w.u, w.v, indexing="ij")
         at = s.robot.pose_dict(x)
         curves = s.robot.singularities(
             g,
@@ -193,22 +192,8 @@ class StewartPanel:
         )
         b = self.ws_board
         with self.ws_worker.drawing():  # ends the job if the tab closed while it was computed
-            b.points(
-                "inside",
-                np.stack([U[w.inside], V[w.inside]], -1),
-                INSIDE_COLOR,
-                size=0.024,
-                shape="square",
-                below=True,
-            )
-            b.points(
-                "colliding",
-                np.stack([U[colliding], V[colliding]], -1),
-                COLLIDING_COLOR,
-                size=0.024,
-                shape="square",
-                below=True,
-            )
+            b.cells("inside", w.u, w.v, w.inside, INSIDE_COLOR, size=0.024)
+            b.cells("colliding", w.u, w.v, colliding, COLLIDING_COLOR, size=0.024)
             b.curves("limits", w.boundary, BOUNDARY_COLOR, thickness=0.004)
             b.curves("sing", [c.pose[:, 1:3] for c in curves], SING_COLORS["parallel"], thickness=0.005)
             self.ws_info.content = (
