@@ -226,7 +226,10 @@ class Session(Controls, Ghosts, Views):
     def _redraw(self, changed: set[str]) -> None:
         assert self.fk is not None
         # a late slider event of a replaced session (its nodes would replace the new
-        # session's nodes of the same names) or of a gone tab draws nothing
+        # session's nodes of the same names) or of a gone tab draws nothing: ``_closed`` is
+        # set under this lock before the alive guard closes (a robot switch keeps the socket)
+        if self._closed:
+            return
         try:
             with self.alive.admitted(), self.client.atomic():
                 self._redraw_open(changed)
