@@ -28,6 +28,11 @@ def rig(tmp_path_factory):
     hw.start()
     lab = LabServer("127.0.0.1", free_port(), settings=Settings(hardware_token=TOKEN))
     lab.services["hardware"] = hw
+    # the lease tests time the tab's 0.5 s answers: the full collection that follows a
+    # closed tab (Reclaimer) is tens of ms in a lab process, but in this test process, after
+    # the whole suite's objects, it stalled the GIL past the lease (failed twice in CI
+    # in the suite, never alone); it is delayed past each test here
+    lab._reclaim.delay_s = 3600.0
     try:
         assert wait_for(lambda: hw.links["bench"].state().connected, 20)
         yield lab, hw.links["bench"]
