@@ -195,23 +195,6 @@ class Session(Controls, Ghosts, Views):
         """Register ``callback(changed)`` run after every redraw (panels use it)."""
         self._listeners.append(callback)
 
-    def add_worker(
-        self,
-        job: Callable[[], None],
-        on_error: Callable[[Exception], None],
-        *,
-        board: Board | None = None,
-        min_interval_s: float = 0.0,
-    ) -> Worker:
-        """A background :class:`app.lab.panels.blocks.Worker` of this tab: its drawing runs
-        under the tab's :attr:`alive` guard, and it is listed in :attr:`workers` (what the
-        gallery waits for before a screenshot)."""
-        from app.lab.panels.blocks import Worker
-
-        worker = Worker(job, on_error, board=board, min_interval_s=min_interval_s, alive=self.alive)
-        self.workers.append(worker)
-        return worker
-
     def notify(self, message: str) -> None:
         self.client.add_notification("ParoLab", message, auto_close_seconds=6.0)
 

@@ -148,6 +148,8 @@ class SessionState:
     track_stats: TrackStats
     _refresher: Worker | None
     alive: TabAlive
+    #: every background worker of the tab (panels' and the FK refresh), see :meth:`add_worker`
+    workers: list[Worker]
 
     if TYPE_CHECKING:  # provided by the other parts of Session (each part type-checks alone)
 
@@ -157,14 +159,6 @@ class SessionState:
         def set_pose(self, x: np.ndarray, *, working_mode: int | None = None) -> None: ...
         def set_geometry(self, values: dict[str, Any] | Any, *, notify: bool = True) -> bool: ...
         def notify(self, message: str) -> None: ...
-        def add_worker(
-            self,
-            job: Callable[[], None],
-            on_error: Callable[[Exception], None],
-            *,
-            board: Board | None = None,
-            min_interval_s: float = 0.0,
-        ) -> Worker: ...
         def status(self, text: str) -> None: ...
         def viewport(self) -> layout.Viewport: ...
         def _apply_view(self) -> None: ...
@@ -177,6 +171,23 @@ class SessionState:
         return cast("Session", self)
 
     # ------------------------------------------------------------------ public state
+
+    def add_worker(
+        self,
+        job: Callable[[], None],
+        on_error: Callable[[Exception], None],
+        *,
+        board: Board | None = None,
+        min_interval_s: float = 0.0,
+    ) -> Worker:
+        """A background :class:`app.lab.panels.blocks.Worker` of this tab: its drawing runs
+        under the tab's :attr:`alive` guard, and it is listed in :attr:`workers` (what the
+        gallery waits for before a screenshot)."""
+        from app.lab.panels.blocks import Worker
+
+        worker = Worker(job, on_error, board=board, min_interval_s=min_interval_s, alive=self.alive)
+        self.workers.append(worker)
+        return worker
 
     def connected(self) -> bool:
         """Whether the tab's websocket is still open. viser marks the client's message
