@@ -114,8 +114,10 @@ def _horner(c: np.ndarray, z: complex) -> tuple[complex, complex, float]:
 @njit(cache=True, nogil=True)
 def _aberth(c: np.ndarray, z: np.ndarray, iterations: int) -> bool:
     """Aberth-Ehrlich iteration on the roots ``z (n,)`` of ``c (n + 1,)`` in place; True
-    when every root stopped (|p(z_k)| within the rounding error of its evaluation) and all
-    are finite."""
+    (converged) when every root stopped (|p(z_k)| within the rounding error of its
+    evaluation) and all are finite, False when some root had not stopped after
+    ``iterations``. (A small correction is no stop: two iterates near one root move little,
+    the deflation term 1 / (z_k - z_j) being large, while another root is missed.)"""
     n = z.shape[0]
     eps = 2.220446049250313e-16
     done = np.zeros(n, dtype=np.bool_)
@@ -143,25 +145,48 @@ def _aberth(c: np.ndarray, z: np.ndarray, iterations: int) -> bool:
     for k in range(n):
         if not (done[k] and np.isfinite(z[k].real) and np.isfinite(z[k].imag)):
             return False
-    return True
+    return _vieta_sum_ok(c, z)
+
+
+#: relative tolerance of the check sum z_k = -c_1 / c_0 (Vieta) on converged roots
+VIETA_TOL = 1e-7
 
 
 @njit(cache=True, nogil=True)
-def poly_roots(c: np.ndarray) -> np.ndarray:
+def _vieta_sum_ok(c: np.ndarray, z: np.ndarray) -> bool:
+    """Whether the roots ``z`` sum to -c_1 / c_0 within :data:`VIETA_TOL` of the sum of
+    their moduli: every root stopped, but one found twice and another missed fails this
+    (a double root's two approximations, each ~sqrt(eps) off, still sum accurately)."""
+    acc = c[1] / c[0]
+    mag = abs(acc)
+    for k in range(z.shape[0]):
+        acc += z[k]
+        mag += abs(z[k])
+    return abs(acc) <= VIETA_TOL * mag
+
+
+@njit(cache=True, nogil=True)
+def aberth_roots(
+    c: np.ndarray, iterations: int = ABERTH_ITERATIONS, seeded: int = ABERTH_SEEDED
+) -> tuple[np.ndarray, np.ndarray]:
     """All roots ``(B, n)`` of the polynomials ``c (B, n + 1)`` complex (highest first,
-    c[:, 0] != 0) by the Aberth-Ehrlich simultaneous iteration (Bini 1996): each root moves
-    by the Newton correction N = p / p' deflated by the others, N / (1 - N sum 1 / (z_k -
-    z_j)), until |p(z_k)| is within the rounding error of its evaluation (a backward-stable
-    stop, like the companion eigenvalues').
+    c[:, 0] != 0) by the Aberth-Ehrlich simultaneous iteration (Bini 1996), and
+    ``converged (B,)``: each root moves by the Newton correction N = p / p' deflated by the
+    others, N / (1 - N sum 1 / (z_k - z_j)), until |p(z_k)| is within the rounding error of
+    its evaluation (a backward-stable stop, like the companion eigenvalues', :func:`_aberth`);
+    ``converged[b]`` is False where some root of polynomial b had not stopped within the
+    iterations, or the roots fail the Vieta check of their sum (:func:`_vieta_sum_ok`): its
+    roots are then the last iterates, not to be used (:func:`poly_roots` replaces them).
 
     A continuation along the batch: polynomial b starts from the roots of b - 1 (a lattice's
     neighbouring cell, a few iterations), pulled apart where two coincide; the first, and
-    any that does not settle within :data:`ABERTH_SEEDED` iterations, starts from n points
-    on the circle of radius |c_n / c_0|^(1 / n) (the geometric mean of the roots' moduli).
-    The order of the roots is not that of :func:`numpy.linalg.eigvals`."""
+    any that does not settle within ``seeded`` iterations, starts from n points on the
+    circle of radius |c_n / c_0|^(1 / n) (the geometric mean of the roots' moduli) for
+    ``iterations``. The order of the roots is not that of :func:`numpy.linalg.eigvals`."""
     nb, n1 = c.shape
     n = n1 - 1
     out = np.empty((nb, n), dtype=np.complex128)
+    converged = np.zeros(nb, dtype=np.bool_)
     z = np.empty(n, dtype=np.complex128)
     for b in range(nb):
         cb = c[b]
@@ -173,14 +198,47 @@ def poly_roots(c: np.ndarray) -> np.ndarray:
                 for j in range(k):
                     if abs(z[k] - z[j]) <= 1e-7 * (1.0 + abs(z[k])):
                         z[k] += 1e-4 * (1.0 + abs(z[k])) * np.exp(1j * (0.7 + k))
-            ok = _aberth(cb, z, ABERTH_SEEDED)
+            ok = _aberth(cb, z, seeded)
         if not ok:
             r = (abs(cb[n]) / abs(cb[0])) ** (1.0 / n) if abs(cb[n]) > 0 else 1.0
             if not (r > 0 and np.isfinite(r)):
                 r = 1.0
             for k in range(n):
                 z[k] = r * np.exp(1j * (2 * np.pi * k / n + 0.4))
-            _aberth(cb, z, ABERTH_ITERATIONS)
+            ok = _aberth(cb, z, iterations)
+        converged[b] = ok
         for k in range(n):
             out[b, k] = z[k]
-    return out
+    return out, converged
+
+
+def companion_roots(c: np.ndarray) -> np.ndarray:
+    """Roots ``(*batch, n)`` of the polynomials ``c (*batch, n + 1)`` (highest first,
+    c[..., 0] != 0) as the eigenvalues of their companion matrices, the matrix
+    :func:`numpy.roots` builds (batched :func:`numpy.linalg.eigvals`). Their order is the
+    ordered FK's solution order (:func:`kinematics.threerpr.circle_fk`): do not change it."""
+    n = c.shape[-1] - 1
+    comp = np.zeros((*c.shape[:-1], n, n), dtype=complex)
+    comp[..., 0, :] = -c[..., 1:] / c[..., :1]
+    comp[..., np.arange(1, n), np.arange(n - 1)] = 1.0
+    return np.asarray(np.linalg.eigvals(comp))
+
+
+def poly_roots(c: np.ndarray, iterations: int = ABERTH_ITERATIONS, seeded: int = ABERTH_SEEDED) -> np.ndarray:
+    """All roots ``(B, n)`` of the polynomials ``c (B, n + 1)`` complex (highest first,
+    c[:, 0] != 0): the compiled Aberth-Ehrlich continuation (:func:`aberth_roots`), and for
+    the polynomials where it did not converge the companion eigenvalues
+    (:func:`companion_roots`, what :func:`numpy.roots` computes), so no root is an
+    unconverged iterate. A polynomial with a non-finite coefficient has no roots to find:
+    NaN (the eigenvalue solver refuses it). The order of the roots differs between the two
+    paths and from :func:`numpy.linalg.eigvals`'s."""
+    c = np.ascontiguousarray(c, dtype=np.complex128)
+    z, converged = aberth_roots(c, iterations, seeded)
+    bad = ~converged
+    if bad.any():
+        finite = np.isfinite(c).all(axis=-1)
+        redo = bad & finite
+        if redo.any():
+            z[redo] = companion_roots(c[redo])
+        z[bad & ~finite] = np.nan
+    return z

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from kinematics._circle_kernels import newton_polish, poly_roots
+from kinematics._circle_kernels import companion_roots, newton_polish, poly_roots
 from kinematics._contour import refine_lines, zero_contours
 from kinematics._cusps import is_triple, newton_cusp, reversals
 from kinematics.rprpr import complex_acos, cubic_roots
@@ -211,16 +211,6 @@ def _merge_roots(r: np.ndarray, tol: float) -> np.ndarray:
     return np.sum(np.where(close, r[..., None, :], 0), axis=-1) / close.sum(axis=-1)
 
 
-def _poly_roots(c: np.ndarray) -> np.ndarray:
-    """Roots of polynomials ``c (*batch, n + 1)`` (highest first, c[..., 0] != 0), batched
-    companion eigenvalues (their order is the FK's solution order: do not change it)."""
-    n = c.shape[-1] - 1
-    comp = np.zeros((*c.shape[:-1], n, n), dtype=complex)
-    comp[..., 0, :] = -c[..., 1:] / c[..., :1]
-    comp[..., np.arange(1, n), np.arange(n - 1)] = 1.0
-    return np.linalg.eigvals(comp)
-
-
 def circle_fk(
     base: np.ndarray, rho: np.ndarray, plat: np.ndarray, ordered: bool = True
 ) -> ThreeCircleForward:
@@ -234,9 +224,10 @@ def circle_fk(
     solution (a step is kept only if it lowers the residual).
 
     ``ordered=False`` finds the roots with the compiled Aberth-Ehrlich continuation
-    (:func:`kinematics._circle_kernels.poly_roots`, several times faster): the same
-    solutions, in another order per batch element (the planning lattice, which matches
-    solutions by their features, not by index; a test compares the two).
+    (:func:`kinematics._circle_kernels.poly_roots`, several times faster; the companion
+    eigenvalues for the cells where it did not converge): the same solutions, in another
+    order per batch element (the planning lattice, which matches solutions by their
+    features, not by index; a test compares the two).
     """
     base = np.asarray(base, dtype=float)
     rho = np.asarray(rho, dtype=float)
@@ -254,7 +245,7 @@ def circle_fk(
         small = np.abs(c[..., k]) < tiny
         c[..., k] = np.where(small, tiny, c[..., k])
     if ordered:
-        z = _poly_roots(c)
+        z = companion_roots(c)
     else:
         z = poly_roots(np.ascontiguousarray(c.reshape(-1, 7))).reshape(c.shape[:-1] + (6,))
     z = _merge_roots(z, ROOT_MERGE_TOL)

@@ -8,7 +8,8 @@ import pytest
 from scipy.optimize import linear_sum_assignment
 
 import robots
-from kinematics._circle_kernels import poly_roots
+from kinematics import threerpr as K3
+from kinematics._circle_kernels import _vieta_sum_ok, aberth_roots, companion_roots, poly_roots
 from robots import EndpointSpec, PlanningRobot
 from robots import _planning as RP
 
@@ -25,6 +26,8 @@ def test_aberth_roots_are_the_companion_eigenvalues() -> None:
     z0[::3, 2] *= 1e4
     c = np.concatenate([c, np.array([np.poly(z) for z in z0])])
     got = poly_roots(np.ascontiguousarray(c))
+    _, converged = aberth_roots(np.ascontiguousarray(c))
+    assert converged.all()  # no fallback: these are the Aberth roots
     for i, ci in enumerate(c):
         ref = np.roots(ci)
         d = np.abs(ref[:, None] - got[i][None, :])
@@ -33,6 +36,91 @@ def test_aberth_roots_are_the_companion_eigenvalues() -> None:
         # a double root is ill-conditioned: sqrt(eps) accuracy, like the eigenvalues'
         assert np.all(d[rows, cols] <= 1e-6 * scale), i
     assert np.isfinite(got).all()
+
+
+def _random_polys(n: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return np.ascontiguousarray(rng.normal(size=(n, 7)) + 1j * rng.normal(size=(n, 7)))
+
+
+def test_unconverged_aberth_cells_are_flagged_and_get_the_numpy_roots() -> None:
+    """Capped at one iteration the Aberth iteration cannot converge: every polynomial is
+    flagged, and poly_roots gives what np.roots gives for it (same order, same values), not
+    the unconverged iterates."""
+    c = _random_polys(40, 5)
+    z1, converged = aberth_roots(c, 1, 1)
+    assert not converged.any()
+    residual = np.array([np.abs(np.polyval(ci, zi)).max() for ci, zi in zip(c, z1, strict=True)])
+    assert residual.min() > 1e-6  # the iterates are no roots: using them would be wrong
+    got = poly_roots(c, 1, 1)
+    for ci, gi in zip(c, got, strict=True):
+        np.testing.assert_allclose(gi, np.roots(ci), rtol=1e-12, atol=1e-14)
+    # the default cap converges on the same polynomials: the fallback is for failures only
+    z, converged = aberth_roots(c)
+    assert converged.all() and np.array_equal(poly_roots(c), z)
+
+
+def test_a_partial_failure_falls_back_only_where_flagged() -> None:
+    """A batch where only some polynomials fail (a cap of 6 iterations from the circle, none
+    from the neighbour): the converged ones keep their Aberth roots, the others get the
+    companion eigenvalues; every row's roots are the polynomial's roots."""
+    c = _random_polys(60, 7)
+    z, converged = aberth_roots(c, 6, 0)
+    assert 0 < converged.sum() < len(c)
+    got = poly_roots(c, 6, 0)
+    assert np.array_equal(got[converged], z[converged])
+    assert np.array_equal(got[~converged], companion_roots(c[~converged]))
+    for ci, gi in zip(c, got, strict=True):
+        ref = np.roots(ci)
+        d = np.abs(ref[:, None] - gi[None, :])
+        rows, cols = linear_sum_assignment(d)
+        assert np.all(d[rows, cols] <= 1e-8 * np.maximum(1.0, np.abs(ref[rows])))
+
+
+def test_a_root_found_twice_fails_the_vieta_check() -> None:
+    """Every iterate may pass the residual stop while one root is found twice and another is
+    missed: the sum of the roots (Vieta) tells."""
+    roots = np.array([1.0, -2.0, 0.5j, 3.0 + 1.0j, -1.0 - 1.0j, 0.25])
+    c = np.poly(roots).astype(complex)
+    assert _vieta_sum_ok(c, roots.astype(complex))
+    twice = roots.astype(complex)
+    twice[1] = twice[0]
+    assert not _vieta_sum_ok(c, twice)
+
+
+def test_non_finite_coefficients_give_nan_roots_not_an_error() -> None:
+    c = _random_polys(5, 9)
+    c[2, 3] = np.nan
+    got = poly_roots(c)
+    assert np.isnan(got[2]).all()
+    ok = np.arange(5) != 2
+    assert np.isfinite(got[ok]).all()
+
+
+def test_lattice_fk_with_every_cell_falling_back_has_the_reference_solutions(monkeypatch) -> None:
+    """The lattice FK (fk ordered=False) with the Aberth iteration capped so that every cell
+    falls back: it still has the ordered FK's solutions (the fallback's roots are used, and
+    are right)."""
+    r = robots.get("3rpr")
+    assert isinstance(r, PlanningRobot)
+    g = r.geometry(GENERAL_3RPR)
+    rng = np.random.default_rng(11)
+    q = np.column_stack([np.full(200, 0.4), rng.uniform(0.8, 1.8, 200), rng.uniform(0.8, 1.8, 200)])
+    calls = []
+
+    def capped(c):
+        calls.append(int((~aberth_roots(c, 1, 1)[1]).sum()))
+        return poly_roots(c, 1, 1)
+
+    monkeypatch.setattr(K3, "poly_roots", capped)
+    fast = r.lattice_fk(g, q)
+    assert calls == [200]  # every cell was flagged
+    ref = r.fk(g, q)
+    for cell in range(len(q)):
+        d = np.abs(ref.pose[cell][:, None, :] - fast.pose[cell][None, :, :]).max(axis=-1)
+        rows, cols = linear_sum_assignment(d)
+        assert np.all(d[rows, cols] < 1e-9), cell
+        assert np.array_equal(ref.real[cell, rows], fast.real[cell, cols])
 
 
 def _grids(r, g, fixed, q_ref, grid):
