@@ -24,6 +24,7 @@ import os
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable
 from multiprocessing import connection as mp_connection
 from multiprocessing.connection import Connection
@@ -43,6 +44,10 @@ ANSWER_TIMEOUT_S = 60.0
 WATCH_S = 0.5
 #: seconds before a worker that failed to restart is tried again
 RETRY_S = 5.0
+#: seconds :meth:`LabWorkers.stop` waits for the monitor (a restart under way is abandoned:
+#: its new process is ended) and for the workers to stop before they are killed
+STOP_MONITOR_S = 2.0
+STOP_WORKERS_S = 10.0
 
 
 def default_workers(settings: Settings) -> int:
@@ -155,6 +160,10 @@ class LabWorkers:
         #: ``callback(worker)`` run for each restarted worker, before its slot is reused
         self.on_restart: list[Callable[[_Worker], None]] = []
         self._stopping = threading.Event()
+        #: guards the slots against stop(): a restarted worker is installed only while the
+        #: pool is not stopping, and ``_starting`` is the process a restart is waiting for
+        self._mu = threading.Lock()
+        self._starting: tuple[BaseProcess, Connection] | None = None
         pending = [self._spawn() for _ in range(n)]
         try:
             for proc, ours in pending:
@@ -176,11 +185,18 @@ class LabWorkers:
         theirs.close()
         return proc, ours
 
-    @staticmethod
-    def _await_ready(proc: BaseProcess, ours: Connection) -> _Worker:
+    def _await_ready(self, proc: BaseProcess, ours: Connection) -> _Worker:
+        """The started worker once it says ready; WorkerError if it dies, does not start
+        within :data:`START_TIMEOUT_S` or the pool stops meanwhile (checked every
+        :data:`WATCH_S`)."""
         try:
-            if not ours.poll(START_TIMEOUT_S):
-                raise WorkerError(f"lab worker {proc.pid} did not start")
+            waited = 0.0
+            while not ours.poll(WATCH_S):
+                waited += WATCH_S
+                if self._stopping.is_set():
+                    raise WorkerError(f"lab worker {proc.pid}: the pool is stopping")
+                if waited >= START_TIMEOUT_S:
+                    raise WorkerError(f"lab worker {proc.pid} did not start")
             _status, worker_port = ours.recv()
         except (EOFError, OSError) as exc:
             raise WorkerError(f"lab worker {proc.pid} died while starting: {exc}") from None
@@ -200,27 +216,50 @@ class LabWorkers:
     def _restart(self, i: int) -> None:
         old = self.workers[i]
         while not self._stopping.is_set():
-            proc, ours = self._spawn()
+            with self._mu:
+                if self._stopping.is_set():
+                    return
+                proc, ours = self._starting = self._spawn()
             try:
                 new = self._await_ready(proc, ours)
+                for cb in self.on_restart:
+                    try:
+                        cb(new)
+                    except WorkerError as exc:  # the new worker died again: the watch sees it
+                        print(f"ParoLab: a restarted lab worker: {exc}", file=sys.stderr)
             except WorkerError as exc:
+                self._abandon(proc, ours)
+                if self._stopping.is_set():
+                    return
                 print(f"ParoLab: a lab worker could not be restarted ({exc}); retrying", file=sys.stderr)
-                _end(proc, ours)
                 self._stopping.wait(RETRY_S)
                 continue
-            for cb in self.on_restart:
-                try:
-                    cb(new)
-                except WorkerError as exc:  # the new worker died again: the watch sees it
-                    print(f"ParoLab: a restarted lab worker: {exc}", file=sys.stderr)
-            with old.mu:
-                self.workers[i] = new
+            with self._mu:
+                self._starting = None
+                if self._stopping.is_set():  # stop() has already ended the slots it saw
+                    installed = False
+                else:
+                    with old.mu:
+                        self.workers[i] = new
+                    installed = True
+            if not installed:
+                _end(proc, ours)
+                return
             self.front.replace(i, new.port)
             self.restarts += 1
             old.conn.close()
             old.process.join(timeout=1)
             print(f"ParoLab: lab worker {old.process.pid} ended; restarted as {proc.pid}", file=sys.stderr)
             return
+
+    def _abandon(self, proc: BaseProcess, ours: Connection) -> None:
+        """End a worker that a restart started and gave up on. It stays the restart's
+        process until it has ended, so that a stop meanwhile kills it at once instead of
+        waiting for its graceful end."""
+        _end(proc, ours)
+        with self._mu:
+            if self._starting is not None and self._starting[0] is proc:
+                self._starting = None
 
     @property
     def port(self) -> int:
@@ -231,20 +270,38 @@ class LabWorkers:
         return [w.call(cmd, arg) for w in list(self.workers)]
 
     def stop(self) -> None:
-        self._stopping.set()
-        self._monitor.join(timeout=START_TIMEOUT_S)
+        """Stop the front and every worker; bounded (about :data:`STOP_MONITOR_S` +
+        :data:`STOP_WORKERS_S` at most) also while the monitor is restarting a worker: the
+        restart is abandoned and the process it started is ended. Idempotent."""
+        with self._mu:
+            self._stopping.set()
+            starting, self._starting = self._starting, None
+        if starting is not None:  # a restart under way: its process is ours to end now
+            # (it may be importing, or hung in an on_restart call: no courtesy); its pipe
+            # then ends, which wakes the monitor if it waits on it. The monitor closes the
+            # pipe (closing it here too could close a reused descriptor).
+            starting[0].kill()
+            starting[0].join(timeout=STOP_MONITOR_S)
+        self._monitor.join(timeout=STOP_MONITOR_S)
         self.front.stop()
-        for w in self.workers:
+        workers = list(self.workers)
+        for w in workers:
+            # a teacher's call to a worker that hangs holds its lock (up to ANSWER_TIMEOUT_S):
+            # then the stop message is skipped and the process is killed below
+            if not w.mu.acquire(timeout=0.5):
+                continue
             try:
-                with w.mu:
-                    w.conn.send(("stop", None))
+                w.conn.send(("stop", None))
             except OSError:
                 pass
-        for w in self.workers:
-            w.process.join(timeout=30)
+            finally:
+                w.mu.release()
+        deadline = time.monotonic() + STOP_WORKERS_S
+        for w in workers:
+            w.process.join(timeout=max(0.0, deadline - time.monotonic()))
             if w.process.is_alive():
                 w.process.kill()
-                w.process.join()
+                w.process.join(timeout=STOP_MONITOR_S)
             w.conn.close()
 
 
