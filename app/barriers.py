@@ -191,6 +191,17 @@ def _grid(body: Mapping[str, Any]) -> TaskGrid:
     return TaskGrid(tuple(lo_f), tuple(hi_f), tuple(n))
 
 
+#: request fields that one kind of analysis does not read: the HyReCRo's (Algorithm 2 draws
+#: per feasible region) and the sweep's (Algorithm 5, the Stewart and the 3RRR)
+NOT_USED = {
+    "hyrecro": ("r", "fixed", "n_s", "sigma_c", "sigma_m"),
+    "sweep": ("orientation", "n_a", "seed"),
+}
+APPLIES = {name: "Stewart and 3RRR only" for name in NOT_USED["hyrecro"]} | {
+    name: "HyReCRo only" for name in NOT_USED["sweep"]
+}
+
+
 def plan_barriers(kind: str, body: Mapping[str, Any]) -> BarrierPlan:
     """Validate a barrier request; FieldError names the offending field."""
     if kind not in barrier_kinds():
@@ -206,6 +217,11 @@ def plan_barriers(kind: str, body: Mapping[str, Any]) -> BarrierPlan:
     budget = check_number(
         body.get("time_budget_s", DEFAULT_BUDGET_S), "time_budget_s", 0.0, MAX_BUDGET_S, open_lo=True
     )
+    # a parameter of the other analysis would be ignored whatever its value (a seed of
+    # 10**30 for the 3RRR was accepted): refused, naming it
+    for name in NOT_USED["hyrecro" if kind == "hyrecro" else "sweep"]:
+        if body.get(name) is not None:
+            raise FieldError(name, f"not a parameter of the {kind} barriers ({APPLIES[name]})")
     if kind == "hyrecro":
         orientation = body.get("orientation", "same")
         if orientation not in ORIENTATIONS:

@@ -21,6 +21,7 @@ I4 = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
 HYRECRO = {"l1A": 22, "r1A": 22, "l2A": 22, "r2A": 22, "l1B": 22, "r1B": 22, "l2B": 22, "r2B": 22}
 HYRECRO |= {"thetaA": 0, "thetaB": 0}
 STEWART_POSE = {"x": 1e308, "y": 0, "z": 1, "alpha": 0, "beta": 0, "gamma": 0}
+BARRIER_GRID = {"grid": {"min": [0.15, -0.05], "max": [0.35, 0.15], "counts": [6, 5]}}
 
 
 @pytest.fixture(scope="module")
@@ -78,6 +79,12 @@ def api() -> TestClient:
         ("hyrecro/psik", {"fixed_foot": "A", "mu": 90, "omega": 1.5, "y1": 20, "y2": 10**30}, ["y2"]),
         ("hyrecro/psik", {"fixed_foot": "A", "mu": 90, "omega": 1e300, "y1": 20, "y2": 20}, ["omega"]),
         ("hyrecro/psik", {"fixed_foot": "A", "mu": 90, "omega": 1.5, "y1": 20, "y2": 10**400}, ["y2"]),
+        # ignored, so accepted with any value, before (probe of the barrier route)
+        ("3rrr/barriers", {**BARRIER_GRID, "seed": 10**30}, ["seed"]),
+        ("stewart/barriers", {**BARRIER_GRID, "n_a": 10**9}, ["n_a"]),
+        ("hyrecro/barriers", {**BARRIER_GRID, "n_s": 10**9}, ["n_s"]),
+        ("hyrecro/barriers", {**BARRIER_GRID, "r": 10**30}, ["r"]),
+        ("hyrecro/barriers", {**BARRIER_GRID, "sigma_c": 1e308}, ["sigma_c"]),
         # found by the schema sweep of test_api_fuzz (a non-finite IK answer)
         (
             "3rrr/ik",

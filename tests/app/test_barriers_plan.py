@@ -7,7 +7,7 @@ import io
 import numpy as np
 import pytest
 
-from app.barriers import barrier_json, export_barriers, plan_barriers, run_barrier_plan
+from app.barriers import barrier_json, export_barriers, lab_body, plan_barriers, run_barrier_plan
 from kinematics import FieldError
 
 GRID = {"min": [0.15, -0.05], "max": [0.35, 0.15], "counts": [6, 5]}
@@ -34,12 +34,27 @@ GRID = {"min": [0.15, -0.05], "max": [0.35, 0.15], "counts": [6, 5]}
         ("3rrr", {"grid": GRID, "time_budget_s": 0}, "time_budget_s"),
         ("3rrr", {"grid": GRID, "time_budget_s": 1e6}, "time_budget_s"),
         ("5r", {"grid": GRID}, "kind"),
+        # a parameter of the other analysis, whatever its value, was ignored (accepted)
+        ("3rrr", {"grid": GRID, "seed": 10**30}, "seed"),
+        ("stewart", {"grid": GRID, "n_a": 10**9}, "n_a"),
+        ("3rrr", {"grid": GRID, "orientation": "same"}, "orientation"),
+        ("hyrecro", {"grid": GRID, "n_s": 10**9}, "n_s"),
+        ("hyrecro", {"grid": GRID, "sigma_c": 1e308}, "sigma_c"),
+        ("hyrecro", {"grid": GRID, "sigma_m": 1e-320}, "sigma_m"),
+        ("hyrecro", {"grid": GRID, "r": 10**30}, "r"),
+        ("hyrecro", {"grid": GRID, "fixed": {"x": 0.3}}, "fixed"),
     ],
 )
 def test_bad_bodies_name_the_field(kind, body, field):
     with pytest.raises(FieldError) as exc:
         plan_barriers(kind, body)
     assert exc.value.field == field
+
+
+def test_the_lab_bodies_are_accepted():
+    """The lab sends each analysis only its own parameters (n_s, or n_a for the HyReCRo)."""
+    for kind in ("stewart", "3rrr", "hyrecro"):
+        assert plan_barriers(kind, lab_body(kind, 6, False)).kind == kind
 
 
 def test_3rrr_plan_runs_and_exports():
