@@ -281,6 +281,10 @@ class PlanningRobot(Robot[G]):
         s, reason_s = self._endpoint(g, start, None, "start")
         e, reason_e = self._endpoint(g, goal, (start, s), "goal")
         fixed_i = self._fixed(fixed, s, e, nonsingular)
+        # the grid is checked whatever the outcome (a plan that stopped at an endpoint, and the
+        # naive planner, accepted any value: 10**9), unless the slice is not known
+        if grid is not None and not (nonsingular and fixed is None and (s is None or e is None)):
+            self._lattice(g, fixed_i, grid)
         empty = self._empty(planner, c, fixed_i, s, e, t0)
         if s is None or e is None:
             return _replace(empty, reason=reason_s or reason_e)

@@ -99,6 +99,25 @@ def test_extreme_value_is_a_422_naming_the_field(api: TestClient, route: str, bo
     assert r.json()["detail"][0]["loc"][1:] == loc, r.json()
 
 
+@pytest.mark.parametrize(("kind", "planner"), [("3rpr", "astar"), ("5r", "naive"), ("3rrr", "naive")])
+def test_a_plan_refuses_a_bad_grid_whatever_its_outcome(api: TestClient, kind: str, planner: str) -> None:
+    """grid = 10**9 was accepted (200) by a plan that stopped at its endpoints (the 3RPR's
+    default design from its home joints) and by the naive planner (no lattice)."""
+    r = robots.get(kind)
+    home = r.home(r.default_geometry)
+    body = {
+        "start": {"joints": r.joints_dict(home)},
+        "goal": {"joints": r.joints_dict(home + 0.05)},
+        "planner": planner,
+    }
+    ok = api.post(f"{API}/{kind}/plan", json=body)
+    assert ok.status_code == 200, ok.text
+    for grid in (10**9, 7, "NaN", 10**30):
+        bad = api.post(f"{API}/{kind}/plan", json={**body, "grid": grid})
+        assert bad.status_code == 422, bad.text
+        assert bad.json()["detail"][0]["loc"] == ["body", "grid"], bad.json()
+
+
 def test_hyrecro_leg_outside_the_stroke_is_computed(api: TestClient) -> None:
     """l1A = 10 lies outside [19, 25]: the FK still answers (was a TypeError in the cubic)
     and flags the joints as outside the limits."""
