@@ -178,7 +178,7 @@ class ThreeRPR(
         bound = 100.0 * K.scale_of(g.g)
         for j, name in enumerate(self.joint_names):
             col = np.asarray(q)[..., j]
-            if np.any(col < 0) or np.any(col > bound):
+            if not np.all((col >= 0) & (col <= bound)):  # NaN too (it failed in the eigensolver)
                 raise FieldError(f"joints.{name}", f"must be in [0, {bound:g}]")
         f = K.forward(g.g, q, ordered)
         if np.any(f.degenerate):

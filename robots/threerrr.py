@@ -131,7 +131,11 @@ class ThreeRRR(
     def fk(self, g: ThreeRRRGeometry, q: np.ndarray, ordered: bool = True) -> FKSolutions:
         """Up to six assembly modes (the three-circle sextic), complex included.
         ``ordered=False`` (the planning lattice): the sextic's roots from the compiled
-        Aberth-Ehrlich continuation, the same solutions in another order per cell."""
+        Aberth-Ehrlich continuation, the same solutions in another order per cell.
+        FieldError naming the joint for a non-finite angle."""
+        for j, name in enumerate(self.joint_names):
+            if not np.all(np.isfinite(np.asarray(q, dtype=float)[..., j])):
+                raise FieldError(f"joints.{name}", "must be a finite angle")
         f = K.forward(g.g, q, ordered)
         if np.any(f.degenerate):
             raise FieldError("joints", "the FK polynomial vanishes: self-motion, no isolated solutions")

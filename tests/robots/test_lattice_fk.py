@@ -8,6 +8,7 @@ import pytest
 from scipy.optimize import linear_sum_assignment
 
 import robots
+from kinematics import FieldError
 from kinematics import threerpr as K3
 from kinematics._circle_kernels import _vieta_sum_ok, aberth_roots, companion_roots, poly_roots
 from robots import EndpointSpec, PlanningRobot
@@ -121,6 +122,21 @@ def test_lattice_fk_with_every_cell_falling_back_has_the_reference_solutions(mon
         rows, cols = linear_sum_assignment(d)
         assert np.all(d[rows, cols] < 1e-9), cell
         assert np.array_equal(ref.real[cell, rows], fast.real[cell, cols])
+
+
+@pytest.mark.parametrize("kind", ["3rpr", "3rrr"])
+@pytest.mark.parametrize("ordered", [True, False])
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_a_non_finite_joint_is_a_field_error_on_both_root_paths(kind, ordered, bad) -> None:
+    """A NaN joint raised LinAlgError in the ordered FK's eigensolver and gave NaN poses on
+    the lattice path: now both name the joint."""
+    r = robots.get(kind)
+    g = r.geometry(GENERAL_3RPR) if kind == "3rpr" else r.default_geometry
+    q = np.tile(r.home(g), (4, 1))
+    q[2, 1] = bad
+    with pytest.raises(FieldError) as exc:
+        r.fk(g, q, ordered=ordered)  # type: ignore[call-arg]
+    assert exc.value.field == f"joints.{r.joint_names[1]}"
 
 
 def _grids(r, g, fixed, q_ref, grid):
