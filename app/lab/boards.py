@@ -94,6 +94,8 @@ class Board:
         #: what each label and marker node shows, to move it instead of re-creating it
         self._label_text: dict[str, tuple[str, str, float]] = {}
         self._marker_style: dict[str, tuple[tuple[int, int, int], float | None, float]] = {}
+        #: per tag set (:meth:`point_labels`): the points (px) and texts it was laid out for
+        self._tags_at: dict[str, tuple[np.ndarray, tuple[list[str], float]]] = {}
         self._click: Callable[[np.ndarray], None] | None = None
         self._pick: dict[str, tuple[np.ndarray, float, Callable[[int], None] | None]] = {}
         self._drag: dict[str, tuple[viser.TransformControlsHandle, Callable[[np.ndarray], None]]] = {}
@@ -326,7 +328,17 @@ class Board:
         inside = np.flatnonzero(self.inside(uv))
         px = self._px
         at = self.to_world(uv[inside])[:, :2] / px  # screen pixels
-        places = layout_tags(at, [texts[int(i)] for i in inside], frame=self.size / px)
+        shown = [texts[int(i)] for i in inside]
+        last = self._tags_at.get(name)
+        if (
+            last is not None
+            and last[1] == (shown, self.size / px)
+            and last[0].shape == at.shape
+            and (not at.size or np.abs(last[0] - at).max() <= TAG_STILL_PX)
+        ):
+            return  # no tag would move by more than TAG_STILL_PX: the drawn tags stay
+        self._tags_at[name] = (at, (shown, self.size / px))
+        places = layout_tags(at, shown, frame=self.size / px)
         leaders = []
         for n, tag in enumerate(places):
             xy = (tag.corner[0] * px, tag.corner[1] * px)
@@ -629,6 +641,7 @@ class Board:
         self._nodes.clear()
         self._label_text.clear()
         self._marker_style.clear()
+        self._tags_at.clear()
         self._drag.clear()
 
 
@@ -638,6 +651,9 @@ TAG_SCALE = 0.65
 TAG_H, TAG_CHAR_W, TAG_GAP = 11.0, 6.5, 6.0
 #: points closer than this (px) share one tag
 TAG_SAME = 4.0
+#: tags are laid out again (:func:`layout_tags`) once one of their points has moved more
+#: than this (px) since the last layout; below it the drawn tags stay where they are
+TAG_STILL_PX = 1.0
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ import ctypes.util
 import dataclasses
 import gc
 import threading
+import weakref
 from collections.abc import Callable
 from contextlib import AbstractContextManager
 from typing import Any
@@ -88,6 +89,7 @@ class LabServer:
         self._camera_set = False
         self._lock = threading.Lock()  # guards _tabs and _camera_set
         self._reclaim = Reclaimer()
+        _SERVERS.add(self)
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
 
@@ -308,20 +310,41 @@ _LIBC: Any = None
 #: seconds after the last tab closed before a closed class's memory is reclaimed
 RECLAIM_DELAY_S = 1.0
 
+#: the lab servers of this process (the reclaimer collects only when none has a live tab)
+_SERVERS: weakref.WeakSet[LabServer] = weakref.WeakSet()
+
+
+def _live_tabs() -> int:
+    """Tabs with a session (or being built) on every lab server of this process."""
+    total = 0
+    for lab in list(_SERVERS):
+        with lab._lock:
+            total += sum(1 for t in lab._tabs.values() if not t.closed)
+    return total
+
 
 class Reclaimer:
-    """Return the memory of closed sessions to the system once the tabs stop closing.
+    """Return the memory of closed sessions to the system once a class has left.
 
     A closed session is held in reference cycles (its widgets' callbacks refer to it) until
     Python's cyclic collector runs, so a ``malloc_trim`` right after the close found most of
     it still in use: 30 closed tabs left 278 -> 308 MB (+11 %), and ``gc.collect()`` then
-    ``malloc_trim`` gave 296 MB (+6.5 %; /tmp harness, one process). A full collection costs
-    tens of milliseconds under the GIL, so a class leaving runs one, :data:`RECLAIM_DELAY_S`
-    after its last close, not one per tab."""
+    ``malloc_trim`` gave 296 MB (+6.5 %; /tmp harness, one process).
 
-    def __init__(self, delay_s: float = RECLAIM_DELAY_S) -> None:
+    A full collection walks every object of the process under the GIL (tens of ms in a lab
+    process, more in a large test process), which stalls the tabs still open (it held up a
+    hardware lease's 0.5 s answers). So it runs only once no tab of any lab server in the
+    process is open, :data:`RECLAIM_DELAY_S` after the last close; a student leaving a class
+    in progress leaves the sessions to Python's own collections. After it, everything still
+    alive (modules, compiled kernels, caches: the start-up) is frozen (``gc.freeze``) so that
+    the automatic full collections during the next class walk only that class's objects;
+    the next reclaim unfreezes it first, so nothing frozen outlives its last reference."""
+
+    def __init__(self, delay_s: float = RECLAIM_DELAY_S, live: Callable[[], int] = _live_tabs) -> None:
         self.delay_s = delay_s
+        self.live = live
         self.runs = 0  #: collections made (tests read it)
+        self.skipped = 0  #: reclaims not made because a tab was open (tests read it)
         self._mu = threading.Lock()
         self._timer: threading.Timer | None = None
 
@@ -343,6 +366,11 @@ class Reclaimer:
     def _run(self) -> None:
         with self._mu:
             self._timer = None
+        if self.live() > 0:
+            self.skipped += 1
+            return
+        gc.unfreeze()
         gc.collect()
         _return_freed_memory()
+        gc.freeze()
         self.runs += 1

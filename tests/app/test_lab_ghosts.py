@@ -8,6 +8,7 @@ from _viser_client import RawTab
 from conftest import switch_robot, wait_for
 
 from app.lab.draw import label_color, primitive_color
+from app.lab.guard import set_value
 from robots import Segment
 
 
@@ -95,16 +96,27 @@ def test_roles_drawn_equally_thick_share_one_line_node(lab):
 
 
 def test_3rpr_joint_space_ball_moves_in_place(lab):
+    """The current joints' ball of the 3D joint space is made when its board is first shown
+    (a hidden board's ball costs a message per move), at the current joints, then moved."""
     tab = RawTab(lab.port)
     try:
         s = switch_robot(lab, tab, "3rpr")
         (panel,) = [p for p in s.panels if hasattr(p, "_draw_current")]
-        ball = panel._current
         slider = s.joint_sliders[0]
         lo, hi = s.robot.joint_limits(s.g)
         v = float(np.round(lo[0] + 0.4 * (hi[0] - lo[0]), 3))
         tab.set_gui_value(slider._impl.uuid, v)
         assert wait_for(lambda: s._slider_moves == 0 and abs(s.solved.q[0] - v) < 1e-12, timeout=60)
+        assert panel._current is None  # its board is hidden: nothing drawn yet
+        with s.lock:
+            set_value(s.view_dropdown, panel.space.title)
+            s._apply_view()
+            ball = panel._current
+            assert ball is not None and panel.space.visible
+            np.testing.assert_allclose(ball.position, panel._to_space(s.q), atol=1e-9)
+        v2 = float(np.round(lo[0] + 0.6 * (hi[0] - lo[0]), 3))
+        tab.set_gui_value(slider._impl.uuid, v2)
+        assert wait_for(lambda: s._slider_moves == 0 and abs(s.solved.q[0] - v2) < 1e-12, timeout=60)
         with s.lock:
             assert panel._current is ball
             np.testing.assert_allclose(ball.position, panel._to_space(s.q), atol=1e-9)

@@ -31,6 +31,17 @@ def robot_as(session: Session, cls: type[_R]) -> _R:
     return robot
 
 
+def under_lock(session: Session, draw: Callable[[], None]) -> Callable[[], None]:
+    """``draw`` run under the session's lock: for a board's :meth:`Board.on_show` callback,
+    which runs on the GUI thread that changed the view, while moves may be drawing."""
+
+    def run() -> None:
+        with session.lock:
+            draw()
+
+    return run
+
+
 SING_COLORS = {"parallel": (20, 20, 20), "serial": (200, 30, 160)}
 PATH_COLOR = (150, 150, 150)
 BOUNDARY_COLOR = (40, 60, 90)

@@ -12,11 +12,13 @@ it.
 
 from __future__ import annotations
 
+import functools
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from app.lab.draw import label_color
+from app.lab.panels.blocks import under_lock
 from kinematics import tracking
 
 if TYPE_CHECKING:
@@ -70,6 +72,10 @@ class ComplexPlanePanel:
         self.view.on_update(lambda _e: self._redraw_static())
         self.clear.on_click(lambda _e: self._clear_trails())
         self.trails: list[list[np.ndarray]] = []
+        self._behind = False  #: moves came while the board was hidden (drawn when shown)
+        self._color_key: bytes | None = None
+        self._color_rows = np.zeros((0, 3), dtype=int)
+        self.board.on_show(under_lock(session, self._on_show))
         self._redraw_static()
         session.on_change(self.update)
 
@@ -140,10 +146,36 @@ class ComplexPlanePanel:
         phi = s.fk.pose[s.order, self.j]
         uv = self._uv(phi)
         real = s.fk.real[s.order]
-        colors = np.array(
-            [label_color(lab) if real[lab] else _pale(label_color(lab)) for lab in range(len(uv))]
-        )
-        self.board.pickable_points("solutions", uv, colors, self._pick)
+        self._write_table(phi, real)
+        if self.trail.value:
+            self._extend_trails(uv)
+        if self.board.visible:
+            self._draw(uv, real)
+        else:  # drawn when shown: a slider move computes nothing a hidden plot shows
+            self._behind = True
+
+    def _on_show(self) -> None:
+        """The board is shown: draw the current solutions if moves came while it was hidden."""
+        s = self.s
+        if self._behind and s.fk is not None:
+            self._draw(self._uv(s.fk.pose[s.order, self.j]), s.fk.real[s.order])
+
+    def _colors(self, real: np.ndarray) -> np.ndarray:
+        """Each label's colour: its own when real, washed out when complex (remembered per
+        set of real labels)."""
+        key = real.tobytes()
+        if self._color_key != key:
+            self._color_key = key
+            self._color_rows = np.array(
+                [label_color(lab) if real[lab] else _pale(label_color(lab)) for lab in range(len(real))]
+            )
+        return self._color_rows
+
+    def _draw(self, uv: np.ndarray, real: np.ndarray) -> None:
+        s = self.s
+        assert s.fk is not None
+        self._behind = False
+        self.board.pickable_points("solutions", uv, self._colors(real), self._pick)
         self.board.marker("selected", uv[s.selected], (20, 20, 20), radius=0.012)
         # every point carries its label; with many solutions (Stewart: 40) only the real ones
         # solutions a robot reports as not found (the Stewart's paths to infinity) get no tag
@@ -151,27 +183,31 @@ class ComplexPlanePanel:
         tagged = [lab for lab in range(len(uv)) if found[lab] and (real[lab] or len(uv) <= MAX_TAGGED)]
         tagged.sort(key=lambda lab: not real[lab])  # the real ones' tags nearest their points
         self.board.point_labels("sigma", uv[tagged], [f"σ{lab + 1}" for lab in tagged])
-        rows = ["| | σ | Re | Im | |", "|---|---|---|---|---|"]
-        for lab in range(len(uv)):
-            tag = "real" if real[lab] else "complex"
-            rgb = label_color(lab) if real[lab] else _pale(label_color(lab))
-            chip = '<span style="color:#{:02x}{:02x}{:02x}">●</span>'.format(*rgb)
-            rows.append(f"| {chip} | σ{lab + 1} | {phi[lab].real:+.4f} | {phi[lab].imag:+.4f} | {tag} |")
-        self.table.content = "\n".join(rows)
-        if self.trail.value:
-            if len(self.trails) != len(uv):
-                self.trails = [[] for _ in uv]
-            for lab, p in enumerate(uv):
-                tr = self.trails[lab]
-                if not tr or np.linalg.norm(tr[-1] - p) > 1e-3:
-                    tr.append(p)
-                    del tr[:-TRAIL_POINTS]
+        if self.trail.value and self.trails:
             self.board.curves(
                 "trails",
                 [np.array(tr) for tr in self.trails],
                 [label_color(lab) for lab in range(len(self.trails))],
                 thickness=0.004,
             )
+
+    def _write_table(self, phi: np.ndarray, real: np.ndarray) -> None:
+        rows = ["| | σ | Re | Im | |", "|---|---|---|---|---|"]
+        for lab in range(len(phi)):
+            r, z = bool(real[lab]), phi[lab]
+            rows.append(f"| {_chip(lab, r)} | σ{lab + 1} | {z.real:+.4f} | {z.imag:+.4f} | {_KIND[r]} |")
+        self.table.content = "\n".join(rows)
+
+    def _extend_trails(self, uv: np.ndarray) -> None:
+        """Append each solution's point to its trail when it moved more than 1e-3 (the
+        newest :data:`TRAIL_POINTS` kept)."""
+        if len(self.trails) != len(uv):
+            self.trails = [[] for _ in uv]
+        for lab, p in enumerate(uv):
+            tr = self.trails[lab]
+            if not tr or np.linalg.norm(tr[-1] - p) > 1e-3:
+                tr.append(p)
+                del tr[:-TRAIL_POINTS]
 
     def _pick(self, label: int) -> None:
         s = self.s
@@ -182,6 +218,16 @@ class ComplexPlanePanel:
 
     def close(self) -> None:
         pass
+
+
+_KIND = {True: "real", False: "complex"}
+
+
+@functools.cache
+def _chip(lab: int, real: bool) -> str:
+    """The table's colour dot of label ``lab``."""
+    rgb = label_color(lab) if real else _pale(label_color(lab))
+    return '<span style="color:#{:02x}{:02x}{:02x}">●</span>'.format(*rgb)
 
 
 def _pale(c: tuple[int, int, int]) -> tuple[int, int, int]:

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from app.lab.panels.blocks import BOUNDARY_COLOR, CONIC_COLOR, robot_as
+from app.lab.panels.blocks import BOUNDARY_COLOR, CONIC_COLOR, robot_as, under_lock
 from robots import FiveBar
 
 if TYPE_CHECKING:
@@ -59,6 +59,7 @@ class FiveBarPanel:
             self.parts = gui.add_markdown("")
         self.proximal.on_update(lambda _e: self._shrink())
         self._static()
+        self.real.on_show(under_lock(session, self._draw_real_plane))
         session.on_change(self.update)
 
     def _shrink(self) -> None:
@@ -88,14 +89,10 @@ class FiveBarPanel:
         s = self.s
         if "geometry" in changed:
             self._static()
-        rp = self.robot.real_plane(s.g, s.q)
-        self.real.curves("circle1", rp.first, CIRCLE1, thickness=0.005)
-        self.real.curves("circle2", rp.second, CIRCLE2, thickness=0.005)
-        self.real.marker("B1", rp.points["B1"], CIRCLE1, radius=0.012)
-        self.real.marker("B2", rp.points["B2"], CIRCLE2, radius=0.012)
+        if self.real.visible:  # hidden: drawn when shown (a slider move computes nothing)
+            self._draw_real_plane()
+        self.task.solution_markers(s, lambda x: x)
         rows = ["| σ | x | y | |", "|---|---|---|---|"]
-        for board in (self.real, self.task):
-            board.solution_markers(s, lambda x: x)
         fk = s.fk
         if fk is None:
             return
@@ -107,6 +104,15 @@ class FiveBarPanel:
             x, y = (f"{c.real:+.4f}{c.imag:+.4f}i" for c in p)
             rows.append(f"| σ{lab + 1} | {x} | {y} | {tag} |")
         self.table.content = "\n".join(rows)
+
+    def _draw_real_plane(self) -> None:
+        s = self.s
+        rp = self.robot.real_plane(s.g, s.q)
+        self.real.curves("circle1", rp.first, CIRCLE1, thickness=0.005)
+        self.real.curves("circle2", rp.second, CIRCLE2, thickness=0.005)
+        self.real.marker("B1", rp.points["B1"], CIRCLE1, radius=0.012)
+        self.real.marker("B2", rp.points["B2"], CIRCLE2, radius=0.012)
+        self.real.solution_markers(s, lambda x: x)
 
     def close(self) -> None:
         pass

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from app.lab.draw import label_color
-from app.lab.panels.blocks import CURRENT_JOINTS_ENTRY, Playback, robot_as
+from app.lab.panels.blocks import CURRENT_JOINTS_ENTRY, Playback, robot_as, under_lock
 from robots import RPRPR
 
 if TYPE_CHECKING:
@@ -65,7 +65,7 @@ class RPRPRPanel:
                 speed_label="Seconds per turn",
             )
         self._draw_overlays()
-        self.real_plane.on_show(self._draw_real_plane)
+        self.real_plane.on_show(under_lock(session, self._draw_real_plane))
         session.on_change(self.update)
 
     # -- joint-space overlays (fig. 3.4) ----------------------------------------------
@@ -99,10 +99,6 @@ class RPRPRPanel:
             self._draw_real_plane()
 
     def _draw_real_plane(self) -> None:
-        with self.s.lock:  # also called when the board is shown (a GUI thread)
-            self._draw_real_plane_locked()
-
-    def _draw_real_plane_locked(self) -> None:
         s = self.s
         rp = self.robot.real_plane(s.g, s.q)
         c1, c2 = rp.first, rp.second

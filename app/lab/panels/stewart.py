@@ -256,7 +256,7 @@ class StewartPanel:
         self.collision_md.content = "Collisions: " + (
             ", ".join(f"{a}–{b}" for a, b in pairs) if pairs else "none"
         )
-        prims = s.robot.scene(s.g, s.q, x)
+        prims = s.prims  # the drawn robot's (this runs after each redraw)
         s.set_highlight(hits)
         # The drawing recolours links (segments); the two discs get a red overlay instead.
         for poly in (p for p in prims if isinstance(p, Polygon)):

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from app.lab.guard import set_value
-from app.lab.panels.blocks import CURRENT_JOINTS_ENTRY, PATH_COLOR, SING_KEY, Playback, robot_as
+from app.lab.panels.blocks import CURRENT_JOINTS_ENTRY, PATH_COLOR, SING_KEY, Playback, robot_as, under_lock
 from app.lab.panels.planar import WorkspaceBoard
 from app.lab.panels.slice_board import SliceBoard
 from robots import ThreeRPR
@@ -82,6 +82,7 @@ class ThreeRPRPanel:
             min_interval_s=0.2,
         )
         self.space_worker.request()
+        self.space.on_show(under_lock(session, self._draw_current))
         with session.tabs.add_tab("Transitions"):
             gui.add_markdown(
                 "Closed joint paths around **γ0⁻** (thesis 3.4.2): the tracked solution comes "
@@ -194,7 +195,8 @@ class ThreeRPRPanel:
     def update(self, changed: set[str]) -> None:
         if "geometry" in changed:
             self.space_worker.request()
-        self._draw_current()
+        if self.space.visible:  # hidden: moved when shown (a slider move sends nothing)
+            self._draw_current()
         if "geometry" in changed:
             g = self.s.g
             if float(self.c3.value) != g.c3:

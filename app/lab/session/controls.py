@@ -44,7 +44,7 @@ class Controls(SessionState):
             for h, v in zip(self.joint_sliders, self.q, strict=True):
                 if not newer_moves and abs(h.value - v) > 1e-12:
                     set_value(h, float(v))
-            options = [self.solution_label(i) for i in range(self.fk.count)]
+            options = self.solution_labels()
             if tuple(self.mode_dropdown.options) != tuple(options):
                 self.mode_dropdown.options = options
             set_value(self.mode_dropdown, options[self.selected])

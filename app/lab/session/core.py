@@ -22,7 +22,7 @@ from app.lab.boards import Board
 from app.lab.draw import RobotDrawing
 from app.lab.guard import TabAlive, TabClosed
 from kinematics import FieldError
-from robots import Robot
+from robots import Primitive, Robot
 
 if TYPE_CHECKING:
     from app.lab.panels import Panel
@@ -66,6 +66,8 @@ class Session(Controls, Ghosts, Views):
         self._prev_features: np.ndarray | None = None
         self._first_solve = True
         self._drawing: RobotDrawing | None = None
+        #: the scene primitives of the drawn robot (panels read them instead of asking again)
+        self.prims: list[Primitive] = []
         self._ghost_lines: viser.LineSegmentsHandle | None = None  #: every ghost's segments
         self._ghost_colors: dict[tuple[str, tuple[int, int, int]], tuple[int, int, int]] = {}
         self._ghost_handles: list[viser.IcosphereHandle] = []
@@ -238,7 +240,7 @@ class Session(Controls, Ghosts, Views):
 
     def _redraw_open(self, changed: set[str]) -> None:
         x = self.x
-        prims = self.robot.scene(self.g, self.q, np.real(x))
+        prims = self.prims = self.robot.scene(self.g, self.q, np.real(x))
         if self._drawing is None:
             self._drawing = RobotDrawing(self.client.scene, "/robot", prims)
         else:

@@ -18,7 +18,7 @@ from app.lab import layout
 from app.lab.boards import Board
 from app.lab.guard import SyncGuard, TabAlive
 from kinematics import tracking
-from robots import FKSolutions, ModeTracking, Robot
+from robots import FKSolutions, ModeTracking, Primitive, Robot
 
 if TYPE_CHECKING:
     from app.lab.panels import Panel
@@ -129,6 +129,7 @@ class SessionState:
     boards: dict[str, Board]
     T_world_robot: np.ndarray | None
     panels: list[Panel]
+    prims: list[Primitive]
     extent: float
     mobile: bool
     geometry_error: str
@@ -231,6 +232,17 @@ class SessionState:
             if not out or np.abs(pose[out] - pose[lab]).max(axis=-1).min() > 1e-7:
                 out.append(int(lab))
         return out
+
+    def solution_labels(self) -> list[str]:
+        """:meth:`solution_label` of every label (the assembly-mode menu), remembered while
+        the labels' solutions keep their kinds and multiplicities (the Stewart's 40)."""
+        assert self.fk is not None
+        fk, order = self.fk, self.order
+        key = (order.tobytes(), fk.real[order].tobytes(), np.asarray(fk.multiplicity)[order].tobytes())
+        cached = getattr(self, "_labels_cache", None)
+        if cached is None or cached[0] != key:
+            cached = self._labels_cache = (key, [self.solution_label(i) for i in range(fk.count)])
+        return cached[1]
 
     def solution_label(self, label: int) -> str:
         assert self.fk is not None
