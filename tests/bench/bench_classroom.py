@@ -604,6 +604,9 @@ def main() -> None:
     args = ap.parse_args()
     if args.clients < 1 or args.seconds <= 0 or args.rate <= 0:
         ap.error("--clients, --seconds and --rate must be positive")
+    if args.profile and args.lab_workers > 1:
+        # the sessions would live in the worker processes, which the profiler does not see
+        ap.error("--profile profiles the lab in one process: use it with --lab-workers 1")
     args.levels = args.levels or [args.clients]
     kinds = sorted({k for n in args.levels for k in mix_kinds(args.mix, n)})
     unknown = [k for k in kinds if k not in robots.REGISTRY]
