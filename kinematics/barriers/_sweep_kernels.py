@@ -161,6 +161,7 @@ def rrr_sweep(
     phi_out = np.empty(cap)
     e0 = np.empty(2)
     e1 = np.empty(2)
+    trig = np.empty((4, 2))  # cos e0, sin e0, cos e1, sin e1 per elbow
     check = width > 0.0
     seg = np.empty((3, 2, 4))  # leg, elbow, (A_x, A_y, B_x, B_y)
     free_j = np.empty((2, 2), dtype=np.bool_)  # pair (j, r0) per elbow of r0, (j, r1) per r1
@@ -202,6 +203,13 @@ def rrr_sweep(
                         continue
                     if not _elbows(o[r1, 0], o[r1, 1], a[r1], b[r1], bx1, by1, e1):
                         continue
+                    # cos and sin of the two elbows of each other leg, once for their four
+                    # combinations (the same values the samples and the link test use)
+                    for e in range(2):
+                        trig[0, e] = np.cos(e0[e])
+                        trig[1, e] = np.sin(e0[e])
+                        trig[2, e] = np.cos(e1[e])
+                        trig[3, e] = np.sin(e1[e])
                     if check:
                         # A_j, B_j as rrr_links_free computes them from theta and phi
                         seg[j, 0, 0] = o[j, 0] + a[j] * cs
@@ -209,16 +217,20 @@ def rrr_sweep(
                         seg[j, 0, 2] = t[0] + (cp * plat[j, 0] - sp * plat[j, 1])
                         seg[j, 0, 3] = t[1] + (sp * plat[j, 0] + cp * plat[j, 1])
                         for e in range(2):
-                            seg[r0, e, 0] = o[r0, 0] + a[r0] * np.cos(e0[e])
-                            seg[r0, e, 1] = o[r0, 1] + a[r0] * np.sin(e0[e])
+                            seg[r0, e, 0] = o[r0, 0] + a[r0] * trig[0, e]
+                            seg[r0, e, 1] = o[r0, 1] + a[r0] * trig[1, e]
                             seg[r0, e, 2] = bx0
                             seg[r0, e, 3] = by0
-                            seg[r1, e, 0] = o[r1, 0] + a[r1] * np.cos(e1[e])
-                            seg[r1, e, 1] = o[r1, 1] + a[r1] * np.sin(e1[e])
+                        for e in range(2):
+                            free_j[0, e] = not _links_overlap(seg[j, 0], seg[r0, e], width, overhang, work)
+                        if not (free_j[0, 0] or free_j[0, 1]):
+                            continue  # leg j hits leg r0 at both of its elbows: no sample
+                        for e in range(2):
+                            seg[r1, e, 0] = o[r1, 0] + a[r1] * trig[2, e]
+                            seg[r1, e, 1] = o[r1, 1] + a[r1] * trig[3, e]
                             seg[r1, e, 2] = bx1
                             seg[r1, e, 3] = by1
                         for e in range(2):
-                            free_j[0, e] = not _links_overlap(seg[j, 0], seg[r0, e], width, overhang, work)
                             free_j[1, e] = not _links_overlap(seg[j, 0], seg[r1, e], width, overhang, work)
                     for i0 in range(2):
                         if check and not free_j[0, i0]:
@@ -230,10 +242,10 @@ def rrr_sweep(
                                 continue
                             theta[count, 2 * j] = cs
                             theta[count, 2 * j + 1] = sn
-                            theta[count, 2 * r0] = np.cos(e0[i0])
-                            theta[count, 2 * r0 + 1] = np.sin(e0[i0])
-                            theta[count, 2 * r1] = np.cos(e1[i1])
-                            theta[count, 2 * r1 + 1] = np.sin(e1[i1])
+                            theta[count, 2 * r0] = trig[0, i0]
+                            theta[count, 2 * r0 + 1] = trig[1, i0]
+                            theta[count, 2 * r1] = trig[2, i1]
+                            theta[count, 2 * r1 + 1] = trig[3, i1]
                             theta[count, k] = v
                             phi_out[count] = ph
                             count += 1

@@ -28,7 +28,7 @@ from itertools import product
 import numpy as np
 
 from kinematics.barriers._kernels import min_norm_rates, scrambled
-from kinematics.barriers._lazy_match import partial_omega
+from kinematics.barriers._lazy_match import MatchState, partial_omega, rate_cache
 from kinematics.barriers.clustering import SIGMA_C, Clustered, cluster, cluster_reference
 from kinematics.barriers.matching import (
     MATCH_CAP,
@@ -211,6 +211,26 @@ class NodeManifolds:
         pairs of this node)."""
         return self.jacobians(self.order[:FIRST_VISITS])
 
+    @cached_property
+    def all_jacobians(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(7.5) at every sample, in the order of :attr:`order` (for the pairs of this node
+        whose first try with :attr:`first_jacobians` did not decide)."""
+        return self.jacobians(self.order)
+
+    @cached_property
+    def rate_store(self) -> tuple[np.ndarray, np.ndarray]:
+        """The joint rates (7.7) of the samples visited by the matching so far, in the order
+        of :attr:`order`, and which are known: the four pairs of this node (and both tries
+        of a pair) share them (:func:`kinematics.barriers._lazy_match.partial_omega`)."""
+        s = self.clustered.samples
+        return rate_cache(len(s.theta), s.theta.shape[1], len(s.t))
+
+    def release_matching(self) -> None:
+        """Drop the Jacobians and joint rates of the matching once every pair with this node
+        as t_a is compared (the strip holds two rows of nodes)."""
+        for name in ("first_jacobians", "all_jacobians", "rate_store"):
+            self.__dict__.pop(name, None)
+
 
 def node_manifolds(problem: RedundantProblem, t: np.ndarray, params: BarrierParams) -> NodeManifolds:
     """Lines 7-8 of Algorithm 8 at one task point."""
@@ -239,12 +259,19 @@ def compare(
         raise ValueError("sigma_m: the matching factor must be >= 1")
     cap_half = np.maximum(params.cap * (problem.upper - problem.lower) / a.scale, 1.0)
     axes = getattr(problem, "bucket_axes", tuple(range(min(3, problem.n))))
-    for first, visits in ((True, g.order[:FIRST_VISITS]), (False, g.order)):
+    # a first try on the first visits (their Jacobians shared by the pairs of g), then the
+    # rest of the search where it left off; straight to the whole order once g has needed it
+    tries = [(g.first_jacobians, g.order[:FIRST_VISITS]), None]
+    if "all_jacobians" in g.__dict__ or len(g.order) <= FIRST_VISITS:
+        tries = [None]
+    state = MatchState()
+    for tried in tries:
+        jac, visits = tried if tried is not None else (g.all_jacobians, g.order)
         omega, final = partial_omega(
             a.scaled,
             a.labels,
             a.count,
-            g.first_jacobians if first else g.jacobians(visits),
+            jac,
             dt,
             params.sigma_m,
             a.scale,
@@ -254,6 +281,8 @@ def compare(
             b.count,
             axes,
             visits,
+            g.rate_store,
+            state,
         )
         if final:
             break
@@ -315,6 +344,7 @@ def find_barriers_strip(
                     pts.append(mid)
                     dirs.append(-dt)
                     inner.append(True)
+            g.release_matching()
         current = nxt
         if progress is not None:
             progress((i + 1 - start) / (stop - start))
