@@ -27,7 +27,7 @@ from itertools import product
 
 import numpy as np
 
-from kinematics.barriers._kernels import min_norm_rates, scrambled
+from kinematics.barriers._kernels import min_norm_rates, scaled_components, scrambled
 from kinematics.barriers._lazy_match import MatchState, partial_omega, rate_cache
 from kinematics.barriers.clustering import SIGMA_C, Clustered, cluster, cluster_reference
 from kinematics.barriers.matching import (
@@ -38,7 +38,13 @@ from kinematics.barriers.matching import (
     match_reference,
     vanished,
 )
-from kinematics.barriers.sampling import RedundantProblem, sample_manifolds, sample_manifolds_reference
+from kinematics.barriers.sampling import (
+    ManifoldSamples,
+    RedundantProblem,
+    sample_manifolds,
+    sample_manifolds_reference,
+    sweep_counts,
+)
 
 ProgressFn = Callable[[float], None]
 CancelFn = Callable[[], bool]
@@ -259,14 +265,28 @@ def compare(
         raise ValueError("sigma_m: the matching factor must be >= 1")
     cap_half = np.maximum(params.cap * (problem.upper - problem.lower) / a.scale, 1.0)
     axes = getattr(problem, "bucket_axes", tuple(range(min(3, problem.n))))
+    return False, *_match_pair(g, h, dt, params, cap_half, axes)
+
+
+def _match_pair(
+    g: NodeManifolds,
+    h: NodeManifolds,
+    dt: np.ndarray,
+    params: BarrierParams,
+    cap_half: np.ndarray,
+    axes: tuple[int, ...],
+) -> tuple[bool, bool]:
+    """(vanish, create) of the compiled Algorithm 7 for two non-empty nodes, with the cap
+    of the box half-sizes ``cap_half`` and the hashed ``axes`` (the same for every pair of
+    a grid)."""
+    a, b = g.clustered, h.clustered
     # a first try on the first visits (their Jacobians shared by the pairs of g), then the
     # rest of the search where it left off; straight to the whole order once g has needed it
-    tries = [(g.first_jacobians, g.order[:FIRST_VISITS]), None]
-    if "all_jacobians" in g.__dict__ or len(g.order) <= FIRST_VISITS:
-        tries = [None]
+    whole = "all_jacobians" in g.__dict__ or len(g.order) <= FIRST_VISITS
     state = MatchState()
-    for tried in tries:
-        jac, visits = tried if tried is not None else (g.all_jacobians, g.order)
+    for first in (False,) if whole else (True, False):
+        jac = g.first_jacobians if first else g.all_jacobians
+        visits = g.order[:FIRST_VISITS] if first else g.order
         omega, final = partial_omega(
             a.scaled,
             a.labels,
@@ -286,7 +306,51 @@ def compare(
         )
         if final:
             break
-    return False, vanished(omega), created(omega)
+    return vanished(omega), created(omega)
+
+
+def _node_sampler(problem: RedundantProblem, params: BarrierParams) -> Callable[[np.ndarray], NodeManifolds]:
+    """:func:`node_manifolds` at task points of one grid: with the compiled sweep (every axis
+    swept over the same values), the swept values, Delta theta and the clustering scale are
+    computed once for all nodes (the same arrays :func:`kinematics.barriers.sampling.
+    sample_manifolds` and :func:`kinematics.barriers.clustering.cluster` compute per node)."""
+    counts = sweep_counts(problem, params.n_s)
+    lower, upper = np.asarray(problem.lower, float), np.asarray(problem.upper, float)
+    uniform = bool(np.all(counts == counts[0]) and np.all(lower == lower[0]) and np.all(upper == upper[0]))
+    sweep = getattr(problem, "sweep", None)
+    if params.reference or not (uniform and callable(sweep)) or not params.sigma_c >= 1.0:
+        return lambda t: node_manifolds(problem, t, params)
+    step = (upper - lower) / (counts - 1.0)
+    values = np.linspace(lower[0], upper[0], int(counts[0]))
+    scale = params.sigma_c * np.asarray(step, dtype=float)
+    filtered = not getattr(problem, "sweep_admissible", False)
+
+    def at(t: np.ndarray) -> NodeManifolds:
+        theta, psi = sweep(t, values)
+        if len(theta) and filtered:
+            ok = problem.admissible(theta, psi, t)
+            if not ok.all():
+                theta, psi = theta[ok], psi[ok]
+        samples = ManifoldSamples(t=t, theta=theta, psi=psi, step=step)
+        u, count, labels = scaled_components(theta, scale)
+        return NodeManifolds(problem, Clustered(samples, scale, u, count, labels))
+
+    return at
+
+
+def _match_constants(
+    problem: RedundantProblem, params: BarrierParams
+) -> tuple[np.ndarray | None, tuple[int, ...]]:
+    """The cap of the box half-sizes and the hashed axes of :func:`compare` for the grid
+    (None: the reference path, or parameters :func:`compare` refuses)."""
+    axes = getattr(problem, "bucket_axes", tuple(range(min(3, problem.n))))
+    if params.reference or not params.sigma_m >= 1.0 or not params.sigma_c >= 1.0:
+        return None, axes
+    step = (np.asarray(problem.upper, float) - np.asarray(problem.lower, float)) / (
+        sweep_counts(problem, params.n_s) - 1.0
+    )
+    scale = params.sigma_c * np.asarray(step, dtype=float)
+    return np.maximum(params.cap * (problem.upper - problem.lower) / scale, 1.0), axes
 
 
 def find_barriers_strip(
@@ -304,16 +368,20 @@ def find_barriers_strip(
     if not 0 <= start < stop <= n0:
         raise ValueError(f"strip: need 0 <= start < stop <= {n0}")
     rest = grid.counts[1:]
-    offsets = pair_offsets(grid.m)
     step = grid.step
+    lower = np.array(grid.lower)
+    # h - g per unordered pair, as a grid step (the same arrays as grid.node would give)
+    offsets = [(o, step * np.array(o, dtype=float)) for o in pair_offsets(grid.m)]
     counts = np.zeros((stop - start, *rest), dtype=np.int64)
     pts: list[np.ndarray] = []
     dirs: list[np.ndarray] = []
     inner: list[bool] = []
+    at = _node_sampler(problem, params)
+    cap_half, axes = _match_constants(problem, params)
 
     def row(i: int) -> dict[tuple[int, ...], NodeManifolds]:
         return {
-            idx: node_manifolds(problem, grid.node((i, *idx)), params) for idx in product(*map(range, rest))
+            idx: at(lower + step * np.array((i, *idx), dtype=float)) for idx in product(*map(range, rest))
         }
 
     current = row(start)
@@ -323,15 +391,23 @@ def find_barriers_strip(
         nxt = row(i + 1) if i + 1 < n0 else {}
         for idx, g in current.items():
             counts[(i - start, *idx)] = g.count
-            for o in offsets:
+            for o, dt in offsets:
                 j = tuple(a + b for a, b in zip(idx, o[1:], strict=True))
-                pool = current if o[0] == 0 else nxt
-                if j not in pool:
+                h = (current if o[0] == 0 else nxt).get(j)
+                if h is None:
                     continue
-                h = pool[j]
-                dt = step * np.array(o, dtype=float)
-                boundary, vanish, create = compare(problem, g, h, dt, params)
-                mid = grid.node((i, *idx)) + 0.5 * dt
+                if (g.count == 0) != (h.count == 0):
+                    boundary, vanish, create = True, False, False
+                elif g.count == 0:
+                    continue
+                elif cap_half is None:
+                    boundary, vanish, create = compare(problem, g, h, dt, params)
+                else:
+                    boundary = False
+                    vanish, create = _match_pair(g, h, dt, params, cap_half, axes)
+                if not (boundary or vanish or create):
+                    continue
+                mid = lower + step * np.array((i, *idx), dtype=float) + 0.5 * dt
                 if boundary:
                     pts.append(mid)
                     dirs.append(dt if g.count else -dt)

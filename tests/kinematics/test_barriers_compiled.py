@@ -173,3 +173,28 @@ def test_closed_form_link_test_equals_the_corner_test_near_contact() -> None:
     )
     assert np.array_equal(fast, ref)
     assert 0 < ref[:h].sum() < h and 0 < ref[h:].sum() < n - h
+
+
+def test_3rrr_collisions_at_the_thesis_spacing_equal_the_reference() -> None:
+    """Fig. 7.15 (3RRR with collisions, 200 x 200 nodes): on a 4 x 4 block at the thesis's
+    grid spacing crossed by many barriers (N_s = 100), the compiled search (joint rates
+    shared by a node's pairs, the second matching try resumed, samples that cannot reach a
+    manifold not met yet skipped) gives the reference's N(g) and barrier points, vanishing
+    and created ones."""
+    ex = EXAMPLES["3rrr-collisions"]
+    g = ex.grid
+    step = (np.array(g.upper) - np.array(g.lower)) / (np.array(g.counts) - 1)
+    lo = np.array(g.lower) + step * np.array((102, 150))
+    block = TaskGrid(tuple(lo), tuple(lo + 3 * step), (4, 4))
+    params = dataclasses.replace(ex.params, n_s=100)
+    fast = find_barriers(ex.problem(), block, params)
+    ref = find_barriers(ex.problem(), block, dataclasses.replace(params, reference=True))
+    assert np.array_equal(fast.counts, ref.counts)
+    assert fast.counts.max() >= 8
+    inner = ref.interior
+    assert len(inner.point) >= 10
+    # both kinds: manifolds vanishing along +dt and created (forbidden direction -dt)
+    assert (inner.direction[:, 0] > 0).any() and (inner.direction[:, 0] < 0).any()
+    assert np.array_equal(fast.barriers.point, ref.barriers.point)
+    assert np.array_equal(fast.barriers.direction, ref.barriers.direction)
+    assert np.array_equal(fast.barriers.interior, ref.barriers.interior)
