@@ -61,6 +61,16 @@ def instrument() -> None:
     lazy._partial_omega = timed("matching kernel", lazy._partial_omega)  # type: ignore[assignment]
     grid_mod.partial_omega = timed("matching (partial_omega)", lazy.partial_omega)  # type: ignore[assignment]
     grid_mod.compare = timed("pairs (compare)", grid_mod.compare)  # type: ignore[assignment]
+    # the strip loop's own per-grid sampler and pair matching (this branch on)
+    if hasattr(grid_mod, "_match_pair"):
+        grid_mod._match_pair = timed("pairs (_match_pair)", grid_mod._match_pair)
+        grid_mod.scaled_components = timed("clustering kernel", grid_mod.scaled_components)  # type: ignore[attr-defined]
+        sampler = grid_mod._node_sampler
+
+        def node_sampler(*args: Any) -> Callable[..., Any]:
+            return timed("node (sample + cluster)", sampler(*args))
+
+        grid_mod._node_sampler = node_sampler
 
 
 def bands(n0: int, rows: int, count: int) -> list[tuple[int, int]]:
