@@ -68,7 +68,8 @@ FAR_MARGIN = 1e-9
 
 @njit(cache=True)
 def _manifold_bounds(u_b: np.ndarray, labels_b: np.ndarray, count_b: int) -> tuple[np.ndarray, np.ndarray]:
-    """Per-axis bounds ``lo, hi (count_b, n)`` of the samples of every manifold of t_b."""
+    """Per-axis bounds ``lo, hi (count_b, n)`` of the samples of every manifold of t_b (the
+    manifolds B(y, t_b) of Algorithm 7, scaled coordinates)."""
     n_b, d = u_b.shape
     lo = np.full((count_b, d), np.inf)
     hi = np.full((count_b, d), -np.inf)
@@ -87,9 +88,10 @@ def _manifold_bounds(u_b: np.ndarray, labels_b: np.ndarray, count_b: int) -> tup
 def _far_from_unmet(
     x: np.ndarray, h: np.ndarray, bounds: tuple[np.ndarray, np.ndarray], col_hit: np.ndarray
 ) -> bool:
-    """The box of half-sizes ``h`` around ``x`` misses the bounds of every manifold of t_b
-    not met yet (by more than :data:`FAR_MARGIN` along some axis), so it holds none of their
-    samples (it can only hit manifolds already met)."""
+    """The box L_m of half-sizes ``h`` around ``x`` (line 5 of Algorithm 7, sizes (7.5)-(7.7))
+    misses the bounds of every manifold of t_b not met yet (by more than :data:`FAR_MARGIN`
+    along some axis), so it holds none of their samples (it can only hit manifolds already
+    met, and cannot fill an empty column of Omega)."""
     lo, hi = bounds
     d = x.shape[0]
     for lb in range(col_hit.shape[0]):
