@@ -8,7 +8,10 @@ the run (in a Dask worker or inline), the JSON of the result and the exports.
   beta passive), ``fixed`` coordinates (Stewart: x, alpha, and beta when r = 1), ``n_s``
   sweep points per joint axis, ``sigma_c``, ``sigma_m``, ``collisions``; Algorithms 5-8.
 - HyReCRo (7.4): ``grid`` over (p_x, p_y) at z = 0, ``orientation`` "same" (7.20) or
-  "rz90" (7.21), ``n_a`` draws per feasible region, ``collisions``, ``seed``.
+  "rz90" (7.21), ``n_a`` draws per feasible region, ``collisions``, ``seed``. Its result
+  also keeps the branch workspaces WS_i (R_f of branch i not empty at the node), which the
+  JSON and the exports carry (:func:`barrier_json`, :func:`export_barriers`) and the walk of
+  fig. 7.18 follows (:func:`branch_drag`).
 
 Every body also takes ``time_budget_s`` (default 1200 s, at most 3600 s): like a workspace,
 a barrier job must end; past its budget, or once cancelled, it returns the strips finished so
@@ -44,7 +47,17 @@ from kinematics.barriers import (
     find_barriers_strip,
     strips,
 )
-from kinematics.barriers.hyrecro import HyReCRoSlice, barriers_from_masks, branch_masks_strip
+from kinematics.barriers.follow import grid_line
+from kinematics.barriers.hyrecro import (
+    BranchBarrierResult,
+    BranchPosture,
+    BranchWalk,
+    HyReCRoSlice,
+    barriers_from_masks,
+    branch_masks_strip,
+    branch_posture,
+    walk_branch,
+)
 from robots._barriers import (
     DIMENSIONS,
     TASK_AXES,
@@ -93,13 +106,20 @@ class _BarrierCodec:
 
     def nbytes(self, outcome: BarrierOutcome) -> int:
         r = outcome.result
-        return int(r.counts.nbytes + r.barriers.point.nbytes * 2 + r.barriers.interior.nbytes + r.done.nbytes)
+        extra = r.masks.nbytes if isinstance(r, BranchBarrierResult) else 0
+        return int(
+            r.counts.nbytes + r.barriers.point.nbytes * 2 + r.barriers.interior.nbytes + r.done.nbytes + extra
+        )
 
     def save(self, outcome: BarrierOutcome, path: Path) -> None:
         r = outcome.result
+        branches: dict[str, Any] = (
+            {"masks": r.masks, "sigma": r.sigma} if isinstance(r, BranchBarrierResult) else {}
+        )
         with open(path, "wb") as f:
             np.savez(
                 f,
+                **branches,
                 lower=np.array(r.grid.lower),
                 upper=np.array(r.grid.upper),
                 counts_axes=np.array(r.grid.counts),
@@ -117,8 +137,11 @@ class _BarrierCodec:
         grid = TaskGrid(
             tuple(z["lower"].tolist()), tuple(z["upper"].tolist()), tuple(z["counts_axes"].tolist())
         )
-        r = BarrierResult(
-            grid, z["counts"], BarrierPoints(z["point"], z["direction"], z["interior"]), z["done"]
+        points = BarrierPoints(z["point"], z["direction"], z["interior"])
+        r = (
+            BranchBarrierResult(grid, z["counts"], points, z["done"], z["masks"], z["sigma"])
+            if "masks" in z.files
+            else BarrierResult(grid, z["counts"], points, z["done"])
         )
         return BarrierOutcome(r, float(z["seconds"]), str(z["stopped"]))
 
@@ -324,20 +347,25 @@ def run_barrier_plan(
 
 def _assemble(plan: BarrierPlan, finished: Mapping[tuple[int, int], Any]) -> BarrierResult:
     if plan.kind == "hyrecro":
-        nb = len(plan.problem().branches())
-        masks = np.zeros((*plan.grid.counts, nb), dtype=bool)
+        sigma = np.array(plan.problem().branches())
+        masks = np.zeros((*plan.grid.counts, len(sigma)), dtype=bool)
         done = np.zeros(plan.grid.counts[0], dtype=bool)
         for (a, b), m in finished.items():
             masks[a:b] = m
             done[a:b] = True
-        return barriers_from_masks(plan.grid, masks, done)
+        return barriers_from_masks(plan.grid, masks, done, sigma)
     return assemble(plan.grid, [finished[k] for k in sorted(finished)])
 
 
 def barrier_json(r: BarrierResult, plan: BarrierPlan, seconds: float | None = None) -> dict[str, Any]:
     """The result as JSON: the grid, N(g) per node (``manifolds``, 0 outside the workspace;
     for the HyReCRo the number of branches with a non-empty R_f), the workspace cells, and
-    the barrier points with their forbidden directions (unit vectors) and kind."""
+    the barrier points with their forbidden directions (unit vectors) and kind.
+
+    HyReCRo results add ``branches``: ``sigma`` [[sigma1, sigma2], ...] (sigma1 = 0 in Case
+    2), ``nodes`` (the size of each WS_i) and ``workspace`` (per branch, n_x lists of n_y
+    booleans: R_f of that branch not empty at the node), and ``barriers.branches``: per
+    barrier point, per branch, whether it stops that branch's move."""
     b = r.barriers
     norm = np.linalg.norm(b.direction, axis=-1, keepdims=True)
     unit = b.direction / np.where(norm > 0, norm, 1.0)
@@ -362,6 +390,13 @@ def barrier_json(r: BarrierResult, plan: BarrierPlan, seconds: float | None = No
         "boundary_points": int((~b.interior).sum()),
         "interior_points": int(b.interior.sum()),
     }
+    if isinstance(r, BranchBarrierResult):
+        out["branches"] = {
+            "sigma": r.sigma.tolist(),
+            "nodes": r.masks.sum(axis=(0, 1)).tolist(),
+            "workspace": np.moveaxis(r.masks, -1, 0).tolist(),
+        }
+        out["barriers"]["branches"] = r.blocked().tolist()
     if seconds is not None:
         out["seconds"] = round(float(seconds), 3)
     return out
@@ -369,12 +404,23 @@ def barrier_json(r: BarrierResult, plan: BarrierPlan, seconds: float | None = No
 
 def export_barriers(r: BarrierResult, plan: BarrierPlan, fmt: str) -> tuple[bytes, str]:
     """``npz`` (grid, manifolds per node, barrier points and directions) or ``csv`` (one row
-    per barrier point: the two task coordinates, the forbidden direction, interior 0/1)."""
+    per barrier point: the two task coordinates, the forbidden direction, interior 0/1).
+
+    HyReCRo: the npz adds ``branch_sigma (n_b, 2)`` (sigma1, sigma2 of each branch),
+    ``branch_masks (n_x, n_y, n_b)`` (WS_i: R_f of branch i not empty at the node) and
+    ``blocked (n_points, n_b)`` (the branches each barrier point stops); the csv adds one
+    0/1 column per branch, ``blocks_<sigma1>_<sigma2>``, the same as ``blocked``."""
     b = r.barriers
     if fmt == "npz":
         buf = io.BytesIO()
+        extra: dict[str, Any] = (
+            {"branch_sigma": r.sigma, "branch_masks": r.masks, "blocked": r.blocked()}
+            if isinstance(r, BranchBarrierResult)
+            else {}
+        )
         np.savez_compressed(
             buf,
+            **extra,
             axes=np.array(plan.axes),
             grid_min=np.array(plan.grid.lower),
             grid_max=np.array(plan.grid.upper),
@@ -390,7 +436,11 @@ def export_barriers(r: BarrierResult, plan: BarrierPlan, fmt: str) -> tuple[byte
         a0, a1 = plan.axes
         header = f"{a0},{a1},d{a0},d{a1},interior"
         direction = np.where(b.direction == 0, 0.0, b.direction)  # no "-0" in the file
-        data = np.hstack([b.point, direction, b.interior[:, None].astype(float)])
+        cols = [b.point, direction, b.interior[:, None].astype(float)]
+        if isinstance(r, BranchBarrierResult):
+            header += "".join(f",blocks_{s1}_{s2}" for s1, s2 in r.sigma.tolist())
+            cols.append(r.blocked().astype(float))
+        data = np.hstack(cols)
         text = io.StringIO()
         np.savetxt(text, data, delimiter=",", header=header, comments="", fmt="%.9g")
         return text.getvalue().encode(), "text/csv"
@@ -420,6 +470,43 @@ def drag_path(plan: BarrierPlan, start: np.ndarray, manifold: int, target: np.nd
     )
 
 
+#: the seed of the draws of a walk (after the plan's own seed): one drag gives one answer
+DRAG_STREAM = 718
+
+
+def _branch_plan(
+    plan: BarrierPlan, result: BarrierResult
+) -> tuple[HyReCRoSlice, BranchBarrierResult, np.random.Generator]:
+    if plan.kind != "hyrecro" or not isinstance(result, BranchBarrierResult):
+        raise FieldError("kind", "a walk on an IK branch needs a HyReCRo barrier result")
+    return plan.problem(), result, np.random.default_rng([plan.seed, DRAG_STREAM])
+
+
+def nearest_node(plan: BarrierPlan, t: np.ndarray) -> tuple[int, int]:
+    """The index of the plan's grid node nearest ``t (2,)``."""
+    t = np.asarray(t, dtype=float)
+    i, j = grid_line(plan.grid, t, t)[0]
+    return i, j
+
+
+def branch_pose(plan: BarrierPlan, result: BarrierResult, t: np.ndarray, branch: int) -> BranchPosture:
+    """A posture of IK branch ``branch`` (index into the result's ``sigma``) of a HyReCRo
+    plan with foot B at the grid node nearest ``t (2,)``: a point of R_f there (7.4.1)."""
+    s, _, rng = _branch_plan(plan, result)
+    return branch_posture(s, plan.grid.node(nearest_node(plan, t)), int(branch), rng)
+
+
+def branch_drag(
+    plan: BarrierPlan, result: BarrierResult, start: np.ndarray, branch: int, target: np.ndarray
+) -> BranchWalk:
+    """Foot B of a HyReCRo plan moved on IK branch ``branch`` from ``start`` towards
+    ``target`` over the result's branch workspaces, stopping at the last node of WS_i
+    (fig. 7.18), posed there."""
+    s, r, rng = _branch_plan(plan, result)
+    start, target = np.asarray(start, dtype=float), np.asarray(target, dtype=float)
+    return walk_branch(s, plan.grid, start, int(branch), target, r.masks, rng)
+
+
 #: task box and sweep of the lab's default run per kind (the boxes of 7.3.1, 7.3.3, 7.4.2)
 LAB_DEFAULTS: dict[str, dict[str, Any]] = {
     "stewart": {"min": [-0.41, 0.41], "max": [0.15, 0.81], "n_s": 100},
@@ -428,12 +515,17 @@ LAB_DEFAULTS: dict[str, dict[str, Any]] = {
 }
 
 
-def lab_body(kind: str, nodes: int, collisions: bool) -> dict[str, Any]:
-    """The barrier request the lab sends for ``kind`` with ``nodes`` per task axis."""
+def lab_body(
+    kind: str, nodes: int, collisions: bool, geometry: Mapping[str, Any] | None = None
+) -> dict[str, Any]:
+    """The barrier request the lab sends for ``kind`` with ``nodes`` per task axis, for the
+    tab's design ``geometry`` (the default design when None)."""
     d = LAB_DEFAULTS[kind]
     body: dict[str, Any] = {"grid": {"min": d["min"], "max": d["max"], "counts": [nodes, nodes]}}
     body.update({k: v for k, v in d.items() if k in ("n_s", "n_a")})
     body["collisions"] = bool(collisions)
+    if geometry is not None:
+        body["geometry"] = dict(geometry)
     return body
 
 

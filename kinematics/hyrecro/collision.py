@@ -168,6 +168,44 @@ def structure_collisions(cuboids: Sequence[Cuboid], beams: Sequence[Cuboid]) -> 
     return out
 
 
+def _posture_cuboids(g: K.Geometry, intermediate: np.ndarray, theta: np.ndarray) -> dict[str, Cuboid]:
+    inter = np.real(np.asarray(intermediate, dtype=complex))
+    th = np.real(np.asarray(theta, dtype=complex))
+    return {c.name: c for c in robot_cuboids(g, K.leg_frames(g, inter, th), inter)}
+
+
+def self_pair_overlaps(g: K.Geometry, intermediate: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """bool ``(N, len(SELF_PAIRS))``: which pairs of leg cuboids of the real postures
+    ``intermediate (N, 10)``, ``theta (N, 2)`` intersect (SAT, :func:`obb_overlap`)."""
+    return _pair_overlaps(_posture_cuboids(g, intermediate, theta))
+
+
+def _pair_overlaps(cub: dict[str, Cuboid]) -> np.ndarray:
+    return np.stack(
+        [obb_overlap(cub[a].T, cub[a].size, cub[b].T, cub[b].size) for a, b in SELF_PAIRS], axis=-1
+    )
+
+
+def leg_clearance(
+    g: K.Geometry, intermediate: np.ndarray, theta: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """How close the legs of the real postures ``intermediate (N, 10)``, ``theta (N, 2)``
+    come: the least python-fcl distance ``(N,)`` between a cuboid of leg A and one of leg B
+    (units of the geometry; 0 where they touch or intersect) and the index ``(N,)`` into
+    :data:`SELF_PAIRS` of the closest pair. One fcl query per pair and posture: for a few
+    postures (fig. 7.18b: foot B almost touching the central body of leg A)."""
+    cub = _posture_cuboids(g, intermediate, theta)
+    n = np.asarray(intermediate).shape[0]
+    dist = np.empty((n, len(SELF_PAIRS)))
+    for k in range(n):
+        objs = {name: _fcl(Cuboid(name, c.T[k], c.size[k])) for name, c in cub.items()}
+        for j, (a, b) in enumerate(SELF_PAIRS):
+            dist[k, j] = max(0.0, float(fcl.distance(objs[a], objs[b])))
+    dist = np.where(_pair_overlaps(cub), 0.0, dist)
+    pair = np.argmin(dist, axis=-1) if n else np.zeros(0, dtype=np.int64)
+    return (dist[np.arange(n), pair] if n else np.zeros(0)), pair
+
+
 def postures_collide(
     g: K.Geometry,
     intermediate: np.ndarray,
@@ -179,12 +217,8 @@ def postures_collide(
     interfering or, when ``beams`` (in the world frame, foot A at ``T_world_A``) are given,
     any part inside a beam. Vectorized: frames, cuboids and the SAT test
     (:func:`obb_overlap`) run on the whole batch; the tests check it against python-fcl."""
-    inter = np.real(np.asarray(intermediate, dtype=complex))
-    th = np.real(np.asarray(theta, dtype=complex))
-    cub = {c.name: c for c in robot_cuboids(g, K.leg_frames(g, inter, th), inter)}
-    out = np.zeros(inter.shape[0], dtype=bool)
-    for a, b in SELF_PAIRS:
-        out |= obb_overlap(cub[a].T, cub[a].size, cub[b].T, cub[b].size)
+    cub = _posture_cuboids(g, intermediate, theta)
+    out = np.asarray(_pair_overlaps(cub).any(axis=-1))
     if beams:
         TW = np.eye(4) if T_world_A is None else np.asarray(T_world_A, dtype=float)
         for c in cub.values():

@@ -28,12 +28,15 @@ class FeasibleRegion:
     samples: int
 
 
+#: the (sigma1, sigma2) branches of the IK in Case 1 and in Case 2 (sigma1 = 0, unused)
+CASE1_BRANCHES = ((-1, -1), (-1, 1), (1, -1), (1, 1))
+CASE2_BRANCHES = ((0, -1), (0, 1))
+
+
 def branches(T: np.ndarray) -> list[tuple[int, int]]:
     """The (sigma1, sigma2) branches of the IK at one pose: four in Case 1, two (sigma1 = 0)
     in Case 2 (thesis 5.4.5)."""
-    if is_case2(T):
-        return [(0, -1), (0, 1)]
-    return [(-1, -1), (-1, 1), (1, -1), (1, 1)]
+    return list(CASE2_BRANCHES if is_case2(T) else CASE1_BRANCHES)
 
 
 def _y_bounds_cs(g: Geometry, c: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -27,3 +27,22 @@ def open_session(browser, lab, kind: str | None = None, viewport: dict | None = 
         s = lab.sessions[cid]
     assert kind is None or s.robot.kind == kind
     return page, s
+
+
+def drag_shots(tab, shots: str, kind: str) -> None:
+    """The docs/barriers pictures of a drag on the Barriers board: ``lab-KIND-desktop-drag.png``
+    as the page is, then ``lab-KIND-phone-drag.png`` at 390 x 844 with the control panel
+    folded off the board."""
+    from conftest import choose_view
+
+    from app.lab.gallery import dismiss_notices
+
+    page = tab.page
+    dismiss_notices(page)
+    page.wait_for_timeout(800)  # the notice's closing animation
+    page.screenshot(path=f"{shots}/lab-{kind}-desktop-drag.png")
+    page.set_viewport_size({"width": 390, "height": 844})
+    choose_view(tab, "Barriers")
+    page.get_by_text("ParoLab", exact=True).first.click()  # fold the panel off the board
+    page.wait_for_timeout(800)
+    page.screenshot(path=f"{shots}/lab-{kind}-phone-drag.png")

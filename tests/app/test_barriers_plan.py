@@ -7,8 +7,9 @@ import io
 import numpy as np
 import pytest
 
-from app.barriers import barrier_json, export_barriers, plan_barriers, run_barrier_plan
+from app.barriers import BarrierOutcome, barrier_json, export_barriers, plan_barriers, run_barrier_plan
 from kinematics import FieldError
+from kinematics.barriers.hyrecro import BranchBarrierResult, barriers_from_masks
 
 GRID = {"min": [0.15, -0.05], "max": [0.35, 0.15], "counts": [6, 5]}
 
@@ -52,6 +53,7 @@ def test_3rrr_plan_runs_and_exports():
     manifolds = np.array(j["manifolds"])
     assert manifolds.shape == (6, 5) and manifolds.min() >= 2  # the box lies inside the workspace
     assert j["workspace_nodes"] == 30 and j["boundary_points"] == 0
+    assert "branches" not in j and "branches" not in j["barriers"]  # the HyReCRo's only
     pts, fb = np.array(j["barriers"]["point"]), np.array(j["barriers"]["forbidden"])
     assert len(pts) == j["interior_points"]
     if len(fb):
@@ -101,3 +103,34 @@ def test_hyrecro_plan_counts_branches():
     m = np.array(barrier_json(out.result, plan)["manifolds"])
     # foot B at x = -40, 40 by one branch each (7.4.2, fig. 7.17); on foot A (x = 0) by none
     assert m[0, 1] == 1 and m[4, 1] == 1 and m[2, 1] == 0
+    # the branch workspaces are kept (7.4.1): in the JSON, the exports and the stored result
+    r = out.result
+    j = plan.result_json(out)
+    assert j["branches"]["sigma"] == [[0, -1], [0, 1]]
+    ws = np.array(j["branches"]["workspace"])
+    assert ws.shape == (2, 5, 3) and np.array_equal(ws.sum(axis=0), m)
+    assert ws[1, 4, 1] and not ws[0, 4, 1] and ws[0, 0, 1] and not ws[1, 0, 1]
+    assert j["branches"]["nodes"] == ws.sum(axis=(1, 2)).tolist()
+    blocked = np.array(j["barriers"]["branches"], dtype=bool)
+    assert blocked.shape == (len(j["barriers"]["point"]), 2) and blocked.any(axis=1).all()
+    z = np.load(io.BytesIO(export_barriers(r, plan, "npz")[0]))
+    assert np.array_equal(z["branch_masks"], np.moveaxis(ws, 0, -1))
+    assert z["branch_sigma"].tolist() == [[0, -1], [0, 1]] and np.array_equal(z["blocked"], blocked)
+    text = export_barriers(r, plan, "csv")[0].decode().splitlines()
+    assert text[0] == "px,py,dpx,dpy,interior,blocks_0_-1,blocks_0_1" and len(text) == 1 + len(blocked)
+    rows = np.array([[float(v) for v in line.split(",")] for line in text[1:]])
+    assert np.array_equal(rows[:, 5:].astype(bool), blocked)
+
+
+def test_hyrecro_codec_keeps_the_branch_masks(tmp_path):
+    plan = plan_barriers("hyrecro", {"grid": {"min": [0, 0], "max": [4, 2], "counts": [5, 3]}})
+    masks = np.zeros((5, 3, 2), dtype=bool)
+    masks[:3, :, 0] = masks[2:, :, 1] = True
+    r = barriers_from_masks(plan.grid, masks)
+    path = tmp_path / "r.npz"
+    plan.codec.save(BarrierOutcome(r, 1.0, "complete"), path)
+    back = plan.codec.load(path).result
+    assert isinstance(back, BranchBarrierResult)
+    assert np.array_equal(back.masks, masks) and np.array_equal(back.sigma, r.sigma)
+    assert np.array_equal(back.blocked(), r.blocked())
+    assert plan.codec.nbytes(BarrierOutcome(r, 1.0, "complete")) >= masks.nbytes

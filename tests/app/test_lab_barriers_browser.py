@@ -9,9 +9,9 @@ import os
 import numpy as np
 import pytest
 from conftest import board_world, choose, choose_view, click_world, wait_for
+from lab_pages import drag_shots
 
 from app import barriers as B
-from app.lab.gallery import dismiss_notices
 
 pytestmark = pytest.mark.browser
 
@@ -73,11 +73,4 @@ def test_3rrr_barriers_tab_runs_and_poses_the_robot_on_a_manifold(open_lab, lab_
     assert res.path.blocked and r.counts[tuple(last)] > 0
     assert wait_for(lambda: np.allclose(s.q, res.joints, atol=1e-9))
     if shots := os.environ.get("BARRIER_SHOTS"):  # the docs/barriers pictures of the drag
-        dismiss_notices(page)
-        page.wait_for_timeout(800)  # the notice's closing animation
-        page.screenshot(path=f"{shots}/lab-3rrr-desktop-drag.png")
-        page.set_viewport_size({"width": 390, "height": 844})
-        choose_view(tab, "Barriers")
-        page.get_by_text("ParoLab", exact=True).first.click()  # fold the panel off the board
-        page.wait_for_timeout(800)
-        page.screenshot(path=f"{shots}/lab-3rrr-phone-drag.png")
+        drag_shots(tab, shots, "3rrr")

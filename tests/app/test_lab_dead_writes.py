@@ -89,3 +89,37 @@ def test_workspace_jobs_under_way_at_the_close_draw_nothing_after_it(lab):
                 w._thread.join(30)
                 assert not w._thread.is_alive(), kind
     assert _dead_writes(caught) == []
+
+
+def test_job_panels_cancel_their_jobs_at_the_close_and_write_nothing_after(lab, lab_jobs):
+    """A barrier job, a workspace job and a design sweep under way when the tab closes: the
+    close cancels them all, and the panels' threads end at their next write (the tab's
+    guard) without writing to the gone tab."""
+    from app.lab.panels.barriers import BarriersPanel
+    from app.lab.panels.workspace import WorkspacePanel
+
+    lab.services["jobs"] = lab_jobs
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        tab, s = _tab_on(lab, "3rrr")
+        (barriers,) = [p for p in s.panels if isinstance(p, BarriersPanel)]
+        (workspace,) = [p for p in s.panels if isinstance(p, WorkspacePanel)]
+        barriers.nodes.value = 120  # minutes of work: only a cancel ends it in time
+        barriers._start()
+        workspace.budget.value = 60.0
+        workspace._start([("run", "uniform", None)])
+        workspace.sweep._start()
+        assert wait_for(
+            lambda: barriers._job is not None and workspace._active and workspace.sweep.children, 30
+        )
+        jobs = [barriers._job, *workspace._active, workspace.sweep.sweep_id]
+        threads = [barriers._thread, workspace._thread, workspace.sweep._thread]
+        tab.close()
+        assert wait_for(lambda: not lab.sessions and not lab._tabs, 60)
+        assert wait_for(lambda: all(lab_jobs.status(j)["status"] == "cancelled" for j in jobs), 30), [
+            lab_jobs.status(j)["status"] for j in jobs
+        ]
+        for t in threads:
+            t.join(10)
+            assert not t.is_alive()
+    assert _dead_writes(caught) == []

@@ -353,3 +353,10 @@ def test_hyrecro_barriers_from_hand_built_branch_masks():
     assert len(r.boundary.point) == 0
     # 3 rows, straight and two diagonals per row except at the edges: 3 + 2 + 2 each way
     assert right.sum() == 7 and (~right).sum() == 7
+    # the result keeps the branch workspaces and says which branch each point stops: moving
+    # right out of x = 2 stops branch 0 only, moving left out of it branch 1 only
+    assert np.array_equal(r.masks, masks) and r.sigma.tolist() == [[0, -1], [0, 1]]
+    blocked = r.blocked()
+    east = r.barriers.direction[:, 0] > 0
+    assert blocked[east].tolist() == [[True, False]] * 7
+    assert blocked[~east].tolist() == [[False, True]] * 7

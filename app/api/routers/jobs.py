@@ -190,7 +190,10 @@ def start_sweep(robot: RobotDep, jobs: JobsDep, req: SweepRequest, request: Requ
 )
 def start_barriers(robot: RobotDep, jobs: JobsDep, req: BarrierRequest, request: Request) -> dict[str, Any]:
     """Start an interior-barrier job (thesis ch. 7: Stewart 7.3.1, 3RRR 7.3.3, HyReCRo 7.4);
-    poll ``GET /jobs/{job}``, files from ``GET /jobs/{job}/points?format=npz|csv``."""
+    poll ``GET /jobs/{job}``, files from ``GET /jobs/{job}/points?format=npz|csv``. A HyReCRo
+    result also carries its IK branches' workspaces (``branches``: sigma, nodes, workspace;
+    ``barriers.branches``: the branches each point stops; npz ``branch_masks``,
+    ``branch_sigma``, ``blocked``; csv ``blocks_<sigma1>_<sigma2>`` columns)."""
     try:
         plan = plan_barriers(robot.kind, req.model_dump(exclude_none=True))
         return {"job": jobs.submit(plan, _owner(request))}

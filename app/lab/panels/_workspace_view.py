@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from app import jobs as J
-from app.lab.guard import set_progress
+from app.lab.guard import TabAlive, set_progress
 from kinematics.workspace_views import boundary_surface
 
 if TYPE_CHECKING:
@@ -43,20 +43,22 @@ def watch(
     manager: J.JobManager,
     ids: Sequence[str],
     progress: GuiProgressBarHandle,
-    closed: Callable[[], bool],
+    alive: TabAlive,
     interval: float = 0.25,
     on_tick: Callable[[float], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """Poll jobs ``ids`` until all are finished (or ``closed()``), showing their mean progress
-    in percent on ``progress`` (and passing the fraction to ``on_tick``); returns their last
-    status JSON, in order."""
+    """Poll jobs ``ids`` until all are finished, showing their mean progress in percent on
+    ``progress`` (and passing the fraction to ``on_tick``) under the tab's guard ``alive``;
+    returns their last status JSON, in order. Raises :class:`app.lab.guard.TabClosed` once
+    the tab has gone (the panel's ``close`` cancels the jobs)."""
     while True:
         states = [manager.status(j) for j in ids]
         fraction = float(np.mean([st["progress"] for st in states]))
-        set_progress(progress, 100.0 * fraction)
-        if on_tick is not None:
-            on_tick(fraction)
-        if closed() or all(st["status"] in FINISHED for st in states):
+        with alive.drawing():
+            set_progress(progress, 100.0 * fraction)
+            if on_tick is not None:
+                on_tick(fraction)
+        if all(st["status"] in FINISHED for st in states):
             return states
         time.sleep(interval)
 

@@ -35,7 +35,7 @@ PSIK_PRESETS = {
 }
 
 
-def _branch_name(br: tuple[int, int]) -> str:
+def branch_name(br: tuple[int, int]) -> str:
     return f"σ2 = {br[1]:+d}" if br[0] == 0 else f"σ1 = {br[0]:+d}, σ2 = {br[1]:+d}"
 
 
@@ -87,7 +87,7 @@ class HyReCRoPanel:
             self.solve_btn = gui.add_button("Solve IK (feasible regions R_f)")
             self.rf_md = gui.add_markdown("")
             self.branch_boxes = {
-                br: gui.add_checkbox(f"show {_branch_name(br)}", True) for br in BRANCHES_1 + BRANCHES_2
+                br: gui.add_checkbox(f"show {branch_name(br)}", True) for br in BRANCHES_1 + BRANCHES_2
             }
             self.branch_dd = gui.add_dropdown("Self-motion branch", ["—"])
             gui.add_markdown("**Self-motion** (decision variables, 5.4.5)")
@@ -255,18 +255,18 @@ class HyReCRoPanel:
         self.target_T = T
         self.regions = {(r.sigma1, r.sigma2): r.points for r in regs}
         self.case2 = any(br[0] == 0 for br in self.regions)
-        sizes = ", ".join(f"{_branch_name(br)}: {len(p)}" for br, p in self.regions.items())
+        sizes = ", ".join(f"{branch_name(br)}: {len(p)}" for br, p in self.regions.items())
         self.rf_md.content = f"Case {2 if self.case2 else 1}; points per branch — {sizes}"
         nonempty = [br for br, p in self.regions.items() if len(p)]
         with self._syncing:
-            self.branch_dd.options = [_branch_name(br) for br in self.regions]
+            self.branch_dd.options = [branch_name(br) for br in self.regions]
         self._draw_rf()
         if not nonempty:
             self.branch = None
             s.notify("Empty feasible regions: the target is not reachable (within limits, collision-free).")
             return 0
         self.branch = nonempty[0]
-        set_value(self.branch_dd, _branch_name(self.branch))
+        set_value(self.branch_dd, branch_name(self.branch))
         pts = self.regions[self.branch]
         self.goto_point(pts[len(pts) // 2])
         return sum(len(p) for p in self.regions.values())
@@ -305,7 +305,7 @@ class HyReCRoPanel:
     def _on_branch(self) -> None:
         if self._syncing:
             return
-        names = {_branch_name(br): br for br in self.regions}
+        names = {branch_name(br): br for br in self.regions}
         br = names.get(self.branch_dd.value)
         if br is None or not len(self.regions[br]):
             return

@@ -14,13 +14,14 @@ from __future__ import annotations
 
 import dataclasses
 import threading
+from contextlib import suppress
 from typing import TYPE_CHECKING, Any
 
 import viser
 
 from app import jobs as J
 from app.lab.draw import LABEL_COLOR_NAMES, LABEL_COLORS
-from app.lab.guard import set_progress, set_value
+from app.lab.guard import TabClosed, set_progress, set_value
 from app.lab.panels._workspace_view import add_cloud, jobs_for, watch, workspace_board
 from kinematics import FieldError
 from robots import geometry_to_dict, scalar_fields
@@ -75,7 +76,6 @@ class DesignSweep:
         self.completed = 0  #: finished sweeps (drawn or error shown)
         self._nodes: dict[int, viser.PointCloudHandle] = {}
         self._thread: threading.Thread | None = None
-        self._closed = False
         self.default_range()
         self.parameter.on_update(lambda _e: self.default_range())
         self.run.on_click(lambda _e: self._start())
@@ -109,35 +109,47 @@ class DesignSweep:
         self._thread.start()
 
     def _run(self, values: list[float]) -> None:
+        """The sweep thread; its GUI writes go through the tab's guard
+        (:class:`app.lab.guard.TabAlive`): once the tab has gone it cancels the sweep and
+        ends without drawing."""
         s, panel = self.s, self.panel
+        alive = s.alive
         manager = jobs_for(s)
         parameter = self.parameter.value
         self.sweep_id, self.children = None, []
-        self.run.disabled = True
-        self.cancel.visible = self.progress.visible = True
-        set_progress(self.progress, 0.0)
-        self.legend.content = "Finding one box for all designs and starting the jobs..."
         try:
+            with alive.drawing():
+                self.run.disabled = True
+                self.cancel.visible = self.progress.visible = True
+                set_progress(self.progress, 0.0)
+                self.legend.content = "Finding one box for all designs and starting the jobs..."
             body = panel.body(panel.method.value, float(panel.beta.value))
-            box = panel.grid(
-                J.suggest_sweep_box(s.robot.kind, body, parameter, values, around=panel.around())
-            )
+            found = J.suggest_sweep_box(s.robot.kind, body, parameter, values, around=panel.around())
+            with alive.drawing():
+                box = panel.grid(found)
             self.sweep_id, self.children = manager.submit_sweep(
                 s.robot.kind, {**body, "box": box}, parameter, values
             )
-            states = watch(manager, self.children, self.progress, lambda: self._closed)
-            self.entries = [
-                self._entry(manager, v, j, st) for v, j, st in zip(values, self.children, states, strict=True)
-            ]
-            self.legend.content = self._legend(parameter, body["method"])
-            self._label_toggles(parameter)
-            self.draw()
+            states = watch(manager, self.children, self.progress, alive)
+            with alive.drawing():
+                self.entries = [
+                    self._entry(manager, v, j, st)
+                    for v, j, st in zip(values, self.children, states, strict=True)
+                ]
+                self.legend.content = self._legend(parameter, body["method"])
+                self._label_toggles(parameter)
+                self.draw()
+        except TabClosed:  # the tab has gone (maybe before close() saw the sweep): cancel it
+            if self.sweep_id is not None:
+                manager.cancel(self.sweep_id)
         except Exception as exc:  # an invalid value or a cluster problem: tell the student
-            self.legend.content = f"**Error**: {exc}"
-            s.notify(f"Design sweep: {exc}")
+            with suppress(TabClosed), alive.drawing():
+                self.legend.content = f"**Error**: {exc}"
+                s.notify(f"Design sweep: {exc}")
         finally:
-            self.run.disabled = False
-            self.cancel.visible = self.progress.visible = False
+            with suppress(TabClosed), alive.drawing():
+                self.run.disabled = False
+                self.cancel.visible = self.progress.visible = False
             self.completed += 1
 
     @staticmethod
@@ -229,7 +241,6 @@ class DesignSweep:
             self.default_range()
 
     def close(self) -> None:
-        self._closed = True
         self._cancel()
 
 

@@ -21,13 +21,14 @@ from __future__ import annotations
 import dataclasses
 import threading
 import time
+from contextlib import suppress
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import viser
 
 from app import jobs as J
-from app.lab.guard import set_progress, set_value
+from app.lab.guard import TabClosed, set_progress, set_value
 from app.lab.panels._workspace_view import (
     add_cloud,
     add_surface,
@@ -107,7 +108,6 @@ class WorkspacePanel:
         self.results: dict[str, tuple[Any, Any]] = {}  # label -> (WorkspaceResult, plan)
         self._active: list[str] = []
         self._thread: threading.Thread | None = None
-        self._closed = False
         self.completed = 0  #: finished runs (results drawn or error shown)
         self.setup_s = 0.0  #: last run: seconds from the click to the start of its job
         self._nodes: dict[int, viser.SceneNodeHandle] = {}  # 3D surface / cloud / slice plane per result slot
@@ -180,21 +180,27 @@ class WorkspacePanel:
         self._thread.start()
 
     def _run(self, runs: list[tuple[str, str, float | None]], clicked: tuple[float, float]) -> None:
+        """The job thread: box, jobs, progress, result. Every GUI write goes through the
+        tab's guard (:class:`app.lab.guard.TabAlive`): once the tab has gone the thread
+        cancels its jobs and ends without drawing."""
         s = self.s
+        alive = s.alive
         t_click, wall_click = clicked
         manager = jobs_for(s)
         if not manager.started:
             manager.start_in_background()  # while the box is searched
         budget = float(self.budget.value)
         deadline = t_click + budget
-        self.run.disabled = self.compare.disabled = True
-        self.cancel.visible = self.progress.visible = True
-        set_progress(self.progress, 0.0)
-        self.state.content = "**0 %** · finding the box..."
         try:
+            with alive.drawing():
+                self.run.disabled = self.compare.disabled = True
+                self.cancel.visible = self.progress.visible = True
+                set_progress(self.progress, 0.0)
+                self.state.content = "**0 %** · finding the box..."
             body = self.body(runs[0][1], runs[0][2])
             box = J.suggest_box(s.robot.kind, body, around=self.around(), time_limit_s=BOX_SHARE * budget)
-            box = self.grid(box)
+            with alive.drawing():
+                box = self.grid(box)
             t_box = time.monotonic() - t_click
             plans = [
                 dataclasses.replace(
@@ -210,49 +216,66 @@ class WorkspacePanel:
                 now = time.monotonic()
                 self.state.content = progress_text(fraction, now - t_click, deadline - now)
 
-            states = watch(manager, self._active, self.progress, lambda: self._closed, on_tick=tick)
-            queue = max((st.get("setup_s", 0.0) for st in states), default=0.0)
-            self.setup_s = t_box + queue
-            self.results = {}
-            lines = ["| method | points | cells | boundary | s |", "|---|---|---|---|---|"]
-            for label, job, st in zip(labels, self._active, states, strict=True):
-                if st["status"] == "failed":
-                    lines.append(f"| {label} | failed: {st.get('error')} | | | |")
-                    continue
-                try:
-                    res, plan = manager.result(job)
-                except J.JobNotReady:  # cancelled while still queued: it has no points
-                    lines.append(f"| {label} | {st['status']} before it started | | | |")
-                    continue
-                self.results[label] = (res, plan)
-                lines.append(
-                    f"| {res.method} | {res.points.shape[0]:,} | {res.cells_reached:,} | "
-                    f"{res.boundary_cells:,} | {res.seconds:.1f} ({res.status}) |"
-                )
-            total = time.monotonic() - t_click
-            lines.append(
-                f"\nClick to done **{total:.1f} s** of a {budget:g} s budget; set-up "
-                f"{self.setup_s:.1f} s (box {t_box:.1f} s, queue and worker {queue:.1f} s)."
-            )
-            self.state.content = ""
-            if self.d == 3 and self.results:
-                self._slice_at_fullest()
-            self._draw_all()
-            where = self.where()
-            self.info.content = "\n".join([f"**Drawn:** {where}", "", *lines])
-            if self.results:
-                s.notify(f"Workspace ready: {where}")
-                self._show_view(self._slot(0)[1] if self.d == 2 else "Robot")
+            states = watch(manager, self._active, self.progress, alive, on_tick=tick)
+            with alive.drawing():
+                self._show(manager, labels, states, t_click, t_box, budget)
+        except TabClosed:  # the tab has gone (maybe before close() saw the jobs): cancel them
+            self._cancel()
         except Exception as exc:  # a FieldError from the robot or a cluster problem: tell the student
-            self.state.content = ""
-            self.info.content = f"**Error**: {exc}"
-            s.notify(f"Workspace: {exc}")
+            with suppress(TabClosed), alive.drawing():
+                self.state.content = ""
+                self.info.content = f"**Error**: {exc}"
+                s.notify(f"Workspace: {exc}")
         finally:
             self._active = []
-            self.run.disabled = self.compare.disabled = False
-            self.cancel.visible = self.progress.visible = False
-            self.download.disabled = self.clear.disabled = not self.results
+            with suppress(TabClosed), alive.drawing():
+                self.run.disabled = self.compare.disabled = False
+                self.cancel.visible = self.progress.visible = False
+                self.download.disabled = self.clear.disabled = not self.results
             self.completed += 1
+
+    def _show(
+        self,
+        manager: J.JobManager,
+        labels: list[str],
+        states: list[dict[str, Any]],
+        t_click: float,
+        t_box: float,
+        budget: float,
+    ) -> None:
+        """The finished jobs' results: drawn, with their table and the time from the click."""
+        queue = max((st.get("setup_s", 0.0) for st in states), default=0.0)
+        self.setup_s = t_box + queue
+        self.results = {}
+        lines = ["| method | points | cells | boundary | s |", "|---|---|---|---|---|"]
+        for label, job, st in zip(labels, self._active, states, strict=True):
+            if st["status"] == "failed":
+                lines.append(f"| {label} | failed: {st.get('error')} | | | |")
+                continue
+            try:
+                res, plan = manager.result(job)
+            except J.JobNotReady:  # cancelled while still queued: it has no points
+                lines.append(f"| {label} | {st['status']} before it started | | | |")
+                continue
+            self.results[label] = (res, plan)
+            lines.append(
+                f"| {res.method} | {res.points.shape[0]:,} | {res.cells_reached:,} | "
+                f"{res.boundary_cells:,} | {res.seconds:.1f} ({res.status}) |"
+            )
+        total = time.monotonic() - t_click
+        lines.append(
+            f"\nClick to done **{total:.1f} s** of a {budget:g} s budget; set-up "
+            f"{self.setup_s:.1f} s (box {t_box:.1f} s, queue and worker {queue:.1f} s)."
+        )
+        self.state.content = ""
+        if self.d == 3 and self.results:
+            self._slice_at_fullest()
+        self._draw_all()
+        where = self.where()
+        self.info.content = "\n".join([f"**Drawn:** {where}", "", *lines])
+        if self.results:
+            self.s.notify(f"Workspace ready: {where}")
+            self._show_view(self._slot(0)[1] if self.d == 2 else "Robot")
 
     def _cancel(self) -> None:
         manager = jobs_for(self.s)
@@ -447,7 +470,6 @@ class WorkspacePanel:
         pass  # a workspace is recomputed only on request (it is a job, not a redraw)
 
     def close(self) -> None:
-        self._closed = True
         self._cancel()
         self.sweep.close()
 
