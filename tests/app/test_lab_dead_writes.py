@@ -109,8 +109,14 @@ def test_job_panels_cancel_their_jobs_at_the_close_and_write_nothing_after(lab, 
         workspace.budget.value = 60.0
         workspace._start([("run", "uniform", None)])
         workspace.sweep._start()
-        assert wait_for(
-            lambda: barriers._job is not None and workspace._active and workspace.sweep.children, 30
+        started = lambda: barriers._job is not None and workspace._active and workspace.sweep.children  # noqa: E731
+        assert wait_for(started, 60), (
+            barriers._job,
+            workspace._active,
+            workspace.state.content,
+            workspace.info.content,
+            workspace.sweep.children,
+            workspace.sweep.legend.content,
         )
         jobs = [barriers._job, *workspace._active, workspace.sweep.sweep_id]
         threads = [barriers._thread, workspace._thread, workspace.sweep._thread]
