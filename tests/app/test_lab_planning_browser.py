@@ -79,7 +79,9 @@ def test_5r_naive_breaks_astar_plays_through(open_lab, monkeypatch):
     assert "| feasible | no | yes |" in panel.result.content
     if SHOTS:
         page.screenshot(path=os.path.join(SHOTS, "5r-planning-desktop.png"))
-    # Play the naive path: the robot is drawn broken (all red) while it cannot be assembled
+    # Play the naive path (in 2 s, not the student's 8: every frame shown is checked, here and
+    # for the A* path): the robot is drawn broken (all red) while it cannot be assembled
+    monkeypatch.setattr(planning, "PLAY_SECONDS", 2.0)
     frames, assembled = _spy_frames(s)
     page.get_by_role("button", name="Play naive path").click()
 
@@ -91,9 +93,8 @@ def test_5r_naive_breaks_astar_plays_through(open_lab, monkeypatch):
     assert wait_for(broken_seen, 60, 0.02)
     assert wait_for(lambda: not panel._player.is_alive(), 60)
     assert not s.highlight and not all(frames[:-1])  # broken only part of the way
-    # Play the A* path (in 2 s, not the student's 8: every frame shown is checked, and the
-    # path's own clearance is asserted above): never broken, ends at the goal in the start's mode
-    monkeypatch.setattr(planning, "PLAY_SECONDS", 2.0)
+    # Play the A* path (its own clearance is asserted above): never broken, ends at the goal in
+    # the start's mode
     frames.clear()
     assembled.clear()
     page.get_by_role("button", name="Play A* path").click()

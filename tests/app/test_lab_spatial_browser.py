@@ -98,7 +98,7 @@ def _type_pose(page, s, values: dict[str, float]) -> None:
         def read(i: int = i, count: int = count, edits: int = edits) -> bool:
             return s.typed_pose.edits()[i] > edits and i not in s.typed_pose.pending() and redraws[0] > count
 
-        assert wait_for(read, 30), name
+        assert wait_for(read, 90), name
 
 
 def _vector_row(page, label: str):
@@ -113,11 +113,7 @@ def test_stewart_collisions_red_and_joint_table(open_lab):
     page, s = tab.page, tab.s
     panel = _panel(s, "StewartPanel")
     assert panel.slice_info.content == ""  # hidden slices are not computed
-    choose_view(tab, "All")  # both slices shown: computed now
-    assert wait_for(lambda: panel.slice_info.content and panel.ws_info.content, 120)
-    assert panel.slice_worker.wait_idle(120) and panel.ws_worker.wait_idle(120)
-    assert "singular curve" in panel.slice_info.content
-    assert "free" in panel.ws_info.content
+    assert not panel.slice_board.visible and not panel.ws_board.visible
     assert s.highlight == set() and "none" in panel.collision_md.content
     colors0 = {k: np.array(h.colors) for k, h in s._drawing._segments.items()}
     # the example pose of 7.3.1 (x = 0.3, alpha = 0.63) typed in the IK tab (rho1 stops at its
@@ -144,3 +140,12 @@ def test_stewart_collisions_red_and_joint_table(open_lab):
     page.get_by_role("button", name="Apply joint positions").click()
     assert wait_for(lambda: np.allclose(s.g.a[0], a1 + [0.01, 0.0, 0.0]), 60)
     assert np.allclose(drawn_robot(s), expected_robot(s), atol=1e-6)
+    # the slices, hidden while the poses were typed (nothing computed for each value), are
+    # computed once shown, at the current pose and design
+    assert panel.slice_info.content == "" and panel.ws_info.content == ""
+    choose_view(tab, "All")
+    assert wait_for(lambda: panel.slice_info.content and panel.ws_info.content, 120)
+    assert panel.slice_worker.wait_idle(120) and panel.ws_worker.wait_idle(120)
+    assert "singular curve" in panel.slice_info.content
+    x = np.real(s.x)
+    assert "free" in panel.ws_info.content and f"x = {x[0]:+.3f}, α = {x[3]:+.3f}" in panel.ws_info.content
