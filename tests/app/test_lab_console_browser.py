@@ -11,6 +11,15 @@ from lab_pages import open_session
 pytestmark = pytest.mark.browser
 
 
+def _drawn(page, s) -> None:
+    """Wait until the page has handled every message sent so far and drawn the result (a
+    fixed sleep, too short on a loaded machine, would let a late error go unseen): a
+    localStorage read answered by the page (viser handles a tab's messages in order), then two
+    animation frames, then a round trip that delivers the console events logged before it."""
+    assert s.client.local_storage.get_item("parolab-console-test", timeout=60) is None
+    page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+
+
 def test_all_complex_solutions_and_view_switches_log_no_buffer_error(browser, lab):
     console: list[str] = []
 
@@ -23,10 +32,10 @@ def test_all_complex_solutions_and_view_switches_log_no_buffer_error(browser, la
     assert s.fk.count == 6 and not s.fk.real.any()
     for view in [*s.view_dropdown.options, "Robot"]:
         s.view_dropdown.value = view
-        page.wait_for_timeout(400)
+        _drawn(page, s)
     s.set_joints(s.robot.home(s.g))  # back to real postures: the solution markers return
     assert s.fk.real.any()
-    page.wait_for_timeout(1500)
+    _drawn(page, s)
     bad = [m for m in console if "Invalid color buffer" in m or "buffer length" in m]
     assert not bad, bad
     page.close()
