@@ -21,7 +21,9 @@ def test_3rrr_barriers_tab_runs_and_poses_the_robot_on_a_manifold(open_lab, lab_
     tab = open_lab("3rrr", viewport=(1400, 900), services={"jobs": lab_jobs})
     s, page = tab.s, tab.page
     page.get_by_role("tab", name="Barriers").click()
-    choose_view(tab, "All")  # hidden boards draw nothing: show the barrier boards
+    # hidden boards draw nothing: show the barriers board (alone: "All" would also compute
+    # every other board of the 3RRR, its planning lattices included)
+    choose_view(tab, "Barriers")
     panel = next(p for p in s.panels if type(p).__name__ == "BarriersPanel")
     panel.nodes.value = 14
     page.get_by_role("button", name="Run").click()
@@ -35,8 +37,8 @@ def test_3rrr_barriers_tab_runs_and_poses_the_robot_on_a_manifold(open_lab, lab_
     page.wait_for_selector("text=workspace nodes", timeout=30000)
 
     # a node with eight manifolds (the four elbow pairs at an orientation circle, 7.3.3),
-    # clicked on the board
-    choose_view(tab, "Barriers")
+    # clicked on the board (shown since the run)
+    assert board.visible
     node = np.array([0.308, -0.011])
     assert click_world(tab, board_world(board, node), lambda: panel.detail is not None)
     assert panel.detail is not None and np.linalg.norm(panel.detail.t - node) < 0.01
