@@ -179,7 +179,9 @@ def open_lab(browser) -> Iterator[Callable[..., LabTab]]:
         before = set(server.sessions)
         page.goto(f"http://127.0.0.1:{server.port}/")
         page.bring_to_front()  # background pages throttle requestAnimationFrame
-        assert wait_for(lambda: set(server.sessions) - before, 90)
+        # a session appears once built: a cold robot beside a warming Dask cluster took > 90 s
+        # at load 16
+        assert wait_for(lambda: set(server.sessions) - before, 180)
         (cid,) = set(server.sessions) - before
         tab = LabTab(page, server, cid)
         assert tab.s.robot.kind == kind
@@ -197,6 +199,16 @@ def open_lab(browser) -> Iterator[Callable[..., LabTab]]:
                 page.close()
         for server in servers:
             server.stop()
+
+
+def caught_up(page: Any, client: Any, timeout: float = 60.0) -> None:
+    """Wait until the page has handled every message the server sent ``client`` so far and
+    drawn the result (instead of a fixed sleep, too short on a loaded machine): a
+    localStorage read the page answers (viser handles a tab's messages in order), then two
+    animation frames; the evaluate's round trip also delivers the console events logged
+    before it."""
+    assert client.local_storage.get_item("parolab-test-caught-up", timeout=timeout) is None
+    page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
 
 
 def choose(page, label: str, option: str) -> None:

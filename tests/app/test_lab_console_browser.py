@@ -6,18 +6,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import caught_up
 from lab_pages import open_session
 
 pytestmark = pytest.mark.browser
-
-
-def _drawn(page, s) -> None:
-    """Wait until the page has handled every message sent so far and drawn the result (a
-    fixed sleep, too short on a loaded machine, would let a late error go unseen): a
-    localStorage read answered by the page (viser handles a tab's messages in order), then two
-    animation frames, then a round trip that delivers the console events logged before it."""
-    assert s.client.local_storage.get_item("parolab-console-test", timeout=60) is None
-    page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
 
 
 def test_all_complex_solutions_and_view_switches_log_no_buffer_error(browser, lab):
@@ -32,10 +24,10 @@ def test_all_complex_solutions_and_view_switches_log_no_buffer_error(browser, la
     assert s.fk.count == 6 and not s.fk.real.any()
     for view in [*s.view_dropdown.options, "Robot"]:
         s.view_dropdown.value = view
-        _drawn(page, s)
+        caught_up(page, s.client)
     s.set_joints(s.robot.home(s.g))  # back to real postures: the solution markers return
     assert s.fk.real.any()
-    _drawn(page, s)
+    caught_up(page, s.client)
     bad = [m for m in console if "Invalid color buffer" in m or "buffer length" in m]
     assert not bad, bad
     page.close()

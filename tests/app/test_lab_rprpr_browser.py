@@ -119,7 +119,7 @@ def test_mouse_drag_of_the_gizmo_moves_the_platform(open_lab):
     """The student drags the gizmo's arrow with the mouse: the page sends the new handle
     position, the IK runs at it and the robot is drawn there (a mis-wired handle leaves the
     platform where it was)."""
-    from conftest import to_screen
+    from conftest import caught_up, to_screen
     from scipy.spatial.transform import Rotation
 
     tab = open_lab("2rpr-pr", viewport=(1400, 900))
@@ -133,7 +133,7 @@ def test_mouse_drag_of_the_gizmo_moves_the_platform(open_lab):
     axis = Rotation.from_quat([x, y, z, w]).apply([0.0, 1.0, 0.0])  # the free axis (y)
     scale = 0.5 * s.extent
     x0 = np.real(s.x).copy()
-    page.wait_for_timeout(500)  # the gizmo's first frame on the GPU
+    caught_up(page, s.client)  # the gizmo's first frame drawn
 
     def drag(along: float, by: float) -> bool:
         u0, v0 = to_screen(tab, origin + along * scale * axis)
