@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import caught_up
 from lab_pages import open_session
 
 pytestmark = pytest.mark.browser
@@ -23,10 +24,10 @@ def test_all_complex_solutions_and_view_switches_log_no_buffer_error(browser, la
     assert s.fk.count == 6 and not s.fk.real.any()
     for view in [*s.view_dropdown.options, "Robot"]:
         s.view_dropdown.value = view
-        page.wait_for_timeout(400)
+        caught_up(page, s.client)
     s.set_joints(s.robot.home(s.g))  # back to real postures: the solution markers return
     assert s.fk.real.any()
-    page.wait_for_timeout(1500)
+    caught_up(page, s.client)
     bad = [m for m in console if "Invalid color buffer" in m or "buffer length" in m]
     assert not bad, bad
     page.close()
