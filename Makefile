@@ -5,7 +5,7 @@ PYTHON ?= python3.11
 VENV   := .venv
 PY     := $(VENV)/bin/python
 
-.PHONY: run test bench gallery lint typecheck clean
+.PHONY: run test pytest warm bench gallery lint typecheck clean
 
 # Small matrix products run faster single-threaded (and threads oversubscribe 2-core CI).
 export OPENBLAS_NUM_THREADS ?= 1
@@ -20,13 +20,29 @@ $(VENV)/.installed: pyproject.toml constraints.txt
 run: $(VENV)/.installed
 	$(PY) -m app $(ARGS)
 
+# The build step of the compiled code: every numba kernel (``cache=True``) compiled once into
+# its on-disk cache (the modules' __pycache__) by a tiny run of each computation that uses it,
+# so that the test processes, Dask workers and lab children load machine code instead of each
+# compiling it in the middle of a test. Remade when a kinematics source changes.
+KERNEL_SOURCES := $(shell find kinematics -name '*.py' 2>/dev/null)
+$(VENV)/.warm: $(VENV)/.installed $(KERNEL_SOURCES)
+	$(PY) -m app.warmup
+	touch $@
+
+warm: $(VENV)/.warm
+
+# `make test` is everything CI checks (.ci/run runs just this): mypy once (typecheck), the
+# kernels' build step (warm), then pytest. `make pytest` skips mypy.
 # TEST_WORKERS=2: the suite on two pytest-xdist processes, each test file on one of them (a
 # file's module fixtures -- a lab server, a Dask cluster, a PostgreSQL cluster -- start once).
 # Not the default yet: its one full run (at load ~20) had 8 failures, timeouts and two
-# timing-sensitive browser checks, still to be fixed; 0 runs the tests in this process.
+# timing-sensitive browser checks; the run with the kernel build step is still to be made;
+# 0 runs the tests in this process.
 TEST_WORKERS ?= 0
 
-test: $(VENV)/.installed
+test: typecheck pytest
+
+pytest: $(VENV)/.installed $(VENV)/.warm
 	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS)
 
 bench: $(VENV)/.installed

@@ -1,5 +1,6 @@
-"""The tree passes mypy (configured in pyproject.toml), and the robot contract is one mypy
-enforces: a robot that declares a board's Protocol with the wrong signature fails."""
+"""CI type-checks the tree with mypy (configured in pyproject.toml) once, through ``make test``,
+and the robot contract is one mypy enforces: a robot that declares a board's Protocol with the
+wrong signature fails."""
 
 import subprocess
 import sys
@@ -15,12 +16,23 @@ def _mypy(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "mypy", *args], cwd=ROOT, capture_output=True, text=True)
 
 
-@pytest.mark.timeout(900)
-def test_mypy_passes() -> None:
-    r = _mypy()
+def test_ci_runs_mypy_once_through_make_test() -> None:
+    """The tree's mypy run is ``make typecheck``, a prerequisite of ``make test`` (what
+    ``.ci/run`` runs, and what a developer runs), not a test: inside the suite it was a
+    60-120 s test and CI ran it a second time. ``make -n`` lists the commands without
+    running them: both mypy runs and numba's kernel build step, before pytest."""
+    r = subprocess.run(["make", "-n", "-B", "test"], cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
-    r = _mypy("tests/app")
-    assert r.returncode == 0, r.stdout + r.stderr
+    lines = r.stdout.splitlines()
+    mypy = [i for i, line in enumerate(lines) if "-m mypy" in line]
+    pytest_ = [i for i, line in enumerate(lines) if "-m pytest" in line]
+    assert len(pytest_) == 1 and len(mypy) == 1, lines
+    assert lines[mypy[0]].count("-m mypy") == 2 and "-m mypy tests/app" in lines[mypy[0]], lines
+    warm = [i for i, line in enumerate(lines) if "-m app.warmup" in line]
+    assert mypy[0] < pytest_[0] and warm and warm[0] < pytest_[0], lines  # kernels built first
+    ci = (ROOT / ".ci" / "run").read_text()
+    commands = [line.strip() for line in ci.splitlines() if line.strip().startswith("make ")]
+    assert commands == ["make test"], commands
 
 
 @pytest.mark.timeout(900)

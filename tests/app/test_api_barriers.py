@@ -41,7 +41,7 @@ def _wait(api: TestClient, job: str, timeout: float = 120.0) -> dict:
     raise AssertionError(f"job {job} still {s['status']} after {timeout} s")
 
 
-@pytest.mark.timeout(400)  # the module's cluster starts (and loads the kernels) in this test
+@pytest.mark.timeout(300)  # the module's cluster starts in this test (`make warm` built its kernels)
 def test_3rrr_barrier_job_lifecycle(api: TestClient) -> None:
     r = api.post("/api/v1/robots/3rrr/barriers", json=RRR)
     assert r.status_code == 202, r.text
