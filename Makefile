@@ -35,9 +35,9 @@ warm: $(VENV)/.warm
 # kernels' build step (warm), then pytest. `make pytest` skips mypy.
 # TEST_WORKERS=2: the suite on two pytest-xdist processes, each test file on one of them (a
 # file's module fixtures -- a lab server, a Dask cluster, a PostgreSQL cluster -- start once).
-# Not the default yet: its one full run (at load ~20) had 8 failures, timeouts and two
-# timing-sensitive browser checks; the run with the kernel build step is still to be made;
-# 0 runs the tests in this process.
+# Not the default yet: the non-browser tests passed on 2 workers after the build step
+# (1,439 in 230 s, load ~2), but the browser tier had 8 failures at load ~20 in a cold run and
+# has not been rerun with -n 2; 0 runs the tests in this process.
 TEST_WORKERS ?= 0
 
 test: typecheck pytest
