@@ -40,9 +40,16 @@ class Controls(SessionState):
             # a newer slider move arrived while these joints were solved: the sliders already
             # show it (and the drain draws it next); writing these joints back would undo it
             newer_moves = self._slider_moves > 0
+        # the slider values these joints were solved from (None: not solved from the sliders)
+        read, self._slider_read = self._slider_read, None
         with self._syncing:
-            for h, v in zip(self.joint_sliders, self.q, strict=True):
-                if not newer_moves and abs(h.value - v) > 1e-12:
+            for i, (h, v) in enumerate(zip(self.joint_sliders, self.q, strict=True)):
+                if newer_moves or (read is not None and abs(read[i] - v) <= 1e-12):
+                    # the slider shows the value solved, or a newer one whose event is still
+                    # on its way (viser sets the value before the callback counts the move):
+                    # a write-back would overwrite that newer value with this older one
+                    continue
+                if abs(h.value - v) > 1e-12:
                     set_value(h, float(v))
             options = self.solution_labels()
             if tuple(self.mode_dropdown.options) != tuple(options):
@@ -144,8 +151,8 @@ class Controls(SessionState):
         and loops while newer moves arrived meanwhile; any other event only counts its move
         and returns at once (a burst costs one FK per drawing, and a slow robot's events never
         hold pool threads that other tabs need)."""
-        if self._syncing:
-            return
+        if self._syncing and getattr(_e, "client", None) is None:
+            return  # the server's own write-back (viser calls back at once, with no client)
         with self._moves_mu:
             self._slider_moves += 1
             if self._draining:
@@ -160,7 +167,12 @@ class Controls(SessionState):
                             return
                         self._slider_moves = 0
                     self.mode = "FK"
-                    self.set_joints(np.array([h.value for h in self.joint_sliders]))
+                    read = np.array([h.value for h in self.joint_sliders])
+                    self._slider_read = read
+                    try:
+                        self.set_joints(read)
+                    finally:
+                        self._slider_read = None
         except BaseException:
             with self._moves_mu:
                 self._draining = False

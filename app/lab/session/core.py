@@ -75,6 +75,7 @@ class Session(Controls, Ghosts, Views):
         self._listeners: list[Callable[[set[str]], None]] = []
         self._slider_moves = 0  #: slider events not yet drawn (coalesced)
         self._draining = False  #: a pool thread is drawing this tab's slider moves
+        self._slider_read: np.ndarray | None = None  #: the slider values being solved
         self._moves_mu = threading.Lock()  #: guards the two above
         self._closed = False
         try:

@@ -139,6 +139,7 @@ class SessionState:
     _closed: bool
     _slider_moves: int
     _draining: bool
+    _slider_read: np.ndarray | None
     _moves_mu: threading.Lock
     _syncing: SyncGuard
     view_dropdown: viser.GuiDropdownHandle[str]
