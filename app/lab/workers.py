@@ -25,6 +25,7 @@ import signal
 import sys
 import threading
 import time
+import traceback
 from collections.abc import Callable
 from multiprocessing import connection as mp_connection
 from multiprocessing.connection import Connection
@@ -203,7 +204,10 @@ class LabWorkers:
         return _Worker(proc, ours, int(worker_port))
 
     def _watch(self) -> None:
-        """Wait for a worker process to end; replace it unless the pool is stopping."""
+        """Wait for a worker process to end; replace it unless the pool is stopping. Any
+        error of a restart is logged and the watch goes on (a dead monitor would never
+        replace a later dead worker): the slot still dead is tried again after
+        :data:`RETRY_S`."""
         while not self._stopping.is_set():
             sentinels = {w.process.sentinel: i for i, w in enumerate(self.workers)}
             ended = mp_connection.wait(list(sentinels), timeout=WATCH_S)
@@ -211,7 +215,12 @@ class LabWorkers:
                 return
             for sentinel in ended:
                 assert isinstance(sentinel, int)  # a process sentinel is a file descriptor
-                self._restart(sentinels[sentinel])
+                try:
+                    self._restart(sentinels[sentinel])
+                except Exception:
+                    print("ParoLab: restarting a lab worker failed; retrying", file=sys.stderr)
+                    traceback.print_exc(file=sys.stderr)
+                    self._stopping.wait(RETRY_S)
 
     def _restart(self, i: int) -> None:
         old = self.workers[i]
@@ -227,11 +236,15 @@ class LabWorkers:
                         cb(new)
                     except WorkerError as exc:  # the new worker died again: the watch sees it
                         print(f"ParoLab: a restarted lab worker: {exc}", file=sys.stderr)
-            except WorkerError as exc:
+                    except Exception:  # a callback's own error: the worker serves all the same
+                        print(f"ParoLab: on_restart {cb!r} failed for a restarted worker:", file=sys.stderr)
+                        traceback.print_exc(file=sys.stderr)
+            except Exception as exc:  # WorkerError, or a garbled ready message: start another
                 self._abandon(proc, ours)
                 if self._stopping.is_set():
                     return
-                print(f"ParoLab: a lab worker could not be restarted ({exc}); retrying", file=sys.stderr)
+                why = exc if isinstance(exc, WorkerError) else f"{type(exc).__name__}: {exc}"
+                print(f"ParoLab: a lab worker could not be restarted ({why}); retrying", file=sys.stderr)
                 self._stopping.wait(RETRY_S)
                 continue
             with self._mu:
