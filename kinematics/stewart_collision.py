@@ -12,6 +12,8 @@ of a 6-3 design), and a leg whose joint centre lies inside the disc it is attach
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -51,18 +53,25 @@ def checked_pairs(
     ``a, b (6, 3)`` (kept per design: a slider move checks the same design's pairs again)."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     key = (a.tobytes(), b.tobytes(), model)
-    pairs = _CHECKED.get(key)
-    if pairs is None:
-        pairs = _checked_pairs(a, b, model)
-        if len(_CHECKED) >= _CHECKED_MAX:  # a class's designs: drop the oldest
-            _CHECKED.pop(next(iter(_CHECKED)), None)
+    with _CHECKED_LOCK:  # every tab's thread shares the cache
+        pairs = _CHECKED.get(key)
+        if pairs is not None:
+            _CHECKED.move_to_end(key)  # used again: the newest
+            return list(pairs)
+    pairs = _checked_pairs(a, b, model)  # outside the lock (pure: a race computes it twice)
+    with _CHECKED_LOCK:
         _CHECKED[key] = pairs
+        _CHECKED.move_to_end(key)
+        while len(_CHECKED) > _CHECKED_MAX:  # a class's designs: drop the least recently used
+            _CHECKED.popitem(last=False)
     return list(pairs)
 
 
-#: checked pairs per design (a, b, model); at most :data:`_CHECKED_MAX` designs
-_CHECKED: dict[tuple[bytes, bytes, CollisionModel], list[tuple[int, int]]] = {}
+#: checked pairs per design (a, b, model), least recently used first; at most
+#: :data:`_CHECKED_MAX` designs, read and written under :data:`_CHECKED_LOCK`
+_CHECKED: OrderedDict[tuple[bytes, bytes, CollisionModel], list[tuple[int, int]]] = OrderedDict()
 _CHECKED_MAX = 256
+_CHECKED_LOCK = threading.Lock()
 
 
 def _checked_pairs(a: np.ndarray, b: np.ndarray, model: CollisionModel) -> list[tuple[int, int]]:

@@ -133,3 +133,15 @@ class RawTab:
     def close(self) -> None:
         self.ws.close()
         self._reader.join(timeout=10)
+
+
+def raw_tab_on(lab: Any, kind: str) -> tuple[RawTab, Any]:
+    """A raw tab on ``lab`` (the only one), switched to robot ``kind``, and its session."""
+    from conftest import wait_for
+
+    tab = RawTab(lab.port)
+    assert wait_for(lambda: len(lab.sessions) == 1, 60)
+    (cid,) = lab.sessions
+    lab.switch_robot(lab.sessions[cid].client, kind)
+    assert wait_for(lambda: cid in lab.sessions and lab.sessions[cid].robot.kind == kind, 60)
+    return tab, lab.sessions[cid]

@@ -5,24 +5,13 @@ closed connection" for such a write)."""
 from __future__ import annotations
 
 import warnings
-from typing import Any
 
-from _viser_client import RawTab
+from _viser_client import RawTab, raw_tab_on
 from conftest import wait_for
 
 
 def _dead_writes(caught: list[warnings.WarningMessage]) -> list[str]:
     return sorted({str(w.message)[:60] for w in caught if "closed connection" in str(w.message)})
-
-
-def _tab_on(lab, kind: str) -> tuple[RawTab, Any]:
-    """A raw tab switched to robot ``kind``, and its session."""
-    tab = RawTab(lab.port)
-    assert wait_for(lambda: len(lab.sessions) == 1, 60)
-    (cid,) = lab.sessions
-    lab.switch_robot(lab.sessions[cid].client, kind)
-    assert wait_for(lambda: cid in lab.sessions and lab.sessions[cid].robot.kind == kind, 60)
-    return tab, lab.sessions[cid]
 
 
 def test_slider_moves_and_a_switch_racing_the_close_write_nothing_to_the_gone_tab(lab):
@@ -53,7 +42,7 @@ def test_a_playback_under_way_stops_at_the_tabs_close_and_writes_nothing_after(l
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        tab, s = _tab_on(lab, "3rpr")
+        tab, s = raw_tab_on(lab, "3rpr")
         (panel,) = [p for p in s.panels if isinstance(p, ThreeRPRPanel)]
         play = panel.t0  # 240 steps over 8 s
         play.start()
@@ -76,7 +65,7 @@ def test_workspace_jobs_under_way_at_the_close_draw_nothing_after_it(lab):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         for kind, cls in panels.items():
-            tab, s = _tab_on(lab, kind)
+            tab, s = raw_tab_on(lab, kind)
             (panel,) = [p for p in s.panels if isinstance(p, cls)]
             workers = [w for w in s.workers if w in vars(panel).values()]
             assert workers, kind
@@ -101,7 +90,7 @@ def test_job_panels_cancel_their_jobs_at_the_close_and_write_nothing_after(lab, 
     lab.services["jobs"] = lab_jobs
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        tab, s = _tab_on(lab, "3rrr")
+        tab, s = raw_tab_on(lab, "3rrr")
         (barriers,) = [p for p in s.panels if isinstance(p, BarriersPanel)]
         (workspace,) = [p for p in s.panels if isinstance(p, WorkspacePanel)]
         barriers.nodes.value = 120  # minutes of work: only a cancel ends it in time

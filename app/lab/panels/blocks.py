@@ -131,7 +131,7 @@ class Worker:
             rest = self._min_interval_s - (time.monotonic() - started)
             if rest > 0 and not self._closed:
                 time.sleep(rest)
-            if not self._wake.is_set():
+            if self._closed or not self._wake.is_set():  # a close wakes the loop to end it
                 self._idle.set()
 
     def close(self, wait_s: float = 1.0) -> None:

@@ -358,9 +358,13 @@ class DynamicsPanel:
                     self.frame(period)
             except TabClosed:
                 return
-            except (FieldError, ArithmeticError, ValueError) as exc:
-                self.pause()
-                self.s.notify(f"Simulation stopped: {exc}")
+            except Exception as exc:  # stops the run, not the thread (Start runs it again)
+                try:
+                    with self.s.alive.drawing():  # the tab may have gone since the frame
+                        self.pause()
+                        self.s.notify(f"Simulation stopped: {exc}")
+                except TabClosed:
+                    return
             due += period
             now = time.perf_counter()
             if due < now - period:  # behind (a loaded machine): do not try to catch up

@@ -111,7 +111,9 @@ class SliceBoard:
 
     def add_cusp_finder(self, on_found: Callable[[np.ndarray], None] | None = None) -> None:
         """A "Find cusps" button (in the current GUI container) that asks the robot for the
-        cusps of the current slice in the background and marks them on the board."""
+        cusps of the current slice in the background and marks them on the board.
+        ``on_found(cusps)`` runs on the worker's thread inside its drawing (it may write to
+        the tab; it is not called once the tab has gone)."""
         self.cusps = np.zeros((0, len(self.s.robot.joint_names)))
         self._on_cusps = on_found
         self.find_button = self.s.client.gui.add_button("Find cusps in this slice")
@@ -131,8 +133,8 @@ class SliceBoard:
             s.status(
                 f"{len(self.cusps)} cusp(s) in the slice {s.robot.joint_names[self.fixed]} = {self.value:.4g}"
             )
-        if self._on_cusps is not None:
-            self._on_cusps(self.cusps)
+            if self._on_cusps is not None:  # the panel's writes (its cusp list): the same guard
+                self._on_cusps(self.cusps)
 
     def _draw_cusps(self) -> None:
         self.board.hide("marker/cusp")
