@@ -52,7 +52,8 @@ def test_threads_hammering_the_cache_get_the_right_pairs_and_keep_it_bounded(sma
                 k = (t * 5 + r) % len(designs)
                 if C.checked_pairs(*designs[k]) != expected[k]:
                     wrong.append(k)
-                sizes.append(len(C._CHECKED))
+                with C._CHECKED_LOCK:  # between an insert and its eviction, the size is MAX + 1
+                    sizes.append(len(C._CHECKED))
         except BaseException as exc:  # noqa: BLE001  (reported by the assert below)
             errors.append(exc)
 
