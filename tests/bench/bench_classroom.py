@@ -137,7 +137,10 @@ class Plan:
         q0 = r.home(g)
         spec = r.joint_specs(g)[0]
         step = 10.0 ** -max(0, 3 - int(np.floor(np.log10(max(abs(spec.min), abs(spec.max), 1e-12)))))
-        amp = 0.04 * (spec.max - spec.min)
+        # consecutive values at least two slider steps apart: a value equal to the one before
+        # (the Stewart's 4 % of its 0.45 m range in 20 steps of 1 mm rounded to 0 or 1 mm) is
+        # no move, draws nothing new, and would count as a round trip of one move period
+        amp = max(0.04 * (spec.max - spec.min), SWEEP * step)
         values, poses = [], []
         for k in range(SWEEP):
             tri = 1.0 - abs(2.0 * k / SWEEP - 1.0)  # 0 .. 1 .. 0
@@ -148,6 +151,8 @@ class Plan:
             values.append(v)
             # every solution: a tab showing a complex mode draws (and shows) its real part
             poses.append(np.real(fk.pose).reshape(fk.count, -1))
+        if any(u == v for u, v in zip(values, values[1:] + values[:1], strict=True)):
+            raise RuntimeError(f"{kind}: the sweep repeats a slider value")
         return Plan(kind, values, poses)
 
 
