@@ -129,67 +129,48 @@ def link_shapes(
 def colliding_pairs(
     a: np.ndarray, b: np.ndarray, pose: np.ndarray, model: CollisionModel = CollisionModel()
 ) -> list[tuple[int, int]]:
-    """Pairs of links (see :data:`LINKS`) that intersect at the real pose ``(6,)``."""
+    """Pairs of links (see :data:`LINKS`) that intersect at the real pose ``(6,)``.
+
+    One vectorised pre-test clears the pairs whose bounding capsules (a leg's axis swept by
+    its radius; a disc as the ball of radius hypot(r, h/2) around its centre) are farther
+    apart than the sum of their radii, which cannot intersect; fcl decides the others."""
     import fcl
 
     shapes = link_shapes(a, b, pose, model)
+    pairs = checked_pairs(a, b, model)
+    if not pairs:
+        return []
+    P, Q, r = _capsules(shapes)
+    i, k = np.array(pairs).T
+    near = _segment_distances(P[i], Q[i], P[k], Q[k]) <= r[i] + r[k] + 1e-9
     objs: dict[int, fcl.CollisionObject] = {}
 
-    def obj(i: int) -> fcl.CollisionObject:
-        if i not in objs:
-            radius, length, Rm, c = shapes[i]
-            objs[i] = fcl.CollisionObject(fcl.Cylinder(radius, length), fcl.Transform(Rm, c))
-        return objs[i]
+    def obj(j: int) -> fcl.CollisionObject:
+        if j not in objs:
+            radius, length, Rm, c = shapes[j]
+            objs[j] = fcl.CollisionObject(fcl.Cylinder(radius, length), fcl.Transform(Rm, c))
+        return objs[j]
 
-    out = []
     req = fcl.CollisionRequest()
-    for i, k in checked_pairs(a, b, model):
-        if _separated(shapes[i], shapes[k], model.leg_radius):
-            continue
-        if fcl.collide(obj(i), obj(k), req, fcl.CollisionResult()) > 0:
-            out.append((i, k))
-    return out
+    return [
+        pairs[n]
+        for n in np.flatnonzero(near)
+        if fcl.collide(obj(pairs[n][0]), obj(pairs[n][1]), req, fcl.CollisionResult()) > 0
+    ]
 
 
-def _separated(s1: tuple, s2: tuple, leg_radius: float) -> bool:
-    """Cheap exact-safe pre-test: bounding capsules (cylinder axis swept by its radius, plus
-    half the height for the discs) farther apart than the sum of their radii."""
-    (r1, l1, R1, c1), (r2, l2, R2, c2) = s1, s2
-    p1, q1 = c1 - 0.5 * l1 * R1[:, 2], c1 + 0.5 * l1 * R1[:, 2]
-    p2, q2 = c2 - 0.5 * l2 * R2[:, 2], c2 + 0.5 * l2 * R2[:, 2]
-    # A disc is enclosed by the capsule of radius hypot(r, h/2) around its centre point.
-    if r1 != leg_radius:
-        p1 = q1 = c1
-        r1 = float(np.hypot(r1, 0.5 * l1))
-    if r2 != leg_radius:
-        p2 = q2 = c2
-        r2 = float(np.hypot(r2, 0.5 * l2))
-    return _segment_distance(p1, q1, p2, q2) > r1 + r2 + 1e-9
-
-
-def _segment_distance(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> float:
-    """Distance between segments [p1, q1] and [p2, q2] (Ericson, Real-Time Collision
-    Detection, 5.1.9)."""
-    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
-    a, e, f = d1 @ d1, d2 @ d2, d2 @ r
-    if a <= 1e-300 and e <= 1e-300:
-        return float(np.linalg.norm(r))
-    if a <= 1e-300:
-        s, t = 0.0, float(np.clip(f / e, 0.0, 1.0))
-    else:
-        c = d1 @ r
-        if e <= 1e-300:
-            s, t = float(np.clip(-c / a, 0.0, 1.0)), 0.0
+def _capsules(shapes: Sequence[tuple[float, float, np.ndarray, np.ndarray]]) -> tuple[np.ndarray, ...]:
+    """Bounding capsules ``P, Q (8, 3)`` (axis ends) and ``r (8,)`` of :func:`link_shapes`:
+    each leg's axis and radius; each disc (links 0 and 7) a point, radius hypot(r, h/2)."""
+    P, Q, r = np.empty((8, 3)), np.empty((8, 3)), np.empty(8)
+    for j, (radius, length, Rm, c) in enumerate(shapes):
+        if j in (0, 7):
+            P[j] = Q[j] = c
+            r[j] = np.hypot(radius, 0.5 * length)
         else:
-            bb = d1 @ d2
-            den = a * e - bb * bb
-            s = float(np.clip((bb * f - c * e) / den, 0.0, 1.0)) if den > 1e-300 else 0.0
-            t = (bb * s + f) / e
-            if t < 0.0:
-                s, t = float(np.clip(-c / a, 0.0, 1.0)), 0.0
-            elif t > 1.0:
-                s, t = float(np.clip((bb - c) / a, 0.0, 1.0)), 1.0
-    return float(np.linalg.norm(p1 + d1 * s - (p2 + d2 * t)))
+            P[j], Q[j] = c - 0.5 * length * Rm[:, 2], c + 0.5 * length * Rm[:, 2]
+            r[j] = radius
+    return P, Q, r
 
 
 def collides(
@@ -285,8 +266,8 @@ def _crosses_slab(z1: np.ndarray, z2: np.ndarray, half: float) -> np.ndarray:
 
 
 def _segment_distances(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> np.ndarray:
-    """Distances ``(N,)`` between segments [p1, q1] and [p2, q2] (each ``(N, 3)``), the
-    vectorised form of :func:`_segment_distance` (degenerate segments are points)."""
+    """Distances ``(N,)`` between segments [p1, q1] and [p2, q2] (each ``(N, 3)``; Ericson,
+    Real-Time Collision Detection, 5.1.9, vectorised; degenerate segments are points)."""
     return _segment_closest(p1, q1, p2, q2)[0]
 
 

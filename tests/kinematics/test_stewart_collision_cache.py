@@ -1,7 +1,8 @@
 """The Stewart collision model's cache of checked link pairs per design
 (:func:`kinematics.stewart_collision.checked_pairs`) is shared by every tab's thread: threads
 hammering it with more designs than it keeps get the right pairs, raise nothing, and leave
-it within its bound; and it drops the design used least recently."""
+it within its bound; and it drops the design used least recently. The pre-test of
+``colliding_pairs`` drops no colliding pair."""
 
 from __future__ import annotations
 
@@ -86,3 +87,27 @@ def test_the_cache_drops_the_design_used_least_recently(small_cache: None) -> No
     pairs = C.checked_pairs(*d[0])
     pairs.append((9, 9))  # a caller's copy: the cached list is not changed
     assert C.checked_pairs(*d[0]) == C._checked_pairs(*d[0], C.CollisionModel())
+
+
+def test_the_capsule_pre_test_clears_only_pairs_that_fcl_finds_apart() -> None:
+    """``colliding_pairs`` (a vectorised capsule pre-test, then fcl) equals fcl asked about
+    every checked pair, on poses where about half collide, for two designs (the table 7.2
+    double ring, and a 6-3 one whose leg pairs differ)."""
+    import fcl
+
+    rng = np.random.default_rng(3)
+    x0 = np.array([0.0, 0.0, 0.74, 0.0, 0.0, 0.5])
+    X = x0 + rng.uniform(-1, 1, (400, 6)) * np.array([0.3, 0.3, 0.3, 0.6, 0.6, 0.9])
+    for a, b in (_design(1), _design(3)):
+        found = 0
+        for x in X:
+            shapes = C.link_shapes(a, b, x)
+            objs = [fcl.CollisionObject(fcl.Cylinder(r, h), fcl.Transform(R, c)) for r, h, R, c in shapes]
+            every = [
+                (i, k)
+                for i, k in C.checked_pairs(a, b)
+                if fcl.collide(objs[i], objs[k], fcl.CollisionRequest(), fcl.CollisionResult()) > 0
+            ]
+            assert C.colliding_pairs(a, b, x) == every, x
+            found += bool(every)
+        assert 0.2 * len(X) < found < 0.9 * len(X)  # both outcomes occur
