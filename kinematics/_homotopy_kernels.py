@@ -24,7 +24,10 @@ End game: with ``endgame`` set, each path also lands on the checkpoints ``t = 1 
 Stewart pose, zero exactly at poses at infinity and on the excess set e = 0). Finite end
 points have ``mu`` converging to a non-zero value; paths to infinity have ``mu ~ (1-t)^w``.
 
-Pure functions of arrays; machine code cached next to this file (``cache=True``).
+Pure functions of arrays; machine code cached next to this file (``cache=True``). They touch
+no Python object, so they run without the GIL (``nogil=True``): the lab's background Stewart
+FK (a refresh after a slider move) then does not stall the other tabs' threads of its process
+while the tracker runs.
 """
 
 from __future__ import annotations
@@ -43,14 +46,14 @@ CHECKPOINTS = 7
 T_RESUME = 0.9
 
 
-@njit(cache=True, fastmath=_FAST, error_model="numpy")
+@njit(cache=True, nogil=True, fastmath=_FAST, error_model="numpy")
 def _tau(gamma: complex, t: float) -> tuple[complex, complex]:
     """tau(t) and dtau/dt of the gamma arc."""
     d = 1.0 + (gamma - 1.0) * t
     return gamma * t / d, gamma / (d * d)
 
 
-@njit(cache=True, fastmath=_FAST, error_model="numpy")
+@njit(cache=True, nogil=True, fastmath=_FAST, error_model="numpy")
 def _evaluate(
     E: np.ndarray,
     G: np.ndarray,
@@ -114,7 +117,7 @@ def _evaluate(
     Ht[7] = 0.0
 
 
-@njit(cache=True, fastmath=_FAST, error_model="numpy")
+@njit(cache=True, nogil=True, fastmath=_FAST, error_model="numpy")
 def _solve(A: np.ndarray, b: np.ndarray, x: np.ndarray, W: np.ndarray) -> bool:
     """x = A^-1 b by LU with partial pivoting (A copied to the work array W); False when
     a pivot vanishes."""
@@ -151,7 +154,7 @@ def _solve(A: np.ndarray, b: np.ndarray, x: np.ndarray, W: np.ndarray) -> bool:
     return True
 
 
-@njit(cache=True, fastmath=_FAST, error_model="numpy")
+@njit(cache=True, nogil=True, fastmath=_FAST, error_model="numpy")
 def _norm(z: np.ndarray) -> float:
     s = 0.0
     for i in range(z.shape[0]):
@@ -159,7 +162,7 @@ def _norm(z: np.ndarray) -> float:
     return np.sqrt(s)
 
 
-@njit(cache=True, fastmath=_FAST, error_model="numpy")
+@njit(cache=True, nogil=True, fastmath=_FAST, error_model="numpy")
 def _mu(z: np.ndarray) -> float:
     ee = 0j
     for i in range(4):
@@ -168,7 +171,7 @@ def _mu(z: np.ndarray) -> float:
     return abs(ee) / (nz * nz)
 
 
-@njit(cache=True, fastmath=_FAST, error_model="numpy")
+@njit(cache=True, nogil=True, fastmath=_FAST, error_model="numpy")
 def _tangent(
     E: np.ndarray,
     G: np.ndarray,
@@ -189,7 +192,7 @@ def _tangent(
     return _solve(J, Ht, k, W)
 
 
-@njit(cache=True, fastmath=_FAST, error_model="numpy")
+@njit(cache=True, nogil=True, fastmath=_FAST, error_model="numpy")
 def _newton_at(
     E: np.ndarray,
     G: np.ndarray,
@@ -228,7 +231,7 @@ def _newton_at(
     return True, first, last
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _work(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Work arrays: H, H_t, dz (n,) and J, W (n, n), complex."""
     return (
@@ -240,7 +243,7 @@ def _work(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.nd
     )
 
 
-@njit(cache=True, fastmath=_FAST, error_model="numpy")
+@njit(cache=True, nogil=True, fastmath=_FAST, error_model="numpy")
 def track_paths(
     E: np.ndarray,
     G: np.ndarray,
@@ -407,7 +410,7 @@ def track_paths(
     return z_resume, z_out, t_out, steps, status, residual, mu
 
 
-@njit(cache=True, fastmath=_FAST, error_model="numpy")
+@njit(cache=True, nogil=True, fastmath=_FAST, error_model="numpy")
 def refine(
     E: np.ndarray, G: np.ndarray, h: np.ndarray, group: np.ndarray, z0: np.ndarray, iters: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
