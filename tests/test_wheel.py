@@ -72,13 +72,23 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return py
 
 
+def _outside_env(home: Path) -> dict[str, str]:
+    """The environment of a process run from the fresh venv: no ``PYTHONPATH`` (a checkout on
+    it, as the helpers' ``PYTHONPATH=$PWD`` runs have, would shadow the wheel's ``app``) and no
+    ``PAROLAB_`` settings of the test run."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PAROLAB_") and k != "PYTHONPATH"}
+    return env | {"HOME": str(home), "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+
+
 def test_the_wheel_holds_the_code_and_the_landing_page(installed: Path, tmp_path: Path) -> None:
     code = (
         "import app, kinematics, robots, importlib.resources as r, app.api as a;"
         "print(app.__file__); print(kinematics.__file__); print(a.STATIC_DIR);"
         "print((r.files('app.static') / 'index.html').is_file())"
     )
-    out = subprocess.check_output([str(installed), "-c", code], cwd=tmp_path, text=True).split("\n")
+    out = subprocess.check_output(
+        [str(installed), "-c", code], cwd=tmp_path, env=_outside_env(tmp_path), text=True
+    ).split("\n")
     venv_dir = str(installed.parents[1])
     assert out[0].startswith(venv_dir) and out[1].startswith(venv_dir), out
     assert out[2].startswith(venv_dir) and out[2].endswith("app/static"), out
@@ -87,8 +97,7 @@ def test_the_wheel_holds_the_code_and_the_landing_page(installed: Path, tmp_path
 
 def test_the_installed_server_serves_the_landing_page_and_the_api(installed: Path, tmp_path: Path) -> None:
     port, lab_port = _free_port(), _free_port()
-    env = {k: v for k, v in os.environ.items() if not k.startswith("PAROLAB_") and k != "PYTHONPATH"}
-    env |= {"HOME": str(tmp_path), "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+    env = _outside_env(tmp_path)
     cmd = [str(installed), "-m", "app", "--port", str(port), "--lab-port", str(lab_port)]
     proc = subprocess.Popen(
         cmd, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
