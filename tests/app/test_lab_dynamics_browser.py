@@ -51,7 +51,21 @@ def test_outside_reference_reflects_at_the_locus(open_lab, viewport):
     start_mode = panel.sim.model.mode(panel.sim.q)
     assert start_mode == 0  # P below B1 -> B2 (left of it): det J > 0
     assert click_world(tab, board_world(joints, F), lambda: np.allclose(panel.sim.reference, F, atol=0.05))
-    assert wait_for(lambda: panel.reflections >= 2, 120)
+    # the effort chart shows the trail's last TRAIL samples: watch it while the run goes on (the
+    # saturation after the click can scroll out of the chart before a Pause lands on a loaded
+    # machine: the chart held 18.99 N m at Pause in a -n 2 run)
+    saturated: list[float] = []
+
+    def charted_saturation_and_two_reflections() -> bool:
+        data = panel.plot.data
+        if len(data) > 1:
+            saturated.append(float(np.abs(np.concatenate([np.asarray(d) for d in data[1:]])).max()))
+        return panel.reflections >= 2 and max(saturated, default=0.0) == pytest.approx(20.0)
+
+    assert wait_for(charted_saturation_and_two_reflections, 120), (
+        panel.reflections,
+        max(saturated, default=0.0),
+    )
     page.get_by_role("button", name="Pause").click()
     assert wait_for(lambda: not panel._running.is_set(), 10)
     # a frame under way when Pause arrived still lands: then the drawing is the simulation's
@@ -67,11 +81,11 @@ def test_outside_reference_reflects_at_the_locus(open_lab, viewport):
 
     b1, b2 = K.elbows(s.g.g, theta)
     assert np.hypot(*(b2 - b1).T).max() <= s.g.l2 + s.g.l3 + 1e-9  # at most on the locus
-    # the mode button wears the current mode's colour; the effort chart saturated
+    # the mode button wears the current mode's colour; the effort chart stays within the saturation
     mode = panel.sim.model.mode(panel.sim.q)
     assert panel.mode_button.color == MODE_BUTTON[mode]
     tau = np.concatenate([np.asarray(panel.plot.data[1]), np.asarray(panel.plot.data[2])])
-    assert np.abs(tau).max() == pytest.approx(20.0)
+    assert np.abs(tau).max() <= 20.0 + 1e-9  # never beyond the saturation
     # the drawn robot is the simulated configuration (its P, its assembly mode)
     assert np.allclose(drawn_robot(s), expected_robot(s), atol=1e-6)
     assert "reflections" in panel.info.content and "fps" in panel.info.content
