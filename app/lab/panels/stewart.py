@@ -106,7 +106,9 @@ class StewartPanel:
         self._red: dict[str, viser.MeshHandle] = {}
         self._slice_at: np.ndarray | None = None
         self._ws_at: np.ndarray | None = None
-        # the two slices cost 0.1-0.2 s each: only for a shown board, at most every 0.4 s
+        # only for a shown board, at most every 0.4 s: the workspace slice (40 x 40 poses with
+        # collisions, and its 60-sample singularity curves) costs ~20 ms; the joint-space
+        # singularity slice 1.4 s (rho1, rho2 at home) to 2.6 s (rho2, rho3) of Python tracing
         self.slice_worker = session.add_worker(
             self._compute_slice,
             lambda e: session.notify(f"Slice: {e}"),
