@@ -20,6 +20,7 @@ from __future__ import annotations
 import inspect
 import ipaddress
 import logging
+import time
 from collections.abc import Iterable
 from http import HTTPStatus
 from typing import TYPE_CHECKING, Any
@@ -139,11 +140,21 @@ def install_host_check(server: viser.ViserServer, trusted: Iterable[str]) -> Non
 
     trusted = list(trusted)
     port = server.get_port()
-    ws = next(
-        o
-        for o in gc.get_objects()
-        if isinstance(o, Server) and any(sock.getsockname()[1] == port for sock in o.sockets)
-    )
+    ws = None
+    deadline = time.monotonic() + 10.0
+    while ws is None:  # a full gc list can miss a server object being set up in viser's thread
+        ws = next(
+            (
+                o
+                for o in gc.get_objects()
+                if isinstance(o, Server) and any(sock.getsockname()[1] == port for sock in o.sockets)
+            ),
+            None,
+        )
+        if ws is None:
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"the lab's websocket server on port {port} was not found")
+            time.sleep(0.05)
     serve_page = ws.process_request
 
     def process_request(connection: Any, request: Any) -> Any:
