@@ -140,21 +140,23 @@ def install_host_check(server: viser.ViserServer, trusted: Iterable[str]) -> Non
 
     trusted = list(trusted)
     port = server.get_port()
-    ws = None
-    deadline = time.monotonic() + 10.0
-    while ws is None:  # a full gc list can miss a server object being set up in viser's thread
-        ws = next(
+
+    def listening() -> Server | None:
+        return next(
             (
                 o
                 for o in gc.get_objects()
-                if isinstance(o, Server) and any(sock.getsockname()[1] == port for sock in o.sockets)
+                if isinstance(o, Server) and any(k.getsockname()[1] == port for k in o.sockets)
             ),
             None,
         )
-        if ws is None:
-            if time.monotonic() > deadline:
-                raise RuntimeError(f"the lab's websocket server on port {port} was not found")
-            time.sleep(0.05)
+
+    ws, deadline = listening(), time.monotonic() + 10.0
+    while ws is None and time.monotonic() < deadline:  # one look has missed it (CI, once)
+        time.sleep(0.05)
+        ws = listening()
+    if ws is None:
+        raise RuntimeError(f"the lab's websocket server on port {port} was not found")
     serve_page = ws.process_request
 
     def process_request(connection: Any, request: Any) -> Any:
