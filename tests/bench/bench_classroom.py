@@ -6,7 +6,8 @@ CPU and RSS, the memory per session and the memory after every tab has closed.
 
     .venv/bin/python tests/bench/bench_classroom.py [--clients 60] [--seconds 60] [--rate 5]
         [--levels 1,10,30,60] [--mix 2rpr-pr:20,5r:16,3rpr:16,stewart:4,hyrecro:4]
-        [--profile FILE] [--per-robot N] [--lab-workers N]
+        [--profile FILE] [--per-robot N] [--lab-workers N] [--dump PREFIX]
+        [--lockstep]
 
 The lab runs in a child process on a free 127.0.0.1 port (stopped at the end). A frame
 "reflects" value v when the IK tab's pose numbers it carries (sent with the robot drawing in
@@ -20,6 +21,16 @@ first runs N clients of each robot alone and prints the server CPU per slider mo
 seconds of the slider phase / moves sent: independent of the load while no move is
 coalesced). ``--lab-workers N`` serves the tabs from N worker processes behind the one port.
 
+The slider phase starts once every tab has its robot and the server has gone quiet (under 15 %
+of a core for 0.5 s, at most 30 s: the tabs' opening work done; the wait is printed). Each
+tab then sends its moves every 1/rate s from its own phase, drawn once per level (seeded, so
+every run of a level uses the same phases): students do not move in step. ``--lockstep``
+starts every tab at the same instant instead, so the server gets a burst of N moves at the
+top of each period and the last move of each burst waits for the N - 1 before it: the worst
+case, not a class. ``--dump PREFIX`` writes every round trip of each level to PREFIX.N.csv and
+prints in which seconds of the run the slowest 1 % fell (a server-wide stall shows as a few
+busy seconds, a slow robot as one robot).
+
 The clients share the machine with the server, so their own CPU is printed too (the bench
 process's CPU time over the slider phase). To keep it small, a tab that has found its slider
 and pose numbers decompresses each frame but decodes (msgpack) only the frames that contain
@@ -32,6 +43,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import collections
 import itertools
 import os
 import socket
@@ -39,7 +51,7 @@ import statistics
 import subprocess
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Awaitable, Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -62,6 +74,9 @@ from websockets.exceptions import ConnectionClosed  # noqa: E402
 import robots  # noqa: E402
 
 MIX = "2rpr-pr:20,5r:16,3rpr:16,stewart:4,hyrecro:4"
+#: the server is quiet (done with the tabs' opening) below this fraction of a core
+QUIET_CPU = 0.15
+SETTLE_MAX_S = 30.0
 #: distinct slider values a client cycles through (a triangle wave around home)
 SWEEP = 40
 
@@ -159,7 +174,12 @@ class Plan:
 @dataclass
 class Client:
     plan: Plan
+    #: seconds after the slider phase opens that this tab's first move is sent: a class's
+    #: students do not move in step (0 for every tab with ``--lockstep``)
+    offset: float = 0.0
     rtts: list[float] = field(default_factory=list)
+    #: the send time (time.monotonic) of each round trip in ``rtts``, in the same order
+    sent_at: list[float] = field(default_factory=list)
     switch_s: float = float("nan")
     error: str = ""
     bytes_in: int = 0
@@ -169,12 +189,21 @@ class Client:
 class Phase:
     """The slider phase of a class: it starts once every tab has its GUI (or has failed) and
     ends when the last tab has its last answer; ``on_start``/``on_end`` run at those instants
-    (the server's CPU time is read there, so builds and closes are not counted per move)."""
+    (the server's CPU time is read there, so builds and closes are not counted per move).
+    Between the last tab's arrival and the start, ``settle`` is awaited (the server finishing
+    the tabs' opening work)."""
 
-    def __init__(self, tabs: int, on_start: Callable[[], None], on_end: Callable[[], None]) -> None:
+    def __init__(
+        self,
+        tabs: int,
+        on_start: Callable[[], None],
+        on_end: Callable[[], None],
+        settle: Callable[[], Awaitable[None]] | None = None,
+    ) -> None:
         self.waiting, self.left = tabs, tabs
-        self.on_start, self.on_end = on_start, on_end
+        self.on_start, self.on_end, self.settle = on_start, on_end, settle
         self.go = asyncio.Event()
+        self._opening: asyncio.Task[None] | None = None
         self._done: set[int] = set()
 
     async def ready(self) -> None:
@@ -183,9 +212,14 @@ class Phase:
 
     def _arrive(self) -> None:
         self.waiting -= 1
-        if self.waiting == 0 and not self.go.is_set():
-            self.on_start()
-            self.go.set()
+        if self.waiting == 0 and self._opening is None:
+            self._opening = asyncio.get_running_loop().create_task(self._open())
+
+    async def _open(self) -> None:
+        if self.settle is not None:
+            await self.settle()
+        self.on_start()
+        self.go.set()
 
     def finished(self) -> None:
         """Called when a tab's drive ends (twice is once; a tab that failed before the
@@ -268,7 +302,7 @@ class Tab:
         self.c.switch_s = time.monotonic() - t0
         await asyncio.sleep(0.5)
         await self.phase.ready()
-        start = time.monotonic()
+        start = time.monotonic() + self.c.offset
         period = 1.0 / self.rate
         for n in itertools.count():
             at = start + n * period
@@ -281,7 +315,7 @@ class Tab:
         await self._wait(lambda: self.answered >= len(self.sent), 10.0)
         self.phase.finished()
         now = time.monotonic()
-        self.c.rtts += [now - t for _, t in self.sent[self.answered :]]  # unanswered: timed out
+        self._answer(now, len(self.sent))  # unanswered: timed out
 
     async def _send_gui(self, uuid: str | None, value: Any) -> None:
         msg = {"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": value}}
@@ -365,9 +399,15 @@ class Tab:
         for i in range(len(self.sent) - 1, self.answered - 1, -1):
             poses = self.c.plan.poses[self.sent[i][0]]
             if len(poses) and np.abs(poses - x).max(axis=-1).min() <= 1.5e-4:
-                self.c.rtts += [now - t for _, t in self.sent[self.answered : i + 1]]
-                self.answered = i + 1
+                self._answer(now, i + 1)
                 return
+
+    def _answer(self, now: float, upto: int) -> None:
+        """Sends ``answered .. upto - 1`` got their answer at ``now``."""
+        times = [t for _, t in self.sent[self.answered : upto]]
+        self.c.rtts += [now - t for t in times]
+        self.c.sent_at += times
+        self.answered = upto
 
 
 def pct(values: list[float], p: float) -> float:
@@ -464,6 +504,23 @@ def tree_rss(ps: psutil.Process) -> int:
     return total
 
 
+async def settle(ps: psutil.Process, took: list[float]) -> None:
+    """Wait until the server has finished the work of the tabs' opening (their background
+    panels), i.e. uses less than QUIET_CPU of a core over a 0.5 s window, for at most
+    SETTLE_MAX_S; append the seconds waited to ``took``. Without it the first moves queue
+    behind 60 tabs' opening work, which is the class's start, not its sliding."""
+    t0 = time.monotonic()
+    cpu, t = tree_cpu(ps), t0
+    while time.monotonic() - t0 < SETTLE_MAX_S:
+        await asyncio.sleep(0.5)
+        cpu2, t2 = tree_cpu(ps), time.monotonic()
+        quiet = (cpu2 - cpu) / (t2 - t) < QUIET_CPU
+        cpu, t = cpu2, t2
+        if quiet:
+            break
+    took.append(time.monotonic() - t0)
+
+
 def mark(proc: subprocess.Popen) -> None:
     """Tell the server the slider phase starts (and wait for its answer)."""
     assert proc.stdin is not None and proc.stdout is not None
@@ -486,9 +543,13 @@ def level(
         asyncio.run(warm_up(port, kinds, plans, args.lab_workers))
         time.sleep(2.0)
         rss0 = tree_rss(ps)
-        clients = [Client(plans[k]) for k in kinds]
+        rng = np.random.default_rng(n)  # the same phases in every run of a level
+        clients = [
+            Client(plans[k], offset=0.0 if args.lockstep else rng.uniform(0, 1 / args.rate)) for k in kinds
+        ]
         cpu0, t0 = tree_cpu(ps), time.monotonic()
         peak = [rss0]
+        settled: list[float] = []  #: seconds the server took to go quiet after the last tab opened
         phase_cpu: list[float] = []
         client_cpu: list[tuple[float, float]] = []  #: this process (the clients): CPU, wall
 
@@ -506,7 +567,8 @@ def level(
         async def main() -> None:
             sampler = asyncio.create_task(sample())
             try:
-                await run_class(port, clients, args.rate, args.seconds, Phase(n, at_phase, at_phase))
+                phase = Phase(n, at_phase, at_phase, settle=lambda: settle(ps, settled))
+                await run_class(port, clients, args.rate, args.seconds, phase)
             finally:
                 sampler.cancel()
 
@@ -551,6 +613,7 @@ def level(
         "rss_end": rss_end / 2**20,
         "mb_per_session": (rss_peak - rss0) / 2**20 / max(n, 1),
         "switch_max": max(switches, default=float("nan")),
+        "settle_s": settled[0] if settled else float("nan"),
         "kb_per_frame": statistics.median(kb) if kb else float("nan"),
         "cpu_ms_per_move": cpu_ms_per_move,
         "client_cpu": client_load,
@@ -569,14 +632,44 @@ def level(
     print(f"  per-client p95: worst {row['worst_client_p95']:.0f} ms, median {med_p95:.0f} ms")
     print(f"  server CPU per slider move: {cpu_ms_per_move:.1f} ms (slider phase only, {moves} moves sent)")
     print(f"  the {n} bench clients (one process): {client_load:.0f} % of a core in the slider phase")
-    print(f"  robot switch: at most {row['switch_max']:.1f} s;  frames: median {row['kb_per_frame']:.1f} kB")
+    print(
+        f"  robot switch: at most {row['switch_max']:.1f} s, then the server went quiet in "
+        f"{row['settle_s']:.1f} s;  frames: median {row['kb_per_frame']:.1f} kB"
+    )
     print(
         f"  server CPU {row['cpu']:.0f} %  RSS start {row['rss0']:.0f} MB, peak {row['rss_peak']:.0f} MB, "
         f"after close {row['rss_end']:.0f} MB  ({row['mb_per_session']:.1f} MB/session)"
     )
     if errors:
         print(f"  {len(errors)} clients failed: {sorted(set(errors))[:3]}")
+    if args.dump:
+        dump_round_trips(f"{args.dump}.{n}.csv", clients)
     return row
+
+
+def dump_round_trips(path: str, clients: list[Client]) -> None:
+    """Write every round trip (client, robot, send time from the first send, ms) as CSV and
+    print how the slowest 1 % spread over time: a stall of the whole server shows as a few
+    seconds holding most of them, a slow robot or client as one robot or client."""
+    t0 = min((t for c in clients for t in c.sent_at), default=0.0)
+    rows = [
+        (i, c.plan.kind, t - t0, 1e3 * r)
+        for i, c in enumerate(clients)
+        for t, r in zip(c.sent_at, c.rtts, strict=True)
+    ]
+    with open(path, "w") as f:
+        f.write("client,robot,sent_s,rtt_ms\n")
+        f.writelines(f"{i},{k},{t:.4f},{r:.2f}\n" for i, k, t, r in rows)
+    if not rows:
+        return
+    cut = pct([r for *_, r in rows], 99)
+    slow = [(i, k, t, r) for i, k, t, r in rows if r >= cut]
+    by_s = sorted(collections.Counter(int(t) for _, _, t, _ in slow).items(), key=lambda kv: -kv[1])
+    by_client = collections.Counter(i for i, *_ in slow)
+    print(
+        f"  slowest 1 % (>= {cut:.0f} ms, {len(slow)} moves): busiest seconds "
+        f"{', '.join(f'{s_}s:{m}' for s_, m in by_s[:5])}; {len(by_client)} clients; -> {path}"
+    )
 
 
 def verdict(row: dict[str, float]) -> str:
@@ -606,6 +699,13 @@ def main() -> None:
         help="first run N clients of each robot of the mix alone: the server CPU per slider move",
     )
     ap.add_argument("--lab-workers", type=int, default=1, help="lab worker processes behind the one port")
+    ap.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="every tab moves at the same instants (a burst of N moves each period; default: "
+        "each tab at its own random phase within the period)",
+    )
+    ap.add_argument("--dump", default=None, metavar="PREFIX", help="each level's round trips to PREFIX.N.csv")
     args = ap.parse_args()
     if args.clients < 1 or args.seconds <= 0 or args.rate <= 0:
         ap.error("--clients, --seconds and --rate must be positive")
