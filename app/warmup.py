@@ -121,7 +121,8 @@ def _plans() -> None:
 
 def _solvers() -> None:
     """The FK of every robot at its home joints (the 3RPR's polynomial roots and Newton
-    polish, the Stewart's path tracker) and the 3RRR dynamics."""
+    polish, the Stewart's path tracker), the Stewart's joint-space singularity slice (its
+    continuation) and the 3RRR dynamics."""
     import robots
     from kinematics.dynamics.threerrr import warm_up as warm_up_3rrr
     from kinematics.hyrecro.workspace import cubic_largest_real_root
@@ -133,6 +134,8 @@ def _solvers() -> None:
     for robot in robots.REGISTRY.values():
         g = robot.default_geometry
         robot.fk(g, robot.home(g))
+    stewart = robots.get("stewart")
+    stewart.singularities(stewart.default_geometry, slice="joints", axes=["rho1", "rho2"])
 
 
 #: (name, step) in the order they run

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from kinematics.cancel import checkpoint
+from kinematics.stewart import _slice_kernels as _compiled
 from kinematics.stewart._legs import det_jpose, inverse, pose_jacobian
 
 #: |det_jpose| below this on a whole slice: the plane is singular everywhere (no curves).
@@ -56,7 +57,8 @@ def _slice_system(
     a: np.ndarray, b: np.ndarray, rho0: np.ndarray, fixed: np.ndarray, x: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """G(x) = [rho_fixed(x) - rho0_fixed, det_jpose(x)] and its 5 x 6 Jacobian (the det row
-    by central differences), for poses ``x (6,)``."""
+    by central differences), for poses ``x (6,)``. The reference of the compiled
+    :func:`kinematics.stewart._slice_kernels.slice_system`, which the slice uses."""
     Jr = pose_jacobian(a, b, x)[fixed]
     h = 1e-6
     xs = np.concatenate([x + h * np.eye(6), x - h * np.eye(6), x[None]], axis=0)
@@ -86,16 +88,21 @@ def singularity_slice_joints(
     both directions until it closes, leaves the joint box ``[lo, hi]^2`` (with a margin) or
     uses ``max_points``. Returns pose polylines ``(k, 6)`` (map them to joints with
     :func:`inverse`). Seeds whose walk lands outside the joint box are skipped; components
-    not reachable from a seed are not found.
+    not reachable from a seed are not found. The walk and the continuation run compiled
+    (:mod:`kinematics.stewart._slice_kernels`, without the GIL); cancellation
+    (:func:`kinematics.cancel.checkpoint`) is looked at between seeds.
     """
+    a, b, rho0 = (np.ascontiguousarray(v, dtype=float) for v in (a, b, rho0))
     fixed = np.array([m for m in range(6) if m not in axes])
+    axes_arr = np.array(axes, dtype=np.int64)
     curves: list[np.ndarray] = []
     margin = 0.25 * (hi - lo)
     for seed in np.asarray(seeds, dtype=float):
+        checkpoint()
         x = seed.copy()
         ok = False
         for _ in range(60):
-            G, J = _slice_system(a, b, rho0, fixed, x)
+            G, J = _compiled.slice_system(a, b, rho0, fixed, x)
             if np.max(np.abs(G)) < 1e-11:
                 ok = True
                 break
@@ -111,11 +118,13 @@ def singularity_slice_joints(
             continue  # landed outside the joint box: a curve there is not drawn
         if any(np.min(np.linalg.norm(c - x, axis=-1)) < 3 * step for c in curves):
             continue
-        curves.append(_trace(a, b, rho0, fixed, axes, x, lo - margin, hi + margin, step, max_points))
+        curves.append(
+            _compiled.trace(a, b, rho0, fixed, axes_arr, x, lo - margin, hi + margin, step, max_points)
+        )
     return [c for c in curves if len(c) >= 2]
 
 
-def _trace(
+def _trace_reference(
     a: np.ndarray,
     b: np.ndarray,
     rho0: np.ndarray,
@@ -127,7 +136,9 @@ def _trace(
     step: float,
     max_points: int,
 ) -> np.ndarray:
-    """Pseudo-arclength continuation of the 1-D solution set of :func:`_slice_system`."""
+    """Pseudo-arclength continuation of the 1-D solution set of :func:`_slice_system`: the
+    Python reference of :func:`kinematics.stewart._slice_kernels.trace` (a test compares
+    them; 1.1-1.5 s of Python per lab slice, which is why the slice runs compiled)."""
     branches = []
     for direction in (1.0, -1.0):
         pts = [x0]

@@ -246,6 +246,43 @@ def test_joint_slice_curve_keeps_four_legs_and_is_singular():
         assert len(c) >= 10
 
 
+def test_compiled_slice_system_matches_the_reference():
+    """The compiled G(x) and its Jacobian equal the numpy reference at random poses."""
+    from kinematics.stewart import _slice_kernels, _slices
+
+    rng = np.random.default_rng(3)
+    rho0 = K.inverse(A72, B72, np.array([0.3, -0.1, 0.7, 0.63, 0.0, 0.2]))
+    for fixed in (np.array([2, 3, 4, 5]), np.array([0, 3, 4, 5])):
+        for _ in range(20):
+            x = np.array([0.3, -0.1, 0.7, 0.63, 0.0, 0.2]) + rng.uniform(-0.2, 0.2, 6)
+            G0, J0 = _slices._slice_system(A72, B72, rho0, fixed, x)
+            G1, J1 = _slice_kernels.slice_system(A72, B72, rho0, fixed, x)
+            assert np.allclose(G1, G0, rtol=1e-9, atol=1e-12)
+            # the det row is a central difference (step 1e-6) of a determinant: rounding of
+            # ~1e-16 in each det becomes ~1e-10 in the difference quotient
+            assert np.allclose(J1, J0, rtol=1e-7, atol=1e-9)
+
+
+def test_compiled_slice_trace_matches_the_reference():
+    """The compiled continuation walks the same curve as the Python reference: the same
+    number of points, each within 1e-8 of the reference's (as a set: the tangent's sign at
+    the start may differ, which swaps the two branches)."""
+    from kinematics.stewart import _slice_kernels, _slices
+
+    x = np.array([0.3, -0.1, 0.7, 0.63, 0.0, 0.2])
+    rho0 = K.inverse(A72, B72, x)
+    for axes in ((0, 1), (1, 2)):
+        fixed = np.array([m for m in range(6) if m not in axes])
+        (c,) = K.singularity_slice_joints(A72, B72, rho0, axes, x[None], 0.4, 1.2, step=0.02, max_points=300)
+        x0 = c[0] if np.allclose(c[0], c[-1]) else None
+        start = c[len(c) // 2] if x0 is None else x0
+        ref = _slices._trace_reference(A72, B72, rho0, fixed, axes, start, 0.2, 1.4, 0.02, 300)
+        got = _slice_kernels.trace(A72, B72, rho0, fixed, np.array(axes), start, 0.2, 1.4, 0.02, 300)
+        assert len(got) == len(ref) >= 10
+        d = np.linalg.norm(got[:, None, :] - ref[None, :, :], axis=-1)
+        assert d.min(axis=1).max() < 1e-8 and d.min(axis=0).max() < 1e-8
+
+
 def test_forward_of_unreachable_lengths_has_no_real_mode_and_no_nan():
     f = K.forward(A72, B72, np.full(6, 0.02))  # legs far shorter than the joint offsets
     assert not f.real.any()

@@ -108,7 +108,8 @@ class StewartPanel:
         self._ws_at: np.ndarray | None = None
         # only for a shown board, at most every 0.4 s: the workspace slice (40 x 40 poses with
         # collisions, and its 60-sample singularity curves) costs ~20 ms; the joint-space
-        # singularity slice 1.4 s (rho1, rho2 at home) to 2.6 s (rho2, rho3) of Python tracing
+        # singularity slice ~240 ms (its seeds' complete FK ~170 ms, then the compiled
+        # continuation; both without the GIL for most of it), 1.4-2.6 s when it was Python
         self.slice_worker = session.add_worker(
             self._compute_slice,
             lambda e: session.notify(f"Slice: {e}"),
