@@ -50,7 +50,16 @@ def pytest_make_collect_report(collector):
 BROWSER_TIMEOUT_S = 300
 
 
+#: fixtures that start Chromium: a test using one is a browser test, marked or not (``make
+#: test`` runs the browser tests in one process, the others on several: ``-m browser``)
+BROWSER_FIXTURES = frozenset({"browser", "open_lab"})
+
+
+@pytest.hookimpl(tryfirst=True)  # before ``-m`` selects by marker
 def pytest_collection_modifyitems(config, items):
     for item in items:
+        uses_chromium = BROWSER_FIXTURES & set(getattr(item, "fixturenames", ()))
+        if uses_chromium and not item.get_closest_marker("browser"):
+            item.add_marker(pytest.mark.browser)
         if item.get_closest_marker("browser") and not item.get_closest_marker("timeout"):
             item.add_marker(pytest.mark.timeout(BROWSER_TIMEOUT_S))

@@ -130,7 +130,10 @@ def test_stewart_collisions_red_and_joint_table(open_lab):
     discs = {"base", "platform"}
     assert wait_for(lambda: discs <= s.highlight and set(panel._red) == discs, 60)
     _type_pose(page, s, {"z": 0.74})
-    assert wait_for(lambda: s.highlight == set() and panel._red == {}, 60)
+    assert wait_for(lambda: s.highlight == set() and panel._red == {}, 60), (
+        f"still red: highlight {s.highlight}, overlays {set(panel._red)}, pose {np.real(s.x).round(4)}, "
+        f"joints {s.q.round(4)}, typed {[h.value for h in s.pose_numbers]}"
+    )
     # the joint table edits the design: a1 moved outward by 1 cm, applied from its button
     page.get_by_role("tab", name="Joints").click()
     a1 = np.array(s.g.a[0])
