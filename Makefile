@@ -32,18 +32,24 @@ $(VENV)/.warm: $(VENV)/.installed $(KERNEL_SOURCES)
 warm: $(VENV)/.warm
 
 # `make test` is everything CI checks (.ci/run runs just this): mypy once (typecheck), the
-# kernels' build step (warm), then pytest. `make pytest` skips mypy.
-# TEST_WORKERS=2: the suite on two pytest-xdist processes, each test file on one of them (a
-# file's module fixtures -- a lab server, a Dask cluster, a PostgreSQL cluster -- start once).
-# Not the default yet: the non-browser tests passed on 2 workers after the build step
-# (1,439 in 230 s, load ~2), but the browser tier had 8 failures at load ~20 in a cold run and
-# has not been rerun with -n 2; 0 runs the tests in this process.
-TEST_WORKERS ?= 0
+# kernels' build step (warm), then pytest in two runs. The tests that do not drive Chromium
+# run on TEST_WORKERS pytest-xdist processes, each test file on one of them (a file's module
+# fixtures -- a lab server, a Dask cluster, a PostgreSQL cluster -- start once); then the
+# browser tests run in one process: Chromium and the lab server under test already fill both
+# cores of the CI machine, so two at once made each browser test about 2x slower for no gain.
+# TEST_WORKERS=0: the first run in this process too. Both runs always run; the exit status is
+# the first failure's. A PYTEST_ARGS selection that leaves one run without tests is fine.
+TEST_WORKERS ?= 2
 
 test: typecheck pytest
 
 pytest: $(VENV)/.installed $(VENV)/.warm
-	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS)
+	@rc=0; \
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile -m "not browser" $(PYTEST_ARGS) || rc=$$?; \
+	[ $$rc -eq 5 ] && [ -n "$(PYTEST_ARGS)" ] && rc=0; \
+	rc2=0; $(PY) -m pytest -q -m browser $(PYTEST_ARGS) || rc2=$$?; \
+	[ $$rc2 -eq 5 ] && [ -n "$(PYTEST_ARGS)" ] && rc2=0; \
+	[ $$rc -ne 0 ] && exit $$rc; exit $$rc2
 
 bench: $(VENV)/.installed
 	for f in tests/bench/bench_*.py; do $(PY) $$f || exit 1; done

@@ -20,13 +20,17 @@ def test_ci_runs_mypy_once_through_make_test() -> None:
     """The tree's mypy run is ``make typecheck``, a prerequisite of ``make test`` (what
     ``.ci/run`` runs, and what a developer runs), not a test: inside the suite it was a
     60-120 s test and CI ran it a second time. ``make -n`` lists the commands without
-    running them: both mypy runs and numba's kernel build step, before pytest."""
+    running them: both mypy runs and numba's kernel build step, before pytest; pytest runs
+    twice, every non-browser test on the xdist workers, then every browser test."""
     r = subprocess.run(["make", "-n", "-B", "test"], cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
     lines = r.stdout.splitlines()
     mypy = [i for i, line in enumerate(lines) if "-m mypy" in line]
     pytest_ = [i for i, line in enumerate(lines) if "-m pytest" in line]
-    assert len(pytest_) == 1 and len(mypy) == 1, lines
+    assert len(pytest_) == 2 and len(mypy) == 1, lines
+    first, second = (lines[i] for i in pytest_)
+    assert '-m "not browser"' in first and "-n 2" in first, first  # xdist only without Chromium
+    assert "-m browser" in second and " -n " not in second, second
     assert lines[mypy[0]].count("-m mypy") == 2 and "-m mypy tests/app" in lines[mypy[0]], lines
     warm = [i for i, line in enumerate(lines) if "-m app.warmup" in line]
     assert mypy[0] < pytest_[0] and warm and warm[0] < pytest_[0], lines  # kernels built first
