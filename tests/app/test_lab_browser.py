@@ -87,6 +87,14 @@ def test_slider_moves_robot_and_complex_plane(open_lab):
     set_slider(page, "l1 [u]", l1 + 0.08)
     assert wait_for(lambda: s.q[0] == pytest.approx(l1 + 0.08))
     assert np.linalg.norm(_solutions(s) - dots1, axis=-1).min() > 1e-4
+    # "Clear trails" (tab Complex plane) restarts every solution's trail from its current point:
+    # no segment is left to draw
+    with s.lock:
+        trails = board._nodes["curve/trails"]
+        assert trails.visible and len(trails.points) > 0
+    page.get_by_role("tab", name="Complex plane").click()
+    page.get_by_role("button", name="Clear trails").click()
+    assert wait_for(lambda: not trails.visible)
 
 
 def test_switch_assembly_mode_from_the_list_and_a_ghost_click(open_lab):
