@@ -119,6 +119,9 @@ def test_switch_assembly_mode_from_the_list_and_a_ghost_click(open_lab):
     assert np.allclose(drawn_robot(s), plat0, atol=1e-6)
     shown = page.get_by_label("Assembly mode", exact=True)
     assert wait_for(lambda: shown.input_value() == s.solution_label(first))
+    # unticking "Show other modes (ghosts)" in the page hides every ghost and its ball
+    page.get_by_label("Show other modes (ghosts)", exact=True).uncheck()
+    assert wait_for(lambda: not s._ghost_lines.visible and not any(h.visible for h in s._ghost_handles))
 
 
 def test_two_tabs_are_independent(open_lab):
