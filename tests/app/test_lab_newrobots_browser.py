@@ -64,6 +64,12 @@ def test_fourbar_input_grashof_and_sliding_along_the_curve(open_lab):
     fb._dragged(fb._project(target)[0])
     assert wait_for(lambda: np.abs(np.angle(np.exp(1j * (np.real(s.x) - target)))).max() < 0.05)
     assert np.allclose(drawn_robot(s), expected_robot(s), atol=1e-5)
+    # the view sliders turn the drawn (theta1, theta2, theta3) cube: its edges are redrawn
+    cube = fb.board._nodes["curve/cube"]
+    for label in ("View azimuth [°]", "View elevation [°]"):
+        before = np.array(cube.points)
+        set_slider(page, label, 60.0)
+        assert wait_for(lambda b=before: not np.allclose(cube.points, b, atol=1e-6)), label
 
 
 def test_2upsu_slider_and_real_plane(open_lab):
