@@ -111,3 +111,11 @@ def test_3rrr_cusps_found_from_the_button(open_lab):
     page.get_by_label("Cusp", exact=True).click()
     first = page.get_by_role("option").first
     assert first.inner_text().startswith("1: -1.500")
+    first.click()
+    # the circle around the picked cusp is drawn on the slice; its radius slider redraws it
+    choose_view(tab, panel.slice.board.title)
+    nodes = panel.slice.board._nodes
+    assert wait_for(lambda: "curve/cusp-path" in nodes and nodes["curve/cusp-path"].visible)
+    before = np.array(nodes["curve/cusp-path"].points)
+    set_slider(page, "Circle radius [rad]", 0.1)
+    assert wait_for(lambda: not np.allclose(nodes["curve/cusp-path"].points, before, atol=1e-6))
