@@ -7,7 +7,7 @@ import io
 
 import numpy as np
 import pytest
-from conftest import received, wait_for
+from conftest import choose, received, slider_value, wait_for
 
 pytestmark = pytest.mark.browser
 
@@ -69,6 +69,11 @@ def test_hyrecro_lab_joint_switch_foot_and_ik(open_lab):
     page.get_by_role("button", name="Switch foot").click()
     assert wait_for(lambda: panel.fixed == "B")
     T_B = panel.T_world_B.copy()
+    # the Movement menu presets mu: convex (omega = 3 pi/4) is the foot size plus half the beam
+    choose(page, "Movement", "convex (ω = 3π/4)")
+    mu = min(60.0, 1.25 * s.g.p + 0.5 * float(panel.beam_w.value))
+    assert mu != pytest.approx(15.0)  # not the slider's start value
+    assert wait_for(lambda: slider_value(page, "μ [cm]") == pytest.approx(mu, abs=0.051))
 
     # move a joint of leg A from the browser: foot B stays fixed, foot A leaves the beam
     _tab(page, "FK")
