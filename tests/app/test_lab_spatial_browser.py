@@ -152,3 +152,20 @@ def test_stewart_collisions_red_and_joint_table(open_lab):
     assert "singular curve" in panel.slice_info.content
     x = np.real(s.x)
     assert "free" in panel.ws_info.content and f"x = {x[0]:+.3f}, α = {x[3]:+.3f}" in panel.ws_info.content
+
+
+def test_stewart_slice_axes_are_chosen_in_the_page(open_lab):
+    tab = open_lab("stewart")
+    page, s = tab.page, tab.s
+    panel = _panel(s, "StewartPanel")
+    u, _v, w = s.robot.joint_names[:3]
+    info = panel.slice_info
+
+    def sliced_along(axis: str, fixed: str) -> bool:  # the info line lists the fixed legs
+        return f"{fixed} = " in info.content and f"{axis} = " not in info.content
+
+    choose_view(tab, panel.slice_board.title)  # a shown slice is computed
+    assert wait_for(lambda: sliced_along(u, w), 60)
+    page.get_by_role("tab", name="Slice", exact=True).click()
+    choose(page, "Horizontal", w)
+    assert wait_for(lambda: sliced_along(w, u), 60), info.content
