@@ -129,7 +129,10 @@ def test_stewart_collisions_red_and_joint_table(open_lab):
     _type_pose(page, s, {"x": 0.0, "y": 0.0, "alpha": 0.0, "gamma": 0.5, "z": 0.02})
     discs = {"base", "platform"}
     assert wait_for(lambda: discs <= s.highlight and set(panel._red) == discs, 60)
-    _type_pose(page, s, {"z": 0.74})
+    # every box typed again: z = 0.02 is below the legs' limit (rho 0.35 < 0.55), so the boxes
+    # show the pose solved at the clamped legs, whose assembly mode (the tracked one, or the
+    # background refresh's) depends on timing; typing z alone kept those other values
+    _type_pose(page, s, {"x": 0.0, "y": 0.0, "z": 0.74, "alpha": 0.0, "beta": 0.0, "gamma": 0.5})
     assert wait_for(lambda: s.highlight == set() and panel._red == {}, 60), (
         f"still red: highlight {s.highlight}, overlays {set(panel._red)}, pose {np.real(s.x).round(4)}, "
         f"joints {s.q.round(4)}, typed {[h.value for h in s.pose_numbers]}"
