@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from conftest import (
     board_world,
+    caught_up,
     choose,
     choose_view,
     click_world,
@@ -99,6 +100,10 @@ def _type_pose(page, s, values: dict[str, float]) -> None:
             return s.typed_pose.edits()[i] > edits and i not in s.typed_pose.pending() and redraws[0] > count
 
         assert wait_for(read, 90), name
+        # the solve's write-back of the other boxes is queued on viser's event loop after the
+        # redraw: wait until the page shows it, or the next box may be typed with the value the
+        # write-back then puts there (no change, no update sent) and wait for an edit forever
+        caught_up(page, s.client)
 
 
 def _vector_row(page, label: str):
