@@ -1,7 +1,7 @@
 """``python -m app``: start the REST API + landing page and the viser lab.
 
     python -m app [--host 127.0.0.1] [--port 8000] [--lab-port 8080] [--lab-workers N]
-                  [--hardware NAME=SERIAL_PORT ...] [--camera URL]
+                  [--hardware NAME=SERIAL_PORT ...] [--camera URL] [--lighting lights]
                   [--dask-scheduler tls://HOST:PORT --dask-tls DIR] [--trusted-host NAME ...]
                   [--data-dir DIR] [--database-url URL] [--teacher-token TOKEN]
 
@@ -30,6 +30,7 @@ from sqlalchemy.exc import SQLAlchemyError
 from app.api import create_app
 from app.hardware.driver import parse_hardware_option, startup_banner
 from app.lab.classroom import Classroom
+from app.lab.lighting import LIGHTINGS
 from app.lab.server import LabServer
 from app.lab.workers import ClassroomFront, LabWorkers, WorkerError, default_workers
 from app.settings import Settings
@@ -57,6 +58,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "the token in PAROLAB_HARDWARE_TOKEN, without it hardware is read-only",
     )
     p.add_argument("--camera", default=None, metavar="URL", help="MJPEG stream for the real-robot panel")
+    p.add_argument(
+        "--lighting",
+        dest="lab_lighting",
+        choices=LIGHTINGS,
+        default=None,
+        help="the lab scene's lighting: environment (default, image-based) or lights (no HDRI: "
+        "pages open ~5 s sooner in browsers without a GPU; also PAROLAB_LAB_LIGHTING)",
+    )
     p.add_argument(
         "--dask-scheduler",
         default=None,

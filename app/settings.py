@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
@@ -56,6 +58,11 @@ class Settings(BaseSettings):
     #: a request with any other ``Host`` is refused (DNS rebinding), and the lab's websocket
     #: refuses an ``Origin`` that is not the page's own trusted host
     trusted_hosts: list[str] = Field(default_factory=list)
+    #: the lab scene's lighting: ``environment`` = viser's image-based lighting (its built-in
+    #: city HDRI); ``lights`` = a hemisphere light instead, for browsers that render WebGL in
+    #: software (no GPU: thin clients, virtual machines, headless CI), where the HDRI's decode
+    #: and prefilter cost each page ~10 s of CPU (see app/lab/lighting.py)
+    lab_lighting: Literal["environment", "lights"] = "environment"
 
     @field_validator("hardware_token")
     @classmethod

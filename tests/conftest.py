@@ -2,7 +2,8 @@
 failure: CI installs every tool the tests need, so a skip there means a check silently did
 not run. Starlette's TestClient reaches the app as ``Host: testserver``, a name the
 trusted-hosts check refuses unless it is configured (as an operator would configure a lab's
-host name). Idle OpenMP threads sleep (below)."""
+host name). Idle OpenMP threads sleep, and the lab lights its scene without the HDRI
+(below)."""
 
 from __future__ import annotations
 
@@ -15,6 +16,11 @@ os.environ.setdefault("PAROLAB_TRUSTED_HOSTS", '["testserver"]')
 # (1.1 ms of CPU) a call at load 9, 0.05 ms with PASSIVE. Set before numba starts its pool;
 # child processes (Dask workers, the lab CLI) inherit it.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+# The lab tests' Chromium renders WebGL in software: the default image-based lighting (viser's
+# HDRI, decoded and prefiltered in each page) cost 14-17 s of CPU and ~5 s of wall time per
+# page open. The tests run the hemisphere-light choice (app/lab/lighting.py); the gallery's
+# 2RPR-PR case and test_lab_lighting.py run the default one. Child processes inherit it.
+os.environ.setdefault("PAROLAB_LAB_LIGHTING", "lights")
 
 import pytest
 

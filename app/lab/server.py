@@ -29,6 +29,7 @@ import viser
 
 import robots
 from app.lab import viser_hints
+from app.lab.lighting import configure_lighting
 from app.lab.origin import (
     guard_gui_updates,
     guard_malformed_frames,
@@ -37,6 +38,7 @@ from app.lab.origin import (
     trusted_names,
 )
 from app.lab.session import Session
+from app.settings import Settings
 
 
 @dataclasses.dataclass
@@ -78,6 +80,7 @@ class LabServer:
             show_share_button=False,
             brand_color=(47, 111, 214),
         )
+        configure_lighting(self.server.scene, (settings or Settings()).lab_lighting)
         self.server.gui.main_panel.dock_right()  # docked on desktops, a bottom sheet on phones
         self._tabs: dict[int, _Tab] = {}
         #: called with each new session and the design id it opened (connect, robot switch)

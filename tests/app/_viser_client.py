@@ -58,6 +58,7 @@ class RawTab:
         self.widgets: dict[str, str] = {}  #: label -> uuid of every GUI input seen
         self.values: dict[str, Any] = {}  #: label -> the latest value the server sent
         self._labels: dict[str, str] = {}  #: uuid -> label
+        self.lighting: list[dict[str, Any]] = []  #: the environment-map and light messages seen
         self._seen = threading.Condition()
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
@@ -101,6 +102,10 @@ class RawTab:
 
     def _handle(self, m: dict[str, Any]) -> None:
         kind = str(m.get("type"))
+        if kind == "EnvironmentMapMessage" or kind.endswith("LightMessage"):
+            with self._seen:
+                self.lighting.append(m)
+                self._seen.notify_all()
         if kind.startswith("Gui") and "label" in m.get("props", {}) and "value" in m:
             with self._seen:
                 label = m["props"]["label"]

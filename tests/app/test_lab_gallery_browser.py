@@ -4,23 +4,36 @@ the part of the canvas that the control panel does not cover (desktop and phone)
 from __future__ import annotations
 
 import pytest
+from conftest import free_port
 
 from app.lab import gallery
+from app.lab.server import LabServer
+from app.settings import Settings
 
 pytestmark = pytest.mark.browser
 
 
 @pytest.mark.parametrize(
-    ("kind", "viewport"),
+    ("kind", "viewport", "lighting"),
     [
-        ("2rpr-pr", gallery.DESKTOP),
-        ("delta", gallery.DESKTOP),
-        ("hyrecro", gallery.DESKTOP),
-        ("3rpr", gallery.PHONE),
+        # the product's default lighting (the HDRI; the suite's other lab pages use "lights",
+        # tests/conftest.py), as docs/gallery is taken
+        ("2rpr-pr", gallery.DESKTOP, "environment"),
+        ("delta", gallery.DESKTOP, "lights"),
+        ("hyrecro", gallery.DESKTOP, "lights"),
+        ("3rpr", gallery.PHONE, "lights"),
     ],
     ids=["2rpr-pr-desktop", "delta-desktop", "hyrecro-desktop", "3rpr-phone"],
 )
-def test_views_pass_the_geometric_checks(browser, lab, kind, viewport):
+def test_views_pass_the_geometric_checks(browser, kind, viewport, lighting):
+    lab = LabServer("127.0.0.1", free_port(), settings=Settings(lab_lighting=lighting))
+    try:
+        _check_views(browser, lab, kind, viewport)
+    finally:
+        lab.stop()
+
+
+def _check_views(browser, lab, kind, viewport):
     page, s = gallery.open_robot(browser, lab, kind, viewport)
     try:
         first_plot = next(iter(s.boards.values())).title
