@@ -6,9 +6,11 @@ that renders WebGL in software (SwiftShader: no GPU, as on thin clients, virtual
 headless CI), decoding the HDRI and prefiltering it (three.js's PMREM) is most of a page
 open: measured on the 2-core CI machine, 3RRR lab at 1280x800, 3 page opens each, the first
 click landed 10.1-11.5 s after the page was asked for with the HDRI and 4.5-6.1 s without it;
-Chromium's GPU process spent 14-17 s of CPU against 3.4-6.8 s (up to 3 s after that click). The hemisphere's intensity was chosen so that the Stewart's base disc
-and platform come out at about the HDRI's brightness in the same view (mean RGB of the disc
-98/105/130 with the HDRI; 92/100/120 at intensity 6 and 118/127/151 at 10).
+Chromium's GPU process spent 14-17 s of CPU against 3.4-6.8 s (up to 3 s after that click).
+
+The hemisphere's intensity was chosen so that the Stewart's base disc and platform come out
+at about the HDRI's brightness in the same view (mean RGB of the disc 98/105/130 with the
+HDRI; 92/100/120 at intensity 6 and 118/127/151 at 10).
 """
 
 from __future__ import annotations
