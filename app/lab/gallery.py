@@ -214,16 +214,19 @@ def main(argv: list[str] | None = None) -> int:
     from playwright.sync_api import sync_playwright
 
     import robots
+    from app.lab.lighting import LIGHTINGS
     from app.lab.server import LabServer
+    from app.settings import Settings
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="docs/gallery")
     ap.add_argument("--robots", nargs="*", default=list(robots.REGISTRY))
     ap.add_argument("--chromium", default="/usr/bin/chromium")
+    ap.add_argument("--lighting", choices=LIGHTINGS, default="environment", help="the lab's lighting")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    lab = LabServer("127.0.0.1", _free_port())
+    lab = LabServer("127.0.0.1", _free_port(), settings=Settings(lab_lighting=args.lighting))
     failures = 0
     try:
         with sync_playwright() as p:
