@@ -501,7 +501,8 @@ class Robot(ABC, Generic[G]):
         return {n: float(v) for n, v in zip(self.joint_names, np.real(q), strict=True)}
 
     def pose_dict(self, x: np.ndarray) -> dict[str, Any]:
-        return {n: float(v) for n, v in zip(self.pose_names, x, strict=True)}
+        """The real part of pose ``x`` by name (a real FK solution is held as complex)."""
+        return {n: float(v) for n, v in zip(self.pose_names, np.real(x), strict=True)}
 
     def solution_extra(self, extra: Mapping[str, np.ndarray], index: tuple) -> dict[str, Any]:
         """Robot-specific JSON fields of one FK/IK solution (default: none)."""

@@ -236,7 +236,7 @@ class HyReCRo(Robot[HyReCRoGeometry]):
         return x
 
     def pose_dict(self, x: np.ndarray) -> dict[str, Any]:
-        return {"T": np.asarray(x, dtype=float).reshape(4, 4).tolist()}
+        return {"T": np.asarray(np.real(x), dtype=float).reshape(4, 4).tolist()}
 
     def solution_extra(self, extra: Mapping[str, np.ndarray], index: tuple) -> dict[str, Any]:
         out: dict[str, Any] = {}

@@ -8,6 +8,7 @@ reads like the browser's JavaScript does, and can stop answering (a frozen tab) 
 from __future__ import annotations
 
 import time
+import warnings
 
 import pytest
 from _emulator import KIND, TOKEN, start_emulator, stop_emulator
@@ -106,8 +107,13 @@ def test_closed_tab_releases_the_lease_and_stops(rig):
     panel.toggle_lease()
     assert panel.arm()
     assert link.state().armed
-    tab.close()
-    assert wait_for(lambda: not link.state().armed and not link.lease_info()["held"], 15.0)
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        tab.close()
+        assert wait_for(lambda: not link.state().armed and not link.lease_info()["held"], 15.0)
+        assert wait_for(lambda: not lab.sessions, 15.0)
+    # the lease went back without redrawing the gone tab's panel (viser warns of such writes)
+    assert [str(w.message) for w in seen if "closed connection" in str(w.message)] == []
 
 
 @pytest.mark.parametrize(

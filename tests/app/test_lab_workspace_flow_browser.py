@@ -6,6 +6,7 @@ beside it; the Stewart runs from the lab with the only mode it offers."""
 from __future__ import annotations
 
 import re
+import warnings
 
 import numpy as np
 import pytest
@@ -58,6 +59,15 @@ def test_run_shows_progress_then_the_result_which_hides_and_clears(browser, lab,
 
 
 def test_stewart_workspace_is_a_surface_with_a_slice_plot(browser, lab, lab_jobs):
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        _stewart_workspace_flow(browser, lab, lab_jobs)
+    # each redraw removed the slice's plane once (it was a child of the surface, removed with
+    # it, and then removed again: viser warned "already removed")
+    assert [str(w.message) for w in seen if "already removed" in str(w.message)] == []
+
+
+def _stewart_workspace_flow(browser, lab, lab_jobs):
     page, s, panel = _open(browser, lab, lab_jobs, "stewart")
     # only what the Stewart can compute is offered: IK-based constant orientation
     assert list(panel.type.options) == ["constant-orientation"]
@@ -95,5 +105,5 @@ def test_stewart_workspace_is_a_surface_with_a_slice_plot(browser, lab, lab_jobs
     k = int((panel.slice_value.value - res.grid.lo[0]) / res.grid.cell_size[0])
     assert counts[k] == counts.max()
     page.get_by_role("button", name="Clear workspace").click()
-    assert wait_for(lambda: not panel._nodes, timeout=30)
+    assert wait_for(lambda: not panel._nodes and not panel._plane, timeout=30)
     page.close()

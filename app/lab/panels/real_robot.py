@@ -176,10 +176,15 @@ class RealRobotPanel:
             self._keeper.start()
 
     def release(self) -> None:
-        lease, self.lease = self.lease, None
+        self._release_lease()
         self._set_following(False)
         if hasattr(self, "lease_button"):
             self.lease_button.label = "Take lease"
+
+    def _release_lease(self) -> None:
+        """Give the lease back (the controller stops); no GUI write (the tab may be gone)."""
+        lease, self.lease = self.lease, None
+        self.following = False
         if lease is not None:
             try:
                 self.link.release_lease(lease)
@@ -383,4 +388,4 @@ class RealRobotPanel:
             if t is not None:
                 t.join(timeout=1.0)
         if self.links and self.lease is not None:
-            self.release()
+            self._release_lease()  # the tab is gone: nothing to redraw

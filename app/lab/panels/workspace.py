@@ -421,7 +421,9 @@ class WorkspacePanel:
                 self._nodes[i] = node
             if self.slice_on.value:
                 self._draw_slice(name, title, res, plan, units)
-                self._plane[i] = self._slice_plane(f"{path}/plane", res, offset)
+                # a sibling, not a child, of the result's node: removing that node removed its
+                # children, and the plane's own removal then warned "already removed"
+                self._plane[i] = self._slice_plane(f"/panels/workspace-plane/{i}", res, offset)
         self._apply_visibility()
 
     def _draw_slice(self, name: str, title: str, res: Any, plan: Any, units: list[str]) -> None:
