@@ -166,7 +166,7 @@ def test_stewart_slice_axes_are_chosen_in_the_page(open_lab):
     tab = open_lab("stewart")
     page, s = tab.page, tab.s
     panel = _panel(s, "StewartPanel")
-    u, _v, w = s.robot.joint_names[:3]
+    u, v, w = s.robot.joint_names[:3]
     info = panel.slice_info
 
     def sliced_along(axis: str, fixed: str) -> bool:  # the info line lists the fixed legs
@@ -177,3 +177,7 @@ def test_stewart_slice_axes_are_chosen_in_the_page(open_lab):
     page.get_by_role("tab", name="Slice", exact=True).click()
     choose(page, "Horizontal", w)
     assert wait_for(lambda: sliced_along(w, u), 60), info.content
+    # and rho1 in "Vertical": the plane (rho3, rho1), rho2 fixed
+    choose(page, "Vertical", u)
+    assert wait_for(lambda: sliced_along(u, v) and f"{w} = " not in info.content, 60), info.content
+    assert (panel.slice_board.xlabel, panel.slice_board.ylabel) == (f"{w} [m]", f"{u} [m]")
