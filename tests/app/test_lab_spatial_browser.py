@@ -5,6 +5,8 @@ legs turns them red and the joint table edits the design."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from conftest import (
@@ -160,6 +162,18 @@ def test_stewart_collisions_red_and_joint_table(open_lab):
     assert "singular curve" in panel.slice_info.content
     x = np.real(s.x)
     assert "free" in panel.ws_info.content and f"x = {x[0]:+.3f}, α = {x[3]:+.3f}" in panel.ws_info.content
+    # turned by gamma = 0.3 (not 0.5) the slice has poses in collision; "Forbid collisions"
+    # unticked in the Workspace slice tab: they count as free
+    page.get_by_role("tab", name="IK").click()
+    _type_pose(page, s, {"gamma": 0.3})
+    assert wait_for(lambda: "γ = +0.300: " in panel.ws_info.content, 60), panel.ws_info.content
+    assert panel.ws_worker.wait_idle(60)
+    free, colliding = map(int, re.search(r"(\d+) free, (\d+) colliding", panel.ws_info.content).groups())
+    assert free > 0 and colliding > 0, panel.ws_info.content
+    page.get_by_role("tab", name="Workspace slice").click()
+    page.get_by_label("Forbid collisions", exact=True).uncheck()
+    after = f"{free + colliding} free, 0 colliding"
+    assert wait_for(lambda: after in panel.ws_info.content, 60), panel.ws_info.content
 
 
 def test_stewart_slice_axes_are_chosen_in_the_page(open_lab):
