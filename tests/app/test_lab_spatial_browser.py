@@ -82,6 +82,12 @@ def test_delta_slice_click_runs_the_fk(open_lab):
     assert s.fk.real.any()
     fk = s.robot.fk(s.g, s.q)
     assert any(np.allclose(drawn_robot(s), expected_robot(s, x), atol=1e-5) for x in fk.pose[fk.real])
+    # theta1 picked in the Slice tab's "Fixed joint" menu: the slice theta1 = its current value
+    tab.page.get_by_role("tab", name="Slice", exact=True).click()
+    name = s.robot.joint_names[0]
+    choose(tab.page, "Fixed joint", name)
+    assert wait_for(lambda: sl._drawn is not None and sl._drawn[0] == 0, 60), sl.info.content
+    assert sl._drawn[1] == pytest.approx(s.q[0]) and sl.info.content.startswith(f"{name} = ")
 
 
 def _type_pose(page, s, values: dict[str, float]) -> None:
