@@ -7,7 +7,7 @@ import io
 
 import numpy as np
 import pytest
-from conftest import choose, received, slider_value, wait_for
+from conftest import choose, received, set_slider, slider_value, wait_for
 
 pytestmark = pytest.mark.browser
 
@@ -139,4 +139,12 @@ def test_hyrecro_lab_joint_switch_foot_and_ik(open_lab):
     assert wait_for(lambda: np.allclose(panel.T_world_A, target, atol=1e-5)), (panel.T_world_A, target, s.q)
     assert np.allclose(panel.T_world_B, T_B, atol=1e-9)
     assert s.robot.support(panel.structure, panel.T_world_A, 0.05) is not None
+
+    # a self-motion (5.4.5): y1A 1 cm longer in the page; the IK moves the legs, foot A stays
+    q1 = s.q.copy()
+    set_slider(page, "y1A [cm]", round(float(panel.d_y1A.value) + 1.0, 2))
+    assert wait_for(lambda: panel.sm_md.content.startswith("within limits") and not np.allclose(s.q, q1)), (
+        panel.sm_md.content
+    )
+    assert wait_for(lambda: np.allclose(panel.T_world_A, target, atol=1e-5)), (panel.T_world_A, target)
     page.close()
