@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 from conftest import choose, received, set_slider, slider_value, wait_for
 
+from app.lab.panels.hyrecro import branch_name
+
 pytestmark = pytest.mark.browser
 
 
@@ -146,5 +148,15 @@ def test_hyrecro_lab_joint_switch_foot_and_ik(open_lab):
     assert wait_for(lambda: panel.sm_md.content.startswith("within limits") and not np.allclose(s.q, q1)), (
         panel.sm_md.content
     )
+    assert wait_for(lambda: np.allclose(panel.T_world_A, target, atol=1e-5)), (panel.T_world_A, target)
+    # without the collision filter both branches have postures (the filter emptied one):
+    # the other, picked in "Self-motion branch", poses the robot with foot A still at the target
+    page.get_by_label("Collision-free postures only", exact=True).uncheck()
+    solve.click()
+    assert wait_for(lambda: all(len(p) for p in panel.regions.values())), panel.rf_md.content
+    other = next(br for br in panel.regions if br != panel.branch)
+    q2 = s.q.copy()
+    choose(page, "Self-motion branch", branch_name(other))
+    assert wait_for(lambda: panel.branch == other and not np.allclose(s.q, q2))
     assert wait_for(lambda: np.allclose(panel.T_world_A, target, atol=1e-5)), (panel.T_world_A, target)
     page.close()
