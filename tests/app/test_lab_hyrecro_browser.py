@@ -10,6 +10,7 @@ import pytest
 from conftest import choose, received, set_slider, slider_value, wait_for
 
 from app.lab.panels.hyrecro import branch_name
+from robots.structures import structure
 
 pytestmark = pytest.mark.browser
 
@@ -159,4 +160,18 @@ def test_hyrecro_lab_joint_switch_foot_and_ik(open_lab):
     choose(page, "Self-motion branch", branch_name(other))
     assert wait_for(lambda: panel.branch == other and not np.allclose(s.q, q2))
     assert wait_for(lambda: np.allclose(panel.T_world_A, target, atol=1e-5)), (panel.T_world_A, target)
+
+    # another structure in the Climb tab: its beams are drawn and the robot starts on it
+    _tab(page, "Climb")
+    choose(page, "Structure", "fig-7.19")
+    assert wait_for(lambda: _beams_drawn(panel, "fig-7.19", 22.0, 22.0))
+    start = np.array(structure("fig-7.19").start)
+    assert wait_for(lambda: panel.fixed == "A" and np.allclose(panel.T_world_A, start, atol=1e-6))
     page.close()
+
+
+def _beams_drawn(panel, name: str, width: float, height: float) -> bool:
+    """Whether the beam boxes in the scene are those of structure ``name`` with that section."""
+    want = sorted((*b.center, *b.size) for b in structure(name, width, height).beams)
+    got = sorted((*n.position, *n.dimensions) for n in panel._beam_nodes)
+    return len(got) == len(want) and bool(np.allclose(got, want))
