@@ -7,7 +7,7 @@ import io
 
 import numpy as np
 import pytest
-from conftest import choose, received, set_slider, slider_value, wait_for
+from conftest import choose, received, set_slider, slider_value, type_number, wait_for
 
 from app.lab.panels.hyrecro import branch_name
 from robots.structures import structure
@@ -161,12 +161,17 @@ def test_hyrecro_lab_joint_switch_foot_and_ik(open_lab):
     assert wait_for(lambda: panel.branch == other and not np.allclose(s.q, q2))
     assert wait_for(lambda: np.allclose(panel.T_world_A, target, atol=1e-5)), (panel.T_world_A, target)
 
-    # another structure in the Climb tab: its beams are drawn and the robot starts on it
+    # another structure in the Climb tab: its beams are drawn and the robot starts on it; then
+    # the beams' cross-section typed in the page
     _tab(page, "Climb")
     choose(page, "Structure", "fig-7.19")
     assert wait_for(lambda: _beams_drawn(panel, "fig-7.19", 22.0, 22.0))
     start = np.array(structure("fig-7.19").start)
     assert wait_for(lambda: panel.fixed == "A" and np.allclose(panel.T_world_A, start, atol=1e-6))
+    type_number(page, "Beam width [cm]", 30.0)
+    assert wait_for(lambda: _beams_drawn(panel, "fig-7.19", 30.0, 22.0))
+    type_number(page, "Beam height [cm]", 26.0)
+    assert wait_for(lambda: _beams_drawn(panel, "fig-7.19", 30.0, 26.0))
     page.close()
 
 
