@@ -76,3 +76,14 @@ def test_3rrr_barriers_tab_runs_and_poses_the_robot_on_a_manifold(open_lab, lab_
     assert wait_for(lambda: np.allclose(s.q, res.joints, atol=1e-9))
     if shots := os.environ.get("BARRIER_SHOTS"):  # the docs/barriers pictures of the drag
         drag_shots(tab, shots, "3rrr")
+
+    # "Forbid collisions" ticked in the page: the run again, without the postures whose distal
+    # links overlap, finds other manifold counts (fig. 7.15: collisions cut manifolds)
+    page.get_by_role("tab", name="Barriers").click()
+    page.get_by_label("Forbid collisions", exact=True).check()
+    first = panel.outcome
+    page.get_by_role("button", name="Run").click()
+    assert wait_for(lambda: panel.outcome is not first, timeout=400)
+    assert panel.outcome.result.done.all()
+    assert not np.array_equal(panel.outcome.result.counts, r.counts)
+    assert panel.outcome_plan.collisions
