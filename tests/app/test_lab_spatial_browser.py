@@ -88,6 +88,7 @@ def test_delta_slice_click_runs_the_fk(open_lab):
     choose(tab.page, "Fixed joint", name)
     assert wait_for(lambda: sl._drawn is not None and sl._drawn[0] == 0, 60), sl.info.content
     assert sl._drawn[1] == pytest.approx(s.q[0]) and sl.info.content.startswith(f"{name} = ")
+    assert (sl.board.xlabel, sl.board.ylabel) == ("theta2 [rad]", "theta3 [rad]")  # the plane drawn
 
 
 def _type_pose(page, s, values: dict[str, float]) -> None:

@@ -92,7 +92,9 @@ class SliceBoard:
         set_value(self.value_slider, self.value)
         free = self.free
         specs = self.s.robot.joint_specs(self.s.g)
-        self.board.set_ranges(self.ranges[free[0]], self.ranges[free[1]])
+        self.board.xlabel = f"{specs[free[0]].name} [{specs[free[0]].unit}]"
+        self.board.ylabel = f"{specs[free[1]].name} [{specs[free[1]].unit}]"
+        self.board.set_ranges(self.ranges[free[0]], self.ranges[free[1]])  # redraws the labels
         self.info.content = f"Slice plane: **{specs[free[0]].name}** (horizontal) × **{specs[free[1]].name}**"
         self.worker.request()
 
