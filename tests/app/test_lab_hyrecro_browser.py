@@ -172,11 +172,19 @@ def test_hyrecro_lab_joint_switch_foot_and_ik(open_lab):
     assert wait_for(lambda: _beams_drawn(panel, "fig-7.19", 30.0, 22.0))
     type_number(page, "Beam height [cm]", 26.0)
     assert wait_for(lambda: _beams_drawn(panel, "fig-7.19", 30.0, 26.0))
+    # "Show collision cuboids" ticked: the cuboids (7.4.1) of the posture are drawn
+    page.get_by_label("Show collision cuboids", exact=True).check()
+    assert wait_for(lambda: _same_boxes(panel._box_nodes, s.robot.collision_boxes(s.g, s.q)))
     page.close()
+
+
+def _same_boxes(nodes, boxes) -> bool:
+    """Whether the scene's box ``nodes`` are ``boxes`` (same centres and sizes, any order)."""
+    want = sorted((*b.center, *b.size) for b in boxes)
+    got = sorted((*n.position, *n.dimensions) for n in nodes)
+    return len(got) == len(want) > 0 and bool(np.allclose(got, want))
 
 
 def _beams_drawn(panel, name: str, width: float, height: float) -> bool:
     """Whether the beam boxes in the scene are those of structure ``name`` with that section."""
-    want = sorted((*b.center, *b.size) for b in structure(name, width, height).beams)
-    got = sorted((*n.position, *n.dimensions) for n in panel._beam_nodes)
-    return len(got) == len(want) and bool(np.allclose(got, want))
+    return _same_boxes(panel._beam_nodes, structure(name, width, height).beams)
