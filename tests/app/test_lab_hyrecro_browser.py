@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from conftest import choose, received, set_slider, slider_value, type_number, wait_for
 
-from app.lab.panels.hyrecro import branch_name
+from app.lab.panels.hyrecro import PSIK_PRESETS, branch_name
 from robots.structures import structure
 
 pytestmark = pytest.mark.browser
@@ -175,6 +175,15 @@ def test_hyrecro_lab_joint_switch_foot_and_ik(open_lab):
     # "Show collision cuboids" ticked: the cuboids (7.4.1) of the posture are drawn
     page.get_by_label("Show collision cuboids", exact=True).check()
     assert wait_for(lambda: _same_boxes(panel._box_nodes, s.robot.collision_boxes(s.g, s.q)))
+    # the longitudinal movement's PSIK posture (5.3), applied from its button: the robot takes it
+    movement = "longitudinal (ω = π/2)"
+    choose(page, "Movement", movement)
+    assert wait_for(lambda: panel.psik_dd.value == movement)  # received before the click
+    omega, mu, y1, y2 = PSIK_PRESETS[movement], panel.mu.value, panel.y1.value, panel.y2.value
+    sol = s.robot.psik(s.g, "A", float(mu), omega, float(y1), float(y2))
+    assert sol.feasible and not np.allclose(np.real(sol.joints), s.q)
+    page.get_by_role("button", name="Apply PSIK posture").click()
+    assert wait_for(lambda: panel.psik_md.content == "feasible" and np.allclose(s.q, np.real(sol.joints)))
     page.close()
 
 
