@@ -10,8 +10,10 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import choose, wait_for
+from conftest import choose, set_slider, wait_for
 from lab_pages import open_session
+
+from kinematics.workspace_views import slice_cells
 
 pytestmark = pytest.mark.browser
 
@@ -104,6 +106,24 @@ def _stewart_workspace_flow(browser, lab, lab_jobs):
     counts = res.occupied.reshape(res.grid.cells[0], -1).sum(axis=1)
     k = int((panel.slice_value.value - res.grid.lo[0]) / res.grid.cell_size[0])
     assert counts[k] == counts.max()
+
+    # another layer typed beside "Slice at": the plot shows that layer's boundary cells
+    def drawn() -> np.ndarray:  # board-frame positions of the drawn boundary cells
+        return np.asarray(board._nodes["points/boundary"].points)[:, :2]
+
+    before = drawn()
+    k2 = max((j for j in range(len(counts)) if counts[j] and j != k), key=lambda j: counts[j])
+    at = float(res.grid.lo[0] + (k2 + 0.5) * res.grid.cell_size[0])
+    set_slider(page, "Slice at", at)
+    assert wait_for(lambda: abs(panel.slice_value.value - at) < res.grid.cell_size[0] / 4, timeout=30)
+    want = board.to_world(slice_cells(res, 0, float(panel.slice_value.value))[1])[:, :2]
+    tol = 0.5 * res.grid.cell_size[1] * board.size / (board.xrange[1] - board.xrange[0])  # half a cell
+
+    def shows(points: np.ndarray) -> bool:
+        return points.shape == want.shape and bool(np.allclose(points, want, atol=tol))
+
+    assert len(want) and not shows(before)
+    assert wait_for(lambda: shows(drawn()), timeout=30)
     page.get_by_role("button", name="Clear workspace").click()
     assert wait_for(lambda: not panel._nodes and not panel._plane, timeout=30)
     page.close()
