@@ -108,22 +108,22 @@ def _stewart_workspace_flow(browser, lab, lab_jobs):
     assert counts[k] == counts.max()
 
     # another layer typed beside "Slice at": the plot shows that layer's boundary cells
-    def drawn() -> np.ndarray:  # board-frame positions of the drawn boundary cells
-        return np.asarray(board._nodes["points/boundary"].points)[:, :2]
+    def shows(value: float) -> bool:  # the drawn boundary cells are those of the layer at value
+        node = board._nodes.get("points/boundary")  # replaced while a redraw is under way
+        if node is None:
+            return False
+        want = board.to_world(slice_cells(res, 0, value)[1])[:, :2]
+        half_cell = 0.5 * res.grid.cell_size[1] * board.size / (board.xrange[1] - board.xrange[0])
+        points = np.asarray(node.points)[:, :2]
+        return points.shape == want.shape and bool(np.allclose(points, want, atol=half_cell))
 
-    before = drawn()
+    assert wait_for(lambda: shows(float(panel.slice_value.value)), timeout=30)  # layer k, drawn
     k2 = max((j for j in range(len(counts)) if counts[j] and j != k), key=lambda j: counts[j])
     at = float(res.grid.lo[0] + (k2 + 0.5) * res.grid.cell_size[0])
+    assert not shows(at)
     set_slider(page, "Slice at", at)
     assert wait_for(lambda: abs(panel.slice_value.value - at) < res.grid.cell_size[0] / 4, timeout=30)
-    want = board.to_world(slice_cells(res, 0, float(panel.slice_value.value))[1])[:, :2]
-    tol = 0.5 * res.grid.cell_size[1] * board.size / (board.xrange[1] - board.xrange[0])  # half a cell
-
-    def shows(points: np.ndarray) -> bool:
-        return points.shape == want.shape and bool(np.allclose(points, want, atol=tol))
-
-    assert len(want) and not shows(before)
-    assert wait_for(lambda: shows(drawn()), timeout=30)
+    assert wait_for(lambda: shows(float(panel.slice_value.value)), timeout=30)
     page.get_by_role("button", name="Clear workspace").click()
     assert wait_for(lambda: not panel._nodes and not panel._plane, timeout=30)
     page.close()
