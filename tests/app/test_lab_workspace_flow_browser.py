@@ -83,6 +83,9 @@ def _stewart_workspace_flow(browser, lab, lab_jobs):
     assert res.cells_reached > 50 and plan.axes == ("x", "y", "z")
     mesh = panel._nodes[0]
     assert type(mesh).__name__ == "MeshHandle" and 0 < mesh.opacity < 1
+    # "Surface opacity" typed in the page: the surface drawn with it
+    set_slider(page, "Surface opacity", 0.6)
+    assert wait_for(lambda: mesh.opacity == pytest.approx(0.6), timeout=30), mesh.opacity
     # the surface encloses the reached cells: its vertices span their box (within a cell)
     occ = np.argwhere(res.occupied)
     lo = res.grid.lo + occ.min(axis=0) * res.grid.cell_size
