@@ -8,7 +8,7 @@ import os
 
 import numpy as np
 import pytest
-from conftest import board_world, choose, choose_view, click_world, wait_for
+from conftest import board_world, choose, choose_view, click_world, set_slider, wait_for
 from lab_pages import drag_shots
 
 from app import barriers as B
@@ -25,7 +25,8 @@ def test_3rrr_barriers_tab_runs_and_poses_the_robot_on_a_manifold(open_lab, lab_
     # every other board of the 3RRR, its planning lattices included)
     choose_view(tab, "Barriers")
     panel = next(p for p in s.panels if type(p).__name__ == "BarriersPanel")
-    panel.nodes.value = 14
+    set_slider(page, "Nodes per axis", 14)  # typed in the page, as a student does
+    assert wait_for(lambda: panel.nodes.value == 14)
     page.get_by_role("button", name="Run").click()
     assert wait_for(lambda: panel.outcome is not None, timeout=400)
     r = panel.outcome.result

@@ -9,7 +9,7 @@ import os
 
 import numpy as np
 import pytest
-from conftest import board_world, choose, choose_view, click_world, wait_for
+from conftest import board_world, choose, choose_view, click_world, set_slider, wait_for
 from lab_pages import drag_shots
 
 from app import barriers as B
@@ -32,7 +32,8 @@ def test_hyrecro_drag_stops_at_the_boundary_of_its_branch(open_lab, lab_jobs):
     page.get_by_role("tab", name="Barriers").click()
     choose_view(tab, "Barriers")
     panel = next(p for p in s.panels if type(p).__name__ == "BarriersPanel")
-    panel.nodes.value = NODES
+    set_slider(page, "Nodes per axis", NODES)  # typed in the page, as a student does
+    assert wait_for(lambda: panel.nodes.value == NODES)
     page.get_by_role("button", name="Run").click()
     assert wait_for(lambda: panel.outcome is not None, timeout=120)
     r = panel.outcome.result
