@@ -9,6 +9,9 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from app.hardware.auth import check_server_token
 
+#: the lab scene's lighting choices (see ``Settings.lab_lighting``, app/lab/lighting.py)
+LabLighting = Literal["environment", "lights"]
+
 #: lab worker processes allowed at most
 MAX_LAB_WORKERS = 64
 
@@ -62,7 +65,7 @@ class Settings(BaseSettings):
     #: city HDRI); ``lights`` = a hemisphere light instead, for browsers that render WebGL in
     #: software (no GPU: thin clients, virtual machines, headless CI), where the HDRI's decode
     #: and prefilter cost each page ~10 s of CPU (see app/lab/lighting.py)
-    lab_lighting: Literal["environment", "lights"] = "environment"
+    lab_lighting: LabLighting = "environment"
 
     @field_validator("hardware_token")
     @classmethod

@@ -15,10 +15,12 @@ HDRI; 92/100/120 at intensity 6 and 118/127/151 at 10).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, get_args
+
+from app.settings import LabLighting
 
 #: the choices of ``Settings.lab_lighting``
-LIGHTINGS = ("environment", "lights")
+LIGHTINGS: tuple[str, ...] = get_args(LabLighting)
 
 HEMISPHERE_SKY = (255, 255, 255)
 HEMISPHERE_GROUND = (200, 200, 210)

@@ -51,8 +51,8 @@ class SliceBoard:
             xrange=ranges[free[0]],
             yrange=ranges[free[1]],
             title="Joint-space slice (fig. 4.10c)",
-            xlabel=f"{specs[free[0]].name} [{specs[free[0]].unit}]",
-            ylabel=f"{specs[free[1]].name} [{specs[free[1]].unit}]",
+            xlabel=self._label(specs, free[0]),
+            ylabel=self._label(specs, free[1]),
         )
         self.board.key(SING_KEY + [CURRENT_JOINTS_ENTRY])
         gui = session.client.gui
@@ -84,16 +84,20 @@ class SliceBoard:
         self.s.mode = "FK"
         self.s.set_joints(q)
 
+    @staticmethod
+    def _label(specs: Any, j: int) -> str:
+        """The axis label of joint ``j``: its name and unit."""
+        return f"{specs[j].name} [{specs[j].unit}]"
+
     def _on_fixed(self) -> None:
         self.fixed = list(self.s.robot.joint_names).index(self.fixed_dropdown.value)
-        spec = self.s.robot.joint_specs(self.s.g)[self.fixed]
+        specs = self.s.robot.joint_specs(self.s.g)
+        spec = specs[self.fixed]
         self.value = float(self.s.q[self.fixed])
         self.value_slider.min, self.value_slider.max = spec.min, spec.max
         set_value(self.value_slider, self.value)
         free = self.free
-        specs = self.s.robot.joint_specs(self.s.g)
-        self.board.xlabel = f"{specs[free[0]].name} [{specs[free[0]].unit}]"
-        self.board.ylabel = f"{specs[free[1]].name} [{specs[free[1]].unit}]"
+        self.board.xlabel, self.board.ylabel = self._label(specs, free[0]), self._label(specs, free[1])
         self.board.set_ranges(self.ranges[free[0]], self.ranges[free[1]])  # redraws the labels
         self.info.content = f"Slice plane: **{specs[free[0]].name}** (horizontal) × **{specs[free[1]].name}**"
         self.worker.request()
